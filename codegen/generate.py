@@ -1,0 +1,201 @@
+"""Render C sources for laws and plants from their CasADi definitions (Jinja2 templates).
+
+Output is deterministic: no timestamps, no absolute paths, sorted iteration, ``\\n`` line ends,
+so generating twice gives byte-identical files and ``generated/`` can be checked for staleness.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+import jinja2
+import numpy as np
+
+from smcgen import __version__
+from smcgen.law import Law
+from smcgen.params import SmcgenError
+from smcgen.plant import Plant
+from smcgen.util import c_identifier
+
+from .c_printer import CConfig, print_function
+
+TEMPLATES = Path(__file__).parent / "templates" / "c"
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def _comment_safe(text: str) -> str:
+    """Text placed inside a C block comment: no comment terminators, no line breaks, ASCII only."""
+    t = str(text).replace("*/", "* /").replace("/*", "/ *").replace("\n", " ").replace("\r", " ")
+    t = t.replace("\\", "/")  # no line splicing
+    return t.encode("ascii", "replace").decode("ascii")
+
+
+def law_prefix(law: Law, precision: str = "double") -> str:
+    base = c_identifier(law.name)
+    return base if precision == "double" else f"{base}_f32"
+
+
+def _options_notes(law: Law) -> list[str]:
+    notes = [f"Sample time Ts = {law.Ts!r} s."]
+    for k in sorted(law.options):
+        v = law.options[k]
+        if isinstance(v, np.ndarray):
+            v = np.array2string(v, separator=", ", max_line_width=1000).replace("\n", " ")
+        notes.append(_comment_safe(f"Structural option {k} = {v}"))
+    return notes
+
+
+@dataclass
+class Generated:
+    files: dict[str, str]
+    n_operations: int
+    op_counts: dict[str, int]
+
+
+def law_sources(law: Law, precision: str = "double", notes: list[str] | None = None,
+                defaults: Mapping[str, float] | None = None) -> Generated:
+    """``{prefix}.h`` and ``{prefix}.c`` for ``law``; ``defaults`` override the parameter defaults."""
+    cfg = CConfig(precision)
+    prefix = law_prefix(law, precision)
+    values = law.resolve(defaults)
+    f = law.step_function
+    z_refs: list[str] = []
+    for s in law.slots:
+        z_refs += [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
+    w_refs: list[str] = []
+    for s in law.inputs:
+        w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
+    p_refs = [f"p->{n}" for n in law.params.names]
+    out_refs = [f"out->{s.name}" for s in law.outputs]
+    printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, z_refs], cfg)
+    for s in law.outputs:
+        if s.size != 1:
+            raise SmcgenError(f"law {law.name}: output {s.name!r} has size {s.size}; generated C needs scalar outputs")
+    slots = []
+    for s in law.slots:
+        if isinstance(s.init, str):
+            init = f"p->{s.init}"
+        elif np.ndim(s.init) == 0:
+            init = cfg.literal(float(s.init))
+        else:
+            raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
+        slots.append({"name": s.name, "size": s.size, "doc": _comment_safe(s.doc), "init_expr": init})
+    ctx = {
+        "version": __version__,
+        "kind": "law",
+        "title": _comment_safe(law.title),
+        "source": _comment_safe(law.source),
+        "precision": precision,
+        "notes": [_comment_safe(n) for n in (notes or [])] + _options_notes(law)
+        + [f"{printed.n_operations} arithmetic operations per step."],
+        "prefix": prefix,
+        "P": prefix.upper(),
+        "guard": f"SMCGEN_{prefix.upper()}_H",
+        "real": cfg.real,
+        "zero": cfg.literal(0.0),
+        "Ts_literal": cfg.literal(law.Ts),
+        "nz": law.nz,
+        "n_control": law.n_control,
+        "params": [
+            {
+                "name": p.name,
+                "doc": _comment_safe(p.doc),
+                "unit": _comment_safe(p.unit),
+                "eq": _comment_safe(p.eq),
+                "default": repr(values[p.name]),
+                "literal": cfg.literal(values[p.name]),
+                "conditions": _comment_safe(" and ".join(f"{p.name} {c.text}" for c in p.conditions)),
+            }
+            for p in law.params
+        ],
+        "slots": slots,
+        "inputs": [{"name": s.name, "doc": _comment_safe(s.doc), "unit": _comment_safe(s.unit)} for s in law.inputs],
+        "outputs": [{"name": s.name, "doc": _comment_safe(s.doc), "unit": _comment_safe(s.unit)} for s in law.outputs],
+        "body": printed.lines,
+        "stores": printed.store_lines([0, 1]),
+        "output_locals": printed.locals_of(0),
+    }
+    env = environment()
+    files = {}
+    for tpl, ext in (("law.h.jinja", ".h"), ("law.c.jinja", ".c")):
+        files[prefix + ext] = env.get_template(tpl).render(file_name=prefix + ext, **ctx)
+    return Generated(files, printed.n_operations, printed.op_counts)
+
+
+def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -> Generated:
+    cfg = CConfig(precision)
+    prefix = c_identifier(plant.name) + "_plant" + ("" if precision == "double" else "_f32")
+    F = plant.discretize(Ts, n_sub)
+    h = plant.h
+
+    def refs(name, n):
+        return [f"{name}[{i}]" for i in range(n)]
+
+    ntheta = len(plant.params)
+    step = print_function(F, [refs("x", plant.nx), refs("u", plant.nu), refs("d", plant.nd), refs("theta", ntheta)],
+                          [refs("x_next", plant.nx)], cfg)
+    out = print_function(h, [refs("x", plant.nx), refs("theta", ntheta)], [refs("y", plant.ny)], cfg)
+    ctx = {
+        "version": __version__, "kind": "plant", "title": _comment_safe(plant.title),
+        "source": _comment_safe(plant.source), "precision": precision,
+        "notes": [f"Ts = {Ts!r} s, {n_sub} RK4 sub-steps per sample."],
+        "prefix": prefix, "P": prefix.upper(), "guard": f"SMCGEN_{prefix.upper()}_H", "real": cfg.real,
+        "nx": plant.nx, "nu": plant.nu, "nd": plant.nd, "ny": plant.ny, "ntheta": ntheta,
+        "Ts": repr(Ts), "n_sub": n_sub,
+        "step_body": step.lines, "step_stores": step.store_lines(),
+        "out_body": out.lines, "out_stores": out.store_lines(),
+    }
+    env = environment()
+    files = {}
+    for tpl, ext in (("plant.h.jinja", ".h"), ("plant.c.jinja", ".c")):
+        files[prefix + ext] = env.get_template(tpl).render(file_name=prefix + ext, **ctx)
+    return Generated(files, step.n_operations, step.op_counts)
+
+
+def closed_loop_source(law: Law, plant: Plant, exo_names: list[str]) -> str:
+    """The C driver running the whole sampled-data loop (law from its inputs' sources)."""
+    prefix = law_prefix(law)
+    plant_prefix = c_identifier(plant.name) + "_plant"
+    ynames = [s.name for s in plant.outputs]
+    assign = []
+    for s in law.inputs:
+        if s.name in exo_names:
+            assign.append({"name": s.name, "expr": f"exo[k * {max(len(exo_names), 1)} + {exo_names.index(s.name)}]"})
+        elif s.name in ynames:
+            assign.append({"name": s.name, "expr": f"y[{ynames.index(s.name)}]"})
+        else:
+            raise SmcgenError(f"law {law.name}: input {s.name!r} is neither a plant output nor an exogenous signal")
+    outs = [s.name for s in law.outputs]
+    ctx = {
+        "version": __version__, "kind": "closed loop", "title": _comment_safe(f"{law.title} + {plant.title}"),
+        "source": "simulation driver", "precision": "double", "notes": [],
+        "file_name": "closed_loop.c", "law": prefix, "plant": plant_prefix,
+        "nx": plant.nx, "nu": plant.nu, "ny": plant.ny, "nd_stride": max(plant.nd, 1),
+        "assign": assign, "outputs": outs, "controls": outs[: law.n_control],
+        "law_inputs": [s.name for s in law.inputs],
+    }
+    return environment().get_template("closed_loop.c.jinja").render(**ctx)
+
+
+def write_files(files: Mapping[str, str], out_dir: str | Path) -> list[Path]:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name in sorted(files):
+        p = out / name
+        data = files[name].encode("ascii")
+        if not p.exists() or p.read_bytes() != data:
+            p.write_bytes(data)
+        paths.append(p)
+    return paths

@@ -1,0 +1,67 @@
+"""Memories: sample counter, delay lines, backward differences and integrators."""
+from __future__ import annotations
+
+import casadi as ca
+
+COUNTER_CAP = 2.0**40  # the counter saturates (exact in float64 and far above any horizon)
+
+
+def sample_index(b):
+    """The shared sample counter ``k`` (0 at the first step), allocated once per law."""
+    if not hasattr(b, "_k"):
+        k = b.state("k", 1, 0.0, doc="sample counter (saturates at 2^40)")
+        b.update("k", ca.fmin(k + 1.0, COUNTER_CAP))
+        b._k = k
+    return b._k
+
+
+class DelayLine:
+    """``length`` past values of a signal: ``read(j)`` is the value ``j`` samples ago (j >= 1).
+
+    ``read(0)`` returns ``current`` when given.  Call :meth:`push` once with the value of this sample.
+    """
+
+    def __init__(self, b, name: str, length: int, current=None, init: float = 0.0):
+        if int(length) < 1:
+            raise ValueError(f"delay line {name}: length {length} < 1")
+        self.b, self.name, self.length, self.current = b, name, int(length), current
+        self.hist = b.state(name, self.length, init, doc=f"delay line: {name}(k-1) ... {name}(k-{self.length})")
+
+    def read(self, j: int):
+        if j == 0:
+            if self.current is None:
+                raise ValueError(f"delay line {self.name}: read(0) needs the current value")
+            return self.current
+        if not 1 <= j <= self.length:
+            raise ValueError(f"delay line {self.name}: read({j}) outside 1..{self.length}")
+        return self.hist[j - 1]
+
+    def push(self, value=None):
+        v = self.current if value is None else value
+        nxt = ca.vertcat(v, self.hist[0 : self.length - 1]) if self.length > 1 else v
+        self.b.update(self.name, nxt)
+
+
+def backward_difference(b, name: str, y):
+    """``(y_k - y_(k-1)) / Ts``, 0 at the first sample (no previous value)."""
+    k = sample_index(b)
+    prev = b.state(f"{name}_prev", 1, 0.0, doc=f"previous sample of {name}")
+    b.update(f"{name}_prev", y)
+    return ca.if_else(k >= 1, (y - prev) / b.Ts, 0.0)
+
+
+def integrate(b, name: str, g, init: float = 0.0):
+    """Running integral ``I_k = I_(k-1) + Ts g_k`` (backward rectangle), returns ``I_k``."""
+    acc = b.state(name, 1, init, doc=f"integral of {name}")
+    nxt = acc + b.Ts * g
+    b.update(name, nxt)
+    return nxt
+
+
+def hold_first(b, name: str, v):
+    """The value ``v`` had at the first sample (e.g. e(0) in the global sliding surfaces)."""
+    k = sample_index(b)
+    slot = b.state(name, 1, 0.0, doc=f"{name}: value at the first sample")
+    first = ca.if_else(k < 1, v, slot)
+    b.update(name, first)
+    return first

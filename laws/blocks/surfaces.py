@@ -1,0 +1,33 @@
+"""Sliding surfaces.
+
+* :func:`gtsm_surface` -- global terminal sliding surface, seed 000 Eq. (65)
+* :func:`gfoftsm_surface` -- global fractional-order fast terminal sliding surface, seed 000 Eq. (30)
+"""
+from __future__ import annotations
+
+from ...symbolic import sig
+from .fractional import gl_derivative
+from .memory import hold_first, integrate
+
+
+def gtsm_surface(b, e, mu, n_over_m):
+    """``s = e + int_0^t mu sig(e)^(n/m) dtau - e(0)`` (seed 000 Eq. 65; ``sig`` keeps the sign for even n)."""
+    e0 = hold_first(b, "gtsm_e0", e)
+    term = mu * sig(e, n_over_m)
+    s = e + integrate(b, "gtsm_int", term) - e0
+    return s, term
+
+
+def gfoftsm_surface(b, e, eta, Upsilon, iota, p_over_q, phi: float, L: int):
+    """GFOFTSMS, seed 000 Eq. (30)::
+
+        s = eta e + int_0^t Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ] dtau - eta e(0)
+
+    Returns ``(s, bracket)`` with ``bracket = Upsilon [D^phi e + (1/iota) sig(e)^(p/q)]``.
+    The integral is the backward rectangle rule at Ts; ``D^phi`` is Grunwald-Letnikov with memory L.
+    """
+    e0 = hold_first(b, "gfoftsm_e0", e)
+    frac = gl_derivative(b, "gfoftsm_De", e, phi, L)
+    bracket = Upsilon * (frac + sig(e, p_over_q) / iota)
+    s = eta * e + integrate(b, "gfoftsm_int", bracket) - eta * e0
+    return s, bracket

@@ -1,0 +1,54 @@
+"""Signals, options and checks shared by the GTESTD laws of seed 000."""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from smcgen.params import Param, ParameterError, negative
+from smcgen.symbolic import Signal
+
+from .blocks.memory import backward_difference
+from .blocks.tde import delay_samples, tde_estimate
+
+INPUTS = (
+    Signal("T1", "K", "measured lamp temperature"),
+    Signal("T1_ref", "K", "target temperature T1*"),
+    Signal("T1_ref_dot", "K/s", "target rate dT1*/dt"),
+)
+
+CHI = Param(
+    "chi", -2000.0, "K/(s rad)", "ultra-local input gain (Tables 2-4 print 2000; lost minus restored)",
+    "chi", "Eq. 16, Tables 2-4", (negative(),),
+)
+
+TDE_OPTIONS = {"nu": 0.01, "tde_scheme": "forward", "alpha_limits": None}
+
+
+def check_alpha_limits(title, limits):
+    if limits is None:
+        return None
+    lo, hi = (float(v) for v in limits)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ParameterError(f"{title}: option alpha_limits = {limits!r} violates lo < hi, both finite (Sec. 2: 0 < alpha < pi)")
+    return lo, hi
+
+
+def limit(alpha, limits):
+    """Actuator limits on the firing angle; the TDE memory stores the applied (limited) value."""
+    if limits is None:
+        return alpha
+    return ca.fmin(ca.fmax(alpha, limits[0]), limits[1])
+
+
+def errors(b):
+    """e = T1* - T1 (Eq. 20) and edot = dT1*/dt - backward difference of T1 (Eq. 21)."""
+    e = b.inp.T1_ref - b.inp.T1
+    edot = b.inp.T1_ref_dot - backward_difference(b, "T1", b.inp.T1)
+    return e, edot
+
+
+def tde(b, law):
+    """G_hat of Eq. (18) with the law's delay nu and derivative scheme."""
+    d = delay_samples(law.options["nu"], law.Ts, law.title, "Eq. 18")
+    return tde_estimate(b, "tde", b.inp.T1, b.p.chi, d, order=1, scheme=law.options["tde_scheme"])

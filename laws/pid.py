@@ -1,0 +1,47 @@
+"""Traditional PID baseline, seed 000 Eq. (63)::
+
+    alpha = K_tp e + K_ti int e dt + K_td edot
+
+Sign decision (EQUATIONS.md P0.4.1, M): Table 4 prints 0.1, 0.2, 0.05, but the plant's input gain
+is negative (-28.4 K/(s rad)), so positive gains are positive feedback; the defaults are the
+printed magnitudes with a minus sign, and the condition "gains < 0" is enforced.  ``edot`` uses the
+backward difference of the measurement, so the K_td term creates no algebraic loop.
+"""
+from __future__ import annotations
+
+from smcgen.law import Law
+from smcgen.params import Param, ParamSet, negative
+from smcgen.symbolic import Signal
+
+from .blocks.memory import integrate
+from .gtestd_common import INPUTS, check_alpha_limits, errors, limit
+
+
+class PID(Law):
+    name = "gtestd_pid"
+    title = "PID"
+    case = "gtestd"
+    source = "seed 000, Eq. (63), Table 4"
+    inputs = INPUTS
+    outputs = (Signal("alpha", "rad", "firing angle"), Signal("e", "K", "tracking error"))
+    params = ParamSet(
+        [
+            Param("K_tp", -0.1, "rad/K", "proportional gain (Table 4 magnitude, sign restored)", "K_tp", "Eq. 63, Table 4", (negative(),)),
+            Param("K_ti", -0.2, "rad/(K s)", "integral gain", "K_ti", "Eq. 63, Table 4", (negative(),)),
+            Param("K_td", -0.05, "rad s/K", "derivative gain", "K_td", "Eq. 63, Table 4", (negative(),)),
+        ]
+    )
+
+    @classmethod
+    def default_options(cls):
+        return {"alpha_limits": None}
+
+    def validate_options(self):
+        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])
+
+    def define(self, b):
+        e, edot = errors(b)
+        p = b.p
+        alpha = p.K_tp * e + p.K_ti * integrate(b, "int_e", e) + p.K_td * edot
+        b.output("alpha", limit(alpha, self.options["alpha_limits"]))
+        b.output("e", e)

@@ -1,0 +1,90 @@
+"""Proposed TDE-ANNGFOFTSMC-MFIPIDC, seed 000 Eqs. (42)-(49)::
+
+    s      = eta e + int_0^t Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ] dtau - eta e(0)       (30)
+    g0_hat = W_hat^T H(x),  x = [e, edot],  dW_hat/dt = varsigma eta H(x) |s|                 (44), (46)
+    alpha  = (1/chi) [ -G_hat + dT1*/dt + (kappa/eta + g0_hat) sign(s)
+                       + (1/eta) Upsilon ( D^phi e + (1/iota) sig(e)^(p/q) ) ]                  (49)
+
+H is the cubic-B-spline RBF activation of Eq. (45) (normaliser 4 h^2 as printed, option ``"h3"``),
+centres o (Eq. 48, read row-wise with all signs as printed: the lost minus signs are not
+recoverable, EQUATIONS.md P0.6) and widths h = [1, 2, 5, 8, 1, 3, 6, 2].  W_hat(0) = 0 (not given).
+``switching="sat"`` is the Case I saturation variant (EQUATIONS.md P0.4.6, confidence L).
+
+Closed loop with perfect knowledge of the TDE error: ds/dt = -eta G_tilde - (kappa + eta g0_hat) sign(s).
+Stability (Eqs. 50-55): V = s^2/2 + W_tilde^T W_tilde / (2 varsigma) gives
+dV/dt <= (eta sigma_a - kappa)|s|, i.e. the condition sigma_a,max < kappa / eta
+(see :mod:`smcgen.stability.gtestd`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from smcgen.law import Law
+from smcgen.params import Param, ParamSet, ParameterError, positive
+from smcgen.symbolic import Signal
+
+from .blocks.adaptive import bspline_rbf_gain
+from .blocks.surfaces import gfoftsm_surface
+from .gtestd_common import INPUTS, check_alpha_limits, errors, limit, tde
+from .tde_gfoftsmc_mfipidc import PQ, SAT_PARAMS, SURFACE_PARAMS, surface_options, switch, validate_surface_options
+
+CENTRES = np.array(
+    [
+        [1.0, 1.0, 0.0, 0.0153, 0.0214, 0.0153, 0.0, 0.0153],
+        [3.0, 2.0, 0.023, 0.1016, 0.0, 0.016, 0.023, 0.016],
+    ]
+)
+WIDTHS = np.array([1.0, 2.0, 5.0, 8.0, 1.0, 3.0, 6.0, 2.0])
+
+
+class TDEANNGFOFTSMCMFIPIDC(Law):
+    name = "gtestd_tde_anngfoftsmc_mfipidc"
+    title = "TDE-ANNGFOFTSMC-MFIPIDC"
+    case = "gtestd"
+    source = "seed 000, Eqs. (30), (42)-(49), Table 2"
+    inputs = INPUTS
+    outputs = (
+        Signal("alpha", "rad", "firing angle"),
+        Signal("e", "K", "tracking error"),
+        Signal("s", "K", "sliding variable (Eq. 30)"),
+        Signal("G_hat", "K/s", "TDE estimate of G"),
+        Signal("g0_hat", "K/s", "adaptive switching gain W_hat^T H(x) (Eq. 44)"),
+    )
+    params = ParamSet(
+        SURFACE_PARAMS
+        + [Param("varsigma", 0.6, "-", "adaptation rate", "varsigma", "Eq. 44, Table 2", (positive(),))]
+        + SAT_PARAMS,
+        [PQ],
+    )
+
+    @classmethod
+    def default_options(cls):
+        return {**surface_options(), "bspline_norm": "h2", "centres": CENTRES, "widths": WIDTHS}
+
+    def validate_options(self):
+        validate_surface_options(self)
+        if self.options["bspline_norm"] not in ("h2", "h3"):
+            raise ParameterError(
+                f"{self.title}: option bspline_norm = {self.options['bspline_norm']!r} violates bspline_norm in ('h2', 'h3') (Eq. 45)"
+            )
+
+    def define(self, b):
+        e, edot = errors(b)
+        est = tde(b, self)
+        p = b.p
+        o = self.options
+        s, bracket = gfoftsm_surface(b, e, p.eta, p.Upsilon, p.iota, p.p / p.q, o["phi"], o["L"])
+        g0_hat, _ = bspline_rbf_gain(b, "W_hat", [e, edot], s, p.varsigma, p.eta, o["centres"], o["widths"], o["bspline_norm"])
+        alpha = (-est.estimate + b.inp.T1_ref_dot + (p.kappa / p.eta + g0_hat) * switch(self, b, s) + bracket / p.eta) / p.chi
+        alpha = limit(alpha, o["alpha_limits"])
+        est.push(alpha)
+        b.output("alpha", alpha)
+        b.output("e", e)
+        b.output("s", s)
+        b.output("G_hat", est.estimate)
+        b.output("g0_hat", g0_hat)
+
+    def conditions(self, values):
+        from smcgen.stability.gtestd import proposed_conditions
+
+        return proposed_conditions(values)

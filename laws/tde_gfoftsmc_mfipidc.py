@@ -1,0 +1,101 @@
+"""TDE-GFOFTSMC-MFIPIDC with a known disturbance bound g0 (intermediate design), seed 000 Eq. (41)::
+
+    s     = eta e + int_0^t Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ] dtau - eta e(0)      (30)
+    alpha = (1/chi) [ -G_hat + dT1*/dt ] + 1/(chi eta) Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ]
+            + (1/chi) (kappa/eta + g0) sign(s)                                                  (41)
+
+The paper derives this law but does not simulate it; g0 is not given (NOT FROM PAPER default 10 K/s).
+delta(e) cancels between Eq. (27) and Eq. (33).  Fractional order ``phi`` and GL memory ``L`` are
+structural options.  p, q: the paper asks for odd integers but its own Table 2 has p = 4;
+``sig`` keeps e^(p/q) real and sign-preserving for any p > q > 0, so only integrality is enforced.
+"""
+from __future__ import annotations
+
+from smcgen.law import Law
+from smcgen.params import Param, ParamSet, ParameterError, Relation, positive, positive_integer
+from smcgen.symbolic import Signal
+
+from .blocks.surfaces import gfoftsm_surface
+from .blocks.switching import sat_linear, sat_paper, sign
+from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+
+SURFACE_PARAMS = [
+    CHI,
+    Param("kappa", 50.0, "K/s", "reaching gain", "kappa", "Eq. 34, Table 2", (positive(),)),
+    Param("eta", 0.02, "-", "surface gain on e", "eta", "Eq. 30, Table 2", (positive(),)),
+    Param("Upsilon", 1.2, "-", "surface gain on the fractional bracket", "Upsilon", "Eq. 30, Table 2", (positive(),)),
+    Param("iota", 0.0007, "-", "terminal divisor", "iota", "Eq. 30, Table 2", (positive(),)),
+    Param("p", 4.0, "-", "terminal exponent numerator", "p", "Eq. 30, Table 2", (positive_integer(),)),
+    Param("q", 3.0, "-", "terminal exponent denominator", "q", "Eq. 30, Table 2", (positive_integer(),)),
+]
+PQ = Relation("p > q > 0", ("p", "q"), lambda p, q: p > q > 0, "Eq. 30")
+SAT_PARAMS = [
+    Param("varpi", 0.6, "-", "saturation design parameter", "varpi", "Case I", (positive(),)),
+    Param("Delta", 0.001, "K", "boundary-layer thickness", "Delta", "Case I", (positive(),)),
+]
+
+
+def surface_options():
+    return {**TDE_OPTIONS, "phi": 0.5, "L": 1000, "switching": "sign"}
+
+
+def validate_surface_options(law):
+    o = law.options
+    o["alpha_limits"] = check_alpha_limits(law.title, o["alpha_limits"])
+    if not (isinstance(o["phi"], (int, float)) and 0 < o["phi"] < 1):
+        raise ParameterError(f"{law.title}: option phi = {o['phi']!r} violates 0 < phi < 1 (Eq. 30, Table 2)")
+    if not (isinstance(o["L"], int) and o["L"] >= 1):
+        raise ParameterError(f"{law.title}: option L = {o['L']!r} violates L positive integer (GL memory length)")
+    if o["switching"] not in ("sign", "sat", "sat_linear"):
+        raise ParameterError(
+            f"{law.title}: option switching = {o['switching']!r} violates switching in ('sign', 'sat', 'sat_linear') (Eq. 49, Case I)"
+        )
+
+
+def switch(law, b, s):
+    sw = law.options["switching"]
+    if sw == "sign":
+        return sign(s)
+    if sw == "sat":
+        return sat_paper(s, b.p.varpi, b.p.Delta)
+    return sat_linear(s, b.p.Delta)
+
+
+class TDEGFOFTSMCMFIPIDC(Law):
+    name = "gtestd_tde_gfoftsmc_mfipidc"
+    title = "TDE-GFOFTSMC-MFIPIDC"
+    case = "gtestd"
+    source = "seed 000, Eqs. (27)-(41)"
+    inputs = INPUTS
+    outputs = (
+        Signal("alpha", "rad", "firing angle"),
+        Signal("e", "K", "tracking error"),
+        Signal("s", "K", "sliding variable (Eq. 30)"),
+        Signal("G_hat", "K/s", "TDE estimate of G"),
+    )
+    params = ParamSet(
+        SURFACE_PARAMS
+        + [Param("g0", 10.0, "K/s", "bound on |G_tilde| (Assumption 5)", "g0", "Eq. 38", (positive(),), "not from paper")]
+        + SAT_PARAMS,
+        [PQ],
+    )
+
+    @classmethod
+    def default_options(cls):
+        return surface_options()
+
+    def validate_options(self):
+        validate_surface_options(self)
+
+    def define(self, b):
+        e, _ = errors(b)
+        est = tde(b, self)
+        p = b.p
+        s, bracket = gfoftsm_surface(b, e, p.eta, p.Upsilon, p.iota, p.p / p.q, self.options["phi"], self.options["L"])
+        alpha = (-est.estimate + b.inp.T1_ref_dot) / p.chi + bracket / (p.chi * p.eta) + (p.kappa / p.eta + p.g0) * switch(self, b, s) / p.chi
+        alpha = limit(alpha, self.options["alpha_limits"])
+        est.push(alpha)
+        b.output("alpha", alpha)
+        b.output("e", e)
+        b.output("s", s)
+        b.output("G_hat", est.estimate)

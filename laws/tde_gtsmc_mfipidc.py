@@ -1,0 +1,72 @@
+"""TDE-GTSMC-MFIPIDC baseline, seed 000 Eqs. (65)-(67)::
+
+    s     = e + int_0^t mu sig(e)^(n/m) dtau - e(0)                     (65)
+    alpha = (1/chi) [ -G_hat + dT1*/dt + kappa sign(s) + mu sig(e)^(n/m) ]  (67)
+
+With perfect TDE, ds/dt = -G_tilde - kappa sign(s) (66).  ``sig`` keeps the sign of e for the even
+n = 4 of Table 3 (EQUATIONS.md P0.4.3).  The IPID term delta(e) of the "MFIPIDC" name cancels
+exactly in this family (Eq. 27 + Eq. 33), so K_p, K_i, K_d are not parameters of this law.
+"""
+from __future__ import annotations
+
+import math
+
+from smcgen.law import CheckResult, Law
+from smcgen.params import Param, ParamSet, Relation, positive, positive_integer
+from smcgen.symbolic import Signal
+
+from .blocks.surfaces import gtsm_surface
+from .blocks.switching import sign
+from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+
+
+class TDEGTSMCMFIPIDC(Law):
+    name = "gtestd_tde_gtsmc_mfipidc"
+    title = "TDE-GTSMC-MFIPIDC"
+    case = "gtestd"
+    source = "seed 000, Eqs. (18), (65)-(67), Table 3"
+    inputs = INPUTS
+    outputs = (
+        Signal("alpha", "rad", "firing angle"),
+        Signal("e", "K", "tracking error"),
+        Signal("s", "K", "sliding variable (Eq. 65)"),
+        Signal("G_hat", "K/s", "TDE estimate of G"),
+    )
+    params = ParamSet(
+        [
+            CHI,
+            Param("kappa", 5000.0, "K/s", "switching gain", "kappa", "Eq. 66, Table 3", (positive(),)),
+            Param("mu", 5e-5, "-", "terminal gain", "mu", "Eq. 65, Table 3", (positive(),)),
+            Param("n", 4.0, "-", "terminal exponent numerator", "n", "Eq. 65, Table 3", (positive_integer(),)),
+            Param("m", 3.0, "-", "terminal exponent denominator", "m", "Eq. 65, Table 3", (positive_integer(),)),
+        ]
+    )
+
+    @classmethod
+    def default_options(cls):
+        return dict(TDE_OPTIONS)
+
+    def validate_options(self):
+        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])
+
+    def define(self, b):
+        e, _ = errors(b)
+        est = tde(b, self)
+        p = b.p
+        s, term = gtsm_surface(b, e, p.mu, p.n / p.m)
+        alpha = (-est.estimate + b.inp.T1_ref_dot + p.kappa * sign(s) + term) / p.chi
+        alpha = limit(alpha, self.options["alpha_limits"])
+        est.push(alpha)
+        b.output("alpha", alpha)
+        b.output("e", e)
+        b.output("s", s)
+        b.output("G_hat", est.estimate)
+
+    def conditions(self, values):
+        k = values["kappa"]
+        return [
+            CheckResult(
+                "reaching", "s ds/dt <= -(kappa - |G_tilde|) |s| < 0 for |G_tilde| < kappa", "Eq. 66",
+                k > 0, value=0.0, bound=k, detail="reaching-time bound t_r <= |s(0)| / (kappa - g0); s(0) = 0",
+            )
+        ]

@@ -1,0 +1,53 @@
+"""TDE-MFIPIDC baseline: model-free intelligent PID with time-delay estimation, seed 000 Eq. (22)/(64)::
+
+    alpha = (1/chi) [ -G_hat + dT1*/dt + delta(e) ],   delta(e) = K_p e + K_i int e + K_d edot
+    G_hat = dT1/dt(t - nu) - chi alpha(t - nu)          (Eq. 18)
+"""
+from __future__ import annotations
+
+from smcgen.law import Law
+from smcgen.params import Param, ParamSet, positive
+from smcgen.symbolic import Signal
+
+from .blocks.memory import integrate
+from .blocks.pid import ipid_term
+from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+
+
+class TDEMFIPIDC(Law):
+    name = "gtestd_tde_mfipidc"
+    title = "TDE-MFIPIDC"
+    case = "gtestd"
+    source = "seed 000, Eqs. (18), (22), (64), Table 4"
+    inputs = INPUTS
+    outputs = (
+        Signal("alpha", "rad", "firing angle"),
+        Signal("e", "K", "tracking error"),
+        Signal("G_hat", "K/s", "TDE estimate of G"),
+    )
+    params = ParamSet(
+        [
+            CHI,
+            Param("K_p", 20000.0, "1/s", "IPID proportional gain", "K_p", "Eq. 22, Table 4", (positive(),)),
+            Param("K_i", 80000.0, "1/s^2", "IPID integral gain", "K_i", "Eq. 22, Table 4", (positive(),)),
+            Param("K_d", 0.7, "-", "IPID derivative gain", "K_d", "Eq. 22, Table 4", (positive(),)),
+        ]
+    )
+
+    @classmethod
+    def default_options(cls):
+        return dict(TDE_OPTIONS)
+
+    def validate_options(self):
+        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])
+
+    def define(self, b):
+        e, edot = errors(b)
+        est = tde(b, self)
+        p = b.p
+        delta = ipid_term(e, integrate(b, "int_e", e), edot, p.K_p, p.K_i, p.K_d)
+        alpha = limit((-est.estimate + b.inp.T1_ref_dot + delta) / p.chi, self.options["alpha_limits"])
+        est.push(alpha)
+        b.output("alpha", alpha)
+        b.output("e", e)
+        b.output("G_hat", est.estimate)

@@ -1,0 +1,1 @@
+"""Plants: one file per plant, each a subclass of :class:`smcgen.plant.Plant`."""

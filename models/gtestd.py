@@ -1,0 +1,80 @@
+"""Quartz-lamp ground thermal environment simulation test device (GTESTD), seed 000.
+
+Model, seed 000 Eq. (3) (two minus signs lost in the extraction restored, EQUATIONS.md P0.1, H)::
+
+    dT1/dt = [ P(alpha) - A eps sigma F T1^4 ] / (c m + A beta + lambda)
+    P(alpha) = (U_I^2 / R) [ sin(2 alpha) / (2 pi) + (pi - alpha) / pi ]          (Eq. 2)
+
+``alpha`` is the thyristor firing angle (alpha = 0 full power, alpha = pi zero power).  The
+filament resistance ``R`` is an exogenous disturbance input (nominal 3.08 Ohm); Case III drives it
+by :func:`resistance_case3`.  The denominator lumps J/K, W/K and W/(m K) exactly as the paper does.
+
+The true ultra-local input gain is ``dTdot/dalpha = -U_I^2 / (pi R (c m + A beta + lambda))
+= -28.4 K/(s rad)``: negative, which is why the TDE gain chi must be -2000 (EQUATIONS.md P0.2).
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from smcgen.params import Param, ParamSet, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+T0 = 289.1  # K, initial temperature = T1*(0) (Assumption 4: e(0) = 0); not stated explicitly
+
+# Target temperature, seed 000 Section 4.1, lost minus signs restored (EQUATIONS.md P0.1, H):
+# coefficients of t^8 ... t^0.
+TARGET_COEFFS = (-1.44e-7, 1.835e-5, -5.538e-4, -0.00386, 0.4455, -7.239, 30.19, 194.6, 289.1)
+
+
+def target(t):
+    """T1*(t) in K (t in s)."""
+    return np.polyval(TARGET_COEFFS, np.asarray(t, dtype=float))
+
+
+def target_dot(t):
+    """dT1*/dt in K/s."""
+    return np.polyval(np.polyder(TARGET_COEFFS), np.asarray(t, dtype=float))
+
+
+def resistance_case3(t, R0: float = 3.08, c: float = 0.0045):
+    """Case III internal disturbance, printed form R = 3.08 (1 + 0.0045 dT1*/dt) (EQUATIONS.md P0.1, M)."""
+    return R0 * (1.0 + c * target_dot(t))
+
+
+class GTESTD(Plant):
+    name = "gtestd"
+    title = "Quartz-lamp ground thermal test device (GTESTD)"
+    source = "seed 000, Eqs. (2)-(3), Section 4.2"
+    states = (Signal("T1", "K", "quartz-lamp (filament) temperature"),)
+    x0 = (T0,)
+    inputs = (Signal("alpha", "rad", "thyristor firing angle"),)
+    disturbances = (Signal("R", "Ohm", "filament resistance (Case III disturbance)"),)
+    d_nominal = (3.08,)
+    outputs = (Signal("T1", "K", "measured temperature"),)
+    params = ParamSet(
+        [
+            Param("U_I", 220.0, "V", "source voltage (RMS)", "U_I", "Sec. 4.2", (positive(),)),
+            Param("c", 130.0, "J/(kg K)", "specific heat capacity", "c", "Sec. 4.2", (positive(),)),
+            Param("m", 0.0146, "kg", "filament mass (14.6 g)", "m", "Sec. 4.2", (positive(),)),
+            Param("A", 2.9e-3, "m^2", "filament surface (printed '2.9 x 10 3')", "A", "Sec. 4.2", (positive(),)),
+            Param("eps", 0.97, "-", "blackness coefficient", "epsilon", "Sec. 4.2", (positive(),)),
+            Param("beta", 11.6, "W/(m^2 K)", "convective coefficient", "beta", "Sec. 4.2", (positive(),)),
+            Param("sigma", 5.67e-8, "W/(m^2 K^4)", "Stefan-Boltzmann constant", "sigma", "Sec. 4.2", (positive(),)),
+            Param("lam", 174.0, "W/(m K)", "lumped 'radiate heat transfer' coefficient", "lambda", "Sec. 4.2", (positive(),)),
+            Param("F", 1.0, "-", "angle factor", "F", "Sec. 4.2", (positive(),)),
+        ]
+    )
+
+    def dynamics(self, x, u, d, th):
+        P = (th.U_I**2 / d.R) * (ca.sin(2.0 * u.alpha) / (2.0 * math.pi) + (math.pi - u.alpha) / math.pi)
+        return (P - th.A * th.eps * th.sigma * th.F * x.T1**4) / (th.c * th.m + th.A * th.beta + th.lam)
+
+    @staticmethod
+    def true_input_gain(values=None) -> float:
+        """Linear part of Eq. (3) in alpha: -U_I^2 / (pi R (c m + A beta + lambda)) [K/(s rad)]."""
+        v = GTESTD.params.defaults() | dict(values or {})
+        return -v["U_I"] ** 2 / (math.pi * 3.08 * (v["c"] * v["m"] + v["A"] * v["beta"] + v["lam"]))

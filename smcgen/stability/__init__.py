@@ -1,0 +1,1 @@
+"""Symbolic stability and convergence checks, one module per case study."""
