@@ -57,6 +57,12 @@ class TDEANNGFOFTSMCMFIPIDC(Law):
         [PQ],
     )
 
+    @property
+    def assumptions(self):
+        from smcgen.stability.gtestd import ASSUMPTIONS
+
+        return ASSUMPTIONS
+
     @classmethod
     def default_options(cls):
         return {**surface_options(), "bspline_norm": "h2", "centres": CENTRES, "widths": WIDTHS}
@@ -84,7 +90,7 @@ class TDEANNGFOFTSMCMFIPIDC(Law):
         b.output("G_hat", est.estimate)
         b.output("g0_hat", g0_hat)
 
-    def conditions(self, values):
+    def conditions(self, values, assumptions=None):
         from smcgen.stability.gtestd import proposed_conditions
 
-        return proposed_conditions(values)
+        return proposed_conditions(values, assumptions)

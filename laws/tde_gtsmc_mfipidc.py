@@ -62,7 +62,7 @@ class TDEGTSMCMFIPIDC(Law):
         b.output("s", s)
         b.output("G_hat", est.estimate)
 
-    def conditions(self, values):
+    def conditions(self, values, assumptions=None):
         k = values["kappa"]
         return [
             CheckResult(

@@ -58,6 +58,7 @@ class CheckResult:
     bound: float | None = None  # right-hand side
     detail: str = ""
     latex: str = ""
+    required: bool = True  # False: reported for information, does not block generation
 
     @property
     def margin(self) -> float | None:
@@ -76,6 +77,7 @@ class CheckResult:
             "margin": self.margin,
             "detail": self.detail,
             "latex": self.latex,
+            "required": self.required,
         }
 
 
@@ -132,6 +134,7 @@ class Law:
     outputs: Sequence[Signal] = ()  # the first n_control are control signals
     n_control: int = 1
     params: ParamSet = ParamSet()
+    assumptions: ParamSet = ParamSet()  # quantities only the stability conditions use (bounds, constants)
 
     def __init__(self, Ts: float, **options):
         if not (isinstance(Ts, (int, float)) and np.isfinite(Ts) and Ts > 0):
@@ -160,8 +163,8 @@ class Law:
     def define(self, b: StepBuilder) -> None:  # pragma: no cover
         raise NotImplementedError
 
-    def conditions(self, values: Mapping[str, float]) -> list[CheckResult]:
-        """Stability / gain conditions evaluated for ``values`` (default: none)."""
+    def conditions(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[CheckResult]:
+        """Stability / gain conditions evaluated for ``values`` and the stated assumptions (default: none)."""
         return []
 
     # derived -------------------------------------------------------------------------------

@@ -1,0 +1,63 @@
+"""Case studies, one module each, registered by key.
+
+A module listed here that is not importable (not yet written) is skipped; any other import error
+is raised.
+"""
+from __future__ import annotations
+
+import importlib
+
+from ..params import SmcgenError
+from ..util import did_you_mean
+
+MODULES = {
+    "gtestd": "smcgen.cases.gtestd",  # seed 000: quartz-lamp ground thermal test device
+    "pda": "smcgen.cases.pda",  # seed 001: piezoelectric displacement amplifier
+    "fomr": "smcgen.cases.fomr",  # seed 002: four-wheel omnidirectional mobile robot
+}
+
+
+def all_cases():
+    out = {}
+    for key, mod in MODULES.items():
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name == mod:
+                continue
+            raise
+        out[key] = m.CASE
+    return out
+
+
+def get_case(key: str):
+    cases = all_cases()
+    if key not in cases:
+        raise SmcgenError(f"unknown case study {key!r}{did_you_mean(key, cases)}; known: {', '.join(cases)}")
+    return cases[key]
+
+
+def find_law(name: str):
+    """(case, LawEntry) for a global law name, or a clear error with a suggestion."""
+    names = {}
+    for case in all_cases().values():
+        for e in case.law_entries():
+            names[e.key] = (case, e)
+    if name in names:
+        return names[name]
+    raise SmcgenError(f"unknown law {name!r}{did_you_mean(name, names)}; 'smcgen list' shows the laws")
+
+
+def find_scenario(name: str):
+    """(case, Scenario) for 'case:scenario' or a unique scenario key."""
+    hits = []
+    for ck, case in all_cases().items():
+        for s in case.scenarios():
+            if name in (f"{ck}:{s.key}", s.key):
+                hits.append((case, s))
+    if len(hits) == 1:
+        return hits[0]
+    allnames = [f"{ck}:{s.key}" for ck, c in all_cases().items() for s in c.scenarios()]
+    if not hits:
+        raise SmcgenError(f"unknown scenario {name!r}{did_you_mean(name, allnames)}; 'smcgen list' shows the scenarios")
+    raise SmcgenError(f"scenario {name!r} is ambiguous: use one of {[f'{c.key}:{s.key}' for c, s in hits]}")
