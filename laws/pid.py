@@ -45,3 +45,24 @@ class PID(Law):
         alpha = p.K_tp * e + p.K_ti * integrate(b, "int_e", e) + p.K_td * edot
         b.output("alpha", limit(alpha, self.options["alpha_limits"]))
         b.output("e", e)
+
+
+class PIDRetuned(PID):
+    """PID with the derivative gain re-tuned to K_td = -0.01 (labelled re-tuned set, NOT the paper's).
+
+    Why: with the measured derivative, alpha_k depends on K_td (T_k - T_(k-1))/Ts and hence on
+    alpha_(k-1) through the plant slope dTdot/dalpha in [-56.9, 0] K/(s rad) (Eq. 3).  The loop gain
+    of that fast loop is K_td * dTdot/dalpha, up to 0.05 * 56.9 = 2.8 > 1 for the paper's K_td = -0.05,
+    so any causal realisation diverges (measured: within 1 ms at Ts = 2e-5 s).  K_td = -0.01 keeps it
+    at <= 0.57.  K_tp and K_ti keep the paper's magnitudes.
+    """
+
+    name = "gtestd_pid_retuned"
+    title = "PID (re-tuned K_td)"
+    params = ParamSet(
+        [
+            PID.params["K_tp"],
+            PID.params["K_ti"],
+            Param("K_td", -0.01, "rad s/K", "derivative gain, re-tuned (paper: -0.05)", "K_td", "Eq. 63", (negative(),), "not from paper"),
+        ]
+    )

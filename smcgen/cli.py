@@ -1,0 +1,376 @@
+"""The ``smcgen`` command line.
+
+Exit codes: 0 success; 1 a check or verification failed; 2 usage or input error; 3 a parameter
+breaks a condition; 4 no C compiler; 5 C compilation failed.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .params import SmcgenError
+from .report import Table, dump_json, fmt, write_tables
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+def _parse_sets(items):
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise SmcgenError(f"--set {it!r}: expected name=value")
+        k, v = it.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise SmcgenError(f"--set {it!r}: value {v!r} is not a number") from None
+    return out
+
+
+def _say(args, text=""):
+    if not getattr(args, "quiet", False) and not getattr(args, "json", False):
+        print(text, flush=True)
+
+
+# --- list ------------------------------------------------------------------------------------
+def cmd_list(args) -> int:
+    from .cases import all_cases
+
+    data = []
+    for key, case in all_cases().items():
+        data.append({
+            "case": key, "title": case.title,
+            "plants": [p.name for p in case.plants()],
+            "laws": [{"name": e.key, "label": e.label, "proposed": e.proposed} for e in case.law_entries()],
+            "scenarios": [{"name": f"{key}:{s.key}", "title": s.title, "laws": s.laws} for s in case.scenarios()],
+        })
+    if args.json:
+        print(dump_json(data))
+        return EXIT_OK
+    for c in data:
+        print(f"{c['case']}: {c['title']}")
+        print(f"  plants:    {', '.join(c['plants'])}")
+        print("  laws:")
+        for law in c["laws"]:
+            print(f"    {law['name']:<40} {law['label']}{'  (proposed)' if law['proposed'] else ''}")
+        print("  scenarios:")
+        for s in c["scenarios"]:
+            print(f"    {s['name']:<40} {s['title']}")
+    return EXIT_OK
+
+
+# --- inspect ---------------------------------------------------------------------------------
+def inspect_law(name: str, sets: dict) -> dict:
+    from .cases import find_law
+
+    case, entry = find_law(name)
+    law = entry.factory()
+    pnames = set(law.params.names)
+    anames = set(law.assumptions.names) if len(law.assumptions) else set()
+    unknown = set(sets) - pnames - anames
+    if unknown:
+        from .util import did_you_mean
+
+        k = sorted(unknown)[0]
+        raise SmcgenError(f"{law.title}: --set {k}: unknown parameter or assumption{did_you_mean(k, pnames | anames)}")
+    values = law.resolve({k: v for k, v in sets.items() if k in pnames})
+    checks = law.conditions(values, {k: v for k, v in sets.items() if k in anames})
+    return {
+        "law": law.name, "title": law.title, "case": case.key, "source": law.source, "Ts": law.Ts,
+        "parameters": values,
+        "assumptions": law.assumptions.resolve(law.title, {k: v for k, v in sets.items() if k in anames}) if anames else {},
+        "structural_options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in law.options.items()},
+        "state_size": law.nz, "operations": law.step_function.n_instructions(),
+        "conditions": [c.as_dict() for c in checks],
+        "all_required_pass": all(c.passed for c in checks if c.required),
+    }
+
+
+def cmd_inspect(args) -> int:
+    sets = _parse_sets(args.set)
+    from .cases import all_cases
+
+    plants = {p.name: p for c in all_cases().values() for p in c.plants()}
+    if args.name in plants:
+        try:
+            from .decoupling import analyse_decoupling
+        except ImportError:
+            raise SmcgenError("plant inspection (decoupling analysis) is not available in this build") from None
+        res = analyse_decoupling(plants[args.name])
+        print(dump_json(res.as_dict()) if args.json else res.text())
+        return EXIT_OK
+    info = inspect_law(args.name, sets)
+    if args.json:
+        print(dump_json(info))
+    else:
+        print(f"{info['title']}  ({info['law']}, {info['source']}), Ts = {info['Ts']} s")
+        print("parameters: " + ", ".join(f"{k} = {fmt(v)}" for k, v in info["parameters"].items()))
+        if info["assumptions"]:
+            print("assumptions: " + ", ".join(f"{k} = {fmt(v)}" for k, v in info["assumptions"].items()))
+        print(f"state: {info['state_size']} reals; step: {info['operations']} CasADi instructions")
+        if not info["conditions"]:
+            print("conditions: none declared")
+        for c in info["conditions"]:
+            tag = "PASS" if c["passed"] else ("FAIL" if c["required"] else "NOTE")
+            extra = ""
+            if c["value"] is not None:
+                extra = f"  value = {fmt(c['value'])}"
+                if c["bound"] is not None:
+                    extra += f", bound = {fmt(c['bound'])}, margin = {fmt(c['margin'])}"
+            print(f"  [{tag}] {c['statement']}  ({c['eq']}){extra}")
+            if c["detail"]:
+                print(f"         {c['detail']}")
+    return EXIT_OK if info["all_required_pass"] else EXIT_FAIL
+
+
+# --- simulate --------------------------------------------------------------------------------
+def _run_scenario(case, sc, laws=None, engine="c"):
+    runs = {}
+    for key in laws or sc.laws:
+        cl = sc.closed_loop(case, key)
+        runs[(sc.key, key)] = cl.run_c() if engine == "c" else cl.run_reference()
+    return runs
+
+
+def cmd_simulate(args) -> int:
+    from .cases import find_scenario
+
+    case, sc = find_scenario(args.scenario)
+    laws = None
+    if args.law:
+        if args.law not in sc.laws:
+            from .util import did_you_mean
+
+            raise SmcgenError(f"scenario {sc.key}: law {args.law!r} is not part of it{did_you_mean(args.law, sc.laws)}; laws: {', '.join(sc.laws)}")
+        laws = [args.law]
+    runs = _run_scenario(case, sc, laws, args.engine)
+    rows = []
+    for (_, key), r in runs.items():
+        err_name = next((n for n in r.output_names if n.startswith("e")), r.output_names[0])
+        e = r[err_name]
+        rows.append({"law": key, "engine": r.label, "samples": len(r.t), "wall_s": r.wall_time, "diverged": r.diverged(),
+                     "error_signal": err_name, "mae": float(np.mean(np.abs(e))), "max_abs": float(np.max(np.abs(e)))})
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for (_, key), r in runs.items():
+            cols = ["t"] + r.output_names + r.measurement_names
+            data = np.column_stack([r.t, r.out, r.y])
+            np.savetxt(out / f"{sc.key}_{key}.csv", data, delimiter=",", header=",".join(cols), comments="")
+        case.plots(runs, out)
+    if args.json:
+        print(dump_json({"scenario": f"{case.key}:{sc.key}", "runs": rows}))
+    else:
+        t = Table("sim", f"{case.key}:{sc.key}  {sc.title}", ["law", "engine", "samples", "wall [s]", "MAE", "max|e|", "diverged"])
+        for r in rows:
+            t.rows.append([r["law"], r["engine"], r["samples"], r["wall_s"], r["mae"], r["max_abs"], r["diverged"]])
+        print(t.text())
+    return EXIT_OK
+
+
+# --- generate --------------------------------------------------------------------------------
+def generate_law(case, entry, out_dir: Path, precision: str = "double", allow_unverified: bool = False) -> list[Path]:
+    from .codegen.generate import law_sources, write_files
+
+    law = entry.factory()
+    values = law.resolve()
+    failed = [c for c in law.conditions(values) if c.required and not c.passed]
+    notes = []
+    if failed:
+        msg = "; ".join(f"{c.statement} ({c.eq})" for c in failed)
+        if not allow_unverified:
+            raise SmcgenError(f"{law.title}: refusing to generate, conditions fail: {msg} (use --allow-unverified to override)")
+        notes.append(f"UNVERIFIED: generated although conditions fail: {msg}")
+    gen = law_sources(law, precision, notes)
+    return write_files(gen.files, out_dir / case.key)
+
+
+def cmd_generate(args) -> int:
+    from .cases import all_cases, find_law
+
+    targets = []
+    if args.law == "all":
+        for case in all_cases().values():
+            targets += [(case, e) for e in case.law_entries() if e.generate]
+    else:
+        targets.append(find_law(args.law))
+    paths = []
+    for case, entry in targets:
+        paths += generate_law(case, entry, Path(args.out), args.precision, args.allow_unverified)
+    if args.json:
+        print(dump_json({"files": [str(p) for p in paths]}))
+    else:
+        _say(args, "\n".join(str(p) for p in paths))
+    return EXIT_OK
+
+
+# --- verify ----------------------------------------------------------------------------------
+def verify_pairs(case, law_key=None, scenario=None):
+    for sc in case.scenarios():
+        if not sc.verify or (scenario and sc.key != scenario):
+            continue
+        for key in sc.laws:
+            if law_key is None or key == law_key:
+                yield sc, key
+
+
+def verify_one(case, sc, key, horizon=None, tol=1e-9):
+    from .simulate import compare
+
+    cl = sc.closed_loop(case, key)
+    if horizon is not None:
+        N = min(cl.N, max(1, int(round(horizon / cl.law.Ts))))
+        cl = type(cl)(cl.law, cl.plant, N, {k: v[:N] for k, v in cl.exo_dict.items()}, dist=cl.dist[:N], x0=cl.x0,
+                      law_params=cl.values, n_sub=cl.n_sub)
+    ref = cl.run_reference()
+    c = cl.run_c()
+    d = compare(ref, c)
+    d.update({"case": case.key, "scenario": sc.key, "law": key, "samples": cl.N, "ref_wall_s": ref.wall_time,
+              "c_wall_s": c.wall_time, "c_status": c.status,
+              "passed": bool(d["max_rel_dx"] <= tol and d["max_rel_du"] <= tol and c.status == 0 and not ref.diverged())})
+    return d
+
+
+def cmd_verify(args) -> int:
+    from .cases import all_cases, find_law
+
+    if args.law == "all":
+        items = [(c, None) for c in all_cases().values()]
+    else:
+        case, entry = find_law(args.law)
+        items = [(case, entry.key)]
+    results = []
+    for case, key in items:
+        for sc, k in verify_pairs(case, key, args.scenario):
+            r = verify_one(case, sc, k, args.horizon)
+            results.append(r)
+            _say(args, f"{'PASS' if r['passed'] else 'FAIL'}  {case.key}:{sc.key:<22} {k:<40} samples {r['samples']:>7}  "
+                       f"max rel |dx| {r['max_rel_dx']:.2e}  |du| {r['max_rel_du']:.2e}  bit-identical {r['bit_identical']}")
+    if not results:
+        raise SmcgenError(f"nothing to verify for {args.law!r}" + (f" in scenario {args.scenario!r}" if args.scenario else ""))
+    if args.json:
+        print(dump_json(results))
+    return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAIL
+
+
+# --- run -------------------------------------------------------------------------------------
+def cmd_run(args) -> int:
+    from .cases import all_cases, get_case
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = all_cases() if not args.case else {args.case: get_case(args.case)}
+    summary = {"version": __version__, "cases": {}}
+    md = [f"# smcgen report (smcgen {__version__})", ""]
+    t_start = time.perf_counter()
+    for key, case in cases.items():
+        t0 = time.perf_counter()
+        cdir = out / key
+        cdir.mkdir(parents=True, exist_ok=True)
+        _say(args, f"== {key}: {case.title}")
+        runs = {}
+        for sc in case.scenarios():
+            ts = time.perf_counter()
+            runs.update(_run_scenario(case, sc))
+            _say(args, f"   scene {sc.key:<24} {len(sc.laws)} laws  {time.perf_counter() - ts:6.1f} s")
+        tables = case.tables(runs)
+        pngs = case.plots(runs, cdir)
+        xt, xp = case.extra(cdir, quick=args.quick)
+        tables += xt
+        pngs += xp
+        ver = []
+        for sc, k in verify_pairs(case):
+            if any(v["law"] == k for v in ver):
+                continue
+            ver.append(verify_one(case, sc, k, horizon=args.verify_horizon))
+        vt = Table(f"{key}_verification", f"Generated C vs Python reference (first {args.verify_horizon} s of each law's first scene)",
+                   ["scene", "law", "samples", "max rel |dx|", "max rel |du|", "bit-identical", "passed"])
+        for v in ver:
+            vt.rows.append([v["scenario"], v["law"], v["samples"], v["max_rel_dx"], v["max_rel_du"], v["bit_identical"], v["passed"]])
+        vt.notes.append("`smcgen verify all` (and the test suite) compares every law on every scene over the full horizon.")
+        tables.append(vt)
+        write_tables(tables, cdir)
+        wall = time.perf_counter() - t0
+        md += [f"## {case.title}", "", f"Paper: {case.paper}", "", f"Wall time: {wall:.1f} s", ""]
+        for t in tables:
+            md.append(t.markdown())
+            _say(args, t.text() + "\n")
+        for p in pngs:
+            md.append(f"![{p.stem}]({p.relative_to(out).as_posix()})")
+        md.append("")
+        summary["cases"][key] = {"tables": [t.as_dict() for t in tables], "plots": [str(p.relative_to(out)) for p in pngs],
+                                 "wall_s": wall, "verification": ver}
+    summary["wall_s"] = time.perf_counter() - t_start
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    dump_json(summary, out / "summary.json")
+    if args.json:
+        print(dump_json(summary))
+    else:
+        _say(args, f"report written to {out}/report.md ({summary['wall_s']:.1f} s)")
+    ok = all(v["passed"] for c in summary["cases"].values() for v in c["verification"])
+    return EXIT_OK if ok else EXIT_FAIL
+
+
+# --- entry point -----------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="smcgen", description="Design robust controllers symbolically, check them, ship them as C.")
+    p.add_argument("--version", action="version", version=f"smcgen {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name, help_):
+        sp = sub.add_parser(name, help=help_, description=help_)
+        sp.add_argument("--json", action="store_true", help="print machine-readable JSON")
+        sp.add_argument("--quiet", action="store_true", help="print only results and errors")
+        return sp
+
+    add("list", "list case studies, plants, laws and scenarios").set_defaults(func=cmd_list)
+    sp = add("inspect", "show a law's parameters and stability conditions, or a plant's decoupling analysis")
+    sp.add_argument("name", help="law or plant name (see 'smcgen list')")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter or assumption (repeatable)")
+    sp.set_defaults(func=cmd_inspect)
+    sp = add("simulate", "run one scenario's closed loops")
+    sp.add_argument("scenario", help="CASE:SCENARIO or a unique scenario name")
+    sp.add_argument("--law", help="only this law")
+    sp.add_argument("--engine", choices=("c", "reference"), default="c", help="generated C (default) or the Python reference")
+    sp.add_argument("--out", help="write CSV trajectories and PNG plots to this folder")
+    sp.set_defaults(func=cmd_simulate)
+    sp = add("generate", "emit C sources for a law (or 'all') into OUT/<case>/")
+    sp.add_argument("law", help="law name or 'all'")
+    sp.add_argument("--out", default="generated", help="output folder (default: generated)")
+    sp.add_argument("--precision", choices=("double", "float"), default="double", help="C real type")
+    sp.add_argument("--allow-unverified", action="store_true", help="generate even if a required condition fails (marked in the header)")
+    sp.set_defaults(func=cmd_generate)
+    sp = add("verify", "compare the generated C closed loop with the Python reference, sample by sample")
+    sp.add_argument("law", help="law name or 'all'")
+    sp.add_argument("--scenario", help="only this scenario key")
+    sp.add_argument("--horizon", type=float, help="only the first HORIZON seconds of each scene")
+    sp.set_defaults(func=cmd_verify)
+    sp = add("run", "run every case study: simulations, tables beside the papers, plots, verification; write a report")
+    sp.add_argument("--out", default="report", help="report folder (default: report)")
+    sp.add_argument("--case", help="only this case study")
+    sp.add_argument("--quick", action="store_true", help="shorter extra studies")
+    sp.add_argument("--verify-horizon", type=float, default=0.5, help="seconds of each law verified in the report (default 0.5)")
+    sp.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SmcgenError as exc:
+        print(f"smcgen: error: {exc}", file=sys.stderr)
+        return getattr(exc, "exit_code", EXIT_USAGE)
+    except KeyboardInterrupt:
+        print("smcgen: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,46 @@
+"""Plotting (matplotlib, Agg backend) kept apart from computation."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def decimate(t, *ys, max_points: int = 4000):
+    step = max(1, int(np.ceil(len(t) / max_points)))
+    return (np.asarray(t)[::step],) + tuple(np.asarray(y)[::step] for y in ys)
+
+
+def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]") -> Path:
+    """One figure, one panel per entry: {'ylabel', 'lines': [(t, y, label, style?)], 'ylim'?}."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.6 * len(panels)), sharex=True, squeeze=False)
+    for ax, pan in zip(axes[:, 0], panels):
+        for line in pan["lines"]:
+            t, y, label = line[:3]
+            style = line[3] if len(line) > 3 else {}
+            tt, yy = decimate(t, y)
+            ax.plot(tt, yy, label=label, linewidth=1.0, **style)
+        ax.set_ylabel(pan["ylabel"])
+        if pan.get("ylim"):
+            ax.set_ylim(*pan["ylim"])
+        if pan.get("yscale"):
+            ax.set_yscale(pan["yscale"])
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90, metadata={"Software": None})
+    plt.close(fig)
+    return path
