@@ -1,0 +1,62 @@
+"""Fractional-order nonsingular terminal sliding manifold (FONTSM), seed 001 Eq. (7)::
+
+    s    = e' + alpha1 D^{lambda1}[sig(e)^sigma1] + alpha2 D^{lambda2 - 1}[sig(e)^sigma2]        (7)
+    s'   = e'' + alpha1 D^{lambda1 + 1}[sig(e)^sigma1] + alpha2 D^{lambda2}[sig(e)^sigma2]
+
+``0 < lambda1, lambda2 < 1`` so ``D^{lambda2 - 1}`` is a fractional *integral* of order 1 - lambda2.
+The paper does not define its fractional operator; smcgen uses Grunwald-Letnikov with zero
+history before t = 0 and memory ``L`` samples (the spine's :mod:`.fractional`; equal to Caputo for
+zero initial conditions, EQUATIONS.md P1.3).
+
+Each of the two signals ``sig(e)^sigma1``, ``sig(e)^sigma2`` has *one* history slot shared by the
+two orders applied to it (lambda1 and lambda1 + 1, resp. lambda2 - 1 and lambda2): the memory is
+``2 (L - 1)`` values, not ``4 (L - 1)``.
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+from ...params import ParameterError
+from ...symbolic import sig
+from .fractional import gl_weights, split_dot
+
+
+class FONTSM:
+    """The manifold (7) and the fractional terms of its derivative at the current sample.
+
+    Attributes: ``s`` (Eq. 7), ``terms_s`` = alpha1 D^{l1}[.] + alpha2 D^{l2-1}[.] and
+    ``terms_sdot`` = alpha1 D^{l1+1}[.] + alpha2 D^{l2}[.] (the feed-forward of Eqs. 15-19).
+    """
+
+    def __init__(self, b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: float, lambda2: float, L: int):
+        for nm, v in (("lambda1", lambda1), ("lambda2", lambda2)):
+            if not (0.0 < float(v) < 1.0):
+                raise ParameterError(f"fontsm_surface: option {nm} = {v!r} violates 0 < {nm} < 1 (Eq. 7)")
+        if int(L) != L or L < 2:
+            raise ParameterError(f"fontsm_surface: option L = {L!r} violates L integer >= 2 (GL memory length)")
+        L = int(L)
+        Ts = b.Ts
+        f1 = sig(e, sigma1)
+        f2 = sig(e, sigma2)
+        h1 = b.state(f"{name}_f1_hist", L - 1, 0.0, doc=f"history of sig(e)^sigma1, {L - 1} samples (Eq. 7)")
+        h2 = b.state(f"{name}_f2_hist", L - 1, 0.0, doc=f"history of sig(e)^sigma2, {L - 1} samples (Eq. 7)")
+        v1 = [f1] + [h1[j] for j in range(L - 1)]
+        v2 = [f2] + [h2[j] for j in range(L - 1)]
+
+        def D(order, values):
+            return split_dot(gl_weights(order, L), values) * float(Ts ** (-order))
+
+        self.D_l1 = D(lambda1, v1)
+        self.D_l1p1 = D(lambda1 + 1.0, v1)
+        self.D_l2m1 = D(lambda2 - 1.0, v2)
+        self.D_l2 = D(lambda2, v2)
+        b.update(f"{name}_f1_hist", ca.vertcat(f1, h1[0 : L - 2]) if L > 2 else f1)
+        b.update(f"{name}_f2_hist", ca.vertcat(f2, h2[0 : L - 2]) if L > 2 else f2)
+        self.terms_s = alpha1 * self.D_l1 + alpha2 * self.D_l2m1
+        self.terms_sdot = alpha1 * self.D_l1p1 + alpha2 * self.D_l2
+        self.s = edot + self.terms_s
+
+
+def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1, lambda2, L) -> FONTSM:
+    """Build the FONTSM manifold of seed 001 Eq. (7); see :class:`FONTSM`."""
+    return FONTSM(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1, lambda2, L)

@@ -1,0 +1,96 @@
+"""Piezoelectric displacement amplifier (PDA), seed 001 Eq. (1), with Bouc-Wen hysteresis.
+
+Model (seed 001 Eq. 1; the paper gives no numbers except the PDA mass 0.096 kg)::
+
+    m_eff x'' + c x' + k x = T_em (u_a - h) - f_p                                   (1)
+    u_a' = (u - u_a) / tau_a                                (voltage amplifier, first order)
+    h'   = A_bw u_a' - B_bw |u_a'| h - C_bw u_a' |h|          (Bouc-Wen hysteresis, in volts)
+
+with ``m_eff = m + m_load(t)``.  Units: displacement ``x`` in **millimetres** (EQUATIONS.md P1.9:
+only mm keeps the paper's Mbar = 0.004 inside the TDE bound 0 < Mbar / (m/T_em) < 2), velocity in
+mm/s, voltages in V, forces in N, masses in kg; ``x'' [mm/s^2] = 1000 (force [N]) / m_eff``.
+
+Decisions (every value is *not from paper*; EQUATIONS.md P1.9 proposes the same set):
+
+* ``m = 0.05 kg`` effective moving mass of the output stage (the whole PDA weighs 0.096 kg; a
+  flexure amplifier moves only part of it);
+* first resonance ``f_n = 100 Hz`` -> ``k = m (2 pi 100)^2 = 1.974e4 N/m``;
+* damping ratio ``zeta = 0.15`` -> ``c = 2 zeta sqrt(k m) = 9.42 N s/m`` (aluminium flexure, lightly damped);
+* static gain 1 um/V (~100 um stroke at ~100-150 V) -> ``T_em = k * 1e-6 m/V = 0.01974 N/V``;
+  then ``m / T_em = 2.533e-3 V s^2/mm`` and ``Mbar / (m / T_em) = 1.58`` (TDE stable, bound 2);
+* Bouc-Wen ``A_bw = 0.3, B_bw = 0.02 1/V, C_bw = 0.005 1/V``: a common PEA fit, ``max |h| ~ A/(B+C) = 12 V``,
+  i.e. about 8 % of 150 V;
+* the Bouc-Wen model needs the rate of the voltage across the stack, which a zero-order-hold DAC
+  does not have; the voltage amplifier is therefore modelled as a first-order lag with
+  ``tau_a = 1/(2 pi 5 kHz)`` (a typical PEA amplifier small-signal bandwidth; the lag is part of the
+  "unmodelled" dynamics the TDE absorbs).  This state is a decision of smcgen, not of EQUATIONS.md;
+* ``f_p`` and the load mass ``m_load`` are exogenous disturbance inputs (arrays per sample).
+  Scene 4 adds the load to the moving mass; the load's weight is *not* applied (the PDA axis is
+  taken horizontal, the paper does not say), so ``f_p = 0`` in every scene unless a caller sets it.
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from smcgen.params import Param, ParamSet, nonnegative, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+M_EFF = 0.05
+F_N = 100.0
+ZETA = 0.15
+K_STIFF = M_EFF * (2.0 * math.pi * F_N) ** 2
+C_DAMP = 2.0 * ZETA * math.sqrt(K_STIFF * M_EFF)
+T_EM = K_STIFF * 1e-6
+TAU_A = 1.0 / (2.0 * math.pi * 5000.0)
+PDA_TOTAL_MASS = 0.096  # kg, seed 001 Section 4 (the only plant number the paper gives)
+
+NFP = "not from paper"
+
+
+class PDA(Plant):
+    name = "pda"
+    title = "Piezoelectric displacement amplifier (PDA) with Bouc-Wen hysteresis"
+    source = "seed 001, Eq. (1); parameters EQUATIONS.md P1.9 (not from paper)"
+    states = (
+        Signal("x", "mm", "output displacement"),
+        Signal("v", "mm/s", "output velocity"),
+        Signal("ua", "V", "voltage across the stack (amplifier output)"),
+        Signal("h", "V", "Bouc-Wen hysteresis term"),
+    )
+    x0 = (0.0, 0.0, 0.0, 0.0)
+    inputs = (Signal("u", "V", "amplifier command voltage"),)
+    disturbances = (
+        Signal("m_load", "kg", "load mass carried by the output (scene 4)"),
+        Signal("f_p", "N", "unmodelled disturbance force f_p (Eq. 1)"),
+    )
+    d_nominal = (0.0, 0.0)
+    outputs = (Signal("x", "mm", "measured displacement (laser sensor)"),)
+    params = ParamSet(
+        [
+            Param("m", M_EFF, "kg", "effective moving mass (PDA total 0.096 kg)", "m", "Eq. 1", (positive(),), NFP),
+            Param("c", C_DAMP, "N s/m", "damping, zeta = 0.15", "c", "Eq. 1", (nonnegative(),), NFP),
+            Param("k", K_STIFF, "N/m", "stiffness, f_n = 100 Hz", "k", "Eq. 1", (positive(),), NFP),
+            Param("T_em", T_EM, "N/V", "electromechanical conversion coefficient, 1 um/V static", "T_em", "Eq. 1", (positive(),), NFP),
+            Param("tau_a", TAU_A, "s", "voltage-amplifier time constant (5 kHz)", "tau_a", "-", (positive(),), NFP),
+            Param("A_bw", 0.3, "-", "Bouc-Wen A", "A", "Eq. 1 (h)", (nonnegative(),), NFP),
+            Param("B_bw", 0.02, "1/V", "Bouc-Wen B", "B", "Eq. 1 (h)", (nonnegative(),), NFP),
+            Param("C_bw", 0.005, "1/V", "Bouc-Wen C", "C", "Eq. 1 (h)", (), NFP),
+        ]
+    )
+
+    def dynamics(self, x, u, d, th):
+        m_eff = th.m + d.m_load
+        force = th.T_em * (x.ua - x.h) - d.f_p  # N
+        a = (1000.0 * force - th.c * x.v - th.k * x.x) / m_eff  # mm/s^2 (c v and k x in N * 1000)
+        uadot = (u.u - x.ua) / th.tau_a
+        hdot = th.A_bw * uadot - th.B_bw * ca.fabs(uadot) * x.h - th.C_bw * uadot * ca.fabs(x.h)
+        return ca.vertcat(x.v, a, uadot, hdot)
+
+    @staticmethod
+    def nominal_inertia(values=None, m_load: float = 0.0) -> float:
+        """m_eff / T_em in V s^2/mm, the 'true Mbar' the TDE gain is compared with (0 < Mbar/this < 2)."""
+        v = PDA.params.defaults() | dict(values or {})
+        return (v["m"] + m_load) / v["T_em"] / 1000.0

@@ -1,0 +1,31 @@
+"""Sliding-variable dynamics of the reaching-law study, seed 001 Section 3 (Table 1)::
+
+    ds/dt = u + xi(t)
+
+``u`` is the reaching law's right-hand side without the disturbance (for FSTA,
+``u = -k1 sig(s)^(1/2) - k2 sig(s)^p + omega``) and ``xi`` the disturbance, an exogenous
+disturbance input.  Section 3 uses ``xi = 3 sin t`` (EQUATIONS.md P1.5: entering ds/dt as xi is the
+same as phi = dxi/dt = 3 cos t in the omega channel when omega(0) = 0).
+
+With the input and xi held over a sample, RK4 integrates ``ds/dt = const`` exactly, so the sampled
+loop is the forward-Euler simulation the paper's 0.1 ms step suggests.
+"""
+from __future__ import annotations
+
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+
+class SlidingVariable(Plant):
+    name = "sliding_variable"
+    title = "Sliding-variable dynamics ds/dt = u + xi"
+    source = "seed 001, Section 3, Table 1"
+    states = (Signal("s", "-", "sliding variable"),)
+    x0 = (10.0,)
+    inputs = (Signal("u", "1/s", "reaching-law right-hand side"),)
+    disturbances = (Signal("xi", "1/s", "matched disturbance in ds/dt"),)
+    d_nominal = (0.0,)
+    outputs = (Signal("s", "-", "sliding variable"),)
+
+    def dynamics(self, x, u, d, th):
+        return u.u + d.xi
