@@ -50,7 +50,8 @@ class CConfig:
         if math.isinf(x):
             return "INFINITY" if x > 0 else "(-INFINITY)"
         if self.precision == "float":
-            v = np.float32(x)
+            with np.errstate(over="ignore"):
+                v = np.float32(x)
             if not np.isfinite(v):
                 return "INFINITY" if x > 0 else "(-INFINITY)"
             s = np.format_float_scientific(v, unique=True, trim="0") if v != 0 else "0.0"

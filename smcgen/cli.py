@@ -229,10 +229,16 @@ def verify_one(case, sc, key, horizon=None, tol=1e-9):
                       law_params=cl.values, n_sub=cl.n_sub)
     ref = cl.run_reference()
     c = cl.run_c()
-    d = compare(ref, c)
-    d.update({"case": case.key, "scenario": sc.key, "law": key, "samples": cl.N, "ref_wall_s": ref.wall_time,
-              "c_wall_s": c.wall_time, "c_status": c.status,
-              "passed": bool(d["max_rel_dx"] <= tol and d["max_rel_du"] <= tol and c.status == 0 and not ref.diverged())})
+    # A run that blows up (the paper's PID gains do) is compared up to the first non-finite sample of
+    # the reference; from there on the generated C holds its last valid output (status 2) by design.
+    finite = np.isfinite(ref.out).all(axis=1) & np.isfinite(ref.x[:-1]).all(axis=1)
+    k_div = int(np.argmin(finite)) if not finite.all() else cl.N
+    d = compare(ref, c, k_div)
+    expected_status = (0,) if k_div == cl.N else (1, 2)  # after a blow-up: non-finite result or measurement
+    d.update({"case": case.key, "scenario": sc.key, "law": key, "samples": cl.N, "compared_samples": k_div,
+              "reference_diverged_at": None if k_div == cl.N else float(ref.t[k_div]),
+              "ref_wall_s": ref.wall_time, "c_wall_s": c.wall_time, "c_status": c.status,
+              "passed": bool(d["max_rel_dx"] <= tol and d["max_rel_du"] <= tol and c.status in expected_status and k_div > 0)})
     return d
 
 

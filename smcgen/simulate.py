@@ -193,17 +193,22 @@ class ClosedLoop:
         return self._result(X, REC, time.perf_counter() - t0, int(status), "generated C")
 
 
-def compare(a: SimResult, b: SimResult) -> dict:
-    """Max absolute and relative differences of states and law outputs, sample by sample."""
+def compare(a: SimResult, b: SimResult, n: int | None = None) -> dict:
+    """Max absolute and relative differences of states and law outputs over the first ``n`` samples."""
+    n = len(a.t) if n is None else int(n)
+    nx = n + 1 if n == len(a.t) else n  # a truncated comparison stops before the first bad state
+    ax, bx, au, bu = a.x[:nx], b.x[:nx], a.out[:n], b.out[:n]
 
     def rel(u, v):
+        if not u.size:
+            return 0.0
         scale = np.maximum(np.max(np.abs(u), axis=0), 1e-300)
-        return float(np.max(np.abs(u - v) / scale)) if u.size else 0.0
+        return float(np.max(np.abs(u - v) / scale))
 
     return {
-        "max_abs_dx": float(np.max(np.abs(a.x - b.x))),
-        "max_rel_dx": rel(a.x, b.x),
-        "max_abs_du": float(np.max(np.abs(a.out - b.out))),
-        "max_rel_du": rel(a.out, b.out),
-        "bit_identical": bool(np.array_equal(a.x, b.x) and np.array_equal(a.out, b.out)),
+        "max_abs_dx": float(np.max(np.abs(ax - bx))) if ax.size else 0.0,
+        "max_rel_dx": rel(ax, bx),
+        "max_abs_du": float(np.max(np.abs(au - bu))) if au.size else 0.0,
+        "max_rel_du": rel(au, bu),
+        "bit_identical": bool(np.array_equal(ax, bx) and np.array_equal(au, bu)),
     }
