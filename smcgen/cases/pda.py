@@ -1,0 +1,364 @@
+"""Case study of seed 001: piezoelectric displacement amplifier (PDA), AFSTA-FONTSM.
+
+Laws (global names): ``pda_afsta_fontsm`` (proposed, Eqs. 9, 10, 15), ``pda_msta_fontsm`` (Eq. 16),
+``pda_amsta_fontsm`` (Eqs. 17-18), ``pda_asta_fontsm`` (Eqs. 19-21); the reaching laws of Table 1
+``pda_sta_reaching``, ``pda_msta1_reaching``, ``pda_msta2_reaching``, ``pda_fsta_reaching``; and the
+literal readings of the printed equations (``*_literal``, see each law's docstring).
+
+Scenes (controllers at Ts = Dt = 0.1 ms, 10 kHz; plant :class:`smcgen.models.pda.PDA` in mm,
+RK4 with 4 sub-steps per sample; x(0) = 0; 4 s each):
+
+* ``step`` -- scene one: x_d = 100 um for t >= 0 (x_d' = x_d'' = 0);
+* ``cos_T2`` -- scene two: x_d = 50 - 50 cos(pi t) um (period T = 2 s; the printed 50 - 50 cos(2 pi t)
+  has period 1 s, EQUATIONS.md P1.6);
+* ``cos_T1`` -- scene three: x_d = 50 - 50 cos(2 pi t) um;
+* ``load_const`` -- scene four (a): the T = 1 s cosine with a constant 0.02 kg load on the output;
+* ``load_sponge`` -- scene four (b): a 0.0042 kg sponge filled with water at 1.865 mL/s
+  (m_load = 0.0042 + 0.001865 t kg, 0.0117 kg at 4 s; the printed "0.042 kg" is a typo);
+* ``cos_T1_variants`` -- the literal readings of Eqs. (15), (17), (19) on scene three;
+* ``cos_T1_lpf`` -- scene three with the optional 1 kHz low-pass filter on x''(t - Dt);
+* ``reach_s0_10`` / ``reach_s0_200`` -- Section 3: the four reaching laws on ds/dt = u + 3 sin t,
+  s(0) = 10 for 2 s and s(0) = 200 for 10 s, omega(0) = 0.
+
+What a simulation can and cannot reproduce: Section 3 is a simulation and is reproduced (7 of 8
+times within 0.4 %).  Section 4 consists of hardware experiments on a PDA whose parameters, hysteresis,
+noise, amplifier and sensor the paper does not give; the smcgen plant is a documented stand-in
+(EQUATIONS.md P1.9) without measurement noise, so only orders of magnitude and trends are comparable.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from smcgen.laws.afsta_fontsm import AFSTAFONTSM
+from smcgen.laws.amsta_fontsm import AMSTAFONTSM
+from smcgen.laws.asta_fontsm import ASTAFONTSM
+from smcgen.laws.msta_fontsm import MSTAFONTSM
+from smcgen.laws.sta_reaching import FSTAReaching, MSTA1Reaching, MSTA2Reaching, STAReaching
+from smcgen.models.pda import PDA
+from smcgen.models.sliding_variable import SlidingVariable
+
+from .. import metrics
+from ..report import Table
+from ..simulate import ClosedLoop
+from .base import CaseStudy, LawEntry, Scenario
+from .pda_plots import panels
+
+TS = 1e-4  # s, 10 kHz (Section 4.1), Dt = Ts
+HORIZON = 4.0  # s, every controller scene (not from paper; the sponge scene lasts 4 s)
+N_SUB = 4
+STEP_MM = 0.1  # 100 um
+BAND_UM = 1.0  # 1 % of the step
+LOAD_CONST = 0.02  # kg
+SPONGE_M0 = 0.0042  # kg
+SPONGE_RATE = 1.865e-3  # kg/s (1.865 mL/s of water)
+REACH_TOL = 1e-3  # |s| band for the reaching-law convergence time (EQUATIONS.md P1.5)
+
+CONTROLLERS = ["pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm", "pda_afsta_fontsm"]
+REACHING = ["pda_sta_reaching", "pda_msta1_reaching", "pda_msta2_reaching", "pda_fsta_reaching"]
+LITERAL = ["pda_amsta_fontsm_literal", "pda_asta_fontsm_literal", "pda_afsta_fontsm_literal"]
+
+# Seed 001, copied (EQUATIONS.md P1.5, P1.7).
+PAPER_REACH = {  # (s0 = 10, s0 = 200, increase %)
+    "pda_sta_reaching": (0.7006, 5.3217, 659.59),
+    "pda_msta1_reaching": (0.2961, 0.5068, 71.16),
+    "pda_msta2_reaching": (0.3603, 4.5556, 1164.39),
+    "pda_fsta_reaching": (0.2549, 0.3108, 21.93),
+}
+PAPER_TABLE2 = {  # Tr [s], RMSE [um]
+    "pda_msta_fontsm": (2.0399, 0.7529),
+    "pda_amsta_fontsm": (1.9628, 0.5734),
+    "pda_asta_fontsm": (1.9558, 0.4435),
+    "pda_afsta_fontsm": (1.8736, 0.3248),
+}
+PAPER_TABLE2_RED = {"pda_amsta_fontsm": (3.78, 23.84), "pda_asta_fontsm": (4.12, 41.09), "pda_afsta_fontsm": (8.15, 56.86)}
+PAPER_T2_RED = {  # RMSE, AAE, MAX reductions vs MSTA-FONTSM, scene two (%)
+    "pda_amsta_fontsm": (25.21, 25.30, 17.20),
+    "pda_asta_fontsm": (37.18, 37.07, 36.72),
+    "pda_afsta_fontsm": (54.03, 54.62, 49.33),
+}
+PAPER_T1_RED = {"pda_afsta_fontsm": (50.24, None, None)}  # abstract; the other cells are not in the text
+PAPER_LOAD = {"load_const": (10.94, 10.02, 19.91), "load_sponge": (6.97, 4.74, 10.25)}  # AFSTA vs its scene three
+
+
+def _renamed(law, name, title):
+    law.name, law.title = name, title
+    return law
+
+
+def _factory(cls, name=None, title=None, **fixed):
+    def make(Ts=TS, **options):
+        law = cls(Ts, **{**fixed, **options})
+        if name:
+            _renamed(law, name, title)
+        return law
+
+    return make
+
+
+def cosine(t, period):
+    """x_d = 0.05 - 0.05 cos(2 pi t / T) mm and its two derivatives."""
+    w = 2.0 * math.pi / period
+    return 0.05 - 0.05 * np.cos(w * t), 0.05 * w * np.sin(w * t), 0.05 * w * w * np.cos(w * t)
+
+
+def load_mass(t, kind):
+    if kind == "none":
+        return np.zeros_like(t)
+    if kind == "const":
+        return np.full_like(t, LOAD_CONST)
+    if kind == "sponge":
+        return SPONGE_M0 + SPONGE_RATE * np.clip(t, 0.0, 4.0)
+    raise ValueError(kind)
+
+
+def pda_scene(kind: str, period: float | None = None, load: str = "none", horizon: float = HORIZON):
+    """``make(law) -> ClosedLoop`` for a PDA scene."""
+
+    def make(law):
+        N = int(round(horizon / law.Ts))
+        t = law.Ts * np.arange(N)
+        if kind == "step":
+            xd, xdd, xddd = np.full(N, STEP_MM), np.zeros(N), np.zeros(N)
+        else:
+            xd, xdd, xddd = cosine(t, period)
+        dist = np.column_stack([load_mass(t, load), np.zeros(N)])
+        return ClosedLoop(law, PDA(), N, {"xd": xd, "xd_dot": xdd, "xd_ddot": xddd}, dist=dist, n_sub=N_SUB)
+
+    return make
+
+
+def reaching_scene(s0: float, horizon: float):
+    def make(law):
+        N = int(round(horizon / law.Ts))
+        t = law.Ts * np.arange(N)
+        return ClosedLoop(law, SlidingVariable(), N, {}, dist=(3.0 * np.sin(t))[:, None], x0=[s0], n_sub=1)
+
+    return make
+
+
+def convergence_time(r, tol: float = REACH_TOL) -> float:
+    """First time after which |s| <= tol for the rest of the run (EQUATIONS.md P1.5)."""
+    return metrics.settling_time(r.t, r["s"], tol)
+
+
+def first_zero_crossing(r) -> float:
+    s = r["s"]
+    idx = np.flatnonzero(np.sign(s) != np.sign(s[0]))
+    return float(r.t[idx[0]]) if idx.size else float("nan")
+
+
+def step_metrics(r) -> dict:
+    """Tr: time after which |e| stays within the 1 % band (1 um); RMSE over the samples from Tr on."""
+    e = r["e"] * 1000.0
+    tr = metrics.settling_time(r.t, e, BAND_UM)
+    if not math.isfinite(tr):
+        return {"Tr": tr, "RMSE": float("nan"), "Tr_10_90": metrics.rise_time(r.t, r["x"], STEP_MM)}
+    i = int(np.searchsorted(r.t, tr - 0.5 * (r.t[1] - r.t[0])))
+    return {"Tr": tr, "RMSE": metrics.rmse(e[i:]), "Tr_10_90": metrics.rise_time(r.t, r["x"], STEP_MM)}
+
+
+def tracking_metrics(r) -> dict:
+    """RMSE, AAE, MAX of e in um over the whole run."""
+    e = r["e"] * 1000.0
+    return {"RMSE": metrics.rmse(e), "AAE": metrics.aae(e), "MAX": metrics.max_abs(e)}
+
+
+def reduction(base, v):
+    return 100.0 * (base - v) / base if base and math.isfinite(base) and math.isfinite(v) else float("nan")
+
+
+class PDACase(CaseStudy):
+    key = "pda"
+    title = "Piezoelectric displacement amplifier (seed 001)"
+    paper = ("Song et al., Time-delay control scheme with adaptive fixed-time convergent super-twisting "
+             "fractional-order nonsingular terminal sliding mode for piezoelectric displacement amplifier")
+
+    def plants(self):
+        return [PDA(), SlidingVariable()]
+
+    def law_entries(self):
+        return [
+            LawEntry("pda_afsta_fontsm", "AFSTA-FONTSM", _factory(AFSTAFONTSM), proposed=True),
+            LawEntry("pda_msta_fontsm", "MSTA-FONTSM", _factory(MSTAFONTSM)),
+            LawEntry("pda_amsta_fontsm", "AMSTA-FONTSM", _factory(AMSTAFONTSM)),
+            LawEntry("pda_asta_fontsm", "ASTA-FONTSM", _factory(ASTAFONTSM)),
+            LawEntry("pda_sta_reaching", "STA", _factory(STAReaching)),
+            LawEntry("pda_msta1_reaching", "MSTA1", _factory(MSTA1Reaching)),
+            LawEntry("pda_msta2_reaching", "MSTA2", _factory(MSTA2Reaching)),
+            LawEntry("pda_fsta_reaching", "FSTA", _factory(FSTAReaching)),
+            LawEntry("pda_afsta_fontsm_literal", "AFSTA-FONTSM (literal Eq. 15: k3_hat/2 outside the integral)",
+                     _factory(AFSTAFONTSM, "pda_afsta_fontsm_literal", "AFSTA-FONTSM (literal)", k3_placement="outside"),
+                     generate=False),
+            LawEntry("pda_amsta_fontsm_literal", "AMSTA-FONTSM (literal Eq. 17: rho_hat sign(s), no k2 s)",
+                     _factory(AMSTAFONTSM, "pda_amsta_fontsm_literal", "AMSTA-FONTSM (literal)", variant="literal"),
+                     generate=False),
+            LawEntry("pda_asta_fontsm_literal", "ASTA-FONTSM (literal Eq. 19: k2_hat sign(s))",
+                     _factory(ASTAFONTSM, "pda_asta_fontsm_literal", "ASTA-FONTSM (literal)", variant="literal"),
+                     generate=False),
+        ]
+
+    def scenarios(self):
+        return [
+            Scenario("step", "Scene one: 100 um step", CONTROLLERS, pda_scene("step")),
+            Scenario("cos_T2", "Scene two: 50 - 50 cos(pi t) um (T = 2 s)", CONTROLLERS, pda_scene("cos", 2.0)),
+            Scenario("cos_T1", "Scene three: 50 - 50 cos(2 pi t) um (T = 1 s)", CONTROLLERS, pda_scene("cos", 1.0)),
+            Scenario("load_const", "Scene four (a): T = 1 s cosine, constant 0.02 kg load", CONTROLLERS,
+                     pda_scene("cos", 1.0, "const")),
+            Scenario("load_sponge", "Scene four (b): T = 1 s cosine, sponge 0.0042 kg + water 1.865 mL/s", CONTROLLERS,
+                     pda_scene("cos", 1.0, "sponge")),
+            Scenario("cos_T1_variants", "Scene three, literal readings of Eqs. (15), (17), (19)", LITERAL, pda_scene("cos", 1.0)),
+            Scenario("cos_T1_lpf", "Scene three with a 1 kHz low-pass filter on x''(t - Dt)", CONTROLLERS, pda_scene("cos", 1.0),
+                     law_options={k: {"lpf_hz": 1000.0} for k in CONTROLLERS}),
+            Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
+            Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
+        ]
+
+    # --- results --------------------------------------------------------------------------------
+    def _labels(self):
+        return {e.key: e.label for e in self.law_entries()}
+
+    def reaching_table(self, runs) -> Table:
+        labels = self._labels()
+        tab = Table("pda_reaching", "Section 3: reaching-law convergence times (simulated here vs paper)",
+                    ["law", "T s0=10 [s]", "paper", "diff [%]", "T s0=200 [s]", "paper", "diff [%]",
+                     "first zero crossing s0=200 [s]", "increase [%]", "paper increase [%]"])
+        for k in REACHING:
+            a, b = runs.get(("reach_s0_10", k)), runs.get(("reach_s0_200", k))
+            if a is None or b is None:
+                continue
+            t10, t200 = convergence_time(a), convergence_time(b)
+            p10, p200, pinc = PAPER_REACH[k]
+            tab.rows.append([labels[k], t10, p10, 100 * (t10 - p10) / p10, t200, p200, 100 * (t200 - p200) / p200,
+                             first_zero_crossing(b), 100 * (t200 - t10) / t10, pinc])
+        tab.notes.append(
+            "Criterion: convergence time = first time after which |s| <= 1e-3 for the rest of the run. Disturbance xi = 3 sin t "
+            "added to ds/dt (the same as phi = 3 cos t in domega/dt with omega(0) = 0). Forward Euler at 0.1 ms (RK4 of "
+            "ds/dt = u + xi with u, xi held over the sample is exact Euler). Gains: FSTA k1 = k2 = k3 = 10, p = 1.5; the omega "
+            "sign gain is 5 (= k3/2 of FSTA) in all four laws, MSTA k2 = 10, MSTA2 k4 = 1 (EQUATIONS.md P1.5).")
+        tab.notes.append(
+            "MSTA1 at s0 = 200 settles at 0.615 s; the paper's 0.5068 s matches the first zero crossing of s instead "
+            "(the paper's times were probably read off its Fig. 3/4).")
+        return tab
+
+    def tables(self, runs):
+        labels = self._labels()
+        tabs = []
+        if any(("reach_s0_10", k) in runs for k in REACHING):
+            tabs.append(self.reaching_table(runs))
+        # scene one (Table 2)
+        t2 = Table("pda_table2_step", "Scene one (100 um step), Table 2: measured here vs paper (hardware)",
+                   ["law", "Tr [s]", "RMSE in 1 % band [um]", "Tr 10-90 % [s]", "Tr red. vs MSTA [%]", "RMSE red. vs MSTA [%]",
+                    "paper Tr [s]", "paper RMSE [um]", "paper Tr red. [%]", "paper RMSE red. [%]"])
+        base = step_metrics(runs[("step", "pda_msta_fontsm")]) if ("step", "pda_msta_fontsm") in runs else None
+        for k in CONTROLLERS:
+            r = runs.get(("step", k))
+            if r is None:
+                continue
+            m = step_metrics(r)
+            pr = PAPER_TABLE2_RED.get(k, (None, None))
+            t2.rows.append([labels[k], m["Tr"], m["RMSE"], m["Tr_10_90"],
+                            reduction(base["Tr"], m["Tr"]) if base and k != "pda_msta_fontsm" else None,
+                            reduction(base["RMSE"], m["RMSE"]) if base and k != "pda_msta_fontsm" else None,
+                            *PAPER_TABLE2[k], *pr])
+        t2.notes.append("Tr = time after which |e| stays within the 1 % band (1 um); RMSE over the samples from Tr to 4 s "
+                        "(EQUATIONS.md P1.6 reading of 'within a 1 % errors range').")
+        tabs.append(t2)
+        for sc, title, paper in (("cos_T2", "Scene two (T = 2 s cosine)", PAPER_T2_RED),
+                                 ("cos_T1", "Scene three (T = 1 s cosine)", PAPER_T1_RED),
+                                 ("cos_T1_lpf", "Scene three with the 1 kHz low-pass filter (not in the paper)", {}),
+                                 ("load_const", "Scene four (a): constant 0.02 kg load", {}),
+                                 ("load_sponge", "Scene four (b): sponge with water", {})):
+            if not any((sc, k) in runs for k in CONTROLLERS):
+                continue
+            tab = Table(f"pda_{sc}", f"{title}: RMSE, AAE, MAX over 0-4 s (measured here vs paper)",
+                        ["law", "RMSE [um]", "AAE [um]", "MAX [um]", "RMSE red. [%]", "AAE red. [%]", "MAX red. [%]",
+                         "paper RMSE red. [%]", "paper AAE red. [%]", "paper MAX red. [%]"])
+            base = tracking_metrics(runs[(sc, "pda_msta_fontsm")]) if (sc, "pda_msta_fontsm") in runs else None
+            for k in CONTROLLERS:
+                r = runs.get((sc, k))
+                if r is None:
+                    continue
+                m = tracking_metrics(r)
+                red = [reduction(base[q], m[q]) if base and k != "pda_msta_fontsm" else None for q in ("RMSE", "AAE", "MAX")]
+                tab.rows.append([labels[k], m["RMSE"], m["AAE"], m["MAX"], *red, *paper.get(k, (None, None, None))])
+            tab.notes.append("Reductions are 100 (MSTA - law) / MSTA. Paper values are hardware measurements (Figs. 9-11); "
+                             "cells the paper's text does not give are '-'.")
+            tabs.append(tab)
+        if ("cos_T1", "pda_afsta_fontsm") in runs:
+            ref = tracking_metrics(runs[("cos_T1", "pda_afsta_fontsm")])
+            tl = Table("pda_load_increase", "Scene four: AFSTA-FONTSM under load vs its own scene three (increase, %)",
+                       ["scene", "RMSE incr. [%]", "AAE incr. [%]", "MAX incr. [%]", "paper RMSE [%]", "paper AAE [%]", "paper MAX [%]"])
+            for sc in ("load_const", "load_sponge"):
+                r = runs.get((sc, "pda_afsta_fontsm"))
+                if r is None:
+                    continue
+                m = tracking_metrics(r)
+                tl.rows.append([sc, *[100 * (m[q] - ref[q]) / ref[q] for q in ("RMSE", "AAE", "MAX")], *PAPER_LOAD[sc]])
+            tl.notes.append("The load is added to the moving mass only (horizontal axis assumed): m/T_em rises from 2.53e-3 to "
+                            "3.55e-3 V s^2/mm (0.02 kg), Mbar/(m/T_em) falls from 1.58 to 1.13.")
+            tabs.append(tl)
+        if any(("cos_T1_variants", k) in runs for k in LITERAL):
+            tv = Table("pda_variants", "Scene three: default reconstruction vs literal printed equations",
+                       ["law", "RMSE [um]", "AAE [um]", "MAX [um]"])
+            for k in CONTROLLERS[1:]:
+                for sc, key in (("cos_T1", k), ("cos_T1_variants", k + "_literal")):
+                    r = runs.get((sc, key))
+                    if r is not None:
+                        m = tracking_metrics(r)
+                        tv.rows.append([labels[key], m["RMSE"], m["AAE"], m["MAX"]])
+            tabs.append(tv)
+        return tabs
+
+    def plots(self, runs, out_dir: Path):
+        labels = self._labels()
+        out_dir = Path(out_dir)
+        paths = []
+        for sc in self.scenarios():
+            items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
+            items = [(k, r) for k, r in items if not r.diverged()]
+            if not items:
+                continue
+            if sc.key.startswith("reach"):
+                paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", [
+                    {"ylabel": "s", "lines": [(r.t, r["s"], labels[k]) for k, r in items]},
+                    {"ylabel": "|s|", "yscale": "log", "lines": [(r.t, np.abs(r["s"]) + 1e-12, labels[k]) for k, r in items]},
+                ]))
+                continue
+            r0 = items[0][1]
+            rows = [
+                {"ylabel": "x [um]", "lines": [(r0.t, 1000 * r0["xd"], "x_d", {"color": "k", "linestyle": "--"})]
+                 + [(r.t, 1000 * r["x"], labels[k]) for k, r in items]},
+                {"ylabel": "e [um]", "lines": [(r.t, 1000 * r["e"], labels[k]) for k, r in items]},
+                {"ylabel": "u [V]", "lines": [(r.t, r["u"], labels[k]) for k, r in items]},
+            ]
+            paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", rows))
+            gains = []
+            for k, r in items:
+                for g in ("k1_hat", "k3_hat", "k2_hat", "rho_hat"):
+                    if g in r.output_names:
+                        gains.append({"ylabel": f"{g} ({labels[k].split(' ')[0]})", "lines": [(r.t, r[g], labels[k])]})
+            if gains:
+                paths.append(panels(out_dir / f"pda_{sc.key}_gains.png", f"PDA {sc.title}: adaptive gains (cf. Fig. 8c/d)", gains))
+        return paths
+
+    def extra(self, out_dir: Path, quick: bool = False):
+        """Section 3 reaching-law study (reference evaluator; cheap, so quick changes nothing)."""
+        runs = {}
+        for sk in ("reach_s0_10", "reach_s0_200"):
+            sc = self.scenario(sk)
+            for k in sc.laws:
+                runs[(sk, k)] = sc.closed_loop(self, k).run_reference()
+        tab = self.reaching_table(runs)
+        paths = []
+        if out_dir is not None:
+            paths = [p for p in self.plots(runs, Path(out_dir))]
+        return [tab], paths
+
+    def conditions(self, law_key, values):
+        return self.law(law_key).conditions(values)
+
+
+CASE = PDACase()
