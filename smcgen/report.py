@@ -16,6 +16,8 @@ def fmt(v, digits: int = 4) -> str:
         return v
     if isinstance(v, bool):
         return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
     try:
         x = float(v)
     except (TypeError, ValueError):
