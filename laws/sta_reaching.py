@@ -13,6 +13,10 @@ Gains (Section 3 gives FSTA k1 = k2 = k3 = 10, p = 1.5, k4 = 1, and says "the ga
 corresponding positions are consistent"; EQUATIONS.md P1.5 [RECON, H]): the sign gain of the
 omega channel is 5 (= k3/2 of FSTA) in all four laws -- STA k1 = 10, k2 = 5; MSTA1 k1 = 10,
 k2 = 10, k3 = 5; MSTA2 the same and k4 = 1.  omega(0) = 0 (Section 3).
+
+The laws act on ``s - s_ref`` with an exogenous ``s_ref`` (0 in Section 3, where ``s - 0.0`` is ``s``
+bit for bit).  ``s_ref`` exists because the spine's closed-loop C template does not compile a law
+without any exogenous input (``exo`` is an unused parameter under ``-Werror``).
 """
 from __future__ import annotations
 
@@ -22,7 +26,8 @@ from smcgen.symbolic import Signal
 
 from .blocks.reaching import TwistingIntegrator, fsta, msta1, msta2, sta
 
-INPUTS = (Signal("s", "-", "sliding variable"),)
+INPUTS = (Signal("s", "-", "sliding variable"),
+          Signal("s_ref", "-", "target of the sliding variable (0 in Section 3)"))
 OUTPUTS = (Signal("u", "1/s", "reaching-law right-hand side ds/dt without the disturbance"),
            Signal("omega", "1/s", "super-twisting state omega"))
 
@@ -40,7 +45,8 @@ class _Reaching(Law):
 
     def define(self, b):
         st = TwistingIntegrator(b, "omega")
-        sdot, wdot = type(self).law(b.inp.s, st.omega, *[b.p[g] for g in self.gains])
+        sigma = b.inp.s - b.inp.s_ref  # = s exactly when s_ref = 0
+        sdot, wdot = type(self).law(sigma, st.omega, *[b.p[g] for g in self.gains])
         st.advance(wdot)
         b.output("u", sdot)
         b.output("omega", st.omega)

@@ -134,7 +134,7 @@ def reaching_scene(s0: float, horizon: float):
     def make(law):
         N = int(round(horizon / law.Ts))
         t = law.Ts * np.arange(N)
-        return ClosedLoop(law, SlidingVariable(), N, {}, dist=(3.0 * np.sin(t))[:, None], x0=[s0], n_sub=1)
+        return ClosedLoop(law, SlidingVariable(), N, {"s_ref": np.zeros(N)}, dist=(3.0 * np.sin(t))[:, None], x0=[s0], n_sub=1)
 
     return make
 
