@@ -6,6 +6,7 @@ breaks a condition; 4 no C compiler; 5 C compilation failed.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,10 @@ from .params import SmcgenError
 from .report import Table, dump_json, fmt, write_tables
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+# Modules that add sub-commands: each defines add_command(add), where add(name, help) returns an
+# argparse sub-parser that already has --json and --quiet; the module sets func= on it.
+PLUGIN_COMMANDS = ("smcgen.bench", "smcgen.sweep")
 
 
 def _parse_sets(items):
@@ -362,6 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true", help="shorter extra studies")
     sp.add_argument("--verify-horizon", type=float, default=0.5, help="seconds of each law verified in the report (default 0.5)")
     sp.set_defaults(func=cmd_run)
+    for mod in PLUGIN_COMMANDS:
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name == mod:
+                continue
+            raise
+        m.add_command(add)
     return p
 
 
