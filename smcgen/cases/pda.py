@@ -17,6 +17,9 @@ RK4 with 4 sub-steps per sample; x(0) = 0; 4 s each):
   (m_load = 0.0042 + 0.001865 t kg, 0.0117 kg at 4 s; the printed "0.042 kg" is a typo);
 * ``cos_T1_variants`` -- the literal readings of Eqs. (15), (17), (19) on scene three;
 * ``cos_T1_lpf`` -- scene three with the optional 1 kHz low-pass filter on x''(t - Dt);
+* ``cos_T1_Mbar_matched`` -- scene three with Mbar = 0.0025 (~ m/T_em of the model) for all four laws:
+  a sensitivity scene, not from paper (with Mbar = 0.004 the TDE runs at Mbar/(m/T_em) = 1.58, near its
+  bound 2, its error dominates and the four reaching laws perform alike);
 * ``reach_s0_10`` / ``reach_s0_200`` -- Section 3: the four reaching laws on ds/dt = u + 3 sin t,
   s(0) = 10 for 2 s and s(0) = 200 for 10 s, omega(0) = 0.
 
@@ -54,6 +57,7 @@ BAND_UM = 1.0  # 1 % of the step
 LOAD_CONST = 0.02  # kg
 SPONGE_M0 = 0.0042  # kg
 SPONGE_RATE = 1.865e-3  # kg/s (1.865 mL/s of water)
+MBAR_MATCHED = 0.0025  # V s^2/mm, close to m/T_em = 2.533e-3 of the smcgen PDA model (not from paper)
 REACH_TOL = 1e-3  # |s| band for the reaching-law convergence time (EQUATIONS.md P1.5)
 
 CONTROLLERS = ["pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm", "pda_afsta_fontsm"]
@@ -212,6 +216,8 @@ class PDACase(CaseStudy):
             Scenario("cos_T1_variants", "Scene three, literal readings of Eqs. (15), (17), (19)", LITERAL, pda_scene("cos", 1.0)),
             Scenario("cos_T1_lpf", "Scene three with a 1 kHz low-pass filter on x''(t - Dt)", CONTROLLERS, pda_scene("cos", 1.0),
                      law_options={k: {"lpf_hz": 1000.0} for k in CONTROLLERS}),
+            Scenario("cos_T1_Mbar_matched", "Scene three with Mbar = 0.0025 ~ m/T_em of the model (not from paper)", CONTROLLERS,
+                     pda_scene("cos", 1.0), law_params={k: {"Mbar": MBAR_MATCHED} for k in CONTROLLERS}),
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
         ]
@@ -269,6 +275,7 @@ class PDACase(CaseStudy):
         for sc, title, paper in (("cos_T2", "Scene two (T = 2 s cosine)", PAPER_T2_RED),
                                  ("cos_T1", "Scene three (T = 1 s cosine)", PAPER_T1_RED),
                                  ("cos_T1_lpf", "Scene three with the 1 kHz low-pass filter (not in the paper)", {}),
+                                 ("cos_T1_Mbar_matched", "Scene three with Mbar = 0.0025 for all laws (not from paper)", {}),
                                  ("load_const", "Scene four (a): constant 0.02 kg load", {}),
                                  ("load_sponge", "Scene four (b): sponge with water", {})):
             if not any((sc, k) in runs for k in CONTROLLERS):
