@@ -34,7 +34,7 @@ def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]
         if pan.get("ylim"):
             ax.set_ylim(*pan["ylim"])
         if pan.get("yscale"):
-            ax.set_yscale(pan["yscale"])
+            ax.set_yscale(pan["yscale"], **pan.get("yscale_kw", {}))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel(xlabel)

@@ -208,7 +208,7 @@ class GTESTDCase(CaseStudy):
             ctl = [(r.t, r["alpha"], labels[k]) for k, r in items]
             paths.append(time_panels(out_dir / f"gtestd_{sc.key}.png", f"GTESTD {sc.title}", [
                 {"ylabel": "T1 [K]", "lines": resp},
-                {"ylabel": "e [K]", "lines": err},
+                {"ylabel": "e [K] (symlog)", "lines": err, "yscale": "symlog", "yscale_kw": {"linthresh": 0.01}},
                 {"ylabel": "alpha [rad]", "lines": ctl},
             ]))
             adaptive = [(r.t, r["g0_hat"], labels[k]) for k, r in items if "g0_hat" in r.output_names]
