@@ -78,3 +78,28 @@ class GTESTD(Plant):
         """Linear part of Eq. (3) in alpha: -U_I^2 / (pi R (c m + A beta + lambda)) [K/(s rad)]."""
         v = GTESTD.params.defaults() | dict(values or {})
         return -v["U_I"] ** 2 / (math.pi * 3.08 * (v["c"] * v["m"] + v["A"] * v["beta"] + v["lam"]))
+
+
+class GTESTDTemperatureResistance(GTESTD):
+    """GTESTD whose filament resistance follows its temperature, R = R0 (1 + c_R (T1 - T0)).
+
+    The physically motivated reading of the Case III disturbance (EQUATIONS.md P0.1 alternative (a)):
+    0.0045 1/K is tungsten's temperature coefficient of resistance.  The disturbance input R is
+    ignored here (kept so the plant has the same signals as :class:`GTESTD`).
+    """
+
+    name = "gtestd_tcr"
+    title = "GTESTD with temperature-dependent filament resistance"
+    params = ParamSet(
+        list(GTESTD.params)
+        + [
+            Param("R0", 3.08, "Ohm", "filament resistance at T0", "R", "Sec. 4.2", (positive(),)),
+            Param("c_R", 0.0045, "1/K", "temperature coefficient of resistance", "-", "Case III", (), "not from paper"),
+            Param("T0", T0, "K", "reference temperature", "T0", "Sec. 4.2", (positive(),)),
+        ]
+    )
+
+    def dynamics(self, x, u, d, th):
+        R = th.R0 * (1.0 + th.c_R * (x.T1 - th.T0))
+        P = (th.U_I**2 / R) * (ca.sin(2.0 * u.alpha) / (2.0 * math.pi) + (math.pi - u.alpha) / math.pi)
+        return (P - th.A * th.eps * th.sigma * th.F * x.T1**4) / (th.c * th.m + th.A * th.beta + th.lam)

@@ -5,6 +5,7 @@ Scenes (0-15 s, target of Section 4.1, T1(0) = T1*(0) = 289.1 K):
 * ``case1`` -- Case I: the proposed law with sign(s) versus the saturation function;
 * ``case2`` -- Case II: no disturbance, every law;
 * ``case3`` -- Case III: filament-resistance disturbance R = 3.08 (1 + 0.0045 dT1*/dt);
+* ``case3_tcr`` -- Case III read physically: R = 3.08 (1 + 0.0045 (T1 - T0)) (tungsten TCR);
 * ``case2_limited`` -- the physically limited mode, 0 <= alpha <= pi (Section 2's range);
 * ``hazard_backward_tde`` / ``hazard_ts_1e-4`` -- the reproduction hazards of EQUATIONS.md P0.9:
   the one-sample-late TDE derivative and a 5x larger sample time.
@@ -25,7 +26,7 @@ from smcgen.laws.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
 from smcgen.laws.tde_gfoftsmc_mfipidc import TDEGFOFTSMCMFIPIDC
 from smcgen.laws.tde_gtsmc_mfipidc import TDEGTSMCMFIPIDC
 from smcgen.laws.tde_mfipidc import TDEMFIPIDC
-from smcgen.models.gtestd import GTESTD, resistance_case3, target, target_dot
+from smcgen.models.gtestd import GTESTD, GTESTDTemperatureResistance, resistance_case3, target, target_dot
 
 from .. import metrics
 from ..plots import time_panels
@@ -70,7 +71,7 @@ class GTESTDCase(CaseStudy):
              "Model-Free Intelligent PID Control for Hypersonic Vehicle's Ground Thermal Environment, Aerospace 2023")
 
     def plants(self):
-        return [GTESTD()]
+        return [GTESTD(), GTESTDTemperatureResistance()]
 
     def law_entries(self):
         return [
@@ -91,11 +92,14 @@ class GTESTDCase(CaseStudy):
         def make(law):
             N = int(round(horizon / law.Ts))
             t = law.Ts * np.arange(N)
+            plant = GTESTD()
             if disturbance == "none":
                 R = np.full(N, 3.08)
-            else:
+            elif disturbance == "case3":
                 R = resistance_case3(t)
-            return ClosedLoop(law, GTESTD(), N, {"T1_ref": target(t), "T1_ref_dot": target_dot(t)}, dist=R[:, None], n_sub=N_SUB)
+            else:  # "tcr": R follows the filament temperature inside the plant
+                plant, R = GTESTDTemperatureResistance(), np.full(N, 3.08)
+            return ClosedLoop(law, plant, N, {"T1_ref": target(t), "T1_ref_dot": target_dot(t)}, dist=R[:, None], n_sub=N_SUB)
 
         return make
 
@@ -109,6 +113,8 @@ class GTESTDCase(CaseStudy):
                      ["gtestd_tde_anngfoftsmc_mfipidc", "gtestd_tde_anngfoftsmc_mfipidc_sat"], self._make()),
             Scenario("case2", "Case II: no disturbance", main, self._make()),
             Scenario("case3", "Case III: resistance disturbance R = 3.08(1 + 0.0045 dT1*/dt)", main, self._make("case3")),
+            Scenario("case3_tcr", "Case III variant: R = 3.08(1 + 0.0045 (T1 - T0)) (temperature coefficient)", main,
+                     self._make("tcr")),
             Scenario("case2_limited", "Case II, physically limited 0 <= alpha <= pi", main, self._make(), law_options=limited),
             Scenario("hazard_backward_tde", "Hazard: one-sample-late TDE derivative (Case II)", tde_laws, self._make(),
                      law_options={k: {"tde_scheme": "backward"} for k in tde_laws}, verify=False),
@@ -157,6 +163,16 @@ class GTESTDCase(CaseStudy):
         t5.notes.append("Measured ranking by MAE without disturbance: " + " < ".join(labels[k] for _, k in sorted(ranking))
                         + ". Paper ranking: " + " < ".join(labels[k] for k in PAPER_RANKING) + ".")
         tabs.append(t5)
+        tt = Table("gtestd_case3_tcr", "Case III variants: printed R(dT1*/dt) vs temperature-driven R(T1)",
+                   ["law", "MAE printed R [K]", "max|e| printed R [K]", "MAE R(T1) [K]", "max|e| R(T1) [K]"])
+        for key in self.scenario("case2").laws:
+            a, b = runs.get(("case3", key)), runs.get(("case3_tcr", key))
+            if a is None or b is None:
+                continue
+            sa, sb = self._stats(a), self._stats(b)
+            tt.rows.append([labels[key], sa.get("mae", "diverged"), sa.get("max", "diverged"),
+                            sb.get("mae", "diverged"), sb.get("max", "diverged")])
+        tabs.append(tt)
         t1 = Table("gtestd_case1", "Case I: sign(s) vs saturation function (no disturbance)",
                    ["law", "MSE", "MAE [K]", "max|e| [K]", "mean |d alpha| per sample [rad]"])
         for key in self.scenario("case1").laws:
