@@ -92,10 +92,17 @@ def _subs(values: dict, a: dict) -> dict:
             s["L"]: a["L"], s["p"]: values["p"], sp.Symbol("delta"): a["delta"]}
 
 
+@lru_cache(maxsize=1)
+def _vertex_functions():
+    s = derivation()["symbols"]
+    args = (s["lam"], s["eps"], s["k2"], s["eps1"], s["L"], s["p"])
+    return [sp.lambdify(args, v, "math") for v in derivation()["vertices"].values()]
+
+
 def k1_required(values: dict, a: dict) -> float:
     """Smallest k1 with mu_min(Q) >= 2 eps on the whole box (max of the four vertex thresholds)."""
-    sub = _subs(values, a)
-    return max(float(v.subs(sub)) for v in derivation()["vertices"].values())
+    args = (a["lam"], values["eps"], values["k2"], values["eps1"], a["L"], values["p"])
+    return max(float(f(*args)) for f in _vertex_functions())
 
 
 def eq11_rhs(values: dict, a: dict) -> float:
