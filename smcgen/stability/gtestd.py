@@ -108,3 +108,108 @@ def proposed_conditions(values: dict, assumptions: dict | None = None) -> list[C
         )
     )
     return out
+
+
+# --- baselines ---------------------------------------------------------------------------------
+
+def plant_slope_sympy():
+    """dTdot1/dalpha of Eq. (3), derived in SymPy, and its maximum magnitude over alpha."""
+    al, U, R, D = sp.symbols("alpha U_I R D", positive=True)  # D = c m + A beta + lambda
+    P = U**2 / R * (sp.sin(2 * al) / (2 * sp.pi) + (sp.pi - al) / sp.pi)
+    slope = sp.simplify(sp.diff(P / D, al))  # = U^2 (cos 2 alpha - 1) / (pi R D)
+    crit = sp.solve(sp.diff(slope, al), al)
+    worst = sp.simplify(sp.Max(*[sp.Abs(slope.subs(al, c)) for c in crit])) if crit else None
+    return slope, worst, (al, U, R, D)
+
+
+def _plant_numbers(R: float):
+    from smcgen.models.gtestd import GTESTD
+
+    v = GTESTD.params.defaults()
+    D = v["c"] * v["m"] + v["A"] * v["beta"] + v["lam"]
+    true_gain = -v["U_I"] ** 2 / (math.pi * R * D)
+    return v["U_I"], D, true_gain
+
+
+PLANT_ASSUMPTIONS = ParamSet(
+    [Param("R_min", 3.08, "Ohm", "smallest filament resistance the loop meets (nominal)", "R", "Eq. 3", (positive(),), "not from paper")]
+)
+BOUND_ASSUMPTIONS = ParamSet(
+    [Param("G_tilde_max", 100.0, "K/s", "bound on the TDE error |G_tilde| (Assumption 5, assumed)", "g0", "Eq. 38",
+           (nonnegative(),), "not from paper")]
+    + list(PLANT_ASSUMPTIONS)
+)
+
+
+def tde_ratio_condition(chi: float, R: float) -> CheckResult:
+    """TDE loop: alpha_k = alpha_(k-d) + ... is stable only for 0 < chi_true / chi < 2 (EQUATIONS.md P0.2)."""
+    _, _, g = _plant_numbers(R)
+    ratio = g / chi
+    return CheckResult(
+        "tde_gain_ratio", "0 < chi_true / chi < 2 (chi_true = -U_I^2 / (pi R (c m + A beta + lambda)))", "Eq. 16-18",
+        0 < ratio < 2, value=ratio, bound=2.0, detail=f"chi_true = {g:.5g} K/(s rad), chi = {chi:g}",
+        latex=r"0<\chi_{true}/\chi<2",
+    )
+
+
+def pid_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
+    a = PLANT_ASSUMPTIONS.resolve("PID assumptions", assumptions)
+    slope, worst, (al, U, R, D) = plant_slope_sympy()
+    Ui, Dn, _ = _plant_numbers(a["R_min"])
+    smax = float(worst.subs({U: Ui, R: a["R_min"], D: Dn}))
+    loop = abs(values["K_td"]) * smax
+    return [
+        CheckResult(
+            "derivative_loop", "|K_td| max|dTdot1/dalpha| < 1 (the measured-derivative loop must contract)", "Eq. 3, 63",
+            loop < 1.0, value=loop, bound=1.0,
+            detail=f"dTdot1/dalpha = {sp.sstr(slope)}; max over alpha = {sp.sstr(worst)} = {smax:.4g} K/(s rad) at R = {a['R_min']:g} Ohm",
+            latex=r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<1",
+        )
+    ]
+
+
+def mfipidc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
+    a = PLANT_ASSUMPTIONS.resolve("TDE-MFIPIDC assumptions", assumptions)
+    s = sp.Symbol("s")
+    Kp, Ki, Kd = sp.symbols("K_p K_i K_d")
+    char = sp.Poly(sp.expand((1 + Kd) * s**2 + Kp * s + Ki), s)  # Eq. (24)-(25) denominator times s
+    coeffs = char.all_coeffs()
+    num = [float(c.subs({Kp: values["K_p"], Ki: values["K_i"], Kd: values["K_d"]})) for c in coeffs]
+    hurwitz = all(c > 0 for c in num)  # second order: Hurwitz iff all coefficients are positive
+    return [
+        CheckResult(
+            "error_dynamics_hurwitz", f"{sp.sstr(char.as_expr())} Hurwitz (all coefficients > 0)", "Eq. 23-26",
+            hurwitz, value=min(num), bound=0.0, detail=f"coefficients {num}",
+            latex=r"(1+K_d)s^2+K_ps+K_i\ \mathrm{Hurwitz}",
+        ),
+        tde_ratio_condition(values["chi"], a["R_min"]),
+    ]
+
+
+def gtsmc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
+    a = BOUND_ASSUMPTIONS.resolve("TDE-GTSMC-MFIPIDC assumptions", assumptions)
+    k = values["kappa"]
+    return [
+        CheckResult(
+            "reaching", "kappa > |G_tilde|max  (s ds/dt = -G_tilde s - kappa |s| < 0)", "Eq. 65-67",
+            k > a["G_tilde_max"], value=a["G_tilde_max"], bound=k,
+            detail=f"reaching time after an excursion t_r <= |s| / (kappa - |G_tilde|max) = |s| / {k - a['G_tilde_max']:.4g}",
+            latex=r"\kappa>|\tilde G|_{\max}",
+        ),
+        tde_ratio_condition(values["chi"], a["R_min"]),
+    ]
+
+
+def gfoftsmc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
+    a = BOUND_ASSUMPTIONS.resolve("TDE-GFOFTSMC-MFIPIDC assumptions", assumptions)
+    eta, kappa, g0 = values["eta"], values["kappa"], values["g0"]
+    # Eq. (36)-(40): s ds/dt = -eta G_tilde s - (kappa + eta g0)|s| <= -kappa |s| when |G_tilde| <= g0
+    return [
+        CheckResult(
+            "switching_gain_bound", "g0 >= |G_tilde|max (Assumption 5)", "Eq. 37-40",
+            g0 >= a["G_tilde_max"], value=a["G_tilde_max"], bound=g0,
+            detail="then s ds/dt <= -kappa |s| and t_r <= |s(0)| / kappa = 0 (s(0) = 0)",
+            latex=r"g_0\ge|\tilde G|_{\max}",
+        ),
+        tde_ratio_condition(values["chi"], a["R_min"]),
+    ]
