@@ -251,9 +251,7 @@ class PDACase(CaseStudy):
 
     def tables(self, runs):
         labels = self._labels()
-        tabs = []
-        if any(("reach_s0_10", k) in runs for k in REACHING):
-            tabs.append(self.reaching_table(runs))
+        tabs = []  # the Section 3 table comes from extra()
         # scene one (Table 2)
         t2 = Table("pda_table2_step", "Scene one (100 um step), Table 2: measured here vs paper (hardware)",
                    ["law", "Tr [s]", "RMSE in 1 % band [um]", "Tr 10-90 % [s]", "Tr red. vs MSTA [%]", "RMSE red. vs MSTA [%]",
@@ -361,7 +359,15 @@ class PDACase(CaseStudy):
         tab = self.reaching_table(runs)
         paths = []
         if out_dir is not None:
-            paths = [p for p in self.plots(runs, Path(out_dir))]
+            labels = self._labels()
+            rows = []
+            for sk in ("reach_s0_10", "reach_s0_200"):
+                rows.append({"ylabel": f"|s| ({sk[6:].replace('_', ' = ')})", "yscale": "log",
+                             "lines": [(runs[(sk, k)].t, np.abs(runs[(sk, k)]["s"]) + 1e-12, labels[k]) for k in REACHING]
+                             + [(runs[(sk, REACHING[0])].t, np.full(runs[(sk, REACHING[0])].t.size, REACH_TOL), "|s| = 1e-3",
+                                 {"color": "k", "linestyle": ":"})]})
+            paths.append(panels(Path(out_dir) / "pda_reaching_study.png",
+                                "Section 3: reaching laws, ds/dt = u + 3 sin t (convergence band |s| <= 1e-3)", rows, sharex=False))
         return [tab], paths
 
     def conditions(self, law_key, values):

@@ -21,10 +21,10 @@ def _dec(t, y, n=4000):
     return t[::step], y[::step]
 
 
-def panels(path: Path, title: str, rows: list[dict], xlabel: str = "t [s]") -> Path:
+def panels(path: Path, title: str, rows: list[dict], xlabel: str = "t [s]", sharex: bool = True) -> Path:
     """One figure, one panel per row; a row is {"ylabel", "lines": [(t, y, label, style?)], "yscale"?}."""
     plt = _plt()
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.3 * len(rows) + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.3 * len(rows) + 0.6), sharex=sharex, squeeze=False)
     for ax, row in zip(axes[:, 0], rows):
         for line in row["lines"]:
             t, y, label = line[:3]
