@@ -170,6 +170,18 @@ def tracking_metrics(r) -> dict:
     return {"RMSE": metrics.rmse(e), "AAE": metrics.aae(e), "MAX": metrics.max_abs(e)}
 
 
+CASE_MBAR = 0.004
+
+
+def tde_error(r, Mbar: float) -> np.ndarray:
+    """xi_k = (H_k - H_hat_k)/Mbar, H_k = u_k - Mbar x''_k with x''_k the mean acceleration over sample k (from 10 ms on)."""
+    Ts = r.t[1] - r.t[0]
+    acc = np.diff(r.x[:, 1]) / Ts
+    H = r["u"] - Mbar * acc
+    xi = (H - r["H_hat"]) / Mbar
+    return xi[int(round(0.01 / Ts)):]
+
+
 def reduction(base, v):
     return 100.0 * (base - v) / base if base and math.isfinite(base) and math.isfinite(v) else float("nan")
 
@@ -305,6 +317,22 @@ class PDACase(CaseStudy):
             tl.notes.append("The load is added to the moving mass only (horizontal axis assumed): m/T_em rises from 2.53e-3 to "
                             "3.55e-3 V s^2/mm (0.02 kg), Mbar/(m/T_em) falls from 1.58 to 1.13.")
             tabs.append(tl)
+        te = Table("pda_tde_error", "TDE error xi = (H - H_hat)/Mbar seen by AFSTA-FONTSM vs the assumption L of the stability checks",
+                   ["scene", "rms xi [mm/s^2]", "max |xi| [mm/s^2]", "rms dxi/dt [mm/s^3]", "max |dxi/dt| [mm/s^3]",
+                    "median |s| [mm/s]", "fraction |s| <= mu", "k1_hat at end"])
+        for sc in ("step", "cos_T2", "cos_T1", "load_const", "load_sponge"):
+            r = runs.get((sc, "pda_afsta_fontsm"))
+            if r is not None and not r.diverged():
+                xi = tde_error(r, CASE_MBAR)
+                dxi = np.diff(xi) / (r.t[1] - r.t[0])
+                te.rows.append([sc, float(np.sqrt(np.mean(xi**2))), float(np.max(np.abs(xi))), float(np.sqrt(np.mean(dxi**2))),
+                                float(np.max(np.abs(dxi))), float(np.median(np.abs(r["s"]))), float(np.mean(np.abs(r["s"]) <= 0.00025)),
+                                float(r["k1_hat"][-1])])
+        te.notes.append("xi_k = (H_k - H_hat_k)/Mbar with H_k = u_k - Mbar (v_(k+1) - v_k)/Ts (mean plant acceleration over the sample), "
+                        "from 10 ms on. The proof needs |dxi/dt| <= L; `smcgen inspect pda_afsta_fontsm` assumes L = 0.5 mm/s^3 and "
+                        "finds mu_min(Q) >= 2 eps only for L <= 0.57 mm/s^3 with k_m = 190: the sampled TDE error alternates from "
+                        "sample to sample and violates that by orders of magnitude, |s| stays above mu and k1_hat ramps up at eta1/sqrt 2.")
+        tabs.append(te)
         if any(("cos_T1_variants", k) in runs for k in LITERAL):
             tv = Table("pda_variants", "Scene three: default reconstruction vs literal printed equations",
                        ["law", "RMSE [um]", "AAE [um]", "MAX [um]"])
