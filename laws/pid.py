@@ -46,6 +46,14 @@ class PID(Law):
         b.output("alpha", limit(alpha, self.options["alpha_limits"]))
         b.output("e", e)
 
+    def math(self):
+        import sympy as sp
+
+        from . import gtestd_math as m
+
+        Kp, Ki, Kd = sp.symbols("K_tp K_ti K_td", negative=True)
+        return [m.error(), ("control (no switching part)", sp.Eq(m.alpha, Kp * m.e + Ki * m.integral(m.e) + Kd * m.edot), "Eq. 63")]
+
 
 class PIDRetuned(PID):
     """PID with the derivative gain re-tuned to K_td = -0.01 (labelled re-tuned set, NOT the paper's).

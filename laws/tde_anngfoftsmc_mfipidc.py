@@ -90,6 +90,28 @@ class TDEANNGFOFTSMCMFIPIDC(Law):
         b.output("G_hat", est.estimate)
         b.output("g0_hat", g0_hat)
 
+    def math(self):
+        import sympy as sp
+
+        from smcgen.stability.gtestd import lyapunov_derivation
+
+        from . import gtestd_math as m
+
+        kappa, varsigma = sp.symbols("kappa varsigma", positive=True)
+        g0h, What, H, Wdot = sp.symbols("ghat_0 What H(x) Whatdot", real=True)
+        eta, bracket, surface = m.gfoftsm_surface()
+        der = lyapunov_derivation()
+        return [
+            m.error(), m.tde_estimate(), *surface,
+            ("adaptive gain", sp.Eq(g0h, What * H), "Eq. 44 (W_hat^T H(x))"),
+            ("adaptation law", sp.Eq(Wdot, varsigma * eta * H * sp.Abs(m.s)), "Eq. 46"),
+            ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref + sp.Symbol("B") / eta) / m.chi), "Eq. 49"),
+            m.switching("switching law", kappa / eta + g0h, m.sw_function(self), "Eq. 49"), m.control(),
+            ("Lyapunov function", sp.Eq(m.V, m.s**2 / 2 + sp.Abs(sp.Symbol("Wtilde")) ** 2 / (2 * varsigma)), "Eq. 50"),
+            ("Lyapunov bound", sp.Le(m.Vdot, der["bound_eq55"].subs({a: sp.Abs(m.s) for a in der["bound_eq55"].free_symbols
+                                                                      if a.name == "a"})), "Eq. 55"),
+        ]
+
     def conditions(self, values, assumptions=None):
         from smcgen.stability.gtestd import proposed_conditions
 

@@ -99,3 +99,16 @@ class TDEGFOFTSMCMFIPIDC(Law):
         b.output("e", e)
         b.output("s", s)
         b.output("G_hat", est.estimate)
+
+    def math(self):
+        import sympy as sp
+
+        from . import gtestd_math as m
+
+        kappa, g0 = sp.symbols("kappa g_0", positive=True)
+        eta, bracket, surface = m.gfoftsm_surface()
+        return [
+            m.error(), m.tde_estimate(), *surface,
+            ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref) / m.chi + sp.Symbol("B") / (m.chi * eta)), "Eq. 41"),
+            m.switching("switching law", kappa / eta + g0, m.sw_function(self), "Eq. 41"), m.control(), m.lyapunov_s(),
+        ]

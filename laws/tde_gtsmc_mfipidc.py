@@ -62,6 +62,22 @@ class TDEGTSMCMFIPIDC(Law):
         b.output("s", s)
         b.output("G_hat", est.estimate)
 
+    def math(self):
+        import sympy as sp
+
+        from . import gtestd_math as m
+
+        mu, kappa, n, mm = sp.symbols("mu kappa n m", positive=True)
+        term = mu * m.sig(m.e) ** (n / mm)
+        return [
+            m.error(), m.tde_estimate(),
+            ("sliding surface", sp.Eq(m.s, m.e + m.integral(term) - m.e0), "Eq. 65"),
+            ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref + term) / m.chi), "Eq. 67"),
+            m.switching("switching law", kappa, sp.sign(m.s), "Eq. 67"), m.control(), m.lyapunov_s(),
+            ("Lyapunov derivative", sp.Eq(m.Vdot, sp.expand(m.s * (-m.Gtilde - kappa * sp.sign(m.s))).subs(m.s * sp.sign(m.s), sp.Abs(m.s))),
+             "Eq. 66"),
+        ]
+
     def conditions(self, values, assumptions=None):
         k = values["kappa"]
         return [

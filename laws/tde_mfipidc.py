@@ -51,3 +51,16 @@ class TDEMFIPIDC(Law):
         b.output("alpha", alpha)
         b.output("e", e)
         b.output("G_hat", est.estimate)
+
+    def math(self):
+        import sympy as sp
+
+        from . import gtestd_math as m
+
+        Kp, Ki, Kd = sp.symbols("K_p K_i K_d", positive=True)
+        return [
+            m.error(), m.tde_estimate(),
+            ("IPID feedback", sp.Eq(m.delta, Kp * m.e + Ki * m.integral(m.e) + Kd * m.edot), "Eq. 22"),
+            ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref) / m.chi), "Eq. 22"),
+            ("control (no switching part)", sp.Eq(m.alpha, m.alpha_eq + m.delta / m.chi), "Eq. 22, 64"),
+        ]

@@ -167,6 +167,18 @@ class Law:
         """Stability / gain conditions evaluated for ``values`` and the stated assumptions (default: none)."""
         return []
 
+    def math(self) -> list:
+        """Readable equations for ``smcgen inspect`` and the report (optional).
+
+        A list of ``(name, expression, reference)``: ``expression`` is a SymPy expression or relation
+        (e.g. ``sympy.Eq(u_eq, ...)``) or a LaTeX string; ``reference`` the paper's equation.  A law
+        lists its equivalent and switching parts, its surface and its Lyapunov function.  Default: the
+        step's outputs read off the CasADi graph (:func:`smcgen.mathview.derived_math`), when small.
+        """
+        from .mathview import derived_math
+
+        return derived_math(self)
+
     # derived -------------------------------------------------------------------------------
     @cached_property
     def _built(self):
@@ -245,16 +257,30 @@ class Law:
 
 
 class LawInstance:
-    """A law with resolved parameters and its own state: the Python reference, one step at a time."""
+    """A law with resolved parameters and its own state: the Python reference, one step at a time.
+
+    :meth:`step` mirrors the generated C ``<law>_step`` exactly, including its guard: a NaN/Inf input
+    (status 1) or a NaN/Inf output (status 2) leaves the state unchanged and returns the last valid
+    outputs (zero before the first valid step); :attr:`status` holds the code of the last step.
+    """
+
+    STATUS_OK = 0
+    STATUS_NONFINITE_INPUT = 1
+    STATUS_NONFINITE_RESULT = 2
 
     def __init__(self, law: Law, values: Mapping[str, float]):
         self.law = law
         self.values = dict(values)
         self.p = law.pvec(values)
-        self.z = law.initial_state(values)
+        self.reset()
 
     def reset(self) -> None:
         self.z = self.law.initial_state(self.values)
+        self.held = np.zeros(self.law.nout)
+        self.status = self.STATUS_OK
+
+    def _outputs(self, out) -> dict[str, float]:
+        return {s.name: float(v) for s, v in zip(self.law.outputs, out)}
 
     def step(self, **inputs: float) -> dict[str, float]:
         names = [s.name for s in self.law.inputs]
@@ -262,7 +288,20 @@ class LawInstance:
         if unknown or set(names) - set(inputs):
             raise SmcgenError(f"{self.law.title}: step needs inputs {names}, got {sorted(inputs)}")
         w = np.concatenate([np.ravel(inputs[n]) for n in names]).astype(float)
+        return self.step_vector(w)
+
+    def step_vector(self, w) -> dict[str, float]:
+        """One step on the input vector ``w`` (inputs in declaration order)."""
+        w = np.asarray(w, dtype=float).ravel()
+        if not np.all(np.isfinite(w)):
+            self.status = self.STATUS_NONFINITE_INPUT
+            return self._outputs(self.held)
         out, zn = self.law.step_function(self.z, w, self.p)
-        self.z = np.array(zn, dtype=float).ravel()
         out = np.array(out, dtype=float).ravel()
-        return {s.name: float(v) for s, v in zip(self.law.outputs, out)}
+        if not np.all(np.isfinite(out)):
+            self.status = self.STATUS_NONFINITE_RESULT
+            return self._outputs(self.held)
+        self.z = np.array(zn, dtype=float).ravel()
+        self.held = out.copy()
+        self.status = self.STATUS_OK
+        return self._outputs(out)

@@ -1,0 +1,110 @@
+"""Readable math for ``smcgen inspect`` and the HTML report.
+
+A law lists its equations with :meth:`smcgen.law.Law.math` as ``(name, expression, reference)``
+entries: the expression is a SymPy expression or relation (``sympy.Eq(u, ...)``) or a LaTeX string.
+This module turns them into
+
+* terminal text: ``sympy.pretty`` (Unicode when the terminal's encoding can show it, else ASCII);
+* LaTeX: ``sympy.latex``;
+* self-contained images: LaTeX rendered by matplotlib's mathtext to PNG data URIs (no MathJax, no
+  network), with the LaTeX source as the fallback for constructs mathtext does not know.
+
+:func:`derived_math` is the default of ``Law.math``: the step's outputs read off the CasADi graph
+(converted to SymPy instruction by instruction), when the graph is small enough to be readable.
+"""
+from __future__ import annotations
+
+import base64
+import io
+import sys
+from dataclasses import dataclass
+
+import sympy as sp
+
+MAX_DERIVED_INSTRUCTIONS = 300
+
+
+@dataclass
+class MathItem:
+    name: str
+    expr: object  # SymPy object or LaTeX string
+    eq: str = ""
+
+    @property
+    def latex(self) -> str:
+        return self.expr if isinstance(self.expr, str) else sp.latex(self.expr)
+
+    def text(self, unicode: bool | None = None) -> str:
+        if isinstance(self.expr, str):
+            return self.expr
+        if unicode is None:
+            unicode = _terminal_unicode()
+        return sp.pretty(self.expr, use_unicode=unicode, wrap_line=False)
+
+    def plain(self) -> str:
+        return self.expr if isinstance(self.expr, str) else sp.sstr(self.expr)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "eq": self.eq, "text": self.plain(), "latex": self.latex}
+
+
+def _terminal_unicode() -> bool:
+    enc = (getattr(sys.stdout, "encoding", None) or "ascii").lower()
+    return "utf" in enc
+
+
+def items(law) -> list[MathItem]:
+    """The law's :meth:`math` entries as :class:`MathItem` objects."""
+    out = []
+    for entry in law.math() or []:
+        if isinstance(entry, MathItem):
+            out.append(entry)
+        else:
+            name, expr, *rest = entry
+            out.append(MathItem(str(name), expr, str(rest[0]) if rest else ""))
+    return out
+
+
+def derived_math(law, max_instructions: int = MAX_DERIVED_INSTRUCTIONS) -> list[MathItem]:
+    """Outputs (and, when small, state updates) of the law's step, from its CasADi graph."""
+    from .decoupling import casadi_to_sympy
+
+    f = law.step_function
+    n = f.n_instructions()
+    if n > max_instructions:
+        return [MathItem("step", rf"\text{{{n} CasADi instructions: too large to print; the law declares no math()}}", "")]
+    z = []
+    for s in law.slots:
+        z += [sp.Symbol(s.name, real=True)] if s.size == 1 else [sp.Symbol(f"{s.name}_{i}", real=True) for i in range(s.size)]
+    w = []
+    for s in law.inputs:
+        w += [sp.Symbol(s.name, real=True)] if s.size == 1 else [sp.Symbol(f"{s.name}_{i}", real=True) for i in range(s.size)]
+    p = [sp.Symbol(name, real=True) for name in law.params.names]
+    out, zn = casadi_to_sympy(f, [z, w, p])
+    res = [MathItem(f"output {s.name}", sp.Eq(sp.Symbol(s.name), sp.simplify(v)), "step") for s, v in zip(law.outputs, out)]
+    if n <= max_instructions // 3:
+        res += [MathItem(f"next {sym}", sp.Eq(sp.Symbol(f"{sym}^+"), v), "state update") for sym, v in zip(z, zn)]
+    return res
+
+
+# --- images --------------------------------------------------------------------------------------
+def latex_png(latex: str, fontsize: int = 13) -> bytes | None:
+    """PNG of ``$latex$`` rendered by matplotlib mathtext, or None if mathtext cannot parse it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(0.01, 0.01))
+    fig.text(0, 0, f"${latex.replace(chr(92) + 'limits', '')}$", fontsize=fontsize)
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", pad_inches=0.04, transparent=False,
+                    facecolor="white", metadata={"Software": None})
+    except (ValueError, RuntimeError):
+        return None
+    return buf.getvalue()
+
+
+def data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
