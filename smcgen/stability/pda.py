@@ -20,6 +20,11 @@ What is *proved* here in SymPy (not sampled):
    of the four vertex thresholds (closed forms below).  The check passes when ``k_m >= k1_req``
    (k1_hat never goes below k_m, Eq. 9, up to one Euler step).
 
+The same argument without the margin gives the threshold for ``Q > 0``.  Finding: the printed gain
+condition (11) times (1 - delta) coincides (to 1e-4 relative for the Section 4.1 gains) with that
+``Q > 0`` threshold at the vertex ``r = 0, psi = 2L``; it does not secure ``mu_min(Q) >= 2 eps``, which
+needs about twice the gain.  Both are reported.
+
 The paper's gain condition (11), its fixed-time bound T_f (12) and t0 (13) are evaluated as printed
 (with the typo ``ek2 -> eps k2``); (12) is also evaluated with the sign of the cross term corrected
 (``+4 eps eps1^(1/2) M / ...``: z1 z2 < 0 at T1, EQUATIONS.md P1.8), which is the rigorous bound.
@@ -76,12 +81,15 @@ def derivation() -> dict:
     hessian_residual = sp.simplify(Hs + 2 * g * g.T)
     vertices = {(rv, pv): sp.simplify(sp.solve(sp.Eq(detM.subs({r: rv, psi: pv}), 0), k1)[0])
                 for rv in (0, R) for pv in (-2 * L, 2 * L)}
+    detQ = sp.expand(Q.subs(k3, k3_35).det())  # Q > 0 (no 2 eps margin): same structure, Q22 = 4 eps
+    vertices_pd = {(rv, pv): sp.simplify(sp.solve(sp.Eq(detQ.subs({r: rv, psi: pv}), 0), k1)[0])
+                   for rv in (0, R) for pv in (-2 * L, 2 * L)}
     eq11 = ((-lam * k2 * eps1 ** (p - sp.Rational(1, 2)) - (4 * L + 1) * eps) / (lam * (1 - sp.Symbol("delta")))
             + (-lam - 4 * eps**2 - 2 * L) ** 2 / (8 * eps * lam * (1 - sp.Symbol("delta"))))
     return {
         "P": P, "detP": sp.simplify(P.det()), "P11": P[0, 0], "Q": Q, "residual34": residual34, "M": M, "detM": detM,
         "slope_k1": slope_k1, "curv_k1": curv_k1, "M22": sp.simplify(M[1, 1]), "hessian": Hs,
-        "hessian_residual": hessian_residual, "grad_Q12": g, "vertices": vertices, "eq11": eq11,
+        "hessian_residual": hessian_residual, "grad_Q12": g, "vertices": vertices, "vertices_pd": vertices_pd, "eq11": eq11,
         "symbols": dict(lam=lam, eps=eps, k1=k1, k2=k2, eps1=eps1, L=L, p=p, r=r, psi=psi, k3=k3),
     }
 
@@ -92,17 +100,17 @@ def _subs(values: dict, a: dict) -> dict:
             s["L"]: a["L"], s["p"]: values["p"], sp.Symbol("delta"): a["delta"]}
 
 
-@lru_cache(maxsize=1)
-def _vertex_functions():
+@lru_cache(maxsize=2)
+def _vertex_functions(which: str = "vertices"):
     s = derivation()["symbols"]
     args = (s["lam"], s["eps"], s["k2"], s["eps1"], s["L"], s["p"])
-    return [sp.lambdify(args, v, "math") for v in derivation()["vertices"].values()]
+    return [sp.lambdify(args, v, "math") for v in derivation()[which].values()]
 
 
-def k1_required(values: dict, a: dict) -> float:
-    """Smallest k1 with mu_min(Q) >= 2 eps on the whole box (max of the four vertex thresholds)."""
+def k1_required(values: dict, a: dict, margin: bool = True) -> float:
+    """Smallest k1 with mu_min(Q) >= 2 eps (``margin``) or Q > 0 on the whole box (max of the vertex thresholds)."""
     args = (a["lam"], values["eps"], values["k2"], values["eps1"], a["L"], values["p"])
-    return max(float(f(*args)) for f in _vertex_functions())
+    return max(float(f(*args)) for f in _vertex_functions("vertices" if margin else "vertices_pd"))
 
 
 def eq11_rhs(values: dict, a: dict) -> float:
@@ -148,13 +156,13 @@ def afsta_conditions(values: dict, assumptions: dict | None = None) -> list[Chec
     lam, eps = a["lam"], values["eps"]
     out.append(CheckResult(
         "P_positive_definite", "P = [[lam + 4 eps^2, -2 eps], [-2 eps, 1]] > 0  <=>  lam > 0", "Eq. 32",
-        sp.simplify(d["detP"] - sy["lam"]) == 0 and lam > 0, value=float(lam), bound=0.0,
+        sp.simplify(d["detP"] - sy["lam"]) == 0 and lam > 0, value=0.0, bound=float(lam),
         detail=f"SymPy: det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(d['P11'])} (both > 0 for lam > 0); lam = {lam:g}",
         latex=r"\det P=\lambda>0,\; P_{11}=\lambda+4\varepsilon^2>0",
     ))
     out.append(CheckResult(
         "Q_matches_eq34", "Q = -(A^T P + P A) equals the entries printed in Eq. (34)", "Eq. 30, 34",
-        d["residual34"] == sp.zeros(2, 2), detail=f"residual {sp.sstr(d['residual34'])} (printed 'Q = A^T P + P A' has the sign slipped)",
+        d["residual34"] == sp.zeros(2, 2), detail=f"residual {d['residual34'].tolist()} (printed 'Q = A^T P + P A' has the sign slipped)",
         latex=r"Q=-(A^TP+PA)",
     ))
     proof_ok = (d["M22"] == 2 * sy["eps"] and sp.simplify(d["slope_k1"] - 4 * sy["eps"] * sy["lam"]) == 0
@@ -162,8 +170,8 @@ def afsta_conditions(values: dict, assumptions: dict | None = None) -> list[Chec
     kreq = k1_required(values, a)
     km = values["k_m"]
     out.append(CheckResult(
-        "Q_min_eig_ge_2eps", "mu_min(Q) >= 2 eps for all 0 <= |z1|^(2p-1) <= eps1^(p-1/2), |psi| <= 2L  <=>  k_m >= k1_req",
-        "Eq. 34-36", bool(proof_ok and km >= kreq), value=float(km), bound=kreq,
+        "Q_min_eig_ge_2eps", "mu_min(Q) >= 2 eps for all 0 <= |z1|^(2p-1) <= eps1^(p-1/2), |psi| <= 2L  <=>  k1_req <= k_m",
+        "Eq. 34-36", bool(proof_ok and km >= kreq), value=kreq, bound=float(km),
         detail=("SymPy proof: (Q - 2 eps I)_22 = 2 eps; d det/dk1 = 4 eps lam > 0 (affine in k1); Hessian of det in (r, psi) "
                 "= -2 g g^T (concave) -> minimum at a vertex; k1_req = max of the vertex thresholds = "
                 f"{kreq:.6g} for eps = {eps:g}, k2 = {values['k2']:g}, eps1 = {values['eps1']:g}, p = {values['p']:g}, "
@@ -171,12 +179,15 @@ def afsta_conditions(values: dict, assumptions: dict | None = None) -> list[Chec
         latex=r"\mu_{\min}(Q)\ge 2\varepsilon \iff \hat k_1 \ge k_{1,req}",
     ))
     rhs11 = eq11_rhs(values, a)
+    kpd = k1_required(values, a, margin=False)
     out.append(CheckResult(
-        "gain_condition_eq11", "k1_hat > [-lam k2 eps1^(p-1/2) - (4L+1) eps]/(lam(1-delta)) + (lam + 4 eps^2 + 2L)^2/(8 eps lam (1-delta))",
-        "Eq. 11", km > rhs11, value=float(km), bound=rhs11,
+        "gain_condition_eq11", "RHS < k_m <= k1_hat, RHS = [-lam k2 eps1^(p-1/2) - (4L+1) eps]/(lam(1-delta)) + (lam + 4 eps^2 + 2L)^2/(8 eps lam (1-delta))",
+        "Eq. 11", km > rhs11, value=rhs11, bound=float(km),
         detail=(f"printed condition with k1_hat >= k_m = {km:g}, lam = {lam:g}, delta = {a['delta']:g}, L = {a['L']:g}: "
-                f"RHS = {rhs11:.6g}. The exact requirement derived above is k1_req = {kreq:.6g} "
-                + ("(Eq. 11 is the weaker of the two)" if rhs11 < kreq else "(Eq. 11 is the stronger of the two)")),
+                f"RHS = {rhs11:.6g}, RHS (1 - delta) = {rhs11 * (1 - a['delta']):.6g}. Derived thresholds on the same box: "
+                f"Q > 0 needs k1 >= {kpd:.6g}, mu_min(Q) >= 2 eps needs k1 >= {kreq:.6g}; "
+                + ("Eq. (11) is weaker than the mu_min(Q) >= 2 eps requirement it is meant to secure" if rhs11 < kreq
+                   else "Eq. (11) implies the mu_min(Q) >= 2 eps requirement")),
         latex=r"\hat k_1 > \frac{-\lambda k_2\varepsilon_1^{p-1/2}-(4L+1)\varepsilon}{\lambda(1-\delta)}+\frac{(\lambda+4\varepsilon^2+2L)^2}{8\varepsilon\lambda(1-\delta)}",
     ))
     t0 = (math.sqrt(2.0) / values["eta1"]) * (rhs11 - a["k1_hat0"])
