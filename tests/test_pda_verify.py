@@ -126,3 +126,14 @@ def test_q_threshold_against_numeric_eigenvalues():
 
     assert min_eig(kreq) >= 2 * eps - 1e-9
     assert min_eig(0.99 * kreq) < 2 * eps
+
+
+def test_eq11_is_the_q_positive_threshold():
+    """Finding documented in smcgen.stability.pda: (1 - delta) x RHS of Eq. (11) equals the derived
+    Q > 0 threshold for the Section 4.1 gains, and is below the mu_min(Q) >= 2 eps threshold."""
+    from smcgen.stability.pda import AFSTA_ASSUMPTIONS, eq11_rhs, k1_required
+
+    v = CASE.law("pda_afsta_fontsm").resolve()
+    a = AFSTA_ASSUMPTIONS.resolve("t")
+    assert eq11_rhs(v, a) * (1 - a["delta"]) == pytest.approx(k1_required(v, a, margin=False), rel=1e-3)
+    assert eq11_rhs(v, a) < k1_required(v, a)
