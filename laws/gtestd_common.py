@@ -35,7 +35,14 @@ def check_alpha_limits(title, limits):
 
 
 def limit(alpha, limits):
-    """Actuator limits on the firing angle; the TDE memory stores the applied (limited) value."""
+    """Actuator limits on the firing angle; the TDE memory stores the applied (limited) value.
+
+    Anti-windup when limits are set: the PID / IPID integrals (laws pid, tde_mfipidc) and the RBF
+    weights (tde_anngfoftsmc_mfipidc) are frozen while alpha is beyond a limit and their update would
+    drive it further out (conditional integration, :func:`smcgen.laws.blocks.memory.windup_freeze`).
+    The integrals inside the sliding surfaces (Eqs. 30, 65) are part of the definition of s and are
+    not frozen.  Without limits the laws are exactly the paper's.
+    """
     if limits is None:
         return alpha
     return ca.fmin(ca.fmax(alpha, limits[0]), limits[1])

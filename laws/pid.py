@@ -13,7 +13,7 @@ from smcgen.law import Law
 from smcgen.params import Param, ParamSet, negative
 from smcgen.symbolic import Signal
 
-from .blocks.memory import integrate
+from .blocks.memory import Integrator, windup_freeze
 from .gtestd_common import INPUTS, check_alpha_limits, errors, limit
 
 
@@ -42,8 +42,11 @@ class PID(Law):
     def define(self, b):
         e, edot = errors(b)
         p = b.p
-        alpha = p.K_tp * e + p.K_ti * integrate(b, "int_e", e) + p.K_td * edot
-        b.output("alpha", limit(alpha, self.options["alpha_limits"]))
+        lim = self.options["alpha_limits"]
+        integral = Integrator(b, "int_e", e)
+        alpha = p.K_tp * e + p.K_ti * integral.value + p.K_td * edot
+        integral.commit(windup_freeze(alpha, lim, p.K_ti * e))  # anti-windup when alpha is limited
+        b.output("alpha", limit(alpha, lim))
         b.output("e", e)
 
     def math(self):

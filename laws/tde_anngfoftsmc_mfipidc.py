@@ -23,7 +23,8 @@ from smcgen.law import Law
 from smcgen.params import Param, ParamSet, ParameterError, positive
 from smcgen.symbolic import Signal
 
-from .blocks.adaptive import bspline_rbf_gain
+from .blocks.adaptive import BSplineRBFGain
+from .blocks.memory import windup_freeze
 from .blocks.surfaces import gfoftsm_surface
 from .gtestd_common import INPUTS, check_alpha_limits, errors, limit, tde
 from .tde_gfoftsmc_mfipidc import PQ, SAT_PARAMS, SURFACE_PARAMS, surface_options, switch, validate_surface_options
@@ -80,8 +81,12 @@ class TDEANNGFOFTSMCMFIPIDC(Law):
         p = b.p
         o = self.options
         s, bracket = gfoftsm_surface(b, e, p.eta, p.Upsilon, p.iota, p.p / p.q, o["phi"], o["L"])
-        g0_hat, _ = bspline_rbf_gain(b, "W_hat", [e, edot], s, p.varsigma, p.eta, o["centres"], o["widths"], o["bspline_norm"])
-        alpha = (-est.estimate + b.inp.T1_ref_dot + (p.kappa / p.eta + g0_hat) * switch(self, b, s) + bracket / p.eta) / p.chi
+        gain = BSplineRBFGain(b, "W_hat", [e, edot], s, p.varsigma, p.eta, o["centres"], o["widths"], o["bspline_norm"])
+        g0_hat = gain.g0
+        sw = switch(self, b, s)
+        alpha = (-est.estimate + b.inp.T1_ref_dot + (p.kappa / p.eta + g0_hat) * sw + bracket / p.eta) / p.chi
+        # conditional adaptation: H >= 0, so the update raises g0_hat and moves alpha by sw/chi per unit
+        gain.commit(windup_freeze(alpha, o["alpha_limits"], sw / p.chi))
         alpha = limit(alpha, o["alpha_limits"])
         est.push(alpha)
         b.output("alpha", alpha)

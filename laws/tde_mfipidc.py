@@ -9,7 +9,7 @@ from smcgen.law import Law
 from smcgen.params import Param, ParamSet, positive
 from smcgen.symbolic import Signal
 
-from .blocks.memory import integrate
+from .blocks.memory import Integrator, windup_freeze
 from .blocks.pid import ipid_term
 from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
 
@@ -45,8 +45,12 @@ class TDEMFIPIDC(Law):
         e, edot = errors(b)
         est = tde(b, self)
         p = b.p
-        delta = ipid_term(e, integrate(b, "int_e", e), edot, p.K_p, p.K_i, p.K_d)
-        alpha = limit((-est.estimate + b.inp.T1_ref_dot + delta) / p.chi, self.options["alpha_limits"])
+        lim = self.options["alpha_limits"]
+        integral = Integrator(b, "int_e", e)
+        delta = ipid_term(e, integral.value, edot, p.K_p, p.K_i, p.K_d)
+        alpha_u = (-est.estimate + b.inp.T1_ref_dot + delta) / p.chi
+        integral.commit(windup_freeze(alpha_u, lim, p.K_i * e / p.chi))  # anti-windup when alpha is limited
+        alpha = limit(alpha_u, lim)
         est.push(alpha)
         b.output("alpha", alpha)
         b.output("e", e)

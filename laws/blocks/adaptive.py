@@ -47,17 +47,45 @@ def bspline_rbf(x, centres: np.ndarray, widths: np.ndarray, norm: str = "h2"):
     return ca.vertcat(*H)
 
 
-def bspline_rbf_gain(b, name: str, x, s, varsigma, eta, centres, widths, norm: str = "h2"):
+class BSplineRBFGain:
     """Adaptive switching gain g0_hat = W_hat^T H(x), dW_hat/dt = varsigma eta H(x) |s| (Eq. 44).
 
     Weights start at 0 (not given by the paper) and are integrated by explicit Euler at Ts.
+    Anti-windup options (default: none, the plain Eq. 44 update):
+
+    * ``w_max``: each weight is clipped to ``[0, w_max]`` (projection onto a bounded set);
+    * :meth:`commit` with ``freeze`` (nonzero = freeze) keeps the weights, e.g. while the actuator
+      is saturated and a larger gain would drive it further out (conditional adaptation).
+    """
+
+    def __init__(self, b, name: str, x, s, varsigma, eta, centres, widths, norm: str = "h2", w_max=None):
+        self.b, self.name = b, name
+        self.H = bspline_rbf(x, centres, widths, norm)
+        m = self.H.shape[0]
+        self.W = b.state(name, m, 0.0, doc="RBF weights W_hat (Eq. 44)")
+        g0 = None
+        for i in range(m):
+            g0 = self.W[i] * self.H[i] if g0 is None else g0 + self.W[i] * self.H[i]
+        self.g0 = g0
+        nxt = self.W + b.Ts * varsigma * eta * self.H * ca.fabs(s)
+        if w_max is not None:
+            nxt = ca.fmin(ca.fmax(nxt, 0.0), w_max)
+        self.next = nxt
+
+    def commit(self, freeze=None):
+        nxt = self.next if freeze is None else ca.if_else(freeze, self.W, self.next)
+        self.b.update(self.name, nxt)
+        return nxt
+
+
+def bspline_rbf_gain(b, name: str, x, s, varsigma, eta, centres, widths, norm: str = "h2", w_max=None):
+    """Adaptive switching gain g0_hat = W_hat^T H(x), dW_hat/dt = varsigma eta H(x) |s| (Eq. 44).
+
+    Weights start at 0 (not given by the paper) and are integrated by explicit Euler at Ts;
+    ``w_max`` bounds each weight to ``[0, w_max]`` (default: unbounded).  For conditional
+    adaptation use :class:`BSplineRBFGain` and commit with a freeze condition.
     Returns ``(g0_hat, W_hat)``.
     """
-    H = bspline_rbf(x, centres, widths, norm)
-    m = H.shape[0]
-    W = b.state(name, m, 0.0, doc="RBF weights W_hat (Eq. 44)")
-    g0 = None
-    for i in range(m):
-        g0 = W[i] * H[i] if g0 is None else g0 + W[i] * H[i]
-    b.update(name, W + b.Ts * varsigma * eta * H * ca.fabs(s))
-    return g0, W
+    g = BSplineRBFGain(b, name, x, s, varsigma, eta, centres, widths, norm, w_max)
+    g.commit()
+    return g.g0, g.W

@@ -50,12 +50,50 @@ def backward_difference(b, name: str, y):
     return ca.if_else(k >= 1, (y - prev) / b.Ts, 0.0)
 
 
-def integrate(b, name: str, g, init: float = 0.0):
-    """Running integral ``I_k = I_(k-1) + Ts g_k`` (backward rectangle), returns ``I_k``."""
-    acc = b.state(name, 1, init, doc=f"integral of {name}")
-    nxt = acc + b.Ts * g
-    b.update(name, nxt)
-    return nxt
+class Integrator:
+    """Running integral ``I_k = I_(k-1) + Ts g_k`` (backward rectangle) with optional anti-windup.
+
+    * ``clamp=(lo, hi)``: the integral is clipped to ``[lo, hi]`` (a bounded integrator state);
+    * conditional integration: :meth:`commit` with ``freeze`` (an expression, nonzero = freeze)
+      keeps ``I_(k-1)`` as the next state, e.g. while the actuator is saturated and the integrand
+      drives further into saturation.  The current sample still uses :attr:`value`.
+
+    With neither, :meth:`commit` stores ``I_(k-1) + Ts g_k`` exactly as :func:`integrate` always did.
+    """
+
+    def __init__(self, b, name: str, g, init: float = 0.0, clamp=None):
+        self.b, self.name = b, name
+        self.prev = b.state(name, 1, init, doc=f"integral of {name}")
+        nxt = self.prev + b.Ts * g
+        if clamp is not None:
+            lo, hi = clamp
+            nxt = ca.fmin(ca.fmax(nxt, lo), hi)
+        self.value = nxt
+
+    def commit(self, freeze=None):
+        nxt = self.value if freeze is None else ca.if_else(freeze, self.prev, self.value)
+        self.b.update(self.name, nxt)
+        return nxt
+
+
+def integrate(b, name: str, g, init: float = 0.0, clamp=None):
+    """Running integral ``I_k = I_(k-1) + Ts g_k`` (backward rectangle), returns ``I_k``.
+
+    ``clamp=(lo, hi)`` bounds the integral (anti-windup by clamping); the default is unbounded.
+    For conditional integration use :class:`Integrator` and commit with a freeze condition.
+    """
+    it = Integrator(b, name, g, init, clamp)
+    it.commit()
+    return it.value
+
+
+def windup_freeze(u_unlimited, limits, push):
+    """Conditional-integration rule: nonzero when ``u_unlimited`` is beyond a limit and ``push``
+    (the sign of the integral's effect on ``u`` this sample) drives it further out."""
+    if limits is None:
+        return None
+    lo, hi = limits
+    return ca.logic_or(ca.logic_and(u_unlimited > hi, push > 0), ca.logic_and(u_unlimited < lo, push < 0))
 
 
 def hold_first(b, name: str, v):
