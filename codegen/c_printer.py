@@ -90,12 +90,22 @@ _BINARY_FN = {
 }
 
 
+class Kept(str):
+    """An output ref meaning "computed, stored by the caller" (see :attr:`PrintedFunction.unstored`)."""
+
+
+KEEP = Kept("")
+
+
 @dataclass
 class PrintedFunction:
     lines: list[str]  # one single-assignment statement per operation, in CasADi's order
     stores: dict[int, list[tuple[str, str]]]  # output index -> [(C lvalue, local)], emitted last
     n_operations: int  # arithmetic operations (inputs, outputs and constants excluded)
     op_counts: dict[str, int]
+    n_loads: int = 0  # input reads that feed an operation or a store
+    # output index -> {nonzero: local}: every output nonzero whose ref was KEEP (the caller stores it)
+    unstored: dict[int, dict[int, str]] | None = None
 
     def store_lines(self, outputs=None) -> list[str]:
         keys = sorted(self.stores) if outputs is None else outputs
@@ -105,9 +115,16 @@ class PrintedFunction:
         return [loc for _, loc in self.stores.get(o, [])]
 
 
-def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: list[list[str]], cfg: CConfig,
+def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: list[list[str | None]], cfg: CConfig,
                    prefix: str = "t") -> PrintedFunction:
-    """C statements computing ``f``; ``input_refs[i][nz]`` / ``output_refs[o][nz]`` are C expressions."""
+    """C statements computing ``f``; ``input_refs[i][nz]`` / ``output_refs[o][nz]`` are C expressions.
+
+    An output ref :data:`KEEP` means "computed, stored by the caller": the nonzero's local is
+    returned in :attr:`PrintedFunction.unstored`.  An output ref ``None`` means "not written at all"
+    (e.g. a shift-register element that a ring buffer does not move).  Statements whose value reaches no
+    store are dropped (an input read only by an unwritten output is never loaded), so every
+    remaining operation is one of CasADi's, in CasADi's order.
+    """
     if not f.is_a("SXFunction"):
         raise UnsupportedOperation(f"{f.name()}: only SX functions can be printed")
     for i in range(f.n_in()):
@@ -117,19 +134,21 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
         if len(output_refs[o]) != f.nnz_out(o):
             raise ValueError(f"{f.name()}: output {o} has {f.nnz_out(o)} nonzeros, {len(output_refs[o])} refs given")
     real = cfg.real
-    cur: dict[int, str] = {}  # work-vector slot -> the local holding its current value
-    lines: list[str] = []
-    stores: dict[int, list[tuple[str, str]]] = {}
-    counts: dict[str, int] = {}
-    n_ops = 0
-    for k in range(f.n_instructions()):
+    cur: dict[int, int] = {}  # work-vector slot -> the instruction whose value it holds
+    # (name, expression, dependencies (instruction indices), kind) per instruction, None for outputs
+    rec: list[tuple[str, str, tuple[int, ...], int] | None] = []
+    store_src: list[tuple[int, int, int]] = []  # (output, nonzero, instruction)
+    n = f.n_instructions()
+    for k in range(n):
         op = f.instruction_id(k)
         ins = f.instruction_input(k)
         outs = f.instruction_output(k)
         if op == ca.OP_OUTPUT:
-            stores.setdefault(outs[0], []).append((output_refs[outs[0]][outs[1]], cur[ins[0]]))
+            store_src.append((outs[0], outs[1], cur[ins[0]]))
+            rec.append(None)
             continue
         name = f"{prefix}{k}"
+        deps: tuple[int, ...] = ()
         if op == ca.OP_INPUT:
             expr = input_refs[ins[0]][ins[1]]
         elif op == ca.OP_CONST:
@@ -137,13 +156,47 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
         else:
             a = cur[ins[0]] if len(ins) > 0 and ins[0] >= 0 else None
             b = cur[ins[1]] if len(ins) > 1 and ins[1] >= 0 else None
-            expr = _expr(op, a, b, cfg)
+            deps = tuple(d for d in (a, b) if d is not None)
+            expr = _expr(op, f"{prefix}{a}" if a is not None else None, f"{prefix}{b}" if b is not None else None, cfg)
+        rec.append((name, expr, deps, op))
+        cur[outs[0]] = k
+    live = [False] * n
+    stack = []
+    for o, nz, src in store_src:
+        if output_refs[o][nz] is not None:
+            stack.append(src)
+    while stack:
+        k = stack.pop()
+        if live[k]:
+            continue
+        live[k] = True
+        stack.extend(rec[k][2])
+    lines: list[str] = []
+    counts: dict[str, int] = {}
+    n_ops = n_loads = 0
+    for k in range(n):
+        r = rec[k]
+        if r is None or not live[k]:
+            continue
+        name, expr, _, op = r
+        lines.append(f"const {real} {name} = {expr};")
+        if op == ca.OP_INPUT:
+            n_loads += 1
+        elif op != ca.OP_CONST:
             n_ops += 1
             key = _OPNAME.get(op, str(op))
             counts[key] = counts.get(key, 0) + 1
-        lines.append(f"const {real} {name} = {expr};")
-        cur[outs[0]] = name
-    return PrintedFunction(lines, stores, n_ops, dict(sorted(counts.items())))
+    stores: dict[int, list[tuple[str, str]]] = {}
+    unstored: dict[int, dict[int, str]] = {}
+    for o, nz, src in store_src:
+        ref = output_refs[o][nz]
+        if ref is None:
+            continue
+        if isinstance(ref, Kept):
+            unstored.setdefault(o, {})[nz] = f"{prefix}{src}"
+            continue
+        stores.setdefault(o, []).append((ref, f"{prefix}{src}"))
+    return PrintedFunction(lines, stores, n_ops, dict(sorted(counts.items())), n_loads, unstored)
 
 
 _OPNAME = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}

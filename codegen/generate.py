@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
+import casadi as ca
 import jinja2
 import numpy as np
 
@@ -18,7 +19,7 @@ from smcgen.params import SmcgenError
 from smcgen.plant import Plant
 from smcgen.util import c_identifier
 
-from .c_printer import CConfig, print_function
+from .c_printer import KEEP, CConfig, print_function
 
 TEMPLATES = Path(__file__).parent / "templates" / "c"
 
@@ -61,24 +62,78 @@ class Generated:
     files: dict[str, str]
     n_operations: int
     op_counts: dict[str, int]
+    ring_slots: tuple[str, ...] = ()  # slots laid out as ring buffers in the C state struct
+    n_loads: int = 0  # state, input and parameter reads per step
+    n_stores: int = 0  # state and output writes per step (a ring-buffer push counts 2 + head)
+
+
+RING_MIN = 4  # shift registers shorter than this are copied (a ring push costs a head update and 2 writes)
+
+
+def is_shift_register(slot) -> bool:
+    """``slot.next == [new value; slot[0 : n-1]]``, structurally (the same symbolic elements)."""
+    n = slot.size
+    if n < 2 or slot.next is None:
+        return False
+    return all(bool(ca.is_equal(slot.next[i], slot.sym[i - 1])) for i in range(1, n))
+
+
+def ring_slots(law: Law, ring_min: int = RING_MIN) -> list[str]:
+    """Names of the law's shift-register slots of at least ``ring_min`` elements (ring buffers in C)."""
+    return [s.name for s in law.slots if s.size >= ring_min and is_shift_register(s)]
+
+
+def _head_type(n: int) -> str:
+    return "int" if 2 * n <= 32767 else "long"
 
 
 def law_sources(law: Law, precision: str = "double", notes: list[str] | None = None,
-                defaults: Mapping[str, float] | None = None) -> Generated:
-    """``{prefix}.h`` and ``{prefix}.c`` for ``law``; ``defaults`` override the parameter defaults."""
+                defaults: Mapping[str, float] | None = None, ring_buffers: bool = True) -> Generated:
+    """``{prefix}.h`` and ``{prefix}.c`` for ``law``; ``defaults`` override the parameter defaults.
+
+    Shift-register slots (``z_next = [v; z[0 : n-1]]``, detected structurally) become ring buffers
+    in the C state struct unless ``ring_buffers=False``: a mirrored buffer of ``2 n`` reals and a
+    head index, element ``j`` (``j`` samples older than the newest) at ``buf[head + j]``; a step
+    writes the new value twice and moves the head, instead of copying ``n - 1`` values.  Only the
+    memory layout changes: the arithmetic is CasADi's, operation for operation.
+    """
     cfg = CConfig(precision)
     prefix = law_prefix(law, precision)
     values = law.resolve(defaults)
     f = law.step_function
+    rings = set(ring_slots(law)) if ring_buffers else set()
     z_refs: list[str] = []
+    zn_refs: list = []
+    pre: list[str] = []  # body statements before CasADi's: ring-buffer read windows
+    ring_push: list[tuple[str, int, int]] = []  # (slot, size, offset in z)
     for s in law.slots:
-        z_refs += [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
+        off = len(z_refs)
+        if s.name in rings:
+            ht = _head_type(s.size)
+            pre.append(f"const {ht} {s.name}_h = st->{s.name}_head;")
+            pre.append(f"const {cfg.real} *const {s.name}_r = st->{s.name} + {s.name}_h;")
+            pre.append(f"(void){s.name}_r;")
+            z_refs += [f"{s.name}_r[{i}]" for i in range(s.size)]
+            zn_refs += [KEEP] + [None] * (s.size - 1)
+            ring_push.append((s.name, s.size, off))
+        else:
+            refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
+            z_refs += refs
+            zn_refs += refs
     w_refs: list[str] = []
     for s in law.inputs:
         w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
-    printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, z_refs], cfg)
+    printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg)
+    ring_stores: list[str] = []
+    for name, n, off in ring_push:
+        ht = _head_type(n)
+        loc = printed.unstored[1][off]
+        pre.append(f"const {ht} {name}_w = ({name}_h == 0) ? {n - 1} : ({name}_h - 1);")
+        ring_stores += [f"st->{name}[{name}_w] = {loc};", f"st->{name}[{name}_w + {n}] = {loc};",
+                        f"st->{name}_head = {name}_w;"]
+    n_stores = sum(len(v) for v in printed.stores.values()) + 2 * len(ring_push)
     for s in law.outputs:
         if s.size != 1:
             raise SmcgenError(f"law {law.name}: output {s.name!r} has size {s.size}; generated C needs scalar outputs")
@@ -90,7 +145,9 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
             init = cfg.literal(float(s.init))
         else:
             raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
-        slots.append({"name": s.name, "size": s.size, "doc": _comment_safe(s.doc), "init_expr": init})
+        ring = s.name in rings
+        slots.append({"name": s.name, "size": s.size, "doc": _comment_safe(s.doc), "init_expr": init, "ring": ring,
+                      "alloc": 2 * s.size if ring else s.size, "head_type": _head_type(s.size)})
     ctx = {
         "version": __version__,
         "kind": "law",
@@ -98,7 +155,8 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
         "source": _comment_safe(law.source),
         "precision": precision,
         "notes": [_comment_safe(n) for n in (notes or [])] + _options_notes(law)
-        + [f"{printed.n_operations} arithmetic operations per step."],
+        + [f"{printed.n_operations} arithmetic operations per step."]
+        + ([f"Ring buffers (mirrored, no copying of the history): {', '.join(sorted(rings))}."] if rings else []),
         "prefix": prefix,
         "P": prefix.upper(),
         "guard": f"SMCGEN_{prefix.upper()}_H",
@@ -122,15 +180,17 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
         "slots": slots,
         "inputs": [{"name": s.name, "doc": _comment_safe(s.doc), "unit": _comment_safe(s.unit)} for s in law.inputs],
         "outputs": [{"name": s.name, "doc": _comment_safe(s.doc), "unit": _comment_safe(s.unit)} for s in law.outputs],
-        "body": printed.lines,
-        "stores": printed.store_lines([0, 1]),
+        "body": pre + printed.lines,
+        "stores": printed.store_lines([0, 1]) + ring_stores,
+        "rings": [sl for sl in slots if sl["ring"]],
+        "index_type": "int" if max([sl["alloc"] for sl in slots] + [1]) <= 32767 else "long",
         "output_locals": printed.locals_of(0),
     }
     env = environment()
     files = {}
     for tpl, ext in (("law.h.jinja", ".h"), ("law.c.jinja", ".c")):
         files[prefix + ext] = env.get_template(tpl).render(file_name=prefix + ext, **ctx)
-    return Generated(files, printed.n_operations, printed.op_counts)
+    return Generated(files, printed.n_operations, printed.op_counts, tuple(sorted(rings)), printed.n_loads, n_stores)
 
 
 def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -> Generated:
@@ -163,9 +223,20 @@ def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double"
     return Generated(files, step.n_operations, step.op_counts)
 
 
-def closed_loop_source(law: Law, plant: Plant, exo_names: list[str]) -> str:
-    """The C driver running the whole sampled-data loop (law from its inputs' sources)."""
+def closed_loop_source(law: Law, plant: Plant, exo_names: list[str], ring_buffers: bool = True) -> str:
+    """The C driver running the whole sampled-data loop (law from its inputs' sources).
+
+    Besides ``smcgen_closed_loop`` and ``smcgen_law_step`` it exports ``smcgen_state_size``,
+    ``smcgen_law_init`` and ``smcgen_state_set`` / ``smcgen_state_get`` (the flat ``z`` of the
+    Python reference to and from the struct, whose ring buffers are laid out differently).
+    ``ring_buffers`` must match the :func:`law_sources` call the driver is compiled with.
+    """
     prefix = law_prefix(law)
+    rings = set(ring_slots(law)) if ring_buffers else set()
+    slot_info, off = [], 0
+    for s in law.slots:
+        slot_info.append({"name": s.name, "size": s.size, "offset": off, "ring": s.name in rings})
+        off += s.size
     plant_prefix = c_identifier(plant.name) + "_plant"
     ynames = [s.name for s in plant.outputs]
     assign = []
@@ -184,6 +255,7 @@ def closed_loop_source(law: Law, plant: Plant, exo_names: list[str]) -> str:
         "nx": plant.nx, "nu": plant.nu, "ny": plant.ny, "nd_stride": max(plant.nd, 1),
         "assign": assign, "outputs": outs, "controls": outs[: law.n_control],
         "law_inputs": [s.name for s in law.inputs],
+        "slots": slot_info, "nz": law.nz, "n_out": len(law.outputs),
     }
     return environment().get_template("closed_loop.c.jinja").render(**ctx)
 

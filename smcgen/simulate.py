@@ -167,15 +167,45 @@ class ClosedLoop:
         dp = ctypes.POINTER(ctypes.c_double)
         lib.smcgen_closed_loop.argtypes = [dp, dp, dp, dp, dp, dp, ctypes.c_long, dp, dp, dp]
         lib.smcgen_closed_loop.restype = ctypes.c_int
-        lib.smcgen_law_step.argtypes = [dp, dp, dp, dp]
+        lib.smcgen_law_step.argtypes = [ctypes.c_void_p, dp, dp, dp]
         lib.smcgen_law_step.restype = ctypes.c_int
+        lib.smcgen_state_size.argtypes = []
+        lib.smcgen_state_size.restype = ctypes.c_long
+        lib.smcgen_law_init.argtypes = [ctypes.c_void_p, dp]
+        lib.smcgen_law_init.restype = None
+        lib.smcgen_state_set.argtypes = [ctypes.c_void_p, dp]
+        lib.smcgen_state_set.restype = None
+        lib.smcgen_state_get.argtypes = [ctypes.c_void_p, dp]
+        lib.smcgen_state_get.restype = None
+        lib.smcgen_closed_loop.argtypes = [dp, ctypes.c_void_p, dp, dp, dp, dp, ctypes.c_long, dp, dp, dp]
         return lib
+
+    def c_state(self, z=None) -> np.ndarray:
+        """A fresh ``<law>_state_t`` (8-byte aligned buffer): ``<law>_init(st, p)``, then ``z`` loaded
+        into it when given (or when this loop's ``z0`` differs from the law's parameter-defined init)."""
+        lib = self.c_library
+        nbytes = int(lib.smcgen_state_size())
+        st = np.zeros((nbytes + 7) // 8, dtype=np.float64)
+        p = np.ascontiguousarray(self.p if len(self.p) else np.zeros(1))
+        lib.smcgen_law_init(st.ctypes.data, p.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        if z is None and not np.array_equal(self.z0, self.law.initial_state(self.values)):
+            z = self.z0
+        if z is not None:
+            z = np.ascontiguousarray(np.asarray(z, dtype=float).reshape(self.law.nz))
+            lib.smcgen_state_set(st.ctypes.data, z.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        return st
+
+    def c_state_z(self, st: np.ndarray) -> np.ndarray:
+        """The flat law memory (the Python reference's ``z``) of a C state buffer."""
+        z = np.zeros(max(self.law.nz, 1))
+        self.c_library.smcgen_state_get(st.ctypes.data, z.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        return z[: self.law.nz]
 
     def run_c(self) -> SimResult:
         lib = self.c_library
         t0 = time.perf_counter()
         law, plant = self.law, self.plant
-        st = np.concatenate([self.z0, np.zeros(law.nout)])
+        st = self.c_state()
         p = np.ascontiguousarray(self.p if len(self.p) else np.zeros(1))
         X = np.zeros((self.N + 1, plant.nx))
         OUT = np.zeros((self.N, law.nout))
@@ -187,7 +217,7 @@ class ClosedLoop:
         def ptr(a):
             return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
-        status = lib.smcgen_closed_loop(ptr(np.ascontiguousarray(self.x0)), ptr(st), ptr(p), ptr(th), ptr(exo), ptr(dist),
+        status = lib.smcgen_closed_loop(ptr(np.ascontiguousarray(self.x0)), st.ctypes.data, ptr(p), ptr(th), ptr(exo), ptr(dist),
                                         self.N, ptr(X), ptr(OUT), ptr(Y))
         REC = np.hstack([Y, OUT])
         return self._result(X, REC, time.perf_counter() - t0, int(status), "generated C")

@@ -36,7 +36,8 @@ typedef struct {
     double K_td; /* derivative gain [rad s/K], Eq. 63, Table 4; default -0.05; K_td < 0 */
 } gtestd_pid_params_t;
 
-/* Law memory, one instance per controller.  All members are double. */
+/* Law memory, one instance per controller; set it with gtestd_pid_init before the first step.
+ */
 typedef struct {
     double k; /* sample counter (saturates at 2^40) */
     double T1_prev; /* previous sample of T1 */

@@ -13,8 +13,7 @@
 
 #include <math.h>
 
-/* Layout check: the structs are plain arrays of double (no padding). */
-typedef char gtestd_pid_retuned_state_layout_check[(sizeof(gtestd_pid_retuned_state_t) == (3 + 2) * sizeof(double)) ? 1 : -1];
+/* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_pid_retuned_inputs_layout_check[(sizeof(gtestd_pid_retuned_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
 
 void gtestd_pid_retuned_params_default(gtestd_pid_retuned_params_t *p)

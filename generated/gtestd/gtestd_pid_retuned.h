@@ -36,7 +36,8 @@ typedef struct {
     double K_td; /* derivative gain, re-tuned (paper: -0.05) [rad s/K], Eq. 63; default -0.01; K_td < 0 */
 } gtestd_pid_retuned_params_t;
 
-/* Law memory, one instance per controller.  All members are double. */
+/* Law memory, one instance per controller; set it with gtestd_pid_retuned_init before the first step.
+ */
 typedef struct {
     double k; /* sample counter (saturates at 2^40) */
     double T1_prev; /* previous sample of T1 */

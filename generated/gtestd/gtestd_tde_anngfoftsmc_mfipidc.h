@@ -16,6 +16,7 @@
  * Structural option tde_scheme = forward
  * Structural option widths = [1., 2., 5., 8., 1., 3., 6., 2.]
  * 2304 arithmetic operations per step.
+ * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_H
 #define SMCGEN_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_H
@@ -51,17 +52,24 @@ typedef struct {
     double Delta; /* boundary-layer thickness [K], Case I; default 0.001; Delta > 0 */
 } gtestd_tde_anngfoftsmc_mfipidc_params_t;
 
-/* Law memory, one instance per controller.  All members are double. */
+/* Law memory, one instance per controller; set it with gtestd_tde_anngfoftsmc_mfipidc_init before the first step.
+ * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
+ * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
+ * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
+ */
 typedef struct {
     double k; /* sample counter (saturates at 2^40) */
     double T1_prev; /* previous sample of T1 */
-    double tde_y[500]; /* delay line: tde_y(k-1) ... tde_y(k-500) */
-    double tde_u[500]; /* delay line: tde_u(k-1) ... tde_u(k-500) */
+    double tde_y[1000]; /* delay line: tde_y(k-1) ... tde_y(k-500); ring buffer of 500 (mirrored) */
+    double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
     double gfoftsm_e0; /* gfoftsm_e0: value at the first sample */
-    double gfoftsm_De_hist[999]; /* GL history of gfoftsm_De: f(t_(k-1)) ... f(t_(k-999)) */
+    double gfoftsm_De_hist[1998]; /* GL history of gfoftsm_De: f(t_(k-1)) ... f(t_(k-999)); ring buffer of 999 (mirrored) */
     double gfoftsm_int; /* integral of gfoftsm_int */
     double W_hat[8]; /* RBF weights W_hat (Eq. 44) */
     double held[5]; /* last valid outputs (returned on a non-finite step) */
+    int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
+    int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
+    int gfoftsm_De_hist_head; /* ring-buffer head of gfoftsm_De_hist, 0 <= gfoftsm_De_hist_head < 999 */
 } gtestd_tde_anngfoftsmc_mfipidc_state_t;
 
 /* Inputs of one step. */

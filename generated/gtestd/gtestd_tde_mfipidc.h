@@ -10,6 +10,7 @@
  * Structural option nu = 0.01
  * Structural option tde_scheme = forward
  * 24 arithmetic operations per step.
+ * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_MFIPIDC_H
 #define SMCGEN_GTESTD_TDE_MFIPIDC_H
@@ -39,14 +40,20 @@ typedef struct {
     double K_d; /* IPID derivative gain [-], Eq. 22, Table 4; default 0.7; K_d > 0 */
 } gtestd_tde_mfipidc_params_t;
 
-/* Law memory, one instance per controller.  All members are double. */
+/* Law memory, one instance per controller; set it with gtestd_tde_mfipidc_init before the first step.
+ * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
+ * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
+ * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
+ */
 typedef struct {
     double k; /* sample counter (saturates at 2^40) */
     double T1_prev; /* previous sample of T1 */
-    double tde_y[500]; /* delay line: tde_y(k-1) ... tde_y(k-500) */
-    double tde_u[500]; /* delay line: tde_u(k-1) ... tde_u(k-500) */
+    double tde_y[1000]; /* delay line: tde_y(k-1) ... tde_y(k-500); ring buffer of 500 (mirrored) */
+    double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
     double int_e; /* integral of int_e */
     double held[3]; /* last valid outputs (returned on a non-finite step) */
+    int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
+    int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
 } gtestd_tde_mfipidc_state_t;
 
 /* Inputs of one step. */
