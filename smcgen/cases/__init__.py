@@ -17,7 +17,32 @@ MODULES = {
 }
 
 
+_USER_CASES: dict = {}  # key -> CaseStudy of a user's model file (smcgen --model FILE)
+
+
+def register_user_module(path):
+    """Load a user's model file (see :mod:`smcgen.user`) and add its case study to :func:`all_cases`."""
+    from ..user import load_case
+
+    bundled = _bundled_cases()
+    laws = {e.key for c in bundled.values() for e in c.law_entries()}
+    laws |= {e.key for c in _USER_CASES.values() for e in c.law_entries()}
+    case = load_case(path, reserved_keys=set(bundled) | set(_USER_CASES), reserved_laws=laws)
+    _USER_CASES[case.key] = case
+    return case
+
+
+def clear_user_modules() -> None:
+    """Forget every registered model file (tests; one CLI call registers its own)."""
+    _USER_CASES.clear()
+
+
 def all_cases():
+    """Bundled case studies, then the user's (from ``--model`` files)."""
+    return {**_bundled_cases(), **_USER_CASES}
+
+
+def _bundled_cases():
     out = {}
     for key, mod in MODULES.items():
         try:

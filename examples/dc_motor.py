@@ -1,0 +1,46 @@
+"""DC motor position loop: a user's own plant with smcgen's generic TDE sliding-mode law."""
+import casadi as ca
+
+from smcgen.laws.tde_sliding_mode import TDESlidingMode
+from smcgen.params import Param, ParamSet, nonnegative, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+TS = 1e-3  # s, controller sample time
+HORIZON = 1.0  # s, length of the step and sine scenes
+STEP = 1.0  # rad, step reference
+SINE = (0.5, 1.0)  # rad, Hz: sine reference
+
+
+class DCMotor(Plant):
+    """J dw/dt = K i - b w - T_load, with the armature current i = (V - K w) / R (L neglected)."""
+
+    name = "dc_motor"
+    title = "DC motor position loop"
+    states = (Signal("theta", "rad", "shaft angle"), Signal("omega", "rad/s", "shaft speed"))
+    x0 = (0.0, 0.0)
+    inputs = (Signal("V", "V", "armature voltage"),)
+    disturbances = (Signal("T_load", "N m", "load torque"),)
+    d_nominal = (0.0,)
+    outputs = (Signal("theta", "rad", "measured shaft angle"),)
+    params = ParamSet([
+        Param("J", 2e-5, "kg m^2", "rotor inertia", conditions=(positive(),)),
+        Param("b", 1e-5, "N m s", "viscous friction", conditions=(nonnegative(),)),
+        Param("K", 0.03, "N m/A", "torque and back-emf constant", conditions=(positive(),)),
+        Param("R", 1.2, "Ohm", "armature resistance", conditions=(positive(),)),
+    ])
+
+    def dynamics(self, x, u, d, th):
+        current = (u.V - th.K * x.omega) / th.R
+        return ca.vertcat(x.omega, (th.K * current - th.b * x.omega - d.T_load) / th.J)
+
+
+# y'' = G + chi V with the true input gain K / (J R) = 1250 rad/(s^2 V); the law assumes chi = 1000.
+LAWS = [
+    TDESlidingMode(
+        TS, name="dc_motor_smc", title="DC motor TDE sliding-mode position control",
+        output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
+        gains={"chi": 1000.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+        assume={"chi_plant": 1250.0, "G_tilde_max": 50.0, "s0": 20.0},
+    ),
+]
