@@ -2,8 +2,9 @@
 convergence times against the paper, the symbolic stability checks, and the registration.
 
 The five scenes of the paper and the two reaching-law scenes run on their full horizon (controllers
-4 s = 40 000 samples, reaching laws 2 s and 10 s); the three extra scenes (literal variants, low-pass
-filter, matched Mbar) are verified on their first 1 s (10 000 samples) to keep the module short.  The
+4 s = 40 000 samples, reaching laws 2 s and 10 s); the extra scenes (literal variants, low-pass
+filter, matched Mbar, the f_n = 70 Hz plant) are verified on their first 1 s (10 000 samples) to keep
+the module short (`smcgen verify` covers their full horizon).  The
 closed loop with the generated C law and plant must match the CasADi reference sample by
 sample with max relative difference <= 1e-9 (they come out bit-identical).
 """
@@ -20,6 +21,7 @@ from smcgen.simulate import ClosedLoop, compare
 
 PAIRS = [(sc.key, k) for sc in CASE.scenarios() for k in sc.laws]
 PREFIX = {"cos_T1_variants": 1.0, "cos_T1_lpf": 1.0, "cos_T1_Mbar_matched": 1.0}  # s
+PREFIX.update({sc.key: 1.0 for sc in CASE.scenarios() if sc.key.endswith("_fn70")})
 _REF = {}
 
 

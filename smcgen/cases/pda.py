@@ -15,6 +15,10 @@ RK4 with 4 sub-steps per sample; x(0) = 0; 4 s each):
 * ``load_const`` -- scene four (a): the T = 1 s cosine with a constant 0.02 kg load on the output;
 * ``load_sponge`` -- scene four (b): a 0.0042 kg sponge filled with water at 1.865 mL/s
   (m_load = 0.0042 + 0.001865 t kg, 0.0117 kg at 4 s; the printed "0.042 kg" is a typo);
+* ``<scene>_fn70`` -- the five paper scenes on an alternative plant with f_n = 70 Hz (same mass, damping
+  ratio, static gain; not from paper): Mbar/(m/T_em) = 0.77 < 1 instead of 1.58.  Which side of 1 the
+  ratio lies on decides whether a load helps or hurts the TDE and how much the reaching laws matter,
+  and the paper gives no plant data to decide it, so both plants are reported side by side;
 * ``cos_T1_variants`` -- the literal readings of Eqs. (15), (17), (19) on scene three;
 * ``cos_T1_lpf`` -- scene three with the optional 1 kHz low-pass filter on x''(t - Dt);
 * ``cos_T1_Mbar_matched`` -- scene three with Mbar = 0.0025 (~ m/T_em of the model) for all four laws:
@@ -57,6 +61,8 @@ BAND_UM = 1.0  # 1 % of the step
 LOAD_CONST = 0.02  # kg
 SPONGE_M0 = 0.0042  # kg
 SPONGE_RATE = 1.865e-3  # kg/s (1.865 mL/s of water)
+M_MODEL, ZETA_MODEL = 0.05, 0.15
+FN_ALT = 70.0  # Hz, alternative plant of the sensitivity scenes (not from paper): Mbar/(m/T_em) = 0.77 < 1
 MBAR_MATCHED = 0.0025  # V s^2/mm, close to m/T_em = 2.533e-3 of the smcgen PDA model (not from paper)
 REACH_TOL = 1e-3  # |s| band for the reaching-law convergence time (EQUATIONS.md P1.5)
 
@@ -118,8 +124,15 @@ def load_mass(t, kind):
     raise ValueError(kind)
 
 
-def pda_scene(kind: str, period: float | None = None, load: str = "none", horizon: float = HORIZON):
-    """``make(law) -> ClosedLoop`` for a PDA scene."""
+def plant_variant(f_n: float, zeta: float = ZETA_MODEL, m: float = M_MODEL, static_um_per_V: float = 1.0) -> dict:
+    """Plant parameters k, c, T_em for a resonance f_n [Hz] (same construction as :mod:`smcgen.models.pda`)."""
+    k = m * (2.0 * math.pi * f_n) ** 2
+    return {"m": m, "k": k, "c": 2.0 * zeta * math.sqrt(k * m), "T_em": k * static_um_per_V * 1e-6}
+
+
+def pda_scene(kind: str, period: float | None = None, load: str = "none", horizon: float = HORIZON,
+              plant_params: dict | None = None):
+    """``make(law) -> ClosedLoop`` for a PDA scene (``plant_params`` override the model's defaults)."""
 
     def make(law):
         N = int(round(horizon / law.Ts))
@@ -129,7 +142,8 @@ def pda_scene(kind: str, period: float | None = None, load: str = "none", horizo
         else:
             xd, xdd, xddd = cosine(t, period)
         dist = np.column_stack([load_mass(t, load), np.zeros(N)])
-        return ClosedLoop(law, PDA(), N, {"xd": xd, "xd_dot": xdd, "xd_ddot": xddd}, dist=dist, n_sub=N_SUB)
+        return ClosedLoop(law, PDA(), N, {"xd": xd, "xd_dot": xdd, "xd_ddot": xddd}, dist=dist, n_sub=N_SUB,
+                          plant_params=plant_params)
 
     return make
 
@@ -186,6 +200,15 @@ def reduction(base, v):
     return 100.0 * (base - v) / base if base and math.isfinite(base) and math.isfinite(v) else float("nan")
 
 
+PAPER_SCENES = [  # key, title, kind, period, load
+    ("step", "Scene one: 100 um step", "step", None, "none"),
+    ("cos_T2", "Scene two: 50 - 50 cos(pi t) um (T = 2 s)", "cos", 2.0, "none"),
+    ("cos_T1", "Scene three: 50 - 50 cos(2 pi t) um (T = 1 s)", "cos", 1.0, "none"),
+    ("load_const", "Scene four (a): T = 1 s cosine, constant 0.02 kg load", "cos", 1.0, "const"),
+    ("load_sponge", "Scene four (b): T = 1 s cosine, sponge 0.0042 kg + water 1.865 mL/s", "cos", 1.0, "sponge"),
+]
+
+
 class PDACase(CaseStudy):
     key = "pda"
     title = "Piezoelectric displacement amplifier (seed 001)"
@@ -218,18 +241,15 @@ class PDACase(CaseStudy):
 
     def scenarios(self):
         return [
-            Scenario("step", "Scene one: 100 um step", CONTROLLERS, pda_scene("step")),
-            Scenario("cos_T2", "Scene two: 50 - 50 cos(pi t) um (T = 2 s)", CONTROLLERS, pda_scene("cos", 2.0)),
-            Scenario("cos_T1", "Scene three: 50 - 50 cos(2 pi t) um (T = 1 s)", CONTROLLERS, pda_scene("cos", 1.0)),
-            Scenario("load_const", "Scene four (a): T = 1 s cosine, constant 0.02 kg load", CONTROLLERS,
-                     pda_scene("cos", 1.0, "const")),
-            Scenario("load_sponge", "Scene four (b): T = 1 s cosine, sponge 0.0042 kg + water 1.865 mL/s", CONTROLLERS,
-                     pda_scene("cos", 1.0, "sponge")),
+            *[Scenario(key, title, CONTROLLERS, pda_scene(kind, per, load)) for key, title, kind, per, load in PAPER_SCENES],
             Scenario("cos_T1_variants", "Scene three, literal readings of Eqs. (15), (17), (19)", LITERAL, pda_scene("cos", 1.0)),
             Scenario("cos_T1_lpf", "Scene three with a 1 kHz low-pass filter on x''(t - Dt)", CONTROLLERS, pda_scene("cos", 1.0),
                      law_options={k: {"lpf_hz": 1000.0} for k in CONTROLLERS}),
             Scenario("cos_T1_Mbar_matched", "Scene three with Mbar = 0.0025 ~ m/T_em of the model (not from paper)", CONTROLLERS,
                      pda_scene("cos", 1.0), law_params={k: {"Mbar": MBAR_MATCHED} for k in CONTROLLERS}),
+            *[Scenario(f"{key}_fn70", f"{title}; plant with f_n = 70 Hz (not from paper)", CONTROLLERS,
+                       pda_scene(kind, per, load, plant_params=plant_variant(FN_ALT)))
+              for key, title, kind, per, load in PAPER_SCENES],
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
         ]
@@ -261,16 +281,17 @@ class PDACase(CaseStudy):
             "(the paper's times were probably read off its Fig. 3/4).")
         return tab
 
-    def tables(self, runs):
+    def _paper_scene_tables(self, runs, sfx: str, plant_label: str, ratio_note: str) -> list[Table]:
+        """Table 2, scenes two to four and the load increase for one plant (scene keys with suffix ``sfx``)."""
         labels = self._labels()
-        tabs = []  # the Section 3 table comes from extra()
-        # scene one (Table 2)
-        t2 = Table("pda_table2_step", "Scene one (100 um step), Table 2: measured here vs paper (hardware)",
+        tabs = []
+        t2 = Table(f"pda_table2_step{sfx}", f"Scene one (100 um step), Table 2, {plant_label}: measured here vs paper (hardware)",
                    ["law", "Tr [s]", "RMSE in 1 % band [um]", "Tr 10-90 % [s]", "Tr red. vs MSTA [%]", "RMSE red. vs MSTA [%]",
                     "paper Tr [s]", "paper RMSE [um]", "paper Tr red. [%]", "paper RMSE red. [%]"])
-        base = step_metrics(runs[("step", "pda_msta_fontsm")]) if ("step", "pda_msta_fontsm") in runs else None
+        key = "step" + sfx
+        base = step_metrics(runs[(key, "pda_msta_fontsm")]) if (key, "pda_msta_fontsm") in runs else None
         for k in CONTROLLERS:
-            r = runs.get(("step", k))
+            r = runs.get((key, k))
             if r is None:
                 continue
             m = step_metrics(r)
@@ -280,22 +301,24 @@ class PDACase(CaseStudy):
                             reduction(base["RMSE"], m["RMSE"]) if base and k != "pda_msta_fontsm" else None,
                             *PAPER_TABLE2[k], *pr])
         t2.notes.append("Tr = time after which |e| stays within the 1 % band (1 um); RMSE over the samples from Tr to 4 s "
-                        "(EQUATIONS.md P1.6 reading of 'within a 1 % errors range').")
-        tabs.append(t2)
+                        "(EQUATIONS.md P1.6 reading of 'within a 1 % errors range'). " + ratio_note)
+        if t2.rows:
+            tabs.append(t2)
         for sc, title, paper in (("cos_T2", "Scene two (T = 2 s cosine)", PAPER_T2_RED),
                                  ("cos_T1", "Scene three (T = 1 s cosine)", PAPER_T1_RED),
                                  ("cos_T1_lpf", "Scene three with the 1 kHz low-pass filter (not in the paper)", {}),
                                  ("cos_T1_Mbar_matched", "Scene three with Mbar = 0.0025 for all laws (not from paper)", {}),
                                  ("load_const", "Scene four (a): constant 0.02 kg load", {}),
                                  ("load_sponge", "Scene four (b): sponge with water", {})):
-            if not any((sc, k) in runs for k in CONTROLLERS):
+            key = sc + sfx
+            if not any((key, k) in runs for k in CONTROLLERS):
                 continue
-            tab = Table(f"pda_{sc}", f"{title}: RMSE, AAE, MAX over 0-4 s (measured here vs paper)",
+            tab = Table(f"pda_{key}", f"{title}, {plant_label}: RMSE, AAE, MAX over 0-4 s (measured here vs paper)",
                         ["law", "RMSE [um]", "AAE [um]", "MAX [um]", "RMSE red. [%]", "AAE red. [%]", "MAX red. [%]",
                          "paper RMSE red. [%]", "paper AAE red. [%]", "paper MAX red. [%]"])
-            base = tracking_metrics(runs[(sc, "pda_msta_fontsm")]) if (sc, "pda_msta_fontsm") in runs else None
+            base = tracking_metrics(runs[(key, "pda_msta_fontsm")]) if (key, "pda_msta_fontsm") in runs else None
             for k in CONTROLLERS:
-                r = runs.get((sc, k))
+                r = runs.get((key, k))
                 if r is None:
                     continue
                 m = tracking_metrics(r)
@@ -304,23 +327,33 @@ class PDACase(CaseStudy):
             tab.notes.append("Reductions are 100 (MSTA - law) / MSTA. Paper values are hardware measurements (Figs. 9-11); "
                              "cells the paper's text does not give are '-'.")
             tabs.append(tab)
-        if ("cos_T1", "pda_afsta_fontsm") in runs:
-            ref = tracking_metrics(runs[("cos_T1", "pda_afsta_fontsm")])
-            tl = Table("pda_load_increase", "Scene four: AFSTA-FONTSM under load vs its own scene three (increase, %)",
+        if ("cos_T1" + sfx, "pda_afsta_fontsm") in runs:
+            ref = tracking_metrics(runs[("cos_T1" + sfx, "pda_afsta_fontsm")])
+            tl = Table(f"pda_load_increase{sfx}", f"Scene four, {plant_label}: AFSTA-FONTSM under load vs its own scene three (increase, %)",
                        ["scene", "RMSE incr. [%]", "AAE incr. [%]", "MAX incr. [%]", "paper RMSE [%]", "paper AAE [%]", "paper MAX [%]"])
             for sc in ("load_const", "load_sponge"):
-                r = runs.get((sc, "pda_afsta_fontsm"))
+                r = runs.get((sc + sfx, "pda_afsta_fontsm"))
                 if r is None:
                     continue
                 m = tracking_metrics(r)
                 tl.rows.append([sc, *[100 * (m[q] - ref[q]) / ref[q] for q in ("RMSE", "AAE", "MAX")], *PAPER_LOAD[sc]])
-            tl.notes.append("The load is added to the moving mass only (horizontal axis assumed): m/T_em rises from 2.53e-3 to "
-                            "3.55e-3 V s^2/mm (0.02 kg), Mbar/(m/T_em) falls from 1.58 to 1.13.")
+            tl.notes.append("The load is added to the moving mass only (horizontal axis assumed). " + ratio_note)
             tabs.append(tl)
+        return tabs
+
+    def tables(self, runs):
+        labels = self._labels()
+        tabs = self._paper_scene_tables(
+            runs, "", "model f_n = 100 Hz",
+            "Model of EQUATIONS.md P1.9: Mbar/(m/T_em) = 1.58 without load, 1.13 with 0.02 kg (closer to 1: the TDE improves).")
+        tabs += self._paper_scene_tables(
+            runs, "_fn70", "alternative plant f_n = 70 Hz (not from paper)",
+            "Alternative plant (f_n = 70 Hz, same mass, damping ratio and static gain): Mbar/(m/T_em) = 0.77 without load, "
+            "0.55 with 0.02 kg (further from 1: the TDE degrades, as a load degrades the paper's hardware).")
         te = Table("pda_tde_error", "TDE error xi = (H - H_hat)/Mbar seen by AFSTA-FONTSM vs the assumption L of the stability checks",
                    ["scene", "rms xi [mm/s^2]", "max |xi| [mm/s^2]", "rms dxi/dt [mm/s^3]", "max |dxi/dt| [mm/s^3]",
                     "median |s| [mm/s]", "fraction |s| <= mu", "k1_hat at end"])
-        for sc in ("step", "cos_T2", "cos_T1", "load_const", "load_sponge"):
+        for sc in [k for k, *_ in PAPER_SCENES] + [k + "_fn70" for k, *_ in PAPER_SCENES]:
             r = runs.get((sc, "pda_afsta_fontsm"))
             if r is not None and not r.diverged():
                 xi = tde_error(r, CASE_MBAR)
@@ -332,7 +365,8 @@ class PDACase(CaseStudy):
                         "from 10 ms on. The proof needs |dxi/dt| <= L; `smcgen inspect pda_afsta_fontsm` assumes L = 0.5 mm/s^3 and "
                         "finds mu_min(Q) >= 2 eps only for L <= 0.57 mm/s^3 with k_m = 190: the sampled TDE error alternates from "
                         "sample to sample and violates that by orders of magnitude, |s| stays above mu and k1_hat ramps up at eta1/sqrt 2.")
-        tabs.append(te)
+        if te.rows:
+            tabs.append(te)
         if any(("cos_T1_variants", k) in runs for k in LITERAL):
             tv = Table("pda_variants", "Scene three: default reconstruction vs literal printed equations",
                        ["law", "RMSE [um]", "AAE [um]", "MAX [um]"])
