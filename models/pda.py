@@ -24,6 +24,11 @@ Decisions (every value is *not from paper*; EQUATIONS.md P1.9 proposes the same 
   does not have; the voltage amplifier is therefore modelled as a first-order lag with
   ``tau_a = 1/(2 pi 5 kHz)`` (a typical PEA amplifier small-signal bandwidth; the lag is part of the
   "unmodelled" dynamics the TDE absorbs).  This state is a decision of smcgen, not of EQUATIONS.md;
+* sensitivity (measured with this model, cos T = 1 s scene, MSTA-FONTSM): a 20 kHz amplifier instead of
+  5 kHz halves the RMSE (0.45 -> 0.19 um), because the lag feeds the one-sample TDE error; the
+  TDE ratio depends only on the resonance and the static gain K_s (m/T_em = 1/(K_s omega_n^2), the mass
+  cancels): Mbar/(m/T_em) = Mbar K_s omega_n^2 = 0.77 at 70 Hz, 1.58 at 100 Hz, i.e. the resonance decides
+  on which side of 1 the TDE runs and whether an added load helps or hurts it; the case study reports a 70 Hz variant beside this model;
 * ``f_p`` and the load mass ``m_load`` are exogenous disturbance inputs (arrays per sample).
   Scene 4 adds the load to the moving mass; the load's weight is *not* applied (the PDA axis is
   taken horizontal, the paper does not say), so ``f_p = 0`` in every scene unless a caller sets it.

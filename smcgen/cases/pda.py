@@ -398,7 +398,8 @@ class PDACase(CaseStudy):
             rows = [
                 {"ylabel": "x [um]", "lines": [(r0.t, 1000 * r0["xd"], "x_d", {"color": "k", "linestyle": "--"})]
                  + [(r.t, 1000 * r["x"], labels[k]) for k, r in items]},
-                {"ylabel": "e [um]", "lines": [(r.t, 1000 * r["e"], labels[k]) for k, r in items]},
+                {"ylabel": "e [um]", "lines": [(r.t, 1000 * r["e"], labels[k]) for k, r in items],
+                 **({"yscale": "symlog", "yscale_kw": {"linthresh": 1.0}} if sc.key.startswith("step") else {})},
                 {"ylabel": "u [V]", "lines": [(r.t, r["u"], labels[k]) for k, r in items]},
             ]
             paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", rows))

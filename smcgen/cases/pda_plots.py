@@ -33,7 +33,7 @@ def panels(path: Path, title: str, rows: list[dict], xlabel: str = "t [s]", shar
             ax.plot(tt, yy, label=label, linewidth=1.0, **style)
         ax.set_ylabel(row["ylabel"])
         if row.get("yscale"):
-            ax.set_yscale(row["yscale"])
+            ax.set_yscale(row["yscale"], **row.get("yscale_kw", {}))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel(xlabel)
