@@ -89,6 +89,19 @@ class AFSTAFONTSM(PDALaw):
             sdot, _ = fsta(s, omega, k1, p.k2, k3, p.p)
         return -sdot, {"k1_hat": k1, "k3_hat": k3, "omega": omega}
 
+    def math(self):
+        from .pda_common import common_math
+
+        if self.options["k3_placement"] == "inside":
+            R, eq = r"R = \hat k_1 \mathrm{sig}(s)^{1/2} + k_2 \mathrm{sig}(s)^p + \int_0^t \tfrac{\hat k_3}{2}\,\mathrm{sign}(s)\,d\tau", "Eq. 15 (k3_hat inside)"
+        else:
+            R, eq = r"R = \hat k_1 \mathrm{sig}(s)^{1/2} + k_2 \mathrm{sig}(s)^p + \tfrac{\hat k_3}{2}\int_0^t \mathrm{sign}(s)\,d\tau", "Eq. 15 (literal)"
+        return common_math(R, eq) + [
+            ("adaptive gain k1", r"\dot{\hat k}_1 = \tfrac{\eta_1}{\sqrt 2}\,\mathrm{sign}(|s|-\mu)\ \text{if}\ \hat k_1 > k_m \lor |s| > \mu,\ 0\ \text{otherwise}", "Eq. 9"),
+            ("adaptive gain k3", r"\hat k_3 = 2\varepsilon \hat k_1 + 2\varepsilon k_2 \varepsilon_1^{p-1/2}", "Eq. 10"),
+            ("Lyapunov function", r"V_0 = z^T P z,\ z = [\mathrm{sig}(s)^{1/2}, \omega]^T,\ P = \begin{bmatrix}\lambda+4\varepsilon^2 & -2\varepsilon\\ -2\varepsilon & 1\end{bmatrix}", "Eq. 32"),
+        ]
+
     def conditions(self, values, assumptions=None):
         from smcgen.stability.pda import afsta_conditions
 

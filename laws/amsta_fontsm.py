@@ -69,3 +69,12 @@ class AMSTAFONTSM(PDALaw):
             return -sdot, {"rho_hat": rho, "omega": st.omega}
         R = p.k1 * sig(s, 0.5) + rho * sign(s)
         return R, {"rho_hat": rho, "omega": ca.SX(0.0)}
+
+    def math(self):
+        from .pda_common import common_math
+
+        R = (r"R = k_1 \mathrm{sig}(s)^{1/2} + k_2 s + \int_0^t \hat\rho\,\mathrm{sign}(s)\,d\tau" if self.options["variant"] == "msta1"
+             else r"R = k_1 \mathrm{sig}(s)^{1/2} + \hat\rho\,\mathrm{sign}(s)")
+        return common_math(R, "Eq. 17") + [
+            ("adaptive gain", r"\dot{\hat\rho} = \theta|s| - \theta\varphi v\hat\rho,\quad \hat\rho = \rho_{max}\,\mathrm{sat}(\hat\rho/\rho_{max})", "Eq. 18"),
+        ]

@@ -71,3 +71,13 @@ class ASTAFONTSM(PDALaw):
             st.advance(wdot)
             return -sdot, {"k1_hat": k1, "k2_hat": k2, "omega": st.omega}
         return k1 * sig(s, 0.5) + k2 * sign(s), {"k1_hat": k1, "k2_hat": k2, "omega": ca.SX(0.0)}
+
+    def math(self):
+        from .pda_common import common_math
+
+        R = (r"R = \hat k_1 \mathrm{sig}(s)^{1/2} + \int_0^t \hat k_2\,\mathrm{sign}(s)\,d\tau" if self.options["variant"] == "sta"
+             else r"R = \hat k_1 \mathrm{sig}(s)^{1/2} + \hat k_2\,\mathrm{sign}(s)")
+        return common_math(R, "Eq. 19") + [
+            ("adaptive gain k1", r"\dot{\hat k}_1 = -\theta_1\ (\hat k_1 \ge k_{1max});\ -\theta_2\ (k_{1min} < \hat k_1 < k_{1max},\ |s| < \Delta);\ +\theta_1\ \text{otherwise}", "Eq. 20"),
+            ("adaptive gain k2", r"\hat k_2 = \theta_3 \hat k_1", "Eq. 21"),
+        ]

@@ -36,3 +36,8 @@ class MSTAFONTSM(PDALaw):
         sdot, wdot = msta2(s, st.omega, p.k1, p.k2, p.k3, p.k4)
         st.advance(wdot)
         return -sdot, {"omega": st.omega}
+
+    def math(self):
+        from .pda_common import common_math
+
+        return common_math(r"R = k_1 \mathrm{sig}(s)^{1/2} + k_2 s + k_3 \int_0^t \mathrm{sign}(s)\,d\tau + k_4 \int_0^t s\,d\tau", "Eq. 16")

@@ -152,3 +152,14 @@ def tde_condition(law, values, assumptions=None) -> CheckResult:
         detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {a['M_true']:.6g} V s^2/mm (assumption M_true)",
         latex=r"0 < \bar M T_{em}/m < 2",
     )
+
+
+def common_math(reaching_latex: str, eq: str) -> list:
+    """Readable equations shared by the four FONTSM laws (LaTeX), for ``smcgen inspect`` and the report."""
+    return [
+        ("error", r"e = x_d - x,\quad \dot e = \dot x_d - (x_k - x_{k-1})/T_s", "Eq. 7"),
+        ("FONTSM manifold", r"s = \dot e + \alpha_1 D^{\lambda_1}[\mathrm{sig}(e)^{\sigma_1}] + \alpha_2 D^{\lambda_2-1}[\mathrm{sig}(e)^{\sigma_2}]", "Eq. 7"),
+        ("TDE", r"\hat H = u(t-\Delta t) - \bar M \ddot x(t-\Delta t),\quad \ddot x(t-\Delta t) = \frac{x(t) - 2x(t-\Delta t) + x(t-2\Delta t)}{\Delta t^2}", "Eqs. 5-6"),
+        ("control", r"u = \bar M\left(\ddot x_d + \alpha_1 D^{\lambda_1+1}[\mathrm{sig}(e)^{\sigma_1}] + \alpha_2 D^{\lambda_2}[\mathrm{sig}(e)^{\sigma_2}] + R\right) + \hat H", "Eq. 14"),
+        ("reaching term", reaching_latex, eq),
+    ]
