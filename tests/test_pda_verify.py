@@ -34,6 +34,20 @@ def _loop(scene, law):
     return cl
 
 
+_LIBS = {}
+
+
+def _run_c(cl):
+    """run_c, reusing the compiled library of an identical law structure, plant and loop layout
+    (scenes differ only in runtime data: exogenous arrays, disturbances, parameters, plant theta)."""
+    key = (cl.law.name, repr(sorted(cl.law.options.items())), cl.law.Ts, cl.plant.name, cl.n_sub, tuple(cl.exo_names))
+    if key in _LIBS:
+        cl.__dict__["c_library"] = _LIBS[key]
+    else:
+        _LIBS[key] = cl.c_library
+    return cl.run_c()
+
+
 def _reference(scene, law):
     if (scene, law) not in _REF:
         _REF[(scene, law)] = _loop(scene, law).run_reference()
@@ -51,7 +65,7 @@ def test_registered():
 
 @pytest.mark.parametrize("scene, law", PAIRS)
 def test_c_matches_reference(scene, law):
-    c = _loop(scene, law).run_c()
+    c = _run_c(_loop(scene, law))
     r = _reference(scene, law)
     assert c.status == 0
     assert not r.diverged()

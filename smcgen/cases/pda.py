@@ -27,10 +27,19 @@ RK4 with 4 sub-steps per sample; x(0) = 0; 4 s each):
 * ``reach_s0_10`` / ``reach_s0_200`` -- Section 3: the four reaching laws on ds/dt = u + 3 sin t,
   s(0) = 10 for 2 s and s(0) = 200 for 10 s, omega(0) = 0.
 
-What a simulation can and cannot reproduce: Section 3 is a simulation and is reproduced (7 of 8
-times within 0.4 %).  Section 4 consists of hardware experiments on a PDA whose parameters, hysteresis,
-noise, amplifier and sensor the paper does not give; the smcgen plant is a documented stand-in
-(EQUATIONS.md P1.9) without measurement noise, so only orders of magnitude and trends are comparable.
+What a simulation can and cannot reproduce.  Section 3 is a simulation and is reproduced (7 of 8
+times within 0.4 %; MSTA1 at s0 = 200 matches the first zero crossing of s, not the settling).
+Section 4 consists of hardware experiments on a PDA whose parameters, hysteresis, noise, amplifier and
+sensor the paper does not give; the smcgen plant is a documented stand-in (EQUATIONS.md P1.9) without
+measurement noise.  What carries over: the rise time to the 1 % band (about 1.85 s, set by the FONTSM
+manifold, vs 1.87-2.04 s) and sub-um errors.  What does not: the ranking and the 25-57 % reductions
+versus MSTA-FONTSM.  In simulation the error floor is the one-sample TDE error, which all four laws
+share; with the paper's gains the common k1 sig(s)^(1/2) term does almost all the work, so the laws
+differ by a few per cent, and the sign of the difference depends on the plant: with the P1.9 model
+(Mbar/(m/T_em) = 1.58) AFSTA is 2-4 % worse than MSTA on the cosines, with the 70 Hz variant
+(ratio 0.77) it is 28 % better on the T = 1 s cosine and 25 % worse on the T = 2 s one.  A load
+raises the paper's errors by 7-11 %; it lowers them with the P1.9 model (the ratio moves toward 1) and
+raises them slightly (2-4 %) with the 70 Hz plant.
 """
 from __future__ import annotations
 
