@@ -39,7 +39,7 @@ differ by a few per cent, and the sign of the difference depends on the plant: w
 (Mbar/(m/T_em) = 1.58) AFSTA is 2-4 % worse than MSTA on the cosines, with the 70 Hz variant
 (ratio 0.77) it is 28 % better on the T = 1 s cosine and 25 % worse on the T = 2 s one.  A load
 raises the paper's errors by 7-11 %; it lowers them with the P1.9 model (the ratio moves toward 1) and
-raises them slightly (2-4 %) with the 70 Hz plant.
+raises them slightly (1.7-4 %) with the 70 Hz plant.
 """
 from __future__ import annotations
 
@@ -335,6 +335,11 @@ class PDACase(CaseStudy):
                 tab.rows.append([labels[k], m["RMSE"], m["AAE"], m["MAX"], *red, *paper.get(k, (None, None, None))])
             tab.notes.append("Reductions are 100 (MSTA - law) / MSTA. Paper values are hardware measurements (Figs. 9-11); "
                              "cells the paper's text does not give are '-'.")
+            if sc == "cos_T1_lpf":
+                tab.notes.append("The filter adds phase lag inside the TDE loop. |s| never falls below mu, so k1_hat of AFSTA-FONTSM "
+                                 "keeps growing at eta1/sqrt 2 (Eq. 9); with the filter the loop turns oscillatory once k1_hat "
+                                 "is large (the voltage then sits at its limits part of the time). No noise is simulated, so the "
+                                 "filter's benefit does not show here.")
             tabs.append(tab)
         if ("cos_T1" + sfx, "pda_afsta_fontsm") in runs:
             ref = tracking_metrics(runs[("cos_T1" + sfx, "pda_afsta_fontsm")])
