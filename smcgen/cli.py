@@ -1,12 +1,20 @@
-"""The ``smcgen`` command line.
+"""The ``smcgen`` command line (``smcgen ...`` and ``python -m smcgen ...`` are the same).
 
-Exit codes: 0 success; 1 a check or verification failed; 2 usage or input error; 3 a parameter
-breaks a condition; 4 no C compiler; 5 C compilation failed.
+Exit codes: 0 success; 1 a check or verification failed; 2 usage or input error (bad arguments,
+unknown names, malformed model files); 3 a parameter breaks a condition; 4 no C compiler; 5 C
+compilation failed; 70 internal error (a bug: ``SMCGEN_DEBUG=1`` shows the traceback); 130
+interrupted.
+
+``--model FILE`` (repeatable, before or after the command) loads a user's plant and laws from a
+Python file (see :mod:`smcgen.user` and docs/own_plant.md); its case study then appears beside the
+bundled ones in every command.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -17,7 +25,17 @@ from . import __version__
 from .params import SmcgenError
 from .report import Table, dump_json, fmt, write_tables
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_PARAM, EXIT_INTERNAL = 0, 1, 2, 3, 70
+EXIT_CODES = {
+    0: "success",
+    1: "a condition or a verification failed",
+    2: "usage or input error (arguments, unknown names, model files)",
+    3: "a parameter breaks a condition (refused)",
+    4: "no C compiler",
+    5: "C compilation failed",
+    70: "internal error (SMCGEN_DEBUG=1 shows the traceback)",
+    130: "interrupted",
+}
 
 # Modules that add sub-commands: each defines add_command(add), where add(name, help) returns an
 # argparse sub-parser that already has --json and --quiet; the module sets func= on it.
@@ -40,6 +58,17 @@ def _parse_sets(items):
 def _say(args, text=""):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
         print(text, flush=True)
+
+
+def _progress(args, iterable, desc: str, total: int | None = None):
+    """A progress bar on stderr (tqdm) for long loops; off under --quiet/--json or without a terminal."""
+    if getattr(args, "quiet", False) or getattr(args, "json", False) or not sys.stderr.isatty():
+        return iterable
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return iterable
+    return tqdm(iterable, desc=desc, total=total, leave=False, file=sys.stderr, dynamic_ncols=True)
 
 
 # --- list ------------------------------------------------------------------------------------
@@ -85,12 +114,15 @@ def inspect_law(name: str, sets: dict) -> dict:
         raise SmcgenError(f"{law.title}: --set {k}: unknown parameter or assumption{did_you_mean(k, pnames | anames)}")
     values = law.resolve({k: v for k, v in sets.items() if k in pnames})
     checks = law.conditions(values, {k: v for k, v in sets.items() if k in anames})
+    from .mathview import items
+
     return {
         "law": law.name, "title": law.title, "case": case.key, "source": law.source, "Ts": law.Ts,
         "parameters": values,
         "assumptions": law.assumptions.resolve(law.title, {k: v for k, v in sets.items() if k in anames}) if anames else {},
         "structural_options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in law.options.items()},
         "state_size": law.nz, "operations": law.step_function.n_instructions(),
+        "math": [m.as_dict() | {"pretty": m.text()} for m in items(law)],
         "conditions": [c.as_dict() for c in checks],
         "all_required_pass": all(c.passed for c in checks if c.required),
     }
@@ -100,8 +132,17 @@ def cmd_inspect(args) -> int:
     sets = _parse_sets(args.set)
     from .cases import all_cases
 
-    plants = {p.name: p for c in all_cases().values() for p in c.plants()}
+    cases = all_cases()
+    plants = {p.name: p for c in cases.values() for p in c.plants()}
+    laws = {e.key for c in cases.values() for e in c.law_entries()}
+    if args.name not in plants and args.name not in laws:
+        from .util import did_you_mean
+
+        raise SmcgenError(f"unknown law or plant {args.name!r}{did_you_mean(args.name, sorted(laws | set(plants)))}; "
+                          "'smcgen list' shows the names" + ("" if args.model_files else " (a plant of your own needs --model FILE)"))
     if args.name in plants:
+        if sets:
+            raise SmcgenError(f"--set applies to laws; {args.name!r} is a plant")
         try:
             from .decoupling import analyse_decoupling
         except ImportError:
@@ -118,6 +159,12 @@ def cmd_inspect(args) -> int:
         if info["assumptions"]:
             print("assumptions: " + ", ".join(f"{k} = {fmt(v)}" for k, v in info["assumptions"].items()))
         print(f"state: {info['state_size']} reals; step: {info['operations']} CasADi instructions")
+        if info["math"]:
+            print("equations:")
+        for m in info["math"]:
+            print(f"  {m['name']}" + (f"  ({m['eq']})" if m["eq"] else ""))
+            for line in m["pretty"].splitlines():
+                print(f"      {line}")
         if not info["conditions"]:
             print("conditions: none declared")
         for c in info["conditions"]:
@@ -179,19 +226,45 @@ def cmd_simulate(args) -> int:
 
 
 # --- generate --------------------------------------------------------------------------------
-def generate_law(case, entry, out_dir: Path, precision: str = "double", allow_unverified: bool = False) -> list[Path]:
+def _split_sets(law, sets: dict):
+    pnames = set(law.params.names)
+    anames = set(law.assumptions.names) if len(law.assumptions) else set()
+    unknown = set(sets) - pnames - anames
+    if unknown:
+        from .util import did_you_mean
+
+        k = sorted(unknown)[0]
+        raise SmcgenError(f"{law.title}: --set {k}: unknown parameter or assumption{did_you_mean(k, pnames | anames)}; "
+                          f"known: {', '.join(sorted(pnames | anames))}")
+    return {k: v for k, v in sets.items() if k in pnames}, {k: v for k, v in sets.items() if k in anames}
+
+
+def _failure_text(c) -> str:
+    extra = ""
+    if c.value is not None and c.bound is not None:
+        extra = f": value {fmt(c.value)}, bound {fmt(c.bound)}, margin {fmt(c.margin)}"
+    return f"{c.statement} ({c.eq}){extra}"
+
+
+def generate_law(case, entry, out_dir: Path, precision: str = "double", allow_unverified: bool = False,
+                 sets: dict | None = None) -> list[Path]:
     from .codegen.generate import law_sources, write_files
+    from .params import ParameterError
 
     law = entry.factory()
-    values = law.resolve()
-    failed = [c for c in law.conditions(values) if c.required and not c.passed]
+    psets, asets = _split_sets(law, sets or {})
+    values = law.resolve(psets)
+    failed = [c for c in law.conditions(values, asets or None) if c.required and not c.passed]
     notes = []
     if failed:
-        msg = "; ".join(f"{c.statement} ({c.eq})" for c in failed)
+        msg = "; ".join(_failure_text(c) for c in failed)
         if not allow_unverified:
-            raise SmcgenError(f"{law.title}: refusing to generate, conditions fail: {msg} (use --allow-unverified to override)")
+            raise ParameterError(f"{law.title}: refusing to generate, a condition fails: {msg}; change the parameter "
+                                 "(smcgen inspect shows every condition) or pass --allow-unverified")
         notes.append(f"UNVERIFIED: generated although conditions fail: {msg}")
-    gen = law_sources(law, precision, notes)
+    if psets:
+        notes.append("Parameter defaults overridden: " + ", ".join(f"{k} = {v!r}" for k, v in sorted(psets.items())))
+    gen = law_sources(law, precision, notes, defaults=psets or None)
     return write_files(gen.files, out_dir / case.key)
 
 
@@ -204,9 +277,12 @@ def cmd_generate(args) -> int:
             targets += [(case, e) for e in case.law_entries() if e.generate]
     else:
         targets.append(find_law(args.law))
+    sets = _parse_sets(args.set)
+    if sets and args.law == "all":
+        raise SmcgenError("--set needs one law, not 'all'")
     paths = []
-    for case, entry in targets:
-        paths += generate_law(case, entry, Path(args.out), args.precision, args.allow_unverified)
+    for case, entry in _progress(args, targets, "generate"):
+        paths += generate_law(case, entry, Path(args.out), args.precision, args.allow_unverified, sets)
     if args.json:
         print(dump_json({"files": [str(p) for p in paths]}))
     else:
@@ -256,14 +332,22 @@ def cmd_verify(args) -> int:
         case, entry = find_law(args.law)
         items = [(case, entry.key)]
     results = []
-    for case, key in items:
-        for sc, k in verify_pairs(case, key, args.scenario):
-            r = verify_one(case, sc, k, args.horizon)
-            results.append(r)
-            _say(args, f"{'PASS' if r['passed'] else 'FAIL'}  {case.key}:{sc.key:<22} {k:<40} samples {r['samples']:>7}  "
-                       f"max rel |dx| {r['max_rel_dx']:.2e}  |du| {r['max_rel_du']:.2e}  bit-identical {r['bit_identical']}")
+    pairs = [(case, sc, k) for case, key in items for sc, k in verify_pairs(case, key, args.scenario)]
+    if args.horizon is not None and not (np.isfinite(args.horizon) and args.horizon > 0):
+        raise SmcgenError(f"--horizon {args.horizon!r} violates horizon > 0 (seconds)")
+    for case, sc, k in _progress(args, pairs, "verify"):
+        r = verify_one(case, sc, k, args.horizon)
+        results.append(r)
+        _say(args, f"{'PASS' if r['passed'] else 'FAIL'}  {case.key}:{sc.key:<22} {k:<40} samples {r['samples']:>7}  "
+                   f"max rel |dx| {r['max_rel_dx']:.2e}  |du| {r['max_rel_du']:.2e}  bit-identical {r['bit_identical']}")
     if not results:
-        raise SmcgenError(f"nothing to verify for {args.law!r}" + (f" in scenario {args.scenario!r}" if args.scenario else ""))
+        if args.scenario:
+            from .util import did_you_mean
+
+            known = sorted({sc.key for case, _ in items for sc in case.scenarios()})
+            raise SmcgenError(f"nothing to verify for {args.law!r} in scenario {args.scenario!r}"
+                              f"{did_you_mean(args.scenario, known)}; scenarios: {', '.join(known)}")
+        raise SmcgenError(f"nothing to verify for {args.law!r}")
     if args.json:
         print(dump_json(results))
     return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAIL
@@ -279,13 +363,14 @@ def cmd_run(args) -> int:
     summary = {"version": __version__, "cases": {}}
     md = [f"# smcgen report (smcgen {__version__})", ""]
     t_start = time.perf_counter()
+    html_cases = []
     for key, case in cases.items():
         t0 = time.perf_counter()
         cdir = out / key
         cdir.mkdir(parents=True, exist_ok=True)
         _say(args, f"== {key}: {case.title}")
         runs = {}
-        for sc in case.scenarios():
+        for sc in _progress(args, case.scenarios(), f"{key} scenes"):
             ts = time.perf_counter()
             runs.update(_run_scenario(case, sc))
             _say(args, f"   scene {sc.key:<24} {len(sc.laws)} laws  {time.perf_counter() - ts:6.1f} s")
@@ -295,7 +380,7 @@ def cmd_run(args) -> int:
         tables += xt
         pngs += xp
         ver = []
-        for sc, k in verify_pairs(case):
+        for sc, k in _progress(args, list(verify_pairs(case)), f"{key} verify"):
             if any(v["law"] == k for v in ver):
                 continue
             ver.append(verify_one(case, sc, k, horizon=args.verify_horizon))
@@ -316,33 +401,60 @@ def cmd_run(args) -> int:
         md.append("")
         summary["cases"][key] = {"tables": [t.as_dict() for t in tables], "plots": [str(p.relative_to(out)) for p in pngs],
                                  "wall_s": wall, "verification": ver}
+        html_cases.append({"case": case, "tables": tables, "plots": pngs, "verification": ver, "wall_s": wall})
     summary["wall_s"] = time.perf_counter() - t_start
     (out / "report.md").write_text("\n".join(md) + "\n")
     dump_json(summary, out / "summary.json")
+    from .html_report import write_html_report
+
+    html = write_html_report(out / "report.html", html_cases, generated_dir=Path(args.generated), wall_s=summary["wall_s"])
+    summary["html"] = str(html)
     if args.json:
         print(dump_json(summary))
     else:
-        _say(args, f"report written to {out}/report.md ({summary['wall_s']:.1f} s)")
+        _say(args, f"report written to {out}/report.html and {out}/report.md ({summary['wall_s']:.1f} s)")
     ok = all(v["passed"] for c in summary["cases"].values() for v in c["verification"])
     return EXIT_OK if ok else EXIT_FAIL
 
 
 # --- entry point -----------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors that say how to get help, and name suggestions."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        from .util import did_you_mean
+
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            choices = re.findall(r"'([^']*)'", m.group(2))
+            head = message.split(":")[0]
+            message = f"{head}: invalid choice {m.group(1)!r}{did_you_mean(m.group(1), choices)}; choose from {', '.join(choices)}"
+        self.exit(EXIT_USAGE, f"smcgen: error: {message} (see '{self.prog} --help')\n")
+
+
+MODEL_HELP = "load your own plant and laws from this Python file (repeatable; see docs/own_plant.md)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="smcgen", description="Design robust controllers symbolically, check them, ship them as C.")
+    epilog = "exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
+    p = _Parser(prog="smcgen", description="Design robust controllers symbolically, check them, ship them as C.",
+                epilog=epilog, allow_abbrev=False)
     p.add_argument("--version", action="version", version=f"smcgen {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p.add_argument("--model", action="append", metavar="FILE", default=[], help=MODEL_HELP)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser,
+                           help="one of the commands below; 'smcgen COMMAND --help' describes it")
 
     def add(name, help_):
-        sp = sub.add_parser(name, help=help_, description=help_)
+        sp = sub.add_parser(name, help=help_, description=help_, epilog=epilog, allow_abbrev=False)
         sp.add_argument("--json", action="store_true", help="print machine-readable JSON")
         sp.add_argument("--quiet", action="store_true", help="print only results and errors")
+        sp.add_argument("--model", action="append", metavar="FILE", dest="model_sub", default=argparse.SUPPRESS, help=MODEL_HELP)
         return sp
 
     add("list", "list case studies, plants, laws and scenarios").set_defaults(func=cmd_list)
-    sp = add("inspect", "show a law's parameters and stability conditions, or a plant's decoupling analysis")
+    sp = add("inspect", "show a law's equations, parameters and stability conditions (status, margin), or a plant's decoupling analysis")
     sp.add_argument("name", help="law or plant name (see 'smcgen list')")
-    sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter or assumption (repeatable)")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter or assumption and re-check (repeatable)")
     sp.set_defaults(func=cmd_inspect)
     sp = add("simulate", "run one scenario's closed loops")
     sp.add_argument("scenario", help="CASE:SCENARIO or a unique scenario name")
@@ -350,10 +462,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--engine", choices=("c", "reference"), default="c", help="generated C (default) or the Python reference")
     sp.add_argument("--out", help="write CSV trajectories and PNG plots to this folder")
     sp.set_defaults(func=cmd_simulate)
-    sp = add("generate", "emit C sources for a law (or 'all') into OUT/<case>/")
+    sp = add("generate", "emit C sources for a law (or 'all') into OUT/<case>/; refused if a required condition fails")
     sp.add_argument("law", help="law name or 'all'")
     sp.add_argument("--out", default="generated", help="output folder (default: generated)")
     sp.add_argument("--precision", choices=("double", "float"), default="double", help="C real type")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="parameter default (or assumption) for the generated C, checked against the conditions (repeatable)")
     sp.add_argument("--allow-unverified", action="store_true", help="generate even if a required condition fails (marked in the header)")
     sp.set_defaults(func=cmd_generate)
     sp = add("verify", "compare the generated C closed loop with the Python reference, sample by sample")
@@ -361,11 +475,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scenario", help="only this scenario key")
     sp.add_argument("--horizon", type=float, help="only the first HORIZON seconds of each scene")
     sp.set_defaults(func=cmd_verify)
-    sp = add("run", "run every case study: simulations, tables beside the papers, plots, verification; write a report")
+    sp = add("run", "run every case study: simulations, tables beside the papers, plots, verification; write an HTML report")
     sp.add_argument("--out", default="report", help="report folder (default: report)")
     sp.add_argument("--case", help="only this case study")
     sp.add_argument("--quick", action="store_true", help="shorter extra studies")
     sp.add_argument("--verify-horizon", type=float, default=0.5, help="seconds of each law verified in the report (default 0.5)")
+    sp.add_argument("--generated", default="generated", help="folder of generated C whose <case>/resources.json the report shows (default: generated)")
     sp.set_defaults(func=cmd_run)
     for mod in PLUGIN_COMMANDS:
         try:
@@ -378,17 +493,37 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _report_error(args, exc, code: int, text: str) -> int:
+    lines = text.splitlines() or [""]
+    print(f"smcgen: error: {lines[0]}", file=sys.stderr)
+    if len(lines) > 1 and not getattr(args, "quiet", False):
+        print("\n".join("  " + ln for ln in lines[1:]), file=sys.stderr)
+    if getattr(args, "json", False):
+        print(dump_json({"error": lines[0], "exit_code": code, "type": type(exc).__name__}))
+    return code
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.model_files = list(args.model or []) + list(getattr(args, "model_sub", []) or [])
     try:
+        from .cases import clear_user_modules, register_user_module
+
+        clear_user_modules()
+        for path in args.model_files:
+            register_user_module(path)
         return int(args.func(args))
     except SmcgenError as exc:
-        print(f"smcgen: error: {exc}", file=sys.stderr)
-        return getattr(exc, "exit_code", EXIT_USAGE)
+        return _report_error(args, exc, getattr(exc, "exit_code", EXIT_USAGE), str(exc))
     except KeyboardInterrupt:
         print("smcgen: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("SMCGEN_DEBUG"):
+            raise
+        return _report_error(args, exc, EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {exc} "
+                             "(this is a bug in smcgen; SMCGEN_DEBUG=1 shows the traceback)")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,141 @@
+"""User model files: loading, the generic tracking case, laws of the user's own, readable math."""
+import textwrap
+
+import pytest
+import sympy as sp
+
+from smcgen.cases import all_cases, clear_user_modules, register_user_module
+from smcgen.cli import main
+from smcgen.laws.tde_sliding_mode import TDESlidingMode
+from smcgen.mathview import derived_math, items, latex_png
+
+
+@pytest.fixture(autouse=True)
+def _clean():
+    clear_user_modules()
+    yield
+    clear_user_modules()
+
+
+FIRST_ORDER = textwrap.dedent('''
+    """A first-order thermal plant with a law of the user's own (a PI)."""
+    import casadi as ca
+
+    from smcgen.law import Law
+    from smcgen.laws.blocks.memory import integrate
+    from smcgen.params import Param, ParamSet, positive
+    from smcgen.plant import Plant
+    from smcgen.symbolic import Signal
+
+    TS = 0.01
+    HORIZON = 0.5
+
+
+    class Oven(Plant):
+        name = "oven"
+        title = "Oven"
+        states = (Signal("T", "K"),)
+        x0 = (0.0,)
+        inputs = (Signal("P", "W"),)
+        outputs = (Signal("T", "K"),)
+        params = ParamSet([Param("tau", 0.2, "s", "time constant", conditions=(positive(),))])
+
+        def dynamics(self, x, u, d, th):
+            return (u.P - x.T) / th.tau
+
+
+    class MyPI(Law):
+        name = "oven_pi"
+        title = "oven PI"
+        inputs = (Signal("T"), Signal("T_ref"))
+        outputs = (Signal("P"), Signal("e"))
+        params = ParamSet([Param("kp", 2.0, conditions=(positive(),)), Param("ki", 5.0, conditions=(positive(),))])
+
+        def define(self, b):
+            e = b.inp.T_ref - b.inp.T
+            b.output("P", b.p.kp * e + b.p.ki * integrate(b, "ie", e))
+            b.output("e", e)
+''')
+
+
+def test_user_law_and_first_order_generic_law(tmp_path):
+    f = tmp_path / "oven.py"
+    f.write_text(FIRST_ORDER + textwrap.dedent('''
+        from smcgen.laws.tde_sliding_mode import TDESlidingMode
+        LAWS = [MyPI, lambda Ts: TDESlidingMode(Ts, name="oven_smc", output="T", order=1, gains={"chi": 5.0, "kappa": 20.0, "lam": 20.0, "Delta": 0.5})]
+    '''))
+    case = register_user_module(f)
+    assert case.key == "oven" and "oven" in all_cases() and "gtestd" in all_cases()
+    assert [e.key for e in case.law_entries()] == ["oven_pi", "oven_smc"]
+    assert [s.key for s in case.scenarios()] == ["step", "sine"]
+    assert main(["--model", str(f), "verify", "oven_pi", "--quiet"]) == 0
+    assert main(["--model", str(f), "verify", "oven_smc", "--quiet"]) == 0
+    sc = case.scenario("step")
+    r = sc.closed_loop(case, "oven_smc").run_c()
+    assert abs(r["e"][-1]) < 1e-3  # the first-order TDE law tracks the step
+
+
+def test_scenario_factory_and_default_laws(tmp_path):
+    f = tmp_path / "oven2.py"
+    f.write_text(FIRST_ORDER + textwrap.dedent('''
+        import numpy as np
+        from smcgen.simulate import ClosedLoop
+
+        def scenario(law):
+            N = 20
+            return ClosedLoop(law, Oven(), N, {"T_ref": np.ones(N)})
+    '''))
+    case = register_user_module(f)
+    assert [e.key for e in case.law_entries()] == ["oven_pi"]  # the Law subclass of the file, built with TS
+    assert case.law("oven_pi").Ts == 0.01
+    assert [s.key for s in case.scenarios()] == ["custom"]
+    assert main(["--model", str(f), "verify", "oven_pi", "--quiet"]) == 0
+
+
+def test_inspect_json_has_math_and_conditions(tmp_path, capsys, repo_root):
+    import json
+
+    assert main(["--model", str(repo_root / "examples" / "dc_motor.py"), "inspect", "dc_motor_smc", "--json",
+                 "--set", "G_tilde_max=300"]) == 1  # the assumption now breaks kappa > G_tilde_max
+    info = json.loads(capsys.readouterr().out)
+    names = [m["name"] for m in info["math"]]
+    assert {"sliding surface", "equivalent law", "switching law", "Lyapunov function", "Lyapunov derivative"} <= set(names)
+    reach = next(c for c in info["conditions"] if c["name"] == "reaching")
+    assert not reach["passed"] and reach["value"] == 300 and reach["bound"] == 200 and reach["margin"] == -100
+    assert info["assumptions"]["G_tilde_max"] == 300
+
+
+def test_plant_inspection_of_user_plant(repo_root, capsys):
+    assert main(["--model", str(repo_root / "examples" / "dc_motor.py"), "inspect", "dc_motor"]) == 0
+    out = capsys.readouterr().out
+    assert "dc_motor" in out and "2" in out  # relative degree 2 from V to theta
+
+
+@pytest.mark.parametrize("key", ["gtestd_pid", "gtestd_tde_mfipidc", "gtestd_tde_gtsmc_mfipidc", "gtestd_tde_gfoftsmc_mfipidc",
+                                 "gtestd_tde_anngfoftsmc_mfipidc"])
+def test_gtestd_laws_declare_equivalent_and_switching_math(key):
+    from smcgen.cases import find_law
+
+    _, entry = find_law(key)
+    its = items(entry.factory())
+    names = {m.name for m in its}
+    assert "tracking error" in names
+    if "smc" in key:
+        assert {"sliding surface", "equivalent law", "switching law", "control"} <= names
+    for m in its:
+        assert m.latex and m.text()
+    assert sum(latex_png(m.latex) is not None for m in its) >= len(its) - 1  # mathtext renders (almost) all
+
+
+def test_generic_law_derivation_and_default_math():
+    law = TDESlidingMode(1e-3, order=2)
+    checks = {c.name: c for c in law.conditions(law.resolve())}
+    assert checks["closed_loop_surface"].passed  # the law substituted into ds/dt gives -G_tilde - kappa sw(s)
+    s, Gt, kappa = sp.Symbol("s", real=True), sp.Symbol("Gtilde", real=True), sp.Symbol("kappa", positive=True)
+    assert sp.simplify(law.lyapunov_derivative() - (-Gt * s - kappa * sp.Abs(s))) == 0
+    # the default math() of any law: outputs read off the CasADi graph
+    d = derived_math(law)
+    assert d[0].name == "output u" and "chi" in d[0].plain()
+    bad = law.conditions(law.resolve({"chi": 0.4}))  # chi_plant/chi = 2.5: the TDE error grows
+    tde = next(c for c in bad if c.name == "tde_contraction")
+    assert not tde.passed and tde.value == pytest.approx(1.5)
