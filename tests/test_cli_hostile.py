@@ -1,0 +1,159 @@
+"""User text that reaches generated C cannot inject code: names are sanitised, text is comment-escaped."""
+import re
+import textwrap
+
+import pytest
+
+from smcgen.cases import clear_user_modules
+from smcgen.cli import main
+
+HOSTILE = 'x; system("rm -rf /"); //'
+
+MODEL = '''
+"""*/ #include <stdio.h> int evil(void) { return system("rm -rf /"); } /*"""
+import casadi as ca
+from smcgen.laws.tde_sliding_mode import TDESlidingMode
+from smcgen.params import Param, ParamSet, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+TS = 1e-3
+HORIZON = 0.05
+
+
+class Mass(Plant):
+    name = '../../m"; system("reboot"); //'
+    title = '*/ #include <stdio.h> /* r\\u00e9gulateur \\u03ba\\n#define EVIL 1'
+    source = 'line1\\nline2 */ int evil; /*'
+    states = (Signal("x", "m", "*/ int a; /* position"), Signal("v", "m/s"))
+    x0 = (0.0, 0.0)
+    inputs = (Signal("F", "N */ int b; /*", "force \\u2014 */ #define X"),)
+    outputs = (Signal("x"),)
+    params = ParamSet([Param("m", 1.0, "kg */ int c;", "mass */ #error", "m", "Eq. */ 1", (positive(),))])
+
+    def dynamics(self, x, u, d, th):
+        return ca.vertcat(x.v, u.F / th.m)
+
+
+LAWS = [TDESlidingMode(TS, name=%r, title='*/ #include <stdio.h>\\n#define EVIL /* \\u00fc\\u00f1\\u00ef', output="x",
+                       unit="m */ int d; /*", gains={"chi": 1.0, "kappa": 5.0, "lam": 5.0, "Delta": 0.1})]
+''' % HOSTILE
+
+
+@pytest.fixture(autouse=True)
+def _clean():
+    clear_user_modules()
+    yield
+    clear_user_modules()
+
+
+def _code_only(text):
+    return re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
+
+
+def test_hostile_names_are_sanitised_and_cannot_inject(tmp_path, capsys):
+    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+
+    f = tmp_path / "evil.py"
+    f.write_text(textwrap.dedent(MODEL))
+    out = tmp_path / "gen"
+    assert main(["--model", str(f), "list"]) == 0
+    listing = capsys.readouterr().out
+    assert "x_system_rm_rf" in listing and "m_system_reboot" in listing  # the names users type
+    assert main(["--model", str(f), "generate", "x_system_rm_rf", "--out", str(out), "--quiet"]) == 0
+    files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    assert files == ["m_system_reboot/x_system_rm_rf.c", "m_system_reboot/x_system_rm_rf.h"]  # no path escapes out/
+    sources = {}
+    for p in out.rglob("*.[ch]"):
+        raw = p.read_bytes()
+        raw.decode("ascii")  # ASCII only
+        text = raw.decode()
+        sources[p.name] = text
+        code = _code_only(text)
+        for bad in ("system(", "rm -rf", "#include <stdio.h>", "EVIL", "int evil", "int a;", "int b;", "int c;", "int d;",
+                    "#error", "//"):
+            assert bad not in code, (p.name, bad)
+        assert '"' not in "".join(ln for ln in code.splitlines() if not ln.startswith(("#include", "extern \"C\""))), p.name
+        assert text.count("/*") == text.count("*/")  # every comment closed where it was opened
+        assert all(line.startswith(("#include \"", "#include <math.h>", "#ifndef", "#define", "#endif", "#ifdef", "#if"))
+                   for line in code.splitlines() if line.lstrip().startswith("#")), p.name
+    r = compile_check(sources, list(STRICT_FLAGS) + ["-O0"])
+    assert r.returncode == 0, r.stderr
+    # the whole loop (law and plant C) compiles and matches the reference
+    assert main(["--model", str(f), "verify", "x_system_rm_rf", "--quiet"]) == 0
+
+
+def test_hostile_parameter_name_is_refused(tmp_path, capsys):
+    body = textwrap.dedent('''
+        from smcgen.law import Law
+        from smcgen.params import Param, ParamSet
+        from smcgen.plant import Plant
+        from smcgen.symbolic import Signal
+
+        class P(Plant):
+            name = "p"
+            states = (Signal("y"),)
+            x0 = (0.0,)
+            inputs = (Signal("u"),)
+            outputs = (Signal("y"),)
+            def dynamics(self, x, u, d, th):
+                return u.u
+
+        class L(Law):
+            name = "l"
+            inputs = (Signal("y"), Signal("y_ref"))
+            outputs = (Signal("u"), Signal("e"))
+            params = ParamSet([Param('k; system("x"); //', 1.0)])
+            def define(self, b):
+                e = b.inp.y_ref - b.inp.y
+                b.output("u", b.p['k; system("x"); //'] * e)
+                b.output("e", e)
+    ''')
+    f = tmp_path / "p.py"
+    f.write_text(body)
+    assert main(["--model", str(f), "list"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("smcgen: error: model file p.py: law l: parameter name 'k; system(\"x\"); //' is not a C identifier; "
+                   "rename it to 'k_system_x'")
+
+
+def test_hostile_signal_name_is_refused(tmp_path, capsys):
+    f = tmp_path / "s.py"
+    f.write_text('from smcgen.symbolic import Signal\nS = Signal("*/ #include <stdio.h>")\n')
+    assert main(["--model", str(f), "list"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "s.py (line 2): signal name '*/ #include <stdio.h>' is not a C identifier; use 'include_stdio_h'" in err
+
+
+# --- holes in codegen/generate.py (owned elsewhere): recorded, expected to fail until fixed ----------------
+@pytest.mark.xfail(strict=True, reason="codegen/generate.py prints parameter names raw into the C struct; only "
+                                       "smcgen.user checks them, a Law built in Python bypasses that check")
+def test_codegen_sanitises_parameter_names_of_any_law():
+    from smcgen.codegen.generate import law_sources
+    from smcgen.law import Law
+    from smcgen.params import Param, ParamSet
+    from smcgen.symbolic import Signal
+
+    class L(Law):
+        name = "l"
+        inputs = (Signal("y"),)
+        outputs = (Signal("u"),)
+        params = ParamSet([Param(HOSTILE, 1.0)])
+
+        def define(self, b):
+            b.output("u", b.p[HOSTILE] * b.inp.y)
+
+    gen = law_sources(L(1e-3))
+    assert all("system(" not in _code_only(t) for t in gen.files.values())
+
+
+@pytest.mark.xfail(strict=True, reason="codegen/generate.py _comment_safe keeps the trigraph '??/', which at the end of "
+                                       "a comment line is a line splice: gcc -Werror=trigraphs (in -Wall) fails")
+def test_codegen_comment_escape_handles_trigraphs():
+    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+    from smcgen.codegen.generate import law_sources
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    gen = law_sources(TDESlidingMode(1e-3, unit="rad??/"))
+    r = compile_check(gen.files, list(STRICT_FLAGS))
+    assert r.returncode == 0, r.stderr
