@@ -1,0 +1,125 @@
+"""Robustness of every generated step function.
+
+* Fuzz: 100 000 calls per law and precision with random and adversarial inputs (NaN, +/-Inf, huge,
+  subnormal, signed zeros, measurement == reference so that e = 0 and s = 0 exactly, long constant
+  runs) under AddressSanitizer + UndefinedBehaviorSanitizer (+ float-divide-by-zero), aborting on
+  the first report.  The harness checks after every call: status in {OK, NONFINITE_INPUT (exactly
+  when an input is NaN/Inf), NONFINITE_RESULT}; a non-OK step leaves the state byte for byte
+  unchanged and returns the previous outputs; every output is finite.
+* The Python reference (LawInstance) mirrors the guard: on an adversarial sequence the double C and
+  the reference agree bit for bit, statuses included.
+* Anti-windup of the limited GTESTD laws.
+"""
+import math
+import os
+import re
+import subprocess
+
+import numpy as np
+import pytest
+
+from smcgen.codegen import firmware as fw
+
+from _c_helpers import LAWS, driver, parallel, replay
+
+CC = "gcc"  # ASan + UBSan (+ float-divide-by-zero); gcc builds the sanitised harness twice as fast as clang
+CASES = [(k, p) for k in LAWS for p in ("double", "float")]
+
+
+@pytest.fixture(scope="module")
+def fuzz_runs():
+    def build_and_run(item):
+        key, prec = item
+        b = fw.compile_c(CC, fw.fuzz_source(key, prec), [*fw.SANITIZE_FLAGS, *fw.EXACT_FLAGS, *fw.FLOAT_FLAGS], "exe", ["-lm"],
+                         name=f"fuzz_{key}_{prec}")
+        env = dict(os.environ, ASAN_OPTIONS="detect_leaks=0:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+        return subprocess.run([str(b.output)], capture_output=True, text=True, env=env, timeout=300)
+
+    return parallel(build_and_run, CASES)
+
+
+@pytest.mark.parametrize("key,precision", CASES)
+def test_fuzz_under_sanitizers(fuzz_runs, key, precision):
+    r = fuzz_runs[(key, precision)]
+    assert r.returncode == 0, f"{key} ({precision}): exit {r.returncode}\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
+    assert "runtime error" not in r.stderr and "Sanitizer" not in r.stderr, r.stderr[-4000:]
+    m = re.search(r"calls (\d+) ok (\d+) nonfinite_input (\d+) nonfinite_result (\d+) resets (\d+) violations (\d+)", r.stdout)
+    assert m, r.stdout
+    calls, ok, nin, nres, _, viol = map(int, m.groups())
+    assert calls == fw.FUZZ_CALLS >= 100_000 and ok + nin + nres == calls and viol == 0
+    assert ok >= 1000 and nin > 0.05 * calls  # both the valid and the guarded paths are exercised
+
+
+def _adversarial_inputs(nw, n=400, seed=3):
+    rng = np.random.default_rng(seed)
+    W = rng.normal(scale=50.0, size=(n, nw)) + 300.0
+    specials = [math.nan, math.inf, -math.inf, 1e300, -1e300, 0.0, -0.0, 1e-310]
+    for k in range(n):
+        c = k % 10
+        if c == 3:
+            W[k, rng.integers(nw)] = specials[rng.integers(len(specials))]
+        elif c == 6 and nw > 1:
+            W[k, 1] = W[k, 0]  # equal measurement and reference: e = 0
+        elif c == 8:
+            W[k] = W[k - 1]
+    return W
+
+
+@pytest.mark.parametrize("key", LAWS)
+def test_c_matches_python_reference_on_nonfinite_inputs(key):
+    law = fw._law(key)
+    inst = law.instance()
+    W = _adversarial_inputs(law.nw)
+    out, status = replay(driver(key, "double"), inst.p, W, law.nout)
+    ref, ref_status = [], []
+    for w in W:
+        ref.append(list(inst.step_vector(w).values()))
+        ref_status.append(inst.status)
+    ref = np.array(ref)
+    assert np.array_equal(status, np.array(ref_status)), (status, ref_status)
+    assert {0, 1} <= set(ref_status)
+    same = (out == ref) | (np.isnan(out) & np.isnan(ref))
+    assert same.all(), f"{key}: C and Python reference differ at samples {np.flatnonzero(~same.all(axis=1))[:10]}"
+    assert np.isfinite(out).all()
+
+
+def test_python_guard_holds_outputs_and_state():
+    from smcgen.laws.tde_mfipidc import TDEMFIPIDC
+
+    inst = TDEMFIPIDC(2e-5).instance()
+    a = inst.step(T1=300.0, T1_ref=301.0, T1_ref_dot=1.0)
+    z = inst.z.copy()
+    b = inst.step(T1=math.nan, T1_ref=301.0, T1_ref_dot=1.0)
+    assert inst.status == inst.STATUS_NONFINITE_INPUT and b == a and np.array_equal(inst.z, z)
+    c = inst.step(T1=-1e308, T1_ref=1e308, T1_ref_dot=1.0)  # e overflows to inf: the result is not finite
+    assert inst.status == inst.STATUS_NONFINITE_RESULT and c == a and np.array_equal(inst.z, z)
+    inst.step(T1=300.0, T1_ref=301.0, T1_ref_dot=1.0)
+    assert inst.status == inst.STATUS_OK and not np.array_equal(inst.z, z)
+
+
+def test_anti_windup_when_alpha_is_limited():
+    """With 0 <= alpha <= pi the integrals and the RBF weights stop growing while the limit is active."""
+    from smcgen.cases.gtestd import CASE
+
+    N = 20000
+    sc = CASE.scenario("case2_limited")
+    for key, slot in (("gtestd_pid_retuned", "int_e"), ("gtestd_tde_mfipidc", "int_e"), ("gtestd_tde_anngfoftsmc_mfipidc", "W_hat")):
+        for limited in (False, True):
+            law = CASE.law(key, **(sc.law_options[key] if limited else {}))
+            cl = fw.short_loop(CASE, sc, key, N) if limited else fw.short_loop(CASE, CASE.scenario("case2"), key, N)
+            cl = type(cl)(law, cl.plant, N, cl.exo_dict, dist=cl.dist, x0=cl.x0, n_sub=cl.n_sub)
+            r = cl.run_reference()
+            inst = law.instance()
+            # the slot's final value via the reference step function on the recorded inputs
+            ys = r["T1"]
+            for k in range(N):
+                inst.step(T1=ys[k], T1_ref=cl.exo_dict["T1_ref"][k], T1_ref_dot=cl.exo_dict["T1_ref_dot"][k])
+            off = sum(s.size for s in law.slots[: [s.name for s in law.slots].index(slot)])
+            size = [s.size for s in law.slots if s.name == slot][0]
+            val = float(np.max(np.abs(inst.z[off:off + size])))
+            if limited:
+                a = r["alpha"]
+                assert a.min() >= 0.0 and a.max() <= math.pi
+                assert val < 0.5 * free, f"{key}: {slot} = {val} with limits vs {free} without"
+            else:
+                free = val
