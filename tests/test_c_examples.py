@@ -1,0 +1,40 @@
+"""The stand-alone firmware examples under generated/<case>/ are fresh, build without Python
+(make, gcc and clang, strict warnings) and print the Python reference's figures bit for bit."""
+import shutil
+import subprocess
+
+import pytest
+
+from smcgen.cases import all_cases
+from smcgen.codegen import firmware as fw
+
+CASES = [k for k in all_cases() if fw.example_scene(all_cases()[k]) is not None]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_example_is_fresh(repo_root, case):
+    for fn, text in fw.example_files(case):
+        p = repo_root / "generated" / case / fn
+        assert p.exists() and p.read_text() == text, f"{p} is stale: run 'python -m smcgen.codegen.firmware'"
+
+
+@pytest.mark.parametrize("cc", fw.HOST_CCS)
+@pytest.mark.parametrize("case", CASES)
+def test_example_builds_and_matches_reference(repo_root, tmp_path, case, cc):
+    if not fw.have(cc):
+        pytest.skip(f"{cc} is not installed (CI installs it: .ci/run)")
+    if not fw.have("make"):
+        pytest.skip("make is not installed")
+    src = repo_root / "generated" / case
+    laws = [f"{fw.law_prefix(fw._law(k))}.c" for k in fw.example_scene(all_cases()[case])[1]]
+    missing = [f for f in laws if not (src / f).exists()]
+    assert not missing, f"generated/{case} lacks {missing}: run 'smcgen generate all'"
+    work = tmp_path / case
+    shutil.copytree(src, work)
+    r = subprocess.run(["make", "-s", "run", f"CC={cc}"], cwd=work, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert r.stderr.strip() == "", r.stderr  # warning-free (and -Werror)
+    assert "all figures match the Python reference" in r.stdout
+    assert "DIFFERENT" not in r.stdout
+    n_fig = sum(1 for line in r.stdout.splitlines() if line.rstrip().endswith(" ok"))
+    assert n_fig >= 4 * len(laws)
