@@ -54,10 +54,16 @@ def _compiler_id(cc: str) -> str:
 
 
 def compile_shared(sources: Mapping[str, str], name: str, extra_flags: Sequence[str] = (),
-                   libs: Sequence[str] = ("-lm",)) -> Path:
-    """Compile ``{file name: text}`` into a shared library; reuse a cached build of identical input."""
+                   libs: Sequence[str] = ("-lm",), strict: bool = True) -> Path:
+    """Compile ``{file name: text}`` into a shared library; reuse a cached build of identical input.
+
+    The cache key is the SHA-256 of the compiler's identification, the flags and every source, so a
+    changed law, plant, template or flag rebuilds and anything else is loaded from the cache.
+    ``strict=False`` drops the warnings-as-errors flags (for third-party code such as CasADi's own
+    generated C in benchmarks); the optimisation and floating-point flags are the same.
+    """
     cc = find_compiler()
-    flags = list(STRICT_FLAGS) + list(EXACT_FLAGS) + ["-fPIC", "-shared"] + list(extra_flags)
+    flags = (list(STRICT_FLAGS) if strict else ["-std=c99"]) + list(EXACT_FLAGS) + ["-fPIC", "-shared"] + list(extra_flags)
     h = hashlib.sha256()
     h.update(_compiler_id(cc).encode())
     h.update("\0".join(flags + list(libs)).encode())

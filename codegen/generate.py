@@ -19,7 +19,7 @@ from smcgen.params import SmcgenError
 from smcgen.plant import Plant
 from smcgen.util import c_identifier
 
-from .c_printer import KEEP, CConfig, print_function
+from .c_printer import KEEP, ArrayView, CConfig, print_function
 
 TEMPLATES = Path(__file__).parent / "templates" / "c"
 
@@ -88,14 +88,16 @@ def _head_type(n: int) -> str:
 
 
 def law_sources(law: Law, precision: str = "double", notes: list[str] | None = None,
-                defaults: Mapping[str, float] | None = None, ring_buffers: bool = True) -> Generated:
+                defaults: Mapping[str, float] | None = None, ring_buffers: bool = True, loops: bool = True) -> Generated:
     """``{prefix}.h`` and ``{prefix}.c`` for ``law``; ``defaults`` override the parameter defaults.
 
     Shift-register slots (``z_next = [v; z[0 : n-1]]``, detected structurally) become ring buffers
     in the C state struct unless ``ring_buffers=False``: a mirrored buffer of ``2 n`` reals and a
     head index, element ``j`` (``j`` samples older than the newest) at ``buf[head + j]``; a step
     writes the new value twice and moves the head, instead of copying ``n - 1`` values.  Only the
-    memory layout changes: the arithmetic is CasADi's, operation for operation.
+    memory layout changes: the arithmetic is CasADi's, operation for operation.  With ``loops``
+    the multiply-accumulate chains over a history slot (the GL dot products) are printed as loops
+    (:func:`smcgen.codegen.c_printer.print_function`), again with CasADi's operations in its order.
     """
     cfg = CConfig(precision)
     prefix = law_prefix(law, precision)
@@ -106,8 +108,11 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
     zn_refs: list = []
     pre: list[str] = []  # body statements before CasADi's: ring-buffer read windows
     ring_push: list[tuple[str, int, int]] = []  # (slot, size, offset in z)
+    arrays: list[ArrayView] = []
     for s in law.slots:
         off = len(z_refs)
+        if s.size > 1:
+            arrays.append(ArrayView(0, off, s.size, f"{s.name}_r" if s.name in rings else f"st->{s.name}"))
         if s.name in rings:
             ht = _head_type(s.size)
             pre.append(f"const {ht} {s.name}_h = st->{s.name}_head;")
@@ -125,7 +130,7 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
         w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
-    printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg)
+    printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays, loops=loops)
     ring_stores: list[str] = []
     for name, n, off in ring_push:
         ht = _head_type(n)
@@ -185,6 +190,7 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
         "rings": [sl for sl in slots if sl["ring"]],
         "index_type": "int" if max([sl["alloc"] for sl in slots] + [1]) <= 32767 else "long",
         "output_locals": printed.locals_of(0),
+        "held_locals": [dict(printed.stores.get(0, []))[r] for r in out_refs],
     }
     env = environment()
     files = {}

@@ -81,8 +81,8 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
         st->k = t28;
         st->T1_prev = t2;
         st->int_e = t9;
-        st->held[0] = out->alpha;
-        st->held[1] = out->e;
+        st->held[0] = t23;
+        st->held[1] = t3;
     }
     return GTESTD_PID_RETUNED_STATUS_OK;
 }

@@ -137,10 +137,10 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         st->tde_u[tde_u_w] = t44;
         st->tde_u[tde_u_w + 500] = t44;
         st->tde_u_head = tde_u_w;
-        st->held[0] = out->alpha;
-        st->held[1] = out->e;
-        st->held[2] = out->s;
-        st->held[3] = out->G_hat;
+        st->held[0] = t44;
+        st->held[1] = t18;
+        st->held[2] = t39;
+        st->held[3] = t13;
     }
     return GTESTD_TDE_GTSMC_MFIPIDC_STATUS_OK;
 }

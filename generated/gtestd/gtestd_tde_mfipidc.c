@@ -124,9 +124,9 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         st->tde_u[tde_u_w] = t37;
         st->tde_u[tde_u_w + 500] = t37;
         st->tde_u_head = tde_u_w;
-        st->held[0] = out->alpha;
-        st->held[1] = out->e;
-        st->held[2] = out->G_hat;
+        st->held[0] = t37;
+        st->held[1] = t18;
+        st->held[2] = t13;
     }
     return GTESTD_TDE_MFIPIDC_STATUS_OK;
 }

@@ -77,8 +77,8 @@ int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reachin
         out->u = t18;
         out->omega = t0;
         st->omega = t28;
-        st->held[0] = out->u;
-        st->held[1] = out->omega;
+        st->held[0] = t18;
+        st->held[1] = t0;
     }
     return PDA_FSTA_REACHING_STATUS_OK;
 }

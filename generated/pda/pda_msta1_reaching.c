@@ -69,8 +69,8 @@ int pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reac
         out->u = t13;
         out->omega = t0;
         st->omega = t21;
-        st->held[0] = out->u;
-        st->held[1] = out->omega;
+        st->held[0] = t13;
+        st->held[1] = t0;
     }
     return PDA_MSTA1_REACHING_STATUS_OK;
 }

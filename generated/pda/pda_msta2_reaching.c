@@ -73,8 +73,8 @@ int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reac
         out->u = t13;
         out->omega = t0;
         st->omega = t24;
-        st->held[0] = out->u;
-        st->held[1] = out->omega;
+        st->held[0] = t13;
+        st->held[1] = t0;
     }
     return PDA_MSTA2_REACHING_STATUS_OK;
 }

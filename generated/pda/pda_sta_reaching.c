@@ -65,8 +65,8 @@ int pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_p
         out->u = t10;
         out->omega = t0;
         st->omega = t18;
-        st->held[0] = out->u;
-        st->held[1] = out->omega;
+        st->held[0] = t10;
+        st->held[1] = t0;
     }
     return PDA_STA_REACHING_STATUS_OK;
 }
