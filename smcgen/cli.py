@@ -511,8 +511,12 @@ def main(argv=None) -> int:
         from .cases import clear_user_modules, register_user_module
 
         clear_user_modules()
+        seen = set()
         for path in args.model_files:
-            register_user_module(path)
+            key = os.path.realpath(path)
+            if key not in seen:  # the same file given twice is loaded once
+                seen.add(key)
+                register_user_module(path)
         return int(args.func(args))
     except SmcgenError as exc:
         return _report_error(args, exc, getattr(exc, "exit_code", EXIT_USAGE), str(exc))

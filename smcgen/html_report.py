@@ -99,6 +99,18 @@ def _law_section(case, entry) -> list[str]:
     return out
 
 
+def _flat(d: dict) -> dict:
+    """Scalars of ``d`` and of its small nested dicts (``host.double_text``); tallies (``op_counts``) are left out."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            if not k.endswith("counts") and len(v) <= 10 and all(not isinstance(x, (dict, list)) for x in v.values()):
+                out.update({f"{k}.{kk}": vv for kk, vv in v.items()})
+        elif not isinstance(v, list):
+            out[k] = v
+    return out
+
+
 def _resources(generated_dir: Path, key: str) -> list[str]:
     p = Path(generated_dir) / key / "resources.json"
     if not p.is_file():
@@ -108,13 +120,17 @@ def _resources(generated_dir: Path, key: str) -> list[str]:
     except (OSError, ValueError) as exc:
         return [f"<h3>Resource usage</h3><p class=\"fail\">{_e(p)} is not valid JSON: {_e(exc)}</p>"]
     out = ["<h3>Resource usage of the generated C</h3>", f'<p class="notes">from {_e(p.as_posix())}</p>']
-    rows = data.get("laws", data) if isinstance(data, dict) else data
-    if isinstance(rows, dict) and rows and all(isinstance(v, dict) for v in rows.values()):
-        cols = sorted({k for v in rows.values() for k in v if not isinstance(v[k], (dict, list))})
-        out.append(_table(["law"] + cols, [[k] + [v.get(c) for c in cols] for k, v in rows.items()]))
-    elif isinstance(rows, list) and rows and all(isinstance(v, dict) for v in rows):
-        cols = list(dict.fromkeys(k for v in rows for k in v if not isinstance(v[k], (dict, list))))
-        out.append(_table(cols, [[v.get(c) for c in cols] for v in rows]))
+    laws = data.get("laws") if isinstance(data, dict) else None
+    if isinstance(laws, dict) and laws and all(isinstance(v, dict) for v in laws.values()):
+        flat = {k: _flat(v) for k, v in laws.items()}
+        metrics = list(dict.fromkeys(m for v in flat.values() for m in v if m != "law"))
+        out.append(_table(["quantity"] + list(flat), [[m] + [flat[k].get(m) for k in flat] for m in metrics]))
+        for name in ("budgets", "toolchain"):
+            extra = data.get(name)
+            if isinstance(extra, dict) and extra:
+                fx = _flat(extra)
+                out.append(f"<h4>{_e(name)}</h4>")
+                out.append(_table([name[:-1] if name.endswith("s") else name, "value"], [[k, v] for k, v in fx.items()]))
     else:
         out.append(f"<pre>{_e(json.dumps(data, indent=2))}</pre>")
     return out

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import base64
 import io
+import re
 import sys
 from dataclasses import dataclass
 
@@ -96,7 +97,7 @@ def latex_png(latex: str, fontsize: int = 13) -> bytes | None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(0.01, 0.01))
-    fig.text(0, 0, f"${latex.replace(chr(92) + 'limits', '')}$", fontsize=fontsize)
+    fig.text(0, 0, f"${_mathtext(latex)}$", fontsize=fontsize)
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", pad_inches=0.04, transparent=False,
@@ -104,6 +105,13 @@ def latex_png(latex: str, fontsize: int = 13) -> bytes | None:
     except (ValueError, RuntimeError):
         return None
     return buf.getvalue()
+
+
+def _mathtext(latex: str) -> str:
+    """LaTeX spellings mathtext lacks, mapped to the ones it has (same rendering)."""
+    t = latex.replace("\\limits", "")
+    t = re.sub(r"\\(le|ge)(?![A-Za-z])", lambda m: "\\" + m.group(1) + "q", t)
+    return re.sub(r"\\sqrt(\d)", r"\\sqrt{\1}", t)
 
 
 def data_uri(png: bytes) -> str:

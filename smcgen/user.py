@@ -94,6 +94,14 @@ def load_module(path: str | Path):
     return mod
 
 
+def _number(mod, name: str, default: float) -> float:
+    v = getattr(mod, name, default)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise ModelFileError(f"model file {mod.__smcgen_path__.name}: {name} = {v!r} is not a number") from None
+
+
 def _defined_here(mod, base):
     return [v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, base) and v is not base
             and getattr(v, "__module__", None) == mod.__name__]
@@ -130,8 +138,11 @@ class UserCase(CaseStudy):
         self.paper = getattr(mod, "__doc__", None) and mod.__doc__.strip().splitlines()[0] or f"user model {self.path.name}"
         self._plant = plant
         self._laws = {law.name: law for law in laws}
-        self.horizon = float(getattr(mod, "HORIZON", DEFAULT_HORIZON))
-        self.n_sub = int(getattr(mod, "N_SUB", 4))
+        self.horizon = _number(mod, "HORIZON", DEFAULT_HORIZON)
+        self.n_sub = _number(mod, "N_SUB", 4)
+        if self.n_sub < 1 or self.n_sub != int(self.n_sub):
+            raise ModelFileError(f"model file {self.path.name}: N_SUB = {self.n_sub!r} violates N_SUB positive integer (RK4 sub-steps)")
+        self.n_sub = int(self.n_sub)
         self._scenarios = scenarios if scenarios is not None else self._generic_scenarios()
 
     # interface ---------------------------------------------------------------------------------
@@ -158,8 +169,12 @@ class UserCase(CaseStudy):
                 raise ModelFileError(
                     f"model file {self.path.name}: law {law.name} has inputs {names}; the generic tracking scenes give "
                     f"{sorted(allowed)} (plant output {y!r}): name the law's inputs so, or define SCENARIOS or scenario(law)")
-        step = float(getattr(self.module, "STEP", 1.0))
-        amp, freq = (float(v) for v in getattr(self.module, "SINE", (1.0, 0.5)))
+        step = _number(self.module, "STEP", 1.0)
+        sine = getattr(self.module, "SINE", (1.0, 0.5))
+        try:
+            amp, freq = (float(v) for v in sine)
+        except (TypeError, ValueError):
+            raise ModelFileError(f"model file {self.path.name}: SINE = {sine!r} violates SINE = (amplitude, frequency in Hz)") from None
         for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq), ("HORIZON", self.horizon)):
             if not np.isfinite(v):
                 raise ModelFileError(f"model file {self.path.name}: {name} = {v!r} violates {name} finite")
@@ -276,7 +291,7 @@ def load_case(path: str | Path, reserved_keys=(), reserved_laws=()) -> CaseStudy
         case.key = c_identifier(case.key or mod.__smcgen_path__.stem)
     else:
         Ts = getattr(mod, "TS", DEFAULT_TS)
-        if not (isinstance(Ts, (int, float)) and np.isfinite(Ts) and Ts > 0):
+        if not (isinstance(Ts, (int, float)) and not isinstance(Ts, bool) and np.isfinite(Ts) and Ts > 0):
             raise ModelFileError(f"model file {fname}: TS = {Ts!r} violates Ts > 0 (sample time in seconds)")
         plants = _defined_here(mod, Plant)
         if hasattr(mod, "PLANT"):
@@ -315,9 +330,10 @@ def load_case(path: str | Path, reserved_keys=(), reserved_laws=()) -> CaseStudy
                              lambda law, fn=fn: _user_call(fname, "scenario(law)", fn, law))]
         case = UserCase(mod, plant, laws, scen, key=c_identifier(getattr(mod, "CASE_KEY", plant.name)))
     if case.key in reserved_keys:
-        raise ModelFileError(f"model file {fname}: case key {case.key!r} is already taken by a bundled case study; "
-                             "rename the plant or set CASE_KEY")
+        raise ModelFileError(f"model file {fname}: case key {case.key!r} is already taken by another case study (bundled or "
+                             "from another model file); rename the plant or set CASE_KEY")
     for e in case.law_entries():
         if e.key in reserved_laws:
-            raise ModelFileError(f"model file {fname}: law name {e.key!r} is already a bundled law; give your law another name")
+            raise ModelFileError(f"model file {fname}: law name {e.key!r} is already a bundled law "
+                                 "(or one of another model file); give your law another name")
     return case

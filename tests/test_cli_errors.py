@@ -117,6 +117,26 @@ def test_model_name_clash_with_bundled_law(capsys, tmp_path):
     assert rc == 2 and "law name 'gtestd_pid' is already a bundled law" in one_line_error(err)
 
 
+@pytest.mark.parametrize("line,needle", [
+    ("HORIZON = 'long'", "HORIZON = 'long' is not a number"),
+    ("HORIZON = -1.0", "HORIZON = -1.0 violates HORIZON > 0 (seconds)"),
+    ("SINE = 3", "SINE = 3 violates SINE = (amplitude, frequency in Hz)"),
+    ("N_SUB = 0", "N_SUB = 0.0 violates N_SUB positive integer"),
+    ("CASE = 42", "CASE is int, not a smcgen.cases.base.CaseStudy instance"),
+])
+def test_model_file_bad_settings(capsys, tmp_path, line, needle):
+    body = HEAD + "LAWS = [TDESlidingMode(1e-3, output='x')]\n" + line + "\n"
+    rc, out, err = run(capsys, "--model", model(tmp_path, body), "list")
+    assert rc == 2 and needle in one_line_error(err)
+
+
+def test_same_model_twice_and_clashing_models(capsys, tmp_path, dc):
+    assert run(capsys, "--model", dc, "list", "--model", dc, "--quiet")[0] == 0  # loaded once
+    other = model(tmp_path, open(dc).read(), "dc_motor_copy.py")
+    rc, out, err = run(capsys, "--model", dc, "--model", other, "list")
+    assert rc == 2 and "case key 'dc_motor' is already taken by another case study" in one_line_error(err)
+
+
 # --- unknown names, with a suggestion --------------------------------------------------------------
 @pytest.mark.parametrize("argv,needle", [
     (["inspect", "gtestd_tde_mfipdc"], "unknown law or plant 'gtestd_tde_mfipdc' (did you mean 'gtestd_tde_mfipidc'?)"),

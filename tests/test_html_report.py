@@ -21,7 +21,9 @@ def report(tmp_path_factory, repo_root):
     gen = tmp_path_factory.mktemp("generated")
     (gen / "dc_motor").mkdir()
     (gen / "dc_motor" / "resources.json").write_text(json.dumps(
-        {"laws": {"dc_motor_smc": {"flash_bytes": 1234, "ram_bytes": 56, "ops_per_step": 28}}}))
+        {"case": "dc_motor", "budgets": {"m4f_text": 32768}, "toolchain": {"host": "gcc 12"},
+         "laws": {"dc_motor_smc": {"law": "dc_motor_smc", "n_operations": 28, "op_counts": {"add": 9},
+                                   "host": {"double_text": 1234, "double_stack": 56}, "m4f": None}}}))
     model = str(repo_root / "examples" / "dc_motor.py")
     rc = main(["--model", model, "run", "--case", "dc_motor", "--out", str(out), "--generated", str(gen), "--quiet"])
     assert rc == 0
@@ -63,7 +65,8 @@ def test_report_is_valid_self_contained_html(report):
     assert not c.errors and not c.stack, (c.errors, c.stack)
     text = " ".join(c.text)
     for needle in ("DC motor position loop: tracking", "Verification: generated C vs Python reference", "switching law",
-                   "G_tilde_max < kappa", "Resource usage of the generated C", "flash_bytes"):
+                   "G_tilde_max < kappa", "Resource usage of the generated C", "host.double_text",
+                   "1234", "m4f_text"):
         assert needle in text, needle
     assert len(c.imgs) >= 8  # two plots and the rendered equations
     plots = 0
