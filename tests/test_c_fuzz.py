@@ -101,25 +101,29 @@ def test_anti_windup_when_alpha_is_limited():
     """With 0 <= alpha <= pi the integrals and the RBF weights stop growing while the limit is active."""
     from smcgen.cases.gtestd import CASE
 
-    N = 20000
-    sc = CASE.scenario("case2_limited")
+    N = 10000
     for key, slot in (("gtestd_pid_retuned", "int_e"), ("gtestd_tde_mfipidc", "int_e"), ("gtestd_tde_anngfoftsmc_mfipidc", "W_hat")):
+        final = {}
         for limited in (False, True):
-            law = CASE.law(key, **(sc.law_options[key] if limited else {}))
-            cl = fw.short_loop(CASE, sc, key, N) if limited else fw.short_loop(CASE, CASE.scenario("case2"), key, N)
-            cl = type(cl)(law, cl.plant, N, cl.exo_dict, dist=cl.dist, x0=cl.x0, n_sub=cl.n_sub)
-            r = cl.run_reference()
-            inst = law.instance()
-            # the slot's final value via the reference step function on the recorded inputs
-            ys = r["T1"]
-            for k in range(N):
-                inst.step(T1=ys[k], T1_ref=cl.exo_dict["T1_ref"][k], T1_ref_dot=cl.exo_dict["T1_ref_dot"][k])
-            off = sum(s.size for s in law.slots[: [s.name for s in law.slots].index(slot)])
-            size = [s.size for s in law.slots if s.name == slot][0]
-            val = float(np.max(np.abs(inst.z[off:off + size])))
+            sc = CASE.scenario("case2_limited" if limited else "case2")
+            cl = fw.short_loop(CASE, sc, key, N)
+            law = cl.law
+            assert (law.options["alpha_limits"] is not None) == limited
+            # the reference closed loop, keeping its final law state
+            n = cl.CHUNK
+            f = cl._chunk_function(cl._cl_function, n)
+            x, z, alpha = cl.x0, cl.z0, []
+            for k in range(0, N, n):
+                xs, z, rec = f(x, z, cl.exo[k:k + n].T, cl.dist[k:k + n].T, cl.p, cl.theta)
+                x = np.array(xs)[:, -1]
+                alpha.append(np.array(rec)[cl.plant.ny])
+            z_last = np.array(z).ravel()
+            alpha = np.concatenate(alpha)
+            names = [s.name for s in law.slots]
+            off = sum(s.size for s in law.slots[: names.index(slot)])
+            size = law.slots[names.index(slot)].size
+            final[limited] = float(np.max(np.abs(z_last[off:off + size])))
             if limited:
-                a = r["alpha"]
-                assert a.min() >= 0.0 and a.max() <= math.pi
-                assert val < 0.5 * free, f"{key}: {slot} = {val} with limits vs {free} without"
-            else:
-                free = val
+                assert alpha.min() >= 0.0 and alpha.max() <= math.pi
+                assert np.mean((alpha <= 0.0) | (alpha >= math.pi)) > 0.5  # the limit is active most of the time
+        assert final[True] < 0.5 * final[False], f"{key}: {slot} = {final[True]} with limits vs {final[False]} without"
