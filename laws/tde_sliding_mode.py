@@ -2,20 +2,17 @@
 
 Built from the same blocks as the seed-000 laws (:mod:`smcgen.laws.blocks`), for *any* plant whose
 measured output ``y`` has relative degree ``order`` (1 or 2) with respect to the control ``u``.
-The plant is written as the ultra-local model
+The plant is written as the ultra-local model ``y^(order) = G(t) + chi u``, where ``chi`` is the
+designer's nominal input gain and ``G`` lumps everything else (unknown dynamics, friction, load,
+the error in chi).  Time-delay estimation takes ``G`` from one delay ``nu`` ago; with e = y_ref - y::
 
-    y^(order) = G(t) + chi u                                           (ultra-local model)
-
-where ``chi`` is the designer's nominal input gain and ``G`` lumps everything else (unknown
-dynamics, friction, load, the error in chi).  TDE estimates ``G`` from one delay ``nu`` ago:
-
-    G_hat(t) = y^(order)(t - nu) - chi u(t - nu)                       (TDE)
-
-Sliding surface, equivalent and switching parts, with e = y_ref - y:
-
-    order 1:  s = e + lam int e,     u_eq = (dy_ref/dt - G_hat + lam e) / chi
-    order 2:  s = de/dt + lam e,     u_eq = (d2y_ref/dt2 - G_hat + lam de/dt) / chi
-              u_sw = kappa sw(s) / chi,   u = u_eq + u_sw,   sw = sign or sat(s / Delta)
+    G_hat(t) = y^(order)(t - nu) - chi u(t - nu)                              (TDE)
+    s = e + lam int e dt                                                      (surface, order 1)
+    s = de/dt + lam e                                                         (surface, order 2)
+    u_eq = (dy_ref/dt - G_hat + lam e) / chi                                  (equivalent law, order 1)
+    u_eq = (d2y_ref/dt2 - G_hat + lam de/dt) / chi                            (equivalent law, order 2)
+    u_sw = kappa sw(s) / chi,  sw = sat(s / Delta) or sign(s)                 (switching law)
+    u = u_eq + u_sw                                                           (control)
 
 With ``G_tilde = G - G_hat`` the closed loop is ``ds/dt = -G_tilde - kappa sw(s)``, so with
 ``V = s^2 / 2``: ``dV/dt = -s G_tilde - kappa |s| <= -(kappa - G_tilde_max) |s|`` (sign switching):

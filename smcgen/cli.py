@@ -57,6 +57,15 @@ def _parse_sets(items):
 
 def _say(args, text=""):
     if not getattr(args, "quiet", False) and not getattr(args, "json", False):
+        if sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+
+                tqdm.write(text, file=sys.stdout)  # keeps a progress bar on stderr intact
+                sys.stdout.flush()
+                return
+            except ImportError:  # pragma: no cover - tqdm is a dependency
+                pass
         print(text, flush=True)
 
 

@@ -81,7 +81,8 @@ def _law_section(case, entry) -> list[str]:
         eqs = []
         out.append(f"<p class=\"note\">equations unavailable: {_e(type(exc).__name__)}: {_e(exc)}</p>")
     for m in eqs:
-        out.append(f'<div class="eq"><b>{_e(m.name)}</b>{f" ({_e(m.eq)})" if m.eq else ""}<br>{_equation(m.latex, m.name)}</div>')
+        shown = f"<code>{_e(m.plain())}</code>" if m.is_text else _equation(m.latex, m.name)
+        out.append(f'<div class="eq"><b>{_e(m.name)}</b>{f" ({_e(m.eq)})" if m.eq else ""}<br>{shown}</div>')
     try:
         checks = [c.as_dict() for c in law.conditions(law.resolve())]
     except Exception as exc:  # noqa: BLE001

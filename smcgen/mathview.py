@@ -28,11 +28,14 @@ MAX_DERIVED_INSTRUCTIONS = 300
 @dataclass
 class MathItem:
     name: str
-    expr: object  # SymPy object or LaTeX string
+    expr: object  # SymPy object or LaTeX string (plain text when is_text)
     eq: str = ""
+    is_text: bool = False  # an equation as the law's documentation writes it (no LaTeX)
 
     @property
     def latex(self) -> str:
+        if self.is_text:
+            return ""
         return self.expr if isinstance(self.expr, str) else sp.latex(self.expr)
 
     def text(self, unicode: bool | None = None) -> str:
@@ -46,7 +49,7 @@ class MathItem:
         return self.expr if isinstance(self.expr, str) else sp.sstr(self.expr)
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "eq": self.eq, "text": self.plain(), "latex": self.latex}
+        return {"name": self.name, "eq": self.eq, "text": self.plain(), "latex": self.latex, "is_text": self.is_text}
 
 
 def _terminal_unicode() -> bool:
@@ -73,7 +76,10 @@ def derived_math(law, max_instructions: int = MAX_DERIVED_INSTRUCTIONS) -> list[
     f = law.step_function
     n = f.n_instructions()
     if n > max_instructions:
-        return [MathItem("step", rf"\text{{{n} CasADi instructions: too large to print; the law declares no math()}}", "")]
+        doc = docstring_math(law)
+        note = MathItem("step", f"{n} CasADi instructions: too large to print term by term; the law declares no math()"
+                        + ("; its documented equations:" if doc else ""), "", is_text=True)
+        return [note] + doc
     z = []
     for s in law.slots:
         z += [sp.Symbol(s.name, real=True)] if s.size == 1 else [sp.Symbol(f"{s.name}_{i}", real=True) for i in range(s.size)]
@@ -86,6 +92,38 @@ def derived_math(law, max_instructions: int = MAX_DERIVED_INSTRUCTIONS) -> list[
     if n <= max_instructions // 3:
         res += [MathItem(f"next {sym}", sp.Eq(sp.Symbol(f"{sym}^+"), v), "state update") for sym, v in zip(z, zn)]
     return res
+
+
+def docstring_math(law) -> list[MathItem]:
+    """The equations of the law's module docstring: its first ``::`` literal block, one item per equation."""
+    mod = sys.modules.get(type(law).__module__)
+    doc = (getattr(mod, "__doc__", None) or type(law).__doc__ or "")
+    if "::" not in doc:
+        return []
+    lines = doc.split("::", 1)[1].split("\n")[1:]
+    block, indent = [], None
+    for ln in lines:
+        if not ln.strip():
+            if block:
+                break
+            continue
+        ind = len(ln) - len(ln.lstrip())
+        if indent is None:
+            indent = ind
+        if ind < indent or indent == 0:
+            break
+        if ind > indent and block:
+            block[-1] += " " + ln.strip()
+        else:
+            block.append(ln.strip())
+    out = []
+    for eq in block:
+        m = re.search(r"\s{2,}(\([^()]*\))\s*$", eq)
+        ref = m.group(1).strip("()") if m else ""
+        body = eq[: m.start()].strip() if m else eq
+        out.append(MathItem("documented equation", " ".join(body.split()), f"Eq. {ref}" if ref and ref[0].isdigit() else ref,
+                            is_text=True))
+    return out
 
 
 # --- images --------------------------------------------------------------------------------------

@@ -53,3 +53,25 @@ def test_quiet_and_json(capsys, repo_root):
     assert main(["list", "--json", "--model", dc]) == 0
     data = json.loads(capsys.readouterr().out)
     assert any(c["case"] == "dc_motor" for c in data)
+
+
+def test_progress_bar_only_on_a_terminal(monkeypatch):
+    import io
+    import sys
+    from types import SimpleNamespace
+
+    from smcgen.cli import _progress
+
+    class TTY(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = TTY()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert list(_progress(SimpleNamespace(quiet=False, json=False), range(3), "verify")) == [0, 1, 2]
+    assert "verify:   0%" in tty.getvalue() and "0/3" in tty.getvalue()
+    items = [1, 2]
+    for flags in ({"quiet": True, "json": False}, {"quiet": False, "json": True}):
+        assert _progress(SimpleNamespace(**flags), items, "x") is items  # no bar under --quiet / --json
+    monkeypatch.setattr(sys, "stderr", io.StringIO())  # not a terminal
+    assert _progress(SimpleNamespace(quiet=False, json=False), items, "x") is items

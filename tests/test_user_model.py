@@ -139,3 +139,12 @@ def test_generic_law_derivation_and_default_math():
     bad = law.conditions(law.resolve({"chi": 0.4}))  # chi_plant/chi = 2.5: the TDE error grows
     tde = next(c for c in bad if c.name == "tde_contraction")
     assert not tde.passed and tde.value == pytest.approx(1.5)
+
+
+def test_default_math_of_a_large_law_uses_its_documented_equations():
+    law = TDESlidingMode(1e-3, nu=0.4)  # a 400-sample delay line: too many instructions to print term by term
+    its = derived_math(law)
+    assert its[0].is_text and "too large to print" in its[0].plain()
+    docs = {m.eq: m.plain() for m in its[1:]}
+    assert docs["switching law"].startswith("u_sw = kappa sw(s) / chi") and "TDE" in docs
+    assert all(m.latex == "" for m in its)  # shown as text, never handed to mathtext
