@@ -127,3 +127,27 @@ def test_anti_windup_when_alpha_is_limited():
                 assert alpha.min() >= 0.0 and alpha.max() <= math.pi
                 assert np.mean((alpha <= 0.0) | (alpha >= math.pi)) > 0.5  # the limit is active most of the time
         assert final[True] < 0.5 * final[False], f"{key}: {slot} = {final[True]} with limits vs {final[False]} without"
+
+
+@pytest.mark.parametrize("key", LAWS)
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_zero_error_and_zero_sliding_variable_stay_finite(key, precision):
+    """Inputs that make e = 0 and s = 0 exactly (every input equal, from the initial state): no
+    division by zero, no NaN from fractional powers |e|^a or |s|^a; every step is OK."""
+    law = fw._law(key)
+    lib = driver(key, precision)
+    for value in (0.0, 0.05, 300.0):
+        W = np.full((600, law.nw), value)
+        out, status = replay(lib, law.instance().p, W, law.nout)
+        assert (status == 0).all(), (value, np.flatnonzero(status)[:5])
+        assert np.isfinite(out).all()
+
+
+def test_zero_bspline_width_is_refused():
+    from smcgen.laws.tde_anngfoftsmc_mfipidc import WIDTHS, TDEANNGFOFTSMCMFIPIDC
+    from smcgen.params import ParameterError
+
+    w = WIDTHS.copy()
+    w[2] = 0.0
+    with pytest.raises(ParameterError, match=r"widths h = .* violate h_i > 0 \(Eq\. 47\)"):
+        TDEANNGFOFTSMCMFIPIDC(2e-5, widths=w).step_function
