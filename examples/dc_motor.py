@@ -35,12 +35,13 @@ class DCMotor(Plant):
         return ca.vertcat(x.omega, (th.K * current - th.b * x.omega - d.T_load) / th.J)
 
 
-# y'' = G + chi V with the true input gain K / (J R) = 1250 rad/(s^2 V); the law assumes chi = 1000.
+# y'' = G + chi V: the true input gain is K / (J R) = 1250 rad/(s^2 V); the law takes chi = 1500
+# (overestimated, so the time-delay estimation error decays without alternating: |1 - 1250/1500| < 1).
 LAWS = [
     TDESlidingMode(
         TS, name="dc_motor_smc", title="DC motor TDE sliding-mode position control",
         output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
-        gains={"chi": 1000.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+        gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
         assume={"chi_plant": 1250.0, "G_tilde_max": 50.0, "s0": 20.0},
     ),
 ]

@@ -33,7 +33,7 @@ error); state them with ``assume={...}`` or ``smcgen inspect --set``.
 Example (a DC-motor position loop, see docs/own_plant.md)::
 
     TDESlidingMode(1e-3, name="dc_motor_smc", output="theta", order=2,
-                   gains={"chi": 1000.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+                   gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
                    assume={"chi_plant": 1250.0, "G_tilde_max": 50.0})
 """
 from __future__ import annotations
