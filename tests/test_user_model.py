@@ -148,3 +148,47 @@ def test_default_math_of_a_large_law_uses_its_documented_equations():
     docs = {m.eq: m.plain() for m in its[1:]}
     assert docs["switching law"].startswith("u_sw = kappa sw(s) / chi") and "TDE" in docs
     assert all(m.latex == "" for m in its)  # shown as text, never handed to mathtext
+
+
+def test_case_object_and_scenarios_list(tmp_path, capsys):
+    f = tmp_path / "full.py"
+    f.write_text(FIRST_ORDER + textwrap.dedent('''
+        import numpy as np
+        from smcgen.cases.base import CaseStudy, LawEntry, Scenario
+        from smcgen.simulate import ClosedLoop
+
+        def ramp(law):
+            N = 30
+            t = law.Ts * np.arange(N)
+            return ClosedLoop(law, Oven(), N, {"T_ref": t})
+
+        class MyCase(CaseStudy):
+            key = "my oven case"  # sanitised to a C identifier
+            title = "my oven"
+
+            def plants(self):
+                return [Oven()]
+
+            def law_entries(self):
+                return [LawEntry("my_pi", "PI", lambda Ts=TS, **o: MyPI(Ts))]
+
+            def scenarios(self):
+                return [Scenario("ramp", "ramp", ["my_pi"], ramp)]
+
+        CASE = MyCase()
+    '''))
+    assert main(["--model", str(f), "verify", "my_pi"]) == 0
+    assert "PASS  my_oven_case:ramp" in capsys.readouterr().out
+    g = tmp_path / "list.py"
+    g.write_text(FIRST_ORDER + textwrap.dedent('''
+        import numpy as np
+        from smcgen.cases.base import Scenario
+        from smcgen.simulate import ClosedLoop
+
+        SCENARIOS = [Scenario("hold", "hold 2 K", ["oven_pi"], lambda law: ClosedLoop(law, Oven(), 25, {"T_ref": np.full(25, 2.0)}))]
+    '''))
+    assert main(["--model", str(g), "simulate", "oven:hold", "--json"]) == 0
+    import json
+
+    runs = json.loads(capsys.readouterr().out)["runs"]
+    assert runs[0]["law"] == "oven_pi" and runs[0]["samples"] == 25 and not runs[0]["diverged"]
