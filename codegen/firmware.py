@@ -93,6 +93,14 @@ class Build:
         return out
 
 
+    def call_graph(self) -> list[tuple[str, str]]:
+        """``(caller, callee)`` edges from gcc's ``-fcallgraph-info`` files of the build (if any)."""
+        edges = []
+        for ci in sorted(self.dir.glob("*.ci")):
+            edges += re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', ci.read_text())
+        return edges
+
+
 def compile_c(cc: str, sources: Mapping[str, str], flags: Sequence[str], kind: str = "obj",
               libs: Sequence[str] = (), name: str = "fw") -> Build:
     """Compile ``{file name: text}`` with ``cc``; ``kind`` is ``obj`` (one object of all ``.c``

@@ -19,7 +19,8 @@ def builds():
         if not fw.have(cc):
             return None
         try:
-            return fw.compile_c(cc, dict(fw.law_files(key, prec)), ["-O2", *fw.EXACT_FLAGS, *fw.FLOAT_FLAGS], "obj",
+            graph = ["-fcallgraph-info=su"] if cc == "gcc" else []
+            return fw.compile_c(cc, dict(fw.law_files(key, prec)), ["-O2", *fw.EXACT_FLAGS, *fw.FLOAT_FLAGS, *graph], "obj",
                                 name=f"strict_{cc}_{key}_{prec}")
         except fw.CompileError as exc:
             return exc
@@ -44,11 +45,13 @@ def test_strict_compile(builds, key, precision, cc):
     prefix = fw.law_prefix(fw._law(key), precision)
     defined = {n for t, n, _ in syms if t == "T"}
     assert defined == {f"{prefix}_params_default", f"{prefix}_init", f"{prefix}_step"}, defined
-    # no recursion: the law's functions call only the C library (calls between them would be
-    # undefined or PLT-less direct calls to a defined T symbol; none is undefined and the stack
-    # usage of every function is static)
+    # every stack frame has a static size (no VLA, no alloca)
     for fn, (size, kind) in b.stack_usage().items():
         assert kind == "static", (fn, kind)
+    if cc == "gcc":  # no recursion: gcc's call graph has the law's functions calling only the C library
+        edges = b.call_graph()
+        assert edges or not any(n in fw.DOUBLE_LIBM or n[:-1] in fw.DOUBLE_LIBM for n in undefined)
+        assert not [(a, t) for a, t in edges if t in defined], edges
 
 
 @pytest.mark.parametrize("key", LAWS)
