@@ -251,9 +251,14 @@ def _as_law(obj, Ts, fname):
     raise ModelFileError(f"model file {fname}: LAWS entry {obj!r} is not a Law, a Law subclass or a function Ts -> Law")
 
 
+def _safe_name(raw: str, kind: str) -> str:
+    """A C identifier that CasADi also accepts as a function-name stem (no trailing/double underscore)."""
+    n = c_identifier(raw)
+    return n[:-1] + "_" + kind if n.endswith("_") else n
+
+
 def _validate_law(law: Law, plant: Plant, fname: str) -> None:
-    raw = law.name
-    law.name = c_identifier(raw)
+    law.name = _safe_name(law.name, "law")
     _check_names(f"law {law.name}", law.params, "parameter", fname)
     if len(law.assumptions):
         _check_names(f"law {law.name}", law.assumptions, "assumption", fname)
@@ -265,7 +270,7 @@ def _validate_law(law: Law, plant: Plant, fname: str) -> None:
 
 
 def _validate_plant(plant: Plant, fname: str) -> None:
-    plant.name = c_identifier(plant.name)
+    plant.name = _safe_name(plant.name, "plant")
     _check_names(f"plant {plant.name}", plant.params, "parameter", fname)
     if len(plant.x0) != plant.nx:
         raise ModelFileError(f"model file {fname}: plant {plant.name}: x0 has {len(plant.x0)} values, the plant has {plant.nx} states")

@@ -157,3 +157,10 @@ def test_codegen_comment_escape_handles_trigraphs():
     gen = law_sources(TDESlidingMode(1e-3, unit="rad??/"))
     r = compile_check(gen.files, list(STRICT_FLAGS))
     assert r.returncode == 0, r.stderr
+
+
+def test_c_keywords_as_names(tmp_path, capsys):
+    f = tmp_path / "kw.py"
+    f.write_text(textwrap.dedent(MODEL).replace(repr(HOSTILE), "'double'").replace("'../../m\"; system(\"reboot\"); //'", "'if'"))
+    assert main(["--model", str(f), "generate", "double_law", "--out", str(tmp_path / "g"), "--quiet"]) == 0
+    assert (tmp_path / "g" / "if_plant" / "double_law.h").exists()
