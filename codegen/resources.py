@@ -65,12 +65,33 @@ def _object(cc: str, flags, files: dict, prefix: str) -> dict:
     return {**sec, "stack": st[0], "stack_kind": st[1]}
 
 
+def spike_response(key: str, n: int = 2000, at: int = 10, value: float = 1e300) -> dict:
+    """Non-OK steps after one huge but finite value of the first input (the reference mirrors the C guard).
+
+    All inputs are 0.01 except input 0 at sample ``at``.  ``latched``: the law was still non-OK at
+    the end (a value accepted into its memory keeps every later result non-finite, so the state no
+    longer advances; ``<law>_init`` recovers)."""
+    import numpy as np
+
+    law = _law(key)
+    inst = law.instance()
+    bad = 0
+    for k in range(n):
+        w = np.full(law.nw, 0.01)
+        if k == at:
+            w[0] = value
+        inst.step_vector(w)
+        bad += inst.status != 0
+    return {"value": value, "nonok_steps": int(bad), "latched": bool(inst.status != 0)}
+
+
 @functools.lru_cache(maxsize=None)
 def measure(key: str) -> dict:
     law = _law(key)
     n_ops, counts = law_operations(key)
     out = {"law": key, "title": law.title, "Ts": law.Ts, "n_operations": n_ops, "op_counts": dict(counts),
-           "nz": law.nz, "n_params": len(law.params), "n_inputs": len(law.inputs), "n_outputs": len(law.outputs)}
+           "nz": law.nz, "n_params": len(law.params), "n_inputs": len(law.inputs), "n_outputs": len(law.outputs),
+           "spike": spike_response(key)}
     fd, ff = dict(law_files(key, "double")), dict(law_files(key, "float"))
     pd, pf = law_prefix(law, "double"), law_prefix(law, "float")
     host = ["-Os"] + list(EXACT_FLAGS) + list(STRICT_FLAGS)
@@ -138,6 +159,27 @@ def _md(rep: dict) -> str:
               "(`-fstack-usage`): no variable-size arrays, no recursion.", "", "## Budgets", ""]
     for k, v in rep["budgets"].items():
         lines.append(f"* `{k}` <= {v} B: {BUDGET_REASONS[k]}")
+    lines += ["", "## Robustness contract", "",
+              "* `<law>_step` returns `STATUS_OK` (0), `STATUS_NONFINITE_INPUT` (1: an input is NaN or +/-Inf) or "
+              "`STATUS_NONFINITE_RESULT` (2: an output came out NaN or +/-Inf, e.g. an overflow from a huge finite input). "
+              "On 1 and 2 the state is left unchanged and the outputs are the last valid ones (0 before the first valid step). "
+              "The Python reference (`LawInstance.step`, `.status`) does exactly the same.",
+              "* A NaN/Inf sample costs one held step. A huge finite value is accepted when the results stay finite; if it "
+              "then sits in the law memory (delay line, fractional history) and keeps every later result non-finite, the "
+              "state no longer advances: the law latches in status 2, holding its outputs, until `<law>_init` is called. "
+              "The application must watch the status (e.g. re-initialise or fall back after a few non-OK steps). "
+              "Measured below: non-OK steps of 2000 after one 1e300 sample of the first input (all others 0.01).",
+              "* No division by zero and no NaN from fractional powers at e = 0 or s = 0 (sig(x)^a = |x|^a sign(x), a > 0); "
+              "B-spline widths h_i <= 0 are refused when the law is built.",
+              "* Actuator limits: with `alpha_limits` the GTESTD laws clip the firing angle, the TDE stores the applied "
+              "value, and the PID / IPID integrals and the RBF weights use conditional integration (frozen while the limit "
+              "is active and the update drives further out).",
+              "* Tested: `tests/test_c_fuzz.py` runs 100 000 random and adversarial calls per law and precision under "
+              "AddressSanitizer + UndefinedBehaviorSanitizer (+ float-divide-by-zero) and checks the contract above after "
+              "every call; C and Python agree bit for bit on sequences with NaN/Inf/huge inputs.", "",
+              "| law | non-OK steps after a 1e300 spike | latched |", "|---|---:|---|"]
+    for k, m in rep["laws"].items():
+        lines.append(f"| {k} | {m['spike']['nonok_steps']} | {'yes: call init' if m['spike']['latched'] else 'no'} |")
     lines += ["", "## Operations per step", ""]
     for k, m in rep["laws"].items():
         lines.append(f"* {k}: " + ", ".join(f"{op} {n}" for op, n in m["op_counts"].items()))

@@ -24,6 +24,23 @@ def test_law_within_budgets(measured, key):
     assert not res.budget_violations(m), res.budget_violations(m)
 
 
+@pytest.mark.parametrize("key", LAWS)
+def test_spike_response_matches_c(measured, key):
+    """The documented spike response (Python reference) is what the double C does, and init recovers."""
+    import numpy as np
+
+    from _c_helpers import driver, replay
+
+    law = fw._law(key)
+    sp = measured[key]["spike"]
+    W = np.full((2000 + 5, law.nw), 0.01)
+    W[10, 0] = sp["value"]
+    out, status = replay(driver(key, "double"), law.instance().p, W[:2000], law.nout)
+    assert int((status != 0).sum()) == sp["nonok_steps"] and bool(status[-1] != 0) == sp["latched"]
+    fresh, st2 = replay(driver(key, "double"), law.instance().p, W[2000:], law.nout)  # a new instance: init
+    assert (st2 == 0).all()
+
+
 def test_budget_check_catches_an_oversized_law(measured):
     m = json.loads(json.dumps(measured[LAWS[0]]))
     m["host"]["double_text"] = res.BUDGETS["host_double_text"] + 1
@@ -31,7 +48,7 @@ def test_budget_check_catches_an_oversized_law(measured):
     assert len(res.budget_violations(m)) == 2
 
 
-INDEPENDENT = ("law", "title", "Ts", "n_operations", "op_counts", "nz", "n_params", "n_inputs", "n_outputs")
+INDEPENDENT = ("law", "title", "Ts", "n_operations", "op_counts", "nz", "n_params", "n_inputs", "n_outputs", "spike")
 
 
 def test_resource_report_is_fresh(repo_root, measured):
