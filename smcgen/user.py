@@ -150,7 +150,16 @@ class UserCase(CaseStudy):
         return [self._plant]
 
     def law_entries(self):
-        return [LawEntry(k, law.title, (lambda law=law, **o: law), proposed=False) for k, law in self._laws.items()]
+        def factory(law):
+            def make(**options):
+                if options:
+                    raise ModelFileError(f"model file {self.path.name}: a scene asks law {law.name} for options {options}; "
+                                         "a law given as an instance is built once: construct it with those options in LAWS")
+                return law
+
+            return make
+
+        return [LawEntry(k, law.title, factory(law), proposed=False) for k, law in self._laws.items()]
 
     def scenarios(self):
         return self._scenarios
