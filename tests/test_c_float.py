@@ -1,7 +1,9 @@
 """Float32 builds: Cortex-M4F objects without double precision, and error bounds against double.
 
-Error bounds (measured with the functions below, then asserted with a 4x margin, rounded up to
-one significant digit; the measured values are in the comments and in the test report):
+Error bounds.  Derived: per step, the float error is at most 2x the error of the exact double law
+on float32-rounded inputs plus 64 float32 epsilons (test_float_error_is_input_quantisation_plus_64_ulps).
+Measured: per law, the values below, asserted with a 4x margin rounded up to one significant digit
+(the measured values are in the comments):
 
 * per step, on replayed inputs: the float law is fed the inputs (measurements and references) of
   the double closed loop, sample by sample, for REPLAY samples; the figure is
@@ -89,11 +91,15 @@ def measure(key):
     W = np.column_stack(W)
     Rd, Td = replay(ld, cl.p, W, law.nout)
     Rf, Tf = replay(lf, cl.p, W, law.nout)
-    m = min(first_bad(Td), first_bad(Tf))
+    Rq, Tq = replay(ld, cl.p, W.astype(np.float32).astype(float), law.nout)  # exact law, float32 inputs
+    m = min(first_bad(Td), first_bad(Tf), first_bad(Tq))
     nc = law.n_control
     us = np.max(np.abs(Rd[:m, :nc]), axis=0) if m else np.ones(nc)
-    step = float(np.max(np.max(np.abs(Rf[:m, :nc] - Rd[:m, :nc]), axis=0) / np.where(us > 0, us, 1.0))) if m else 0.0
-    return {"step": step, "envelope": env, "closed_samples": n, "replay_samples": m, "double_status": first_bad(Sd)}
+    us = np.where(us > 0, us, 1.0)
+    step = float(np.max(np.max(np.abs(Rf[:m, :nc] - Rd[:m, :nc]), axis=0) / us)) if m else 0.0
+    step_q = float(np.max(np.max(np.abs(Rq[:m, :nc] - Rd[:m, :nc]), axis=0) / us)) if m else 0.0
+    return {"step": step, "step_input_quantisation": step_q, "envelope": env, "closed_samples": n, "replay_samples": m,
+            "double_status": first_bad(Sd)}
 
 
 def _plant_outputs(cl, X):
@@ -107,6 +113,19 @@ def _plant_outputs(cl, X):
 @pytest.fixture(scope="module")
 def errors():
     return parallel(measure, LAWS)
+
+
+EPS32 = float(np.finfo(np.float32).eps)
+
+
+@pytest.mark.parametrize("key", LAWS)
+def test_float_error_is_input_quantisation_plus_64_ulps(errors, key):
+    """Derived bound: the float build's per-step error is at most twice that of the exact (double)
+    law fed the same inputs rounded to float32 -- the data error no float32 controller can avoid --
+    plus 64 float32 epsilons of its own rounding.  Measured: ratio 1.0 for the TDE and PID laws (the
+    input quantisation dominates), up to 24 eps32 of own rounding for the PDA reaching laws."""
+    e = errors[key]
+    assert e["step"] <= 2.0 * e["step_input_quantisation"] + 64.0 * EPS32, e
 
 
 @pytest.mark.parametrize("key", LAWS)
