@@ -47,6 +47,7 @@ class SimResult:
     status: int = 0
     label: str = ""
     exo: dict = field(default_factory=dict)
+    z_final: np.ndarray | None = None  # the law memory after the last sample (flat, the reference's order)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in self.output_names:
@@ -135,7 +136,9 @@ class ClosedLoop:
             REC[k : k + n] = np.array(rec).reshape(-1, n).T
             x, z = xs[:, -1], np.array(zl).ravel()
             k += n
-        return self._result(X, REC, time.perf_counter() - t0, 0, "python reference")
+        res = self._result(X, REC, time.perf_counter() - t0, 0, "python reference")
+        res.z_final = np.asarray(z, dtype=float).ravel()
+        return res
 
     @staticmethod
     def _chunk_function(cl: ca.Function, n: int) -> ca.Function:
@@ -220,7 +223,9 @@ class ClosedLoop:
         status = lib.smcgen_closed_loop(ptr(np.ascontiguousarray(self.x0)), st.ctypes.data, ptr(p), ptr(th), ptr(exo), ptr(dist),
                                         self.N, ptr(X), ptr(OUT), ptr(Y))
         REC = np.hstack([Y, OUT])
-        return self._result(X, REC, time.perf_counter() - t0, int(status), "generated C")
+        res = self._result(X, REC, time.perf_counter() - t0, int(status), "generated C")
+        res.z_final = self.c_state_z(st)
+        return res
 
 
 def compare(a: SimResult, b: SimResult, n: int | None = None) -> dict:

@@ -66,3 +66,23 @@ def gl_derivative(b, name: str, f, order: float, L: int, parts: int = 4):
     acc = split_dot(w, values, parts)
     b.update(f"{name}_hist", ca.vertcat(f, hist[0 : L - 2]) if L > 2 else f)
     return acc * float(b.Ts ** (-order))
+
+
+FRACTIONAL_METHODS = ("gl", "oustaloup")
+
+
+def fractional_derivative(b, name: str, f, order: float, L: int = 1000, method: str = "gl", N: int = 4,
+                          band: tuple[float, float] = (1e-2, 1e3), parts: int = 4):
+    """``D^order f`` by the chosen method (a structural option of the law):
+
+    * ``"gl"`` (default) -- :func:`gl_derivative`, Grunwald-Letnikov with memory ``L`` (O(L) per step);
+    * ``"oustaloup"`` -- :func:`smcgen.laws.blocks.oustaloup.oustaloup_derivative`, the recursive
+      approximation of order ``N`` on the band ``[wb, wh]`` rad/s, discretised (O(N) per step).
+    """
+    if method == "gl":
+        return gl_derivative(b, name, f, order, L, parts)
+    if method == "oustaloup":
+        from .oustaloup import oustaloup_derivative
+
+        return oustaloup_derivative(b, name, f, order, N, band)
+    raise ParameterError(f"fractional_derivative: option method = {method!r} violates method in {FRACTIONAL_METHODS}")

@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 from ...symbolic import sig
-from .fractional import gl_derivative
+from .fractional import fractional_derivative
 from .memory import hold_first, integrate
 
 
@@ -18,16 +18,24 @@ def gtsm_surface(b, e, mu, n_over_m):
     return s, term
 
 
-def gfoftsm_surface(b, e, eta, Upsilon, iota, p_over_q, phi: float, L: int):
+def gfoftsm_surface(b, e, eta, Upsilon, iota, p_over_q, phi: float, L: int, fractional: str | None = None,
+                    N: int | None = None, band: tuple[float, float] | None = None):
     """GFOFTSMS, seed 000 Eq. (30)::
 
         s = eta e + int_0^t Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ] dtau - eta e(0)
 
     Returns ``(s, bracket)`` with ``bracket = Upsilon [D^phi e + (1/iota) sig(e)^(p/q)]``.
-    The integral is the backward rectangle rule at Ts; ``D^phi`` is Grunwald-Letnikov with memory L.
+    The integral is the backward rectangle rule at Ts; ``D^phi`` is Grunwald-Letnikov with memory L
+    (default) or, with ``fractional="oustaloup"``, the Oustaloup approximation of order ``N`` on
+    ``band`` rad/s (:mod:`.oustaloup`).  Unset arguments come from the law's structural options
+    ``fractional``, ``oustaloup_N``, ``oustaloup_band`` when it declares them (default GL).
     """
+    o = getattr(b.law, "options", {})
+    fractional = fractional or o.get("fractional", "gl")
+    N = N or o.get("oustaloup_N", 4)
+    band = band or o.get("oustaloup_band", (1e-2, 1e3))
     e0 = hold_first(b, "gfoftsm_e0", e)
-    frac = gl_derivative(b, "gfoftsm_De", e, phi, L)
+    frac = fractional_derivative(b, "gfoftsm_De", e, phi, L, method=fractional, N=N, band=band)
     bracket = Upsilon * (frac + sig(e, p_over_q) / iota)
     s = eta * e + integrate(b, "gfoftsm_int", bracket) - eta * e0
     return s, bracket

@@ -1,0 +1,644 @@
+"""``smcgen bench``: time per control step, fractional-memory scaling, compiled closed loops, sweeps.
+
+Every timing is measured on this machine in one run and reported, never asserted (shared machines
+are noisy: compare the ratios measured in the same run).  Method:
+
+* **smcgen C** -- the generated law (``law_sources``, double and float) with a timing harness,
+  compiled by :func:`smcgen.codegen.build.compile_shared` (``-O2 -ffp-contract=off -fno-fast-math``);
+* **CasADi C** -- ``casadi.CodeGenerator`` output of the *same* symbolic step function
+  (``Law.step_function``), compiled with the same optimisation flags and called through the same
+  kind of harness: the state is double-buffered (``z`` in, ``z_next`` out, pointers swapped), so
+  neither side copies more than its generated code does;
+* **Python reference** -- ``Law.step_function(z, w, p)`` through CasADi's Python interface, the
+  state kept as a CasADi DM between calls.
+
+Both C sides see the same input sequence (the law's inputs recorded from a closed-loop run of its
+first scene, or seeded random inputs), the same parameter values, and alternate in rounds; each
+figure is the median over many batches of the mean time per step within a batch.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .law import Law
+from .params import SmcgenError
+from .symbolic import Signal
+
+PAPER_002_STEP_S = 23.1e-3  # s per control step, seed 002 (FST-SMC) Table 3
+
+_HARNESS_SMCGEN = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdlib.h>
+#include <time.h>
+#include "{prefix}.h"
+
+static double now_ns(void)
+{{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}}
+
+/* W: n x n_in doubles (row-major).  ns[r]: mean time per step of batch r.  Returns 0 or -1. */
+int bench_run(const double *W, long n, long batch, long reps, double *ns, double *checksum)
+{{
+    {prefix}_params_t p;
+    {prefix}_outputs_t out;
+    {prefix}_state_t *st = ({prefix}_state_t *)malloc(sizeof({prefix}_state_t));
+    {prefix}_inputs_t *in = ({prefix}_inputs_t *)malloc((size_t)n * sizeof({prefix}_inputs_t));
+    {real} *flat = ({real} *)in;
+    long i, r, k, idx = 0;
+    double acc = 0.0;
+    if (st == 0 || in == 0) {{
+        return -1;
+    }}
+    for (i = 0; i < n * {nw}; ++i) {{
+        flat[i] = ({real})W[i];
+    }}
+    {prefix}_params_default(&p);
+    {prefix}_init(st, &p);
+    for (r = 0; r < reps; ++r) {{
+        double t0 = now_ns();
+        for (k = 0; k < batch; ++k) {{
+            acc += (double){prefix}_step(st, &p, in + idx, &out);
+            acc += (double)out.{out0};
+            if (++idx == n) {{
+                idx = 0;
+            }}
+        }}
+        ns[r] = (now_ns() - t0) / (double)batch;
+    }}
+    *checksum = acc;
+    free(in);
+    free(st);
+    return 0;
+}}
+"""
+
+_HARNESS_CASADI = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdlib.h>
+#include <time.h>
+
+#ifndef casadi_int
+#define casadi_int long long int
+#endif
+int {fname}(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int {fname}_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+
+static double now_ns(void)
+{{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}}
+
+int bench_run(const double *W, long n, long batch, long reps, double *ns, double *checksum,
+              const double *z0, const double *p)
+{{
+    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    const double **arg;
+    double **res, *w, *za, *zb, *tmp, out[{nout}];
+    casadi_int *iw;
+    long i, r, k, idx = 0;
+    double acc = 0.0;
+    {fname}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    arg = (const double **)malloc((size_t)(sz_arg > 3 ? sz_arg : 3) * sizeof(double *));
+    res = (double **)malloc((size_t)(sz_res > 2 ? sz_res : 2) * sizeof(double *));
+    iw = (casadi_int *)malloc((size_t)(sz_iw > 1 ? sz_iw : 1) * sizeof(casadi_int));
+    w = (double *)malloc((size_t)(sz_w > 1 ? sz_w : 1) * sizeof(double));
+    za = (double *)malloc((size_t)({nz} + 1) * sizeof(double));
+    zb = (double *)malloc((size_t)({nz} + 1) * sizeof(double));
+    if (!arg || !res || !iw || !w || !za || !zb) {{
+        return -1;
+    }}
+    for (i = 0; i < {nz}; ++i) {{
+        za[i] = z0[i];
+    }}
+    arg[2] = p;
+    for (r = 0; r < reps; ++r) {{
+        double t0 = now_ns();
+        for (k = 0; k < batch; ++k) {{
+            arg[0] = za;
+            arg[1] = W + idx * {nw};
+            res[0] = out;
+            res[1] = zb;
+            acc += (double){fname}(arg, res, iw, w, 0);
+            acc += out[0];
+            tmp = za; za = zb; zb = tmp;
+            if (++idx == n) {{
+                idx = 0;
+            }}
+        }}
+        ns[r] = (now_ns() - t0) / (double)batch;
+    }}
+    *checksum = acc;
+    free(arg); free(res); free(iw); free(w); free(za); free(zb);
+    return 0;
+}}
+"""
+
+
+# --- libraries ---------------------------------------------------------------------------------
+@dataclass
+class StepLib:
+    label: str
+    lib: ctypes.CDLL
+    casadi: bool
+    nw: int
+    z0: np.ndarray | None = None
+    p: np.ndarray | None = None
+    compile_s: float = 0.0
+    n_operations: int = 0
+    n_loads: int = 0
+    n_stores: int = 0
+    code_lines: int = 0
+
+    def run(self, W: np.ndarray, batch: int, reps: int) -> np.ndarray:
+        W = np.ascontiguousarray(W, dtype=float)
+        ns = np.zeros(reps)
+        chk = ctypes.c_double(0.0)
+        dp = ctypes.POINTER(ctypes.c_double)
+        args = [W.ctypes.data_as(dp), ctypes.c_long(W.shape[0]), ctypes.c_long(batch), ctypes.c_long(reps),
+                ns.ctypes.data_as(dp), ctypes.byref(chk)]
+        if self.casadi:
+            z0 = np.ascontiguousarray(self.z0 if self.z0.size else np.zeros(1))
+            p = np.ascontiguousarray(self.p if self.p.size else np.zeros(1))
+            args += [z0.ctypes.data_as(dp), p.ctypes.data_as(dp)]
+        if self.lib.bench_run(*args) != 0:
+            raise SmcgenError(f"bench {self.label}: harness allocation failed")
+        return ns
+
+
+def _count_lines(files) -> int:
+    return sum(t.count("\n") for n, t in files.items() if n.endswith(".c"))
+
+
+def smcgen_lib(law: Law, precision: str = "double", ring_buffers: bool = True, tag: str = "") -> StepLib:
+    from .codegen.build import compile_shared
+    from .codegen.generate import law_prefix, law_sources
+
+    gen = law_sources(law, precision, ring_buffers=ring_buffers)
+    prefix = law_prefix(law, precision)
+    files = dict(gen.files)
+    files["bench_harness.c"] = _HARNESS_SMCGEN.format(prefix=prefix, real=precision, nw=law.nw, out0=law.outputs[0].name)
+    t0 = time.perf_counter()
+    path = compile_shared(files, f"bench_{prefix}{tag}")
+    dt = time.perf_counter() - t0
+    lib = ctypes.CDLL(str(path))
+    lib.bench_run.restype = ctypes.c_int
+    return StepLib(f"smcgen {precision}", lib, False, law.nw, compile_s=dt, n_operations=gen.n_operations,
+                   n_loads=gen.n_loads, n_stores=gen.n_stores, code_lines=_count_lines(gen.files))
+
+
+def casadi_lib(law: Law, values=None) -> StepLib:
+    """CasADi's own C for ``law.step_function``, same optimisation flags as smcgen's."""
+    from .codegen.build import compile_shared
+
+    f = law.step_function
+    fname = f.name()
+    cg = ca.CodeGenerator(fname + ".c", {"with_header": False, "casadi_real": "double"})
+    cg.add(f)
+    src = cg.dump()
+    files = {fname + ".c": src,
+             "bench_harness.c": _HARNESS_CASADI.format(fname=fname, nz=max(law.nz, 1), nw=law.nw, nout=max(law.nout, 1))}
+    t0 = time.perf_counter()
+    path = compile_shared(files, f"bench_casadi_{fname}", strict=False)
+    dt = time.perf_counter() - t0
+    lib = ctypes.CDLL(str(path))
+    lib.bench_run.restype = ctypes.c_int
+    values = law.resolve() if values is None else values
+    nz_next = f.nnz_out(1)
+    n_ops = sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST))
+    n_in = sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) == ca.OP_INPUT)
+    return StepLib("CasADi C", lib, True, law.nw, law.initial_state(values), law.pvec(values), dt, n_ops, n_in,
+                   f.nnz_out(0) + nz_next, src.count("\n"))
+
+
+def python_step_ns(law: Law, W: np.ndarray, reps: int = 2000) -> float:
+    f = law.step_function
+    values = law.resolve()
+    z = ca.DM(law.initial_state(values))
+    p = ca.DM(law.pvec(values))
+    Wd = [ca.DM(w) for w in W[: min(len(W), reps)]]
+    ts = []
+    for k in range(reps):
+        t0 = time.perf_counter_ns()
+        out, z = f(z, Wd[k % len(Wd)], p)
+        ts.append(time.perf_counter_ns() - t0)
+    return float(statistics.median(ts))
+
+
+# --- inputs ------------------------------------------------------------------------------------
+def recorded_inputs(case, key: str, n: int = 4000, seed: int = 0) -> tuple[np.ndarray, str]:
+    """The law's input sequence from the first ``n`` samples of its first scene (generated C loop)."""
+    from .simulate import ClosedLoop
+
+    law = case.law(key)
+    for sc in case.scenarios():
+        if key not in sc.laws or sc.law_options.get(key):
+            continue
+        cl = sc.closed_loop(case, key)
+        N = min(cl.N, n)
+        cl = ClosedLoop(cl.law, cl.plant, N, {k: v[:N] for k, v in cl.exo_dict.items()}, dist=cl.dist[:N], x0=cl.x0,
+                        law_params=cl.values, n_sub=cl.n_sub)
+        r = cl.run_c()
+        cols = []
+        for s in law.inputs:
+            if s.name in r.measurement_names:
+                cols.append(r.y[:, r.measurement_names.index(s.name)])
+            else:
+                cols.append(r.exo[s.name])
+        W = np.column_stack(cols)
+        ok = np.isfinite(W).all(axis=1) & np.isfinite(r.out).all(axis=1)
+        k = int(np.argmin(ok)) if not ok.all() else N
+        if k >= 50:
+            return W[:k], f"{case.key}:{sc.key}, first {k} samples"
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, law.nw)), f"seeded normal inputs ({n})"
+
+
+# --- measurements ------------------------------------------------------------------------------
+def _timed_rounds(libs: dict[str, StepLib], W: np.ndarray, batch: int, reps: int, rounds: int) -> dict[str, float]:
+    """Median ns per step of each library; the libraries alternate in ``rounds`` rounds."""
+    samples: dict[str, list[float]] = {k: [] for k in libs}
+    for _ in range(rounds):
+        for k, lib in libs.items():
+            samples[k] += lib.run(W, batch, reps).tolist()
+    return {k: float(np.median(v)) for k, v in samples.items()}
+
+
+def _batch_for(est_ns: float, target_ns: float = 2e5) -> int:
+    return int(min(20000, max(50, target_ns / max(est_ns, 1.0))))
+
+
+def measure_libs(libs: dict[str, StepLib], W: np.ndarray, quick: bool = False) -> dict[str, float]:
+    probe = {k: float(np.median(lib.run(W, 200, 3))) for k, lib in libs.items()}
+    batch = _batch_for(max(probe.values()))
+    reps, rounds = (20, 3) if quick else (60, 5)
+    return _timed_rounds(libs, W, batch, reps, rounds)
+
+
+def bench_law(case, entry, quick: bool = False, python: bool = True) -> dict:
+    from .codegen.generate import ring_slots
+
+    law = entry.factory()
+    W, src = recorded_inputs(case, entry.key, 2000 if quick else 4000)
+    libs = {"double": smcgen_lib(law, "double"), "float": smcgen_lib(law, "float"), "casadi": casadi_lib(law)}
+    ns = measure_libs(libs, W, quick)
+    py = python_step_ns(law, W, 300 if quick else 2000) if python else float("nan")
+    L = law.options.get("L")
+    frac = law.options.get("fractional", "gl")
+    return {
+        "case": case.key, "law": entry.key, "label": entry.label, "proposed": bool(entry.proposed), "Ts": law.Ts,
+        "memory_L": L, "fractional": frac, "nz": law.nz, "ring_slots": ring_slots(law),
+        "ops": libs["double"].n_operations, "loads": libs["double"].n_loads, "stores_smcgen": libs["double"].n_stores,
+        "stores_casadi": libs["casadi"].n_stores,
+        "ns_smcgen_double": ns["double"], "ns_smcgen_float": ns["float"], "ns_casadi": ns["casadi"], "ns_python": py,
+        "ratio_smcgen_casadi": ns["double"] / ns["casadi"],
+        "compile_s": {k: v.compile_s for k, v in libs.items()}, "inputs": src,
+        "fraction_of_Ts": ns["double"] * 1e-9 / law.Ts,
+    }
+
+
+# --- fractional-operator scaling ----------------------------------------------------------------
+class FractionalProbe(Law):
+    """``y = D^order u`` alone (GL with memory L, or Oustaloup of order N): the scaling probe."""
+
+    name = "bench_fractional_probe"
+    title = "fractional-operator probe"
+    case = "bench"
+    source = "smcgen bench"
+    inputs = (Signal("u", "-", "input signal"),)
+    outputs = (Signal("y", "-", "D^order u"),)
+
+    @classmethod
+    def default_options(cls):
+        return {"order": 0.5, "L": 1000, "fractional": "gl", "N": 4, "band": (1e-2, 1e3)}
+
+    def define(self, b):
+        from .laws.blocks.fractional import fractional_derivative
+
+        o = self.options
+        y = fractional_derivative(b, "probe", b.inp.u, o["order"], o["L"], method=o["fractional"], N=o["N"], band=o["band"])
+        b.output("y", y)
+
+
+def probe_inputs(n: int = 4000, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-4
+    return (np.sin(2 * math.pi * 5 * t) + 0.1 * rng.normal(size=n))[:, None]
+
+
+def scaling_gl(Ls=(10, 100, 1000, 10000), quick: bool = False, casadi: bool = True) -> list[dict]:
+    W = probe_inputs()
+    rows = []
+    for L in Ls:
+        law = FractionalProbe(1e-4, L=int(L))
+        libs = {"ring": smcgen_lib(law, "double", tag=f"_L{L}"),
+                "shift": smcgen_lib(law, "double", ring_buffers=False, tag=f"_L{L}_shift")}
+        if casadi:
+            libs["casadi"] = casadi_lib(law)
+        ns = measure_libs(libs, W, quick)
+        rows.append({"L": int(L), "ops": libs["ring"].n_operations, "ns_smcgen_ring": ns["ring"],
+                     "ns_smcgen_shift": ns["shift"], "ns_casadi": ns.get("casadi", float("nan")),
+                     "compile_s_ring": libs["ring"].compile_s})
+    xs = np.array([r["L"] for r in rows], dtype=float)
+    for key in ("ns_smcgen_ring", "ns_smcgen_shift", "ns_casadi"):
+        ys = np.array([r[key] for r in rows])
+        if np.all(np.isfinite(ys)) and len(xs) >= 2:
+            slope, icpt = np.polyfit(xs, ys, 1)
+            for r in rows:
+                r[key.replace("ns_", "fit_slope_ns_per_L_")] = float(slope)
+                r[key.replace("ns_", "fit_intercept_ns_")] = float(icpt)
+    return rows
+
+
+def scaling_oustaloup(Ns=(2, 4, 6, 8, 12), quick: bool = False) -> list[dict]:
+    try:
+        from .laws.blocks.oustaloup import oustaloup_accuracy
+    except ImportError:
+        return []
+    W = probe_inputs()
+    rows = []
+    for N in Ns:
+        law = FractionalProbe(1e-4, fractional="oustaloup", N=int(N))
+        libs = {"smcgen": smcgen_lib(law, "double", tag=f"_N{N}"), "casadi": casadi_lib(law)}
+        ns = measure_libs(libs, W, quick)
+        acc = oustaloup_accuracy(0.5, int(N), law.options["band"], 1e-4)
+        rows.append({"N": int(N), "ops": libs["smcgen"].n_operations, "nz": law.nz, "ns_smcgen": ns["smcgen"],
+                     "ns_casadi": ns["casadi"], **acc})
+    return rows
+
+
+# --- closed loops ------------------------------------------------------------------------------
+def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
+    """Samples per second of every law's first scene: Python reference vs compiled C closed loop,
+    and the generation + compilation time of each compiled loop (cold cache)."""
+    import tempfile
+
+    from .codegen import build
+    from .simulate import ClosedLoop
+
+    rows = []
+    with tempfile.TemporaryDirectory() as cold:
+        old = os.environ.get("SMCGEN_CACHE")
+        os.environ["SMCGEN_CACHE"] = cold  # cold cache: measure generation + compilation
+        try:
+            for case in cases.values():
+                for entry in case.law_entries():
+                    sc = next((s for s in case.scenarios() if entry.key in s.laws), None)
+                    if sc is None:
+                        continue
+                    cl = sc.closed_loop(case, entry.key)
+                    N = min(cl.N, 20000 if quick else 100000)
+                    cl = ClosedLoop(cl.law, cl.plant, N, {k: v[:N] for k, v in cl.exo_dict.items()}, dist=cl.dist[:N],
+                                    x0=cl.x0, law_params=cl.values, n_sub=cl.n_sub)
+                    t0 = time.perf_counter()
+                    cl.c_library  # generation + compilation
+                    t_build = time.perf_counter() - t0
+                    walls = [cl.run_c().wall_time for _ in range(3)]
+                    Nref = min(N, 5000 if quick else 20000)
+                    clr = ClosedLoop(cl.law, cl.plant, Nref, {k: v[:Nref] for k, v in cl.exo_dict.items()}, dist=cl.dist[:Nref],
+                                     x0=cl.x0, law_params=cl.values, n_sub=cl.n_sub)
+                    clr._cl_function  # built once, as run_reference would
+                    ref = clr.run_reference()
+                    t1 = time.perf_counter()
+                    clr2 = ClosedLoop(cl.law, cl.plant, 10, {k: v[:10] for k, v in cl.exo_dict.items()}, dist=cl.dist[:10],
+                                      x0=cl.x0, law_params=cl.values, n_sub=cl.n_sub)
+                    t_gen = _generation_time(clr2)
+                    rows.append({"case": case.key, "law": entry.key, "scene": sc.key, "samples_c": N,
+                                 "samples_per_s_c": N / float(np.median(walls)), "samples_reference": Nref,
+                                 "samples_per_s_reference": Nref / ref.wall_time,
+                                 "speedup": (N / float(np.median(walls))) / (Nref / ref.wall_time),
+                                 "generate_s": t_gen, "generate_compile_s": t_build,
+                                 "compile_s": max(t_build - t_gen, 0.0)})
+                    del t1
+        finally:
+            if old is None:
+                os.environ.pop("SMCGEN_CACHE", None)
+            else:
+                os.environ["SMCGEN_CACHE"] = old
+    return rows
+
+
+def _generation_time(cl) -> float:
+    from .codegen.generate import closed_loop_source, law_sources, plant_sources
+
+    t0 = time.perf_counter()
+    law_sources(cl.law)
+    plant_sources(cl.plant, cl.law.Ts, cl.n_sub)
+    closed_loop_source(cl.law, cl.plant, cl.exo_names)
+    return time.perf_counter() - t0
+
+
+def run_wall(out_dir: str) -> dict:
+    """Wall time of ``smcgen run`` end to end in a fresh process, cold and warm compile cache."""
+    import tempfile
+
+    res = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, SMCGEN_CACHE=cache)
+        for label in ("cold_cache", "warm_cache"):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-m", "smcgen", "run", "--out", out_dir, "--quiet"], env=env,
+                               capture_output=True, text=True)
+            res[label + "_s"] = time.perf_counter() - t0
+            res[label + "_exit"] = r.returncode
+    return res
+
+
+def sweep_rate(quick: bool = False) -> list[dict]:
+    try:
+        from .sweep import benchmark_rate
+    except ImportError:
+        return []
+    return benchmark_rate(quick=quick)
+
+
+# --- report ------------------------------------------------------------------------------------
+def machine() -> dict:
+    from .codegen.build import EXACT_FLAGS, _compiler_id, find_compiler
+
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "casadi": ca.__version__,
+            "compiler": _compiler_id(find_compiler()), "flags": " ".join(EXACT_FLAGS)}
+
+
+def _f(v, nd=0):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, float):
+        return f"{v:,.{nd}f}"
+    return str(v)
+
+
+def markdown(res: dict) -> str:
+    m = res["machine"]
+    out = [f"Measured by `smcgen bench` on {m['cpu']} ({m['cores']} cores), {m['compiler']}, `{m['flags']}`, "
+           f"CasADi {m['casadi']}, Python {m['python']}. Median time per `step` call; ratio = smcgen double / CasADi "
+           "C, both measured in the same run.", ""]
+    if res.get("laws"):
+        out += ["| law | L | ops/step | smcgen double [ns] | smcgen float [ns] | CasADi C [ns] | Python [ns] | smcgen/CasADi |",
+                "|---|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in res["laws"]:
+            name = f"**{r['label']}**" if r["proposed"] else r["label"]
+            out.append(f"| {name} (`{r['law']}`) | {_f(r['memory_L'])} | {r['ops']} | {_f(r['ns_smcgen_double'])} | "
+                       f"{_f(r['ns_smcgen_float'])} | {_f(r['ns_casadi'])} | {_f(r['ns_python'])} | {r['ratio_smcgen_casadi']:.2f} |")
+        out.append("")
+        prop = [r for r in res["laws"] if r["proposed"]]
+        if prop:
+            out.append("Proposed laws against the 1 us target and the 23.1 ms per step of seed 002 Table 3: "
+                       + "; ".join(f"{r['label']} {r['ns_smcgen_double']:.0f} ns "
+                                   f"({'meets' if r['ns_smcgen_double'] <= 1000 else 'misses'} 1 us, "
+                                   f"{r['ns_smcgen_double'] * 1e-9 / PAPER_002_STEP_S:.1e} x 23.1 ms)" for r in prop) + ".")
+            out.append("")
+    if res.get("scaling_gl"):
+        out += ["Grunwald-Letnikov memory length L (probe law y = D^0.5 u, Ts = 1e-4 s): ring buffer vs the same "
+                "generated code with the history shifted (what the symbolic shift register does literally) vs CasADi C.", "",
+                "| L | ops/step | smcgen ring [ns] | smcgen shift [ns] | CasADi C [ns] | ring/CasADi |", "|---:|---:|---:|---:|---:|---:|"]
+        for r in res["scaling_gl"]:
+            out.append(f"| {r['L']} | {r['ops']} | {_f(r['ns_smcgen_ring'])} | {_f(r['ns_smcgen_shift'])} | {_f(r['ns_casadi'])} | "
+                       f"{r['ns_smcgen_ring'] / r['ns_casadi']:.2f} |")
+        r0 = res["scaling_gl"][0]
+        if "fit_slope_ns_per_L_smcgen_ring" in r0:
+            out.append("")
+            out.append(f"Linear fits t = a + b L: ring b = {r0['fit_slope_ns_per_L_smcgen_ring']:.3f} ns per sample of memory "
+                       f"(a = {r0['fit_intercept_ns_smcgen_ring']:.0f} ns); shift b = {r0['fit_slope_ns_per_L_smcgen_shift']:.3f}; "
+                       f"CasADi b = {r0.get('fit_slope_ns_per_L_casadi', float('nan')):.3f}.")
+        out.append("")
+    if res.get("scaling_oustaloup"):
+        out += ["Oustaloup recursive approximation of D^0.5 (band [1e-2, 1e3] rad/s, Ts = 1e-4 s, bilinear discretisation), "
+                "order N: time per step and accuracy (max gain / phase error against (j w)^0.5 over the band, and the RMS "
+                "difference against GL with L = 10 000 for a 5 Hz sine, relative to the GL output's RMS).", "",
+                "| N | states | ops/step | smcgen [ns] | CasADi C [ns] | max gain err [dB] | max phase err [deg] | vs GL (time) |",
+                "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in res["scaling_oustaloup"]:
+            out.append(f"| {r['N']} | {r['nz']} | {r['ops']} | {_f(r['ns_smcgen'])} | {_f(r['ns_casadi'])} | "
+                       f"{r['max_gain_err_db']:.3f} | {r['max_phase_err_deg']:.3f} | {r['rel_rms_vs_gl']:.2e} |")
+        out.append("")
+    if res.get("closed_loop"):
+        out += ["Closed loops (law + RK4 plant), first scene of each law: samples per second, Python reference "
+                "(CasADi mapaccum) vs the compiled C loop; generation and compilation of the loop from a cold cache.", "",
+                "| law | scene | reference [samples/s] | compiled C [samples/s] | speed-up | generate [s] | compile [s] |",
+                "|---|---|---:|---:|---:|---:|---:|"]
+        for r in res["closed_loop"]:
+            out.append(f"| `{r['law']}` | {r['case']}:{r['scene']} | {_f(r['samples_per_s_reference'])} | {_f(r['samples_per_s_c'])} | "
+                       f"{r['speedup']:.0f} | {r['generate_s']:.2f} | {r['compile_s']:.2f} |")
+        out.append("")
+    if res.get("run_wall"):
+        rw = res["run_wall"]
+        out.append(f"`smcgen run` end to end: {rw.get('cold_cache_s', float('nan')):.1f} s with a cold compile cache, "
+                   f"{rw.get('warm_cache_s', float('nan')):.1f} s warm (exit codes {rw.get('cold_cache_exit')}, {rw.get('warm_cache_exit')}).")
+        out.append("")
+    if res.get("sweep"):
+        out += ["`smcgen sweep` (closed loops over parameter uncertainty):", "",
+                "| case | law | simulations | samples each | backend | workers | wall [s] | simulations/s |",
+                "|---|---|---:|---:|---|---:|---:|---:|"]
+        for r in res["sweep"]:
+            out.append(f"| {r['case']} | `{r['law']}` | {r['n']} | {r['samples']} | {r['backend']} | {r['workers']} | "
+                       f"{r['wall_s']:.2f} | {r['sims_per_s']:.1f} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop", "sweep"), quick: bool = False,
+              python: bool = True, say=print, run_out: str | None = None) -> dict:
+    from .cases import all_cases
+
+    cases = all_cases() if cases is None else cases
+    res: dict = {"machine": machine(), "quick": quick}
+    if "laws" in sections:
+        res["laws"] = []
+        for case in cases.values():
+            for e in case.law_entries():
+                if not e.generate or (laws and e.key not in laws):
+                    continue
+                r = bench_law(case, e, quick, python)
+                say(f"  {e.key:<40} smcgen {r['ns_smcgen_double']:9.0f} ns  float {r['ns_smcgen_float']:9.0f} ns  "
+                    f"CasADi {r['ns_casadi']:9.0f} ns  Python {r['ns_python']:9.0f} ns  ratio {r['ratio_smcgen_casadi']:.2f}")
+                res["laws"].append(r)
+    if "scaling" in sections:
+        res["scaling_gl"] = scaling_gl((10, 100, 1000) if quick else (10, 100, 1000, 10000), quick)
+        for r in res["scaling_gl"]:
+            say(f"  GL L={r['L']:<6} ring {r['ns_smcgen_ring']:9.0f} ns  shift {r['ns_smcgen_shift']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns")
+        res["scaling_oustaloup"] = scaling_oustaloup((2, 4, 8) if quick else (2, 4, 6, 8, 12), quick)
+        for r in res["scaling_oustaloup"]:
+            say(f"  Oustaloup N={r['N']:<3} {r['ns_smcgen']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns  "
+                f"gain err {r['max_gain_err_db']:.3f} dB  phase err {r['max_phase_err_deg']:.3f} deg")
+    if "closed_loop" in sections:
+        res["closed_loop"] = closed_loop_rates(cases, quick)
+        for r in res["closed_loop"]:
+            say(f"  closed loop {r['law']:<40} reference {r['samples_per_s_reference']:10.0f}/s  C {r['samples_per_s_c']:12.0f}/s  "
+                f"build {r['generate_compile_s']:.2f} s")
+    if "run" in sections and run_out:
+        res["run_wall"] = run_wall(run_out)
+        say(f"  smcgen run: {res['run_wall']}")
+    if "sweep" in sections:
+        res["sweep"] = sweep_rate(quick)
+        for r in res["sweep"]:
+            say(f"  sweep {r['law']:<40} {r['backend']:<8} {r['sims_per_s']:.1f} simulations/s")
+    return res
+
+
+def cmd_bench(args) -> int:
+    from .cases import all_cases, get_case
+    from .report import dump_json
+
+    cases = all_cases() if not args.case else {args.case: get_case(args.case)}
+    sections = tuple(s.strip() for s in args.sections.split(",")) if args.sections else ("laws", "scaling", "closed_loop", "sweep")
+    known = {"laws", "scaling", "closed_loop", "run", "sweep"}
+    bad = set(sections) - known
+    if bad:
+        raise SmcgenError(f"--sections {args.sections!r}: unknown {sorted(bad)}; known: {', '.join(sorted(known))}")
+    quiet = args.quiet or args.json
+
+    def say(text):
+        if not quiet:
+            print(text, flush=True)
+
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_bench(cases, args.law, sections, args.quick, not args.no_python, say, run_out=str(Path(tmp) / "report"))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+        (out / "results.md").write_text(markdown(res) + "\n")
+    if args.json:
+        print(dump_json(res))
+    elif not args.quiet:
+        print(markdown(res))
+    return 0
+
+
+def add_command(add) -> None:
+    sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, sweeps")
+    sp.add_argument("--case", help="only this case study")
+    sp.add_argument("--law", action="append", help="only this law (repeatable)")
+    sp.add_argument("--sections", help="comma-separated: laws,scaling,closed_loop,run,sweep (default: all but run)")
+    sp.add_argument("--quick", action="store_true", help="fewer repetitions and sizes")
+    sp.add_argument("--no-python", action="store_true", help="skip the Python reference timings")
+    sp.add_argument("--out", help="write results.json and results.md into this folder")
+    sp.set_defaults(func=cmd_bench)

@@ -1,0 +1,302 @@
+"""``smcgen sweep``: Monte-Carlo closed loops over parameter uncertainty.
+
+Each simulation ``i`` of a scene's closed loop draws, from one seeded generator (so the set of
+simulations does not depend on how they are distributed):
+
+* every plant parameter scaled by ``U(1 - spread, 1 + spread)`` (default +/-20 %);
+* the disturbance signal ``d(t)`` replaced by ``a * d(f t)`` with amplitude ``a`` and time-scale
+  (frequency) ``f`` each ``U(1 - dist_spread, 1 + dist_spread)`` (linear interpolation in time);
+* every initial plant state scaled by ``U(1 - x0_spread, 1 + x0_spread)``.
+
+The law keeps its parameters (the controller does not know the perturbation).  Every simulation is
+the compiled C closed loop (generated law + generated RK4 plant, :meth:`ClosedLoop.run_c`); the
+library is compiled once (cached by content hash) and loaded once per worker.  Metrics per run, on
+the law's error output: MAE, RMSE, max |e|, mean |e| over the last 10 % ("final"), RMS of the first
+control output, divergence.
+
+Execution: a local process pool over all cores by default (``--workers``), or a dask.distributed
+cluster when ``--scheduler ADDRESS`` is given (``--scheduler local`` starts a LocalCluster).  Both
+give the same numbers for the same seed.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .params import SmcgenError
+
+METRICS = ("mae", "rmse", "max_abs", "final_mae", "u_rms")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    case: str
+    scene: str
+    law: str
+    n: int = 100
+    seed: int = 0
+    spread: float = 0.2  # plant parameters, relative
+    dist_spread: float = 0.2  # disturbance amplitude and frequency, relative
+    x0_spread: float = 0.05  # initial plant states, relative
+    horizon: float | None = None  # seconds; None: the scene's horizon
+
+    def validate(self) -> None:
+        for name in ("spread", "dist_spread", "x0_spread"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 <= v < 1.0):
+                raise SmcgenError(f"sweep: {name} = {v!r} violates 0 <= {name} < 1")
+        if int(self.n) != self.n or self.n < 1:
+            raise SmcgenError(f"sweep: n = {self.n!r} violates n positive integer")
+        if self.horizon is not None and not (math.isfinite(self.horizon) and self.horizon > 0):
+            raise SmcgenError(f"sweep: horizon = {self.horizon!r} violates horizon > 0")
+
+
+def draw_samples(spec: SweepSpec, n_params: int, n_x: int) -> list[dict]:
+    """The perturbation of every simulation, from one generator seeded with ``spec.seed``."""
+    rng = np.random.default_rng(spec.seed)
+    out = []
+    for i in range(spec.n):
+        out.append({
+            "index": i,
+            "param_scale": rng.uniform(1 - spec.spread, 1 + spec.spread, n_params).tolist(),
+            "dist_amplitude": float(rng.uniform(1 - spec.dist_spread, 1 + spec.dist_spread)),
+            "dist_frequency": float(rng.uniform(1 - spec.dist_spread, 1 + spec.dist_spread)),
+            "x0_scale": rng.uniform(1 - spec.x0_spread, 1 + spec.x0_spread, n_x).tolist(),
+        })
+    return out
+
+
+# --- worker side ---------------------------------------------------------------------------------
+_BASE: dict = {}  # per process: the nominal closed loop (and its loaded library) of a spec
+
+
+def _base(spec: SweepSpec):
+    key = (spec.case, spec.scene, spec.law, spec.horizon)
+    if key not in _BASE:
+        from .cases import get_case
+        from .simulate import ClosedLoop
+
+        case = get_case(spec.case)
+        sc = case.scenario(spec.scene)
+        if spec.law not in sc.laws:
+            raise SmcgenError(f"sweep: law {spec.law!r} is not part of scene {spec.case}:{spec.scene} ({', '.join(sc.laws)})")
+        cl = sc.closed_loop(case, spec.law)
+        if spec.horizon is not None:
+            N = max(1, min(cl.N, int(round(spec.horizon / cl.law.Ts))))
+            cl = ClosedLoop(cl.law, cl.plant, N, {k: v[:N] for k, v in cl.exo_dict.items()}, dist=cl.dist[:N], x0=cl.x0,
+                            law_params=cl.values, n_sub=cl.n_sub)
+        cl.c_library  # compile (or load from the cache) once per process
+        _BASE[key] = cl
+    return _BASE[key]
+
+
+def _perturbed(base, s: dict):
+    from .simulate import ClosedLoop
+
+    plant = base.plant
+    names = plant.params.names
+    nominal = plant.params.resolve(f"plant {plant.name}", None)
+    overrides = {n: float(nominal[n]) * f for n, f in zip(names, s["param_scale"])}
+    t = base.t - base.t[0]
+    d = base.dist
+    if d.size:
+        ts = t * s["dist_frequency"]
+        d = np.column_stack([np.interp(ts, t, d[:, j]) for j in range(d.shape[1])]) * s["dist_amplitude"]
+    x0 = base.x0 * np.asarray(s["x0_scale"])
+    cl = ClosedLoop(base.law, plant, base.N, base.exo_dict, dist=d, x0=x0, plant_params=overrides,
+                    law_params=base.values, n_sub=base.n_sub, t0=float(base.t[0]))
+    cl.__dict__["c_library"] = base.c_library  # same structure: share the compiled loop
+    return cl
+
+
+def metrics_of(r, n_control: int = 1) -> dict:
+    names = r.output_names
+    err = next((n for n in names if n == "e" or n.startswith("e_") or n.startswith("e")), names[min(1, len(names) - 1)])
+    e = r[err]
+    u = r.out[:, 0]
+    div = bool(r.diverged() or not np.all(np.isfinite(e)))
+    if div:
+        return {"diverged": True, **{m: float("nan") for m in METRICS}, "status": int(r.status)}
+    tail = e[int(0.9 * len(e)):]
+    return {"diverged": False, "mae": float(np.mean(np.abs(e))), "rmse": float(np.sqrt(np.mean(e * e))),
+            "max_abs": float(np.max(np.abs(e))), "final_mae": float(np.mean(np.abs(tail))),
+            "u_rms": float(np.sqrt(np.mean(u * u))), "status": int(r.status)}
+
+
+def run_chunk(spec: SweepSpec, samples: list[dict]) -> list[dict]:
+    """Run the simulations ``samples`` (in this process) and return one metrics row each."""
+    base = _base(spec)
+    rows = []
+    for s in samples:
+        t0 = time.perf_counter()
+        try:
+            r = _perturbed(base, s).run_c()
+            m = metrics_of(r, base.law.n_control)
+        except SmcgenError as exc:  # a perturbed parameter breaks a plant condition
+            m = {"diverged": True, **{k: float("nan") for k in METRICS}, "status": -1, "error": str(exc)}
+        m.update({"index": s["index"], "wall_s": time.perf_counter() - t0})
+        rows.append(m)
+    return rows
+
+
+# --- driver --------------------------------------------------------------------------------------
+def _chunks(samples, n_chunks):
+    n_chunks = max(1, min(n_chunks, len(samples)))
+    return [samples[i::n_chunks] for i in range(n_chunks)]
+
+
+def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None = None) -> dict:
+    """All simulations of ``spec``; rows sorted by index, identical for any backend and worker count."""
+    spec.validate()
+    base = _base(spec)  # also validates the names and compiles once before forking
+    samples = draw_samples(spec, len(base.plant.params), base.plant.nx)
+    t0 = time.perf_counter()
+    if scheduler:
+        rows, backend, nw = _run_dask(spec, samples, scheduler)
+    else:
+        nw = max(1, int(workers or os.cpu_count() or 1))
+        if nw == 1:
+            rows, backend = run_chunk(spec, samples), "serial"
+        else:
+            backend = "processes"
+            with ProcessPoolExecutor(max_workers=nw) as ex:
+                futs = [ex.submit(run_chunk, spec, ch) for ch in _chunks(samples, 4 * nw)]
+                rows = [r for f in futs for r in f.result()]
+    wall = time.perf_counter() - t0
+    rows.sort(key=lambda r: r["index"])
+    for r, s in zip(rows, samples):
+        r.update({"dist_amplitude": s["dist_amplitude"], "dist_frequency": s["dist_frequency"]})
+        r.update({f"scale_{n}": v for n, v in zip(base.plant.params.names, s["param_scale"])})
+    return {"spec": spec.__dict__, "backend": backend, "workers": nw, "wall_s": wall, "samples_per_sim": base.N,
+            "sims_per_s": spec.n / wall if wall > 0 else float("inf"), "rows": rows, "summary": summarise(rows)}
+
+
+def _run_dask(spec, samples, scheduler):
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise SmcgenError("sweep --scheduler needs dask.distributed: pip install 'smcgen[dask]'") from None
+    cluster = None
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        nw = max(1, len(client.scheduler_info().get("workers", {})))
+        futs = client.map(run_chunk, [spec] * len(_chunks(samples, 4 * nw)), _chunks(samples, 4 * nw), pure=False)
+        rows = [r for part in client.gather(futs) for r in part]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return rows, "dask", nw
+
+
+def summarise(rows: list[dict]) -> dict:
+    ok = [r for r in rows if not r["diverged"]]
+    out = {"n": len(rows), "diverged": len(rows) - len(ok)}
+    for m in METRICS:
+        v = np.array([r[m] for r in ok], dtype=float)
+        if v.size:
+            out[m] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()),
+                      "p05": float(np.percentile(v, 5)), "median": float(np.median(v)),
+                      "p95": float(np.percentile(v, 95)), "max": float(v.max())}
+    return out
+
+
+def plot(res: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in res["rows"] if not r["diverged"]]
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(3.2 * len(METRICS), 3.0))
+    for ax, m in zip(axes, METRICS):
+        v = [r[m] for r in ok]
+        if v:
+            ax.hist(v, bins=max(5, min(30, len(v) // 3)), color="#3b6ea5")
+        ax.set_title(m, fontsize=9)
+        ax.tick_params(labelsize=7)
+    s = res["spec"]
+    fig.suptitle(f"{s['case']}:{s['scene']} {s['law']}: {res['summary']['n']} runs, {res['summary']['diverged']} diverged", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def benchmark_rate(quick: bool = False, n: int | None = None) -> list[dict]:
+    """Simulations per second of each case's proposed law on its first scene, all local cores."""
+    from .cases import all_cases
+
+    rows = []
+    for key, case in all_cases().items():
+        entry = next((e for e in case.law_entries() if e.proposed), None)
+        sc = next((s for s in case.scenarios() if entry and entry.key in s.laws), None)
+        if sc is None:
+            continue
+        spec = SweepSpec(key, sc.key, entry.key, n=n or (8 if quick else 40), seed=0, horizon=1.0 if quick else None)
+        res = run_sweep(spec)
+        rows.append({"case": key, "law": entry.key, "scene": sc.key, "n": spec.n, "samples": res["samples_per_sim"],
+                     "backend": res["backend"], "workers": res["workers"], "wall_s": res["wall_s"],
+                     "sims_per_s": res["sims_per_s"], "diverged": res["summary"]["diverged"]})
+    return rows
+
+
+def cmd_sweep(args) -> int:
+    import csv
+    import json
+
+    from .cases import find_scenario
+    from .report import dump_json
+
+    case, sc = find_scenario(args.scenario)
+    law = args.law or next((k for k in sc.laws if case.entry(k).proposed), sc.laws[0])
+    spec = SweepSpec(case.key, sc.key, law, n=args.n, seed=args.seed, spread=args.spread, dist_spread=args.dist_spread,
+                     x0_spread=args.x0_spread, horizon=args.horizon)
+    res = run_sweep(spec, args.workers, args.scheduler)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        keys = sorted({k for r in res["rows"] for k in r})
+        with open(out / "sweep.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys)
+            w.writeheader()
+            w.writerows(res["rows"])
+        (out / "sweep_summary.json").write_text(json.dumps({k: v for k, v in res.items() if k != "rows"}, indent=1) + "\n")
+        plot(res, out / "sweep_metrics.png")
+    if args.json:
+        print(dump_json(res))
+    elif not args.quiet:
+        s = res["summary"]
+        print(f"{case.key}:{sc.key} {law}: {s['n']} simulations of {res['samples_per_sim']} samples, {s['diverged']} diverged, "
+              f"{res['wall_s']:.2f} s on {res['workers']} {res['backend']} worker(s) ({res['sims_per_s']:.1f} simulations/s)")
+        for m in METRICS:
+            if m in s:
+                d = s[m]
+                print(f"  {m:<10} median {d['median']:.4g}  p05 {d['p05']:.4g}  p95 {d['p95']:.4g}  max {d['max']:.4g}")
+    return 0
+
+
+def add_command(add) -> None:
+    sp = add("sweep", "Monte-Carlo closed loops over plant-parameter, disturbance and initial-state uncertainty")
+    sp.add_argument("scenario", help="CASE:SCENARIO or a unique scenario name")
+    sp.add_argument("--law", help="law of the scene (default: its proposed law)")
+    sp.add_argument("-n", type=int, default=100, help="number of simulations (default 100)")
+    sp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sp.add_argument("--spread", type=float, default=0.2, help="relative plant-parameter spread (default 0.2: +/-20 %%)")
+    sp.add_argument("--dist-spread", type=float, default=0.2, help="relative disturbance amplitude/frequency spread (default 0.2)")
+    sp.add_argument("--x0-spread", type=float, default=0.05, help="relative initial-state spread (default 0.05)")
+    sp.add_argument("--horizon", type=float, help="seconds per simulation (default: the scene's horizon)")
+    sp.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    sp.add_argument("--scheduler", help="dask.distributed scheduler address, or 'local' for a LocalCluster")
+    sp.add_argument("--out", help="write sweep.csv, sweep_summary.json and sweep_metrics.png here")
+    sp.set_defaults(func=cmd_sweep)
