@@ -61,6 +61,7 @@ def have(tool: str) -> bool:
     return shutil.which(tool) is not None
 
 
+@functools.lru_cache(maxsize=None)
 def tool_version(tool: str) -> str:
     try:
         out = subprocess.run([tool, "--version"], capture_output=True, text=True, timeout=30).stdout
