@@ -13,15 +13,45 @@
 
 void gtestd_plant_step(const double *x, const double *u, const double *d, const double *theta, double *x_next)
 {
+    const double t6 = u[0];
+    const double t7 = 2.0 * t6;
+    const double t8 = sin(t7);
+    const double t38 = 2.0 * t6;
+    const double t39 = sin(t38);
+    const double t64 = 2.0 * t6;
+    const double t65 = sin(t64);
+    const double t89 = 2.0 * t6;
+    const double t90 = sin(t89);
+    const double t116 = 2.0 * t6;
+    const double t117 = sin(t116);
+    const double t137 = 2.0 * t6;
+    const double t138 = sin(t137);
+    const double t162 = 2.0 * t6;
+    const double t163 = sin(t162);
+    const double t187 = 2.0 * t6;
+    const double t188 = sin(t187);
+    const double t213 = 2.0 * t6;
+    const double t214 = sin(t213);
+    const double t234 = 2.0 * t6;
+    const double t235 = sin(t234);
+    const double t259 = 2.0 * t6;
+    const double t260 = sin(t259);
+    const double t284 = 2.0 * t6;
+    const double t285 = sin(t284);
+    const double t310 = 2.0 * t6;
+    const double t311 = sin(t310);
+    const double t331 = 2.0 * t6;
+    const double t332 = sin(t331);
+    const double t356 = 2.0 * t6;
+    const double t357 = sin(t356);
+    const double t381 = 2.0 * t6;
+    const double t382 = sin(t381);
     const double t0 = x[0];
     const double t1 = 8.333333333333334e-7;
     const double t2 = theta[0];
     const double t3 = t2 * t2;
     const double t4 = d[0];
     const double t5 = t3 / t4;
-    const double t6 = u[0];
-    const double t7 = 2.0 * t6;
-    const double t8 = sin(t7);
     const double t9 = 6.283185307179586;
     const double t10 = t8 / t9;
     const double t11 = 3.141592653589793;
@@ -51,8 +81,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t35 = t26 / t34;
     const double t36 = t2 * t2;
     const double t37 = t36 / t4;
-    const double t38 = 2.0 * t6;
-    const double t39 = sin(t38);
     const double t40 = t39 / t9;
     const double t41 = t11 - t6;
     const double t42 = t41 / t11;
@@ -77,8 +105,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t61 = t35 + t60;
     const double t62 = t2 * t2;
     const double t63 = t62 / t4;
-    const double t64 = 2.0 * t6;
-    const double t65 = sin(t64);
     const double t66 = t65 / t9;
     const double t67 = t11 - t6;
     const double t68 = t67 / t11;
@@ -102,8 +128,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t86 = t61 + t85;
     const double t87 = t2 * t2;
     const double t88 = t87 / t4;
-    const double t89 = 2.0 * t6;
-    const double t90 = sin(t89);
     const double t91 = t90 / t9;
     const double t92 = t11 - t6;
     const double t93 = t92 / t11;
@@ -129,8 +153,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t113 = t0 + t112;
     const double t114 = t2 * t2;
     const double t115 = t114 / t4;
-    const double t116 = 2.0 * t6;
-    const double t117 = sin(t116);
     const double t118 = t117 / t9;
     const double t119 = t11 - t6;
     const double t120 = t119 / t11;
@@ -150,8 +172,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t134 = t129 / t133;
     const double t135 = t2 * t2;
     const double t136 = t135 / t4;
-    const double t137 = 2.0 * t6;
-    const double t138 = sin(t137);
     const double t139 = t138 / t9;
     const double t140 = t11 - t6;
     const double t141 = t140 / t11;
@@ -175,8 +195,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t159 = t134 + t158;
     const double t160 = t2 * t2;
     const double t161 = t160 / t4;
-    const double t162 = 2.0 * t6;
-    const double t163 = sin(t162);
     const double t164 = t163 / t9;
     const double t165 = t11 - t6;
     const double t166 = t165 / t11;
@@ -200,8 +218,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t184 = t159 + t183;
     const double t185 = t2 * t2;
     const double t186 = t185 / t4;
-    const double t187 = 2.0 * t6;
-    const double t188 = sin(t187);
     const double t189 = t188 / t9;
     const double t190 = t11 - t6;
     const double t191 = t190 / t11;
@@ -226,8 +242,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t210 = t113 + t209;
     const double t211 = t2 * t2;
     const double t212 = t211 / t4;
-    const double t213 = 2.0 * t6;
-    const double t214 = sin(t213);
     const double t215 = t214 / t9;
     const double t216 = t11 - t6;
     const double t217 = t216 / t11;
@@ -247,8 +261,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t231 = t226 / t230;
     const double t232 = t2 * t2;
     const double t233 = t232 / t4;
-    const double t234 = 2.0 * t6;
-    const double t235 = sin(t234);
     const double t236 = t235 / t9;
     const double t237 = t11 - t6;
     const double t238 = t237 / t11;
@@ -272,8 +284,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t256 = t231 + t255;
     const double t257 = t2 * t2;
     const double t258 = t257 / t4;
-    const double t259 = 2.0 * t6;
-    const double t260 = sin(t259);
     const double t261 = t260 / t9;
     const double t262 = t11 - t6;
     const double t263 = t262 / t11;
@@ -297,8 +307,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t281 = t256 + t280;
     const double t282 = t2 * t2;
     const double t283 = t282 / t4;
-    const double t284 = 2.0 * t6;
-    const double t285 = sin(t284);
     const double t286 = t285 / t9;
     const double t287 = t11 - t6;
     const double t288 = t287 / t11;
@@ -323,8 +331,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t307 = t210 + t306;
     const double t308 = t2 * t2;
     const double t309 = t308 / t4;
-    const double t310 = 2.0 * t6;
-    const double t311 = sin(t310);
     const double t312 = t311 / t9;
     const double t313 = t11 - t6;
     const double t314 = t313 / t11;
@@ -344,8 +350,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t328 = t323 / t327;
     const double t329 = t2 * t2;
     const double t330 = t329 / t4;
-    const double t331 = 2.0 * t6;
-    const double t332 = sin(t331);
     const double t333 = t332 / t9;
     const double t334 = t11 - t6;
     const double t335 = t334 / t11;
@@ -369,8 +373,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t353 = t328 + t352;
     const double t354 = t2 * t2;
     const double t355 = t354 / t4;
-    const double t356 = 2.0 * t6;
-    const double t357 = sin(t356);
     const double t358 = t357 / t9;
     const double t359 = t11 - t6;
     const double t360 = t359 / t11;
@@ -394,8 +396,6 @@ void gtestd_plant_step(const double *x, const double *u, const double *d, const 
     const double t378 = t353 + t377;
     const double t379 = t2 * t2;
     const double t380 = t379 / t4;
-    const double t381 = 2.0 * t6;
-    const double t382 = sin(t381);
     const double t383 = t382 / t9;
     const double t384 = t11 - t6;
     const double t385 = t384 / t11;
