@@ -136,3 +136,15 @@ def test_float_error_bounds(errors, key):
     assert e["replay_samples"] > 0 and e["closed_samples"] > 0
     assert e["step"] <= step_bound, e
     assert e["envelope"] <= env_bound, e
+
+
+def test_cli_float_build_is_what_these_tests_compile(tmp_path):
+    """`smcgen generate all --precision float` writes exactly the float sources checked here."""
+    from smcgen.cli import main
+
+    assert main(["generate", "all", "--out", str(tmp_path), "--precision", "float", "--quiet"]) == 0
+    for key in LAWS:
+        case, _ = find_law(key)
+        for fn, text in fw.law_files(key, "float"):
+            assert fn.endswith(("_f32.c", "_f32.h"))
+            assert (tmp_path / case.key / fn).read_text() == text, fn
