@@ -174,8 +174,7 @@ def cmd_inspect(args) -> int:
             print(f"  {m['name']}" + (f"  ({m['eq']})" if m["eq"] else ""))
             for line in m["pretty"].splitlines():
                 print(f"      {line}")
-        if not info["conditions"]:
-            print("conditions: none declared")
+        print("conditions:" if info["conditions"] else "conditions: none declared")
         for c in info["conditions"]:
             tag = "PASS" if c["passed"] else ("FAIL" if c["required"] else "NOTE")
             extra = ""

@@ -44,8 +44,8 @@ def _img(png: bytes, alt: str, cls: str = "") -> str:
 def _table(columns, rows, left=(0,)) -> str:
     out = ["<table>", "<tr>" + "".join(f'<th class="{"l" if i in left else ""}">{_e(c)}</th>' for i, c in enumerate(columns)) + "</tr>"]
     for r in rows:
-        out.append("<tr>" + "".join(f'<td class="{"l" if i in left else ""}">{v if isinstance(v, _Raw) else _e(fmt(v))}</td>'
-                                    for i, v in enumerate(r)) + "</tr>")
+        out.append("<tr>" + "".join(f'<td class="{"l" if i in left or isinstance(v, str) else ""}">'
+                                    f'{v if isinstance(v, _Raw) else _e(fmt(v))}</td>' for i, v in enumerate(r)) + "</tr>")
     out.append("</table>")
     return "\n".join(out)
 
