@@ -153,7 +153,11 @@ class DecouplingResult:
     lie: list[sp.Expr] = field(default_factory=list)  # y_i^(alpha_i) as functions of (x, u)
     symbols: dict = field(default_factory=dict)
 
-    def text(self) -> str:
+    def text(self, max_chars: int = 600) -> str:
+        def sstr(e):
+            t = sp.sstr(e)
+            return t if len(t) <= max_chars else t[:max_chars] + f" ... ({len(t)} characters; as_dict() has all)"
+
         L = [f"Inverse-system decoupling of {self.plant} (seed 002 Eqs. 9-15)",
              f"  n = {self.n} states, inputs u = ({', '.join(self.inputs)}), outputs y = ({', '.join(self.outputs)})",
              f"  relative degrees alpha = {self.relative_degrees}"
@@ -161,12 +165,12 @@ class DecouplingResult:
                 if all(a is not None for a in self.relative_degrees) else "")]
         for name, a, expr in zip(self.outputs, self.relative_degrees, self.lie):
             if a is not None:
-                L.append(f"  {name}^({a}) = {sp.sstr(expr)}")
+                L.append(f"  {name}^({a}) = {sstr(expr)}")
         if self.decoupling_matrix is not None:
-            L.append(f"  decoupling matrix D = d y^(alpha) / d u^T (Eq. 13) = {sp.sstr(self.decoupling_matrix.tolist())}")
+            L.append(f"  decoupling matrix D = d y^(alpha) / d u^T (Eq. 13) = {sstr(self.decoupling_matrix.tolist())}")
             L.append(f"  rank D = {self.rank} (g = {len(self.outputs)})")
         if self.determinant is not None:
-            L.append(f"  det D = {sp.sstr(self.determinant)}")
+            L.append(f"  det D = {sstr(self.determinant)}")
             if self.det_factors:
                 L.append(f"  det D = 0 only where one of: {'; '.join(f + ' = 0' for f in self.det_factors)}")
             if self.det_nominal is not None:
@@ -175,7 +179,7 @@ class DecouplingResult:
             L.append(f"  decouplable: {self.reason}")
             if self.psi is not None:
                 for name, ex in zip(self.inputs, self.psi):
-                    L.append(f"  psi: {name} = {sp.sstr(ex)}")
+                    L.append(f"  psi: {name} = {sstr(ex)}")
             else:
                 L.append("  psi: implicit (y^(alpha) is not affine in u): solve phi(x, u) = v for u")
         else:
@@ -197,11 +201,22 @@ class DecouplingResult:
 
 # --- analysis ------------------------------------------------------------------------------------
 
-def _is_zero(expr: ca.SX, fun_args, sym_args) -> bool:
-    """Structurally zero, or SymPy simplifies it to zero."""
+SIMPLIFY_OPS = 100  # SymPy simplify() only below this operation count (large truth models stay unsimplified)
+
+
+def _simp(e):
+    return sp.simplify(e) if sp.count_ops(e) <= SIMPLIFY_OPS else e
+
+
+def _is_zero(expr: ca.SX, fun_args, sym_args, probe) -> bool:
+    """Structurally zero, or zero by SymPy; a non-zero value at a probe point proves it is not zero."""
     if expr.is_zero() or all(expr[i].is_zero() for i in range(expr.numel())):
         return True
     f = ca.Function("z", fun_args, [expr])
+    for pt in probe:
+        v = np.array(f(*pt), dtype=float).ravel()
+        if np.any(np.isfinite(v) & (v != 0.0)):
+            return False
     vals = casadi_to_sympy(f, sym_args)[0]
     return all(sp.simplify(v) == 0 for v in vals)
 
@@ -237,6 +252,9 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
     args = [x, u, d, th]
     sargs = [sx, su, sd, sth]
 
+    rng0 = np.random.default_rng(1)
+    probe = [[np.asarray(plant.x0, dtype=float) + 0.05 * rng0.standard_normal(n), 0.1 + 0.3 * rng0.random(nu),
+              np.asarray(plant.d_nominal, dtype=float), theta_val] for _ in range(3)]
     alphas: list[int | None] = []
     phis: list[ca.SX] = []
     for i in range(ny):
@@ -244,7 +262,7 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
         a = None
         for k in range(1, n + 1):
             phi = ca.mtimes(ca.jacobian(phi, x), xdot)
-            if not _is_zero(ca.jacobian(phi, u), args, sargs):
+            if not _is_zero(ca.jacobian(phi, u), args, sargs, probe):
                 a = k
                 break
         alphas.append(a)
@@ -260,9 +278,9 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
     Y = ca.vertcat(*phis)
     Dca = ca.jacobian(Y, u)
     Dfun = ca.Function("D", args, [Dca], ["x", "u", "d", "theta"], ["D"])
-    lie_sp = [sp.simplify(e) for e in casadi_to_sympy(ca.Function("phi", args, [Y]), sargs)[0]]
+    lie_sp = [_simp(e) for e in casadi_to_sympy(ca.Function("phi", args, [Y]), sargs)[0]]
     Dl = casadi_to_sympy(Dfun, sargs)[0]
-    Dsp = sp.Matrix(ny, nu, lambda r, c: sp.simplify(Dl[r + c * ny]))
+    Dsp = sp.Matrix(ny, nu, lambda r, c: _simp(Dl[r + c * ny]))
     affine = all(not Dsp[r, c].has(*su) for r in range(ny) for c in range(nu))
     theta_subs = dict(zip(sth, [_sp_const(float(v)) for v in theta_val])) if symbolic_params else {}
     rng = np.random.default_rng(0)
@@ -273,8 +291,10 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
     factors: list[str] = []
     det_nom = None
     if ny == nu:
-        det = sp.factor(sp.simplify(Dsp.det()))
-        det_p = sp.simplify(det.subs(theta_subs)) if det != 0 else det
+        det = Dsp.det(method="berkowitz") if ny > 1 else Dsp[0, 0]
+        small = sp.count_ops(det) <= SIMPLIFY_OPS
+        det = sp.factor(sp.simplify(det)) if small else det
+        det_p = (sp.simplify(det.subs(theta_subs)) if small else det.subs(theta_subs)) if det != 0 else det
         if det == 0 or det_p == 0:
             rank = int(Dsp.subs(theta_subs).rank(simplify=True))
             where = "identically" if det == 0 else "identically in (x, u) for these parameter values"
@@ -286,8 +306,10 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
                                             f"(rank {rank} < g = {ny}); y^(alpha) cannot be assigned independently"
                                             + (f" [det D = {sp.sstr(det)}]" if det != 0 else "")),
                                     lie=lie_sp)
-        num, den = sp.fraction(sp.together(det))
-        factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols]
+        factors = []
+        if small:
+            num, den = sp.fraction(sp.together(det))
+            factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols]
         for xp, up in points:  # one non-zero value proves det D is not identically zero
             subs = {**dict(zip(sx, [_sp_const(float(v)) for v in xp])), **dict(zip(su, [_sp_const(float(v)) for v in up])),
                     **dict(zip(sd, [_sp_const(float(v)) for v in plant.d_nominal])), **theta_subs}

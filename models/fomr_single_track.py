@@ -1,0 +1,97 @@
+"""FOMR single-track lateral model, seed 002 Eq. (8): the design model of the controllers.
+
+State x = (beta, gamma) (sideslip angle [rad], yaw rate [rad/s]), input u = (delta_f, M_z)
+(virtual front steer angle [rad], direct yaw moment from the wheel traction torques [N m]),
+lumped disturbance d = (d1, d2) [rad/s, rad/s^2]::
+
+    xdot = A x + B u + d                                                               (8)
+
+    A = [[ -2(c_f + c_r)/(m v_x),        2(c_r l_r - c_f l_f)/(m v_x^2) - 1 ],
+         [  2(c_r l_r - c_f l_f)/I_z,   -2(c_r l_r^2 + c_f l_f^2)/(I_z v_x)  ]]
+    B = [[  2(c_f - k c_r)/(m v_x),      0     ],
+         [  2(k c_r l_r + c_f l_f)/I_z,  1/I_z ]]
+
+It follows from the single-track equations (4)-(5) with the small-angle tyre forces of Eq. (7),
+``F_yf = -2 c_f (beta + l_f gamma/v_x - delta_f)``, ``F_yr = -2 c_r (beta - l_r gamma/v_x + delta_r)``
+(the printed ``l_f`` in ``F_yr`` is a typo for ``l_r``) and ``delta_r = k delta_f``.  The rear steer
+angle is counted positive in the *counter-phase* sense: this is the only convention under which
+Eqs. (1), (2), (7) and the printed sign pattern of B agree (EQUATIONS.md P2.1, ambiguity 9).  The
+entry a22 is rebuilt from (5) + (7) (the extraction shows only minus signs in row 2).
+
+det B = 2 (c_f - k c_r) / (m v_x I_z): the model is invertible (Eq. 13) iff c_f != k c_r and
+v_x != 0; the parameter set refuses c_f = k c_r with a one-line error.
+
+Values the paper lacks (l_f, l_r, c_f, c_r, v_x, k) are chosen as in EQUATIONS.md P2.8 and marked
+``not from paper``: c = 1.5e4 N/rad per wheel (about 6 x the static wheel load per rad),
+l_f = 0.33 m, l_r = 0.37 m (wheelbase 0.70 m < the 0.96 m body length, slight front CG offset so
+that a12, a21 != 0), v_x = 1 m/s (max speed 1.5 m/s), k = 0 (front steering only, the Ackermann
+mode of Case 1).
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+from smcgen.params import Param, ParamSet, Relation, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+
+MODEL_PARAMS = [
+    Param("m", 1000.0, "kg", "total mass (Table 1 'Total 1000 kg')", "m", "Table 1", (positive(),)),
+    Param("I_z", 130.0, "kg m^2", "yaw moment of inertia", "I_z", "Table 1", (positive(),)),
+    Param("l_f", 0.33, "m", "CG to front axle", "l_f", "Eqs. 2, 5, 7", (positive(),), "not from paper"),
+    Param("l_r", 0.37, "m", "CG to rear axle", "l_r", "Eqs. 2, 5, 7", (positive(),), "not from paper"),
+    Param("c_f", 1.5e4, "N/rad", "front cornering stiffness per wheel", "c_f", "Eq. 7", (positive(),), "not from paper"),
+    Param("c_r", 1.5e4, "N/rad", "rear cornering stiffness per wheel", "c_r", "Eq. 7", (positive(),), "not from paper"),
+    Param("v_x", 1.0, "m/s", "longitudinal speed (constant)", "v_x", "Eq. 8", (positive(),), "not from paper"),
+    Param("k", 0.0, "-", "rear/front steer ratio delta_r = k delta_f (counter-phase positive)", "k", "Eq. 8",
+          (), "not from paper"),
+]
+
+INVERTIBLE = Relation("c_f != k c_r (det B = 2(c_f - k c_r)/(m v_x I_z) != 0, invertibility)", ("c_f", "k", "c_r"),
+                      lambda cf, k, cr: cf != k * cr, "Eq. 13")
+
+
+def state_matrices(th):
+    """A and B of Eq. (8) as 2 x 2 CasADi SX from a mapping with the MODEL_PARAMS names."""
+    m, Iz, lf, lr, cf, cr, vx, k = (th[n] for n in ("m", "I_z", "l_f", "l_r", "c_f", "c_r", "v_x", "k"))
+    a11 = -2.0 * (cf + cr) / (m * vx)
+    a12 = 2.0 * (cr * lr - cf * lf) / (m * vx * vx) - 1.0
+    a21 = 2.0 * (cr * lr - cf * lf) / Iz
+    a22 = -2.0 * (cr * lr * lr + cf * lf * lf) / (Iz * vx)
+    b11 = 2.0 * (cf - k * cr) / (m * vx)
+    b21 = 2.0 * (k * cr * lr + cf * lf) / Iz
+    b22 = 1.0 / Iz
+    A = ca.vertcat(ca.horzcat(a11, a12), ca.horzcat(a21, a22))
+    B = ca.vertcat(ca.horzcat(b11, 0.0), ca.horzcat(b21, b22))
+    return A, B
+
+
+def inverse_B(th, variant: str = "exact"):
+    """B^-1 of Eq. (15): exact (lower-triangular inverse) or the diagonal form the print suggests."""
+    _, B = state_matrices(th)
+    b11, b21, b22 = B[0, 0], B[1, 0], B[1, 1]
+    if variant == "exact":
+        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(-b21 / (b11 * b22), 1.0 / b22))
+    if variant == "diagonal":
+        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(0.0, 1.0 / b22))
+    raise ValueError(f"inverse variant {variant!r} not in ('exact', 'diagonal')")
+
+
+class FOMRSingleTrack(Plant):
+    name = "fomr_single_track"
+    title = "FOMR single-track lateral model (design model)"
+    source = "seed 002, Eqs. (4)-(8)"
+    states = (Signal("beta", "rad", "sideslip angle"), Signal("gamma", "rad/s", "yaw rate"))
+    x0 = (0.0, 0.0)
+    inputs = (Signal("delta_f", "rad", "virtual front steer angle"), Signal("M_z", "N m", "direct yaw moment"))
+    disturbances = (Signal("d1", "rad/s", "lumped disturbance on dbeta/dt"),
+                    Signal("d2", "rad/s^2", "lumped disturbance on dgamma/dt"))
+    d_nominal = (0.0, 0.0)
+    outputs = (Signal("beta", "rad", "sideslip angle"), Signal("gamma", "rad/s", "yaw rate"))
+    params = ParamSet(list(MODEL_PARAMS), [INVERTIBLE])
+
+    def dynamics(self, x, u, d, th):
+        A, B = state_matrices(th)
+        X = ca.vertcat(x.beta, x.gamma)
+        U = ca.vertcat(u.delta_f, u.M_z)
+        return ca.mtimes(A, X) + ca.mtimes(B, U) + ca.vertcat(d.d1, d.d2)
