@@ -143,7 +143,8 @@ MIN_LOOP = 8  # shorter multiply-accumulate chains stay straight-line code
 
 
 def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: list[list[str | None]], cfg: CConfig,
-                   prefix: str = "t", arrays: list[ArrayView] = (), loops: bool = True) -> PrintedFunction:
+                   prefix: str = "t", arrays: list[ArrayView] = (), loops: bool = True,
+                   hoist_calls: bool = True) -> PrintedFunction:
     """C statements computing ``f``; ``input_refs[i][nz]`` / ``output_refs[o][nz]`` are C expressions.
 
     An output ref :data:`KEEP` means "computed, stored by the caller": the nonzero's local is
@@ -239,8 +240,10 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
     done = [False] * n
     pending: list[tuple] = []
 
+    leaf = [r is not None and r[3] in (ca.OP_INPUT, ca.OP_CONST) for r in rec]
+
     def ready(item) -> bool:
-        return all(done[d] for d in item[2])
+        return all(done[d] or leaf[d] for d in item[2])
 
     def emit(item) -> None:
         nonlocal n_ops, n_loads
@@ -256,6 +259,9 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
                 for c in chains:
                     done[c.steps[m - 1]] = True
             return
+        for d in _deps:  # an input read or a constant is printed where it is first needed
+            if leaf[d] and not done[d]:
+                emit(("op", d, ()))
         name, expr, _, op = rec[key]
         lines.append(f"const {real} {name} = {expr};")
         done[key] = True
@@ -265,9 +271,15 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
             n_ops += 1
             count(op)
 
-    for k in range(n):
+    # Library calls (pow, fmin, exp, ...) whose operands need no loop result go first, with the
+    # operations they depend on, in CasADi's relative order: fewer values live across the calls.
+    early = _call_cones(rec, looped, live) if hoist_calls else set()
+    order = sorted(early) + [k for k in range(n) if k not in early]
+    for k in order:
+        if leaf[k] and done[k]:
+            continue
         items = []
-        members = [g for g in anchor.get(k, ()) if glive[g]]
+        members = [g for g in anchor.get(k, ()) if glive[g]] if k not in early else []
         if members:
             items.append(("loop", tuple(members), tuple(rec[c.steps[0]][2][0] for g in members for c in groups[g][1])))
         r = rec[k]
@@ -299,6 +311,32 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
             continue
         stores.setdefault(o, []).append((ref, f"{prefix}{src}"))
     return PrintedFunction(lines, stores, n_ops, dict(sorted(counts.items())), n_loads, unstored)
+
+
+_INLINE_FN = {ca.OP_FABS, ca.OP_SQRT, ca.OP_COPYSIGN}  # compiled to instructions, not calls
+
+
+def _call_cones(rec, looped, live) -> set[int]:
+    """Library calls and their operation ancestors, unless they depend on a loop's result."""
+    n = len(rec)
+    tainted = [False] * n
+    for k, r in enumerate(rec):
+        if r is not None:
+            tainted[k] = k in looped or any(tainted[d] for d in r[2])
+    out: set[int] = set()
+    for k, r in enumerate(rec):
+        if r is None or not live[k] or tainted[k] or k in looped:
+            continue
+        op = r[3]
+        if (op in _UNARY_FN or op in _BINARY_FN) and op not in _INLINE_FN:
+            stack = [k]
+            while stack:
+                j = stack.pop()
+                if j in out or rec[j][3] in (ca.OP_INPUT, ca.OP_CONST):
+                    continue
+                out.add(j)
+                stack.extend(rec[j][2])
+    return out
 
 
 def _loop_groups(rec, where, const, store_src, arrays):

@@ -44,6 +44,11 @@ int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         return GTESTD_PID_STATUS_NONFINITE_INPUT;
     }
     {
+        const double t15 = st->k;
+        const double t14 = 1.0;
+        const double t26 = t15 + t14;
+        const double t27 = 1099511627776.0;
+        const double t28 = fmin(t26, t27);
         const double t0 = p->K_tp;
         const double t1 = in->T1_ref;
         const double t2 = in->T1;
@@ -58,8 +63,6 @@ int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         const double t11 = t4 + t10;
         const double t12 = p->K_td;
         const double t13 = in->T1_ref_dot;
-        const double t14 = 1.0;
-        const double t15 = st->k;
         const double t16 = ((double)(t14 <= t15));
         const double t17 = st->T1_prev;
         const double t18 = t2 - t17;
@@ -68,9 +71,6 @@ int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         const double t21 = t13 - t20;
         const double t22 = t12 * t21;
         const double t23 = t11 + t22;
-        const double t26 = t15 + t14;
-        const double t27 = 1099511627776.0;
-        const double t28 = fmin(t26, t27);
         if (!isfinite(t23) || !isfinite(t3)) {
             out->alpha = st->held[0];
             out->e = st->held[1];

@@ -84,9 +84,21 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         const int tde_u_w = (tde_u_h == 0) ? 499 : (tde_u_h - 1);
         const int gfoftsm_De_hist_w = (gfoftsm_De_hist_h == 0) ? 998 : (gfoftsm_De_hist_h - 1);
+        const double t18 = in->T1_ref;
+        const double t19 = in->T1;
+        const double t20 = t18 - t19;
+        const double t4019 = fabs(t20);
+        const double t4020 = p->p;
+        const double t4021 = p->q;
+        const double t4022 = t4020 / t4021;
+        const double t4023 = pow(t4019, t4022);
+        const double t2 = st->k;
+        const double t4042 = 1.0;
+        const double t4059 = t2 + t4042;
+        const double t4060 = 1099511627776.0;
+        const double t4061 = fmin(t4059, t4060);
         const double t0 = in->T1_ref_dot;
         const double t1 = 500.0;
-        const double t2 = st->k;
         const double t3 = ((double)(t1 <= t2));
         const double t4 = tde_y_r[498];
         const double t5 = tde_y_r[499];
@@ -102,9 +114,6 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const double t15 = t14 / t9;
         const double t16 = p->Upsilon;
         const double t17 = 223.60679774997897;
-        const double t18 = in->T1_ref;
-        const double t19 = in->T1;
-        const double t20 = t18 - t19;
         const double t1017 = (-0.5);
         const double t1018 = gfoftsm_De_hist_r[0];
         const double t1019 = t1017 * t1018;
@@ -386,11 +395,6 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const double t4016 = t2016 + t4015;
         const double t4017 = t17 * t4016;
         const double t4018 = (t20 < 0.0 ? (-1.0) : (t20 > 0.0 ? 1.0 : t20));
-        const double t4019 = fabs(t20);
-        const double t4020 = p->p;
-        const double t4021 = p->q;
-        const double t4022 = t4020 / t4021;
-        const double t4023 = pow(t4019, t4022);
         const double t4024 = t4018 * t4023;
         const double t4025 = p->iota;
         const double t4026 = t4024 / t4025;
@@ -409,7 +413,6 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const double t4039 = t7 * t4028;
         const double t4040 = t4038 + t4039;
         const double t4041 = t4037 + t4040;
-        const double t4042 = 1.0;
         const double t4043 = ((double)(t2 < t4042));
         const double t4044 = (t4043 != 0.0 ? t20 : 0.0);
         const double t4045 = ((double)(!(t4043 != 0.0)));
@@ -422,9 +425,6 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const double t4052 = t4036 * t4051;
         const double t4053 = t4052 / t9;
         const double t4054 = t4032 + t4053;
-        const double t4059 = t2 + t4042;
-        const double t4060 = 1099511627776.0;
-        const double t4061 = fmin(t4059, t4060);
         if (!isfinite(t4054) || !isfinite(t20) || !isfinite(t4050) || !isfinite(t13)) {
             out->alpha = st->held[0];
             out->e = st->held[1];

@@ -65,9 +65,13 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         (void)tde_u_r;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         const int tde_u_w = (tde_u_h == 0) ? 499 : (tde_u_h - 1);
+        const double t2 = st->k;
+        const double t27 = 1.0;
+        const double t41 = t2 + t27;
+        const double t42 = 1099511627776.0;
+        const double t43 = fmin(t41, t42);
         const double t0 = in->T1_ref_dot;
         const double t1 = 500.0;
-        const double t2 = st->k;
         const double t3 = ((double)(t1 <= t2));
         const double t4 = tde_y_r[498];
         const double t5 = tde_y_r[499];
@@ -92,7 +96,6 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const double t24 = t20 * t23;
         const double t25 = t19 + t24;
         const double t26 = p->K_d;
-        const double t27 = 1.0;
         const double t28 = ((double)(t27 <= t2));
         const double t29 = st->T1_prev;
         const double t30 = t17 - t29;
@@ -103,9 +106,6 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const double t35 = t25 + t34;
         const double t36 = t14 + t35;
         const double t37 = t36 / t9;
-        const double t41 = t2 + t27;
-        const double t42 = 1099511627776.0;
-        const double t43 = fmin(t41, t42);
         if (!isfinite(t37) || !isfinite(t18) || !isfinite(t13)) {
             out->alpha = st->held[0];
             out->e = st->held[1];

@@ -42,11 +42,14 @@ int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reachin
         return PDA_FSTA_REACHING_STATUS_NONFINITE_INPUT;
     }
     {
-        const double t0 = st->omega;
-        const double t1 = p->k1;
         const double t2 = in->s;
         const double t3 = in->s_ref;
         const double t4 = t2 - t3;
+        const double t12 = fabs(t4);
+        const double t13 = p->p;
+        const double t14 = pow(t12, t13);
+        const double t0 = st->omega;
+        const double t1 = p->k1;
         const double t5 = (t4 < 0.0 ? (-1.0) : (t4 > 0.0 ? 1.0 : t4));
         const double t6 = fabs(t4);
         const double t7 = sqrt(t6);
@@ -54,9 +57,6 @@ int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reachin
         const double t9 = t1 * t8;
         const double t10 = p->k2;
         const double t11 = (t4 < 0.0 ? (-1.0) : (t4 > 0.0 ? 1.0 : t4));
-        const double t12 = fabs(t4);
-        const double t13 = p->p;
-        const double t14 = pow(t12, t13);
         const double t15 = t11 * t14;
         const double t16 = t10 * t15;
         const double t17 = t9 + t16;
