@@ -1,0 +1,131 @@
+"""Multi-layer (recurrent) fuzzy neural network disturbance estimator, seed 002 Eqs. (37)-(48).
+
+Two inputs (the tracking errors e1, e2), five Gaussian membership functions per input, 25 rules,
+one output per channel (EQUATIONS.md P2.4, reconstruction confidence M/L)::
+
+    eps_l(N)  = e_l(N) + varpi5 y_l(N-1)                                         (42) outer feedback
+    kappa_1i  = exp[ -c (eps_1 + varpi3_i kappa_1i(N-1) - a_1i)^2 / b_1i^2 ]      (46) inner feedback
+    kappa_2j  = exp[ -c (eps_2 + varpi4_j kappa_2j(N-1) - a_2j)^2 / b_2j^2 ]      (47)
+    theta_k   = kappa_1i kappa_2j,  k = 5(i-1) + j                                (45)
+    Pi_1 = 1, Pi_2 = 2 theta, Pi_n = 2 theta Pi_(n-1) - 2(n-1) Pi_(n-2)           (44) (printed 2(n-1))
+    r_k(N)    = (1 - psi) exp(-theta_k^2 / 2) Pi_j(theta_k) + psi r_k(N-1)        (43)
+    G_hat_l   = y_l = sum_k w_kl r_k                                               (37), (48)
+
+varpi1 = centres a, varpi2 = widths b (the paper's text contradicts itself; (46)-(47) decide),
+varpi3, varpi4 inner-feedback gains, varpi5 outer-feedback gain.  Learning laws (Theorem 2),
+explicit Euler at Ts with zeta = Xi^T s::
+
+    dw_hat/dt      = tau_w r_hat zeta^T
+    dvarpi_i/dt    = tau_i (dr/dvarpi_i)^T w_hat zeta,   i = 1..5
+
+The gradients dr/dvarpi_i are CasADi Jacobians of this sample's r with the recurrent quantities
+(kappa(N-1), r(N-1), y(N-1)) held constant -- a one-step truncated gradient (not from paper).  The
+widths are kept above 10 % of their initial values (a projection the paper does not state, so
+the 1/b^2 of (46)-(47) can never divide by zero).
+
+Every weight and parameter is an explicit state slot: ``<name>_w`` (25 x 2, column-major by
+channel), ``<name>_a1_<i>`` / ``<name>_a2_<j>`` (centres, one slot each because their initial values
+differ), ``<name>_b1``, ``<name>_b2``, ``<name>_v3``, ``<name>_v4``, ``<name>_v5``, and the recurrent
+memories ``<name>_k1``, ``<name>_k2``, ``<name>_r``, ``<name>_y``.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ...params import ParameterError
+
+N_MF = 5
+
+
+def hermite_type(theta, n: int):
+    """Pi_n(theta) of Eq. (44) as printed: Pi_1 = 1, Pi_2 = 2 theta, Pi_n = 2 theta Pi_(n-1) - 2(n-1) Pi_(n-2)."""
+    if n < 1:
+        raise ParameterError(f"hermite_type: order n = {n} violates n >= 1 (Eq. 44)")
+    p_prev, p = None, 1.0 + 0.0 * theta
+    if n == 1:
+        return p
+    p_prev, p = p, 2.0 * theta
+    for m in range(3, n + 1):
+        p_prev, p = p, 2.0 * theta * p - 2.0 * (m - 1) * p_prev
+    return p
+
+
+def mfnn_forward(eps1, eps2, a1, a2, b1, b2, v3, v4, k1p, k2p, rp, c, psi):
+    """Layers (43)-(47) for one sample: returns (kappa1, kappa2, theta, r) as lists of SX."""
+    k1 = [ca.exp(-c * (eps1 + v3[i] * k1p[i] - a1[i]) ** 2 / (b1[i] * b1[i])) for i in range(N_MF)]
+    k2 = [ca.exp(-c * (eps2 + v4[j] * k2p[j] - a2[j]) ** 2 / (b2[j] * b2[j])) for j in range(N_MF)]
+    theta, r = [], []
+    for i in range(N_MF):
+        for j in range(N_MF):
+            th = k1[i] * k2[j]
+            kidx = N_MF * i + j
+            theta.append(th)
+            r.append((1.0 - psi) * ca.exp(-0.5 * th * th) * hermite_type(th, j + 1) + psi * rp[kidx])
+    return k1, k2, theta, r
+
+
+def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, varpi0):
+    """G_hat (2 values) from the errors ``e`` (2 SX), learning with ``zeta = Xi^T s`` (2 SX).
+
+    ``tau``: the five learning rates tau_1..tau_5 (SX); ``w0``: name of the parameter with the
+    initial output weight; ``centres``/``widths``: 2 x 5 arrays; ``varpi0``: (v3, v4, v5) initial values.
+    """
+    centres = np.asarray(centres, dtype=float)
+    widths = np.asarray(widths, dtype=float)
+    if centres.shape != (2, N_MF) or widths.shape != (2, N_MF):
+        raise ParameterError(f"mfnn_estimator: centres {centres.shape} / widths {widths.shape} violate shape (2, 5) (Eqs. 46-47)")
+    if np.any(widths <= 0) or not np.all(np.isfinite(widths)):
+        raise ParameterError(f"mfnn_estimator: widths = {widths.tolist()} violate b > 0 (Eqs. 46-47)")
+    nr = N_MF * N_MF
+    W = b.state(f"{name}_w", 2 * nr, w0, doc="MFNN output weights w_hat (Eq. 48), channel 1 then channel 2")
+    a1 = [b.state(f"{name}_a1_{i + 1}", 1, float(centres[0, i]), doc=f"MFNN centre a_1{i + 1} (varpi1)") for i in range(N_MF)]
+    a2 = [b.state(f"{name}_a2_{j + 1}", 1, float(centres[1, j]), doc=f"MFNN centre a_2{j + 1} (varpi1)") for j in range(N_MF)]
+    if np.ptp(widths[0]) != 0 or np.ptp(widths[1]) != 0:
+        raise ParameterError("mfnn_estimator: widths must be equal within one input (one slot per input, Eqs. 46-47)")
+    B1 = b.state(f"{name}_b1", N_MF, float(widths[0, 0]), doc="MFNN widths b_1i (varpi2)")
+    B2 = b.state(f"{name}_b2", N_MF, float(widths[1, 0]), doc="MFNN widths b_2j (varpi2)")
+    V3 = b.state(f"{name}_v3", N_MF, float(varpi0[0]), doc="MFNN inner-feedback gains varpi3")
+    V4 = b.state(f"{name}_v4", N_MF, float(varpi0[1]), doc="MFNN inner-feedback gains varpi4")
+    V5 = b.state(f"{name}_v5", 1, float(varpi0[2]), doc="MFNN outer-feedback gain varpi5")
+    K1p = b.state(f"{name}_k1", N_MF, 0.0, doc="MFNN kappa_1i(N-1)")
+    K2p = b.state(f"{name}_k2", N_MF, 0.0, doc="MFNN kappa_2j(N-1)")
+    Rp = b.state(f"{name}_r", nr, 0.0, doc="MFNN rule outputs r_k(N-1)")
+    Yp = b.state(f"{name}_y", 2, 0.0, doc="MFNN outputs y_l(N-1)")
+    eps1 = e[0] + V5 * Yp[0]
+    eps2 = e[1] + V5 * Yp[1]
+    b1 = [B1[i] for i in range(N_MF)]
+    b2 = [B2[i] for i in range(N_MF)]
+    v3 = [V3[i] for i in range(N_MF)]
+    v4 = [V4[i] for i in range(N_MF)]
+    k1, k2, theta, r = mfnn_forward(eps1, eps2, a1, a2, b1, b2, v3, v4,
+                                    [K1p[i] for i in range(N_MF)], [K2p[i] for i in range(N_MF)],
+                                    [Rp[k] for k in range(nr)], c, psi)
+    rv = ca.vertcat(*r)
+    Wm = ca.reshape(W, nr, 2)
+    G = [ca.dot(Wm[:, 0], rv), ca.dot(Wm[:, 1], rv)]
+    z = ca.vertcat(zeta[0], zeta[1])
+    # learning (Theorem 2, Eqs. 56): w_hat += Ts tau_w r zeta^T ; varpi_i += Ts tau_i (dr/dvarpi_i)^T w_hat zeta
+    b.update(f"{name}_w", W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]))
+    wz = ca.mtimes(Wm, z)  # (25 x 1) = w_hat zeta
+    groups = [
+        (ca.vertcat(*a1, *a2), tau[0]), (ca.vertcat(B1, B2), tau[1]), (V3, tau[2]), (V4, tau[3]), (V5, tau[4]),
+    ]
+    steps = []
+    for var, rate in groups:
+        J = ca.jacobian(rv, var)
+        steps.append(var + b.Ts * rate * ca.mtimes(J.T, wz))
+    sa, sb, s3, s4, s5 = steps
+    for i in range(N_MF):
+        b.update(f"{name}_a1_{i + 1}", sa[i])
+        b.update(f"{name}_a2_{i + 1}", sa[N_MF + i])
+    b.update(f"{name}_b1", ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])))
+    b.update(f"{name}_b2", ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])))
+    b.update(f"{name}_v3", s3)
+    b.update(f"{name}_v4", s4)
+    b.update(f"{name}_v5", s5)
+    b.update(f"{name}_k1", ca.vertcat(*k1))
+    b.update(f"{name}_k2", ca.vertcat(*k2))
+    b.update(f"{name}_r", rv)
+    b.update(f"{name}_y", ca.vertcat(*G))
+    return G, rv
