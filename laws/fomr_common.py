@@ -80,3 +80,45 @@ class FOMRLaw(Law):
     case = "fomr"
     inputs = INPUTS
     n_control = 2
+
+
+class InverseSystemDemo(FOMRLaw):
+    """Fig. 7 decoupling demonstration: the inverse system (15) driven by a linear outer loop.
+
+    ``v = dX_r/dt - K_v (X - X_r)`` is the commanded y^(alpha) = dX/dt of the pseudo-linear composite
+    system (16); ``u = B^-1 (v - A X)`` with the exact inverse ("with the inverse system") or
+    ``u_i = (v_i - (A X)_i) / b_ii`` ("without": each input assigned to its own output, the coupling
+    b21 ignored).  K_v = 20 1/s per channel (not from paper).
+    """
+
+    name = "fomr_inverse_demo"
+    title = "inverse-system decoupling demonstration"
+    source = "seed 002, Eqs. (15)-(16), Fig. 7"
+    outputs = CONTROLS
+    params = None  # set below
+
+    @classmethod
+    def default_options(cls):
+        return {"inverse": "exact"}
+
+    def validate_options(self):
+        check_inverse(self)
+
+    def define(self, b):
+        from .blocks.memory import sample_index
+
+        sample_index(b)
+        X, Xr, Xrd, e = signals(b)
+        A, B, Binv = model(b, self.options["inverse"])
+        v = Xrd - ca.vertcat(b.p.K_v1 * e[0], b.p.K_v2 * e[1])
+        U = ca.mtimes(Binv, v - ca.mtimes(A, X))
+        b.output("delta_f", U[0])
+        b.output("M_z", U[1])
+
+
+from smcgen.params import ParamSet as _PS  # noqa: E402
+
+InverseSystemDemo.params = _PS(MODEL + [
+    Param("K_v1", 20.0, "1/s", "outer-loop gain, channel 1", "K_v", "Fig. 7 demo", (positive(),), "not from paper"),
+    Param("K_v2", 20.0, "1/s", "outer-loop gain, channel 2", "K_v", "Fig. 7 demo", (positive(),), "not from paper"),
+], [INVERTIBLE])
