@@ -1,0 +1,133 @@
+"""FOMR laws of seed 002: oracles, parameter conditions, stability checks, C vs Python closed loops."""
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from smcgen.cases.fomr import CASE, decoupling_demo, make_case
+from smcgen.laws.blocks.estimators import hermite_type, mfnn_forward
+from smcgen.laws.dtsmc import DTSMC
+from smcgen.laws.fst_smc import FSTSMC
+from smcgen.laws.tsmc import TSMC
+from smcgen.models.fomr import FOMR
+from smcgen.models.fomr_single_track import FOMRSingleTrack
+from smcgen.params import ParameterError
+from smcgen.simulate import ClosedLoop, compare
+
+
+def test_registered():
+    from smcgen.cases import all_cases
+
+    c = all_cases()["fomr"]
+    keys = [e.key for e in c.law_entries()]
+    for k in ("fomr_fst_smc", "fomr_tsmc", "fomr_dtsmc"):
+        assert k in keys
+    assert {p.name for p in c.plants()} == {"fomr", "fomr_single_track"}
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, 0.77])
+def test_hermite_type_recursion(theta):
+    # by hand from Pi_1 = 1, Pi_2 = 2t, Pi_n = 2t Pi_(n-1) - 2(n-1) Pi_(n-2)
+    hand = [1.0, 2 * theta, 4 * theta**2 - 4, 8 * theta**3 - 20 * theta, 16 * theta**4 - 72 * theta**2 + 32]
+    for n in range(1, 6):
+        assert float(hermite_type(ca.DM(theta), n)) == pytest.approx(hand[n - 1], abs=1e-12)
+
+
+def test_mfnn_forward_against_hand_computation():
+    rng = np.random.default_rng(0)
+    a1, a2 = rng.normal(0, 0.01, 5), rng.normal(0, 0.03, 5)
+    b1, b2 = 0.004 + 0.002 * rng.random(5), 0.02 + 0.01 * rng.random(5)
+    v3, v4 = 0.1 * rng.random(5), 0.1 * rng.random(5)
+    k1p, k2p, rp = rng.random(5), rng.random(5), rng.random(25)
+    e1, e2, c, psi = 0.003, -0.01, 1.3, 0.4
+    k1, k2, th, r = mfnn_forward(ca.DM(e1), ca.DM(e2), *[list(map(ca.DM, v)) for v in (a1, a2, b1, b2, v3, v4, k1p, k2p, rp)], c, psi)
+    K1 = np.exp(-c * (e1 + v3 * k1p - a1) ** 2 / b1**2)
+    K2 = np.exp(-c * (e2 + v4 * k2p - a2) ** 2 / b2**2)
+    for i in range(5):
+        for j in range(5):
+            t = K1[i] * K2[j]
+            P = [1.0, 2 * t, 4 * t**2 - 4, 8 * t**3 - 20 * t, 16 * t**4 - 72 * t**2 + 32][j]
+            want = (1 - psi) * math.exp(-t * t / 2) * P + psi * rp[5 * i + j]
+            assert float(r[5 * i + j]) == pytest.approx(want, rel=1e-12, abs=1e-14)
+            assert float(th[5 * i + j]) == pytest.approx(t, rel=1e-12, abs=1e-300)
+
+
+def test_fst_smc_tracks_design_model_exactly_without_disturbance():
+    law = FSTSMC(1e-3, mfnn=False)
+    N = 2000
+    t = 1e-3 * np.arange(N)
+    w = 0.4 * math.pi
+    refs = {"beta_r": 0.01 * np.sin(w * t), "gamma_r": 0.2 * np.sin(w * t),
+            "beta_r_dot": 0.01 * w * np.cos(w * t), "gamma_r_dot": 0.2 * w * np.cos(w * t)}
+    r = ClosedLoop(law, FOMRSingleTrack(), N, refs, n_sub=2).run_reference()
+    assert np.max(np.abs(r["e_beta"])) < 1e-4 and np.max(np.abs(r["e_gamma"])) < 1e-3
+    # and a constant disturbance degrades it (the estimator's job)
+    r2 = ClosedLoop(law, FOMRSingleTrack(), N, refs, dist=np.tile([0.0, 1.0], (N, 1)), n_sub=2).run_reference()
+    assert np.max(np.abs(r2["e_gamma"])) > 10 * np.max(np.abs(r["e_gamma"]))
+
+
+def test_mfnn_reduces_case1_errors():
+    sc = CASE.scenario("case1")
+    with_ = sc.closed_loop(CASE, "fomr_fst_smc").run_reference()
+    without = sc.closed_loop(CASE, "fomr_fst_smc_nomfnn").run_reference()
+    for col in ("e_beta", "e_gamma"):
+        assert np.mean(np.abs(with_[col])) < np.mean(np.abs(without[col]))
+
+
+def test_truth_linearisation_equals_design_model():
+    p, q = FOMR(), FOMRSingleTrack()
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 2)
+    J = ca.Function("J", [x, u], [ca.jacobian(p.f(x, u, p.d_nominal, p.theta()), ca.vertcat(x, u))])
+    Jq = ca.Function("Jq", [x, u], [ca.jacobian(q.f(x, u, [0, 0], q.theta()), ca.vertcat(x, u))])
+    assert np.allclose(np.array(J([0, 0], [0, 0])), np.array(Jq([0, 0], [0, 0])), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("over, word", [
+    ({"eta1": 4.0}, "eta1"), ({"eta1": 7.0}, "1 < eta1/eta2 < 2"), ({"alpha": 0.4}, "alpha"),
+    ({"k": 1.0}, "c_f != k c_r"), ({"tau_w": -1.0}, "tau_w"),
+])
+def test_parameter_errors(over, word):
+    with pytest.raises(ParameterError) as exc:
+        FSTSMC(1e-3).resolve(over)
+    assert word in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_option_errors():
+    with pytest.raises(ParameterError, match="rho"):
+        FSTSMC(1e-3, rho=1.2)
+    with pytest.raises(ParameterError, match="inverse"):
+        TSMC(1e-3, inverse="pseudo")
+
+
+def test_stability_conditions():
+    law = CASE.law("fomr_fst_smc")
+    vals = law.resolve({"tau_w": 1.0, "w0": 0.0})
+    res = {c.name: c for c in law.conditions(vals)}
+    for k in ("eq29", "eq30_diagonal", "Pm_positive", "eq31_channel1", "eq31_channel2", "thm2_rates"):
+        assert res[k].passed, k
+    assert res["eq31_channel1"].bound == pytest.approx((2 * 0.05 + 2 * 0.05**3 + 0.05) / 2)
+    bad = {c.name: c for c in law.conditions(law.resolve({"sigma_min_1": 0.05}))}
+    assert not bad["eq31_channel1"].passed and bad["eq31_channel2"].passed
+    # the paper's learning rate fails the sampled learning-loop check at Ts = 1 ms
+    paper = {c.name: c for c in CASE.law("fomr_fst_smc_paper").conditions(CASE.law("fomr_fst_smc_paper").resolve())}
+    assert not paper["sampled_learning_loop"].passed
+
+
+def test_decoupling_demo_ratios():
+    rows, _ = decoupling_demo(horizon=2.0)
+    ratio = {(r[0], r[1].split()[0], r[2]): r[5] for r in rows}
+    assert ratio[("fomr_single_track", "with", "beta pulse")] < 0.01
+    assert ratio[("fomr_single_track", "without", "beta pulse")] > 0.3
+    assert ratio[("fomr", "with", "beta pulse")] < 0.1 * ratio[("fomr", "without", "beta pulse")]
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+@pytest.mark.parametrize("key", ["fomr_fst_smc", "fomr_tsmc", "fomr_dtsmc"])
+def test_c_matches_reference(key, case):
+    cl = CASE.scenario(case).closed_loop(CASE, key)
+    a, b = cl.run_reference(), cl.run_c()
+    assert b.status == 0
+    cmp = compare(a, b)
+    assert cmp["max_rel_dx"] <= 1e-9 and cmp["max_rel_du"] <= 1e-9, cmp
+    assert not a.diverged()
