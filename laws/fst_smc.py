@@ -70,8 +70,10 @@ def sigma1_condition(P, Q):
 
 
 class FSTSMC(FOMRLaw):
-    name = "fomr_fst_smc"
-    title = "FST-SMC + MFNN (decoupled)"
+    """The law with every value as printed in Section V.A (registered as ``fomr_fst_smc_paper``)."""
+
+    name = "fomr_fst_smc_paper"
+    title = "FST-SMC + MFNN (paper MFNN rates)"
     source = "seed 002, Eqs. (15)-(22), (30), (36)-(48), Sec. IV.B, V.A"
     outputs = CONTROLS + DIAG + (
         Signal("sigma1_1", "-", "adaptive gain sigma1, channel 1"),
@@ -142,3 +144,37 @@ class FSTSMC(FOMRLaw):
         b.output("sigma1_2", sig1[1])
         b.output("G1_hat", G[0])
         b.output("G2_hat", G[1])
+
+
+def _with_defaults(params: ParamSet, new: dict, note: str) -> ParamSet:
+    out = []
+    for p in params:
+        if p.name in new:
+            p = Param(p.name, new[p.name], p.unit, f"{p.doc} ({note}; paper {p.default:g})", p.symbol, p.eq, p.conditions,
+                      "re-tuned, not from paper")
+        out.append(p)
+    return ParamSet(out, list(params.relations))
+
+
+class FSTSMCRetuned(FSTSMC):
+    """The proposed law with a re-tuned MFNN learning setting (the registered ``fomr_fst_smc``).
+
+    Why: with the printed Hermite-type basis (44) even a rule that does not fire outputs
+    (1 - psi) Pi_j(0) (Pi_5(0) = 32), so ||r||^2 = 5205 at e = 0.  The output-weight law then acts as
+    an integrator of gain tau_w ||r||^2 ~ 1.6e9 s^-2 at the paper's tau_w = 3e5; explicit Euler at
+    Ts = 1 ms (and any sampling slower than ~25 us) cannot resolve it and the estimate diverges
+    (see ``smcgen.stability.fomr``, check ``sampled_learning_loop``, and the ``fomr_fst_smc_paper``
+    rows of the tables).  The initial weights 0.1176 on all 50 weights give an initial bias
+    G_hat(0) ~ 8.5 per channel, and the outer feedback varpi5 y(N-1) then pushes eps far outside the
+    membership functions.  Re-tuned (grid tau_w in {1, 10, 100, 1e3, 1e4, 3e5}, w(0) in {0, 0.1176},
+    varpi5(0) in {0, 0.1}, on Case 1): tau_w = 1, w_hat(0) = 0, varpi5(0) = 0 -- the only stable
+    combinations of that grid had tau_w = 1 and w_hat(0) = 0.  tau_i = 1e4 as printed.
+    """
+
+    name = "fomr_fst_smc"
+    title = "FST-SMC + MFNN (decoupled, re-tuned MFNN)"
+    params = _with_defaults(FSTSMC.params, {"tau_w": 1.0, "w0": 0.0}, "re-tuned")
+
+    @classmethod
+    def default_options(cls):
+        return {**FSTSMC.default_options(), "varpi0": (0.1, 0.1, 0.0)}

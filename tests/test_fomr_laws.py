@@ -102,7 +102,8 @@ def test_option_errors():
 
 def test_stability_conditions():
     law = CASE.law("fomr_fst_smc")
-    vals = law.resolve({"tau_w": 1.0, "w0": 0.0})
+    vals = law.resolve()
+    assert vals["tau_w"] == 1.0 and vals["w0"] == 0.0
     res = {c.name: c for c in law.conditions(vals)}
     for k in ("eq29", "eq30_diagonal", "Pm_positive", "eq31_channel1", "eq31_channel2", "thm2_rates"):
         assert res[k].passed, k

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from smcgen.laws.dtsmc import DTSMC
-from smcgen.laws.fst_smc import FSTSMC
+from smcgen.laws.fst_smc import FSTSMC, FSTSMCRetuned
 from smcgen.laws.tsmc import TSMC
 from smcgen.models.fomr import FOMR, terrain
 from smcgen.models.fomr_single_track import FOMRSingleTrack
@@ -59,10 +59,9 @@ GRID_K2 = (0.3, 1.0)
 RETUNED = {"K1_1": 200.0, "K1_2": 200.0, "K2_1": 1.0, "K2_2": 1.0}
 
 # The paper's MFNN learning setting (tau_w = 3e5, w_hat(0) = 0.1176, varpi5(0) = 0.1) makes the sampled
-# learning loop unstable (see the FSTSMC docstring); the proposed law runs with this re-tuned set,
-# and the paper's set is run beside it, labelled.
-MFNN_RETUNED = {"tau_w": 1.0, "w0": 0.0}
-MFNN_RETUNED_OPTIONS = {"varpi0": (0.1, 0.1, 0.0)}
+# learning loop unstable (see FSTSMCRetuned); the proposed law runs with the re-tuned set below
+# (defaults of FSTSMCRetuned), and the paper's set is run beside it, labelled.
+MFNN_RETUNED = {"tau_w": 1.0, "w0": 0.0, "varpi5(0)": 0.0}
 
 
 def smooth_step(t, t0, t1):
@@ -137,19 +136,17 @@ class FOMRCase(CaseStudy):
             LawEntry("fomr_dtsmc", "DTSMC (P2.6 gains)", _factory(DTSMC)),
             LawEntry("fomr_tsmc_retuned", "TSMC (re-tuned)", _factory(TSMC, "fomr_tsmc_retuned", "TSMC (re-tuned)"), generate=False),
             LawEntry("fomr_dtsmc_retuned", "DTSMC (re-tuned)", _factory(DTSMC, "fomr_dtsmc_retuned", "DTSMC (re-tuned)"), generate=False),
-            LawEntry("fomr_fst_smc", "FST-SMC + MFNN (proposed, re-tuned MFNN)", _factory(FSTSMC, **MFNN_RETUNED_OPTIONS),
-                     proposed=True),
-            LawEntry("fomr_fst_smc_paper", "FST-SMC + MFNN (paper MFNN rates)",
-                     _factory(FSTSMC, "fomr_fst_smc_paper", "FST-SMC + MFNN (paper MFNN rates)"), generate=False),
+            LawEntry("fomr_fst_smc", "FST-SMC + MFNN (proposed, re-tuned MFNN)", _factory(FSTSMCRetuned), proposed=True),
+            LawEntry("fomr_fst_smc_paper", "FST-SMC + MFNN (paper MFNN rates)", _factory(FSTSMC), generate=False),
             LawEntry("fomr_fst_smc_nomfnn", "FST-SMC without MFNN (ablation)",
-                     _factory(FSTSMC, "fomr_fst_smc_nomfnn", "FST-SMC without MFNN", mfnn=False), generate=False),
+                     _factory(FSTSMCRetuned, "fomr_fst_smc_nomfnn", "FST-SMC without MFNN", mfnn=False), generate=False),
         ]
 
     LAWS = ["fomr_tsmc", "fomr_dtsmc", "fomr_tsmc_retuned", "fomr_dtsmc_retuned", "fomr_fst_smc", "fomr_fst_smc_paper",
             "fomr_fst_smc_nomfnn"]
 
     def scenarios(self):
-        lp = {"fomr_tsmc_retuned": RETUNED, "fomr_dtsmc_retuned": RETUNED, "fomr_fst_smc": MFNN_RETUNED}
+        lp = {"fomr_tsmc_retuned": RETUNED, "fomr_dtsmc_retuned": RETUNED}
         return [
             Scenario("case1", "Case 1: Ackermann-mode references, uneven ground", list(self.LAWS), make_case("case1"), law_params=lp),
             Scenario("case2", "Case 2: sinusoidal references, oiled + uneven ground", list(self.LAWS), make_case("case2"), law_params=lp),
