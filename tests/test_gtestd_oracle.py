@@ -58,12 +58,20 @@ def test_first_two_steps_by_hand():
     assert out1["alpha"] == pytest.approx(a1, rel=1e-12)
 
 
-def test_closed_loop_sliding_dynamics_match_eq49():
-    """With the TDE error G_tilde measured from a run, ds/dt follows -eta G_tilde - (kappa + eta g0_hat) sign(s)
-    on average: checked through the sign of s ds/dt outside a small band (reaching condition, Eq. 34)."""
+def test_closed_loop_obeys_eq18_and_eq49():
+    """On a whole Case II run of the generated C: G_hat is Eq. (18) of the recorded trajectory, and
+    alpha is Eq. (49) of the recorded G_hat, g0_hat, s and the surface bracket backed out of Eq. (30)."""
     from smcgen.cases.gtestd import CASE
 
     cl = CASE.scenario("case2").closed_loop(CASE, "gtestd_tde_anngfoftsmc_mfipidc")
     r = cl.run_c()
-    s = r["s"]
-    assert np.max(np.abs(s)) < 0.05  # s(0) = 0 and the sliding variable stays in a thin band (K)
+    v = cl.values
+    Ts, d = cl.law.Ts, int(round(cl.law.options["nu"] / cl.law.Ts))
+    T, a, G, g, s, e = r["T1"], r["alpha"], r["G_hat"], r["g0_hat"], r["s"], r["e"]
+    k = np.arange(d, len(T))
+    G_eq18 = (T[k - d + 1] - T[k - d]) / Ts - v["chi"] * a[k - d]
+    assert np.allclose(G[k], G_eq18, rtol=1e-9, atol=1e-6)
+    kk = np.arange(1, len(T))
+    bracket = ((s[kk] - s[kk - 1]) - v["eta"] * (e[kk] - e[kk - 1])) / Ts
+    a_eq49 = (-G[kk] + r["T1_ref_dot"][kk] + (v["kappa"] / v["eta"] + g[kk]) * np.sign(s[kk]) + bracket / v["eta"]) / v["chi"]
+    assert np.max(np.abs(a[kk] - a_eq49)) < 1e-6  # rad; alpha spans about [-15, 13] rad
