@@ -57,6 +57,17 @@ class PID(Law):
         Kp, Ki, Kd = sp.symbols("K_tp K_ti K_td", negative=True)
         return [m.error(), ("control (no switching part)", sp.Eq(m.alpha, Kp * m.e + Ki * m.integral(m.e) + Kd * m.edot), "Eq. 63")]
 
+    @property
+    def assumptions(self):
+        from smcgen.stability.gtestd import PLANT_ASSUMPTIONS
+
+        return PLANT_ASSUMPTIONS
+
+    def conditions(self, values, assumptions=None):
+        from smcgen.stability.gtestd import pid_conditions
+
+        return pid_conditions(values, assumptions)
+
 
 class PIDRetuned(PID):
     """PID with the derivative gain re-tuned to K_td = -0.01 (labelled re-tuned set, NOT the paper's).

@@ -4,7 +4,9 @@
     alpha = (1/chi) [ -G_hat + dT1*/dt ] + 1/(chi eta) Upsilon [ D^phi e + (1/iota) sig(e)^(p/q) ]
             + (1/chi) (kappa/eta + g0) sign(s)                                                  (41)
 
-The paper derives this law but does not simulate it; g0 is not given (NOT FROM PAPER default 10 K/s).
+The paper derives this law but does not simulate it; g0 is not given (NOT FROM PAPER default 100 K/s, the
+same bound that ``smcgen inspect`` assumes for |G_tilde|; the measured |G_tilde| is reported by
+``smcgen run`` and is far larger, see the case study's stability-assumption table).
 delta(e) cancels between Eq. (27) and Eq. (33).  Fractional order ``phi`` and GL memory ``L`` are
 structural options.  p, q: the paper asks for odd integers but its own Table 2 has p = 4;
 ``sig`` keeps e^(p/q) real and sign-preserving for any p > q > 0, so only integrality is enforced.
@@ -75,7 +77,7 @@ class TDEGFOFTSMCMFIPIDC(Law):
     )
     params = ParamSet(
         SURFACE_PARAMS
-        + [Param("g0", 10.0, "K/s", "bound on |G_tilde| (Assumption 5)", "g0", "Eq. 38", (positive(),), "not from paper")]
+        + [Param("g0", 100.0, "K/s", "bound on |G_tilde| (Assumption 5)", "g0", "Eq. 38", (positive(),), "not from paper")]
         + SAT_PARAMS,
         [PQ],
     )
@@ -112,3 +114,14 @@ class TDEGFOFTSMCMFIPIDC(Law):
             ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref) / m.chi + sp.Symbol("B") / (m.chi * eta)), "Eq. 41"),
             m.switching("switching law", kappa / eta + g0, m.sw_function(self), "Eq. 41"), m.control(), m.lyapunov_s(),
         ]
+
+    @property
+    def assumptions(self):
+        from smcgen.stability.gtestd import BOUND_ASSUMPTIONS
+
+        return BOUND_ASSUMPTIONS
+
+    def conditions(self, values, assumptions=None):
+        from smcgen.stability.gtestd import gfoftsmc_conditions
+
+        return gfoftsmc_conditions(values, assumptions)

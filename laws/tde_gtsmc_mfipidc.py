@@ -78,11 +78,13 @@ class TDEGTSMCMFIPIDC(Law):
              "Eq. 66"),
         ]
 
+    @property
+    def assumptions(self):
+        from smcgen.stability.gtestd import BOUND_ASSUMPTIONS
+
+        return BOUND_ASSUMPTIONS
+
     def conditions(self, values, assumptions=None):
-        k = values["kappa"]
-        return [
-            CheckResult(
-                "reaching", "s ds/dt <= -(kappa - |G_tilde|) |s| < 0 for |G_tilde| < kappa", "Eq. 66",
-                k > 0, value=0.0, bound=k, detail="reaching-time bound t_r <= |s(0)| / (kappa - g0); s(0) = 0",
-            )
-        ]
+        from smcgen.stability.gtestd import gtsmc_conditions
+
+        return gtsmc_conditions(values, assumptions)

@@ -68,3 +68,14 @@ class TDEMFIPIDC(Law):
             ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref) / m.chi), "Eq. 22"),
             ("control (no switching part)", sp.Eq(m.alpha, m.alpha_eq + m.delta / m.chi), "Eq. 22, 64"),
         ]
+
+    @property
+    def assumptions(self):
+        from smcgen.stability.gtestd import PLANT_ASSUMPTIONS
+
+        return PLANT_ASSUMPTIONS
+
+    def conditions(self, values, assumptions=None):
+        from smcgen.stability.gtestd import mfipidc_conditions
+
+        return mfipidc_conditions(values, assumptions)

@@ -290,7 +290,7 @@ def cmd_generate(args) -> int:
         raise SmcgenError("--set needs one law, not 'all'")
     paths = []
     for case, entry in _progress(args, targets, "generate"):
-        paths += generate_law(case, entry, Path(args.out), args.precision, args.allow_unverified, sets)
+        paths += generate_law(case, entry, Path(args.out), args.precision, args.allow_unverified or entry.allow_unverified, sets)
     if args.json:
         print(dump_json({"files": [str(p) for p in paths]}))
     else:

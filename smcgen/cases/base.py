@@ -27,6 +27,9 @@ class LawEntry:
     factory: Callable[..., Law]  # factory(**options) -> Law with the case defaults
     proposed: bool = False
     generate: bool = True  # emitted into generated/
+    # generated although a required condition fails (the header says UNVERIFIED): only for a paper's
+    # own parameter set kept for comparison, e.g. seed 000's PID whose derivative loop cannot contract
+    allow_unverified: bool = False
 
 
 @dataclass

@@ -75,7 +75,7 @@ class GTESTDCase(CaseStudy):
 
     def law_entries(self):
         return [
-            LawEntry("gtestd_pid", "PID (paper gains)", _factory(PID)),
+            LawEntry("gtestd_pid", "PID (paper gains)", _factory(PID), allow_unverified=True),
             LawEntry("gtestd_pid_retuned", "PID (re-tuned K_td = -0.01)", _factory(PIDRetuned)),
             LawEntry("gtestd_tde_mfipidc", "TDE-MFIPIDC", _factory(TDEMFIPIDC)),
             LawEntry("gtestd_tde_gtsmc_mfipidc", "TDE-GTSMC-MFIPIDC", _factory(TDEGTSMCMFIPIDC)),
@@ -135,6 +135,12 @@ class GTESTDCase(CaseStudy):
             "amin": float(np.min(a)), "amax": float(np.max(a)), "chatter": metrics.chattering(a),
         }
 
+    @staticmethod
+    def tde_error(r, chi: float, Ts: float):
+        """G_tilde(k) = G(k) - G_hat(k), G(k) = (T1(k+1) - T1(k))/Ts - chi alpha(k) (the sample's own lumped term)."""
+        T = r.x[:, 0]
+        return (T[1:] - T[:-1]) / Ts - chi * r["alpha"] - r["G_hat"]
+
     def tables(self, runs):
         labels = {e.key: e.label for e in self.law_entries()}
         tabs = []
@@ -183,6 +189,25 @@ class GTESTDCase(CaseStudy):
             t1.rows.append([labels[key], s.get("mse"), s.get("mae"), s.get("max"), s.get("chatter")])
         t1.notes.append("Paper: the saturation function gives no significant improvement over sign.")
         tabs.append(t1)
+        ta = Table("gtestd_assumptions", "Stability assumptions vs the simulated TDE error (Case II)",
+                   ["law", "max |G_tilde| [K/s]", "99th pct |G_tilde| [K/s]", "bound the proof needs", "bound value [K/s]", "holds"])
+        bounds = {"gtestd_tde_gtsmc_mfipidc": ("kappa (Eq. 66)", lambda v: v["kappa"]),
+                  "gtestd_tde_gfoftsmc_mfipidc": ("g0 (Eq. 38)", lambda v: v["g0"]),
+                  "gtestd_tde_anngfoftsmc_mfipidc": ("sigma_a < kappa/eta (Eq. 55), |G_tilde| <= W*^T H + sigma_a", lambda v: v["kappa"] / v["eta"])}
+        for key, (text, fn) in bounds.items():
+            r = runs.get(("case2", key))
+            if r is None or self._stats(r)["diverged"]:
+                continue
+            law = self.law(key)
+            v = law.resolve()
+            Gt = self.tde_error(r, v["chi"], law.Ts)
+            ta.rows.append([labels[key], float(np.max(np.abs(Gt))), float(np.percentile(np.abs(Gt), 99)), text, fn(v),
+                            bool(np.max(np.abs(Gt)) < fn(v))])
+        ta.notes.append("G_tilde = G - G_hat with G = (T1(k+1) - T1(k))/Ts - chi alpha(k), the lumped term the sample actually had. "
+                        "With chi = -2000 every switch of sign(s) moves chi alpha by thousands of K/s, so G is not the slowly "
+                        "varying term Assumption 2 takes it to be; the proofs' bounds do not hold along the simulated loop, "
+                        "although the loop tracks.")
+        tabs.append(ta)
         tl = Table("gtestd_limited", "Physically limited mode, 0 <= alpha <= pi (Case II)",
                    ["law", "MAE [K]", "max|e| [K]", "time at alpha = 0 [%]", "time at alpha = pi [%]"])
         for key in self.scenario("case2_limited").laws:

@@ -179,7 +179,7 @@ def mfipidc_conditions(values: dict, assumptions: dict | None = None) -> list[Ch
     return [
         CheckResult(
             "error_dynamics_hurwitz", f"{sp.sstr(char.as_expr())} Hurwitz (all coefficients > 0)", "Eq. 23-26",
-            hurwitz, value=min(num), bound=0.0, detail=f"coefficients {num}",
+            hurwitz, value=0.0, bound=min(num), detail=f"coefficients {num}; value 0 < bound = smallest coefficient",
             latex=r"(1+K_d)s^2+K_ps+K_i\ \mathrm{Hurwitz}",
         ),
         tde_ratio_condition(values["chi"], a["R_min"]),
