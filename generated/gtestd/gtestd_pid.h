@@ -5,6 +5,7 @@
  * Do not edit by hand: change the symbolic definition and run `smcgen generate`.
  *
  * Precision: double.  C99, no heap, no recursion, no mutable file-scope state.
+ * UNVERIFIED: generated although conditions fail: |K_td| max|dTdot1/dalpha| < 1 (the measured-derivative loop must contract) (Eq. 3, 63): value 2.843, bound 1, margin -1.843
  * Sample time Ts = 2e-05 s.
  * Structural option alpha_limits = None
  * 15 arithmetic operations per step.

@@ -38,7 +38,9 @@ void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_re
 int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
         const gtestd_pid_retuned_inputs_t *in, gtestd_pid_retuned_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         return GTESTD_PID_RETUNED_STATUS_NONFINITE_INPUT;
@@ -71,7 +73,8 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
         const double t21 = t13 - t20;
         const double t22 = t12 * t21;
         const double t23 = t11 + t22;
-        if (!isfinite(t23) || !isfinite(t3)) {
+        const double finite_out_ = (t23 - t23) + (t3 - t3);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             return GTESTD_PID_RETUNED_STATUS_NONFINITE_RESULT;

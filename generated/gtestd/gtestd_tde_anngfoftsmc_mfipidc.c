@@ -70,7 +70,9 @@ void gtestd_tde_anngfoftsmc_mfipidc_init(gtestd_tde_anngfoftsmc_mfipidc_state_t 
 int gtestd_tde_anngfoftsmc_mfipidc_step(gtestd_tde_anngfoftsmc_mfipidc_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_params_t *p,
         const gtestd_tde_anngfoftsmc_mfipidc_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -736,7 +738,8 @@ int gtestd_tde_anngfoftsmc_mfipidc_step(gtestd_tde_anngfoftsmc_mfipidc_state_t *
         const double t7371 = t7341 * t298;
         const double t7372 = t7371 * t7343;
         const double t7373 = t270 + t7372;
-        if (!isfinite(t4330) || !isfinite(t21) || !isfinite(t4324) || !isfinite(t13) || !isfinite(t300)) {
+        const double finite_out_ = (t4330 - t4330) + (t21 - t21) + (t4324 - t4324) + (t13 - t13) + (t300 - t300);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

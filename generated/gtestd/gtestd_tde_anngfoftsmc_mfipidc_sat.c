@@ -70,7 +70,9 @@ void gtestd_tde_anngfoftsmc_mfipidc_sat_init(gtestd_tde_anngfoftsmc_mfipidc_sat_
 int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p,
         const gtestd_tde_anngfoftsmc_mfipidc_sat_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_sat_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -749,7 +751,8 @@ int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_s
         const double t7384 = t7354 * t298;
         const double t7385 = t7384 * t7356;
         const double t7386 = t270 + t7385;
-        if (!isfinite(t4343) || !isfinite(t21) || !isfinite(t4325) || !isfinite(t13) || !isfinite(t300)) {
+        const double finite_out_ = (t4343 - t4343) + (t21 - t21) + (t4325 - t4325) + (t13 - t13) + (t300 - t300);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -31,7 +31,7 @@ void gtestd_tde_gfoftsmc_mfipidc_params_default(gtestd_tde_gfoftsmc_mfipidc_para
     p->iota = 0.0007;
     p->p = 4.0;
     p->q = 3.0;
-    p->g0 = 10.0;
+    p->g0 = 100.0;
     p->varpi = 0.6;
     p->Delta = 0.001;
 }
@@ -64,7 +64,9 @@ void gtestd_tde_gfoftsmc_mfipidc_init(gtestd_tde_gfoftsmc_mfipidc_state_t *st, c
 int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_params_t *p,
         const gtestd_tde_gfoftsmc_mfipidc_inputs_t *in, gtestd_tde_gfoftsmc_mfipidc_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -425,7 +427,8 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         const double t4052 = t4036 * t4051;
         const double t4053 = t4052 / t9;
         const double t4054 = t4032 + t4053;
-        if (!isfinite(t4054) || !isfinite(t20) || !isfinite(t4050) || !isfinite(t13)) {
+        const double finite_out_ = (t4054 - t4054) + (t20 - t20) + (t4050 - t4050) + (t13 - t13);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -44,7 +44,7 @@ typedef struct {
     double iota; /* terminal divisor [-], Eq. 30, Table 2; default 0.0007; iota > 0 */
     double p; /* terminal exponent numerator [-], Eq. 30, Table 2; default 4.0; p positive integer */
     double q; /* terminal exponent denominator [-], Eq. 30, Table 2; default 3.0; q positive integer */
-    double g0; /* bound on |G_tilde| (Assumption 5) [K/s], Eq. 38; default 10.0; g0 > 0 */
+    double g0; /* bound on |G_tilde| (Assumption 5) [K/s], Eq. 38; default 100.0; g0 > 0 */
     double varpi; /* saturation design parameter [-], Case I; default 0.6; varpi > 0 */
     double Delta; /* boundary-layer thickness [K], Case I; default 0.001; Delta > 0 */
 } gtestd_tde_gfoftsmc_mfipidc_params_t;

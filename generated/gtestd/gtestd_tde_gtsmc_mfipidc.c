@@ -52,7 +52,9 @@ void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const g
 int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
         const gtestd_tde_gtsmc_mfipidc_inputs_t *in, gtestd_tde_gtsmc_mfipidc_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -116,7 +118,8 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         const double t42 = t14 + t41;
         const double t43 = t42 + t28;
         const double t44 = t43 / t9;
-        if (!isfinite(t44) || !isfinite(t18) || !isfinite(t39) || !isfinite(t13)) {
+        const double finite_out_ = (t44 - t44) + (t18 - t18) + (t39 - t39) + (t13 - t13);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -50,7 +50,9 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
 int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
         const gtestd_tde_mfipidc_inputs_t *in, gtestd_tde_mfipidc_outputs_t *out)
 {
-    if (!isfinite(in->T1) || !isfinite(in->T1_ref) || !isfinite(in->T1_ref_dot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
+    if (finite_in_ != finite_in_) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->G_hat = st->held[2];
@@ -106,7 +108,8 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const double t35 = t25 + t34;
         const double t36 = t14 + t35;
         const double t37 = t36 / t9;
-        if (!isfinite(t37) || !isfinite(t18) || !isfinite(t13)) {
+        const double finite_out_ = (t37 - t37) + (t18 - t18) + (t13 - t13);
+        if (finite_out_ != finite_out_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->G_hat = st->held[2];

@@ -67,7 +67,9 @@ void pda_afsta_fontsm_init(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_
 int pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_params_t *p,
         const pda_afsta_fontsm_inputs_t *in, pda_afsta_fontsm_outputs_t *out)
 {
-    if (!isfinite(in->x) || !isfinite(in->xd) || !isfinite(in->xd_dot) || !isfinite(in->xd_ddot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->x - in->x) + (in->xd - in->xd) + (in->xd_dot - in->xd_dot) + (in->xd_ddot - in->xd_ddot);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -509,7 +511,8 @@ int pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_p
         const double t3307 = t3305 * t3306;
         const double t3308 = t1625 * t3307;
         const double t3309 = t1617 - t3308;
-        if (!isfinite(t2863) || !isfinite(t6) || !isfinite(t2829) || !isfinite(t2858) || !isfinite(t1618) || !isfinite(t2879) || !isfinite(t1617)) {
+        const double finite_out_ = (t2863 - t2863) + (t6 - t6) + (t2829 - t2829) + (t2858 - t2858) + (t1618 - t1618) + (t2879 - t2879) + (t1617 - t1617);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -66,7 +66,9 @@ void pda_amsta_fontsm_init(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_
 int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
         const pda_amsta_fontsm_inputs_t *in, pda_amsta_fontsm_outputs_t *out)
 {
-    if (!isfinite(in->x) || !isfinite(in->xd) || !isfinite(in->xd_dot) || !isfinite(in->xd_ddot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->x - in->x) + (in->xd - in->xd) + (in->xd_dot - in->xd_dot) + (in->xd_ddot - in->xd_ddot);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -490,7 +492,8 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
         const double t3289 = t2863 * t3288;
         const double t3290 = t1625 * t3289;
         const double t3291 = t1617 - t3290;
-        if (!isfinite(t2858) || !isfinite(t6) || !isfinite(t2829) || !isfinite(t2853) || !isfinite(t2863) || !isfinite(t1617)) {
+        const double finite_out_ = (t2858 - t2858) + (t6 - t6) + (t2829 - t2829) + (t2853 - t2853) + (t2863 - t2863) + (t1617 - t1617);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -66,7 +66,9 @@ void pda_asta_fontsm_init(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_par
 int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_params_t *p,
         const pda_asta_fontsm_inputs_t *in, pda_asta_fontsm_outputs_t *out)
 {
-    if (!isfinite(in->x) || !isfinite(in->xd) || !isfinite(in->xd_dot) || !isfinite(in->xd_ddot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->x - in->x) + (in->xd - in->xd) + (in->xd_dot - in->xd_dot) + (in->xd_ddot - in->xd_ddot);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -498,7 +500,8 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
         const double t3297 = t2862 * t3296;
         const double t3298 = t1625 * t3297;
         const double t3299 = t1617 - t3298;
-        if (!isfinite(t2855) || !isfinite(t6) || !isfinite(t2829) || !isfinite(t2850) || !isfinite(t1618) || !isfinite(t2862) || !isfinite(t1617)) {
+        const double finite_out_ = (t2855 - t2855) + (t6 - t6) + (t2829 - t2829) + (t2850 - t2850) + (t1618 - t1618) + (t2862 - t2862) + (t1617 - t1617);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -36,7 +36,9 @@ void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reachi
 int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
         const pda_fsta_reaching_inputs_t *in, pda_fsta_reaching_outputs_t *out)
 {
-    if (!isfinite(in->s) || !isfinite(in->s_ref)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->omega = st->held[1];
         return PDA_FSTA_REACHING_STATUS_NONFINITE_INPUT;
@@ -69,7 +71,8 @@ int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reachin
         const double t26 = t24 * t25;
         const double t27 = t21 * t26;
         const double t28 = t0 - t27;
-        if (!isfinite(t18) || !isfinite(t0)) {
+        const double finite_out_ = (t18 - t18) + (t0 - t0);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->omega = st->held[1];
             return PDA_FSTA_REACHING_STATUS_NONFINITE_RESULT;

@@ -35,7 +35,9 @@ void pda_msta1_reaching_init(pda_msta1_reaching_state_t *st, const pda_msta1_rea
 int pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reaching_params_t *p,
         const pda_msta1_reaching_inputs_t *in, pda_msta1_reaching_outputs_t *out)
 {
-    if (!isfinite(in->s) || !isfinite(in->s_ref)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->omega = st->held[1];
         return PDA_MSTA1_REACHING_STATUS_NONFINITE_INPUT;
@@ -61,7 +63,8 @@ int pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reac
         const double t19 = t17 * t18;
         const double t20 = t16 * t19;
         const double t21 = t0 - t20;
-        if (!isfinite(t13) || !isfinite(t0)) {
+        const double finite_out_ = (t13 - t13) + (t0 - t0);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->omega = st->held[1];
             return PDA_MSTA1_REACHING_STATUS_NONFINITE_RESULT;

@@ -36,7 +36,9 @@ void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_rea
 int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
         const pda_msta2_reaching_inputs_t *in, pda_msta2_reaching_outputs_t *out)
 {
-    if (!isfinite(in->s) || !isfinite(in->s_ref)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->omega = st->held[1];
         return PDA_MSTA2_REACHING_STATUS_NONFINITE_INPUT;
@@ -65,7 +67,8 @@ int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reac
         const double t22 = t19 + t21;
         const double t23 = t16 * t22;
         const double t24 = t0 - t23;
-        if (!isfinite(t13) || !isfinite(t0)) {
+        const double finite_out_ = (t13 - t13) + (t0 - t0);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->omega = st->held[1];
             return PDA_MSTA2_REACHING_STATUS_NONFINITE_RESULT;

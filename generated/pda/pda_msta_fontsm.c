@@ -62,7 +62,9 @@ void pda_msta_fontsm_init(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_par
 int pda_msta_fontsm_step(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_params_t *p,
         const pda_msta_fontsm_inputs_t *in, pda_msta_fontsm_outputs_t *out)
 {
-    if (!isfinite(in->x) || !isfinite(in->xd) || !isfinite(in->xd_dot) || !isfinite(in->xd_ddot)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->x - in->x) + (in->xd - in->xd) + (in->xd_dot - in->xd_dot) + (in->xd_ddot - in->xd_ddot);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -473,7 +475,8 @@ int pda_msta_fontsm_step(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_para
         const double t3275 = t3272 + t3274;
         const double t3276 = t1625 * t3275;
         const double t3277 = t1617 - t3276;
-        if (!isfinite(t2858) || !isfinite(t6) || !isfinite(t2829) || !isfinite(t2853) || !isfinite(t1617)) {
+        const double finite_out_ = (t2858 - t2858) + (t6 - t6) + (t2829 - t2829) + (t2853 - t2853) + (t1617 - t1617);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -34,7 +34,9 @@ void pda_sta_reaching_init(pda_sta_reaching_state_t *st, const pda_sta_reaching_
 int pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_params_t *p,
         const pda_sta_reaching_inputs_t *in, pda_sta_reaching_outputs_t *out)
 {
-    if (!isfinite(in->s) || !isfinite(in->s_ref)) {
+    /* x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
+    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
+    if (finite_in_ != finite_in_) {
         out->u = st->held[0];
         out->omega = st->held[1];
         return PDA_STA_REACHING_STATUS_NONFINITE_INPUT;
@@ -57,7 +59,8 @@ int pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_p
         const double t16 = t14 * t15;
         const double t17 = t13 * t16;
         const double t18 = t0 - t17;
-        if (!isfinite(t10) || !isfinite(t0)) {
+        const double finite_out_ = (t10 - t10) + (t0 - t0);
+        if (finite_out_ != finite_out_) {
             out->u = st->held[0];
             out->omega = st->held[1];
             return PDA_STA_REACHING_STATUS_NONFINITE_RESULT;
