@@ -166,9 +166,11 @@ class FSTSMCRetuned(FSTSMC):
     (see ``smcgen.stability.fomr``, check ``sampled_learning_loop``, and the ``fomr_fst_smc_paper``
     rows of the tables).  The initial weights 0.1176 on all 50 weights give an initial bias
     G_hat(0) ~ 8.5 per channel, and the outer feedback varpi5 y(N-1) then pushes eps far outside the
-    membership functions.  Re-tuned (grid tau_w in {1, 10, 100, 1e3, 1e4, 3e5}, w(0) in {0, 0.1176},
-    varpi5(0) in {0, 0.1}, on Case 1): tau_w = 1, w_hat(0) = 0, varpi5(0) = 0 -- the only stable
-    combinations of that grid had tau_w = 1 and w_hat(0) = 0.  tau_i = 1e4 as printed.
+    membership functions.  Re-tuning runs on Case 1 (reference simulations): with varpi5(0) = 0.1 and
+    w_hat(0) = 0.1176, tau_w in {1e2, 1e3, 1e4, 3e5} all give |G_hat| > 1e5 and errors of 0.01-0.3;
+    with varpi5(0) = 0, tau_w in {1, 10, 100} x w_hat(0) in {0, 0.1176}: tau_w = 10 and 100 blow up
+    the same way, tau_w = 1 stays bounded, and w_hat(0) = 0 gives 30x smaller errors than 0.1176.
+    Chosen: tau_w = 1, w_hat(0) = 0, varpi5(0) = 0; tau_i = 1e4 as printed.
     """
 
     name = "fomr_fst_smc"

@@ -61,7 +61,7 @@ RETUNED = {"K1_1": 200.0, "K1_2": 200.0, "K2_1": 1.0, "K2_2": 1.0}
 # The paper's MFNN learning setting (tau_w = 3e5, w_hat(0) = 0.1176, varpi5(0) = 0.1) makes the sampled
 # learning loop unstable (see FSTSMCRetuned); the proposed law runs with the re-tuned set below
 # (defaults of FSTSMCRetuned), and the paper's set is run beside it, labelled.
-MFNN_RETUNED = {"tau_w": 1.0, "w0": 0.0, "varpi5(0)": 0.0}
+MFNN_RETUNED = {"tau_w": 1.0, "w0": 0.0, "varpi5(0)": 0.0}  # documentation only (FSTSMCRetuned defaults)
 
 
 def smooth_step(t, t0, t1):
@@ -318,7 +318,7 @@ def _tables(case, runs):
         tab.notes.append("Paper columns are the paper's hardware experiment; the measured columns are this simulation "
                          "(truth: four-wheel model with nonlinear tyres, disturbances of the scene). ISD = std of |e| "
                          "(undefined in the paper). Baseline rows 'P2.6 gains' use K1 = 5, K2 = 0.3; 're-tuned' use "
-                         f"{RETUNED}. The proposed law runs with the re-tuned MFNN set {MFNN_RETUNED}, varpi5(0) = 0; "
+                         f"{RETUNED}. The proposed law runs with the re-tuned MFNN set {MFNN_RETUNED}; "
                          "'paper MFNN rates' is tau_w = 3e5, w(0) = 0.1176, varpi5(0) = 0.1.")
         out.append(tab)
     return out
