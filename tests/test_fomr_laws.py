@@ -107,7 +107,8 @@ def test_stability_conditions():
     res = {c.name: c for c in law.conditions(vals)}
     for k in ("eq29", "eq30_diagonal", "Pm_positive", "eq31_channel1", "eq31_channel2", "thm2_rates"):
         assert res[k].passed, k
-    assert res["eq31_channel1"].bound == pytest.approx((2 * 0.05 + 2 * 0.05**3 + 0.05) / 2)
+    assert res["eq31_channel1"].value == pytest.approx((2 * 0.05 + 2 * 0.05**3 + 0.05) / 2)
+    assert res["eq31_channel1"].margin > 0
     bad = {c.name: c for c in law.conditions(law.resolve({"sigma_min_1": 0.05}))}
     assert not bad["eq31_channel1"].passed and bad["eq31_channel2"].passed
     # the paper's learning rate fails the sampled learning-loop check at Ts = 1 ms

@@ -68,7 +68,7 @@ def fst_smc_conditions(law, values, assumptions=None) -> list[CheckResult]:
                     der["Q30"][0, 1] == 0 and der["Q30"][1, 0] == 0 and sp.simplify(der["Q30"][1, 1] - Qs) == 0,
                     detail=f"Qm - diag(Q,Q) = {sp.sstr(der['Q30'].tolist())}"),
         CheckResult("Pm_positive", "Pm = [[P+Q^2, -Q], [-Q, 1]] > 0 (det Pm = P > 0, trace > 0)", "Eq. 27",
-                    P > 0 and (P + Q * Q + 1) > 0, value=float(der["detPm"].subs({Ps: P, Qs: Q})), bound=0.0),
+                    P > 0 and (P + Q * Q + 1) > 0, value=0.0, bound=float(der["detPm"].subs({Ps: P, Qs: Q}))),
     ]
     bnd = float(der["sigma1_bound"].subs({Ps: P, Qs: Q}))
     Ts = law.Ts
@@ -76,7 +76,7 @@ def fst_smc_conditions(law, values, assumptions=None) -> list[CheckResult]:
         smin = values[f"sigma_min_{i}"]
         low = smin - values[f"mu1_{i}"] * Ts
         out.append(CheckResult(f"eq31_channel{i}", f"sigma1 >= sigma_min - mu1 Ts > (2P)^-1 (2PQ + 2Q^3 + Q), channel {i}",
-                               "Eq. 31", low > bnd, value=low, bound=bnd,
+                               "Eq. 31", low > bnd, value=bnd, bound=low,
                                detail=f"solved from Qm(1,1) - Q = {sp.sstr(der['entry11'])} > 0: sigma1 > {sp.sstr(der['sigma1_bound'])}",
                                latex=r"\sigma_1 > \frac{2PQ+2Q^3+Q}{2P}"))
     Pm = np.array([[P + Q * Q, -Q], [-Q, 1.0]])
@@ -94,13 +94,13 @@ def fst_smc_conditions(law, values, assumptions=None) -> list[CheckResult]:
     if getattr(law, "options", {}).get("mfnn", True) and "tau_w" in values:
         rates = [values["tau_w"]] + [values[f"tau_v{i}"] for i in range(1, 6)]
         out.append(CheckResult("thm2_rates", "tau_w > 0 and tau_i >= 0 (learning rates of Theorem 2)", "Eqs. 49-56",
-                               all(r >= 0 for r in rates) and rates[0] > 0, value=min(rates), bound=0.0))
+                               all(r >= 0 for r in rates) and rates[0] > 0, value=0.0, bound=min(rates)))
         out.append(CheckResult("thm2_sigma_xi", "sigma1 Xi > 0 (Xi >= I, sigma1 >= sigma_min > 0)", "Eqs. 57-58",
                                min(values["sigma_min_1"], values["sigma_min_2"]) > 0))
         for i in (1, 2):
             lam_i = values[f"mu1_{i}"] * math.sqrt(2.0 / a["varsigma"])
             out.append(CheckResult(f"eq55_channel{i}", f"dsigma1/dt = Lambda (varsigma/2)^0.5 gives Lambda = {lam_i:.4g} > 0",
-                                   "Eqs. 51-55", lam_i > 0, value=lam_i, bound=0.0, required=False))
+                                   "Eqs. 51-55", lam_i > 0, value=0.0, bound=lam_i, required=False))
         r2 = mfnn_rule_energy(law, values)
         g = Ts * math.sqrt(values["tau_w"] * r2)
         out.append(CheckResult("sampled_learning_loop", "Ts (tau_w ||r||^2)^0.5 < 1 (sampled MFNN learning loop; not from paper)",
