@@ -12,8 +12,9 @@ NOT FROM PAPER -- written out here (EQUATIONS.md P2.6).  Both use the proposed l
 * **DTSMC** (decoupled): B0 = B, the exact inverse system of Eq. (15).
 
 Gains: K1 = diag(5, 5), K2 = diag(0.3, 0.3), phi_b = 0.005 (EQUATIONS.md P2.6 proposal) are the
-defaults; the case study also runs a re-tuned set (same grid for both baselines, see
-smcgen.cases.fomr) and reports both.
+defaults; the case study also runs a re-tuned set (K1 = 200, K2 = 1: the largest point of one grid,
+the same for both baselines, whose Case-1 peak |M_z| stays within the proposed law's, see
+``smcgen.cases.fomr.RETUNED``) and reports both.
 """
 from __future__ import annotations
 

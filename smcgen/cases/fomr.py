@@ -17,6 +17,18 @@ Scenes (not from paper where the paper gives no numbers, EQUATIONS.md P2.8):
 
 Metrics (Tables 2 and 4): Max = max |e|, Average = mean |e|, ISD = standard deviation of |e|
 (the paper does not define ISD, "integral standard deviation"; EQUATIONS.md P2.7), in 1e-4 units.
+The paper's own rows (e.g. Average 40.67, ISD 28.69, Max 177.74) fit a standard deviation of |e|;
+Ts sum e^2 (``smcgen.metrics.isd``) would be two orders of magnitude smaller at these error levels.
+
+Laws run in both scenes (labels in the tables):
+
+* ``fomr_fst_smc`` -- the proposed law with the re-tuned MFNN learning set
+  (:class:`~smcgen.laws.fst_smc.FSTSMCRetuned`, reasons there); ``fomr_fst_smc_paper`` -- every value
+  as printed (its sampled learning loop diverges); ``fomr_fst_smc_nomfnn`` -- the ablation without
+  the estimator;
+* ``fomr_tsmc`` / ``fomr_dtsmc`` -- the baselines with the EQUATIONS.md P2.6 gains (K1 = 5, K2 = 0.3),
+  and ``*_retuned`` -- the same laws re-tuned on one grid by one rule (RETUNED below), so that
+  neither baseline is held back.
 """
 from __future__ import annotations
 
