@@ -206,9 +206,17 @@ def _law(key: str):
 
 @functools.lru_cache(maxsize=None)
 def law_files(key: str, precision: str = "double") -> tuple[tuple[str, str], ...]:
-    """The generated ``.h`` and ``.c`` of a law (as ``smcgen generate`` writes them)."""
-    gen = law_sources(_law(key), precision)
-    return tuple(sorted(gen.files.items()))
+    """The ``.h`` and ``.c`` of a law exactly as ``smcgen generate LAW --precision P`` writes them
+    (the CLI's own function, so header notes such as UNVERIFIED match)."""
+    import tempfile
+
+    from smcgen.cases import find_law
+    from smcgen.cli import generate_law
+
+    case, entry = find_law(key)
+    with tempfile.TemporaryDirectory() as d:
+        paths = generate_law(case, entry, Path(d), precision, allow_unverified=True)
+        return tuple(sorted((p.name, p.read_text()) for p in paths))
 
 
 @functools.lru_cache(maxsize=None)

@@ -37,7 +37,7 @@ BOUNDS = {
     "gtestd_pid_retuned": (4e-02, 1e-06),  # measured 0.00777, 2.42e-07
     "gtestd_tde_mfipidc": (3e-03, 1e-07),  # measured 0.000548, 2.46e-08
     "gtestd_tde_gtsmc_mfipidc": (9e-01, 5e-04),  # measured 0.208, 0.000111 (sign(s) flips: kappa/chi = 2.5 rad jumps)
-    "gtestd_tde_gfoftsmc_mfipidc": (2e-03, 2e-07),  # measured 0.000336, 3.8e-08
+    "gtestd_tde_gfoftsmc_mfipidc": (1e00, 2e-07),  # measured 0.238, 4.81e-08 (g0 = 100: sign(s) flips, see above)
     "gtestd_tde_anngfoftsmc_mfipidc": (2e-03, 3e-07),  # measured 0.000328, 5.51e-08
     "gtestd_tde_anngfoftsmc_mfipidc_sat": (7e-03, 6e-07),  # measured 0.00172, 1.25e-07
     "pda_afsta_fontsm": (2e-03, 9e-02),  # measured 0.000318, 0.0202 (second-derivative TDE at 10 kHz: see below)
@@ -48,6 +48,9 @@ BOUNDS = {
     "pda_msta1_reaching": (6e-07, 3e-07),  # measured 1.47e-07, 5.38e-08
     "pda_msta2_reaching": (5e-07, 2e-07),  # measured 1.07e-07, 2.59e-08
     "pda_fsta_reaching": (6e-07, 2e-07),  # measured 1.38e-07, 4.82e-08
+    "fomr_tsmc": (7e-07, 3e-07),  # measured 1.68e-07, 5.97e-08
+    "fomr_dtsmc": (1e-05, 5e-07),  # measured 2.25e-06, 1.07e-07
+    "fomr_fst_smc": (4e-02, 2e-02),  # measured 0.0079, 0.0029
 }
 # A law added later without a measured entry is held to this stated default until measured.
 DEFAULT_BOUNDS = (1.0, 1e-1)
