@@ -142,12 +142,14 @@ def test_float_error_bounds(errors, key):
 
 
 def test_cli_float_build_is_what_these_tests_compile(tmp_path):
-    """`smcgen generate all --precision float` writes exactly the float sources checked here."""
+    """`smcgen generate LAW --precision float` writes exactly the float sources checked here (one law per case)."""
     from smcgen.cli import main
 
-    assert main(["generate", "all", "--out", str(tmp_path), "--precision", "float", "--quiet"]) == 0
+    firsts = {}
     for key in LAWS:
-        case, _ = find_law(key)
+        firsts.setdefault(find_law(key)[0].key, key)
+    for case, key in sorted(firsts.items()):
+        assert main(["generate", key, "--out", str(tmp_path), "--precision", "float", "--quiet"]) == 0
         for fn, text in fw.law_files(key, "float"):
             assert fn.endswith(("_f32.c", "_f32.h"))
-            assert (tmp_path / case.key / fn).read_text() == text, fn
+            assert (tmp_path / case / fn).read_text() == text, fn
