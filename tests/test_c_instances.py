@@ -1,5 +1,7 @@
 """Two instances of one law with different parameters, stepped alternately, do not interfere: each
 equals its own run alone, bit for bit, and the two differ (the parameters matter)."""
+import functools
+
 import numpy as np
 import pytest
 
@@ -22,16 +24,22 @@ def _scaled(law, values, factor):
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _reference(key):
+    from smcgen.cases import find_law
+
+    case, _ = find_law(key)
+    cl = fw.short_loop(case, fw.law_scene(case, key), key, 2000)
+    return cl, cl.run_reference()
+
+
 @pytest.mark.parametrize("key", LAWS)
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_two_instances_do_not_interfere(key, precision):
     import ctypes
 
     law = fw._law(key)
-    case, _ = __import__("smcgen.cases", fromlist=["find_law"]).find_law(key)
-    sc = fw.law_scene(case, key)
-    cl = fw.short_loop(case, sc, key, 2000)
-    ref = cl.run_reference()
+    cl, ref = _reference(key)
     W = np.column_stack([ref[s.name] if s.name in ref.measurement_names else cl.exo_dict[s.name] for s in law.inputs])
     va = cl.values
     vb = _scaled(law, va, 1.25) or _scaled(law, va, 0.8)
