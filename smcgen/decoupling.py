@@ -204,8 +204,14 @@ class DecouplingResult:
 SIMPLIFY_OPS = 100  # SymPy simplify() only below this operation count (large truth models stay unsimplified)
 
 
+def _rational(e) -> bool:
+    return all(isinstance(a, (sp.Symbol, sp.Number)) or a.is_Add or a.is_Mul or a.is_Pow and a.exp.is_Integer
+               for a in sp.preorder_traversal(e))
+
+
 def _simp(e):
-    return sp.simplify(e) if sp.count_ops(e) <= SIMPLIFY_OPS else e
+    """simplify() small rational expressions only (transcendental ones can take minutes and gain little)."""
+    return sp.simplify(e) if sp.count_ops(e) <= SIMPLIFY_OPS and _rational(e) else e
 
 
 def _is_zero(expr: ca.SX, fun_args, sym_args, probe) -> bool:
@@ -293,8 +299,8 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
     if ny == nu:
         det = Dsp.det(method="berkowitz") if ny > 1 else Dsp[0, 0]
         small = sp.count_ops(det) <= SIMPLIFY_OPS
-        det = sp.factor(sp.simplify(det)) if small else det
-        det_p = (sp.simplify(det.subs(theta_subs)) if small else det.subs(theta_subs)) if det != 0 else det
+        det = (sp.factor(sp.simplify(det)) if _rational(det) else sp.factor(det)) if small else det
+        det_p = (_simp(det.subs(theta_subs)) if small else det.subs(theta_subs)) if det != 0 else det
         if det == 0 or det_p == 0:
             rank = int(Dsp.subs(theta_subs).rank(simplify=True))
             where = "identically" if det == 0 else "identically in (x, u) for these parameter values"
@@ -313,7 +319,10 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
         for xp, up in points:  # one non-zero value proves det D is not identically zero
             subs = {**dict(zip(sx, [_sp_const(float(v)) for v in xp])), **dict(zip(su, [_sp_const(float(v)) for v in up])),
                     **dict(zip(sd, [_sp_const(float(v)) for v in plant.d_nominal])), **theta_subs}
-            det_nom = _num(det.subs(subs))
+            if small:
+                det_nom = _num(det.subs(subs))
+            else:  # large expression: evaluate D numerically through CasADi
+                det_nom = float(np.linalg.det(np.array(Dfun(xp, up, np.asarray(plant.d_nominal, dtype=float), theta_val))))
             if det_nom != 0.0 and np.isfinite(det_nom):
                 break
         rank = ny

@@ -120,3 +120,24 @@ def test_single_input_plants_trivial():
     assert r.relative_degrees == [1] and r.decouplable and "trivially" in r.reason
     assert not r.affine  # sin(2 alpha): the inverse map is implicit
     assert r.as_dict()["rank"] == 1
+
+
+def test_every_bundled_plant_answers():
+    from smcgen.cases import all_cases
+
+    for case in all_cases().values():
+        for p in case.plants():
+            if p.name == "fomr":
+                continue  # the four-wheel truth is covered below (its symbolic expressions are large)
+            r = analyse_decoupling(p)
+            assert r.text() and r.as_dict()["plant"] == p.name
+            if p.ny == 1 and r.relative_degrees[0] is not None:
+                assert r.decouplable and "trivially" in r.reason
+
+
+def test_four_wheel_truth_decouplable_numeric_parameters():
+    from smcgen.models.fomr import FOMR
+
+    r = analyse_decoupling(FOMR(), symbolic_params=False)
+    assert r.relative_degrees == [1, 1] and r.decouplable and not r.affine
+    assert r.det_nominal == pytest.approx(2 * 1.5e4 / (1000 * 1.0 * 130), rel=1e-9)  # = det B at the linearisation point
