@@ -528,14 +528,16 @@ def markdown(res: dict) -> str:
                        f"CasADi b = {r0.get('fit_slope_ns_per_L_casadi', float('nan')):.3f}.")
         out.append("")
     if res.get("scaling_oustaloup"):
-        out += ["Oustaloup recursive approximation of D^0.5 (band [1e-2, 1e3] rad/s, Ts = 1e-4 s, bilinear discretisation), "
-                "order N: time per step and accuracy (max gain / phase error against (j w)^0.5 over the band, and the RMS "
-                "difference against GL with L = 10 000 for a 5 Hz sine, relative to the GL output's RMS).", "",
-                "| N | states | ops/step | smcgen [ns] | CasADi C [ns] | max gain err [dB] | max phase err [deg] | vs GL (time) |",
+        out += ["Oustaloup recursive approximation of D^0.5 (band [1e-2, 1e3] rad/s, Ts = 1e-4 s, Tustin sections), "
+                "order N: time per step and accuracy: max gain / phase error against the exact (j w)^0.5 over the whole band "
+                "and over its inner decades [0.1, 100] rad/s, and the RMS difference from GL with L = 10 000 for a 5 Hz sine "
+                "(relative to the GL output's RMS).", "",
+                "| N | states | ops/step | smcgen [ns] | CasADi C [ns] | gain err band / inner [dB] | phase err band / inner [deg] | vs GL (time) |",
                 "|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for r in res["scaling_oustaloup"]:
             out.append(f"| {r['N']} | {r['nz']} | {r['ops']} | {_f(r['ns_smcgen'])} | {_f(r['ns_casadi'])} | "
-                       f"{r['max_gain_err_db']:.3f} | {r['max_phase_err_deg']:.3f} | {r['rel_rms_vs_gl']:.2e} |")
+                       f"{r['max_gain_err_db']:.2f} / {r.get('max_gain_err_db_inner', float('nan')):.3f} | "
+                       f"{r['max_phase_err_deg']:.1f} / {r.get('max_phase_err_deg_inner', float('nan')):.2f} | {r['rel_rms_vs_gl']:.3f} |")
         out.append("")
     if res.get("closed_loop"):
         out += ["Closed loops (law + RK4 plant), first scene of each law: samples per second, Python reference "
