@@ -458,6 +458,11 @@ def run_wall(out_dir: str) -> dict:
                                capture_output=True, text=True)
             res[label + "_s"] = time.perf_counter() - t0
             res[label + "_exit"] = r.returncode
+            try:  # per case study, as the report states them
+                summ = json.loads((Path(out_dir) / "summary.json").read_text())
+                res[label + "_cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
+            except (OSError, ValueError):
+                pass
     return res
 
 
