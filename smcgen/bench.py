@@ -555,8 +555,12 @@ def markdown(res: dict) -> str:
         out.append("")
     if res.get("run_wall"):
         rw = res["run_wall"]
-        out.append(f"`smcgen run` end to end: {rw.get('cold_cache_s', float('nan')):.1f} s with a cold compile cache, "
-                   f"{rw.get('warm_cache_s', float('nan')):.1f} s warm (exit codes {rw.get('cold_cache_exit')}, {rw.get('warm_cache_exit')}).")
+        parts = []
+        for label in ("cold_cache", "warm_cache"):
+            t, rc = rw.get(label + "_s", float("nan")), rw.get(label + "_exit")
+            what = label.replace("_", " ")
+            parts.append(f"{t:.1f} s with a {what}" if rc == 0 else f"stopped after {t:.1f} s with a {what} (exit {rc})")
+        out.append("`smcgen run` end to end: " + "; ".join(parts) + ".")
         out.append("")
     if res.get("sweep"):
         out += ["`smcgen sweep` (closed loops over parameter uncertainty):", "",
