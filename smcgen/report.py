@@ -42,9 +42,12 @@ class Table:
     notes: list[str] = field(default_factory=list)
 
     def markdown(self) -> str:
-        out = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |", "|" + "---|" * len(self.columns)]
+        def cell(v) -> str:  # a literal | would end the cell
+            return fmt(v).replace("|", "\\|")
+
+        out = [f"### {self.title}", "", "| " + " | ".join(cell(c) for c in self.columns) + " |", "|" + "---|" * len(self.columns)]
         for r in self.rows:
-            out.append("| " + " | ".join(fmt(v) for v in r) + " |")
+            out.append("| " + " | ".join(cell(v) for v in r) + " |")
         for n in self.notes:
             out.append("")
             out.append(n)
