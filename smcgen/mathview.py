@@ -88,7 +88,8 @@ def derived_math(law, max_instructions: int = MAX_DERIVED_INSTRUCTIONS) -> list[
         w += [sp.Symbol(s.name, real=True)] if s.size == 1 else [sp.Symbol(f"{s.name}_{i}", real=True) for i in range(s.size)]
     p = [sp.Symbol(name, real=True) for name in law.params.names]
     out, zn = casadi_to_sympy(f, [z, w, p])
-    res = [MathItem(f"output {s.name}", sp.Eq(sp.Symbol(s.name), sp.simplify(v)), "step") for s, v in zip(law.outputs, out)]
+    # no sympy.simplify: its cost explodes on trigonometric laws (minutes for a 90-operation step)
+    res = [MathItem(f"output {s.name}", sp.Eq(sp.Symbol(s.name), v, evaluate=False), "step") for s, v in zip(law.outputs, out)]
     if n <= max_instructions // 3:
         res += [MathItem(f"next {sym}", sp.Eq(sp.Symbol(f"{sym}^+"), v), "state update") for sym, v in zip(z, zn)]
     return res
