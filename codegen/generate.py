@@ -39,7 +39,10 @@ def _comment_safe(text: str) -> str:
     """Text placed inside a C block comment: no comment terminators, no line breaks, ASCII only."""
     t = str(text).replace("*/", "* /").replace("/*", "/ *").replace("\n", " ").replace("\r", " ")
     t = t.replace("\\", "/")  # no line splicing
-    return t.encode("ascii", "replace").decode("ascii")
+    t = t.encode("ascii", "replace").decode("ascii")
+    while "??" in t:  # no trigraphs (??/ is a line splice, -Wtrigraphs is in -Wall)
+        t = t.replace("??", "? ?")
+    return t
 
 
 def law_prefix(law: Law, precision: str = "double") -> str:
@@ -128,6 +131,9 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
     w_refs: list[str] = []
     for s in law.inputs:
         w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
+    for n in list(law.params.names) + [s.name for s in law.slots] + [s.name for s in law.inputs] + [s.name for s in law.outputs]:
+        if c_identifier(n) != n:  # defence in depth: Param, Signal and slots refuse such names already
+            raise SmcgenError(f"law {law.name}: name {n!r} is not a C identifier; rename it, e.g. {c_identifier(n)!r}")
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
     printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays, loops=loops)

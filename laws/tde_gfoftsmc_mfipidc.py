@@ -38,7 +38,9 @@ SAT_PARAMS = [
 
 
 def surface_options():
-    return {**TDE_OPTIONS, "phi": 0.5, "L": 1000, "switching": "sign"}
+    # fractional: "gl" (Grunwald-Letnikov, memory L) or "oustaloup" (order oustaloup_N on oustaloup_band rad/s)
+    return {**TDE_OPTIONS, "phi": 0.5, "L": 1000, "switching": "sign", "fractional": "gl", "oustaloup_N": 4,
+            "oustaloup_band": (1e-2, 1e3)}
 
 
 def validate_surface_options(law):
@@ -48,6 +50,8 @@ def validate_surface_options(law):
         raise ParameterError(f"{law.title}: option phi = {o['phi']!r} violates 0 < phi < 1 (Eq. 30, Table 2)")
     if not (isinstance(o["L"], int) and o["L"] >= 1):
         raise ParameterError(f"{law.title}: option L = {o['L']!r} violates L positive integer (GL memory length)")
+    if o["fractional"] not in ("gl", "oustaloup"):
+        raise ParameterError(f"{law.title}: option fractional = {o['fractional']!r} violates fractional in ('gl', 'oustaloup') (Eq. 30)")
     if o["switching"] not in ("sign", "sat", "sat_linear"):
         raise ParameterError(
             f"{law.title}: option switching = {o['switching']!r} violates switching in ('sign', 'sat', 'sat_linear') (Eq. 49, Case I)"

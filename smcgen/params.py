@@ -87,6 +87,15 @@ class Param:
     conditions: tuple[Condition, ...] = ()
     source: str = "paper"  # "paper" or "not from paper" (a value smcgen supplies)
 
+    def __post_init__(self) -> None:
+        from .util import c_identifier
+
+        if not isinstance(self.name, str) or c_identifier(self.name) != self.name:
+            raise ParameterError(
+                f"parameter name {self.name!r} is not a C identifier (it names a field of the generated C struct); "
+                f"rename it, e.g. {c_identifier(str(self.name))!r}"
+            )
+
     def check(self, value: float, owner: str) -> float:
         try:
             v = float(value)

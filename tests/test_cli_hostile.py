@@ -111,10 +111,10 @@ def test_hostile_parameter_name_is_refused(tmp_path, capsys):
     ''')
     f = tmp_path / "p.py"
     f.write_text(body)
-    assert main(["--model", str(f), "list"]) == 2
+    assert main(["--model", str(f), "list"]) == 3  # a parameter error, raised while the file is loaded
     err = capsys.readouterr().err.strip()
-    assert err == ("smcgen: error: model file p.py: law l: parameter name 'k; system(\"x\"); //' is not a C identifier; "
-                   "rename it to 'k_system_x'")
+    assert err.startswith("smcgen: error: ") and "\n" not in err
+    assert "parameter name 'k; system(\"x\"); //' is not a C identifier" in err and "'k_system_x'" in err
 
 
 def test_hostile_signal_name_is_refused(tmp_path, capsys):
@@ -126,30 +126,18 @@ def test_hostile_signal_name_is_refused(tmp_path, capsys):
 
 
 # --- holes in codegen/generate.py (owned elsewhere): recorded, expected to fail until fixed ----------------
-@pytest.mark.xfail(strict=True, reason="codegen/generate.py prints parameter names raw into the C struct; only "
-                                       "smcgen.user checks them, a Law built in Python bypasses that check")
-def test_codegen_sanitises_parameter_names_of_any_law():
-    from smcgen.codegen.generate import law_sources
-    from smcgen.law import Law
-    from smcgen.params import Param, ParamSet
-    from smcgen.symbolic import Signal
+def test_parameter_names_of_any_law_must_be_c_identifiers():
+    """A Law written directly in Python cannot smuggle a hostile parameter name into the C struct."""
+    from smcgen.params import Param, ParameterError
 
-    class L(Law):
-        name = "l"
-        inputs = (Signal("y"),)
-        outputs = (Signal("u"),)
-        params = ParamSet([Param(HOSTILE, 1.0)])
-
-        def define(self, b):
-            b.output("u", b.p[HOSTILE] * b.inp.y)
-
-    gen = law_sources(L(1e-3))
-    assert all("system(" not in _code_only(t) for t in gen.files.values())
+    with pytest.raises(ParameterError, match=r"is not a C identifier \(it names a field of the generated C struct\); rename it"):
+        Param(HOSTILE, 1.0)
+    with pytest.raises(ParameterError, match=r"parameter name 'double' is not a C identifier.*'double_'"):
+        Param("double", 1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="codegen/generate.py _comment_safe keeps the trigraph '??/', which at the end of "
-                                       "a comment line is a line splice: gcc -Werror=trigraphs (in -Wall) fails")
 def test_codegen_comment_escape_handles_trigraphs():
+    """'??/' at the end of a comment line would be a line splice under -Wall -Werror (trigraphs)."""
     from smcgen.codegen.build import STRICT_FLAGS, compile_check
     from smcgen.codegen.generate import law_sources
     from smcgen.laws.tde_sliding_mode import TDESlidingMode

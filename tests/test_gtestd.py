@@ -133,3 +133,17 @@ def test_limited_mode_cannot_track():
     r = sc.closed_loop(CASE, "gtestd_tde_anngfoftsmc_mfipidc").run_c()
     assert r["alpha"].min() >= 0.0 and r["alpha"].max() <= math.pi
     assert np.mean(np.abs(r["e"])) > 100.0  # full power cannot follow 243 K/s
+
+
+def test_oustaloup_option_of_the_proposed_law():
+    """The user chooses the fractional operator per law: Oustaloup (O(N)) instead of GL (O(L))."""
+    from smcgen.cli import verify_one
+
+    sc = CASE.scenario("case2")
+    cl_gl = sc.closed_loop(CASE, "gtestd_tde_anngfoftsmc_mfipidc")
+    law = CASE.law("gtestd_tde_anngfoftsmc_mfipidc", fractional="oustaloup", oustaloup_N=6)
+    assert law.nz < cl_gl.law.nz - 900  # no 1000-sample GL window
+    r = sc.make(law).run_c()
+    assert np.mean(np.abs(r["e"])) < 0.2  # still tracks (GL: 0.078 K)
+    with pytest.raises(ParameterError, match=r"option fractional = 'rl' violates fractional in \('gl', 'oustaloup'\)"):
+        CASE.law("gtestd_tde_anngfoftsmc_mfipidc", fractional="rl")

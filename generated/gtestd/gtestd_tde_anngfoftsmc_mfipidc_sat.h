@@ -10,7 +10,10 @@
  * Structural option alpha_limits = None
  * Structural option bspline_norm = h2
  * Structural option centres = [[1.    , 1.    , 0.    , 0.0153, 0.0214, 0.0153, 0.    , 0.0153],  [3.    , 2.    , 0.023 , 0.1016, 0.    , 0.016 , 0.023 , 0.016 ]]
+ * Structural option fractional = gl
  * Structural option nu = 0.01
+ * Structural option oustaloup_N = 4
+ * Structural option oustaloup_band = (0.01, 1000.0)
  * Structural option phi = 0.5
  * Structural option switching = sat
  * Structural option tde_scheme = forward

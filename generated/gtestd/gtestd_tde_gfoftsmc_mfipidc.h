@@ -8,7 +8,10 @@
  * Sample time Ts = 2e-05 s.
  * Structural option L = 1000
  * Structural option alpha_limits = None
+ * Structural option fractional = gl
  * Structural option nu = 0.01
+ * Structural option oustaloup_N = 4
+ * Structural option oustaloup_band = (0.01, 1000.0)
  * Structural option phi = 0.5
  * Structural option switching = sign
  * Structural option tde_scheme = forward
