@@ -30,7 +30,7 @@ pass other defaults with ``gains={...}``.  Assumptions used only by the stabilit
 ``chi_plant`` (the plant's actual input gain, default: chi) and ``G_tilde_max`` (bound on the TDE
 error); state them with ``assume={...}`` or ``smcgen inspect --set``.
 
-Example (a DC-motor position loop, see docs/own_plant.md)::
+Example (a DC-motor position loop, see the README section "Adding your own plant")::
 
     TDESlidingMode(1e-3, name="dc_motor_smc", output="theta", order=2,
                    gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},

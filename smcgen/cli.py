@@ -6,7 +6,7 @@ compilation failed; 70 internal error (a bug: ``SMCGEN_DEBUG=1`` shows the trace
 interrupted.
 
 ``--model FILE`` (repeatable, before or after the command) loads a user's plant and laws from a
-Python file (see :mod:`smcgen.user` and docs/own_plant.md); its case study then appears beside the
+Python file (see :mod:`smcgen.user` and the README section "Adding your own plant"); its case study then appears beside the
 bundled ones in every command.
 """
 from __future__ import annotations
@@ -440,7 +440,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"smcgen: error: {message} (see '{self.prog} --help')\n")
 
 
-MODEL_HELP = "load your own plant and laws from this Python file (repeatable; see docs/own_plant.md)"
+MODEL_HELP = "load your own plant and laws from this Python file (repeatable; see the README section 'Adding your own plant')"
 
 
 def build_parser() -> argparse.ArgumentParser:

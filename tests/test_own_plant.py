@@ -1,4 +1,4 @@
-"""docs/own_plant.md ("Adding your own plant"), run verbatim: its file block and its shell commands.
+"""The README's section "Adding your own plant", run verbatim: its file block and its shell commands.
 
 The install block (``pip install ...``) is not re-run: the test session already runs an installed
 smcgen.  Every other shell line runs as written in a fresh folder, with the exit code a trailing
@@ -12,7 +12,20 @@ from pathlib import Path
 
 import pytest
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "own_plant.md"
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+class _Section:
+    """The README text from '## Adding your own plant' up to the next '## ' heading."""
+
+    def read_text(self):
+        text = README.read_text()
+        start = text.index("\n## Adding your own plant\n")
+        end = text.find("\n## ", start + 5)
+        return text[start : end if end > 0 else len(text)]
+
+
+DOC = _Section()
 
 
 def blocks(text):
@@ -26,7 +39,7 @@ def blocks(text):
 def test_doc_file_block_is_the_example(repo_root):
     files = [(mk, body) for mk, lang, body in blocks(DOC.read_text()) if mk.startswith("file:")]
     assert [mk for mk, _ in files] == ["file: dc_motor.py"]
-    assert files[0][1] == (repo_root / "examples" / "dc_motor.py").read_text(), "docs/own_plant.md and examples/dc_motor.py differ"
+    assert files[0][1] == (repo_root / "examples" / "dc_motor.py").read_text(), "the README section and examples/dc_motor.py differ"
 
 
 def test_own_plant_section_verbatim(tmp_path):
