@@ -5,6 +5,7 @@ import math
 
 import casadi as ca
 
+from smcgen.law import Law
 from smcgen.params import Param, ParameterError, negative
 from smcgen.symbolic import Signal
 
@@ -59,3 +60,22 @@ def tde(b, law):
     """G_hat of Eq. (18) with the law's delay nu and derivative scheme."""
     d = delay_samples(law.options["nu"], law.Ts, law.title, "Eq. 18")
     return tde_estimate(b, "tde", b.inp.T1, b.p.chi, d, order=1, scheme=law.options["tde_scheme"])
+
+
+ALPHA = Signal("alpha", "rad", "firing angle")
+ERROR = Signal("e", "K", "tracking error")
+G_HAT = Signal("G_hat", "K/s", "TDE estimate of G")
+
+
+class GTESTDTDELaw(Law):
+    """Frame shared by the seed-000 TDE laws: their inputs, case, TDE options and option checks."""
+
+    case = "gtestd"
+    inputs = INPUTS
+
+    @classmethod
+    def default_options(cls):
+        return dict(TDE_OPTIONS)
+
+    def validate_options(self):
+        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])

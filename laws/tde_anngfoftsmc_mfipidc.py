@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from smcgen.law import Law
 from smcgen.params import Param, ParamSet, ParameterError, positive
 from smcgen.symbolic import Signal
 
 from .blocks.adaptive import BSplineRBFGain
 from .blocks.memory import windup_freeze
 from .blocks.surfaces import gfoftsm_surface
-from .gtestd_common import INPUTS, check_alpha_limits, errors, limit, tde
+from .gtestd_common import ALPHA, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 from .tde_gfoftsmc_mfipidc import PQ, SAT_PARAMS, SURFACE_PARAMS, surface_options, switch, validate_surface_options
 
 CENTRES = np.array(
@@ -38,17 +37,15 @@ CENTRES = np.array(
 WIDTHS = np.array([1.0, 2.0, 5.0, 8.0, 1.0, 3.0, 6.0, 2.0])
 
 
-class TDEANNGFOFTSMCMFIPIDC(Law):
+class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
     name = "gtestd_tde_anngfoftsmc_mfipidc"
     title = "TDE-ANNGFOFTSMC-MFIPIDC"
-    case = "gtestd"
     source = "seed 000, Eqs. (30), (42)-(49), Table 2"
-    inputs = INPUTS
     outputs = (
-        Signal("alpha", "rad", "firing angle"),
-        Signal("e", "K", "tracking error"),
+        ALPHA,
+        ERROR,
         Signal("s", "K", "sliding variable (Eq. 30)"),
-        Signal("G_hat", "K/s", "TDE estimate of G"),
+        G_HAT,
         Signal("g0_hat", "K/s", "adaptive switching gain W_hat^T H(x) (Eq. 44)"),
     )
     params = ParamSet(

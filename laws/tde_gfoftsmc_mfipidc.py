@@ -13,13 +13,12 @@ structural options.  p, q: the paper asks for odd integers but its own Table 2 h
 """
 from __future__ import annotations
 
-from smcgen.law import Law
 from smcgen.params import Param, ParamSet, ParameterError, Relation, positive, positive_integer
 from smcgen.symbolic import Signal
 
 from .blocks.surfaces import gfoftsm_surface
 from .blocks.switching import sat_linear, sat_paper, sign
-from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+from .gtestd_common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
 
 SURFACE_PARAMS = [
     CHI,
@@ -67,17 +66,15 @@ def switch(law, b, s):
     return sat_linear(s, b.p.Delta)
 
 
-class TDEGFOFTSMCMFIPIDC(Law):
+class TDEGFOFTSMCMFIPIDC(GTESTDTDELaw):
     name = "gtestd_tde_gfoftsmc_mfipidc"
     title = "TDE-GFOFTSMC-MFIPIDC"
-    case = "gtestd"
     source = "seed 000, Eqs. (27)-(41)"
-    inputs = INPUTS
     outputs = (
-        Signal("alpha", "rad", "firing angle"),
-        Signal("e", "K", "tracking error"),
+        ALPHA,
+        ERROR,
         Signal("s", "K", "sliding variable (Eq. 30)"),
-        Signal("G_hat", "K/s", "TDE estimate of G"),
+        G_HAT,
     )
     params = ParamSet(
         SURFACE_PARAMS

@@ -9,28 +9,24 @@ exactly in this family (Eq. 27 + Eq. 33), so K_p, K_i, K_d are not parameters of
 """
 from __future__ import annotations
 
-import math
 
-from smcgen.law import CheckResult, Law
-from smcgen.params import Param, ParamSet, Relation, positive, positive_integer
+from smcgen.params import Param, ParamSet, positive, positive_integer
 from smcgen.symbolic import Signal
 
 from .blocks.surfaces import gtsm_surface
 from .blocks.switching import sign
-from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+from .gtestd_common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 
 
-class TDEGTSMCMFIPIDC(Law):
+class TDEGTSMCMFIPIDC(GTESTDTDELaw):
     name = "gtestd_tde_gtsmc_mfipidc"
     title = "TDE-GTSMC-MFIPIDC"
-    case = "gtestd"
     source = "seed 000, Eqs. (18), (65)-(67), Table 3"
-    inputs = INPUTS
     outputs = (
-        Signal("alpha", "rad", "firing angle"),
-        Signal("e", "K", "tracking error"),
+        ALPHA,
+        ERROR,
         Signal("s", "K", "sliding variable (Eq. 65)"),
-        Signal("G_hat", "K/s", "TDE estimate of G"),
+        G_HAT,
     )
     params = ParamSet(
         [
@@ -41,13 +37,6 @@ class TDEGTSMCMFIPIDC(Law):
             Param("m", 3.0, "-", "terminal exponent denominator", "m", "Eq. 65, Table 3", (positive_integer(),)),
         ]
     )
-
-    @classmethod
-    def default_options(cls):
-        return dict(TDE_OPTIONS)
-
-    def validate_options(self):
-        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])
 
     def define(self, b):
         e, _ = errors(b)

@@ -5,25 +5,21 @@
 """
 from __future__ import annotations
 
-from smcgen.law import Law
 from smcgen.params import Param, ParamSet, positive
-from smcgen.symbolic import Signal
 
 from .blocks.memory import Integrator, windup_freeze
 from .blocks.pid import ipid_term
-from .gtestd_common import CHI, INPUTS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
+from .gtestd_common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 
 
-class TDEMFIPIDC(Law):
+class TDEMFIPIDC(GTESTDTDELaw):
     name = "gtestd_tde_mfipidc"
     title = "TDE-MFIPIDC"
-    case = "gtestd"
     source = "seed 000, Eqs. (18), (22), (64), Table 4"
-    inputs = INPUTS
     outputs = (
-        Signal("alpha", "rad", "firing angle"),
-        Signal("e", "K", "tracking error"),
-        Signal("G_hat", "K/s", "TDE estimate of G"),
+        ALPHA,
+        ERROR,
+        G_HAT,
     )
     params = ParamSet(
         [
@@ -33,13 +29,6 @@ class TDEMFIPIDC(Law):
             Param("K_d", 0.7, "-", "IPID derivative gain", "K_d", "Eq. 22, Table 4", (positive(),)),
         ]
     )
-
-    @classmethod
-    def default_options(cls):
-        return dict(TDE_OPTIONS)
-
-    def validate_options(self):
-        self.options["alpha_limits"] = check_alpha_limits(self.title, self.options["alpha_limits"])
 
     def define(self, b):
         e, edot = errors(b)
