@@ -190,11 +190,19 @@ def cmd_inspect(args) -> int:
 
 # --- simulate --------------------------------------------------------------------------------
 def _run_scenario(case, sc, laws=None, engine="c"):
-    runs = {}
-    for key in laws or sc.laws:
-        cl = sc.closed_loop(case, key)
-        runs[(sc.key, key)] = cl.run_c() if engine == "c" else cl.run_reference()
-    return runs
+    """Every law of the scene.  Compiled loops are built one by one, then run on all cores at once:
+    the C loop releases the GIL (ctypes) and keeps no global state, so threads run it in parallel."""
+    keys = list(laws or sc.laws)
+    loops = {key: sc.closed_loop(case, key) for key in keys}
+    if engine != "c":
+        return {(sc.key, k): cl.run_reference() for k, cl in loops.items()}
+    for cl in loops.values():
+        cl.c_library  # generate and compile (cached by content hash) before the parallel part
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(len(keys), os.cpu_count() or 1)) as pool:
+        results = dict(zip(keys, pool.map(lambda k: loops[k].run_c(), keys)))
+    return {(sc.key, k): results[k] for k in keys}
 
 
 def cmd_simulate(args) -> int:
