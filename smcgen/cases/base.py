@@ -32,6 +32,19 @@ class LawEntry:
     allow_unverified: bool = False
 
 
+def law_factory(cls, Ts: float, name: str | None = None, title: str | None = None, **fixed) -> Callable[..., Law]:
+    """A :class:`LawEntry` factory: ``make(Ts=Ts, **options)`` builds ``cls`` with the case's sample time,
+    the ``fixed`` structural options (overridable per scene) and, for a variant, its own name and title."""
+
+    def make(Ts=Ts, **options):
+        law = cls(Ts, **{**fixed, **options})
+        if name:
+            law.name, law.title = name, title
+        return law
+
+    return make
+
+
 @dataclass
 class Scenario:
     """A simulated scene: horizon, signals, and the laws it compares."""

@@ -45,7 +45,7 @@ from smcgen.models.fomr_single_track import FOMRSingleTrack
 
 from ..report import Table
 from ..simulate import ClosedLoop
-from .base import CaseStudy, LawEntry, Scenario
+from .base import CaseStudy, LawEntry, Scenario, law_factory
 
 TS = 1e-3
 N_SUB = 2
@@ -125,13 +125,7 @@ def make_case(which: str, horizon: float = HORIZON):
 
 
 def _factory(cls, name=None, title=None, **fixed):
-    def make(Ts=TS, **options):
-        law = cls(Ts, **{**fixed, **options})
-        if name:
-            law.name, law.title = name, title
-        return law
-
-    return make
+    return law_factory(cls, TS, name, title, **fixed)
 
 
 class FOMRCase(CaseStudy):
@@ -320,7 +314,6 @@ def _tables(case, runs):
                 r = runs.get((sc, key))
                 if r is None:
                     continue
-                base = key.replace("_retuned", "")
                 pp = paper.get(key, (None, None))[pi] if key in paper else (None, None, None)
                 if r.diverged():
                     tab.rows.append([state, labels[key], "diverged", "-", "-", *pp, "-", "-"])

@@ -32,7 +32,7 @@ from .. import metrics
 from ..plots import time_panels
 from ..report import Table
 from ..simulate import ClosedLoop
-from .base import CaseStudy, LawEntry, Scenario
+from .base import CaseStudy, LawEntry, Scenario, law_factory
 
 TS = 2e-5  # s, law sample time (paper-faithful mode)
 HORIZON = 15.0  # s
@@ -49,19 +49,8 @@ PAPER_TABLE5 = {
 PAPER_RANKING = ["gtestd_tde_anngfoftsmc_mfipidc", "gtestd_tde_gtsmc_mfipidc", "gtestd_tde_mfipidc", "gtestd_pid"]
 
 
-def _renamed(law, name, title):
-    law.name, law.title = name, title
-    return law
-
-
 def _factory(cls, name=None, title=None, **fixed):
-    def make(Ts=TS, **options):
-        law = cls(Ts, **{**fixed, **options})
-        if name:
-            _renamed(law, name, title)
-        return law
-
-    return make
+    return law_factory(cls, TS, name, title, **fixed)
 
 
 class GTESTDCase(CaseStudy):

@@ -59,7 +59,7 @@ from smcgen.models.sliding_variable import SlidingVariable
 from .. import metrics
 from ..report import Table
 from ..simulate import ClosedLoop
-from .base import CaseStudy, LawEntry, Scenario
+from .base import CaseStudy, LawEntry, Scenario, law_factory
 from .pda_plots import panels
 
 TS = 1e-4  # s, 10 kHz (Section 4.1), Dt = Ts
@@ -102,19 +102,8 @@ PAPER_T1_RED = {"pda_afsta_fontsm": (50.24, None, None)}  # abstract; the other 
 PAPER_LOAD = {"load_const": (10.94, 10.02, 19.91), "load_sponge": (6.97, 4.74, 10.25)}  # AFSTA vs its scene three
 
 
-def _renamed(law, name, title):
-    law.name, law.title = name, title
-    return law
-
-
 def _factory(cls, name=None, title=None, **fixed):
-    def make(Ts=TS, **options):
-        law = cls(Ts, **{**fixed, **options})
-        if name:
-            _renamed(law, name, title)
-        return law
-
-    return make
+    return law_factory(cls, TS, name, title, **fixed)
 
 
 def cosine(t, period):
