@@ -12,7 +12,6 @@ bundled ones in every command.
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import re
 import sys
@@ -24,6 +23,7 @@ import numpy as np
 from . import __version__
 from .params import SmcgenError
 from .report import Table, dump_json, fmt, write_tables
+from .util import import_optional
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_PARAM, EXIT_INTERNAL = 0, 1, 2, 3, 70
 EXIT_CODES = {
@@ -499,13 +499,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--generated", default="generated", help="folder of generated C whose <case>/resources.json the report shows (default: generated)")
     sp.set_defaults(func=cmd_run)
     for mod in PLUGIN_COMMANDS:
-        try:
-            m = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name == mod:
-                continue
-            raise
-        m.add_command(add)
+        m = import_optional(mod)
+        if m is not None:
+            m.add_command(add)
     return p
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import difflib
+import importlib
 import keyword
 import re
 from typing import Iterable
@@ -33,3 +34,13 @@ def c_identifier(text: str) -> str:
     if s in _C_KEYWORDS or keyword.iskeyword(s):
         s = s + "_"
     return s
+
+
+def import_optional(module: str):
+    """The module, or None when that module itself does not exist; an import error inside it is raised."""
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return None
+        raise

@@ -5,10 +5,9 @@ is raised.
 """
 from __future__ import annotations
 
-import importlib
 
 from ..params import SmcgenError
-from ..util import did_you_mean
+from ..util import did_you_mean, import_optional
 
 MODULES = {
     "gtestd": "smcgen.cases.gtestd",  # seed 000: quartz-lamp ground thermal test device
@@ -45,13 +44,9 @@ def all_cases():
 def _bundled_cases():
     out = {}
     for key, mod in MODULES.items():
-        try:
-            m = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name == mod:
-                continue
-            raise
-        out[key] = m.CASE
+        m = import_optional(mod)
+        if m is not None:
+            out[key] = m.CASE
     return out
 
 
