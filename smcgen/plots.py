@@ -20,10 +20,12 @@ def decimate(t, *ys, max_points: int = 4000):
     return (np.asarray(t)[::step],) + tuple(np.asarray(y)[::step] for y in ys)
 
 
-def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]") -> Path:
-    """One figure, one panel per entry: {'ylabel', 'lines': [(t, y, label, style?)], 'ylim'?}."""
+def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]", sharex: bool = True,
+                panel_height: float = 2.6, extra_height: float = 0.0, dpi: int = 90) -> Path:
+    """One figure, one panel per entry: {'ylabel', 'lines': [(t, y, label, style?)], 'ylim'?, 'yscale'?}."""
     plt = _plt()
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.6 * len(panels)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, panel_height * len(panels) + extra_height), sharex=sharex,
+                             squeeze=False)
     for ax, pan in zip(axes[:, 0], panels):
         for line in pan["lines"]:
             t, y, label = line[:3]
@@ -41,6 +43,6 @@ def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90, metadata={"Software": None})
+    fig.savefig(path, dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return path

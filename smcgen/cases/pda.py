@@ -58,9 +58,9 @@ from smcgen.models.sliding_variable import SlidingVariable
 
 from .. import metrics
 from ..report import Table
+from ..plots import time_panels
 from ..simulate import ClosedLoop
 from .base import CaseStudy, LawEntry, Scenario, law_factory
-from .pda_plots import panels
 
 TS = 1e-4  # s, 10 kHz (Section 4.1), Dt = Ts
 HORIZON = 4.0  # s, every controller scene (not from paper; the sponge scene lasts 4 s)
@@ -104,6 +104,11 @@ PAPER_LOAD = {"load_const": (10.94, 10.02, 19.91), "load_sponge": (6.97, 4.74, 1
 
 def _factory(cls, name=None, title=None, **fixed):
     return law_factory(cls, TS, name, title, **fixed)
+
+
+def panels(path: Path, title: str, rows: list[dict], xlabel: str = "t [s]", sharex: bool = True) -> Path:
+    """The case study's figure style: :func:`smcgen.plots.time_panels`, lower panels, 110 dpi."""
+    return time_panels(path, title, rows, xlabel, sharex=sharex, panel_height=2.3, extra_height=0.6, dpi=110)
 
 
 def cosine(t, period):
