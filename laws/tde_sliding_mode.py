@@ -15,9 +15,15 @@ the error in chi).  Time-delay estimation takes ``G`` from one delay ``nu`` ago;
     u = u_eq + u_sw                                                           (control)
 
 With ``G_tilde = G - G_hat`` the closed loop is ``ds/dt = -G_tilde - kappa sw(s)``, so with
-``V = s^2 / 2``: ``dV/dt = -s G_tilde - kappa |s| <= -(kappa - G_tilde_max) |s|`` (sign switching):
-``kappa > G_tilde_max`` makes ``s = 0`` reached in finite time ``t_r <= |s(0)| / (kappa - G_tilde_max)``,
-and on ``s = 0`` the error decays as ``exp(-lam t)``.
+``V = s^2 / 2``: ``dV/dt = -s G_tilde - kappa |s| <= -(kappa - G_tilde_max) |s|`` (outside the boundary
+layer): ``kappa > G_tilde_max`` makes ``s = 0`` reached in finite time ``t_r <= |s(0)| / (kappa - G_tilde_max)``,
+and on ``s = 0`` the error decays as ``exp(-lam t)``.  :meth:`TDESlidingMode.analysis` derives all of
+this from the law's own step graph (:class:`TDESlidingModeAnalysis`): ``ds/dt`` with the law's ``u``
+substituted into ``y^(order) = G + chi u``, the reaching margin from the worst case over
+``|G_tilde| <= G_tilde_max``, the boundary layer's sampled stability from the derived ``ds/dt`` inside
+it; and, when the law knows its plant (``smcgen`` gives it the case study's plant), the relative
+degree of the output and the plant's actual input gain ``chi_plant = d y^(order) / d u`` from the
+plant's graph (otherwise the assumption ``chi_plant``).
 
 Structural options (fixed at construction): ``output`` (name of the plant output, the inputs are
 ``<output>``, ``<output>_ref``, ``<output>_ref_dot`` and, for order 2, ``<output>_ref_ddot``),
@@ -43,25 +49,27 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import casadi as ca
+import numpy as np
 import sympy as sp
 
-from smcgen.core.law import CheckResult, Law, Option
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, expr_text, numeric,
+                                  prove_form, reaching)
+from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.law import CheckResult, Evidence, Law, Option
 from smcgen.core.params import Param, ParamSet, ParameterError, nonnegative, nonzero, positive
 from smcgen.core.symbolic import Signal
-from smcgen.core.util import c_identifier
+from smcgen.core.util import c_identifier, did_you_mean
 
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, integrate_aw
 from smcgen.laws.blocks.switching import switching_function
-from smcgen.laws.blocks.tde import SCHEMES, delay_samples, tde_estimate
-from smcgen.core.util import did_you_mean
-import casadi as ca
+from smcgen.laws.blocks.tde import SCHEMES, delay_samples, tde_estimate, tde_terms
 
 REF = "Youcef-Toumi & Ito 1990 (TDE); Slotine & Li 1991 (sliding mode)"
 
 PARAMS = ParamSet(
     [
-        Param("chi", 1.0, unit="(y units)/s^order per u unit", doc="nominal input gain of y^(order) = G + chi u", symbol="chi",
-              eq="ultra-local model", conditions=(nonzero(),), source="user"),
+        Param("chi", 1.0, unit="(y units)/s^order per u unit", doc="nominal input gain of y^(order) = G + chi u", symbol="chi", eq="ultra-local model", conditions=(nonzero(),), source="user"),
         Param("lam", 10.0, unit="1/s", doc="sliding-surface slope (error decay rate on s = 0)", symbol="lambda", eq="surface", conditions=(positive(),), source="user"),
         Param("kappa", 1.0, unit="(y units)/s^order", doc="switching gain", symbol="kappa", eq="reaching law", conditions=(positive(),), source="user"),
         Param("Delta", 0.01, unit="(s units)", doc="boundary-layer width of sat(s/Delta)", symbol="Delta", eq="switching", conditions=(positive(),), source="user"),
@@ -70,12 +78,9 @@ PARAMS = ParamSet(
 
 ASSUMPTIONS = ParamSet(
     [
-        Param("chi_plant", 1.0, unit="(y units)/s^order per u unit", doc="actual input gain of the plant (assumed)", symbol="chi_p",
-              eq="TDE error dynamics", conditions=(nonzero(),), source="user"),
-        Param("G_tilde_max", 0.0, unit="(y units)/s^order", doc="bound on the TDE error |G - G_hat| (assumed)", symbol="G_tilde_max",
-              eq="Lyapunov", conditions=(nonnegative(),), source="user"),
-        Param("s0", 1.0, unit="(s units)", doc="bound on |s(0)| used in the reaching-time bound (assumed)", symbol="s(0)",
-              eq="reaching time", conditions=(nonnegative(),), source="user"),
+        Param("chi_plant", 1.0, unit="(y units)/s^order per u unit", doc="actual input gain of the plant (assumed)", symbol="chi_p", eq="TDE error dynamics", conditions=(nonzero(),), source="user"),
+        Param("G_tilde_max", 0.0, unit="(y units)/s^order", doc="bound on the TDE error |G - G_hat| (assumed)", symbol="G_tilde_max", eq="Lyapunov", conditions=(nonnegative(),), source="user"),
+        Param("s0", 1.0, unit="(s units)", doc="bound on |s(0)| used in the reaching-time bound (assumed)", symbol="s(0)", eq="reaching time", conditions=(nonnegative(),), source="user"),
     ]
 )
 
@@ -164,19 +169,24 @@ class TDESlidingMode(Law):
         o, p = self.options, b.p
         y = o["output"]
         yk, r, r1 = b.inp[y], b.inp[f"{y}_ref"], b.inp[f"{y}_ref_dot"]
-        e = r - yk
+        e = b.tag("e", r - yk, eq="tracking error", doc="y_ref - y", role="error")
         est = tde_estimate(b, "tde", yk, p.chi, self.delay, order=o["order"], scheme=o["tde_scheme"])
+        b.tag("G_hat", est.estimate, eq="TDE", doc="y^(order)(t - nu) - chi u(t - nu)", role="estimate")
         aw = AntiWindup(b, o["u_limits"])
         if o["order"] == 1:
             # the integral moves u through kappa sw(s) / chi (lam, kappa > 0): its push has the sign of e / chi
             s = e + p.lam * integrate_aw(b, "int_e", e, aw, 1.0 / p.chi)
             u_eq = (r1 - est.estimate + p.lam * e) / p.chi
         else:
-            edot = r1 - backward_difference(b, "y", yk)
+            edot = b.tag("edot", r1 - backward_difference(b, "y", yk), eq="tracking error", doc="dy_ref/dt - (y(k) - y(k-1))/Ts",
+                         role="error")
             s = edot + p.lam * e
             u_eq = (b.inp[f"{y}_ref_ddot"] - est.estimate + p.lam * edot) / p.chi
+        b.tag("s", s, eq="surface", doc="sliding variable", role="sliding_variable")
+        b.tag("u_eq", u_eq, eq="equivalent law", doc="equivalent control", role="equivalent_control")
         sw = switching_function(b, "sat_linear" if o["switching"] == "sat" else "sign", s, Delta=p.Delta)
         u = u_eq + p.kappa * sw / p.chi
+        b.tag("u", u, eq="u = u_eq + u_sw", doc="control before the actuator limits", role="control")
         aw.commit(u)
         if o["u_limits"] is not None:
             u = ca.fmin(ca.fmax(u, o["u_limits"][0]), o["u_limits"][1])
@@ -223,68 +233,210 @@ class TDESlidingMode(Law):
         return out
 
     def lyapunov_derivative(self):
-        """dV/dt with V = s^2/2 and the closed-loop ds/dt, derived in SymPy (sign switching)."""
-        S = self._symbols()
-        s, Gt, kappa = S["s"], S["Gtilde"], S["kappa"]
-        sdot = -Gt - kappa * sp.sign(s)  # ds/dt with u = u_eq + u_sw substituted and chi_plant = chi
-        return sp.expand(s * sdot).subs(s * sp.sign(s), sp.Abs(s))
+        """dV/dt with V = s^2/2 along the derived closed loop, outside the boundary layer (SymPy)."""
+        return self.analysis().derived["Vdot_out"]
 
-    def _closed_loop_residual(self):
-        """Substitute the law into the surface dynamics and compare with -G_tilde - kappa sign(s)."""
-        S = self._symbols()
-        G, Ghat, chi, lam, kappa = S["G"], S["Ghat"], S["chi"], S["lambda"], S["kappa"]
-        r1, r2, e, edot = S["ydot_ref"], S["yddot_ref"], S["e"], S["edot"]
-        sg = sp.Symbol("sg", real=True)
-        if self.options["order"] == 1:
-            u = (r1 - Ghat + lam * e + kappa * sg) / chi
-            ydot = G + chi * u
-            sdot = (r1 - ydot) + lam * e  # d/dt (e + lam int e)
+    def analysis(self):
+        return TDESlidingModeAnalysis(self, self.plant)
+
+
+class TDESlidingModeAnalysis(Analysis):
+    """The derived analysis of :class:`TDESlidingMode` (see the module docstring)."""
+
+    def derive(self, g: StepGraph) -> dict:
+        law = self.law
+        o = law.options
+        y = o["output"]
+        order = o["order"]
+        cm = ContinuousModel(g, keep=["G_hat", "s", "sw"])
+        ys, r, r1 = g.sym(y), g.sym(f"{y}_ref"), g.sym(f"{y}_ref_dot")
+        y1 = sp.Symbol(f"{y}_dot", real=True)
+        _G, Gt, Gh, chi = sp.Symbol("G", real=True), sp.Symbol("G_tilde", real=True), g.tag_symbol("G_hat"), g.sym("chi")
+        cm.rate(r, r1)
+        cm.rate(ys, y1)
+        if order == 2:
+            r2 = g.sym(f"{y}_ref_ddot")
+            y2 = sp.Symbol(f"{y}_ddot", real=True)
+            cm.rate(r1, r2)
+            cm.rate(y1, y2)
+            cm.backward_difference("edot", y, "y_prev", reference=r1, derivative=y1)
+            top = y2
         else:
-            u = (r2 - Ghat + lam * edot + kappa * sg) / chi
-            yddot = G + chi * u
-            sdot = (r2 - yddot) + lam * edot  # d/dt (de/dt + lam e)
-        return sp.simplify(sdot - (-(G - Ghat) - kappa * sg))
+            cm.integrator("int_e", r - ys, "int e: int_e(k) = int_e(k-1) + Ts e")
+            top = y1
+        deriv, u_del = tde_terms(g, "tde", ys, law.delay, order, o["tde_scheme"])
+        cm.evidence.append(prove_form(g, "G_hat = y^(order)(t - nu) - chi u(t - nu) (TDE, after start-up)", "G_hat",
+                                      deriv - chi * u_del, subs=cm.steady))
+        s_expr = cm.sympy("s")
+        lam = g.sym("lam")
+        e = r - ys
+        want = (r1 - y1) + lam * e if order == 2 else e + lam * cm.extra[-1][1]
+        ok = sp.expand(s_expr - want) == 0
+        cm.evidence.append(Evidence("s = de/dt + lam e" if order == 2 else "s = e + lam int e", ok, "symbolic",
+                                    differs="" if ok else f"s = {sp.sstr(s_expr)}"))
+        sdot, missing = cm.derivative(s_expr)
+        u = cm.sympy("u")
+        sdot = sp.expand(sdot.subs(top, Gt + Gh + chi * u))
+        s = g.tag_symbol("s")
+        sw = g.tag_symbol("sw")
+        sw_val = g.sympy("sw", keep=["s"])
+        Delta, _kappa = g.sym("Delta"), g.sym("kappa")
+        layer = Delta if o["switching"] == "sat" else sp.Integer(0)
+        tpos = sp.Symbol("t_s", positive=True)
+        ok_out = all(sp.simplify(sw_val.subs(s, side * (layer + tpos)) - side) == 0 for side in (1, -1))
+        ev_sw = Evidence(f"sw(s) = sign(s) for |s| > {layer}", ok_out, "symbolic",
+                         differs="" if ok_out else f"sw(s) = {sp.sstr(sw_val)}")
+        sdot_full = sp.expand(sdot.subs(sw, sw_val))
+        sdot_out = sp.expand(sdot.subs(sw, sp.sign(s)))
+        Gmax = sp.Symbol("G_tilde_max", nonnegative=True)
+        params = [g.sym(n) for n in law.params.names]
+        red = reaching(sdot_full, s, [Bounded(Gt, Gmax)], layer, allowed=params + [Gmax])
+        inside = None
+        if o["switching"] == "sat":
+            q = sp.Symbol("q_s", positive=True)
+            sd_in = sp.simplify(sdot_full.subs(s, Delta / (1 + q)))  # 0 < s < Delta
+            sd_in = sp.expand(sd_in.subs(q, Delta / s - 1))
+            inside = sp.simplify(sp.diff(sd_in, s))
+        # decay rate of e on s = 0: s = c1 de/dt + c0 e (order 2) or s = c1 e + c0 int e (order 1) -> rate c0 / c1
+        if order == 2:
+            rate = sp.simplify(sp.diff(s_expr, r) / sp.diff(s_expr, r1))
+        else:
+            rate = sp.simplify(sp.diff(s_expr, cm.extra[-1][1]) / sp.diff(s_expr, r))
+        return {"sdot": sdot_full, "sdot_out": sdot_out, "surface_rate": rate, "Vdot_out": sp.expand(s * sdot_out).subs(s * sp.sign(s), sp.Abs(s)),
+                "missing": missing, "evidence": cm.evidence, "ev_sw": ev_sw, "red": red, "Gmax": Gmax,
+                "inside_slope": inside, "plant": self._plant_facts()}
+
+    def _plant_facts(self):
+        plant = self.plant
+        if plant is None:
+            return None
+        law = self.law
+        y = law.options["output"]
+        names_y = [s.name for s in plant.outputs]
+        names_u = [s.name for s in plant.inputs]
+        if y not in names_y or law.options["control"] not in names_u:
+            return None
+        res = analyse_decoupling(plant)
+        iy, iu = names_y.index(y), names_u.index(law.options["control"])
+        Dm = res.decoupling_matrix
+        if Dm is None:
+            return {"order": res.relative_degrees[iy], "chi": None, "plant": plant.name, "expr": None}
+        ex = Dm[iy, iu]
+        vals = plant.params.defaults()
+        sub = {t: vals[t.name] for t in res.symbols["theta"]}
+        sub.update(dict(zip(res.symbols["x"], plant.x0)))
+        sub.update(dict(zip(res.symbols["d"], plant.d_nominal)))
+        sub.update({uu: 0 for uu in res.symbols["u"]})
+        return {"order": res.relative_degrees[iy], "chi": float(sp.sympify(ex).subs(sub)), "expr": sp.simplify(ex),
+                "plant": plant.name}
 
     def conditions(self, values, assumptions=None):
-        a = self.assumptions.resolve(f"{self.title} assumptions", assumptions)
-        chi, lam, kappa, Delta = values["chi"], values["lam"], values["kappa"], values["Delta"]
-        ratio = abs(1.0 - a["chi_plant"] / chi)
+        law = self.law
+        a = law.assumptions.resolve(f"{law.title} assumptions", assumptions)
+        d = self.derived
+        chi, lam, kappa, _Delta = values["chi"], values["lam"], values["kappa"], values["Delta"]
         gmax = a["G_tilde_max"]
-        res = self._closed_loop_residual()
-        out = [
-            CheckResult("tde_contraction", "|1 - chi_plant/chi| < 1 (TDE error contracts)", "TDE error dynamics",
-                        ratio < 1.0, value=ratio, bound=1.0,
-                        detail=f"chi_plant = {a['chi_plant']:.6g}, chi = {chi:.6g}: 0 < chi_plant/chi < 2 is needed",
-                        latex=r"\left|1-\chi_p/\chi\right| < 1"),
-            CheckResult("closed_loop_surface", "ds/dt = -G_tilde - kappa sw(s) (law substituted, derived)", "surface dynamics",
-                        res == 0, detail=f"ds/dt - (-G_tilde - kappa sw(s)) simplifies to {res}",
-                        latex=r"\dot s = -\tilde G - \kappa\,\mathrm{sw}(s)"),
-            CheckResult("reaching", "G_tilde_max < kappa (dV/dt <= -(kappa - G_tilde_max)|s| < 0)", "Lyapunov",
-                        gmax < kappa, value=gmax, bound=kappa,
-                        detail=f"V = s^2/2, dV/dt = {sp.sstr(self.lyapunov_derivative())} <= -(kappa - G_tilde_max)|s|",
-                        latex=r"\tilde G_{\max} < \kappa"),
-        ]
-        tr = a["s0"] / (kappa - gmax) if kappa > gmax else math.inf
-        out.append(CheckResult("reaching_time", "t_r <= |s(0)| / (kappa - G_tilde_max)", "reaching time", kappa > gmax, value=tr,
-                               detail=f"|s(0)| = {a['s0']:.6g}: t_r <= {tr:.6g} s", latex=r"t_r \le |s(0)|/(\kappa-\tilde G_{\max})",
-                               required=False))
-        if self.options["switching"] == "sat":
-            q = kappa * self.Ts / Delta
-            out.append(CheckResult("discrete_boundary_layer", "kappa Ts / Delta < 2 (sampled sat(s/Delta) is stable)",
-                                   "sampled boundary layer", q < 2.0, value=q, bound=2.0,
-                                   detail=f"inside |s| < Delta: s_(k+1) = (1 - kappa Ts/Delta) s_k - Ts G_tilde, Ts = {self.Ts:g} s",
-                                   latex=r"\kappa T_s/\Delta < 2"))
-            sb = Delta * gmax / kappa
-            eb = sb / lam if self.options["order"] == 2 else 2 * sb
-            out.append(CheckResult("ultimate_bound", "|s| <= Delta G_tilde_max / kappa, |e| bounded accordingly", "boundary layer",
-                                   True, value=eb, detail=f"|s| <= {sb:.6g}, |e| <= {eb:.6g} (steady state)",
-                                   latex=r"|s|\le\Delta\tilde G_{\max}/\kappa", required=False))
+        Ts = law.Ts
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
+        if d["missing"]:
+            loop_ev.append(Evidence("ds/dt complete", False, differs=f"no rate for {', '.join(map(str, d['missing']))}"))
+        out = []
+        pf = d["plant"]
+        if pf is not None:
+            ok = pf["order"] == law.options["order"]
+            out.append(CheckResult(
+                "relative_degree", f"relative degree of {law.options['output']} in {law.options['control']} = order = {law.options['order']}",
+                "ultra-local model", ok, value=float(pf["order"] or 0), bound=float(law.options["order"]),
+                detail=f"derived from the plant {pf['plant']}", origin="derived", origin_detail=f"plant model {pf['plant']}",
+                evidence=[Evidence("relative degree of the plant output", ok, "symbolic",
+                                   differs="" if ok else f"the plant's relative degree is {pf['order']}")]))
+        if pf is not None and pf["chi"] is not None:
+            chi_p = pf["chi"]
+            origin, od = "derived", (f"plant model {pf['plant']}: chi_plant = d y^(order)/d u = {sp.sstr(pf['expr'])} at its nominal point"
+                                     + (f" (the stated assumption chi_plant = {a['chi_plant']:.6g}"
+                                        + (" agrees)" if abs(a["chi_plant"] - chi_p) <= 1e-9 * abs(chi_p) else " differs; the plant's value is used)")))
         else:
-            band = (kappa + gmax) * self.Ts
+            chi_p, origin, od = a["chi_plant"], "assumption", "chi_plant stated by the user (no plant model given)"
+        ratio = abs(1.0 - chi_p / chi)
+        out.append(CheckResult("tde_contraction", "|1 - chi_plant/chi| < 1 (TDE error contracts)", "TDE error dynamics",
+                               ratio < 1.0, value=ratio, bound=1.0,
+                               detail=f"chi_plant = {chi_p:.6g}, chi = {chi:.6g}: 0 < chi_plant/chi < 2 is needed",
+                               latex=r"\left|1-\chi_p/\chi\right| < 1", origin=origin, origin_detail=od,
+                               assumed={} if origin == "derived" else {"chi_plant": chi_p},
+                               evidence=loop_ev[:1]))
+        out.append(CheckResult("closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])} (law substituted, derived)", "surface dynamics",
+                               not d["missing"], detail="u of the law substituted into y^(order) = G + chi u, G = G_tilde + G_hat",
+                               latex=r"\dot s = -\tilde G - \kappa\,\mathrm{sw}(s)", origin="derived",
+                               origin_detail="law graph + ultra-local model", evidence=loop_ev))
+        red = d["red"]
+        rev = loop_ev + [d["ev_sw"], red.evidence]
+        if red.eta is not None:
+            thr = sp.solve(sp.Eq(red.eta, 0), d["Gmax"])
+            bound = numeric(thr[0], values) if thr else None
+            stmt = f"G_tilde_max < {sp.sstr(thr[0]).replace('/', ' / ') if thr else '?'} (dV/dt <= -({expr_text(red.eta)})|s| < 0)"
+        else:
+            bound, stmt = None, "G_tilde_max < (does not apply)"
+        out.append(CheckResult("reaching", stmt, "Lyapunov", bound is not None and gmax < bound, value=gmax, bound=bound,
+                               detail=f"V = s^2/2, dV/dt = {sp.sstr(d['Vdot_out'])} outside the boundary layer"
+                               + ("" if red.eta is not None else f"; {red.evidence.differs}"),
+                               latex=r"\tilde G_{\max} < \kappa", origin="derived",
+                               origin_detail="worst case of the derived s ds/dt over |G_tilde| <= G_tilde_max",
+                               assumed={"G_tilde_max": gmax}, checked_along="smcgen run: the trajectory table of the case study", evidence=rev))
+        eta = numeric(red.eta, {**values, "G_tilde_max": gmax}) if red.eta is not None else -1.0
+        tr = a["s0"] / eta if eta > 0 else math.inf
+        out.append(CheckResult("reaching_time", "t_r <= |s(0)| / eta (eta the derived margin)", "reaching time", eta > 0, value=tr,
+                               detail=f"|s(0)| = {a['s0']:.6g}, eta = {eta:.6g}: t_r <= {tr:.6g} s",
+                               latex=r"t_r \le |s(0)|/(\kappa-\tilde G_{\max})", required=False, origin="derived",
+                               origin_detail="from the derived margin", assumed={"s0": a["s0"]}, evidence=rev))
+        if law.options["switching"] == "sat":
+            c = d["inside_slope"]
+            linear = c is not None and all(x.name in values for x in c.free_symbols)
+            cv = numeric(c, values) if linear else math.nan
+            q = -cv * Ts
+            lin_ev = Evidence("ds/dt is linear in s inside the boundary layer (sat(s/Delta) = s/Delta)", linear, "symbolic",
+                              differs="" if linear else f"d(ds/dt)/ds = {sp.sstr(c)}")
+            out.append(CheckResult("discrete_boundary_layer", "kappa Ts / Delta < 2 (sampled sat(s/Delta) is stable)",
+                                   "sampled boundary layer", 0 < q < 2.0, value=q, bound=2.0, evidence=loop_ev + [lin_ev],
+                                   detail=(f"inside |s| < Delta the derived ds/dt has slope d(ds/dt)/ds = {sp.sstr(c)}: "
+                                           f"s_(k+1) = (1 + Ts ({cv:.6g})) s_k - Ts G_tilde, Ts = {Ts:g} s"),
+                                   latex=r"\kappa T_s/\Delta < 2", origin="derived",
+                                   origin_detail="the derived ds/dt inside the boundary layer, explicit Euler at Ts"))
+            sb = gmax / (-cv) if linear and cv < 0 else math.inf
+            eb = sb / lam if law.options["order"] == 2 else 2 * sb
+            out.append(CheckResult("ultimate_bound", "|s| <= G_tilde_max / |d(ds/dt)/ds| inside the layer, |e| bounded accordingly",
+                                   "boundary layer", True, value=eb, detail=f"|s| <= {sb:.6g}, |e| <= {eb:.6g} (steady state)",
+                                   latex=r"|s|\le\Delta\tilde G_{\max}/\kappa", required=False, origin="derived",
+                                   origin_detail="the derived ds/dt inside the boundary layer", assumed={"G_tilde_max": gmax},
+                                   evidence=loop_ev + [lin_ev]))
+        else:
+            band = (kappa + gmax) * Ts
             out.append(CheckResult("chattering_band", "|s| band ~ (kappa + G_tilde_max) Ts with sign switching", "sampled sign",
                                    True, value=band, detail=f"band ~ {band:.6g}; use switching='sat' to remove chattering",
-                                   required=False))
-        out.append(CheckResult("surface_resolution", "lam Ts < 1 (the surface's decay is resolved at Ts)", "sampling",
-                               lam * self.Ts < 1.0, value=lam * self.Ts, bound=1.0, latex=r"\lambda T_s < 1", required=False))
+                                   required=False, origin="derived", origin_detail="the derived ds/dt with sign(s), one sample",
+                                   assumed={"G_tilde_max": gmax}, evidence=rev))
+        rate = numeric(d["surface_rate"], values)
+        out.append(CheckResult("surface_resolution", f"{sp.sstr(d['surface_rate'])} Ts < 1 (the surface's decay is resolved at Ts)",
+                               "sampling", rate * Ts < 1.0, value=rate * Ts, bound=1.0, latex=r"\lambda T_s < 1", required=False,
+                               origin="derived", origin_detail=f"on s = 0 the derived surface gives de/dt = -({sp.sstr(d['surface_rate'])}) e",
+                               evidence=loop_ev[:1]))
         return out
 
+    def reaching(self, values, assumptions=None):
+        a = self.law.assumptions.resolve(f"{self.law.title} assumptions", assumptions)
+        red = self.derived["red"]
+        if red.eta is None:
+            return None
+        eta = numeric(red.eta, {**values, "G_tilde_max": a["G_tilde_max"]})
+        layer = values["Delta"] if self.law.options["switching"] == "sat" else 0.0
+        return Reaching(["s"], [eta], [layer], "s ds/dt <= -eta |s|")
+
+    def bounds(self, values, assumptions=None):
+        a = self.law.assumptions.resolve(f"{self.law.title} assumptions", assumptions)
+        kappa, Delta, Ts, sat = values["kappa"], values["Delta"], self.law.Ts, self.law.options["switching"] == "sat"
+
+        def gt(run, law, v):
+            sv = run["s"]
+            sw = np.clip(sv / Delta, -1.0, 1.0) if sat else np.sign(sv)
+            return -(np.diff(sv) / Ts + kappa * sw[:-1])
+
+        return [Bound("G_tilde = -(ds/dt + kappa sw(s))", a["G_tilde_max"], "-", gt, used_by="reaching (G_tilde_max)")]

@@ -25,7 +25,7 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, dump_json, fmt
 from smcgen.core.util import did_you_mean, import_optional
 from smcgen.pipeline.generate import generate_law
-from smcgen.pipeline.inspect import inspect_law
+from smcgen.pipeline.inspect import applies_text, inspect_law, origin_text
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
 from smcgen.pipeline.registry import (all_cases, clear_user_modules, find_law, find_scenario, get_case,
@@ -145,9 +145,17 @@ def cmd_inspect(args) -> int:
                 extra = f"  value = {fmt(c['value'])}"
                 if c["bound"] is not None:
                     extra += f", bound = {fmt(c['bound'])}, margin = {fmt(c['margin'])}"
+            if c.get("applies") is False:
+                tag = "NO-APPLY"
             print(f"  [{tag}] {c['statement']}  ({c['eq']}){extra}")
             if c["detail"]:
                 print(f"         {c['detail']}")
+            if origin_text(c):
+                print(f"         origin: {origin_text(c)}")
+            if applies_text(c):
+                print(f"         applies: {applies_text(c)}")
+            if c.get("paper"):
+                print(f"         paper: {c['paper']}" + (f" -- {c['paper_relation']}" if c.get("paper_relation") else ""))
     return EXIT_OK if info["all_required_pass"] else EXIT_FAIL
 
 

@@ -7,11 +7,11 @@ import pytest
 
 from smcgen.cases.fomr.study import CASE, criteria, decoupling_demo, make_case
 from smcgen.laws.blocks.estimators import hermite_type, mfnn_forward
-from smcgen.laws.fomr.fst_smc import FSTSMC
+from smcgen.laws.fomr.fst_smc import FSTSMC, FSTSMCRetuned
 from smcgen.laws.fomr.tsmc import TSMC
 from smcgen.models.fomr import FOMR
 from smcgen.models.fomr_single_track import FOMRSingleTrack
-from smcgen.core.params import ParameterError
+from smcgen.core.params import Param, ParameterError, ParamSet
 from smcgen.core.simulate import ClosedLoop, compare
 from smcgen.codegen.compiled import run_c
 
@@ -219,3 +219,73 @@ def test_case2_is_not_chaotic_in_rounding_with_the_cutoff():
     psi1 = 0.5 + 2.0**-53
     assert abs(sideslip_max(20.0, psi1) / sideslip_max(20.0, 0.5) - 1.0) < 0.01
     assert abs(sideslip_max(None, psi1) / sideslip_max(None, 0.5) - 1.0) > 0.2
+# --- the design model drives the inverse system (Eq. 15) ------------------------------------------------------
+
+class EditedSingleTrack(FOMRSingleTrack):
+    """The single-track model with one more term: the yaw moment also pushes the sideslip, c_mz M_z / (m v_x)."""
+
+    name = "fomr_single_track_edited"
+    params = ParamSet(list(FOMRSingleTrack.params) + [Param("c_mz", 2.0, "-", "yaw moment into sideslip (test term)")],
+                      list(FOMRSingleTrack.params.relations))
+
+    def dynamics(self, x, u, d, th):
+        return super().dynamics(x, u, d, th) + ca.vertcat(th.c_mz * u.M_z / (th.m * th.v_x), 0.0)
+
+
+class StifferSingleTrack(FOMRSingleTrack):
+    """The single-track model with another front cornering stiffness default."""
+
+    name = "fomr_single_track_stiff"
+    params = ParamSet([Param(p.name, 2.0e4 if p.name == "c_f" else p.default, p.unit, p.doc, p.symbol, p.eq, p.conditions,
+                             p.source) for p in FOMRSingleTrack.params], list(FOMRSingleTrack.params.relations))
+
+
+def _tag_value(law, name):
+    i0 = 0
+    T = np.array(law.tag_function(law.initial_state(law.resolve()), np.zeros(law.nw), law.pvec(law.resolve()))).ravel()
+    for t in law.tags:
+        n = t.expr.numel()
+        if t.name == name:
+            return T[i0:i0 + n]
+        i0 += n
+    raise KeyError(name)
+
+
+def test_edited_design_model_changes_the_inverse_and_keeps_the_decoupling():
+    base, edited = FSTSMCRetuned(1e-3), FSTSMCRetuned(1e-3, plant=EditedSingleTrack())
+    d0, d1 = _tag_value(base, "D_inv"), _tag_value(edited, "D_inv")
+    assert d0[2] == 0.0 and d1[2] != 0.0  # the derived inverse is no longer lower triangular (column-major entry (0, 1))
+    assert not np.allclose(d0, d1)
+    c = {x.name: x for x in edited.conditions(edited.resolve())}
+    assert c["closed_loop_surface"].applies  # the derived inverse still cancels B exactly
+    rows, _ = decoupling_demo(2.0, plants=[EditedSingleTrack()], design=EditedSingleTrack())
+    with_inverse = [r for r in rows if r[1].startswith("with ")]
+    assert len(with_inverse) == 2 and all(r[5] <= 0.01 for r in with_inverse)
+    # the inverse of the unedited model (what a hand-written B^-1 would be) leaks on the edited plant
+    rows, _ = decoupling_demo(2.0, plants=[EditedSingleTrack()], design=None)
+    assert max(r[5] for r in rows if r[1].startswith("with ")) > 0.1
+
+
+def test_design_model_changes_the_generated_c():
+    from smcgen.codegen.generate import law_sources
+
+    def c_text(law):
+        return next(v for k, v in law_sources(law).files.items() if k.endswith(".c"))
+
+    ref = c_text(FSTSMCRetuned(1e-3))
+    assert c_text(FSTSMCRetuned(1e-3)) == ref  # deterministic
+    assert c_text(FSTSMCRetuned(1e-3, plant=EditedSingleTrack())) != ref  # an equation of the plant
+    stiff = FSTSMCRetuned(1e-3, plant=StifferSingleTrack())
+    assert stiff.resolve()["c_f"] == 2.0e4 and c_text(stiff) != ref  # a parameter of the plant
+
+
+def test_four_wheel_truth_det_on_the_operating_box():
+    from smcgen.cases.fomr.study import TRUTH_BOX, TRUTH_BOX_LARGE
+    from smcgen.core.decoupling import prove_nonsingular
+
+    r = prove_nonsingular(FOMR(), TRUTH_BOX)
+    assert r.proved and r.sign == 1 and r.min_abs_det > 0
+    big = prove_nonsingular(FOMR(), TRUTH_BOX_LARGE, max_boxes=20000)
+    assert not big.proved and big.sign_change and big.witness["det"] < 0  # the front tyres saturate: det D crosses 0
+    single = prove_nonsingular(FOMRSingleTrack(), {"k": (0.5, 1.5)}, max_boxes=2000)
+    assert not single.proved and single.sign_change  # c_f = k c_r at k = 1

@@ -159,10 +159,11 @@ def test_qualitative_claims_fixed_step(case2_runs):
 
 @pytest.mark.parametrize("method", ["backward_euler", "forward_euler", "tustin", "unfiltered"])
 def test_derivative_loop_pole_matches_the_law(method):
-    """The pole derived in SymPy (filtered_derivative_loop) against the law's own step function on the
-    linearised plant T_(k+1) = T_k + Ts g alpha_k (K_tp, K_ti ~ 0): the decay ratio of alpha."""
+    """The pole derived from the law's graph (its derivative path linearised, PIDAnalysis) against the law's
+    own step function on the linearised plant T_(k+1) = T_k + Ts g alpha_k (K_tp, K_ti ~ 0): the decay ratio of alpha."""
+    import sympy as sp
+
     from smcgen.laws.gtestd.pid import PID
-    from smcgen.laws.gtestd.analysis import filtered_derivative_loop
 
     Ts, N, g = 2e-5, 5000.0, -40.0
     opts = {"derivative": "unfiltered"} if method == "unfiltered" else {"N": N, "filter_method": method}
@@ -175,9 +176,8 @@ def test_derivative_loop_pole_matches_the_law(method):
         a = inst.step(T1=T, T1_ref=0.0, T1_ref_dot=0.0)["alpha"]
         alphas.append(a)
         T += Ts * g * a
-    der = filtered_derivative_loop(method)
-    sym = der["symbols"]
-    pole = float(der["pole"].subs({sym["K"]: Kd * g, sym["N"]: N, sym["Ts"]: Ts}))
+    der = law.analysis().derived
+    pole = float(der["pole"].subs({sp.Symbol("K", real=True): Kd * g}))
     assert alphas[-1] / alphas[-2] == pytest.approx(pole, rel=1e-7)
     assert abs(pole) < 1
 

@@ -108,13 +108,13 @@ def test_stability_checks_afsta():
 def test_q_threshold_against_numeric_eigenvalues():
     """Independent check of the SymPy proof: at k1 = k1_req the smallest eigenvalue of Q(z) on the
     box is >= 2 eps (dense grid), and 1 % below k1_req it is < 2 eps somewhere."""
-    from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS, k1_required
+    from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS
 
     law = CASE.law("pda_afsta_fontsm")
     v = law.resolve()
     a = AFSTA_ASSUMPTIONS.resolve("t")
     eps, k2, eps1, p, lam, L = v["eps"], v["k2"], v["eps1"], v["p"], a["lam"], a["L"]
-    kreq = k1_required(v, a)
+    kreq = law.analysis().k1_required(v, a)  # from A derived off the law's graph
     R = eps1 ** (p - 0.5)
 
     def min_eig(k1):
@@ -134,12 +134,14 @@ def test_q_threshold_against_numeric_eigenvalues():
 def test_eq11_is_the_q_positive_threshold():
     """Finding documented in smcgen.laws.pda.analysis: (1 - delta) x RHS of Eq. (11) equals the derived
     Q > 0 threshold for the Section 4.1 gains, and is below the mu_min(Q) >= 2 eps threshold."""
-    from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS, eq11_rhs, k1_required
+    from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS
 
-    v = CASE.law("pda_afsta_fontsm").resolve()
+    law = CASE.law("pda_afsta_fontsm")
+    an = law.analysis()
+    v = law.resolve()
     a = AFSTA_ASSUMPTIONS.resolve("t")
-    assert eq11_rhs(v, a) * (1 - a["delta"]) == pytest.approx(k1_required(v, a, margin=False), rel=1e-3)
-    assert eq11_rhs(v, a) < k1_required(v, a)
+    assert an.eq11_rhs(v, a) * (1 - a["delta"]) == pytest.approx(an.k1_required(v, a, margin=False), rel=1e-3)
+    assert an.eq11_rhs(v, a) < an.k1_required(v, a)
 
 
 def test_truncated_loop_keeps_the_scene_plant(monkeypatch):

@@ -132,7 +132,8 @@ def test_generic_law_derivation_and_default_math():
     law = TDESlidingMode(1e-3, order=2)
     checks = {c.name: c for c in law.conditions(law.resolve())}
     assert checks["closed_loop_surface"].passed  # the law substituted into ds/dt gives -G_tilde - kappa sw(s)
-    s, Gt, kappa = sp.Symbol("s", real=True), sp.Symbol("Gtilde", real=True), sp.Symbol("kappa", positive=True)
+    s, Gt, kappa = sp.Symbol("s", real=True), sp.Symbol("G_tilde", real=True), sp.Symbol("kappa", positive=True)
+    # derived from the law's graph: dV/dt outside the boundary layer
     assert sp.simplify(law.lyapunov_derivative() - (-Gt * s - kappa * sp.Abs(s))) == 0
     # the default math() of any law: outputs read off the CasADi graph
     d = derived_math(law)

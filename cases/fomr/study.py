@@ -57,7 +57,8 @@ from smcgen.codegen.build import compile_shared
 from smcgen.codegen.compiled import run_c
 from smcgen.codegen.generate import law_prefix, law_sources
 from smcgen.pipeline.plots import time_panels, tuning_convergence
-from smcgen.core.decoupling import analyse_decoupling
+from smcgen.pipeline.trajectory import trajectory_check
+from smcgen.core.decoupling import analyse_decoupling, prove_nonsingular
 import sympy as sp
 
 TS = 1e-3
@@ -215,15 +216,18 @@ def pulse(t, t0, t1, amp, ramp=0.05):
     return amp * (a - b), amp * (da - db)
 
 
-def decoupling_demo(horizon: float = 3.0):
+def decoupling_demo(horizon: float = 3.0, plants=None, design=None):
     """Fig. 7: a pulse on one reference channel, the other channel's response, with / without the inverse system.
 
-    Returns rows (plant, inverse, excited channel, max |excited|, max |other|, ratio) and the runs.
+    ``plants``: the simulated plants (default the single-track model and the four-wheel truth);
+    ``design``: the design model the demonstration law derives its inverse from (default the
+    single-track model).  Returns rows (plant, inverse, excited channel, max |excited|, max |other|,
+    ratio) and the runs.
     """
     rows, runs = [], {}
-    for plant in (FOMRSingleTrack(), FOMR()):
+    for plant in plants if plants is not None else (FOMRSingleTrack(), FOMR()):
         for inv in ("exact", "diagonal"):
-            law = InverseSystemDemo(TS, inverse=inv)
+            law = InverseSystemDemo(TS, plant=design, inverse=inv)
             N = int(round(horizon / TS))
             t = TS * np.arange(N)
             for ch, (name, amp) in enumerate((("beta", 0.01), ("gamma", 0.1))):
@@ -236,7 +240,7 @@ def decoupling_demo(horizon: float = 3.0):
                 mx, mo = float(np.max(np.abs(r[name]))), float(np.max(np.abs(r[other])))
                 # the ratio compares like units: other-channel deviation relative to its own pulse scale
                 scale = 0.1 / 0.01 if ch == 0 else 0.01 / 0.1
-                rows.append([plant.name, "with inverse system (exact B^-1)" if inv == "exact" else "without (diagonal)",
+                rows.append([plant.name, "with inverse system (derived D^-1)" if inv == "exact" else "without (diagonal)",
                              f"{name} pulse", mx, mo, (mo / scale) / mx])
                 runs[(plant.name, inv, name)] = r
     return rows, runs
@@ -390,6 +394,7 @@ def _tables(case, runs):
     if tt.rows:
         out.append(tt)
     out.append(hermite_learning_rate_table(runs))
+    out.append(trajectory_check(case, runs, ["case1", "case2"]))
     return out
 
 
@@ -513,7 +518,46 @@ def _extra(case, out_dir: Path, quick: bool = False):
         det = "-" if res.determinant is None else sp_short(res.determinant)
         td.rows.append([p.name, str(res.relative_degrees), res.rank, det, res.decouplable, res.reason])
     tabs.append(td)
+    tabs.append(det_box_table(quick))
     return tabs, paths
+
+
+# Boxes of operating points on which det D of the plants is proved nonzero (interval arithmetic) or shown to
+# vanish.  The operating box covers every simulated run of the proposed law and the re-tuned baselines in
+# both scenes (|beta| <= 0.055, |gamma| <= 0.2, |delta_f| <= 0.12, |M_z| <= 1354 N m measured) with margin,
+# oil on any wheel (kappa in [0.5, 1]) and the scenes' speed; the large box reaches the default TSMC's
+# excursions (|gamma| 0.45, |M_z| 3048 N m) and beyond, where the front tyres saturate.
+TRUTH_BOX = {"beta": (-0.07, 0.07), "gamma": (-0.25, 0.25), "delta_f": (-0.13, 0.13), "M_z": (-1500.0, 1500.0),
+             "kappa1": (0.5, 1.0), "kappa2": (0.5, 1.0), "kappa3": (0.5, 1.0), "kappa4": (0.5, 1.0)}
+TRUTH_BOX_LARGE = {**TRUTH_BOX, "gamma": (-0.5, 0.5), "delta_f": (-0.15, 0.15), "M_z": (-3500.0, 3500.0)}
+DESIGN_BOX = {"v_x": (0.5, 1.5), "k": (0.0, 0.4), "c_f": (1.0e4, 2.0e4), "c_r": (1.0e4, 2.0e4)}
+DESIGN_BOX_SINGULAR = {"v_x": (0.5, 1.5), "k": (0.5, 1.5)}
+
+
+def det_box_table(quick: bool = False) -> Table:
+    """det D != 0 on boxes of operating points, by interval arithmetic over the plants' own graphs."""
+    tab = Table("fomr_det_box", "Decoupling matrix det D != 0 on boxes of operating points (interval arithmetic)",
+                ["plant", "box", "result", "sub-boxes", "min |det D| proved", "where it fails"])
+    cases = [(FOMRSingleTrack(), DESIGN_BOX, 20000), (FOMRSingleTrack(), DESIGN_BOX_SINGULAR, 5000),
+             (FOMR(), TRUTH_BOX, 200000), (FOMR(), TRUTH_BOX_LARGE, 20000 if quick else 60000)]
+    for plant, box, budget in cases:
+        r = prove_nonsingular(plant, box, max_boxes=budget)
+        where = "-"
+        if not r.proved and r.witness:
+            where = "det D = {:.3g} at {} (a sign change: det D = 0 inside)".format(
+                r.witness["det"], ", ".join(f"{k} = {v:.3g}" for k, v in r.witness.items() if k != "det"))
+        elif not r.proved:
+            bad = sorted(r.unresolved, key=lambda u: u[1])[:1]
+            where = "unresolved within the budget, e.g. " + "; ".join(
+                ", ".join(f"{k} [{lo:.3g}, {hi:.3g}]" for k, (lo, hi) in rr.items()) + f": det {v:.3g} at the centre" for rr, v in bad)
+        tab.rows.append([plant.name, ", ".join(f"{k} [{lo:g}, {hi:g}]" for k, (lo, hi) in box.items()),
+                         "proved" if r.proved else "not proved", r.boxes, r.min_abs_det if r.proved else None, where])
+    tab.notes.append("Every quantity outside the box is at the plant's nominal point (v_x = 1 m/s, default parameters, "
+                     "no bump). Interval enclosures of det D (the Jacobian of the plant's own dX/dt in U, the instruction list "
+                     "of its CasADi graph) are rounded outward; a sub-box whose enclosure excludes 0 is proved, the box is "
+                     "bisected until all are or the budget of sub-boxes is spent. 'where it fails' shows the sub-box with the "
+                     "smallest det D at its centre.")
+    return tab
 
 
 def sp_short(e, n=120):

@@ -32,6 +32,7 @@ from smcgen.models.gtestd import GTESTD, GTESTDTemperatureResistance, resistance
 
 from smcgen.core import metrics
 from smcgen.pipeline.plots import time_panels, tuning_convergence
+from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
@@ -266,6 +267,7 @@ class GTESTDCase(CaseStudy):
                         "varying term Assumption 2 takes it to be; the proofs' bounds do not hold along the simulated loop, "
                         "although the loop tracks.")
         tabs.append(ta)
+        tabs.append(trajectory_check(self, runs, ["case1", "case2", "case3"]))
         tl = Table("gtestd_limited", "Physically limited mode, 0 <= alpha <= pi (Case II)",
                    ["law", "MAE [K]", "max|e| [K]", "time at alpha = 0 [%]", "time at alpha = pi [%]"])
         for key in self.scenario("case2_limited").laws:

@@ -77,6 +77,7 @@ from smcgen.models.sliding_variable import SlidingVariable
 from smcgen.core import metrics
 from smcgen.core.tables import Table, fmt
 from smcgen.pipeline.plots import time_panels, tuning_convergence
+from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
 from smcgen.codegen.compiled import run_c
@@ -721,6 +722,7 @@ class PDACase(CaseStudy):
         tt = self.tuned_table(runs)
         if tt.rows:
             tabs.append(tt)
+        tabs.append(trajectory_check(self, runs, [k for k, *_ in PAPER_SCENES]))
         if any(("cos_T1_variants", k) in runs for k in LITERAL):
             tv = Table("pda_variants", "Scene three: default reconstruction vs literal printed equations",
                        ["law", "RMSE [um]", "AAE [um]", "MAX [um]"])

@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 from smcgen.core.params import ParameterError
+from smcgen.laws.blocks.memory import freeze_tag
 
 
 def bspline_activation(r, h, norm: str = "h2"):
@@ -113,7 +114,7 @@ class RBFGain:
         casadi.SX
             The next weights.
         """
-        nxt = self.next if freeze is None else ca.if_else(freeze, self.W, self.next)
+        nxt = self.next if freeze is None else ca.if_else(freeze_tag(self.b, self.name, freeze), self.W, self.next)
         self.b.update(self.name, nxt)
         return nxt
 

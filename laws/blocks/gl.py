@@ -21,7 +21,9 @@ import math
 import casadi as ca
 import numpy as np
 
+from smcgen.core.analysis import combine, gl_weights_exact, linear_form, window_shift
 from smcgen.core.params import ParameterError
+from smcgen.core.translate import rewrite
 
 GL_EQ = "docs/equations.md#sall-gl"
 
@@ -102,3 +104,43 @@ def gl_derivative(b, name: str, f, order: float, L: int, parts: int = 4):
     acc = split_dot(w, values, parts)
     b.update(f"{name}_hist", ca.vertcat(f, hist[0 : L - 2]) if L > 2 else f)
     return b.tag(name, acc * float(b.Ts ** (-order)), eq=GL_EQ, doc=doc, role="fractional")
+
+
+def gl_evidence(graph, tag: str, f, hist_slot: str, order: float, L: int, what: str = ""):
+    """That tag ``tag`` of a law is the Grunwald-Letnikov ``D^order f`` over ``f`` and its window.
+
+    Linear in (f, window ``hist_slot``) with the weights ``(-1)^j binom(order, j) Ts^-order``
+    computed independently (:func:`smcgen.core.analysis.gl_weights_exact`), and the window the
+    shifted past of ``f``.
+
+    Parameters
+    ----------
+    graph : smcgen.core.analysis.StepGraph
+        The law's step graph.
+    tag : str
+        The tag holding the operator's value.
+    f : casadi.SX
+        The operand at this sample.
+    hist_slot : str
+        The slot of the operand's past values.
+    order : float
+        Fractional order.
+    L : int
+        Memory length [samples].
+    what : str, optional
+        The form's words.
+
+    Returns
+    -------
+    smcgen.core.law.Evidence
+    """
+    cur = ca.SX.sym("f_now")
+    ex = rewrite(graph.tag(tag), [(f, cur)])
+    hist = graph.slots[hist_slot].sym if L > 1 else ca.SX(0, 1)
+    v = ca.vertcat(cur, hist)
+    w = gl_weights_exact(order, L) * float(graph.Ts ** (-order))
+    what = what or f"{tag} = D^{order:g} by Grunwald-Letnikov, memory {L}"
+    parts = [linear_form(graph, what, ex, v, w)]
+    if L > 1:
+        parts.append(window_shift(graph, hist_slot, f))
+    return combine(what, parts)

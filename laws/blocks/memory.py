@@ -144,6 +144,25 @@ def backward_difference(b, name: str, y):
                  role="intermediate")
 
 
+def freeze_tag(b, name: str, freeze):
+    """Tag ``aw_<name>`` (role ``anti_windup``) on the hold condition of the state ``name``; returns it.
+
+    The stability analysis reads the law where the control is within its limits: it sets every
+    ``anti_windup`` tag to 0 (docs/equations.md#sall-actuator-limits).
+
+    Parameters
+    ----------
+    b : StepBuilder
+        The law's builder.
+    name : str
+        The held slot.
+    freeze : casadi.SX
+        The hold condition (nonzero: the slot keeps its value).
+    """
+    return b.tag(f"aw_{name}", freeze, eq="docs/equations.md#sall-actuator-limits",
+                 doc=f"{name} held while the control is limited", role="anti_windup")
+
+
 @dataclass
 class Integral:
     """A running integral whose update the law commits (returned by :func:`integral`).
@@ -179,7 +198,7 @@ class Integral:
         casadi.SX
             The next state.
         """
-        nxt = self.value if freeze is None else ca.if_else(freeze, self.prev, self.value)
+        nxt = self.value if freeze is None else ca.if_else(freeze_tag(self.b, self.name, freeze), self.prev, self.value)
         self.b.update(self.name, nxt)
         return nxt
 
@@ -366,7 +385,7 @@ class AntiWindup:
                 freeze = windup_freeze(u_unlimited, self.limits, push)
             else:
                 freeze = beyond_limits(u_unlimited, self.limits)
-            self.b.update(name, ca.if_else(freeze, prev, nxt))
+            self.b.update(name, ca.if_else(freeze_tag(self.b, name, freeze), prev, nxt))
         self.items = []
 
 

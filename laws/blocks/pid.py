@@ -42,7 +42,7 @@ def filtered_derivative(b, name: str, e, N: float, method: str = "backward_euler
     The state kept is ``r`` and ``e_(k-1)`` (both 0 before the first sample, the same as x(0) = 0):
     ``r`` is of the size of D/N, so the rounding of a slow filter state of the size of ``e`` is not
     multiplied by N.  Returns ``D_k = N r_k``, tagged ``name``.  The filter pole and the loop it
-    closes with a plant are derived in :func:`smcgen.laws.gtestd.analysis.filtered_derivative_loop`.
+    closes with a plant are derived in :class:`smcgen.laws.gtestd.analysis.PIDAnalysis` (from a law's own graph).
 
     Parameters
     ----------

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from smcgen.core.params import ParameterError
+from smcgen.core.translate import sympy_const
 from smcgen.laws.blocks.memory import DelayLine, delay_line, sample_index
 
 SCHEMES = {1: ("forward", "backward"), 2: ("central", "backward")}
@@ -149,3 +150,48 @@ def tde_estimate(b, name: str, y, gain, d: int, order: int = 1, scheme: str | No
     estimate = b.tag("G_hat", ca.if_else(valid, raw, 0.0), eq=TDE_EQ,
                      doc="TDE estimate y^(v)(t - nu) - chi u(t - nu), 0 until the history exists", role="estimate")
     return TDE(d, order, scheme, y_line, u_line, deriv, valid, estimate, gain)
+
+
+def tde_terms(graph, name: str, y, d: int, order: int = 1, scheme: str | None = None):
+    """The TDE's ``y^(v)(t - nu)`` and ``u(t - nu)`` in the SymPy symbols of a law's step graph.
+
+    The forms of seed 000 Eq. 18 and seed 001 Eqs. 5-6 (see :func:`tde_estimate`), after start-up,
+    for :func:`smcgen.core.analysis.prove_form`.
+
+    Parameters
+    ----------
+    graph : smcgen.core.analysis.StepGraph
+        The law's step graph (delay slots ``<name>_y``, ``<name>_u``).
+    name : str
+        The TDE's prefix.
+    y : sympy.Expr
+        The current measurement's symbol.
+    d : int
+        Delay in samples.
+    order : {1, 2}, optional
+        Relative degree.
+    scheme : str, optional
+        Difference scheme (:data:`SCHEMES`).
+
+    Returns
+    -------
+    (sympy.Expr, sympy.Expr)
+        ``y^(v)(t - nu)`` and ``u(t - nu)``.
+    """
+    scheme = scheme or SCHEMES[order][0]
+    ys = graph.slot_symbols[f"{name}_y"]
+    ys = ys if isinstance(ys, list) else [ys]
+    us = graph.slot_symbols[f"{name}_u"]
+    us = us if isinstance(us, list) else [us]
+
+    def Y(j):
+        return y if j == 0 else ys[j - 1]
+
+    Ts = sympy_const(graph.Ts)
+    if order == 1:
+        j = d - 1 if scheme == "forward" else d
+        deriv = (Y(j) - Y(j + 1)) / Ts
+    else:
+        j = d - 1 if scheme == "central" else d
+        deriv = (Y(j) - 2 * Y(j + 1) + Y(j + 2)) / Ts**2
+    return deriv, us[d - 1]

@@ -1,134 +1,508 @@
-"""Symbolic checks of the FST-SMC of seed 002: Theorem 1 (Eqs. 26-35) and Theorem 2 (Eqs. 49-58).
+"""Stability analysis of the seed-002 laws, derived from each law's step graph and its design model.
 
-Theorem 1 (per channel, docs/equations.md#s002-theorem1): with M_sigma = (Omega1(s), -sigma2 int Omega2),
-dM_sigma/dt = Omega1'(s) J M_sigma, J = [[-sigma1, 1], [-sigma2, 0]] (27), V1 = M^T Pm M with
-Pm = [[P + Q^2, -Q], [-Q, 1]].  SymPy forms Qm = -(J^T Pm + Pm J), checks it equals Eq. (29),
-substitutes sigma2 = P + Q^2 + sigma1 Q (30), checks that Qm - diag(Q, Q) becomes diagonal and
-solves its (1,1) entry for sigma1 -- Eq. (31): sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q).  The chosen
-sigma_min must satisfy it (the sigma1 rule keeps sigma1 >= sigma_min - mu1 Ts).
+The design model (default: the single-track model of Eq. 8) is ``dX/dt = f(X, U, 0) + G`` with the
+lumped disturbance ``G`` (everything the design model does not capture, e.g. the four-wheel truth's
+tyres and the bumps).  :mod:`smcgen.core.analysis` reads the law's CasADi step -- the sliding
+variables ``s``, ``Xi``, the fractional derivatives, ``Omega1``, ``Omega2`` and their integral, the
+adaptive ``sigma1``, ``sigma2``, the MFNN estimate, the control ``U`` -- and forms the
+continuous-time closed loop in SymPy per channel:
 
-Eq. (35): T = 2 V1(s0)^0.5 / Upsilon with Upsilon = 0.5 zeta1^2 Q lambda_min(Pm)^0.5 / lambda_max(Pm)
-(the form the bounds (32)-(33) support; the printed Upsilon is unreadable, docs/equations.md#s002-theorem1).
+* ``ds_i/dt = Xi_i (dX_i/dt - dX_r,i/dt) + tau_i D^rho e_i`` (``d s_i / d e_i = Xi_i`` is proved on
+  both sides of ``e_i = 0``, ``d/dt D^(rho-1) e = D^rho e`` by the law's next-order GL operator on a
+  window of the same signal), ``dX/dt = f(X, U, 0) + G`` with ``U`` the law's control and ``f`` the
+  design model's own graph.  The inverse system cancels exactly: FST-SMC gives Eq. (25),
+  ``ds/dt = -sigma1 Omega1 - sigma2 int Omega2 + Xi (G - G_hat)``; DTSMC ``ds/dt = -K1 s - K2 tanh(s/phi_b)
+  + Xi G``; TSMC (diagonal inverse) leaves the input coupling as a lumped term (derived, shown);
+* Theorem 1: ``M = [Omega1(s), -sigma2 int Omega2]`` and ``dM/dt = Omega1'(s) J M`` with ``J`` computed
+  from the derived ``ds/dt`` (G = G_hat, the theorem's setting) and ``Omega2 = Omega1' Omega1`` proved on
+  the law's own Omega1 and Omega2; then ``Qm = -(J^T Pm + Pm J)`` against Eq. (29), ``sigma2`` of the
+  law (Eq. 30) substituted, Eq. (31) solved for sigma1; the floor of sigma1 is sampled on the law's
+  adaptation rule;
+* the baselines' reaching condition from the worst case over ``|lumped_i| <= d_max_i`` outside the
+  boundary layer ``|s_i| > phi_b``;
+* Theorem 2: the learning law of the output weights read off the law; the sampled learning loop
+  ``Ts (tau_w ||r||^2)^0.5 < 1`` with ``||r||^2`` of the law's own rule outputs at e = 0 (the step
+  iterated to its fixed point).
 
-Theorem 2: tau_w > 0, tau_i > 0, sigma1 Xi > 0 and the adaptation-rate relation (55)
-dsigma_i/dt = Lambda_i (varsigma_i/2)^0.5 (Lambda_i > 0).  A sampled-data check that the paper does
-not make is added (reported, not required): the MFNN learning loop behaves like an integrator of
-gain tau_w ||r||^2, which explicit Euler at Ts resolves only if Ts (tau_w ||r||^2)^0.5 < 1.
+The decoupling condition comes from :func:`smcgen.core.decoupling.analyse_decoupling` of the design model.
 """
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.law import CheckResult
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
+                                  prove_form, reaching, sampled_property)
+from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
-from smcgen.laws.blocks.estimators import N_MF, rule_basis
+from smcgen.core.translate import rewrite, to_sympy
+from smcgen.laws.blocks.gl import gl_evidence
 
+NFP = "not from paper"
 ASSUMPTIONS = ParamSet(
     [
-        Param("s0_1", 0.01, unit="rad", doc="initial sliding variable, channel 1 (for the Eq. 35 bound)", symbol="s(0)", eq="Eq. 35",
-              conditions=(nonnegative(),), source="not from paper"),
-        Param("s0_2", 0.05, unit="rad/s", doc="initial sliding variable, channel 2", symbol="s(0)", eq="Eq. 35", conditions=(nonnegative(),), source="not from paper"),
-        Param("varsigma", 1.0, unit="-", doc="weights varsigma_i of the gain errors in V2", symbol="varsigma_i", eq="Eq. 49", conditions=(positive(),),
-              source="not from paper"),
+        Param("s0_1", 0.01, unit="rad", doc="initial sliding variable, channel 1 (for the Eq. 35 bound)", symbol="s(0)", eq="Eq. 35", conditions=(nonnegative(),), source=NFP),
+        Param("s0_2", 0.05, unit="rad/s", doc="initial sliding variable, channel 2", symbol="s(0)", eq="Eq. 35", conditions=(nonnegative(),), source=NFP),
+        Param("varsigma", 1.0, unit="-", doc="weights varsigma_i of the gain errors in V2", symbol="varsigma_i", eq="Eq. 49", conditions=(positive(),), source=NFP),
     ]
 )
-
-
-@lru_cache(maxsize=1)
-def theorem1_derivation() -> dict:
-    s1, s2, P, Q = sp.symbols("sigma1 sigma2 P Q", positive=True)
-    J = sp.Matrix([[-s1, 1], [-s2, 0]])
-    Pm = sp.Matrix([[P + Q**2, -Q], [-Q, 1]])
-    Qm = sp.expand(-(J.T * Pm + Pm * J))
-    eq29 = sp.Matrix([[2 * s1 * (P + Q**2) - 2 * s2 * Q, s2 - s1 * Q - P - Q**2], [s2 - s1 * Q - P - Q**2, 2 * Q]])
-    resid29 = sp.simplify(Qm - eq29)
-    Q30 = sp.expand(Qm.subs(s2, P + Q**2 + s1 * Q) - sp.diag(Q, Q))
-    entry = sp.expand(Q30[0, 0])
-    bound = sp.solve(sp.Eq(entry, 0), s1)[0]
-    return {"J": J, "Pm": Pm, "Qm": Qm, "resid29": resid29, "Q30": Q30, "entry11": entry, "sigma1_bound": sp.simplify(bound),
-            "symbols": (s1, s2, P, Q), "detPm": sp.simplify(Pm.det())}
-
-
-def _omega1(s, z1, z2, a):
-    return z1 * abs(s) ** 0.5 + z2 * abs(s) ** a
-
-
-def fst_smc_conditions(law, values, assumptions=None) -> list[CheckResult]:
-    a = ASSUMPTIONS.resolve("FST-SMC assumptions", assumptions)
-    der = theorem1_derivation()
-    s1, s2, Ps, Qs = der["symbols"]
-    P, Q = values["P"], values["Q"]
-    out = [
-        CheckResult("eq29", "Qm = -(J^T Pm + Pm J) equals Eq. (29)", "Eqs. 27-29", der["resid29"] == sp.zeros(2, 2),
-                    detail=f"residual {sp.sstr(der['resid29'].tolist())}", latex=sp.latex(der["Qm"])),
-        CheckResult("eq30_diagonal", "with sigma2 = P + Q^2 + sigma1 Q, Qm - diag(Q,Q) is diagonal", "Eq. 30",
-                    der["Q30"][0, 1] == 0 and der["Q30"][1, 0] == 0 and sp.simplify(der["Q30"][1, 1] - Qs) == 0,
-                    detail=f"Qm - diag(Q,Q) = {sp.sstr(der['Q30'].tolist())}"),
-        CheckResult("Pm_positive", "Pm = [[P+Q^2, -Q], [-Q, 1]] > 0 (det Pm = P > 0, trace > 0)", "Eq. 27",
-                    P > 0 and (P + Q * Q + 1) > 0, value=0.0, bound=float(der["detPm"].subs({Ps: P, Qs: Q}))),
+BASE_ASSUMPTIONS = ParamSet(
+    [
+        Param("d_max_1", 0.2, unit="rad/s", doc="bound on the lumped term of ds1/dt (Xi G, and the input coupling for TSMC)", symbol="d_max", eq="docs/equations.md#s002-baselines", conditions=(nonnegative(),), source=NFP),
+        Param("d_max_2", 0.2, unit="rad/s^2", doc="bound on the lumped term of ds2/dt", symbol="d_max", eq="docs/equations.md#s002-baselines", conditions=(nonnegative(),), source=NFP),
     ]
-    bnd = float(der["sigma1_bound"].subs({Ps: P, Qs: Q}))
-    Ts = law.Ts
-    for i in (1, 2):
-        smin = values[f"sigma_min_{i}"]
-        low = smin - values[f"mu1_{i}"] * Ts
-        out.append(CheckResult(f"eq31_channel{i}", f"sigma1 >= sigma_min - mu1 Ts > (2P)^-1 (2PQ + 2Q^3 + Q), channel {i}",
-                               "Eq. 31", low > bnd, value=bnd, bound=low,
-                               detail=f"solved from Qm(1,1) - Q = {sp.sstr(der['entry11'])} > 0: sigma1 > {sp.sstr(der['sigma1_bound'])}",
-                               latex=r"\sigma_1 > \frac{2PQ+2Q^3+Q}{2P}"))
-    Pm = np.array([[P + Q * Q, -Q], [-Q, 1.0]])
-    ev = np.linalg.eigvalsh(Pm)
-    ups = 0.5 * values["zeta1"] ** 2 * Q * math.sqrt(ev[0]) / ev[1]
-    for i in (1, 2):
-        s0 = a[f"s0_{i}"]
-        m = np.array([_omega1(s0, values["zeta1"], values["zeta2"], values["alpha"]), 0.0])
-        V0 = float(m @ Pm @ m)
-        T = 2.0 * math.sqrt(V0) / ups
-        out.append(CheckResult(f"eq35_reaching_time_channel{i}", f"T <= 2 V1(s0)^0.5 / Upsilon, channel {i}", "Eqs. 32-35",
-                               True, value=T, detail=(f"Upsilon = 0.5 zeta1^2 Q lambda_min(Pm)^0.5/lambda_max(Pm) = {ups:.6g}, "
-                                                      f"V1(s0) = {V0:.6g} for |s(0)| = {s0:g} (assumed); T <= {T:.6g} s"),
-                               latex=r"T = 2\Upsilon^{-1}V_1^{1/2}(s_0)", required=False))
-    if getattr(law, "options", {}).get("mfnn", True) and "tau_w" in values:
-        rates = [values["tau_w"]] + [values[f"tau_v{i}"] for i in range(1, 6)]
-        out.append(CheckResult("thm2_rates", "tau_w > 0 and tau_i >= 0 (learning rates of Theorem 2)", "Eqs. 49-56",
-                               all(r >= 0 for r in rates) and rates[0] > 0, value=0.0, bound=min(rates)))
-        out.append(CheckResult("thm2_sigma_xi", "sigma1 Xi > 0 (Xi >= I, sigma1 >= sigma_min > 0)", "Eqs. 57-58",
-                               min(values["sigma_min_1"], values["sigma_min_2"]) > 0))
+)
+TRAJECTORY = "smcgen run: table fomr_trajectory"
+
+
+def _pretty(e) -> str:
+    return sp.sstr(e).replace("/", " / ")
+
+
+def decoupling_facts(plant) -> dict:
+    res = analyse_decoupling(plant)
+    return {"determinant": res.determinant, "det_factors": res.det_factors, "decouplable": res.decouplable,
+            "reason": res.reason, "relative_degrees": res.relative_degrees, "det_nominal": res.det_nominal}
+
+
+def decoupling_check(law, res: dict, values) -> CheckResult:
+    det = res["determinant"]
+    sub = {s: values[s.name] for s in (det.free_symbols if det is not None else ()) if s.name in values}
+    dv = float(det.subs(sub)) if det is not None and not (det.free_symbols - set(sub)) else res["det_nominal"]
+    ok = bool(res["decouplable"] and dv is not None and dv != 0.0 and math.isfinite(dv))
+    return CheckResult(
+        "decoupling", "det D != 0 and sum alpha <= n (inverse system exists, Eq. 13)", "Eq. 12-13", ok, value=dv,
+        detail=(f"design model {law.plant.name}: alpha = {res['relative_degrees']}, det D = {sp.sstr(det)}; "
+                + (f"singular where {' or '.join(f + ' = 0' for f in res['det_factors'])}; " if res["det_factors"] else "")
+                + f"at the law's nominal parameters det D = {dv:.6g}"),
+        origin="derived", origin_detail=f"design model {law.plant.name} (smcgen.core.decoupling.analyse_decoupling)",
+        evidence=[Evidence("decoupling matrix of the design model", res["decouplable"], "symbolic",
+                           differs="" if res["decouplable"] else res["reason"])])
+
+
+# --- the closed loop ------------------------------------------------------------------------------------------
+
+def closed_loop(g: StepGraph, law, keep) -> dict:
+    """ds_i/dt of both channels (SymPy), the evidence it rests on and the symbols."""
+    plant = law.plant
+    cm = ContinuousModel(g, keep)
+    X = [g.sym("beta"), g.sym("gamma")]
+    Xr = [g.sym("beta_r"), g.sym("gamma_r")]
+    Xrd = [g.sym("beta_r_dot"), g.sym("gamma_r_dot")]
+    G = [sp.Symbol("G_1", real=True), sp.Symbol("G_2", real=True)]
+    Xi = g.tag_symbol("Xi")
+    s = g.tag_symbol("s")
+    ev = []
+    # d s_i / d e_i = Xi_i on both sides of e_i = 0 (the terminal term of Eq. 17 and Xi of Eq. 19)
+    frac = g.has_tag("D_int")
+    a = sp.Symbol("a_e", positive=True)
+    s_tr = g.sympy("s", keep=["D_int"] if frac else [])
+    xi_tr = g.sympy("Xi")
+    ok = True
+    for i in range(2):
+        for side in (1, -1):
+            sub = {X[i]: Xr[i] + side * a}
+            ds = side * sp.diff(s_tr[i].subs(sub), a)
+            if sp.expand(sp.powsimp(ds - xi_tr[i].subs(sub), force=True)) != 0:
+                ok = False
+    ev.append(Evidence("d s_i/d e_i = Xi_i on both sides of e_i = 0 (Eqs. 17, 19)", ok, "symbolic",
+                       differs="" if ok else "Xi is not the derivative of the surface's terminal part"))
+    if frac:
+        o = law.options
+        for i in range(2):
+            for tag, slot, order in (("D_int", f"De_int{i + 1}_hist", o["rho"] - 1.0), ("D_frac", f"De_frac{i + 1}_hist", o["rho"])):
+                ev.append(gl_evidence(_ElementGraph(g, tag, i), tag, g.tag("e")[i], slot, order, o["L"],
+                                      f"{tag}[{i}] = D^{order:g} e_{i + 1} by Grunwald-Letnikov, memory {o['L']}"))
+    sdot = []
+    Ueq = g.sympy("U", keep=keep)
+    us = ca.SX.sym("U_free", 2)
+    Usym = [sp.Symbol("U_0", real=True), sp.Symbol("U_1", real=True)]
+    theta = design_theta_sx(g, plant)
+    xs = ca.vertcat(*[g.builder.inp[s_.name] for s_ in plant.states])
+    f_sx = plant.f(xs, us, ca.DM(list(plant.d_nominal)), theta)
+    f_tr = to_sympy(f_sx, g.replacements(extra=[(us, Usym)]))
+    for i in range(2):
+        sdi = Xi[i] * (f_tr[i] + G[i] - Xrd[i])
+        if frac:
+            Dint = g.tag_symbol("D_int")[i]
+            sdi += sp.diff(s_tr[i], Dint) * g.tag_symbol("D_frac")[i]
+            stray = s_tr[i].free_symbols - {X[i], Xr[i], Dint} - {g.sym(n) for n in law.params.names}
+        else:
+            stray = s_tr[i].free_symbols - {X[i], Xr[i]} - {g.sym(n) for n in law.params.names}
+        if stray:
+            ev.append(Evidence(f"s_{i + 1} depends only on e_{i + 1}", False, differs=f"terms in {', '.join(map(str, stray))}"))
+        sdi = sp.expand(sdi.subs(dict(zip(Usym, Ueq))))
+        sdot.append(simplify_terms(sdi, {g.sym(n) for n in law.params.names}))
+    return {"sdot": sdot, "evidence": cm.evidence + ev, "G": G, "Xi": Xi, "s": s, "X": X, "Xr": Xr, "cm": cm,
+            "decoupling": decoupling_facts(plant)}
+
+
+class _ElementGraph:
+    """A view of a StepGraph where tag ``name`` is element ``i`` of the original vector tag."""
+
+    def __init__(self, g, name, i):
+        self._g, self._name, self._i = g, name, i
+
+    def tag(self, name):
+        ex = self._g.tag(name)
+        return ex[self._i] if name == self._name else ex
+
+    def __getattr__(self, k):
+        return getattr(self._g, k)
+
+
+def simplify_terms(e, params=()) -> sp.Expr:
+    """Over a common denominator, then grouped by the monomials in the non-parameter quantities with
+    each coefficient (a function of the parameters) cancelled: B D^-1 = I cancels here."""
+    num, den = sp.fraction(sp.cancel(sp.together(e)))
+    terms = [sp.cancel(t / den) for t in sp.Add.make_args(sp.expand(num))]
+    groups: dict = {}
+    for t in terms:
+        c, m = t.as_independent(*[x for x in t.free_symbols if x not in params], as_Add=False)
+        groups[m] = groups.get(m, 0) + c
+    return sp.Add(*[sp.factor(sp.cancel(c)) * m for m, c in groups.items()])
+
+
+def design_theta_sx(g: StepGraph, plant) -> ca.SX:
+    defaults = plant.params.defaults()
+    names = set(g.law.params.names)
+    return ca.vertcat(*[g.builder.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])
+
+
+def _design_f(law, values):
+    """dX/dt of the design model at U, d nominal, the law's nominal parameters (numeric CasADi function)."""
+    plant = law.plant
+    x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", plant.nu)
+    th = np.array([values[n] if n in values else plant.params.defaults()[n] for n in plant.params.names], dtype=float)
+    return ca.Function("f", [x, u], [plant.f(x, u, ca.DM(list(plant.d_nominal)), th)])
+
+
+def lumped_G(run, law, values) -> np.ndarray:
+    """G_k = (X(k+1) - X(k))/Ts - f(X(k), U(k), 0): the disturbance the design model leaves, per sample (N-1, 2)."""
+    f = _design_f(law, values)
+    X = np.column_stack([run["beta"], run["gamma"]])
+    U = np.column_stack([run["delta_f"], run["M_z"]])
+    n = X.shape[0] - 1
+    F = np.array(f.map(n)(X[:-1].T, U[:-1].T)).T
+    return (X[1:] - X[:-1]) / law.Ts - F
+
+
+def tag_along(run, law, values, name: str) -> np.ndarray:
+    """A tag that depends on the inputs only (no memory), along a run (N, size)."""
+    b = law._built[0]
+    z = ca.vertcat(*[s_.sym for s_ in b.slots]) if b.slots else ca.SX(0, 1)
+    f = ca.Function("tag", [z, b.w_vec, b.p_vec], [ca.densify(ca.vec(law.tag(name).expr))])
+    W = np.column_stack([run[s_.name] for s_ in law.inputs])
+    N = W.shape[0]
+    Z = np.tile(law.initial_state(values), (N, 1))
+    P = np.tile(law.pvec(values), (N, 1))
+    return np.array(f.map(N)(Z.T, W.T, P.T)).T
+
+
+# --- FST-SMC -------------------------------------------------------------------------------------------------
+
+class FSTSMCAnalysis(Analysis):
+    """FST-SMC + MFNN: Eq. (25), Theorem 1 (Eqs. 26-35), Theorem 2 (Eqs. 49-58) from the law graph."""
+
+    def derive(self, g: StepGraph) -> dict:
+        law = self.law
+        keep = ["Xi", "s", "D_frac", "Omega1", "I_Omega2", "sigma2", "G_hat", "sigma1"]
+        d = closed_loop(g, law, keep)
+        sdot, G, Xi, _s = d["sdot"], d["G"], d["Xi"], d["s"]
+        Gh = g.tag_symbol("G_hat") if law.options.get("mfnn", True) else [sp.Integer(0), sp.Integer(0)]
+        O1, I2, sg1, sg2 = (g.tag_symbol(n) for n in ("Omega1", "I_Omega2", "sigma1", "sigma2"))
+        exp25 = [Xi[i] * (G[i] - Gh[i]) - sg1[i] * O1[i] - sg2[i] * I2[i] for i in range(2)]
+        ok25 = all(sp.expand(sdot[i] - exp25[i]) == 0 for i in range(2))
+        ev25 = Evidence("ds/dt = -sigma1 Omega1 - sigma2 int Omega2 + Xi (G - G_hat) (Eq. 25)"
+                        + ("" if law.options.get("mfnn", True) else ", G_hat = 0 (no MFNN)"), ok25, "symbolic",
+                        differs="" if ok25 else "ds/dt = " + "; ".join(sp.sstr(x) for x in sdot))
+        # forms of the switching pieces on the law's own graph
+        z1, z2, al = g.sym("zeta1"), g.sym("zeta2"), g.sym("alpha")
+        ev = []
+        s_sym = g.tag_symbol("s")
+        om1 = g.sympy("Omega1", keep=["s"])
+        om2 = g.sympy("Omega2", keep=["s"])
+        ok_om1, ok_om2 = True, True
+        a = sp.Symbol("a_s", positive=True)
+        for i in range(2):
+            for side in (1, -1):
+                o1 = om1[i].subs(s_sym[i], side * a)
+                want = z1 * side * sp.sqrt(a) + z2 * side * a**al
+                ok_om1 &= sp.expand(o1 - want) == 0
+                d1 = side * sp.diff(o1, a)  # dOmega1/ds on this side
+                ok_om2 &= sp.expand(sp.powsimp(sp.expand(om2[i].subs(s_sym[i], side * a) - d1 * o1), force=True)) == 0
+        ev.append(Evidence("Omega1(s) = zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha (Eq. 21)", bool(ok_om1), "symbolic",
+                           differs="" if ok_om1 else sp.sstr(om1[0])))
+        ev.append(Evidence("Omega2 = Omega1'(s) Omega1(s) (Eq. 22, both signs of s)", bool(ok_om2), "symbolic",
+                           differs="" if ok_om2 else sp.sstr(om2[0])))
+        cm = d.pop("cm")
+        for i in range(2):
+            cm.integrator(f"int_Omega2_{i + 1}", g.tag_symbol("Omega2")[i], f"int Omega2: int_Omega2_{i + 1}(k) = ... + Ts Omega2")
+        ev += cm.evidence[-2:]
+        P, Q = g.sym("P"), g.sym("Q")
+        sig2_law = g.sympy("sigma2", keep=["sigma1"])
+        ev_s2 = prove_form(g, "sigma2 = P + Q^2 + sigma1 Q (Eq. 30)", "sigma2", [P + Q**2 + sg1[i] * Q for i in range(2)],
+                           keep=["sigma1"])
+        # Theorem 1: M = [Omega1, -sigma2 I2], G = G_hat; J from the derived ds/dt
+        M1, M2 = sp.symbols("M1 M2", real=True)
+        Js = []
+        for i in range(2):
+            sd = sp.expand(sdot[i].subs({G[i]: Gh[i]}).subs({O1[i]: M1, I2[i]: -M2 / sg2[i]}))
+            row1 = [sp.expand(sp.diff(sd, M1)), sp.expand(sp.diff(sd, M2))]
+            rest = sp.expand(sd - row1[0] * M1 - row1[1] * M2)
+            # d M2/dt = -sigma2 Omega2 = Omega1' (-sigma2 M1)  (sigma frozen, Omega2 = Omega1' Omega1)
+            row2 = [-sg2[i], sp.Integer(0)]
+            Js.append((sp.Matrix([row1, row2]), rest))
+        s1, s2 = sp.symbols("sigma1 sigma2", positive=True)
+        J = Js[0][0].subs({sg1[0]: s1, sg2[0]: s2})
+        J_ok = all(sp.expand(Jm.subs({sg1[i]: s1, sg2[i]: s2}) - J) == sp.zeros(2, 2) and rest == 0 for i, (Jm, rest) in enumerate(Js))
+        ev_J = Evidence("dM/dt = Omega1'(s) J M, J = [[-sigma1, 1], [-sigma2, 0]] from the derived ds/dt (Eq. 27)",
+                        J_ok and ok25 and sp.expand(J - sp.Matrix([[-s1, 1], [-s2, 0]])) == sp.zeros(2, 2), "symbolic",
+                        differs="" if J_ok else "ds/dt is not linear in (Omega1, int Omega2)", detail=f"J = {sp.sstr(J)}")
+        Pm = sp.Matrix([[P + Q**2, -Q], [-Q, 1]])  # the paper's Lyapunov matrix
+        Qm = sp.expand(-(J.T * Pm + Pm * J))
+        eq29 = sp.Matrix([[2 * s1 * (P + Q**2) - 2 * s2 * Q, s2 - s1 * Q - P - Q**2], [s2 - s1 * Q - P - Q**2, 2 * Q]])
+        resid29 = sp.expand(Qm - eq29)
+        s2_law = sig2_law[0].subs(sg1[0], s1)
+        Q30 = sp.expand(Qm.subs(s2, s2_law) - sp.diag(Q, Q))
+        entry = sp.expand(Q30[0, 0])
+        sol = sp.solve(sp.Eq(entry, 0), s1)
+        bound = sp.simplify(sol[0]) if sol else None
+        d.update({"ev25": ev25, "ev_forms": ev, "ev_s2": ev_s2, "ev_J": ev_J, "J": J, "Pm": Pm, "Qm": Qm, "resid29": resid29,
+                  "Q30": Q30, "entry11": entry, "sigma1_bound": bound, "symbols": (s1, s2, P, Q), "detPm": sp.simplify(Pm.det()),
+                  "ev_floor": [self._floor_evidence(g, i) for i in range(2)], "ev_learn": self._learning_evidence(g)})
+        return d
+
+    def _floor_evidence(self, g: StepGraph, i: int) -> Evidence:
+        """sigma1_i(k) >= sigma_min - mu1 Ts for every k: the rule keeps the set (sampled at random s, sigma1)."""
+        law = self.law
+        slot = f"sigma1_{i + 1}"
+        sv = ca.SX.sym("s_free")
+        nxt = rewrite(g.next(slot), [(g.tag("s")[i], sv)])
+        sg = g.slots[slot].sym
+        f = ca.Function("sig_next", [sg, sv, g.builder.p_vec], [nxt])
+        vals = law.resolve()
+        P = law.pvec(vals)
+        floor = vals[f"sigma_min_{i + 1}"] - vals[f"mu1_{i + 1}"] * law.Ts
+        thr = vals[f"omega1_{i + 1}"]
+
+        def pred(n):
+            rng = np.random.default_rng(11 + i)
+            K = floor + np.concatenate([np.zeros(n // 10), rng.exponential(0.05, n - n // 10)])
+            S = thr * rng.uniform(-3.0, 3.0, n)
+            out = np.array(f.map(n)(K[None, :], S[None, :], np.tile(P[:, None], (1, n)))).ravel()
+            return out >= floor - 1e-12
+
+        return sampled_property(f"sigma1 (channel {i + 1}) stays >= sigma_min - mu1 Ts (Sec. IV.B.1 rule)", pred)
+
+    def _learning_evidence(self, g: StepGraph) -> Evidence:
+        if "mfnn_w" not in g.slots:
+            return Evidence("no MFNN (ablation)", True, "structural")
+        r = g.tag_symbol("mfnn_r")
+        Xi, s = g.tag_symbol("Xi"), g.tag_symbol("s")
+        tw = g.sym("tau_w")
+        want = [tw * rk * Xi[0] * s[0] for rk in r] + [tw * rk * Xi[1] * s[1] for rk in r]
+        return prove_form(g, "dw_hat/dt = tau_w r zeta^T, zeta = Xi^T s (Theorem 2, Eq. 56)",
+                          (g.next("mfnn_w") - g.slots["mfnn_w"].sym) / g.Ts, want, keep=["mfnn_r", "Xi", "s"])
+
+    def rule_energy(self, values) -> float:
+        """||r||^2 of the law's rule outputs at e = 0: the step iterated (learning off) to its fixed point."""
+        law = self.law
+        if not law.options.get("mfnn", True):
+            return 0.0
+        v = dict(values)
+        for n in ["tau_w"] + [f"tau_v{i}" for i in range(1, 6)]:
+            v[n] = 0.0
+        P = law.pvec(v)
+        z = law.initial_state(values)
+        w = np.zeros(law.nw)
+        f = law.step_function
+        for _ in range(300):
+            _, zn = f(z, w, P)
+            z = np.array(zn, dtype=float).ravel()
+        T = np.array(law.tag_function(z, w, P), dtype=float).ravel()
+        i0 = 0
+        for t in law.tags:
+            n = t.expr.numel()
+            if t.name == "mfnn_r":
+                r = T[i0:i0 + n]
+                return float(r @ r)
+            i0 += n
+        return 0.0
+
+    def conditions(self, values, assumptions=None):
+        law = self.law
+        a = ASSUMPTIONS.resolve("FST-SMC assumptions", assumptions)
+        d = self.derived
+        s1, s2, Ps, Qs = d["symbols"]
+        P, Q = values["P"], values["Q"]
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["ev25"]]
+        th1 = loop_ev + d["ev_forms"] + [d["ev_J"]]
+        out = [decoupling_check(law, d["decoupling"], values), CheckResult(
+            "closed_loop_surface", "ds/dt = " + "; ".join(sp.sstr(x) for x in d["sdot"]), "Eq. 25", d["ev25"].applies,
+            detail=f"U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G of {law.plant.name}",
+            origin="derived", origin_detail=f"law graph + design model {law.plant.name}", evidence=loop_ev,
+            paper="ds/dt = -sigma1 Omega1 - sigma2 int Omega2 + Xi (G - G_hat) (Eq. 25)",
+            paper_relation="equal" if d["ev25"].applies else "differs")]
+        out.append(CheckResult("eq29", "Qm = -(J^T Pm + Pm J), J derived from the law, equals Eq. (29)", "Eqs. 27-29",
+                               d["resid29"] == sp.zeros(2, 2) and d["ev_J"].applies,
+                               detail=f"J = {sp.sstr(d['J'])}; residual {sp.sstr(d['resid29'].tolist())}", latex=sp.latex(d["Qm"]),
+                               origin="derived", origin_detail="J from the derived closed loop (G = G_hat); Pm the paper's (Eq. 27)",
+                               assumed={"G_tilde": 0.0}, checked_along=TRAJECTORY, evidence=th1,
+                               paper="Qm of Eq. (29)", paper_relation="equal" if d["resid29"] == sp.zeros(2, 2) else "differs"))
+        out.append(CheckResult("eq30_diagonal", "with sigma2 of the law (= P + Q^2 + sigma1 Q), Qm - diag(Q,Q) is diagonal", "Eq. 30",
+                               d["Q30"][0, 1] == 0 and d["Q30"][1, 0] == 0 and sp.simplify(d["Q30"][1, 1] - Qs) == 0,
+                               detail=f"Qm - diag(Q,Q) = {sp.sstr(d['Q30'].tolist())}", origin="derived",
+                               origin_detail="sigma2 read off the law", evidence=th1 + [d["ev_s2"]]))
+        out.append(CheckResult("Pm_positive", "Pm = [[P+Q^2, -Q], [-Q, 1]] > 0 (det Pm = P > 0, trace > 0)", "Eq. 27",
+                               P > 0 and (P + Q * Q + 1) > 0, value=0.0, bound=float(d["detPm"].subs({Ps: P, Qs: Q})),
+                               origin="paper", origin_detail="the paper's Lyapunov matrix (Eq. 27)",
+                               evidence=[Evidence("Pm is a choice of the proof", True)]))
+        bnd = float(d["sigma1_bound"].subs({Ps: P, Qs: Q})) if d["sigma1_bound"] is not None else math.nan
+        Ts = law.Ts
         for i in (1, 2):
-            lam_i = values[f"mu1_{i}"] * math.sqrt(2.0 / a["varsigma"])
-            out.append(CheckResult(f"eq55_channel{i}", f"dsigma1/dt = Lambda (varsigma/2)^0.5 gives Lambda = {lam_i:.4g} > 0",
-                                   "Eqs. 51-55", lam_i > 0, value=0.0, bound=lam_i, required=False))
-        r2 = mfnn_rule_energy(law, values)
-        g = Ts * math.sqrt(values["tau_w"] * r2)
-        out.append(CheckResult("sampled_learning_loop", "Ts (tau_w ||r||^2)^0.5 < 1 (sampled MFNN learning loop; not from paper)",
-                               "Theorem 2 at Ts", g < 1.0, value=g, bound=1.0,
-                               detail=f"||r||^2 = {r2:.6g} at e = 0 (steady rule outputs), Ts = {Ts:g} s", required=False))
-    return out
+            smin = values[f"sigma_min_{i}"]
+            low = smin - values[f"mu1_{i}"] * Ts
+            out.append(CheckResult(f"eq31_channel{i}", f"sigma1 >= sigma_min - mu1 Ts > (2P)^-1 (2PQ + 2Q^3 + Q), channel {i}",
+                                   "Eq. 31", low > bnd, value=bnd, bound=low,
+                                   detail=f"solved from Qm(1,1) - Q = {sp.sstr(d['entry11'])} > 0: sigma1 > {sp.sstr(d['sigma1_bound'])}",
+                                   latex=r"\sigma_1 > \frac{2PQ+2Q^3+Q}{2P}", origin="derived",
+                                   origin_detail="Eq. (31) solved from the derived Qm; the floor from the law's sigma1 rule",
+                                   assumed={"G_tilde": 0.0}, checked_along=TRAJECTORY,
+                                   evidence=th1 + [d["ev_s2"], d["ev_floor"][i - 1]],
+                                   paper="sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q) (Eq. 31)", paper_relation="same"))
+        Pm = np.array([[P + Q * Q, -Q], [-Q, 1.0]])
+        ev = np.linalg.eigvalsh(Pm)
+        ups = 0.5 * values["zeta1"] ** 2 * Q * math.sqrt(ev[0]) / ev[1]
+        for i in (1, 2):
+            s0 = a[f"s0_{i}"]
+            m = np.array([values["zeta1"] * s0 ** 0.5 + values["zeta2"] * s0 ** values["alpha"], 0.0])
+            V0 = float(m @ Pm @ m)
+            T = 2.0 * math.sqrt(V0) / ups
+            out.append(CheckResult(f"eq35_reaching_time_channel{i}", f"T <= 2 V1(s0)^0.5 / Upsilon, channel {i}", "Eqs. 32-35",
+                                   True, value=T, detail=(f"Upsilon = 0.5 zeta1^2 Q lambda_min(Pm)^0.5/lambda_max(Pm) = {ups:.6g}, "
+                                                          f"V1(s0) = {V0:.6g} for |s(0)| = {s0:g} (assumed); T <= {T:.6g} s"),
+                                   latex=r"T = 2\Upsilon^{-1}V_1^{1/2}(s_0)", required=False, origin="paper",
+                                   origin_detail="Eq. (35) with the Upsilon the bounds (32)-(33) support", assumed={f"s0_{i}": s0},
+                                   evidence=th1))
+        if law.options.get("mfnn", True) and "tau_w" in values:
+            rates = [values["tau_w"]] + [values[f"tau_v{i}"] for i in range(1, 6)]
+            out.append(CheckResult("thm2_rates", "tau_w > 0 and tau_i >= 0 (learning rates of Theorem 2)", "Eqs. 49-56",
+                                   all(r >= 0 for r in rates) and rates[0] > 0, value=0.0, bound=min(rates), origin="paper",
+                                   origin_detail="Theorem 2 as printed", evidence=[d["ev_learn"]]))
+            out.append(CheckResult("thm2_sigma_xi", "sigma1 Xi > 0 (Xi >= I, sigma1 >= sigma_min > 0)", "Eqs. 57-58",
+                                   min(values["sigma_min_1"], values["sigma_min_2"]) > 0, origin="paper",
+                                   origin_detail="Theorem 2 as printed", evidence=d["ev_floor"] + loop_ev[:1]))
+            for i in (1, 2):
+                lam_i = values[f"mu1_{i}"] * math.sqrt(2.0 / a["varsigma"])
+                out.append(CheckResult(f"eq55_channel{i}", f"dsigma1/dt = Lambda (varsigma/2)^0.5 gives Lambda = {lam_i:.4g} > 0",
+                                       "Eqs. 51-55", lam_i > 0, value=0.0, bound=lam_i, required=False, origin="paper",
+                                       origin_detail="Eq. (55) as printed", assumed={"varsigma": a["varsigma"]},
+                                       evidence=[d["ev_floor"][i - 1]]))
+            r2 = self.rule_energy(values)
+            gval = Ts * math.sqrt(values["tau_w"] * r2)
+            out.append(CheckResult("sampled_learning_loop", "Ts (tau_w ||r||^2)^0.5 < 1 (sampled MFNN learning loop; not from paper)",
+                                   "Theorem 2 at Ts", gval < 1.0, value=gval, bound=1.0,
+                                   detail=(f"||r||^2 = {r2:.6g}: the law's rule outputs at e = 0 (its step iterated 300 samples "
+                                           f"with learning off), Ts = {Ts:g} s"), required=False, origin="derived",
+                                   origin_detail="law graph (the learning law and the rule outputs r)", evidence=[d["ev_learn"]]))
+        return out
+
+    def bounds(self, values, assumptions=None):
+        law = self.law
+
+        def gt(i):
+            def m(run, lw, v):
+                G = lumped_G(run, lw, v)
+                Xi = tag_along(run, lw, v, "Xi")[:-1]
+                Gh = np.column_stack([run["G1_hat"], run["G2_hat"]])[:-1]
+                return Xi[:, i] * (G[:, i] - Gh[:, i])
+            return m
+
+        return [Bound(f"Xi_{i + 1} (G_{i + 1} - G_hat_{i + 1})", 0.0, "rad/s" if i == 0 else "rad/s^2", gt(i),
+                      used_by=f"eq29 / eq31 (Theorem 1: G = G_hat), channel {i + 1}") for i in range(2)] if law.plant.nd else []
 
 
-def mfnn_rule_energy(law, values) -> float:
-    """||r||^2 of the steady rule outputs (r = the law's rule basis of theta, Eq. 43) at e = 0 with the initial MFNN parameters."""
-    o = law.options
-    a, b = np.asarray(o["centres"], float), np.asarray(o["widths"], float)
-    c = values["c_mf"]
-    v3, v4, _ = o["varpi0"]
+# --- TSMC / DTSMC ------------------------------------------------------------------------------------------------
 
-    def fixed_kappa(ai, bi, v):  # kappa = exp(-c (v kappa - a)^2 / b^2), fixed point
-        k = 0.0
-        for _ in range(200):
-            k = math.exp(-c * (v * k - ai) ** 2 / bi**2)
-        return k
+class TSMCAnalysis(Analysis):
+    """TSMC (diagonal inverse) and DTSMC (exact inverse): ds/dt derived, reaching outside |s| <= phi_b."""
 
-    k1 = [fixed_kappa(a[0, i], b[0, i], v3) for i in range(N_MF)]
-    k2 = [fixed_kappa(a[1, j], b[1, j], v4) for j in range(N_MF)]
-    tot = 0.0
-    for i in range(N_MF):
-        for j in range(N_MF):
-            th = k1[i] * k2[j]
-            r = float(rule_basis(th, j + 1, o.get("basis", "printed")))
-            tot += r * r
-    return tot
+    def derive(self, g: StepGraph) -> dict:
+        law = self.law
+        d = closed_loop(g, law, keep=["Xi", "s"])
+        d.pop("cm")
+        sdot, G, Xi, s = d["sdot"], d["G"], d["Xi"], d["s"]
+        params = [g.sym(n) for n in law.params.names]
+        out = []
+        for i in range(2):
+            terms = sp.Add.make_args(sp.expand(sdot[i]))
+            own = [t for t in terms if t.free_symbols <= set(params) | {s[i]}]
+            lumped = sp.Add(*[t for t in terms if t not in own])
+            reach_part = sp.Add(*own)
+            ell = sp.Symbol(f"l_{i + 1}", real=True)
+            dmax = sp.Symbol(f"d_max_{i + 1}", nonnegative=True)
+            red = reaching(reach_part + ell, s[i], [Bounded(ell, dmax)], g.sym("phi_b"), allowed=params + [dmax],
+                           what=f"s{i + 1} ds{i + 1}/dt <= -eta |s{i + 1}| for |s{i + 1}| > phi_b")
+            coupling = sp.expand(lumped - Xi[i] * G[i])
+            out.append({"reach": reach_part, "lumped": lumped, "coupling": coupling, "red": red, "dmax": dmax})
+        d["channels"] = out
+        return d
+
+    def conditions(self, values, assumptions=None):
+        law = self.law
+        a = BASE_ASSUMPTIONS.resolve(f"{law.title} assumptions", assumptions)
+        d = self.derived
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
+        res = [decoupling_check(law, d["decoupling"], values), CheckResult(
+            "closed_loop_surface", "ds/dt = " + "; ".join(sp.sstr(x) for x in d["sdot"]), "docs/equations.md#s002-baselines",
+            True, detail="U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G; lumped terms: "
+            + "; ".join(f"channel {i + 1}: {sp.sstr(c['lumped'])}" for i, c in enumerate(d["channels"])),
+            origin="derived", origin_detail=f"law graph + design model {law.plant.name}", evidence=loop_ev,
+            paper="ds/dt = -K1 s - K2 tanh(s/phi_b) + Xi G (the baselines' definition, docs/equations.md#s002-baselines)",
+            paper_relation=("equal" if all(c["coupling"] == 0 for c in d["channels"])
+                            else "plus the input coupling the diagonal inverse leaves: "
+                            + "; ".join(sp.sstr(c["coupling"]) for c in d["channels"] if c["coupling"] != 0)))]
+        for i, c in enumerate(d["channels"]):
+            red = c["red"]
+            ev = loop_ev + [red.evidence]
+            if red.eta is None:
+                res.append(CheckResult(f"reaching_channel{i + 1}", "does not apply", "Lyapunov", False, detail=red.evidence.differs,
+                                       origin="derived", evidence=ev))
+                continue
+            thr = sp.solve(sp.Eq(red.eta, 0), c["dmax"])
+            vals = {**values, **a}
+            bound = numeric(thr[0], vals) if thr else None
+            dm = a[f"d_max_{i + 1}"]
+            res.append(CheckResult(
+                f"reaching_channel{i + 1}", f"d_max_{i + 1} < {_pretty(thr[0]) if thr else '?'}  (s ds/dt <= -eta |s| for |s| > phi_b)",
+                "Lyapunov, V = s^2/2", bound is not None and dm < bound, value=dm, bound=bound,
+                detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max",
+                origin="derived", origin_detail="worst case of the derived s ds/dt over the lumped term, outside the boundary layer",
+                assumed={f"d_max_{i + 1}": dm}, checked_along=TRAJECTORY, evidence=ev))
+        return res
+
+    def reaching(self, values, assumptions=None):
+        a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)
+        etas = []
+        for c in self.derived["channels"]:
+            etas.append(numeric(c["red"].eta, {**values, **a}) if c["red"].eta is not None else math.nan)
+        return Reaching(["s1", "s2"], etas, [values["phi_b"]] * 2, "s ds/dt <= -eta |s|")
+
+    def bounds(self, values, assumptions=None):
+        a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)
+        K1, K2, phi = [values["K1_1"], values["K1_2"]], [values["K2_1"], values["K2_2"]], values["phi_b"]
+        Ts = self.law.Ts
+
+        def lumped(i):
+            def m(run, lw, v):
+                sv = run[f"s{i + 1}"]
+                return np.diff(sv) / Ts + K1[i] * sv[:-1] + K2[i] * np.tanh(sv[:-1] / phi)
+            return m
+
+        return [Bound(f"l_{i + 1} = ds{i + 1}/dt + K1 s + K2 tanh(s/phi_b)", a[f"d_max_{i + 1}"], "rad/s" if i == 0 else "rad/s^2",
+                      lumped(i), used_by=f"reaching_channel{i + 1} (d_max_{i + 1})") for i in range(2)]

@@ -37,17 +37,17 @@ import casadi as ca
 import numpy as np
 
 from smcgen.core.law import Option
-from smcgen.core.params import Param, ParamSet, ParameterError, in_range, nonnegative, positive
+from smcgen.core.params import Param, ParameterError, in_range, nonnegative, positive
 
 from smcgen.laws.blocks.estimators import BASES, mfnn_estimator
 from smcgen.laws.blocks.gl import gl_derivative
 from smcgen.laws.blocks.memory import AntiWindup, check_limits, integrate_aw
 from smcgen.laws.blocks.super_twisting import adaptive_sigma1, omega1, omega2
-from smcgen.laws.fomr.common import CONTROLS, DIAG, ETA_RATIO, INVERSE, MODEL, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals, terminal_surface
+from smcgen.laws.fomr.common import (CONTROLS, DIAG, ETA_RATIO, INVERSE, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals,
+                                     terminal_surface)
 from smcgen.models.fomr_single_track import INVERTIBLE
 from smcgen.core.symbolic import Signal
-from smcgen.laws.fomr.analysis import ASSUMPTIONS
-from smcgen.laws.fomr.analysis import fst_smc_conditions
+from smcgen.laws.fomr.analysis import ASSUMPTIONS, FSTSMCAnalysis
 
 # MFNN layout (docs/equations.md#s002-mfnn-layout, not from paper): error ranges of Tables 2 and 4
 CENTRES = np.array([[-0.01, -0.005, 0.0, 0.005, 0.01], [-0.04, -0.02, 0.0, 0.02, 0.04]])
@@ -106,7 +106,8 @@ class FSTSMC(FOMRLaw):
         Signal("G1_hat", "rad/s", "estimated disturbance G1 (MFNN)"),
         Signal("G2_hat", "rad/s^2", "estimated disturbance G2 (MFNN)"),
     )
-    params = ParamSet(MODEL + SURFACE_PARAMS + FST_PARAMS + MFNN_PARAMS, [INVERTIBLE, ETA_RATIO])
+    own_params = SURFACE_PARAMS + FST_PARAMS + MFNN_PARAMS
+    relations = [INVERTIBLE, ETA_RATIO]
 
     option_docs = (
         Option("rho", "fractional order rho of D^(rho-1) e and D^rho e (Eq. 17)"),
@@ -146,38 +147,59 @@ class FSTSMC(FOMRLaw):
             raise ParameterError(f"{self.title}: option mf_cutoff = {A!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"], channels=2)
 
-    def conditions(self, values, assumptions=None):
-        return fst_smc_conditions(self, values, assumptions)
+    def analysis(self):
+        return FSTSMCAnalysis(self, self.plant)
 
     def define(self, b):
         p, o = b.p, self.options
         aw = AntiWindup(b, o["u_limits"])
         X, Xr, Xrd, e = signals(b)
-        A, B, Binv = model(b, o["inverse"])
+        b.tag("e", e, eq="Eq. 17", doc="tracking error X - X_r", role="error")
+        bX, Dinv = model(b, self, o["inverse"])
         term, xi = terminal_surface(b, e)
+        b.tag("Xi", ca.vertcat(*xi), eq="Eq. 19", doc="diagonal of Xi = I + lambda (eta1/eta2) |e|^(eta1/eta2 - 1)",
+              role="intermediate")
         tau = [p.tau1, p.tau2]
         Dint = [gl_derivative(b, f"De_int{i + 1}", e[i], o["rho"] - 1.0, o["L"]) for i in range(2)]
         Dfr = [gl_derivative(b, f"De_frac{i + 1}", e[i], o["rho"], o["L"]) for i in range(2)]
+        b.tag("D_int", ca.vertcat(*Dint), eq="Eq. 17", doc="D^(rho-1) e", role="fractional")
+        b.tag("D_frac", ca.vertcat(*Dfr), eq="Eq. 19", doc="D^rho e", role="fractional")
         s = [e[i] + term[i] + tau[i] * Dint[i] for i in range(2)]
+        b.tag("s", ca.vertcat(*s), eq="Eq. 17", doc="sliding variables", role="sliding_variable")
         # U_eq (19)
         inner = ca.vertcat(*[tau[i] * Dfr[i] / xi[i] for i in range(2)])
-        U_eq = -ca.mtimes(Binv, ca.mtimes(A, X) - Xrd + inner)
+        U_eq = -ca.mtimes(Dinv, bX - Xrd + inner)
+        b.tag("U_eq", U_eq, eq="Eq. 19", doc="equivalent control", role="equivalent_control")
         # U_sw (20)-(22) with the adaptive sigma1 and sigma2 = P + Q^2 + sigma1 Q (30)
         sig1 = [adaptive_sigma1(b, f"sigma1_{i + 1}", s[i], f"sigma_min_{i + 1}", [p.omega1_1, p.omega1_2][i],
                                 [p.mu1_1, p.mu1_2][i], aw) for i in range(2)]
-        sw = []
+        b.tag("sigma1", ca.vertcat(*sig1), eq="Sec. IV.B.1", doc="adaptive gains sigma1", role="adaptive_gain")
+        sw, sig2s, om1, om2, I2s = [], [], [], [], []
         for i in range(2):
             sig2 = p.P + p.Q * p.Q + sig1[i] * p.Q
-            I2 = integrate_aw(b, f"int_Omega2_{i + 1}", omega2(b, f"Omega2_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha), aw)
-            sw.append((-sig1[i] * omega1(b, f"Omega1_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha) - sig2 * I2) / xi[i])
-        U_sw = ca.mtimes(Binv, ca.vertcat(*sw))
+            o2 = omega2(b, f"Omega2_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
+            I2 = integrate_aw(b, f"int_Omega2_{i + 1}", o2, aw)
+            o1 = omega1(b, f"Omega1_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
+            sw.append((-sig1[i] * o1 - sig2 * I2) / xi[i])
+            sig2s.append(sig2)
+            om1.append(o1)
+            om2.append(o2)
+            I2s.append(I2)
+        b.tag("sigma2", ca.vertcat(*sig2s), eq="Eq. 30", doc="sigma2 = P + Q^2 + sigma1 Q", role="adaptive_gain")
+        b.tag("Omega1", ca.vertcat(*om1), eq="Eq. 21", doc="Omega1(s)", role="switching_function")
+        b.tag("Omega2", ca.vertcat(*om2), eq="Eq. 22", doc="Omega2(s)", role="switching_function")
+        b.tag("I_Omega2", ca.vertcat(*I2s), eq="Eq. 20", doc="int Omega2(s) dt", role="integral")
+        U_sw = ca.mtimes(Dinv, ca.vertcat(*sw))
+        b.tag("U_sw", U_sw, eq="Eq. 20", doc="switching control", role="switching")
         if o["mfnn"]:
             G, _ = mfnn_estimator(b, "mfnn", [e[0], e[1]], [xi[0] * s[0], xi[1] * s[1]], p.tau_w,
                                   [p.tau_v1, p.tau_v2, p.tau_v3, p.tau_v4, p.tau_v5], "w0", p.c_mf, p.psi_r,
                                   o["centres"], o["widths"], o["varpi0"], o["basis"], o["mf_cutoff"], aw)
         else:
             G = [0.0 * e[0], 0.0 * e[1]]
-        U = U_eq + U_sw - ca.mtimes(Binv, ca.vertcat(*G))  # (36)
+        b.tag("G_hat", ca.vertcat(*G), eq="Eq. 37, 48", doc="estimated disturbance (MFNN)", role="estimate")
+        U = U_eq + U_sw - ca.mtimes(Dinv, ca.vertcat(*G))  # (36)
+        b.tag("U", U, eq="Eq. 36", doc="control (delta_f, M_z) before the limits", role="control")
         aw.commit([U[0], U[1]])
         lim = o["u_limits"]
         if lim is not None:
@@ -192,16 +214,6 @@ class FSTSMC(FOMRLaw):
         b.output("sigma1_2", sig1[1])
         b.output("G1_hat", G[0])
         b.output("G2_hat", G[1])
-
-
-def _with_defaults(params: ParamSet, new: dict, note: str) -> ParamSet:
-    out = []
-    for p in params:
-        if p.name in new:
-            p = Param(p.name, new[p.name], unit=p.unit, doc=f"{p.doc} ({note}; paper {p.default:g})", symbol=p.symbol, eq=p.eq, conditions=p.conditions,
-                      source="re-tuned, not from paper")
-        out.append(p)
-    return ParamSet(out, list(params.relations))
 
 
 class FSTSMCRetuned(FSTSMC):
@@ -223,7 +235,7 @@ class FSTSMCRetuned(FSTSMC):
 
     name = "fomr_fst_smc"
     title = "FST-SMC + MFNN (decoupled, re-tuned MFNN)"
-    params = _with_defaults(FSTSMC.params, {"tau_w": 1.0, "w0": 0.0}, "re-tuned")
+    retuned = {"tau_w": 1.0, "w0": 0.0}
 
     @classmethod
     def default_options(cls):

@@ -21,10 +21,11 @@ from __future__ import annotations
 import casadi as ca
 
 from smcgen.models.fomr_single_track import INVERTIBLE
-from smcgen.core.params import Param, ParamSet, positive
+from smcgen.core.params import Param, positive
 
 from smcgen.laws.blocks.memory import sample_index
-from smcgen.laws.fomr.common import CONTROLS, DIAG, ETA_RATIO, MODEL, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals, terminal_surface
+from smcgen.laws.fomr.analysis import TSMCAnalysis
+from smcgen.laws.fomr.common import CONTROLS, DIAG, ETA_RATIO, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals, terminal_surface
 
 BASE_PARAMS = [
     Param("K1_1", 5.0, unit="1/s", doc="linear reaching gain (channel 1)", symbol="K1", eq="docs/equations.md#s002-baselines", conditions=(positive(),), source="not from paper"),
@@ -40,7 +41,8 @@ class TSMC(FOMRLaw):
     title = "TSMC"
     source = "seed 002 Sec. V.C (named only); definition docs/equations.md#s002-baselines, not from paper"
     outputs = CONTROLS + DIAG
-    params = ParamSet(MODEL + SURFACE_PARAMS + BASE_PARAMS, [INVERTIBLE, ETA_RATIO])
+    own_params = SURFACE_PARAMS + BASE_PARAMS
+    relations = [INVERTIBLE, ETA_RATIO]
     inverse_default = "diagonal"
 
     @classmethod
@@ -50,18 +52,25 @@ class TSMC(FOMRLaw):
     def validate_options(self):
         check_inverse(self)
 
+    def analysis(self):
+        return TSMCAnalysis(self, self.plant)
+
     def define(self, b):
         p = b.p
         # the law is memoryless; the sample counter gives the generated C a non-empty state struct
         # (the closed-loop C driver does not compile for a law with zero state slots)
         sample_index(b)
         X, Xr, Xrd, e = signals(b)
-        A, B, Binv = model(b, self.options["inverse"])
+        b.tag("e", e, eq="docs/equations.md#s002-baselines", doc="tracking error X - X_r", role="error")
+        bX, Dinv = model(b, self, self.options["inverse"])
         term, xi = terminal_surface(b, e)
+        b.tag("Xi", ca.vertcat(*xi), eq="Eq. 19", doc="diagonal of Xi", role="intermediate")
         s = [e[i] + term[i] for i in range(2)]
+        b.tag("s", ca.vertcat(*s), eq="Eq. 17", doc="sliding variables", role="sliding_variable")
         K1, K2 = [p.K1_1, p.K1_2], [p.K2_1, p.K2_2]
         reach = ca.vertcat(*[(K1[i] * s[i] + K2[i] * ca.tanh(s[i] / p.phi_b)) / xi[i] for i in range(2)])
-        U = ca.mtimes(Binv, -ca.mtimes(A, X) + Xrd - reach)
+        b.tag("reach", reach, eq="docs/equations.md#s002-baselines", doc="Xi^-1 (K1 s + K2 tanh(s / phi_b))", role="switching")
+        U = b.tag("U", ca.mtimes(Dinv, -bX + Xrd - reach), eq="docs/equations.md#s002-baselines", doc="control", role="control")
         b.output("delta_f", U[0])
         b.output("M_z", U[1])
         b.output("e_beta", e[0])

@@ -1,279 +1,638 @@
-"""Symbolic stability analysis of the proposed TDE-ANNGFOFTSMC-MFIPIDC (seed 000, Eqs. 50-62).
+"""Stability analysis of the seed-000 laws, derived from each law's step graph and the GTESTD model.
 
-The Lyapunov function of Eq. (50) is differentiated along the closed loop in SymPy and reduced to
-the paper's condition; the settling-time bound (59) and the reaching-time bound (62) are
-evaluated for the chosen gains.  Quantities the paper leaves open (the approximation-error bound
-sigma_a,max, the ideal-weight norm ||W*||, theta0, s(0)) are *assumptions* with stated defaults
-that ``smcgen inspect --set`` overrides.
+Every law of this paper is a time-delay-estimation law on the ultra-local model
+``dT1/dt = G + chi alpha`` (Eq. 16; ``G`` lumps everything else, ``G_tilde = G - G_hat`` is the TDE
+error).  :mod:`smcgen.core.analysis` reads the law's own CasADi step -- the tagged sliding variable
+``s``, the bracket ``B``, the fractional derivative, the running integral and the held ``e(0)`` of
+the surface, the TDE estimate, the adaptive gain and its update -- and forms the continuous-time
+closed loop in SymPy:
+
+* ``ds/dt`` by the chain rule, ``dT1*/dt`` as the reference rate input, ``dT1/dt = G + chi alpha``
+  with ``alpha`` the law's own control expression (before actuator limits);
+* for the proposed law, ``dV/dt`` of Eq. (50) with ``dW_hat/dt`` read off the weights' update;
+* the reaching condition from the worst case over ``|G_tilde| <= G_tilde_max`` (baselines) or
+  ``|G_tilde| <= W*^T H + sigma_a`` (proposed, Eq. 44), which gives the threshold
+  ``sigma_a,max < kappa/eta`` -- computed, not typed.
+
+The plant enters through its own graph: the relative degree of T1 in alpha (1, the order of the
+TDE), the input gain ``dT1dot/dalpha`` (the TDE ratio condition, the PID derivative loop) from
+:func:`smcgen.core.decoupling.analyse_decoupling`.  The GL operator is proved to be
+Grunwald-Letnikov with independently computed weights, the TDE estimate to be Eq. (18).
+
+Quantities the paper leaves open (sigma_a,max, ||W*||, theta0, s(0), |G_tilde|max, the smallest
+filament resistance R_min) are assumptions with stated defaults that ``smcgen inspect --set``
+overrides; the case study measures them along the simulated loops (``[gtestd_trajectory]``).
 """
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
+import casadi as ca
+import numpy as np
 import sympy as sp
 
-from smcgen.core.law import CheckResult
+from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
+                                  prove_form, reaching, routh_hurwitz)
+from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
+from smcgen.laws.blocks.gl import gl_evidence
+from smcgen.laws.blocks.tde import tde_terms
 from smcgen.models.gtestd import GTESTD
 
+NFP = "not from paper"
+R_MIN = Param("R_min", 3.08, unit="Ohm", doc="smallest filament resistance the loop meets (nominal)", symbol="R", eq="Eq. 3", conditions=(positive(),), source=NFP)
+PLANT_ASSUMPTIONS = ParamSet([R_MIN])
+BOUND_ASSUMPTIONS = ParamSet(
+    [Param("G_tilde_max", 100.0, unit="K/s", doc="bound on the TDE error |G_tilde| (Assumption 5, assumed)", symbol="g0", eq="Eq. 38", conditions=(nonnegative(),), source=NFP), R_MIN]
+)
 ASSUMPTIONS = ParamSet(
     [
-        Param("sigma_a_max", 100.0, unit="K/s", doc="bound on the RBF approximation error sigma_a (assumed)", symbol="sigma_a,max",
-              eq="Eq. 44, 55", conditions=(nonnegative(),), source="not from paper"),
-        Param("W_star_norm", 100.0, unit="-", doc="norm of the ideal RBF weights ||W*|| (assumed)", symbol="||W*||", eq="Eq. 56-59",
-              conditions=(nonnegative(),), source="not from paper"),
-        Param("theta0", 0.5, unit="-", doc="Lemma 2 constant", symbol="theta0", eq="Eq. 12, 59", conditions=(in_range(0.0, 1.0),), source="not from paper"),
-        Param("s0", 0.0, unit="K", doc="initial sliding variable (0 by construction of Eq. 30)", symbol="s(0)", eq="Eq. 30, 62", conditions=(), source="not from paper"),
+        Param("sigma_a_max", 100.0, unit="K/s", doc="bound on the RBF approximation error sigma_a (assumed)", symbol="sigma_a,max", eq="Eq. 44, 55", conditions=(nonnegative(),), source=NFP),
+        Param("W_star_norm", 100.0, unit="-", doc="norm of the ideal RBF weights ||W*|| (assumed)", symbol="||W*||", eq="Eq. 56-59", conditions=(nonnegative(),), source=NFP),
+        Param("theta0", 0.5, unit="-", doc="Lemma 2 constant", symbol="theta0", eq="Eq. 12, 59", conditions=(in_range(0.0, 1.0),), source=NFP),
+        Param("s0", 0.0, unit="K", doc="initial sliding variable (0 by construction of Eq. 30)", symbol="s(0)", eq="Eq. 30, 62", conditions=(), source=NFP),
+        R_MIN,
     ]
 )
+TRAJECTORY = "smcgen run: table gtestd_trajectory"
+KAPPA, ETA = sp.Symbol("kappa", positive=True), sp.Symbol("eta", positive=True)
 
-M_NEURONS = 3  # the derivation is done for a generic network with this many neurons
+
+def _pretty(e) -> str:
+    return sp.sstr(e).replace("/", " / ")
 
 
-@lru_cache(maxsize=1)
-def lyapunov_derivation() -> dict:
-    """V, dV/dt along the closed loop, and the reduced condition, as SymPy expressions.
+# --- the plant --------------------------------------------------------------------------------------
 
-    Closed loop (Eq. 49 in Eq. 31): ds/dt = -eta G_t - (kappa + eta W_hat^T H) sign(s);
-    adaptation dW_hat/dt = varsigma eta H |s| (Eq. 44).  With s = sg * a (a = |s|, sg = sign s):
+def plant_facts(plant=None) -> dict:
+    """From the plant's own graph: relative degree of T1 in alpha, dT1/dt and dT1dot/dalpha in SymPy."""
+    plant = plant or GTESTD()
+    res = analyse_decoupling(plant)
+    (al,) = res.symbols["u"]
+    f = res.lie[0] if res.lie else None
+    slope = sp.simplify(res.decoupling_matrix[0, 0]) if res.decoupling_matrix is not None else None
+    return {"order": res.relative_degrees[0], "alpha": al, "f": f, "slope": slope, "plant": plant.name,
+            "theta": list(res.symbols["theta"]), "d": list(res.symbols["d"]), "x": list(res.symbols["x"])}
+
+
+def _plant_subs(facts: dict, plant, R: float) -> dict:
+    sub = {s: plant.params.defaults()[s.name] for s in facts["theta"]}
+    sub.update({s: R for s in facts["d"]})
+    sub.update({s: v for s, v in zip(facts["x"], plant.x0)})
+    return sub
+
+
+def relative_degree_check(law, facts: dict, order: int = 1) -> CheckResult:
+    r = facts["order"]
+    ev = Evidence(f"T1 has relative degree {order} in alpha (the TDE estimates dT1/dt)", r == order, "symbolic",
+                  differs="" if r == order else f"the plant's relative degree is {r}",
+                  detail=f"dT1/dt = {sp.sstr(facts['f'])}")
+    return CheckResult("relative_degree", f"relative degree of T1 in alpha = {order} (ultra-local model, Eq. 16)", "Eq. 3, 16",
+                       r == order, value=float(r) if r is not None else None, bound=float(order),
+                       detail=f"derived from the plant {facts['plant']}: dT1/dt = {sp.sstr(facts['f'])}",
+                       origin="derived", origin_detail=f"plant model {facts['plant']} (Lie derivatives)", evidence=[ev])
+
+
+def true_gain(facts: dict, plant, R: float) -> float:
+    """Mean slope of dT1/dt over the firing-angle range (0, pi): (f(pi) - f(0)) / pi at R, from the plant's graph."""
+    al = facts["alpha"]
+    sub = _plant_subs(facts, plant, R)
+    f = facts["f"].subs(sub)
+    return float(((f.subs(al, sp.pi) - f.subs(al, 0)) / sp.pi).evalf(30))
+
+
+def max_slope(facts: dict, plant, R: float) -> tuple[float, str]:
+    """max over alpha in [0, pi] of |dT1dot/dalpha| (stationary points of the derived slope and the ends)."""
+    al = facts["alpha"]
+    slope = facts["slope"].subs(_plant_subs(facts, plant, R))
+    cands = [sp.Integer(0), sp.pi]
+    try:
+        cands += [c for c in sp.solve(sp.diff(slope, al), al) if c.is_real and 0 <= float(c) <= math.pi]
+        how = "stationary points of the derived slope"
+    except NotImplementedError:  # pragma: no cover - the slope of Eq. (3) is solvable
+        grid = np.linspace(0.0, math.pi, 20001)
+        cands += [sp.Float(float(g)) for g in grid]
+        how = "20001-point grid"
+    vals = [abs(float(slope.subs(al, c).evalf(30))) for c in cands]
+    return max(vals), how
+
+
+def tde_ratio_condition(chi: float, R: float, facts: dict | None = None, plant=None) -> CheckResult:
+    """0 < chi_true / chi < 2 with chi_true the plant's mean input gain (docs/equations.md#sall-tde-condition).
+
+    ``facts`` are :func:`plant_facts` of ``plant`` (the default GTESTD plant when both are omitted).
     """
-    eta, kappa, varsigma, a = sp.symbols("eta kappa varsigma a", positive=True)
-    Gt, sigma_a = sp.symbols("G_t sigma_a", real=True)
-    sg = sp.Symbol("sg", real=True)  # sign(s), sg**2 = 1
-    Wh = sp.Matrix(sp.symbols(f"What1:{M_NEURONS + 1}", real=True))
-    Ws = sp.Matrix(sp.symbols(f"Wstar1:{M_NEURONS + 1}", real=True))
-    H = sp.Matrix(sp.symbols(f"H1:{M_NEURONS + 1}", nonnegative=True))
-    s = sg * a
-    Wt = Ws - Wh
-    V = s**2 / 2 + (Wt.T * Wt)[0] / (2 * varsigma)  # Eq. (50)
-    sdot = -eta * Gt - (kappa + eta * (Wh.T * H)[0]) * sg
-    Whdot = varsigma * eta * H * a
-    Vdot = sp.expand(s * sdot - (Wt.T * Whdot)[0] / varsigma)  # Eq. (51)
-    Vdot = sp.expand(Vdot.subs(sg**2, 1))
-    paper_53 = -eta * Gt * s - kappa * a - eta * (Ws.T * H)[0] * a  # Eq. (53)
-    residual_53 = sp.simplify(Vdot - sp.expand(paper_53))
-    # Eq. (54): -eta G_t s <= eta |G_t| |s| <= eta g0 |s| with g0 = W*^T H + sigma_a (Eq. 44)
-    bound = sp.expand(eta * ((Ws.T * H)[0] + sigma_a) * a - kappa * a - eta * (Ws.T * H)[0] * a)
-    reduced = sp.factor(bound)  # Eq. (55): (eta sigma_a - kappa) |s|
-    cond = sp.solve_univariate_inequality(eta * sigma_a - kappa < 0, sigma_a, relational=True)
-    return {
-        "V": V, "Vdot": Vdot, "residual_vs_eq53": residual_53, "bound_eq55": reduced, "condition": cond,
-        "symbols": {"eta": eta, "kappa": kappa, "sigma_a": sigma_a},
-    }
-
-
-def proposed_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
-    a = ASSUMPTIONS.resolve("TDE-ANNGFOFTSMC-MFIPIDC assumptions", assumptions)
-    der = lyapunov_derivation()
-    eta, kappa, varsigma = values["eta"], values["kappa"], values["varsigma"]
-    sa = a["sigma_a_max"]
-    out = [
-        CheckResult(
-            "lyapunov_derivative", "dV/dt = -eta G_t s - kappa |s| - eta W*^T H |s|  (derived = Eq. 53)", "Eq. 50-53",
-            der["residual_vs_eq53"] == 0, detail=f"dV/dt - Eq.(53) simplifies to {der['residual_vs_eq53']}",
-            latex=r"\dot V = -\eta\tilde G s-\kappa|s|-\eta W^{*T}H(x)|s|",
-        ),
-        CheckResult(
-            "negative_definite", "sigma_a,max < kappa / eta", "Eq. 55", sa < kappa / eta, value=sa, bound=kappa / eta,
-            detail=f"reduced bound dV/dt <= {sp.sstr(der['bound_eq55'])}, i.e. {sp.sstr(der['condition'])}",
-            latex=r"\sigma_{a,\max} < \kappa/\eta",
-        ),
-    ]
-    margin = kappa - eta * sa
-    V0 = a["s0"] ** 2 / 2 + a["W_star_norm"] ** 2 / (2 * varsigma)
-    ts = math.sqrt(2.0) * math.sqrt(V0) / (margin * a["theta0"]) if margin > 0 else math.inf
-    out.append(
-        CheckResult(
-            "settling_time_bound", "t_s <= sqrt(2) V0^(1/2) / ((kappa - eta sigma_a,max) theta0)", "Eq. 59",
-            margin > 0, value=ts, detail=f"V0 = s0^2/2 + ||W*||^2/(2 varsigma) = {V0:.6g}; t_s <= {ts:.6g} s",
-            latex=r"t_s \le \frac{\sqrt2 V_0^{1/2}}{(\kappa-\eta\sigma_a)\theta_0}",
-        )
+    plant = plant or GTESTD()
+    facts = facts or plant_facts(plant)
+    g = true_gain(facts, plant, R)
+    ratio = g / chi
+    return CheckResult(
+        "tde_gain_ratio", "0 < chi_true / chi < 2 (chi_true = mean dT1dot/dalpha of the plant over 0 < alpha < pi)", "Eq. 16-18",
+        0 < ratio < 2, value=ratio, bound=2.0, lower=0.0,
+        detail=f"chi_true = {g:.5g} K/(s rad) (derived from the plant at R = {R:g} Ohm), chi = {chi:g}",
+        latex=r"0<\chi_{true}/\chi<2", origin="derived",
+        origin_detail=f"plant model {facts['plant']}: chi_true = (T1dot(alpha = pi) - T1dot(alpha = 0)) / pi; assumption R_min",
+        assumed={"R_min": R}, checked_along=TRAJECTORY,
+        evidence=[Evidence("chi_true from the plant's dT1/dt", facts["f"] is not None, "symbolic",
+                           detail=f"dT1dot/dalpha = {sp.sstr(facts['slope'])}")],
     )
-    tr = abs(a["s0"]) / kappa
-    out.append(
-        CheckResult(
+
+
+# --- the TDE closed loop ---------------------------------------------------------------------------------
+
+def tde_model(graph: StepGraph, law, keep=("G_hat",)) -> tuple[ContinuousModel, dict]:
+    """The continuous-time reading shared by the TDE laws, and the symbols of the ultra-local model."""
+    cm = ContinuousModel(graph, keep)
+    T1, r, rdot = graph.sym("T1"), graph.sym("T1_ref"), graph.sym("T1_ref_dot")
+    S = {"T1": T1, "r": r, "rdot": rdot, "T1dot": sp.Symbol("T1_dot", real=True), "G": sp.Symbol("G", real=True),
+         "Gt": sp.Symbol("G_tilde", real=True), "Gh": graph.tag_symbol("G_hat"), "chi": graph.sym("chi")}
+    cm.rate(r, rdot)
+    cm.rate(T1, S["T1dot"])
+    d = round(law.options["nu"] / law.Ts)
+    deriv, u_del = tde_terms(graph, "tde", T1, d, 1, law.options["tde_scheme"])
+    cm.evidence.append(prove_form(graph, "G_hat = dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18, after start-up)", "G_hat",
+                                  deriv - S["chi"] * u_del, subs=cm.steady))
+    return cm, S
+
+
+def closed_loop(cm: ContinuousModel, S: dict, s_expr) -> tuple[sp.Expr, list]:
+    """ds/dt with dT1/dt = G + chi alpha (alpha the law's tag, before limits), G = G_tilde + G_hat."""
+    alpha = cm.sympy("alpha")
+    sdot, missing = cm.derivative(s_expr)
+    sdot = sdot.subs(S["T1dot"], S["Gt"] + S["Gh"] + S["chi"] * alpha)
+    return sp.collect(sp.expand(sdot), [sp.sign(s) for s in sdot.free_symbols]), missing
+
+
+def surface_evidence(graph: StepGraph, law, cm: ContinuousModel) -> list[Evidence]:
+    """Eq. (30): s = eta e + int B - eta e(0), B = Upsilon (D^phi e + sig(e)^(p/q)/iota), D^phi GL (or Oustaloup)."""
+    g = graph
+    e = g.sym("T1_ref") - g.sym("T1")
+    eta, Ups, iota, p, q = (g.sym(n) for n in ("eta", "Upsilon", "iota", "p", "q"))
+    Int = cm.integrator("gfoftsm_int", "gfoftsm_bracket", "int B: gfoftsm_int(k) = gfoftsm_int(k-1) + Ts B (running integral)")
+    e0 = cm.hold("gfoftsm_e0", "e(0) held after the first sample")
+    D = g.tag_symbol("gfoftsm_De")
+    evs = [prove_form(g, "s = eta e + int B - eta e(0) (Eq. 30)", "s", eta * e + Int - eta * e0, keep=cm.keep,
+                      extra=cm.extra, subs=cm.steady),
+           prove_form(g, "B = Upsilon (D^phi e + sig(e)^(p/q) / iota) (Eq. 30)", "gfoftsm_bracket",
+                      Ups * (D + sp.sign(e) * sp.Abs(e) ** (p / q) / iota), keep=["gfoftsm_De"])]
+    o = law.options
+    frac = o.get("fractional", "gl")
+    if frac == "gl":
+        evs.append(gl_evidence(g, "gfoftsm_De", g.tag("e"), "gfoftsm_De_hist", o["phi"], o["L"],
+                               f"D^phi e by Grunwald-Letnikov, phi = {o['phi']:g}, memory L = {o['L']} (Eqs. 4-5)"))
+    elif frac != "oustaloup":
+        evs.append(Evidence("D^phi e by the SOE-GL operator (exact GL weights up to J0, a sum-of-exponentials tail)", True,
+                            "structural", detail="an approximation of the GL operator of Eqs. (4)-(5); the tail is not compared here"))
+    else:
+        evs.append(Evidence(f"D^phi e by the Oustaloup approximation (N = {o['oustaloup_N']}, band {o['oustaloup_band']})",
+                            True, "structural", detail="an approximation of Eqs. (4)-(5) inside its band; not compared with GL"))
+    return evs
+
+
+def _side_check(expr_a, expr_b, s, layer=0) -> bool:
+    """``expr_a == expr_b`` on both sides s = +-(layer + t), t > 0 (outside the boundary layer)."""
+    t = sp.Symbol("t_s", positive=True)
+    for sd in (1, -1):
+        if sp.piecewise_fold(sp.expand(expr_a.subs(s, sd * (layer + t)) - expr_b.subs(s, sd * (layer + t)))) != 0:
+            return False
+    return True
+
+
+def _layer(law, graph):
+    return graph.sym("Delta") if law.options.get("switching", "sign") != "sign" else sp.Integer(0)
+
+
+# --- the analyses -------------------------------------------------------------------------------------------
+
+class _GTESTDAnalysis(Analysis):
+    def __init__(self, law, plant=None):
+        super().__init__(law, plant or GTESTD())
+
+    def facts(self):
+        return self.derived["facts"]
+
+    def _a(self, assumptions, pset):
+        return pset.resolve(f"{self.law.title} assumptions", assumptions)
+
+    def bounds(self, values, assumptions=None):
+        chi, Ts = values["chi"], self.law.Ts
+        a = self._a(assumptions, self.law.assumptions)
+        out = [Bound("R (filament resistance, min)", a["R_min"], "Ohm", lambda run, law, v: run["R"], kind="min",
+                     used_by="tde_gain_ratio (R_min)")]
+        if "G_tilde_max" in a:
+            out.append(Bound("G_tilde = G - G_hat", a["G_tilde_max"], "K/s", lambda run, law, v: tde_error(run, chi, Ts),
+                             used_by="reaching (G_tilde_max)"))
+        return out
+
+
+def tde_error(r, chi: float, Ts: float) -> np.ndarray:
+    """G_tilde(k) = G(k) - G_hat(k), G(k) = (T1(k+1) - T1(k))/Ts - chi alpha(k): the sample's own lumped term."""
+    T = r.x[:, 0]
+    return (T[1:] - T[:-1]) / Ts - chi * r["alpha"] - r["G_hat"]
+
+
+class ProposedAnalysis(_GTESTDAnalysis):
+    """TDE-ANNGFOFTSMC-MFIPIDC: Eqs. (30), (44)-(62) derived from the law graph."""
+
+    def derive(self, g: StepGraph) -> dict:
+        law = self.law
+        cm, S = tde_model(g, law, keep=("G_hat", "s", "g0_hat"))
+        evs = surface_evidence(g, law, cm)
+        s = g.tag_symbol("s")
+        s_expr = cm.sympy("s")
+        sdot, missing = closed_loop(cm, S, s_expr)
+        # adaptation: dW_hat/dt read off the weights' update, g0_hat = W_hat^T H
+        W = g.slot_symbols["W_hat"]
+        W = W if isinstance(W, list) else [W]
+        H = g.tag_symbol("H")
+        H = H if isinstance(H, list) else [H]
+        rates = [sp.expand(cm.g.sympy((g.next("W_hat")[i] - g.slots["W_hat"].sym[i]) / g.Ts, ["H", "s"]))
+                 for i in range(len(W))]
+        g0 = g.tag_symbol("g0_hat")
+        ev_g0 = prove_form(g, "g0_hat = W_hat^T H(x) (Eq. 44)", "g0_hat", sum(w * h for w, h in zip(W, H)), keep=["H"])
+        varsigma, eta, kappa = g.sym("varsigma"), g.sym("eta"), g.sym("kappa")
+        ev_ad = prove_form(g, "dW_hat/dt = varsigma eta H(x) |s| (Eqs. 44, 46)", (g.next("W_hat") - g.slots["W_hat"].sym) / g.Ts,
+                           [varsigma * eta * h * sp.Abs(s) for h in H], keep=["H", "s"])
+        Ws = [sp.Symbol(f"Wstar_{i}", real=True) for i in range(len(W))]
+        V = s**2 / 2 + sum((ws - w) ** 2 for ws, w in zip(Ws, W)) / (2 * varsigma)  # Eq. (50), the paper's V
+        Vdot = s * sdot - sum((ws - w) * rw for ws, w, rw in zip(Ws, W, rates)) / varsigma
+        Vdot = sp.expand(Vdot.subs(g0, sum(w * h for w, h in zip(W, H))))
+        sigma_a = sp.Symbol("sigma_a_max", nonnegative=True)
+        WH = sum(ws * h for ws, h in zip(Ws, H))
+        Gt = S["Gt"]
+        paper53 = -eta * Gt * s - kappa * sp.Abs(s) - eta * WH * sp.Abs(s)
+        layer = _layer(law, g)
+        eq53 = _side_check(Vdot, paper53, s, layer)
+        params = [g.sym(n) for n in law.params.names]
+        red = reaching(Vdot / s, s, [Bounded(Gt, WH + sigma_a)], layer, allowed=params + [sigma_a],
+                       what="dV/dt <= -(margin) |s| for |s| > layer, |G_tilde| <= W*^T H + sigma_a (Eq. 44, 54)")
+        thr = None
+        if red.eta is not None:
+            sol = sp.solve(sp.Eq(red.eta, 0), sigma_a)
+            thr = sp.simplify(sol[0]) if sol else None
+        sdot_paper = -eta * Gt - (kappa + eta * g0) * sp.sign(s)
+        return {"facts": plant_facts(self.plant), "sdot": sdot, "missing": missing, "evidence": cm.evidence + evs, "ev_g0": ev_g0, "ev_ad": ev_ad,
+                "V": V, "Vdot": Vdot, "Vdot_abs": sp.expand(paper53) if eq53 else Vdot, "eq53": eq53, "red": red,
+                "eta_V": red.eta if red.eta is not None else sp.nan, "threshold": thr, "sigma_a": sigma_a,
+                "sdot_paper_ok": _side_check(sdot, sdot_paper, s, layer), "layer": layer}
+
+    def conditions(self, values, assumptions=None):
+        a = self._a(assumptions, ASSUMPTIONS)
+        d = self.derived
+        facts = self.facts()
+        base = d["evidence"]
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", base)]
+        if d["missing"]:
+            loop_ev.append(Evidence("ds/dt complete", False, differs=f"no rate for {', '.join(map(str, d['missing']))}"))
+        eta, kappa, varsigma = values["eta"], values["kappa"], values["varsigma"]
+        sa = a["sigma_a_max"]
+        red = d["red"]
+        out = [relative_degree_check(self.law, facts), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
+        out.append(CheckResult(
+            "closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])}", "Eq. 31, 49", not d["missing"],
+            detail="alpha of the law substituted into ds/dt with dT1/dt = G + chi alpha, G = G_tilde + G_hat",
+            origin="derived", origin_detail="law graph (s, B, G_hat, g0_hat, alpha) + ultra-local model of the plant",
+            evidence=loop_ev, paper="ds/dt = -eta G_tilde - (kappa + eta W_hat^T H) sign(s) (Eq. 49 in Eq. 31)",
+            paper_relation=("differs" if not d["sdot_paper_ok"] else "equal" if d["layer"] == 0
+                            else "equal outside the boundary layer |s| > Delta")))
+        out.append(CheckResult(
+            "lyapunov_derivative", "dV/dt (V of Eq. 50 along the derived closed loop) = Eq. (53)", "Eq. 50-53", bool(d["eq53"]),
+            detail=f"derived dV/dt = {sp.sstr(d['Vdot'])}", latex=r"\dot V = -\eta\tilde G s-\kappa|s|-\eta W^{*T}H(x)|s|",
+            origin="derived", origin_detail="law graph: ds/dt, dW_hat/dt from the weights' update, g0_hat = W_hat^T H",
+            evidence=loop_ev + [d["ev_g0"], d["ev_ad"]],
+            paper="dV/dt = -eta G_tilde s - kappa |s| - eta W*^T H |s| (Eq. 53)",
+            paper_relation=("differs" if not d["eq53"] else "equal" if d["layer"] == 0
+                            else "equal outside the boundary layer |s| > Delta")))
+        red_ev = loop_ev + [d["ev_g0"], d["ev_ad"], red.evidence]
+        thr = d["threshold"]
+        if thr is not None:
+            bound = numeric(thr, values)
+            ok = sa < bound
+            stmt = f"sigma_a,max < {_pretty(thr)}"
+        else:
+            bound, ok, stmt = None, False, "sigma_a,max < (no threshold: the Lyapunov bound does not apply)"
+        out.append(CheckResult(
+            "negative_definite", stmt, "Eq. 55", ok, value=sa, bound=bound,
+            detail=(f"derived: dV/dt <= -({sp.sstr(d['eta_V'])}) |s| for |G_tilde| <= W*^T H + sigma_a" if thr is not None
+                    else red.evidence.differs),
+            latex=r"\sigma_{a,\max} < \kappa/\eta", origin="derived",
+            origin_detail="worst case of the derived dV/dt over the TDE error bound of Eq. (44)",
+            assumed={"sigma_a_max": sa}, checked_along=TRAJECTORY, evidence=red_ev,
+            paper="sigma_a,max < kappa/eta (Eq. 55)",
+            paper_relation=("same threshold" if thr is not None and sp.simplify(thr - KAPPA / ETA) == 0 else "differs")))
+        margin = (bound - sa) * eta if thr is not None else -1.0
+        V0 = a["s0"] ** 2 / 2 + a["W_star_norm"] ** 2 / (2 * varsigma)
+        ts = math.sqrt(2.0) * math.sqrt(V0) / (margin * a["theta0"]) if margin > 0 else math.inf
+        out.append(CheckResult(
+            "settling_time_bound", "t_s <= sqrt(2) V0^(1/2) / ((kappa - eta sigma_a,max) theta0)", "Eq. 59", margin > 0, value=ts,
+            detail=f"V0 = s0^2/2 + ||W*||^2/(2 varsigma) = {V0:.6g}; t_s <= {ts:.6g} s (margin from the derived bound)",
+            latex=r"t_s \le \frac{\sqrt2 V_0^{1/2}}{(\kappa-\eta\sigma_a)\theta_0}", origin="paper",
+            origin_detail="Eq. (59) as printed, with the derived margin", assumed={k: a[k] for k in ("W_star_norm", "theta0", "s0")},
+            evidence=red_ev))
+        tr = abs(a["s0"]) / kappa
+        out.append(CheckResult(
             "reaching_time_bound", "t_r <= |s(0)| / kappa", "Eq. 62", True, value=tr,
             detail=f"t_r <= {tr:.6g} s (s(0) = {a['s0']!r}: the global surface starts on s = 0)",
-            latex=r"t_r \le |s(0)|/\kappa",
-        )
-    )
-    p, q = values["p"], values["q"]
-    odd = int(p) % 2 == 1 and int(q) % 2 == 1
-    out.append(
-        CheckResult(
+            latex=r"t_r \le |s(0)|/\kappa", origin="paper", origin_detail="Eq. (62) as printed", assumed={"s0": a["s0"]},
+            evidence=[combine("surface of Eq. (30) (s(0) = 0 by construction)", base)]))
+        p, q = values["p"], values["q"]
+        odd = int(p) % 2 == 1 and int(q) % 2 == 1
+        out.append(CheckResult(
             "p_q_odd", "p, q positive odd integers (paper's wording)", "Eq. 30", odd,
             detail=(f"p = {p:g}, q = {q:g}: the paper's own Table 2 has even p; smcgen uses sig(e)^(p/q), "
                     "real and sign-preserving for any p > q > 0, so this is reported, not enforced"),
-            required=False,
-        )
-    )
-    return out
+            required=False, origin="paper", origin_detail="Eq. (30) wording",
+            evidence=[e for e in base if e.what.startswith("B =")]))
+        return out
+
+    def reaching(self, values, assumptions=None):
+        a = self._a(assumptions, ASSUMPTIONS)
+        layer = values["Delta"] if self.law.options.get("switching", "sign") != "sign" else 0.0
+        return Reaching(["s"], [values["kappa"] - values["eta"] * a["sigma_a_max"]], [layer],
+                        "s ds/dt <= -(kappa - eta sigma_a,max) |s|")
+
+    def bounds(self, values, assumptions=None):
+        a = self._a(assumptions, ASSUMPTIONS)
+        chi, Ts = values["chi"], self.law.Ts
+        return super().bounds(values, assumptions) + [
+            Bound("sigma_a = |G_tilde| - g0_hat", a["sigma_a_max"], "K/s",
+                  lambda run, law, v: np.maximum(np.abs(tde_error(run, chi, Ts)) - run["g0_hat"], 0.0),
+                  used_by="negative_definite (sigma_a_max)")]
 
 
-# --- baselines ---------------------------------------------------------------------------------
+class _ReachingTDEAnalysis(_GTESTDAnalysis):
+    """Shared by TDE-GTSMC and TDE-GFOFTSMC: ds/dt derived, s ds/dt <= -eta |s| over |G_tilde| <= G_tilde_max."""
 
-def plant_slope_sympy():
-    """dTdot1/dalpha of Eq. (3), derived in SymPy, and its maximum magnitude over alpha."""
-    al, U, R, D = sp.symbols("alpha U_I R D", positive=True)  # D = c m + A beta + lambda
-    P = U**2 / R * (sp.sin(2 * al) / (2 * sp.pi) + (sp.pi - al) / sp.pi)
-    slope = sp.simplify(sp.diff(P / D, al))  # = U^2 (cos 2 alpha - 1) / (pi R D)
-    crit = sp.solve(sp.diff(slope, al), al)
-    worst = sp.simplify(sp.Max(*[sp.Abs(slope.subs(al, c)) for c in crit])) if crit else None
-    return slope, worst, (al, U, R, D)
+    paper_sdot = None
+    bracket = "gfoftsm_bracket"  # the tag of the surface integrand B
+
+    def surface(self, g, cm):  # pragma: no cover - written by a subclass
+        raise NotImplementedError
+
+    def derive(self, g: StepGraph) -> dict:
+        cm, S = tde_model(g, self.law, keep=("G_hat", "s", self.bracket))
+        evs = self.surface(g, cm)
+        s = g.tag_symbol("s")
+        sdot, missing = closed_loop(cm, S, cm.sympy("s"))
+        Gmax = sp.Symbol("G_tilde_max", nonnegative=True)
+        params = [g.sym(n) for n in self.law.params.names]
+        red = reaching(sdot, s, [Bounded(S["Gt"], Gmax)], 0, allowed=params + [Gmax])
+        paper = self.paper_sdot(g, S)
+        return {"facts": plant_facts(self.plant), "sdot": sdot, "missing": missing, "evidence": cm.evidence + evs, "red": red, "Gmax": Gmax,
+                "paper_ok": _side_check(sdot, paper, s), "paper": paper}
+
+    def reaching_check(self, values, a) -> CheckResult:
+        d = self.derived
+        red = d["red"]
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
+        if red.eta is None:
+            return CheckResult("reaching", "s ds/dt <= -eta |s| (does not apply)", "Lyapunov", False, detail=red.evidence.differs,
+                               origin="derived", evidence=loop_ev + [red.evidence])
+        sub = {sym: values[sym.name] for sym in red.eta.free_symbols if sym.name in values}
+        Gm = d["Gmax"]
+        thr = sp.solve(sp.Eq(red.eta, 0), Gm)
+        thr = sp.simplify(thr[0]) if thr else None
+        bound = float(thr.subs(sub)) if thr is not None else None
+        gmax = a["G_tilde_max"]
+        return CheckResult(
+            "reaching", f"G_tilde_max < {_pretty(thr)}  (s ds/dt <= -({sp.sstr(red.eta)}) |s|)", "Lyapunov, V = s^2/2",
+            bound is not None and gmax < bound, value=gmax, bound=bound,
+            detail=f"derived from ds/dt = {sp.sstr(d['sdot'])}; t_r <= |s| / (eta)", origin="derived",
+            origin_detail="worst case of the derived s ds/dt over |G_tilde| <= G_tilde_max", assumed={"G_tilde_max": gmax},
+            checked_along=TRAJECTORY, evidence=loop_ev + [red.evidence], latex=r"\tilde G_{\max} < \ldots")
+
+    def loop_check(self, eq: str, paper: str) -> CheckResult:
+        d = self.derived
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
+        return CheckResult("closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])}", eq, not d["missing"],
+                           detail="alpha of the law substituted into ds/dt with dT1/dt = G + chi alpha, G = G_tilde + G_hat",
+                           origin="derived", origin_detail="law graph + ultra-local model of the plant", evidence=loop_ev,
+                           paper=paper, paper_relation="equal" if d["paper_ok"] else "differs")
+
+    def eta_value(self, values, a) -> float:
+        red = self.derived["red"]
+        if red.eta is None:
+            return float("nan")
+        vals = {**values, "G_tilde_max": a["G_tilde_max"]}
+        return float(red.eta.subs({s: vals[s.name] for s in red.eta.free_symbols}))
+
+    def reaching(self, values, assumptions=None):
+        a = self._a(assumptions, BOUND_ASSUMPTIONS)
+        return Reaching(["s"], [self.eta_value(values, a)], [0.0], "s ds/dt <= -eta |s|")
 
 
-def _plant_numbers(R: float):
-    v = GTESTD.params.defaults()
-    D = v["c"] * v["m"] + v["A"] * v["beta"] + v["lam"]
-    true_gain = -v["U_I"] ** 2 / (math.pi * R * D)
-    return v["U_I"], D, true_gain
+class GTSMCAnalysis(_ReachingTDEAnalysis):
+    """TDE-GTSMC-MFIPIDC: Eqs. (65)-(67)."""
+
+    bracket = "gtsm_term"
+
+    @staticmethod
+    def paper_sdot(g, S):
+        return -S["Gt"] - g.sym("kappa") * sp.sign(g.tag_symbol("s"))
+
+    def surface(self, g, cm):
+        e = g.sym("T1_ref") - g.sym("T1")
+        Int = cm.integrator("gtsm_int", "gtsm_term", "int B: gtsm_int(k) = gtsm_int(k-1) + Ts B")
+        e0 = cm.hold("gtsm_e0", "e(0) held after the first sample")
+        mu, n, m = g.sym("mu"), g.sym("n"), g.sym("m")
+        return [prove_form(g, "s = e + int B - e(0) (Eq. 65)", "s", e + Int - e0, keep=cm.keep, extra=cm.extra, subs=cm.steady),
+                prove_form(g, "B = mu sig(e)^(n/m) (Eq. 65)", "gtsm_term", mu * sp.sign(e) * sp.Abs(e) ** (n / m))]
+
+    def conditions(self, values, assumptions=None):
+        a = self._a(assumptions, BOUND_ASSUMPTIONS)
+        facts = self.facts()
+        return [relative_degree_check(self.law, facts), self.loop_check("Eq. 66", "ds/dt = -G_tilde - kappa sign(s) (Eq. 66)"),
+                self.reaching_check(values, a), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
 
 
-PLANT_ASSUMPTIONS = ParamSet(
-    [Param("R_min", 3.08, unit="Ohm", doc="smallest filament resistance the loop meets (nominal)", symbol="R", eq="Eq. 3", conditions=(positive(),), source="not from paper")]
-)
-BOUND_ASSUMPTIONS = ParamSet(
-    [Param("G_tilde_max", 100.0, unit="K/s", doc="bound on the TDE error |G_tilde| (Assumption 5, assumed)", symbol="g0", eq="Eq. 38",
-           conditions=(nonnegative(),), source="not from paper")]
-    + list(PLANT_ASSUMPTIONS)
-)
+class GFOFTSMCAnalysis(_ReachingTDEAnalysis):
+    """TDE-GFOFTSMC-MFIPIDC: Eqs. (27)-(41)."""
+
+    @staticmethod
+    def paper_sdot(g, S):
+        return -g.sym("eta") * S["Gt"] - (g.sym("kappa") + g.sym("eta") * g.sym("g0")) * sp.sign(g.tag_symbol("s"))
+
+    def surface(self, g, cm):
+        return surface_evidence(g, self.law, cm)
+
+    def conditions(self, values, assumptions=None):
+        a = self._a(assumptions, BOUND_ASSUMPTIONS)
+        facts = self.facts()
+        d = self.derived
+        g0 = values["g0"]
+        loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
+        return [
+            relative_degree_check(self.law, facts),
+            self.loop_check("Eq. 36-41", "ds/dt = -eta G_tilde - (kappa + eta g0) sign(s) (Eq. 41 in Eq. 31)"),
+            self.reaching_check(values, a),
+            CheckResult(
+                "switching_gain_bound", "g0 >= |G_tilde|max (Assumption 5)", "Eq. 37-40", g0 >= a["G_tilde_max"],
+                value=a["G_tilde_max"], bound=g0, detail="then s ds/dt <= -kappa |s| and t_r <= |s(0)| / kappa = 0 (s(0) = 0)",
+                latex=r"g_0\ge|\tilde G|_{\max}", origin="paper", origin_detail="Eqs. (37)-(40) as printed",
+                assumed={"G_tilde_max": a["G_tilde_max"]}, checked_along=TRAJECTORY, evidence=loop_ev,
+                paper="g0 >= |G_tilde|max (Eq. 37-40)",
+                paper_relation="sufficient for the rate kappa; the derived reaching condition needs only G_tilde_max < g0 + kappa/eta"),
+            tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant),
+        ]
 
 
-def tde_ratio_condition(chi: float, R: float) -> CheckResult:
-    """TDE loop: alpha_k = alpha_(k-d) + ... is stable only for 0 < chi_true / chi < 2 (docs/equations.md#sall-tde-condition)."""
-    _, _, g = _plant_numbers(R)
-    ratio = g / chi
-    return CheckResult(
-        "tde_gain_ratio", "0 < chi_true / chi < 2 (chi_true = -U_I^2 / (pi R (c m + A beta + lambda)))", "Eq. 16-18",
-        0 < ratio < 2, value=ratio, bound=2.0, lower=0.0, detail=f"chi_true = {g:.5g} K/(s rad), chi = {chi:g}",
-        latex=r"0<\chi_{true}/\chi<2",
-    )
+class MFIPIDCAnalysis(_GTESTDAnalysis):
+    """TDE-MFIPIDC: the error dynamics (Eqs. 23-26) derived from the law graph; no sliding variable."""
+
+    def derive(self, g: StepGraph) -> dict:
+        cm, S = tde_model(g, self.law)
+        cm.backward_difference("edot", "T1", "T1_prev", reference=S["rdot"], derivative=S["T1dot"])
+        Int = cm.integrator("int_e", g.sym("T1_ref") - g.sym("T1"), "int e: int_e(k) = int_e(k-1) + Ts e")
+        alpha = cm.sympy("alpha")
+        # the algebraic loop of the derivative term: dT1/dt = G + chi alpha(dT1/dt)
+        T1dot = S["T1dot"]
+        sol = sp.solve(sp.Eq(T1dot, S["Gt"] + S["Gh"] + S["chi"] * alpha), T1dot)
+        ev = list(cm.evidence)
+        if len(sol) != 1:
+            return {"facts": plant_facts(self.plant), "poly": None,
+                    "evidence": ev + [Evidence("error dynamics", False, differs="dT1/dt not solvable")]}
+        e = sp.Symbol("e", real=True)
+        edot = sp.expand((S["rdot"] - sol[0]).subs(g.sym("T1"), g.sym("T1_ref") - e))
+        lam = sp.Symbol("lambda")
+        A = sp.Matrix([[sp.diff(e, Int), sp.diff(e, e)], [sp.diff(edot, Int), sp.diff(edot, e)]])  # d/dt (I, e)
+        rest = sp.simplify(edot - A[1, 0] * Int - A[1, 1] * e)
+        poly = sp.Poly(sp.factor(sp.expand((lam * sp.eye(2) - A).det())), lam)
+        num = sp.fraction(sp.together(poly.as_expr()))[0]
+        char = sp.Poly(sp.expand(num), lam)
+        stray = rest.free_symbols - {S["Gt"]} - {g.sym(n) for n in self.law.params.names}
+        ev.append(Evidence("de/dt linear in (int e, e) plus the TDE error", not stray, "symbolic",
+                           differs=f"terms in {', '.join(map(str, stray))}" if stray else "", detail=f"de/dt = {sp.sstr(edot)}"))
+        return {"facts": plant_facts(self.plant), "poly": char, "edot": edot, "evidence": ev}
+
+    def conditions(self, values, assumptions=None):
+        a = self._a(assumptions, PLANT_ASSUMPTIONS)
+        d = self.derived
+        facts = self.facts()
+        ev = [combine("error dynamics from the law graph", d["evidence"])]
+        if d["poly"] is None:
+            hur = CheckResult("error_dynamics_hurwitz", "error dynamics (does not apply)", "Eq. 23-26", False, evidence=ev,
+                              origin="derived")
+        else:
+            coeffs = d["poly"].all_coeffs()
+            sub = {s: values[s.name] for c in coeffs for s in c.free_symbols if s.name in values}
+            col = [float(x.subs(sub)) for x in routh_hurwitz(coeffs)]
+            num = [float(c.subs(sub)) for c in coeffs]
+            ok = all(c > 0 for c in col) or all(c < 0 for c in col)
+            hur = CheckResult(
+                "error_dynamics_hurwitz", f"{sp.sstr(d['poly'].as_expr())} Hurwitz (Routh: first column of one sign)", "Eq. 23-26",
+                ok, value=0.0, bound=min(abs(c) for c in col), detail=f"coefficients {num}; Routh column {col}; de/dt = {sp.sstr(d['edot'])}",
+                latex=r"(1+K_d)s^2+K_ps+K_i\ \mathrm{Hurwitz}", origin="derived",
+                origin_detail="law graph (alpha, int e, the backward difference) + ultra-local model; characteristic polynomial of d/dt (int e, e)",
+                evidence=ev, paper="(1 + K_d) s^2 + K_p s + K_i (Eqs. 24-25)",
+                paper_relation="equal" if sp.simplify(d["poly"].as_expr() - ((1 + sp.Symbol("K_d", positive=True)) * sp.Symbol("lambda") ** 2
+                                                                            + sp.Symbol("K_p", positive=True) * sp.Symbol("lambda")
+                                                                            + sp.Symbol("K_i", positive=True))) == 0 else "differs")
+        return [relative_degree_check(self.law, facts), hur, tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
 
 
-DERIVATIVE_FORMS = ("backward_euler", "forward_euler", "tustin", "unfiltered")
+class PIDAnalysis(_GTESTDAnalysis):
+    """Traditional PID (Eq. 63): the fast loop its derivative path closes through the plant slope.
 
-
-@lru_cache(maxsize=None)
-def filtered_derivative_loop(method: str) -> dict:
-    """The fast loop that the PID derivative closes through the plant slope, derived in SymPy.
-
-    Linearised at a firing angle where dTdot1/dalpha = g, the sampled plant is
-    ``T_(k+1) = T_k + Ts g alpha_k`` (P(z) = Ts g / (z - 1)) and the derivative path is
-    ``alpha = K_td D(z) e`` with ``e = -T``.  ``D(z)`` is read off the difference equations of
-    :func:`smcgen.laws.blocks.pid.filtered_derivative` (``method``) or, for ``"unfiltered"``, the
-    backward difference (1 - 1/z)/Ts.  The characteristic equation ``1 + K_td g D(z) P(z) = 0``
-    has, after the plant integrator's pole z = 1 cancels against the derivative's zero, a single
-    real pole ``z_D(K)`` with ``K = K_td g``; |z_D| < 1 gives the interval ``K_lo < K < K_hi``
-    (z_D is decreasing in K; z_D = 1 at K_lo, z_D = -1 at K_hi).  For a time-varying g the
-    scalar loop still contracts when |z_D| < 1 for every g in the range.
+    Derived from the law's graph: the step linearised in its memory and in the measurement T1 (with
+    K_tp = K_ti = 0, K_td = 1: the derivative path alone) gives the transfer function H(z) from T1
+    to alpha, whatever the derivative's discretisation (the one-sample difference, or the filtered
+    N s/(s + N) by any method).  Closed with the plant linearised at a slope g = dT1dot/dalpha
+    (from the plant's graph), T(k+1) = T(k) + Ts g alpha(k), the characteristic equation is
+    (z - 1) - Ts K H(z) = 0 with K = K_td g; after the plant integrator's pole z = 1 cancels the
+    derivative's zero, a first-order derivative path leaves one pole z_D(K); |z_D| < 1 gives
+    K_lo < K < K_hi.  With K_td <= 0 and g in [-max|g|, 0], K lies in [0, |K_td| max|g|].
     """
-    if method not in DERIVATIVE_FORMS:
-        raise ValueError(f"filtered_derivative_loop: method = {method!r} violates method in {DERIVATIVE_FORMS}")
-    z, K = sp.symbols("z K", real=True)
-    N, Ts = sp.symbols("N T_s", positive=True)
-    E, X = sp.symbols("E X")
-    if method == "backward_euler":  # x_k = (x_(k-1) + N Ts e_k) / (1 + N Ts), D = N (e - x_k)
-        Xs = sp.solve(sp.Eq(X, (X / z + N * Ts * E) / (1 + N * Ts)), X)[0]
-        D = sp.factor(N * (E - Xs) / E)
-    elif method == "forward_euler":  # x_(k+1) = x_k + Ts N (e_k - x_k)
-        Xs = sp.solve(sp.Eq(z * X, X + Ts * N * (E - X)), X)[0]
-        D = sp.factor(N * (E - Xs) / E)
-    elif method == "tustin":  # x_k = x_(k-1) + Ts (D_k + D_(k-1)) / 2, D = N (e - x)
-        Xs = sp.solve(sp.Eq(X, X / z + Ts / 2 * (N * (E - X) + N * (E - X) / z)), X)[0]
-        D = sp.factor(N * (E - Xs) / E)
-    else:
-        D = (z - 1) / (Ts * z)
-    char = sp.numer(sp.together(1 + sp.cancel(K * D * Ts / (z - 1))))
-    poles = sp.solve(char, z)
-    if len(poles) != 1:
-        raise RuntimeError(f"filtered_derivative_loop({method}): expected one pole, found {poles}")
-    zD = sp.simplify(poles[0])
-    K_lo = sp.solve(sp.Eq(zD, 1), K)[0]
-    K_hi = sp.simplify(sp.solve(sp.Eq(zD, -1), K)[0])
-    decreasing = bool(sp.simplify(sp.diff(zD, K)).is_negative)
-    return {"D": D, "char": sp.factor(char), "pole": zD, "K_lo": K_lo, "K_hi": K_hi, "decreasing": decreasing,
-            "symbols": {"z": z, "K": K, "N": N, "Ts": Ts}}
 
+    def derive(self, g: StepGraph) -> dict:
+        law = self.law
+        b = g.builder
+        slots = list(g.slots.values())  # the updates where alpha is within its limits
+        z = ca.vertcat(*[sl.sym for sl in slots]) if slots else ca.SX(0, 1)
+        znext = ca.vertcat(*[sl.next for sl in slots]) if slots else ca.SX(0, 1)
+        alpha = g.tag("alpha")
+        T1 = b.inp.T1
+        f = ca.Function("lin", [z, b.w_vec, b.p_vec], [ca.jacobian(znext, z), ca.jacobian(znext, T1), ca.jacobian(alpha, z),
+                                                          ca.jacobian(alpha, T1)])
+        z0 = law.initial_state(law.resolve())
+        if "k" in g.slots:
+            names = [sl.name for sl in law.slots]
+            off = sum(sl.size for sl in law.slots[: names.index("k")])
+            z0[off] = STEADY_K
+        p = law.pvec({**law.resolve(), "K_tp": 0.0, "K_ti": 0.0, "K_td": 1.0})
+        def exact(v):  # the double itself, as an exact rational (cancellations stay exact)
+            return sp.Rational(*float(v).as_integer_ratio())
 
-def pid_conditions(values: dict, assumptions: dict | None = None, derivative: str = "unfiltered",
-                   N: float | None = None, Ts: float | None = None) -> list[CheckResult]:
-    """Derivative-loop condition of the seed-000 PID (Eq. 63) for its derivative form.
+        A, B, C, D = (sp.Matrix(np.atleast_2d(np.array(m, dtype=float))).applyfunc(exact)
+                      for m in f(z0, np.zeros(law.nw), p))
+        zs, K = sp.Symbol("z"), sp.Symbol("K", real=True)
+        n = A.shape[0]
+        H = sp.cancel(sp.together((C * (zs * sp.eye(n) - A).adjugate() * B)[0, 0] / (zs * sp.eye(n) - A).det() + D[0, 0]))
+        num, den = (np.array([float(c) for c in sp.Poly(x, zs).all_coeffs()]) for x in sp.fraction(H))
+        # minimal transfer function: pole-zero pairs that coincide to rounding (modes of memory the
+        # derivative path does not use, the one-ulp products of the discretisation) cancel
+        zr, pr = list(np.roots(num)), list(np.roots(den))
+        gain = num[0] / den[0]
+        for zi in list(zr):
+            j = next((j for j, pj in enumerate(pr) if abs(zi - pj) <= 1e-9 * max(1.0, abs(pj))), None)
+            if j is not None:
+                zr.remove(zi)
+                pr.pop(j)
+        one = next((zi for zi in zr if abs(zi - 1.0) <= 1e-9), None)  # the derivative's zero at z = 1
+        cancelled = one is not None
+        if cancelled:
+            zr.remove(one)
+        nr = sp.Float(float(np.real(gain)), 17) * sp.prod([zs - sp.Float(float(np.real(x)), 17) for x in zr])
+        dr = sp.prod([zs - sp.Float(float(np.real(x)), 17) for x in pr])
+        Ts = sp.Float(law.Ts, 17)
+        # (z - 1) den - Ts K num = 0 with the factor (z - 1) of num removed against the plant's integrator
+        rest = sp.Poly(sp.expand(dr - Ts * K * nr) if cancelled else sp.expand((zs - 1) * dr - Ts * K * nr), zs)
+        out = {"facts": plant_facts(self.plant), "H": sp.nsimplify(nr * (zs - 1) / dr, tolerance=1e-12, rational=False)
+               if cancelled else nr / dr, "cancelled": bool(cancelled)}
+        if rest.degree() == 1:
+            zD = sp.simplify(sp.solve(rest.as_expr(), zs)[0])
+            K_lo = sp.solve(sp.Eq(zD, 1), K)
+            K_hi = sp.solve(sp.Eq(zD, -1), K)
+            out.update({"pole": zD, "K_lo": K_lo[0] if K_lo else None, "K_hi": K_hi[0] if K_hi else None,
+                        "decreasing": bool(sp.diff(zD, K).is_negative), "first_order": True})
+        else:
+            out.update({"pole": None, "K_lo": None, "K_hi": None, "decreasing": False, "first_order": False,
+                        "degree": rest.degree()})
+        return out
 
-    ``derivative``: a method of :func:`filtered_derivative_loop` (``"unfiltered"``: the one-sample
-    backward difference; the filtered forms need ``N`` and ``Ts``).  With K_td <= 0 and
-    dTdot1/dalpha in [-max, 0], K = K_td dTdot1/dalpha lies in [0, |K_td| max], so the condition is
-    |K_td| max|dTdot1/dalpha| < K_hi (K > K_lo = -1 holds for every K >= 0).
-    """
-    a = PLANT_ASSUMPTIONS.resolve("PID assumptions", assumptions)
-    slope, worst, (al, U, R, D) = plant_slope_sympy()
-    Ui, Dn, _ = _plant_numbers(a["R_min"])
-    smax = float(worst.subs({U: Ui, R: a["R_min"], D: Dn}))
-    loop = abs(values["K_td"]) * smax
-    der = filtered_derivative_loop(derivative)
-    sym = der["symbols"]
-    subs = {} if derivative == "unfiltered" else {sym["N"]: N, sym["Ts"]: Ts}
-    K_hi = float(der["K_hi"].subs(subs))
-    K_lo = float(der["K_lo"])
-    pole = float(der["pole"].subs({**subs, sym["K"]: loop}))
-    text = ("|K_td| max|dTdot1/dalpha| < 1 (the measured-derivative loop must contract)" if derivative == "unfiltered" else
-            f"|K_td| max|dTdot1/dalpha| < {sp.sstr(der['K_hi'])} (filtered-derivative loop pole inside the unit circle, {derivative})")
-    return [
-        CheckResult(
-            "derivative_loop", text, "Eq. 3, 63",
-            K_lo < 0.0 and loop < K_hi and der["decreasing"], value=loop, bound=K_hi,
-            detail=(f"dTdot1/dalpha = {sp.sstr(slope)}; max over alpha = {sp.sstr(worst)} = {smax:.4g} K/(s rad) at "
-                    f"R = {a['R_min']:g} Ohm; loop D(z) = {sp.sstr(der['D'])}, pole z_D = {sp.sstr(der['pole'])} "
-                    f"(K = K_td dTdot1/dalpha) = {pole:.6g} at the worst slope; stable for {sp.sstr(der['K_lo'])} < K < "
-                    f"{sp.sstr(der['K_hi'])} = {K_hi:.6g}" + ("" if derivative == "unfiltered" else f" (N = {N:g}, Ts = {Ts:g} s)")),
-            latex=(r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<1" if derivative == "unfiltered" else
-                   r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<" + sp.latex(der["K_hi"])),
-        )
-    ]
+    def conditions(self, values, assumptions=None):
+        a = self._a(assumptions, PLANT_ASSUMPTIONS)
+        d = self.derived
+        facts = self.facts()
+        smax, how = max_slope(facts, self.plant, a["R_min"])
+        loop = abs(values["K_td"]) * smax
+        o = self.law.options
+        form = o.get("filter_method", "backward_euler") if o.get("derivative", "unfiltered") == "filtered" else "unfiltered"
+        ev = Evidence("the derivative path is first order and its zero cancels the plant integrator (z = 1)",
+                      bool(d["first_order"] and d["cancelled"]), "symbolic",
+                      differs="" if d["first_order"] and d["cancelled"] else "higher-order derivative path",
+                      detail=f"H(z) = {sp.sstr(d['H'])}")
+        if d["first_order"] and d["K_hi"] is not None:
+            K_hi, K_lo = float(d["K_hi"]), float(d["K_lo"])
+            pole = float(d["pole"].subs(sp.Symbol("K", real=True), loop))
+            ok = K_lo < 0.0 and loop < K_hi and d["decreasing"]
+        else:
+            K_hi, K_lo, pole, ok = math.nan, math.nan, math.nan, False
+        text = ("|K_td| max|dTdot1/dalpha| < 1 (the measured-derivative loop must contract)" if form == "unfiltered" else
+                f"|K_td| max|dTdot1/dalpha| < {K_hi:.6g} (filtered-derivative loop pole inside the unit circle, {form})")
+        return [
+            relative_degree_check(self.law, facts),
+            CheckResult(
+                "derivative_loop", text, "Eq. 3, 63", ok, value=loop, bound=K_hi,
+                detail=(f"dTdot1/dalpha = {sp.sstr(facts['slope'])} (plant), max over 0 <= alpha <= pi = {smax:.4g} K/(s rad) at "
+                        f"R = {a['R_min']:g} Ohm ({how}); H(z) = alpha/T1 of the law's derivative path = {sp.sstr(d['H'])}; "
+                        f"pole z_D(K) = {sp.sstr(d['pole'])} = {pole:.6g} at K = {loop:.6g}; stable for {K_lo:.6g} < K < {K_hi:.6g}"),
+                latex=r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<K_{hi}", origin="derived",
+                origin_detail="law graph (the derivative path linearised) + plant model (dT1dot/dalpha)",
+                assumed={"R_min": a["R_min"]}, checked_along=TRAJECTORY, evidence=[ev]),
+        ]
 
-
-def mfipidc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
-    a = PLANT_ASSUMPTIONS.resolve("TDE-MFIPIDC assumptions", assumptions)
-    s = sp.Symbol("s")
-    Kp, Ki, Kd = sp.symbols("K_p K_i K_d")
-    char = sp.Poly(sp.expand((1 + Kd) * s**2 + Kp * s + Ki), s)  # Eq. (24)-(25) denominator times s
-    coeffs = char.all_coeffs()
-    num = [float(c.subs({Kp: values["K_p"], Ki: values["K_i"], Kd: values["K_d"]})) for c in coeffs]
-    hurwitz = all(c > 0 for c in num)  # second order: Hurwitz iff all coefficients are positive
-    return [
-        CheckResult(
-            "error_dynamics_hurwitz", f"{sp.sstr(char.as_expr())} Hurwitz (all coefficients > 0)", "Eq. 23-26",
-            hurwitz, value=0.0, bound=min(num), detail=f"coefficients {num}; value 0 < bound = smallest coefficient",
-            latex=r"(1+K_d)s^2+K_ps+K_i\ \mathrm{Hurwitz}",
-        ),
-        tde_ratio_condition(values["chi"], a["R_min"]),
-    ]
-
-
-def gtsmc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
-    a = BOUND_ASSUMPTIONS.resolve("TDE-GTSMC-MFIPIDC assumptions", assumptions)
-    k = values["kappa"]
-    return [
-        CheckResult(
-            "reaching", "kappa > |G_tilde|max  (s ds/dt = -G_tilde s - kappa |s| < 0)", "Eq. 65-67",
-            k > a["G_tilde_max"], value=a["G_tilde_max"], bound=k,
-            detail=f"reaching time after an excursion t_r <= |s| / (kappa - |G_tilde|max) = |s| / {k - a['G_tilde_max']:.4g}",
-            latex=r"\kappa>|\tilde G|_{\max}",
-        ),
-        tde_ratio_condition(values["chi"], a["R_min"]),
-    ]
-
-
-def gfoftsmc_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
-    a = BOUND_ASSUMPTIONS.resolve("TDE-GFOFTSMC-MFIPIDC assumptions", assumptions)
-    g0 = values["g0"]
-    # Eq. (36)-(40): s ds/dt = -eta G_tilde s - (kappa + eta g0)|s| <= -kappa |s| when |G_tilde| <= g0
-    return [
-        CheckResult(
-            "switching_gain_bound", "g0 >= |G_tilde|max (Assumption 5)", "Eq. 37-40",
-            g0 >= a["G_tilde_max"], value=a["G_tilde_max"], bound=g0,
-            detail="then s ds/dt <= -kappa |s| and t_r <= |s(0)| / kappa = 0 (s(0) = 0)",
-            latex=r"g_0\ge|\tilde G|_{\max}",
-        ),
-        tde_ratio_condition(values["chi"], a["R_min"]),
-    ]
+    def bounds(self, values, assumptions=None):
+        a = self._a(assumptions, PLANT_ASSUMPTIONS)
+        return [Bound("R (filament resistance, min)", a["R_min"], "Ohm", lambda run, law, v: run["R"], kind="min",
+                      used_by="derivative_loop (R_min)")]

@@ -61,16 +61,19 @@ def limit(alpha, limits):
 
 
 def errors(b):
-    """e = T1* - T1 (Eq. 20) and edot = dT1*/dt - backward difference of T1 (Eq. 21)."""
-    e = b.inp.T1_ref - b.inp.T1
-    edot = b.inp.T1_ref_dot - backward_difference(b, "T1", b.inp.T1)
+    """e = T1* - T1 (Eq. 20) and edot = dT1*/dt - backward difference of T1 (Eq. 21); tags ``e``, ``edot``."""
+    e = b.tag("e", b.inp.T1_ref - b.inp.T1, eq="Eq. 20", doc="tracking error T1* - T1", role="error")
+    edot = b.tag("edot", b.inp.T1_ref_dot - backward_difference(b, "T1", b.inp.T1), eq="Eq. 21",
+                 doc="error rate dT1*/dt - (T1(k) - T1(k-1))/Ts", role="error")
     return e, edot
 
 
 def tde(b, law):
-    """G_hat of Eq. (18) with the law's delay nu and derivative scheme."""
+    """G_hat of Eq. (18) with the law's delay nu and derivative scheme; tag ``G_hat``."""
     d = delay_samples(law.options["nu"], law.Ts, law.title, "Eq. 18")
-    return tde_estimate(b, "tde", b.inp.T1, b.p.chi, d, order=1, scheme=law.options["tde_scheme"])
+    est = tde_estimate(b, "tde", b.inp.T1, b.p.chi, d, order=1, scheme=law.options["tde_scheme"])
+    b.tag("G_hat", est.estimate, eq="Eq. 18", doc="TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu)", role="estimate")
+    return est
 
 
 ALPHA = Signal("alpha", "rad", "firing angle")

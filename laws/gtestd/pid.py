@@ -15,7 +15,7 @@ The derivative ``D(e)`` (structural options; the paper names a Simulink PID but 
   discrete PID block's default, ``"tustin"`` the bilinear form);
 * ``derivative="unfiltered"`` (hazard): ``edot = dT1*/dt - (T1_k - T1_(k-1)) / Ts``.  Its loop
   through the plant slope has the pole -K_td dTdot1/dalpha, up to -2.8 for the paper's K_td, so it
-  diverges within 1 ms (:func:`smcgen.laws.gtestd.analysis.filtered_derivative_loop`).
+  diverges within 1 ms (:class:`smcgen.laws.gtestd.analysis.PIDAnalysis` derives the loop from this law's graph).
 """
 from __future__ import annotations
 
@@ -30,8 +30,7 @@ from smcgen.core.symbolic import Signal
 from smcgen.laws.blocks.memory import integral, windup_freeze
 from smcgen.laws.gtestd.common import ALPHA_LIMITS, INPUTS, check_alpha_limits, errors, limit
 from smcgen.laws.gtestd import equations as m
-from smcgen.laws.gtestd.analysis import PLANT_ASSUMPTIONS
-from smcgen.laws.gtestd.analysis import pid_conditions
+from smcgen.laws.gtestd.analysis import PIDAnalysis, PLANT_ASSUMPTIONS
 from smcgen.laws.blocks.pid import FILTER_METHODS, filtered_derivative
 
 DERIVATIVES = ("filtered", "unfiltered")
@@ -89,7 +88,8 @@ class PID(Law):
         p = b.p
         lim = o["alpha_limits"]
         int_e = integral(b, "int_e", e)
-        alpha = p.K_tp * e + p.K_ti * int_e.value + p.K_td * edot
+        alpha = b.tag("alpha", p.K_tp * e + p.K_ti * int_e.value + p.K_td * edot, eq="Eq. 63",
+                      doc="firing angle before the actuator limits", role="control")
         int_e.commit(windup_freeze(alpha, lim, p.K_ti * e))  # anti-windup when alpha is limited
         b.output("alpha", limit(alpha, lim))
         b.output("e", e)
@@ -107,10 +107,8 @@ class PID(Law):
     def assumptions(self):
         return PLANT_ASSUMPTIONS
 
-    def conditions(self, values, assumptions=None):
-        o = self.options
-        form = o["filter_method"] if o["derivative"] == "filtered" else "unfiltered"
-        return pid_conditions(values, assumptions, form, o["N"], self.Ts)
+    def analysis(self):
+        return PIDAnalysis(self, self.plant)
 
 
 class PIDRetuned(PID):

@@ -41,11 +41,9 @@ from smcgen.laws.blocks.memory import AntiWindup, windup_freeze
 from smcgen.laws.gtestd.common import ALPHA, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 from smcgen.laws.gtestd.tde_gfoftsmc_mfipidc import (PQ, SAT_PARAMS, SURFACE_OPTION_DOCS, SURFACE_PARAMS, surface, surface_options, switch,
                                                      validate_surface_options)
-from smcgen.laws.gtestd.analysis import ASSUMPTIONS
+from smcgen.laws.gtestd.analysis import ASSUMPTIONS, ProposedAnalysis
 import sympy as sp
-from smcgen.laws.gtestd.analysis import lyapunov_derivation
 from smcgen.laws.gtestd import equations as m
-from smcgen.laws.gtestd.analysis import proposed_conditions
 
 CENTRES = np.array(
     [
@@ -127,6 +125,7 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         g0_hat = gain.g0
         sw = switch(self, b, s)
         alpha = (-est.estimate + b.inp.T1_ref_dot + (p.kappa / p.eta + g0_hat) * sw + bracket / p.eta) / p.chi
+        b.tag("alpha", alpha, eq="Eq. 49", doc="firing angle before the actuator limits", role="control")
         # conditional adaptation: H >= 0, so the update raises g0_hat and moves alpha by sw/chi per unit
         gain.commit(windup_freeze(alpha, o["alpha_limits"], sw / p.chi))
         aw.commit(alpha)
@@ -142,7 +141,7 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         kappa, varsigma = sp.symbols("kappa varsigma", positive=True)
         g0h, What, H, Wdot = sp.symbols("ghat_0 What H(x) Whatdot", real=True)
         eta, bracket, surface = m.gfoftsm_surface()
-        der = lyapunov_derivation()
+        der = self.analysis().derived
         return [
             m.error(), m.tde_estimate(), *surface,
             ("adaptive gain", sp.Eq(g0h, What * H), "Eq. 44 (W_hat^T H(x))"),
@@ -150,9 +149,9 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
             ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref + sp.Symbol("B") / eta) / m.chi), "Eq. 49"),
             m.switching("switching law", kappa / eta + g0h, m.sw_function(self), "Eq. 49"), m.control(),
             ("Lyapunov function", sp.Eq(m.V, m.s**2 / 2 + sp.Abs(sp.Symbol("Wtilde")) ** 2 / (2 * varsigma)), "Eq. 50"),
-            ("Lyapunov bound", sp.Le(m.Vdot, der["bound_eq55"].subs({a: sp.Abs(m.s) for a in der["bound_eq55"].free_symbols
-                                                                      if a.name == "a"})), "Eq. 55"),
+            ("Lyapunov derivative (derived)", sp.Eq(m.Vdot, der["Vdot_abs"]), "Eq. 51-53, from the law graph"),
+            ("Lyapunov bound (derived)", sp.Le(m.Vdot, -der["eta_V"] * sp.Abs(m.s)), "Eq. 55, from the law graph"),
         ]
 
-    def conditions(self, values, assumptions=None):
-        return proposed_conditions(values, assumptions)
+    def analysis(self):
+        return ProposedAnalysis(self, self.plant)

@@ -24,8 +24,7 @@ from smcgen.laws.blocks.switching import switching_function
 from smcgen.laws.gtestd.common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, TDE_OPTION_DOCS, TDE_OPTIONS, check_alpha_limits, errors, limit, tde
 import sympy as sp
 from smcgen.laws.gtestd import equations as m
-from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS
-from smcgen.laws.gtestd.analysis import gfoftsmc_conditions
+from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS, GFOFTSMCAnalysis
 
 SURFACE_PARAMS = [
     CHI,
@@ -133,6 +132,7 @@ class TDEGFOFTSMCMFIPIDC(GTESTDTDELaw):
         # the surface integral moves alpha through (kappa/eta + g0) sw(s) / chi: push sign of 1/chi
         s, bracket = surface(self, b, e, aw=aw, push_gain=1.0 / p.chi)
         alpha = (-est.estimate + b.inp.T1_ref_dot) / p.chi + bracket / (p.chi * p.eta) + (p.kappa / p.eta + p.g0) * switch(self, b, s) / p.chi
+        b.tag("alpha", alpha, eq="Eq. 41", doc="firing angle before the actuator limits", role="control")
         aw.commit(alpha)
         alpha = limit(alpha, self.options["alpha_limits"])
         est.commit(alpha)
@@ -154,5 +154,5 @@ class TDEGFOFTSMCMFIPIDC(GTESTDTDELaw):
     def assumptions(self):
         return BOUND_ASSUMPTIONS
 
-    def conditions(self, values, assumptions=None):
-        return gfoftsmc_conditions(values, assumptions)
+    def analysis(self):
+        return GFOFTSMCAnalysis(self, self.plant)

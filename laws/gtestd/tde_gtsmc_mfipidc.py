@@ -19,8 +19,7 @@ from smcgen.laws.blocks.switching import switching_function
 from smcgen.laws.gtestd.common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 import sympy as sp
 from smcgen.laws.gtestd import equations as m
-from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS
-from smcgen.laws.gtestd.analysis import gtsmc_conditions
+from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS, GTSMCAnalysis
 
 
 class TDEGTSMCMFIPIDC(GTESTDTDELaw):
@@ -51,6 +50,7 @@ class TDEGTSMCMFIPIDC(GTESTDTDELaw):
         # the surface integral moves alpha through kappa sign(s) / chi: its push has the sign of 1/chi
         s, term = gtsm_surface(b, "gtsm", e, p.mu, p.n / p.m, aw, 1.0 / p.chi)
         alpha = (-est.estimate + b.inp.T1_ref_dot + p.kappa * switching_function(b, "sign", s) + term) / p.chi
+        b.tag("alpha", alpha, eq="Eq. 67", doc="firing angle before the actuator limits", role="control")
         aw.commit(alpha)
         alpha = limit(alpha, self.options["alpha_limits"])
         est.commit(alpha)
@@ -75,5 +75,5 @@ class TDEGTSMCMFIPIDC(GTESTDTDELaw):
     def assumptions(self):
         return BOUND_ASSUMPTIONS
 
-    def conditions(self, values, assumptions=None):
-        return gtsmc_conditions(values, assumptions)
+    def analysis(self):
+        return GTSMCAnalysis(self, self.plant)

@@ -12,8 +12,7 @@ from smcgen.laws.blocks.pid import ipid_term
 from smcgen.laws.gtestd.common import ALPHA, CHI, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 import sympy as sp
 from smcgen.laws.gtestd import equations as m
-from smcgen.laws.gtestd.analysis import PLANT_ASSUMPTIONS
-from smcgen.laws.gtestd.analysis import mfipidc_conditions
+from smcgen.laws.gtestd.analysis import MFIPIDCAnalysis, PLANT_ASSUMPTIONS
 
 
 class TDEMFIPIDC(GTESTDTDELaw):
@@ -41,7 +40,8 @@ class TDEMFIPIDC(GTESTDTDELaw):
         lim = self.options["alpha_limits"]
         int_e = integral(b, "int_e", e)
         delta = ipid_term(b, "delta", e, int_e.value, edot, p.K_p, p.K_i, p.K_d)
-        alpha_u = (-est.estimate + b.inp.T1_ref_dot + delta) / p.chi
+        alpha_u = b.tag("alpha", (-est.estimate + b.inp.T1_ref_dot + delta) / p.chi, eq="Eq. 22",
+                        doc="firing angle before the actuator limits", role="control")
         int_e.commit(windup_freeze(alpha_u, lim, p.K_i * e / p.chi))  # anti-windup when alpha is limited
         alpha = limit(alpha_u, lim)
         est.commit(alpha)
@@ -62,5 +62,5 @@ class TDEMFIPIDC(GTESTDTDELaw):
     def assumptions(self):
         return PLANT_ASSUMPTIONS
 
-    def conditions(self, values, assumptions=None):
-        return mfipidc_conditions(values, assumptions)
+    def analysis(self):
+        return MFIPIDCAnalysis(self, self.plant)

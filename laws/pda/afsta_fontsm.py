@@ -29,9 +29,8 @@ from smcgen.core.symbolic import Signal
 from smcgen.laws.blocks.reaching import reaching_law, twisting_state
 from smcgen.laws.blocks.switching import sign
 from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PARAMS, PDALaw
-from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS
+from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS, AFSTAAnalysis
 from smcgen.laws.pda.common import common_math
-from smcgen.laws.pda.analysis import afsta_conditions
 
 PARAMS = [
     Param("k_m", 190.0, unit="(mm/s)^(1/2)/s", doc="lower bound of k1_hat (and its initial value)", symbol="k_m", eq="Eq. 9, Sec. 4.1", conditions=(positive(),)),
@@ -79,10 +78,12 @@ class AFSTAFONTSM(PDALaw):
     def reaching(self, b, s, aw):
         p = b.p
         k1 = b.state("k1_hat", 1, "k_m", doc="adaptive gain k1_hat (Eq. 9), starts at k_m")
+        b.tag("k1_hat", k1, eq="Eq. 9", doc="adaptive gain k1_hat", role="adaptive_gain")
         active = ca.logic_or(k1 > p.k_m, ca.fabs(s) > p.mu)
         rate = ca.if_else(active, (p.eta1 / math.sqrt(2.0)) * sign(ca.fabs(s) - p.mu), 0.0)  # Eq. (9)
         aw.update("k1_hat", k1, k1 + b.Ts * rate)  # adaptive gain: frozen while u is limited
-        k3 = 2.0 * p.eps * k1 + 2.0 * p.eps * p.k2 * p.eps1 ** (p.p - 0.5)  # Eq. (10)
+        k3 = b.tag("k3_hat", 2.0 * p.eps * k1 + 2.0 * p.eps * p.k2 * p.eps1 ** (p.p - 0.5), eq="Eq. 10",
+                   doc="adaptive gain k3_hat", role="adaptive_gain")  # Eq. (10)
         if self.options["k3_placement"] == "inside":
             st = twisting_state(b, "omega")
             sdot, wdot = reaching_law(b, "fsta", s, st.omega, k1, p.k2, k3, p.p)
@@ -94,6 +95,7 @@ class AFSTAFONTSM(PDALaw):
             aw.update("int_sign_s", int_sign, int_sign + b.Ts * sign(s), sign(s))
             omega = -(k3 / 2.0) * int_sign
             sdot, _ = reaching_law(b, "fsta", s, omega, k1, p.k2, k3, p.p)
+        b.tag("omega", omega, eq="Eq. 8, 15", doc="super-twisting state omega", role="intermediate")
         return -sdot, {"k1_hat": k1, "k3_hat": k3, "omega": omega}
 
     def math(self):
@@ -107,5 +109,5 @@ class AFSTAFONTSM(PDALaw):
             ("Lyapunov function", r"V_0 = z^T P z,\ z = [\mathrm{sig}(s)^{1/2}, \omega]^T,\ P = \begin{bmatrix}\lambda+4\varepsilon^2 & -2\varepsilon\\ -2\varepsilon & 1\end{bmatrix}", "Eq. 32"),
         ]
 
-    def conditions(self, values, assumptions=None):
-        return super().conditions(values, assumptions) + afsta_conditions(values, assumptions)
+    def analysis(self):
+        return AFSTAAnalysis(self, self.plant)

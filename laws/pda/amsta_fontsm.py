@@ -66,6 +66,7 @@ class AMSTAFONTSM(PDALaw):
     def reaching(self, b, s, aw):
         p = b.p
         rho = b.state("rho_hat", 1, 0.0, doc="adaptive gain rho_hat (Eq. 18)")
+        b.tag("rho_hat", rho, eq="Eq. 18", doc="adaptive gain rho_hat", role="adaptive_gain")
         nxt = rho + b.Ts * (p.theta * ca.fabs(s) - p.theta * p.phi * p.v * rho)
         # rho_max sat(rho/rho_max); an adaptive gain: frozen while u is limited
         aw.update("rho_hat", rho, ca.fmin(ca.fmax(nxt, -p.rho_max), p.rho_max))

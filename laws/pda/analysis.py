@@ -1,121 +1,586 @@
-"""Symbolic stability analysis of AFSTA-FONTSM (seed 001, Appendix B, Eqs. 11-13, 28-40).
+"""Stability analysis of the seed-001 FONTSM laws, derived from each law's step graph and the PDA model.
 
-Step 2 of the proof uses ``z = [sig(s)^(1/2), omega]`` (Eq. 28) and (docs/equations.md#s001-proof-corrections, with the
-corrected signs ``dz/dt = A z / (2|z1|)`` and ``Q = -(A^T P + P A)``)::
+Every controller of the paper is a TDE law on the ultra-local model ``Mbar x'' + H = u`` (Eq. 4; ``H``
+lumps everything else, ``xi = (H - H_hat) / Mbar`` is the TDE error in acceleration units).
+:mod:`smcgen.core.analysis` reads the law's CasADi step -- the FONTSM manifold ``s = e' + alpha1
+D^l1[.] + alpha2 D^(l2-1)[.]`` with its four Grunwald-Letnikov operators (checked against
+independently computed weights), the TDE estimate ``H_hat``, the reaching term and the
+super-twisting state -- and forms the continuous-time closed loop in SymPy:
 
-    A = [[-(k1 + k2 r), 1], [-(k3 - psi), 0]],   r = |z1|^(2p-1),   |psi| <= 2 L              (30)
-    P = [[lam + 4 eps^2, -2 eps], [-2 eps, 1]]                                               (32)
-    Q = -(A^T P + P A)                                                                       (34)
-    k3 = 2 eps k1 + 2 eps k2 eps1^(p - 1/2)                                                  (35)
+* ``ds/dt`` by the chain rule, ``d/dt D^a[f] = D^(a+1)[f]`` (the law's own next-order operator on
+  the same window), ``x'' = (u - H) / Mbar`` with ``u`` the law's command before the voltage limits;
+  the result is the law's reaching law plus ``xi`` (Eq. 23 for AFSTA, Table 1 forms for the baselines);
+* for AFSTA, Step 2 of Appendix B: ``z = [sig(s)^(1/2), omega + xi]`` and ``dz/dt = A z / (2|z1|)``
+  with ``A`` *computed* from the derived closed loop (both signs of s), ``Q = -(A^T P + P A)`` for the
+  paper's ``P`` (Eq. 32), ``k3_hat`` read off the law (Eq. 10 = Eq. 35); then the proof of
+  ``mu_min(Q) >= 2 eps`` on the box ``0 <= |z1|^(2p-1) <= eps1^(p-1/2)``, ``|psi| <= 2L``: ``det(Q - 2 eps I)``
+  is affine in k1 with positive slope and concave in ``(r, psi)``, so its minimum is at a vertex and
+  ``mu_min(Q) >= 2 eps`` on the whole box iff ``k1_hat >= k1_req``, the largest vertex threshold; the
+  check passes when the floor the adaptive law keeps (k_m less one Euler step, sampled from the law's
+  update) is >= k1_req;
+* Step 1 (``|s| > eps1``): the reaching condition ``s ds/dt <= -eta |s|`` from the worst case over
+  ``|omega + xi| <= omega_bar_max`` and ``k1_hat >=`` its floor.
 
-What is *proved* here in SymPy (not sampled):
+Finding (kept from the earlier analysis, now computed from the derived ``A``): the printed gain
+condition (11) times (1 - delta) equals the ``Q > 0`` threshold at the vertex ``r = 0, psi = 2L``; it does
+not secure ``mu_min(Q) >= 2 eps``, which needs about twice the gain.  Eq. (12) is also evaluated with
+the sign of the cross term corrected (docs/equations.md#s001-fixed-time-bound).
 
-1. ``det P = lam`` and ``P11 = lam + 4 eps^2``: P > 0 for every lam > 0 (Eq. 32).
-2. Q computed from A and P equals the printed entries of Eq. (34).
-3. With (35), ``M = Q - 2 eps I`` has ``M22 = 2 eps > 0``, so ``mu_min(Q) >= 2 eps`` iff
-   ``det M >= 0``.  ``det M`` is affine in k1 with slope ``4 eps lam > 0`` and concave in
-   ``(r, psi)`` (its Hessian is ``-2 g g^T``, ``g`` the constant gradient of Q12): over the box
-   ``0 <= r <= eps1^(p-1/2)`` (Step 2 starts with ``|s| <= eps1``) and ``|psi| <= 2L`` its minimum is
-   at a vertex.  Hence ``mu_min(Q) >= 2 eps`` on the whole box **iff** ``k1 >= k1_req``, the largest
-   of the four vertex thresholds (closed forms below).  The check passes when ``k_m >= k1_req``
-   (k1_hat never goes below k_m, Eq. 9, up to one Euler step).
-
-The same argument without the margin gives the threshold for ``Q > 0``.  Finding: the printed gain
-condition (11) times (1 - delta) coincides (to 1e-4 relative for the Section 4.1 gains) with that
-``Q > 0`` threshold at the vertex ``r = 0, psi = 2L``; it does not secure ``mu_min(Q) >= 2 eps``, which
-needs about twice the gain.  Both are reported.
-
-The paper's gain condition (11), its fixed-time bound T_f (12) and t0 (13) are evaluated as printed
-(with the typo ``ek2 -> eps k2``); (12) is also evaluated with the sign of the cross term corrected
-(``+4 eps eps1^(1/2) M / ...``: z1 z2 < 0 at T1, docs/equations.md#s001-fixed-time-bound), which is the rigorous bound.
-Quantities the paper leaves open are assumptions: the bound ``L`` of the derivative of the TDE
-error (mm/s^3), the Lyapunov parameter ``lam``, ``delta`` of Eq. (11) and ``k1_hat(0)``.
+The plant enters through its graph: x has relative degree 3 in the command u (the amplifier lag)
+and 2 in the amplifier output u_a; the order-2 TDE reads the lag as part of H (assumption u_a = u),
+and the TDE condition uses ``m/T_em = 1 / (d x'' / d u_a)`` computed from the model.
 """
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.law import CheckResult
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph, combine,
+                                  expr_text, numeric, prove_form, reaching, sampled_property)
+from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
+from smcgen.core.translate import rewrite, to_sympy
+from smcgen.laws.blocks.gl import gl_evidence
+from smcgen.laws.blocks.tde import tde_terms
 from smcgen.models.pda import PDA
 
 NFP = "not from paper"
 AFSTA_ASSUMPTIONS = ParamSet(
     [
-        Param("L", 0.5, unit="mm/s^3", doc="bound of |d xi/dt|, xi = TDE error / Mbar (assumed)", symbol="L", eq="Eq. 11-13, 23",
-              conditions=(nonnegative(),), source=NFP),
+        Param("L", 0.5, unit="mm/s^3", doc="bound of |d xi/dt|, xi = TDE error / Mbar (assumed)", symbol="L", eq="Eq. 11-13, 23", conditions=(nonnegative(),), source=NFP),
         Param("lam", 1.0, unit="-", doc="Lyapunov-matrix parameter lambda of Eq. (32)", symbol="lambda", eq="Eq. 11, 32", conditions=(positive(),), source=NFP),
         Param("delta", 0.1, unit="-", doc="delta of Eq. (11)", symbol="delta", eq="Eq. 11, 13", conditions=(in_range(0.0, 1.0),), source=NFP),
-        Param("k1_hat0", 190.0, unit="(mm/s)^(1/2)/s", doc="k1_hat(0) (= k_m in the simulations)", symbol="k1_hat(0)", eq="Eq. 13",
-              conditions=(positive(),), source=NFP),
-        Param("M_true", PDA.nominal_inertia(), unit="V s^2/mm",
-              doc="true m / T_em of the plant (smcgen PDA model, no load)", symbol="m/T_em", eq="Eq. 3, docs/equations.md#s001-plant-values", conditions=(positive(),), source=NFP),
+        Param("k1_hat0", 190.0, unit="(mm/s)^(1/2)/s", doc="k1_hat(0) (= k_m in the simulations)", symbol="k1_hat(0)", eq="Eq. 13", conditions=(positive(),), source=NFP),
+        Param("omega_bar_max", 30.0, unit="mm/s^2", doc="bound of |omega + xi| while |s| > eps1 (Step 1, assumed)", symbol="|omega_bar|", eq="Eq. 23-26", conditions=(nonnegative(),), source=NFP),
     ]
 )
+TRAJECTORY = "smcgen run: table pda_trajectory"
+_LAMBDAS: dict = {}
 
 
-@lru_cache(maxsize=1)
-def derivation() -> dict:
-    """The SymPy objects of the proof (P, Q, the vertex thresholds)."""
-    lam, eps, k1, k2, eps1, L = sp.symbols("lambda epsilon k1 k2 epsilon1 L", positive=True)
-    p = sp.Symbol("p", positive=True)
-    r = sp.Symbol("r", nonnegative=True)
-    psi, k3 = sp.symbols("psi k3", real=True)
-    A = sp.Matrix([[-(k1 + k2 * r), 1], [-(k3 - psi), 0]])
-    P = sp.Matrix([[lam + 4 * eps**2, -2 * eps], [-2 * eps, 1]])
-    Q = sp.expand(-(A.T * P + P * A))
-    Q11p = 2 * k1 * lam + 4 * eps * (2 * eps * k1 - k3) + 2 * (lam + 4 * eps**2) * k2 * r + 4 * eps * psi
-    Q12p = k3 - 2 * eps * k1 - 2 * eps * k2 * r - lam - 4 * eps**2 - psi
-    residual34 = sp.simplify(Q - sp.Matrix([[Q11p, Q12p], [Q12p, 4 * eps]]))
-    R = eps1 ** (p - sp.Rational(1, 2))
-    k3_35 = 2 * eps * k1 + 2 * eps * k2 * R
-    M = (Q - 2 * eps * sp.eye(2)).subs(k3, k3_35)
-    detM = sp.expand(M.det())
-    slope_k1 = sp.simplify(sp.diff(detM, k1))
-    curv_k1 = sp.simplify(sp.diff(detM, k1, 2))
-    Hs = sp.hessian(detM, (r, psi))
-    g = sp.Matrix([sp.diff(M[0, 1], r), sp.diff(M[0, 1], psi)])
-    hessian_residual = sp.simplify(Hs + 2 * g * g.T)
-    vertices = {(rv, pv): sp.simplify(sp.solve(sp.Eq(detM.subs({r: rv, psi: pv}), 0), k1)[0])
-                for rv in (0, R) for pv in (-2 * L, 2 * L)}
-    detQ = sp.expand(Q.subs(k3, k3_35).det())  # Q > 0 (no 2 eps margin): same structure, Q22 = 4 eps
-    vertices_pd = {(rv, pv): sp.simplify(sp.solve(sp.Eq(detQ.subs({r: rv, psi: pv}), 0), k1)[0])
-                   for rv in (0, R) for pv in (-2 * L, 2 * L)}
-    eq11 = ((-lam * k2 * eps1 ** (p - sp.Rational(1, 2)) - (4 * L + 1) * eps) / (lam * (1 - sp.Symbol("delta")))
-            + (-lam - 4 * eps**2 - 2 * L) ** 2 / (8 * eps * lam * (1 - sp.Symbol("delta"))))
-    return {
-        "P": P, "detP": sp.simplify(P.det()), "P11": P[0, 0], "Q": Q, "residual34": residual34, "M": M, "detM": detM,
-        "slope_k1": slope_k1, "curv_k1": curv_k1, "M22": sp.simplify(M[1, 1]), "hessian": Hs,
-        "hessian_residual": hessian_residual, "grad_Q12": g, "vertices": vertices, "vertices_pd": vertices_pd, "eq11": eq11,
-        "symbols": dict(lam=lam, eps=eps, k1=k1, k2=k2, eps1=eps1, L=L, p=p, r=r, psi=psi, k3=k3),
-    }
+def _pretty(e) -> str:
+    return sp.sstr(e).replace("/", " / ")
 
 
-def _subs(values: dict, a: dict) -> dict:
-    s = derivation()["symbols"]
-    return {s["lam"]: a["lam"], s["eps"]: values["eps"], s["k2"]: values["k2"], s["eps1"]: values["eps1"],
-            s["L"]: a["L"], s["p"]: values["p"], sp.Symbol("delta"): a["delta"]}
+# --- the plant ----------------------------------------------------------------------------------------
+
+def plant_facts(plant=None) -> dict:
+    """From the plant's graph: relative degree of x in u and in the amplifier output u_a, and
+    m/T_em = 1 / (d x''/d u_a) (SymPy, and its value at the nominal parameters without load)."""
+    plant = plant or PDA()
+    res = analyse_decoupling(plant)
+    x = ca.SX.sym("x", plant.nx)
+    u = ca.SX.sym("u", plant.nu)
+    d = ca.SX.sym("d", plant.nd)
+    th = ca.SX.sym("th", len(plant.params))
+    f = plant.f(x, u, d, th)
+    y = plant.h(x, th)
+    names = [s.name for s in plant.states]
+    iua = names.index("ua")
+    lie = y
+    order_ua, dua = None, ca.SX(0)
+    for k in range(1, plant.nx + 1):
+        lie = ca.mtimes(ca.jacobian(lie, x), f)
+        dua = ca.jacobian(lie, x[iua])
+        if not dua.is_zero():
+            order_ua = k
+            break
+    xs = [sp.Symbol(n, real=True) for n in names]
+    ds = [sp.Symbol(s.name, real=True) for s in plant.disturbances]
+    ts = [sp.Symbol(n, positive=True) for n in plant.params.names]
+    gain = to_sympy(dua, [(x, xs), (d, ds), (th, ts), (u, [sp.Symbol("u", real=True)])])
+    M = sp.simplify(1 / gain)
+    vals = plant.params.defaults()
+    sub = {**{t: vals[t.name] for t in ts}, **{dd: v for dd, v in zip(ds, plant.d_nominal)}}
+    return {"order_u": res.relative_degrees[0], "order_ua": order_ua, "M": M, "M_value": float(M.subs(sub)),
+            "M_load": M.subs({t: vals[t.name] for t in ts}), "load": ds[0], "plant": plant.name}
 
 
-@lru_cache(maxsize=2)
-def _vertex_functions(which: str = "vertices"):
-    s = derivation()["symbols"]
-    args = (s["lam"], s["eps"], s["k2"], s["eps1"], s["L"], s["p"])
-    return [sp.lambdify(args, v, "math") for v in derivation()[which].values()]
+def relative_degree_check(facts: dict) -> CheckResult:
+    ok = facts["order_ua"] == 2
+    ev = Evidence("x has relative degree 2 in the amplifier output u_a (the TDE estimates x'')", ok, "symbolic",
+                  differs="" if ok else f"relative degree {facts['order_ua']} in u_a")
+    return CheckResult(
+        "relative_degree", "relative degree of x in u_a = 2 (ultra-local model Mbar x'' + H = u, Eq. 4)", "Eq. 1, 4", ok,
+        value=float(facts["order_ua"] or 0), bound=2.0,
+        detail=(f"derived from the plant {facts['plant']}: relative degree {facts['order_u']} in the command u (the "
+                "amplifier lag), 2 in u_a; the order-2 TDE treats the lag as part of H"),
+        origin="derived", origin_detail=f"plant model {facts['plant']} (Lie derivatives); assumption u_a = u (fast amplifier)",
+        evidence=[ev])
 
 
-def k1_required(values: dict, a: dict, margin: bool = True) -> float:
-    """Smallest k1 with mu_min(Q) >= 2 eps (``margin``) or Q > 0 on the whole box (max of the vertex thresholds)."""
-    args = (a["lam"], values["eps"], values["k2"], values["eps1"], a["L"], values["p"])
-    return max(float(f(*args)) for f in _vertex_functions("vertices" if margin else "vertices_pd"))
+def tde_condition(values: dict, facts: dict) -> CheckResult:
+    """0 < Mbar / (m/T_em) < 2, m/T_em from the plant's graph: the TDE loop converges (docs/equations.md#s001-tde)."""
+    M = facts["M_value"]
+    r = values["Mbar"] / M
+    return CheckResult(
+        "tde_gain_ratio", "0 < Mbar / (m/T_em) < 2", "Eq. 3-5 (standard TDC condition, docs/equations.md#s001-tde)",
+        0.0 < r < 2.0, value=r, bound=2.0, lower=0.0,
+        detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {sp.sstr(facts['M'])} = {M:.6g} V s^2/mm (derived from the plant, no load)",
+        latex=r"0 < \bar M T_{em}/m < 2", origin="derived",
+        origin_detail=f"plant model {facts['plant']}: m/T_em = 1/(d x''/d u_a) at the nominal parameters",
+        checked_along=TRAJECTORY,
+        evidence=[Evidence("m/T_em from the plant's x''", True, "symbolic", detail=f"m/T_em = {sp.sstr(facts['M'])}")])
 
 
-def eq11_rhs(values: dict, a: dict) -> float:
-    return float(derivation()["eq11"].subs(_subs(values, a)))
+# --- the FONTSM closed loop ---------------------------------------------------------------------------------
+
+# the FONTSM block's tags of D^l1, D^(l1+1), D^(l2-1), D^l2 (each the rate of the one before it)
+FRACTIONAL = (("fontsm_f1_l1", "fontsm_f1_hist", "lambda1", 0.0, "fontsm_f1_l1p1"),
+              ("fontsm_f1_l1p1", "fontsm_f1_hist", "lambda1", 1.0, None),
+              ("fontsm_f2_l2m1", "fontsm_f2_hist", "lambda2", -1.0, "fontsm_f2_l2"),
+              ("fontsm_f2_l2", "fontsm_f2_hist", "lambda2", 0.0, None))
+
+
+def fontsm_model(g: StepGraph, law) -> tuple[ContinuousModel, dict]:
+    """The continuous-time reading of a FONTSM law: manifold, GL operators, TDE; returns (model, symbols)."""
+    o = law.options
+    keep = ["H_hat", "s"] + [f[0] for f in FRACTIONAL]
+    for t in ("k1_hat", "k3_hat", "rho_hat", "k2_hat"):
+        if g.has_tag(t):
+            keep.append(t)
+    cm = ContinuousModel(g, keep)
+    x, xd, xd1, xd2 = (g.sym(n) for n in ("x", "xd", "xd_dot", "xd_ddot"))
+    S = {"x": x, "xd": xd, "xdot": sp.Symbol("x_dot", real=True), "xddot": sp.Symbol("x_ddot", real=True),
+         "xi": sp.Symbol("xi", real=True), "Mbar": g.sym("Mbar"), "Hh": g.tag_symbol("H_hat"), "s": g.tag_symbol("s"),
+         "psi": sp.Symbol("psi", real=True)}
+    cm.rate(xd, xd1)
+    cm.rate(xd1, xd2)
+    cm.rate(x, S["xdot"])
+    cm.rate(S["xdot"], S["xddot"])
+    cm.backward_difference("edot", "x", "x_prev", reference=xd1, derivative=S["xdot"])
+    e = xd - x
+    for k, (slot, sig_name) in enumerate((("fontsm_f1_hist", "sigma1"), ("fontsm_f2_hist", "sigma2"))):
+        if slot not in g.slots:
+            continue
+        cur = g.next(slot)[0]
+        cm.evidence.append(prove_form(g, f"window {slot} holds sig(e)^{sig_name} (Eq. 7)", cur,
+                                      sp.sign(e) * sp.Abs(e) ** g.sym(sig_name)))
+    gl = o.get("fractional", "gl") == "gl"
+    for tag, slot, lam, shift, nxt in FRACTIONAL:
+        order = float(o[lam]) + shift
+        if gl:
+            cur = g.next(slot)[0]
+            cm.evidence.append(gl_evidence(g, tag, cur, slot, order, o["L"], f"{tag} = D^{order:g} by Grunwald-Letnikov, memory {o['L']}"))
+        if nxt is not None:
+            cm.reading(g.tag_symbol(tag), rate=g.tag_symbol(nxt))
+    if not gl:
+        cm.evidence.append(Evidence("D^a by the SOE-GL operator (option fractional); d/dt D^a = D^(a+1) assumed", True, "structural",
+                                    detail="an approximation of the GL operators of Eq. (7); not compared with GL here"))
+    a1, a2 = g.sym("alpha1"), g.sym("alpha2")
+    D = {t: g.tag_symbol(t) for t, *_ in FRACTIONAL}
+    cm.evidence.append(prove_form(g, "s = e' + alpha1 D^l1[sig(e)^s1] + alpha2 D^(l2-1)[sig(e)^s2] (Eq. 7)", "s",
+                                  g.tag_symbol("edot") + a1 * D["fontsm_f1_l1"] + a2 * D["fontsm_f2_l2m1"], keep=cm.keep))
+    # the TDE (Eqs. 5-6): H_hat = u(t - Dt) - Mbar x''(t - Dt), central difference after start-up
+    if o.get("lpf_hz") is None:
+        deriv, u_del = tde_terms(g, "tde", x, law.d, 2, "central")
+        cm.evidence.append(prove_form(g, "H_hat = u(t - Dt) - Mbar x''(t - Dt), central difference (Eqs. 5-6)", "H_hat",
+                                      u_del - S["Mbar"] * deriv, subs=cm.steady))
+    else:
+        cm.evidence.append(Evidence("H_hat with the low-pass filtered x''(t - Dt) (option lpf_hz)", True, "structural",
+                                    detail="the filter adds lag inside the TDE loop; its form is not compared with Eq. (5)"))
+    for slot in ("omega", "k1_hat", "rho_hat", "int_sign_s"):  # Euler-updated states: rate = (z(k+1) - z(k)) / Ts
+        if slot in g.slots:
+            cm.reading(g.slot_symbols[slot], rate=cm.sympy((g.next(slot) - g.slots[slot].sym) / g.Ts))
+    for tag in ("k3_hat", "k2_hat"):  # gains that are functions of k1_hat
+        if g.has_tag(tag):
+            ex = g.sympy(tag, keep=["k1_hat"])
+            cm.reading(g.tag_symbol(tag), rate=cm.derivative(ex)[0])
+    return cm, S
+
+
+def sliding_dynamics(cm: ContinuousModel, S: dict):
+    """(ds/dt, d omega/dt, missing rates) of the continuous-time closed loop, omega the super-twisting state."""
+    g = cm.g
+    sdot, missing = cm.derivative(cm.sympy("s"))
+    sdot = sp.expand(sdot.subs(S["xddot"], (cm.sympy("u") - S["Hh"] - S["Mbar"] * S["xi"]) / S["Mbar"]))
+    wdot = None
+    if g.has_tag("omega"):
+        wdot, m2 = cm.derivative(cm.sympy("omega"))
+        missing = missing + m2
+        wdot = sp.expand(wdot)
+    return sdot, wdot, missing
+
+
+def _sig(s, a):
+    return sp.sign(s) * sp.Abs(s) ** a
+
+
+def _sides_equal(a, b, s) -> bool:
+    t = sp.Symbol("t_s", positive=True)
+    for sd in (1, -1):
+        if sp.piecewise_fold(sp.expand((a - b).subs(s, sd * t))) != 0:
+            return False
+    return True
+
+
+class FONTSMAnalysis(Analysis):
+    """The four FONTSM laws: the derived sliding dynamics against the paper's reaching law, the TDE condition."""
+
+    paper_form = None  # (ds/dt, domega/dt, text) of the law's printed reaching law; written per law below
+
+    def __init__(self, law, plant=None):
+        super().__init__(law, plant or PDA())
+
+    def facts(self):
+        return self.derived["facts"]
+
+    def expected(self, g: StepGraph, S: dict):
+        """The printed closed loop of the law (ds/dt without xi, domega/dt), by the law's reaching term."""
+        s, w = S["s"], g.slot_symbols.get("omega")
+        name = type(self.law).__name__
+        variant = self.law.options.get("variant", "")
+        k = {n: g.sym(n) for n in g.law.params.names}
+        if name.startswith("AFSTA"):
+            return (-g.tag_symbol("k1_hat") * _sig(s, sp.Rational(1, 2)) - k["k2"] * _sig(s, k["p"]) + g.tag_symbol("omega"),
+                    -(g.tag_symbol("k3_hat") / 2) * sp.sign(s), "FSTA with adaptive gains (Eqs. 8, 15, 23)")
+        if name.startswith("MSTA"):
+            return (-k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -k["k3"] * sp.sign(s) - k["k4"] * s, "MSTA2 of Table 1 (Eq. 16)")
+        if name.startswith("AMSTA"):
+            rho = g.tag_symbol("rho_hat")
+            if variant == "literal":
+                return -k["k1"] * _sig(s, sp.Rational(1, 2)) - rho * sp.sign(s), None, "Eq. (17) as printed"
+            return (-k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -rho * sp.sign(s), "adaptive MSTA1 of Table 1 (Eqs. 17-18)")
+        if name.startswith("ASTA"):
+            k1, k2 = g.tag_symbol("k1_hat"), g.tag_symbol("k2_hat")
+            if variant == "literal":
+                return -k1 * _sig(s, sp.Rational(1, 2)) - k2 * sp.sign(s), None, "Eq. (19) as printed"
+            return -k1 * _sig(s, sp.Rational(1, 2)) + w, -k2 * sp.sign(s), "adaptive STA of Table 1 (Eqs. 19-21)"
+        raise NotImplementedError(name)  # pragma: no cover
+
+    def derive(self, g: StepGraph) -> dict:
+        cm, S = fontsm_model(g, self.law)
+        sdot, wdot, missing = sliding_dynamics(cm, S)
+        exp_s, exp_w, text = self.expected(g, S)
+        ok_s = _sides_equal(sdot, exp_s + S["xi"], S["s"])
+        ok_w = exp_w is None or (wdot is not None and _sides_equal(wdot, exp_w, S["s"]))
+        ev = Evidence(f"ds/dt = reaching law + xi: {text}", ok_s and ok_w and not missing, "symbolic",
+                      differs="" if ok_s and ok_w else ("ds/dt: " + sp.sstr(sdot) if not ok_s else "domega/dt: " + sp.sstr(wdot)))
+        return {"facts": plant_facts(self.plant), "sdot": sdot, "wdot": wdot, "missing": missing, "evidence": cm.evidence,
+                "form": ev, "text": text, "S": S, "omega_expr": cm.sympy("omega") if g.has_tag("omega") else None}
+
+    def loop_check(self) -> CheckResult:
+        d = self.derived
+        w = f", domega/dt = {sp.sstr(d['wdot'])}" if d["wdot"] is not None else ""
+        return CheckResult(
+            "closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])}{w}", "Eq. 23 / Table 1", d["form"].applies,
+            detail="u of the law (before the voltage limits) substituted into ds/dt with Mbar x'' + H = u, H = H_hat + Mbar xi",
+            origin="derived", origin_detail="law graph (s, D^a operators, H_hat, R, omega) + ultra-local model of the plant",
+            evidence=[combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["form"]],
+            paper=d["text"], paper_relation="equal (plus the TDE error xi)" if d["form"].applies else "differs")
+
+    def conditions(self, values, assumptions=None):
+        facts = self.facts()
+        return [relative_degree_check(facts), self.loop_check(), tde_condition(values, facts)]
+
+    def bounds(self, values, assumptions=None):
+        facts = self.facts()
+        Mbar = values["Mbar"]
+        M_of = sp.lambdify([facts["load"]], facts["M_load"], "numpy")
+        return [Bound("Mbar / (m_eff/T_em) (load drift)", 2.0, "-",
+                      lambda run, law, v: Mbar / np.broadcast_to(M_of(run["m_load"]), run["m_load"].shape),
+                      used_by="tde_gain_ratio")]
+
+
+def tde_error(r, Mbar: float) -> np.ndarray:
+    """xi_k = (H_k - H_hat_k)/Mbar, H_k = u_k - Mbar x''_k with x''_k the mean acceleration over sample k (from 10 ms on)."""
+    Ts = r.t[1] - r.t[0]
+    acc = np.diff(r.x[:, 1]) / Ts
+    H = r["u"] - Mbar * acc
+    xi = (H - r["H_hat"]) / Mbar
+    return xi[int(round(0.01 / Ts)):]
+
+
+# --- AFSTA-FONTSM: Appendix B ----------------------------------------------------------------------------------
+
+class AFSTAAnalysis(FONTSMAnalysis):
+    """AFSTA-FONTSM: Eqs. (9)-(13), (23)-(40) with A, k3_hat and the k1_hat floor read off the law."""
+
+    def derive(self, g: StepGraph) -> dict:
+        d = super().derive(g)
+        S = d["S"]
+        s, xi, psi = S["s"], S["xi"], S["psi"]
+        k1h, k3h = g.tag_symbol("k1_hat"), g.tag_symbol("k3_hat")
+        w_expr = d["omega_expr"]
+        # Step 2: z = [sig(s)^(1/2), omega + xi], dz/dt = A z / (2 |z1|), computed on both sides of s = 0
+        a = sp.Symbol("a_z", positive=True)
+        z2 = sp.Symbol("z2", real=True)
+        r = sp.Symbol("r", nonnegative=True)
+        p = g.sym("p")
+        A_sides = []
+        for side in (1, -1):
+            z1 = side * a
+            sd = sp.expand(d["sdot"].subs(s, side * a**2))
+            sd = sp.expand(sd.subs(w_expr, z2 - xi)) if w_expr.is_Symbol else sd
+            wd = d["wdot"].subs(s, side * a**2) if d["wdot"] is not None else sp.nan
+            wbar = sp.expand(2 * a * (wd + side * psi / 2))  # d(omega + xi)/dt = domega/dt + phi, |phi| <= L, psi = 2 phi sign(s)
+            A12, A22 = sp.diff(sd, z2), sp.diff(wbar, z2)
+            A11 = sp.powsimp(sp.expand((sd - A12 * z2) / z1), force=True)
+            A21 = sp.powsimp(sp.expand((wbar - A22 * z2) / z1), force=True)
+            A_sides.append(sp.Matrix([[A11, A12], [A21, A22]]).subs(a ** (2 * p - 1), r))
+        A = A_sides[0]
+        sides_ok = sp.expand(A_sides[0] - A_sides[1]) == sp.zeros(2, 2)
+        stray = A.free_symbols - {r, psi, k1h, k3h} - {g.sym(n) for n in self.law.params.names}
+        ev_A = Evidence("dz/dt = A z / (2|z1|) with A free of z (Eq. 30, both signs of s)", sides_ok and not stray, "symbolic",
+                        differs="" if sides_ok and not stray else (f"A depends on {', '.join(map(str, stray))}" if stray
+                                                                  else "A differs between s > 0 and s < 0"),
+                        detail=f"A = {sp.sstr(A)}")
+        lam = sp.Symbol("lambda", positive=True)
+        eps, k2, eps1, L = g.sym("eps"), g.sym("k2"), g.sym("eps1"), sp.Symbol("L", positive=True)
+        k1 = sp.Symbol("k1", positive=True)
+        k3 = sp.Symbol("k3", real=True)
+        A = A.subs({k1h: k1, k3h: k3})
+        P = sp.Matrix([[lam + 4 * eps**2, -2 * eps], [-2 * eps, 1]])  # Eq. (32), the paper's choice
+        Q = sp.expand(-(A.T * P + P * A))
+        Q11p = 2 * k1 * lam + 4 * eps * (2 * eps * k1 - k3) + 2 * (lam + 4 * eps**2) * k2 * r + 4 * eps * psi
+        Q12p = k3 - 2 * eps * k1 - 2 * eps * k2 * r - lam - 4 * eps**2 - psi
+        residual34 = sp.expand(Q - sp.Matrix([[Q11p, Q12p], [Q12p, 4 * eps]]))
+        # Eq. (10) = Eq. (35): k3_hat of the law as a function of k1_hat
+        k3_law = g.sympy("k3_hat", keep=["k1_hat"]).subs(k1h, k1)
+        ev_k3 = prove_form(g, "k3_hat = 2 eps k1_hat + 2 eps k2 eps1^(p - 1/2) (Eqs. 10, 35)", "k3_hat",
+                           2 * eps * k1h + 2 * eps * k2 * eps1 ** (p - sp.Rational(1, 2)), keep=["k1_hat"])
+        R = eps1 ** (p - sp.Rational(1, 2))
+        delta = sp.Symbol("delta")
+        eq11 = ((-lam * k2 * eps1 ** (p - sp.Rational(1, 2)) - (4 * L + 1) * eps) / (lam * (1 - delta))
+                + (-lam - 4 * eps**2 - 2 * L) ** 2 / (8 * eps * lam * (1 - delta)))
+        syms = dict(lam=lam, eps=eps, k1=k1, k2=k2, eps1=eps1, L=L, p=p, r=r, psi=psi, k3=k3, delta=delta)
+        if not ev_A.applies:
+            d.update({"A": A, "ev_A": ev_A, "P": P, "detP": sp.simplify(P.det()), "Q": Q, "residual34": residual34,
+                      "k3_law": k3_law, "ev_k3": ev_k3, "proof_ok": False, "eq11": eq11, "vertices": None, "vertices_pd": None,
+                      "ev_proof": Evidence("vertex argument", False, differs=ev_A.differs),
+                      "ev_floor": self._floor_evidence(g), "symbols": syms,
+                      "red": ReachingResult(None, {}, Evidence("Step 1 reaching", False, differs=ev_A.differs), d["sdot"], eps1)})
+            return d
+        M = (Q - 2 * eps * sp.eye(2)).subs(k3, k3_law)
+        detM = sp.expand(M.det())
+        slope_k1 = sp.expand(sp.diff(detM, k1))
+        curv_k1 = sp.expand(sp.diff(detM, k1, 2))
+        Hs = sp.hessian(detM, (r, psi))
+        gvec = sp.Matrix([sp.diff(M[0, 1], r), sp.diff(M[0, 1], psi)])
+        hessian_residual = sp.expand(Hs + 2 * gvec * gvec.T)
+        # det is affine in k1 (curvature 0, proved above): the vertex threshold is the root of the line
+        vertices = {(rv, pv): -detM.subs({r: rv, psi: pv, k1: 0}) / slope_k1 for rv in (0, R) for pv in (-2 * L, 2 * L)}
+        detQ = sp.expand(Q.subs(k3, k3_law).det())
+        slope_q = sp.expand(sp.diff(detQ, k1))
+        affine_q = sp.expand(sp.diff(detQ, k1, 2)) == 0
+        vertices_pd = {(rv, pv): -detQ.subs({r: rv, psi: pv, k1: 0}) / slope_q for rv in (0, R) for pv in (-2 * L, 2 * L)}
+        proof_ok = (sp.expand(M[1, 1] - 2 * eps) == 0 and sp.expand(slope_k1 - 4 * eps * lam) == 0 and curv_k1 == 0
+                    and hessian_residual == sp.zeros(2, 2) and affine_q and not slope_q.has(k1))
+        ev_proof = Evidence("(Q - 2 eps I)_22 = 2 eps, det affine in k1 with slope 4 eps lam, concave in (r, psi) (vertex argument)",
+                            proof_ok, "symbolic", differs="" if proof_ok else f"d det/dk1 = {sp.sstr(slope_k1)}, d2 det/dk1^2 = {sp.sstr(curv_k1)}")
+        if not proof_ok:
+            vertices, vertices_pd = None, None
+        # the k1_hat floor the adaptive law (Eq. 9) keeps: k_m - Ts eta1/sqrt 2, sampled on the law's own update
+        ev_floor = self._floor_evidence(g)
+        # Step 1: |s| > eps1, the worst case over |omega + xi| <= omega_bar_max and k1_hat >= floor
+        wb = sp.Symbol("omega_bar_max", nonnegative=True)
+        floor = sp.Symbol("k1_floor", positive=True)
+        wsym = sp.Symbol("omega_bar", real=True)
+        sd1 = d["sdot"].subs(w_expr, wsym - xi) if w_expr.is_Symbol else d["sdot"]
+        params = [g.sym(n) for n in self.law.params.names]
+        red = reaching(sd1, s, [Bounded(wsym, wb), Bounded(k1h, lo=floor, hi=sp.oo)], eps1, allowed=params + [wb, floor],
+                       what="s ds/dt <= -eta |s| for |s| > eps1 (Step 1)")
+        d.update({"A": A, "ev_A": ev_A, "P": P, "detP": sp.simplify(P.det()), "Q": Q, "residual34": residual34, "k3_law": k3_law,
+                  "ev_k3": ev_k3, "M": M, "proof_ok": proof_ok, "ev_proof": ev_proof, "vertices": vertices, "vertices_pd": vertices_pd, "eq11": eq11,
+                  "ev_floor": ev_floor, "red": red, "symbols": syms})
+        return d
+
+    def _floor_evidence(self, g: StepGraph) -> Evidence:
+        """k1_hat(k) >= k_m - Ts eta1/sqrt 2 for every k: the update keeps the set (sampled at random |s|, k1_hat)."""
+        law = self.law
+        sv = ca.SX.sym("s_free")
+        nxt = rewrite(g.next("k1_hat"), [(g.tag("s"), sv)])
+        k1 = g.slots["k1_hat"].sym
+        f = ca.Function("k1_next", [k1, sv, g.builder.p_vec], [nxt])
+        vals = law.resolve()
+        P = law.pvec(vals)
+        floor = vals["k_m"] - law.Ts * vals["eta1"] / math.sqrt(2.0)
+
+        def pred(n):
+            rng = np.random.default_rng(7)
+            K = floor + np.concatenate([np.zeros(n // 10), rng.exponential(1.0, n - n // 10)])
+            S = vals["mu"] * rng.uniform(-4.0, 4.0, n)
+            out = np.array(f.map(n)(K[None, :], S[None, :], np.tile(P[:, None], (1, n)))).ravel()
+            return out >= floor - 1e-12 * abs(floor)
+
+        return sampled_property("k1_hat stays >= k_m - Ts eta1/sqrt 2 (Eq. 9, one Euler step)", pred)
+
+    # numbers -------------------------------------------------------------------------------------------------
+    def k1_required(self, values: dict, a: dict, margin: bool = True) -> float:
+        """Smallest k1 with mu_min(Q) >= 2 eps (``margin``) or Q > 0 on the whole box (max of the vertex thresholds)."""
+        d = self.derived
+        which = "vertices" if margin else "vertices_pd"
+        if d[which] is None:
+            return math.nan
+        key = (id(d), which)
+        if key not in _LAMBDAS:
+            sy = d["symbols"]
+            args = (sy["lam"], sy["eps"], sy["k2"], sy["eps1"], sy["L"], sy["p"])
+            _LAMBDAS[key] = [sp.lambdify(args, v, "math") for v in d[which].values()]
+        vals = (a["lam"], values["eps"], values["k2"], values["eps1"], a["L"], values["p"])
+        return max(float(fn(*vals)) for fn in _LAMBDAS[key])
+
+    def eq11_rhs(self, values: dict, a: dict) -> float:
+        sy = self.derived["symbols"]
+        return float(self.derived["eq11"].subs({sy["lam"]: a["lam"], sy["eps"]: values["eps"], sy["k2"]: values["k2"],
+                                                sy["eps1"]: values["eps1"], sy["L"]: a["L"], sy["p"]: values["p"],
+                                                sy["delta"]: a["delta"]}))
+
+    def largest_L(self, values: dict, a: dict, k1: float) -> float:
+        """Largest disturbance-derivative bound L for which k1 >= k1_req (bisection; inf if unbounded)."""
+        lo, hi = 0.0, 1.0
+        if self.k1_required(values, {**a, "L": 0.0}) > k1:
+            return 0.0
+        while self.k1_required(values, {**a, "L": hi}) <= k1:
+            hi *= 2.0
+            if hi > 1e9:
+                return math.inf
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if self.k1_required(values, {**a, "L": mid}) <= k1:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def floor(self, values) -> float:
+        return values["k_m"] - self.law.Ts * values["eta1"] / math.sqrt(2.0)
+
+    def conditions(self, values, assumptions=None):
+        a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)
+        d = self.derived
+        sy = d["symbols"]
+        facts = self.facts()
+        loop = self.loop_check()
+        base = loop.evidence + [d["ev_A"]]
+        out = [relative_degree_check(facts), loop, tde_condition(values, facts)]
+        lam, eps = a["lam"], values["eps"]
+        out.append(CheckResult(
+            "P_positive_definite", "P = [[lam + 4 eps^2, -2 eps], [-2 eps, 1]] > 0  <=>  lam > 0", "Eq. 32",
+            sp.simplify(d["detP"] - sy["lam"]) == 0 and lam > 0, value=0.0, bound=float(lam),
+            detail=f"SymPy: det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(d['P'][0, 0])} (both > 0 for lam > 0); lam = {lam:g}",
+            latex=r"\det P=\lambda>0,\; P_{11}=\lambda+4\varepsilon^2>0", origin="paper",
+            origin_detail="the paper's Lyapunov matrix (Eq. 32); lam assumed", assumed={"lam": lam},
+            evidence=[Evidence("P is a choice of the proof (Eq. 32)", True, "symbolic")]))
+        out.append(CheckResult(
+            "Q_matches_eq34", "Q = -(A^T P + P A), A derived from the law, equals the entries printed in Eq. (34)", "Eq. 30, 34",
+            d["residual34"] == sp.zeros(2, 2) and d["ev_A"].applies,
+            detail=f"derived A = {sp.sstr(d['A'])}; residual {d['residual34'].tolist()} (printed 'Q = A^T P + P A' has the sign slipped)",
+            latex=r"Q=-(A^TP+PA)", origin="derived", origin_detail="A from the derived closed loop (Step 2, Eqs. 28-30)",
+            evidence=base, paper="Q of Eq. (34)", paper_relation="equal" if d["residual34"] == sp.zeros(2, 2) else "differs"))
+        kreq = self.k1_required(values, a)
+        fl = self.floor(values)
+        out.append(CheckResult(
+            "Q_min_eig_ge_2eps",
+            "mu_min(Q) >= 2 eps for all 0 <= |z1|^(2p-1) <= eps1^(p-1/2), |psi| <= 2L  <=>  k1_req <= k1_hat floor",
+            "Eq. 34-36", bool(d["proof_ok"] and fl >= kreq), value=kreq, bound=fl,
+            detail=("SymPy proof on the derived A and the law's k3_hat: (Q - 2 eps I)_22 = 2 eps; d det/dk1 = 4 eps lam > 0 "
+                    "(affine in k1); Hessian of det in (r, psi) = -2 g g^T (concave) -> minimum at a vertex; k1_req = max of "
+                    f"the vertex thresholds = {kreq:.6g} for eps = {eps:g}, k2 = {values['k2']:g}, eps1 = {values['eps1']:g}, "
+                    f"p = {values['p']:g}, lam = {lam:g}, L = {a['L']:g} mm/s^3; k1_hat floor k_m - Ts eta1/sqrt 2 = {fl:.6g}"),
+            latex=r"\mu_{\min}(Q)\ge 2\varepsilon \iff \hat k_1 \ge k_{1,req}", origin="derived",
+            origin_detail="derived A, k3_hat of the law, the k1_hat floor of its adaptive law; assumptions L, lam",
+            assumed={"L": a["L"], "lam": lam}, checked_along=TRAJECTORY, evidence=base + [d["ev_k3"], d["ev_floor"], d["ev_proof"]]))
+        rhs11 = self.eq11_rhs(values, a)
+        kpd = self.k1_required(values, a, margin=False)
+        km = values["k_m"]
+        out.append(CheckResult(
+            "gain_condition_eq11", "RHS < k_m <= k1_hat, RHS = [-lam k2 eps1^(p-1/2) - (4L+1) eps]/(lam(1-delta)) + (lam + 4 eps^2 + 2L)^2/(8 eps lam (1-delta))",
+            "Eq. 11", km > rhs11, value=rhs11, bound=float(km),
+            detail=(f"printed condition with k1_hat >= k_m = {km:g}, lam = {lam:g}, delta = {a['delta']:g}, L = {a['L']:g}: "
+                    f"RHS = {rhs11:.6g}, RHS (1 - delta) = {rhs11 * (1 - a['delta']):.6g}. Derived thresholds on the same box: "
+                    f"Q > 0 needs k1 >= {kpd:.6g}, mu_min(Q) >= 2 eps needs k1 >= {kreq:.6g}; "
+                    + ("Eq. (11) is weaker than the mu_min(Q) >= 2 eps requirement it is meant to secure" if rhs11 < kreq
+                       else "Eq. (11) implies the mu_min(Q) >= 2 eps requirement")),
+            latex=r"\hat k_1 > \frac{-\lambda k_2\varepsilon_1^{p-1/2}-(4L+1)\varepsilon}{\lambda(1-\delta)}+\frac{(\lambda+4\varepsilon^2+2L)^2}{8\varepsilon\lambda(1-\delta)}",
+            origin="paper", origin_detail="Eq. (11) as printed (typo 'ek2' read as eps k2)",
+            assumed={"L": a["L"], "lam": lam, "delta": a["delta"]}, evidence=base,
+            paper="Eq. (11)", paper_relation=(f"(1 - delta) RHS = {rhs11 * (1 - a['delta']):.6g} vs the derived Q > 0 threshold {kpd:.6g} "
+                                              f"(ratio {rhs11 * (1 - a['delta']) / kpd:.5f}); the derived mu_min(Q) >= 2 eps "
+                                              f"threshold is {kreq:.6g}")))
+        t0 = (math.sqrt(2.0) / values["eta1"]) * (rhs11 - a["k1_hat0"])
+        out.append(CheckResult(
+            "t0_bound_eq13", "t0 <= (sqrt 2 / eta1) [RHS of Eq. (11) - k1_hat(0)]", "Eq. 13", True, value=max(t0, 0.0),
+            detail=(f"t0 <= {t0:.6g} s" + (" (negative: Eq. 11 already holds at t = 0, t0 = 0)" if t0 <= 0 else "")),
+            latex=r"t_0\le\frac{\sqrt2}{\eta_1}\left[\ldots-\hat k_1(0)\right]", required=False, origin="paper",
+            origin_detail="Eq. (13) as printed", assumed={"k1_hat0": a["k1_hat0"]}, evidence=[d["ev_floor"]]))
+        fp = fixed_time_bound(values, a)
+        fc = fixed_time_bound(values, a, corrected=True)
+        out.append(CheckResult(
+            "fixed_time_bound_eq12", "T_f <= 1/(k2(p-1)eps1^(p-1)) + (2/beta) V0(z(T1))^(1/2)", "Eq. 12, 37-40",
+            bool(math.isfinite(fc["Tf"])), value=fc["Tf"],
+            detail=(f"T1 = {fp['T1']:.6g} s, M = {fp['M']:.6g}, beta = eps sqrt(mu_min P)/mu_max P = {fp['beta']:.6g}; "
+                    f"printed (-4 eps eps1^(1/2) M/...) T_f = {fp['Tf']:.6g} s; sign-corrected (+) T_f = {fc['Tf']:.6g} s "
+                    "(a valid but very conservative bound: Step 1 alone allows T1 because k2 = 0.1 is small)"),
+            latex=r"T_f\le\frac{1}{k_2(p-1)\varepsilon_1^{p-1}}+\frac{2}{\beta}V_0^{1/2}", required=False, origin="paper",
+            origin_detail="Eq. (12) as printed and with the cross term's sign corrected", assumed={"L": a["L"], "lam": lam},
+            evidence=base))
+        Lmax = self.largest_L(values, a, fl)
+        out.append(CheckResult(
+            "largest_disturbance_bound", "largest L with the k1_hat floor >= k1_req (mu_min(Q) >= 2 eps)", "Eq. 23, 34-36", True,
+            value=Lmax, detail=f"for lam = {lam:g}: L <= {Lmax:.6g} mm/s^3 keeps the proof's Step 2 valid with k1_hat >= {fl:.6g}",
+            required=False, origin="derived", origin_detail="bisection on the derived vertex thresholds", assumed={"lam": lam},
+            evidence=base + [d["ev_k3"], d["ev_floor"]]))
+        out.append(self._step1(values, a))
+        out.append(CheckResult(
+            "eps_eta_relation_eq47", "eta2 = 2 eps eta1 (the choice of Eq. 47 that cancels zeta in Case 1)", "Eq. 46-48", True,
+            value=2 * eps * values["eta1"], detail=f"implied eta2 = {2 * eps * values['eta1']:.6g}", required=False, origin="paper",
+            origin_detail="Eq. (47) as printed", evidence=[d["ev_k3"]]))
+        return out
+
+    def _step1(self, values, a) -> CheckResult:
+        d = self.derived
+        red = d["red"]
+        ev = self.loop_check().evidence + [d["ev_floor"], red.evidence]
+        if red.eta is None:
+            return CheckResult("reaching_step1", "s ds/dt <= -eta |s| for |s| > eps1 (does not apply)", "Eq. 24-26", False,
+                               detail=red.evidence.differs, origin="derived", evidence=ev)
+        vals = {**values, "omega_bar_max": a["omega_bar_max"], "k1_floor": self.floor(values)}
+        eta = numeric(red.eta, vals)
+        wb = sp.Symbol("omega_bar_max", nonnegative=True)
+        thr = sp.solve(sp.Eq(red.eta, 0), wb)
+        thr_v = numeric(thr[0], vals) if thr else None
+        return CheckResult(
+            "reaching_step1", f"omega_bar_max < {_pretty(thr[0]) if thr else '?'}  (s ds/dt <= -({expr_text(red.eta)}) |s| for |s| > eps1)",
+            "Eq. 24-26", eta > 0, value=a["omega_bar_max"], bound=thr_v, required=False,
+            detail=(f"derived from ds/dt = {sp.sstr(d['sdot'])} with |omega + xi| <= omega_bar_max and k1_hat >= k1_floor = "
+                    f"{self.floor(values):.6g}: eta = {eta:.6g}. The paper's Step 1 (d|s|/dt <= -k2 |s|^p) needs this bound "
+                    "without stating it; reported, not required (the paper gives no value of the bound, omega_bar_max is "
+                    "smcgen's assumption)"),
+            origin="derived", origin_detail="worst case of the derived s ds/dt over |omega + xi| <= omega_bar_max, |s| > eps1",
+            assumed={"omega_bar_max": a["omega_bar_max"]}, checked_along=TRAJECTORY, evidence=ev,
+            paper="d|s|/dt <= -k2 |s|^p for |s| > eps1 (Eqs. 24-26)",
+            paper_relation="the printed step drops k1_hat |s|^(1/2) - sign(s)(omega + xi), which is >= 0 only under the bound above")
+
+    def reaching(self, values, assumptions=None):
+        a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)
+        red = self.derived["red"]
+        if red.eta is None:
+            return None
+        eta = numeric(red.eta, {**values, "omega_bar_max": a["omega_bar_max"], "k1_floor": self.floor(values)})
+        return Reaching(["s"], [eta], [values["eps1"]], "s ds/dt <= -eta |s| (Step 1)")
+
+    def bounds(self, values, assumptions=None):
+        a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)
+        Mbar, Ts, e1 = values["Mbar"], self.law.Ts, values["eps1"]
+
+        def dxi(run, law, v):
+            return np.diff(tde_error(run, Mbar)) / Ts
+
+        def wbar(run, law, v):
+            xi = tde_error(run, Mbar)
+            k0 = run["omega"].size - xi.size
+            w = run["omega"][k0:] + xi
+            return np.where(np.abs(run["s"][k0:]) > e1, w, np.nan)
+
+        return super().bounds(values, assumptions) + [
+            Bound("d xi/dt (TDE error rate)", a["L"], "mm/s^3", dxi, used_by="Q_min_eig_ge_2eps (L)"),
+            Bound("omega + xi while |s| > eps1", a["omega_bar_max"], "mm/s^2", wbar, used_by="reaching_step1 (omega_bar_max)"),
+        ]
 
 
 def fixed_time_bound(values: dict, a: dict, corrected: bool = False) -> dict:
@@ -129,92 +594,3 @@ def fixed_time_bound(values: dict, a: dict, corrected: bool = False) -> dict:
     V0 = (lam + 4 * eps**2) * eps1 + (M * T1) ** 2 + (cross if corrected else -cross)
     Tf = T1 + (2.0 / beta) * math.sqrt(V0) if V0 >= 0 else math.nan
     return {"T1": T1, "M": M, "beta": beta, "V0": V0, "Tf": Tf}
-
-
-def largest_L(values: dict, a: dict, k1: float) -> float:
-    """Largest disturbance-derivative bound L for which k1 >= k1_req (bisection; inf if unbounded)."""
-    lo, hi = 0.0, 1.0
-    if k1_required(values, {**a, "L": 0.0}) > k1:
-        return 0.0
-    while k1_required(values, {**a, "L": hi}) <= k1:
-        hi *= 2.0
-        if hi > 1e9:
-            return math.inf
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if k1_required(values, {**a, "L": mid}) <= k1:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def afsta_conditions(values: dict, assumptions: dict | None = None) -> list[CheckResult]:
-    a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)
-    d = derivation()
-    sy = d["symbols"]
-    out = []
-    lam, eps = a["lam"], values["eps"]
-    out.append(CheckResult(
-        "P_positive_definite", "P = [[lam + 4 eps^2, -2 eps], [-2 eps, 1]] > 0  <=>  lam > 0", "Eq. 32",
-        sp.simplify(d["detP"] - sy["lam"]) == 0 and lam > 0, value=0.0, bound=float(lam),
-        detail=f"SymPy: det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(d['P11'])} (both > 0 for lam > 0); lam = {lam:g}",
-        latex=r"\det P=\lambda>0,\; P_{11}=\lambda+4\varepsilon^2>0",
-    ))
-    out.append(CheckResult(
-        "Q_matches_eq34", "Q = -(A^T P + P A) equals the entries printed in Eq. (34)", "Eq. 30, 34",
-        d["residual34"] == sp.zeros(2, 2), detail=f"residual {d['residual34'].tolist()} (printed 'Q = A^T P + P A' has the sign slipped)",
-        latex=r"Q=-(A^TP+PA)",
-    ))
-    proof_ok = (d["M22"] == 2 * sy["eps"] and sp.simplify(d["slope_k1"] - 4 * sy["eps"] * sy["lam"]) == 0
-                and d["curv_k1"] == 0 and d["hessian_residual"] == sp.zeros(2, 2))
-    kreq = k1_required(values, a)
-    km = values["k_m"]
-    out.append(CheckResult(
-        "Q_min_eig_ge_2eps", "mu_min(Q) >= 2 eps for all 0 <= |z1|^(2p-1) <= eps1^(p-1/2), |psi| <= 2L  <=>  k1_req <= k_m",
-        "Eq. 34-36", bool(proof_ok and km >= kreq), value=kreq, bound=float(km),
-        detail=("SymPy proof: (Q - 2 eps I)_22 = 2 eps; d det/dk1 = 4 eps lam > 0 (affine in k1); Hessian of det in (r, psi) "
-                "= -2 g g^T (concave) -> minimum at a vertex; k1_req = max of the vertex thresholds = "
-                f"{kreq:.6g} for eps = {eps:g}, k2 = {values['k2']:g}, eps1 = {values['eps1']:g}, p = {values['p']:g}, "
-                f"lam = {lam:g}, L = {a['L']:g} mm/s^3"),
-        latex=r"\mu_{\min}(Q)\ge 2\varepsilon \iff \hat k_1 \ge k_{1,req}",
-    ))
-    rhs11 = eq11_rhs(values, a)
-    kpd = k1_required(values, a, margin=False)
-    out.append(CheckResult(
-        "gain_condition_eq11", "RHS < k_m <= k1_hat, RHS = [-lam k2 eps1^(p-1/2) - (4L+1) eps]/(lam(1-delta)) + (lam + 4 eps^2 + 2L)^2/(8 eps lam (1-delta))",
-        "Eq. 11", km > rhs11, value=rhs11, bound=float(km),
-        detail=(f"printed condition with k1_hat >= k_m = {km:g}, lam = {lam:g}, delta = {a['delta']:g}, L = {a['L']:g}: "
-                f"RHS = {rhs11:.6g}, RHS (1 - delta) = {rhs11 * (1 - a['delta']):.6g}. Derived thresholds on the same box: "
-                f"Q > 0 needs k1 >= {kpd:.6g}, mu_min(Q) >= 2 eps needs k1 >= {kreq:.6g}; "
-                + ("Eq. (11) is weaker than the mu_min(Q) >= 2 eps requirement it is meant to secure" if rhs11 < kreq
-                   else "Eq. (11) implies the mu_min(Q) >= 2 eps requirement")),
-        latex=r"\hat k_1 > \frac{-\lambda k_2\varepsilon_1^{p-1/2}-(4L+1)\varepsilon}{\lambda(1-\delta)}+\frac{(\lambda+4\varepsilon^2+2L)^2}{8\varepsilon\lambda(1-\delta)}",
-    ))
-    t0 = (math.sqrt(2.0) / values["eta1"]) * (rhs11 - a["k1_hat0"])
-    out.append(CheckResult(
-        "t0_bound_eq13", "t0 <= (sqrt 2 / eta1) [RHS of Eq. (11) - k1_hat(0)]", "Eq. 13", True, value=max(t0, 0.0),
-        detail=(f"t0 <= {t0:.6g} s" + (" (negative: Eq. 11 already holds at t = 0, t0 = 0)" if t0 <= 0 else "")),
-        latex=r"t_0\le\frac{\sqrt2}{\eta_1}\left[\ldots-\hat k_1(0)\right]", required=False,
-    ))
-    fp = fixed_time_bound(values, a)
-    fc = fixed_time_bound(values, a, corrected=True)
-    out.append(CheckResult(
-        "fixed_time_bound_eq12", "T_f <= 1/(k2(p-1)eps1^(p-1)) + (2/beta) V0(z(T1))^(1/2)", "Eq. 12, 37-40",
-        bool(math.isfinite(fc["Tf"])), value=fc["Tf"],
-        detail=(f"T1 = {fp['T1']:.6g} s, M = {fp['M']:.6g}, beta = eps sqrt(mu_min P)/mu_max P = {fp['beta']:.6g}; "
-                f"printed (-4 eps eps1^(1/2) M/...) T_f = {fp['Tf']:.6g} s; sign-corrected (+) T_f = {fc['Tf']:.6g} s "
-                "(a valid but very conservative bound: Step 1 alone allows T1 because k2 = 0.1 is small)"),
-        latex=r"T_f\le\frac{1}{k_2(p-1)\varepsilon_1^{p-1}}+\frac{2}{\beta}V_0^{1/2}", required=False,
-    ))
-    Lmax = largest_L(values, a, km)
-    out.append(CheckResult(
-        "largest_disturbance_bound", "largest L with k_m >= k1_req (mu_min(Q) >= 2 eps)", "Eq. 23, 34-36", True,
-        value=Lmax, detail=f"for lam = {lam:g}: L <= {Lmax:.6g} mm/s^3 keeps the proof's Step 2 valid with k1_hat = k_m = {km:g}",
-        required=False,
-    ))
-    out.append(CheckResult(
-        "eps_eta_relation_eq47", "eta2 = 2 eps eta1 (the choice of Eq. 47 that cancels zeta in Case 1)", "Eq. 46-48", True,
-        value=2 * eps * values["eta1"], detail=f"implied eta2 = {2 * eps * values['eta1']:.6g}", required=False,
-    ))
-    return out

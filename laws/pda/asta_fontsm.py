@@ -66,11 +66,12 @@ class ASTAFONTSM(PDALaw):
     def reaching(self, b, s, aw):
         p = b.p
         k1 = b.state("k1_hat", 1, "k1_min", doc="adaptive gain k1_hat (Eq. 20), starts at k1_min")
+        b.tag("k1_hat", k1, eq="Eq. 20", doc="adaptive gain k1_hat", role="adaptive_gain")
         inside = ca.logic_and(k1 > p.k1_min, k1 < p.k1_max)
         rate = ca.if_else(k1 >= p.k1_max, -p.theta1,
                           ca.if_else(ca.logic_and(inside, ca.fabs(s) < p.Delta), -p.theta2, p.theta1))  # Eq. (20)
         aw.update("k1_hat", k1, k1 + b.Ts * rate)  # adaptive gain: frozen while u is limited
-        k2 = p.theta3 * k1  # Eq. (21)
+        k2 = b.tag("k2_hat", p.theta3 * k1, eq="Eq. 21", doc="adaptive gain k2_hat", role="adaptive_gain")  # Eq. (21)
         if self.options["variant"] == "sta":
             st = twisting_state(b, "omega")
             sdot, wdot = reaching_law(b, "sta", s, st.omega, k1, k2)

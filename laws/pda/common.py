@@ -36,7 +36,7 @@ import math
 
 import casadi as ca
 
-from smcgen.core.law import CheckResult, Law, Option
+from smcgen.core.law import Law, Option
 from smcgen.core.params import Param, ParamSet, ParameterError, in_range, positive
 from smcgen.core.symbolic import Signal
 from smcgen.models.pda import PDA, X_RANGE
@@ -44,6 +44,7 @@ from smcgen.models.pda import PDA, X_RANGE
 from smcgen.laws.blocks.fontsm import fontsm_surface
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits
 from smcgen.laws.blocks.tde import delay_samples, tde_estimate
+from smcgen.laws.pda.analysis import FONTSMAnalysis
 
 # Input ranges (not from paper): the measurement's is the plant output's; a step outside them is rejected.
 INPUTS = (
@@ -82,11 +83,6 @@ COMMON_OPTION_DOCS = (
     Option("u_limits", "command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)"),
 )
 
-# True "Mbar" of the smcgen PDA model (m / T_em in V s^2/mm), for the TDE condition 0 < Mbar/M < 2.
-TDE_ASSUMPTION = Param("M_true", PDA.nominal_inertia(), unit="V s^2/mm",
-                       doc="true m / T_em of the plant (smcgen PDA model, no load)", symbol="m/T_em", eq="Eq. 3, docs/equations.md#s001-plant-values",
-                       conditions=(positive(),), source="not from paper")
-
 
 class PDALaw(Law):
     """Base of the four FONTSM controllers; a subclass writes :meth:`reaching`."""
@@ -96,7 +92,7 @@ class PDALaw(Law):
     n_control = 1
     extra_outputs: tuple = ()
     option_docs = COMMON_OPTION_DOCS
-    assumptions = ParamSet([TDE_ASSUMPTION])
+    assumptions = ParamSet([])
 
     @classmethod
     def default_options(cls):
@@ -129,8 +125,9 @@ class PDALaw(Law):
 
     def define(self, b):
         p, o, w = b.p, self.options, b.inp
-        e = w.xd - w.x
-        edot = w.xd_dot - backward_difference(b, "x", w.x)
+        e = b.tag("e", w.xd - w.x, eq="Eq. 7", doc="tracking error x_d - x", role="error")
+        edot = b.tag("edot", w.xd_dot - backward_difference(b, "x", w.x), eq="Eq. 7",
+                     doc="error rate dx_d/dt - (x(k) - x(k-1))/Ts", role="error")
         # fractional: "gl" unless a variant declares the option ("soe" or SOE(...), blocks.fontsm)
         fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, p.sigma1, p.sigma2, o["lambda1"], o["lambda2"], o["L"],
                             o.get("fractional", "gl"))
@@ -142,11 +139,14 @@ class PDALaw(Law):
             xf = b.state("xdd_lpf", 1, 0.0, doc="low-pass filtered x''(t - Dt)")
             xdd = xf + a * (xdd - xf)
             b.update("xdd_lpf", xdd)
-        H_hat = est.u_line.read(self.d) - p.Mbar * xdd  # Eq. (5)
+        H_hat = b.tag("H_hat", est.u_line.read(self.d) - p.Mbar * xdd, eq="Eq. 5",
+                      doc="TDE estimate u(t - Dt) - Mbar x''(t - Dt)", role="estimate")  # Eq. (5)
         lim = o["u_limits"]
         aw = AntiWindup(b, lim)
         R, diag = self.reaching(b, s, aw)
-        u = p.Mbar * (w.xd_ddot + fo.terms_sdot + R) + H_hat  # Eqs. (14)-(19)
+        b.tag("R", R, eq="Eqs. 15-19", doc="reaching term (-ds/dt of the reaching law)", role="switching")
+        u = b.tag("u", p.Mbar * (w.xd_ddot + fo.terms_sdot + R) + H_hat, eq="Eqs. 14-19",
+                  doc="command voltage before the voltage limits", role="control")  # Eqs. (14)-(19)
         aw.commit(u)
         if lim is not None:
             u = ca.fmin(ca.fmax(u, float(lim[0])), float(lim[1]))
@@ -158,20 +158,8 @@ class PDALaw(Law):
         for k, v in diag.items():
             b.output(k, v)
 
-    def conditions(self, values, assumptions=None):
-        return [tde_condition(self, values, assumptions)]
-
-
-def tde_condition(law, values, assumptions=None) -> CheckResult:
-    """0 < Mbar / (m / T_em) < 2: the TDE loop u(k) = u(k-1) + Mbar (x''_cmd - x''(k-1)) converges."""
-    a = ParamSet([TDE_ASSUMPTION]).resolve(f"{law.title} assumptions", {k: v for k, v in (assumptions or {}).items() if k == "M_true"})
-    r = values["Mbar"] / a["M_true"]
-    return CheckResult(
-        "tde_gain_ratio", "0 < Mbar / (m/T_em) < 2", "Eq. 3-5 (standard TDC condition, docs/equations.md#s001-tde)",
-        0.0 < r < 2.0, value=r, bound=2.0, lower=0.0,
-        detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {a['M_true']:.6g} V s^2/mm (assumption M_true)",
-        latex=r"0 < \bar M T_{em}/m < 2",
-    )
+    def analysis(self):
+        return FONTSMAnalysis(self, self.plant)
 
 
 def common_math(reaching_latex: str, eq: str) -> list:

@@ -205,6 +205,23 @@ class CaseStudy:
                 out.append(replace(sc, key=sc.key + "_tuned", title=sc.title + " (tuned gains)", laws=laws,
                                    law_params={k: tuned[k] for k in laws}, verify=False))
         return out
+    def design_plant(self, law: Law) -> Plant | None:
+        """The plant model a law's analysis reasons about: the law's own (``law.plant``), else the first
+        plant of the case study whose outputs are all measured inputs of the law."""
+        if getattr(law, "plant", None) is not None:
+            return law.plant
+        names = {s.name for s in law.inputs}
+        for p in self.plants():
+            outs = {s.name for s in p.outputs}
+            if outs and outs <= names:
+                return p
+        return None
+
+    def with_plant(self, law: Law) -> Law:
+        """``law`` with :attr:`~smcgen.core.law.Law.plant` set to :meth:`design_plant` (when it has none)."""
+        if getattr(law, "plant", None) is None:
+            law.plant = self.design_plant(law)
+        return law
 
     # --- lookup -------------------------------------------------------------------------------
     def entry(self, key: str) -> LawEntry:
@@ -214,7 +231,8 @@ class CaseStudy:
         raise SmcgenError(f"{self.key}: unknown law {key!r}{did_you_mean(key, [e.key for e in self.law_entries()])}")
 
     def law(self, key: str, **options) -> Law:
-        return self.entry(key).factory(**options)
+        """The law ``key`` with the case's settings (and ``options``), its analysis plant attached."""
+        return self.with_plant(self.entry(key).factory(**options))
 
     def scenario(self, key: str) -> Scenario:
         for s in self.scenarios():

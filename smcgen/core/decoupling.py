@@ -32,102 +32,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from smcgen.core.interval import prove_sign
 from smcgen.core.plant import Plant
-
-# --- CasADi SX -> SymPy --------------------------------------------------------------------------
-
-_SP_UNARY = {
-    ca.OP_EXP: sp.exp, ca.OP_LOG: sp.log, ca.OP_SQRT: sp.sqrt, ca.OP_SIN: sp.sin, ca.OP_COS: sp.cos,
-    ca.OP_TAN: sp.tan, ca.OP_ASIN: sp.asin, ca.OP_ACOS: sp.acos, ca.OP_ATAN: sp.atan, ca.OP_FABS: sp.Abs,
-    ca.OP_SINH: sp.sinh, ca.OP_COSH: sp.cosh, ca.OP_TANH: sp.tanh, ca.OP_ASINH: sp.asinh,
-    ca.OP_ACOSH: sp.acosh, ca.OP_ATANH: sp.atanh, ca.OP_SIGN: sp.sign, ca.OP_FLOOR: sp.floor,
-    ca.OP_CEIL: sp.ceiling, ca.OP_ERF: sp.erf,
-}
-
-
-def _sp_const(v: float):
-    if float(v).is_integer():
-        return sp.Integer(int(v))
-    r = sp.nsimplify(v, rational=True)
-    return r if abs(float(r) - v) <= 1e-15 * abs(v) else sp.Float(v, 17)
-
-
-def casadi_to_sympy(f: ca.Function, inputs: list[list]) -> list[list]:
-    """SymPy expressions of every output nonzero of the SX function ``f``, inputs given as SymPy atoms."""
-    if not f.is_a("SXFunction"):
-        f = f.expand()
-    work: dict[int, object] = {}
-    outs = [[sp.Integer(0)] * f.nnz_out(o) for o in range(f.n_out())]
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        ins = f.instruction_input(k)
-        o = f.instruction_output(k)
-        if op == ca.OP_OUTPUT:
-            outs[o[0]][o[1]] = work[ins[0]]
-            continue
-        if op == ca.OP_INPUT:
-            val = inputs[ins[0]][ins[1]]
-        elif op == ca.OP_CONST:
-            val = _sp_const(f.instruction_constant(k))
-        else:
-            a = work.get(ins[0]) if len(ins) > 0 and ins[0] >= 0 else None
-            b = work.get(ins[1]) if len(ins) > 1 and ins[1] >= 0 else None
-            val = _sp_op(op, a, b)
-        work[o[0]] = val
-    # map sparse outputs onto dense positions
-    dense = []
-    for oi in range(f.n_out()):
-        sps = f.sparsity_out(oi)
-        n = sps.size1() * sps.size2()
-        col = [sp.Integer(0)] * n
-        rows, cols = sps.get_triplet()
-        for nz, (r, c) in enumerate(zip(rows, cols)):
-            col[r + c * sps.size1()] = outs[oi][nz]
-        dense.append(col)
-    return dense
-
-
-def _sp_op(op, a, b):
-    if op == ca.OP_ADD:
-        return a + b
-    if op == ca.OP_SUB:
-        return a - b
-    if op == ca.OP_MUL:
-        return a * b
-    if op == ca.OP_DIV:
-        return a / b
-    if op == ca.OP_NEG:
-        return -a
-    if op == ca.OP_ASSIGN:
-        return a
-    if op == ca.OP_SQ:
-        return a**2
-    if op == ca.OP_TWICE:
-        return 2 * a
-    if op == ca.OP_INV:
-        return 1 / a
-    if op in (ca.OP_POW, ca.OP_CONSTPOW):
-        return a**b
-    if op == ca.OP_ATAN2:
-        return sp.atan2(a, b)
-    if op == ca.OP_FMIN:
-        return sp.Min(a, b)
-    if op == ca.OP_FMAX:
-        return sp.Max(a, b)
-    if op in _SP_UNARY:
-        return _SP_UNARY[op](a)
-    if op == ca.OP_IF_ELSE_ZERO:
-        return sp.Piecewise((b, sp.Ne(a, 0)), (0, True))
-    if op == ca.OP_LT:
-        return sp.Piecewise((1, a < b), (0, True))
-    if op == ca.OP_LE:
-        return sp.Piecewise((1, a <= b), (0, True))
-    if op == ca.OP_EQ:
-        return sp.Piecewise((1, sp.Eq(a, b)), (0, True))
-    if op == ca.OP_NE:
-        return sp.Piecewise((1, sp.Ne(a, b)), (0, True))
-    raise NotImplementedError(f"CasADi operation {op} has no SymPy translation")
-
+from smcgen.core.translate import casadi_to_sympy, sympy_const as _sp_const
 
 # --- result --------------------------------------------------------------------------------------
 
@@ -363,3 +270,184 @@ def _num(e) -> float:
         return float(sp.N(e, 30))
     except (TypeError, ValueError):
         return float("nan")
+
+
+# --- the inverse system as SX, for a law ---------------------------------------------------------
+
+@dataclass
+class InverseTerms:
+    """The inverse system of a plant (Eq. 15) in the SX a law gives: ``y^(alpha) = b(x) + D(x) u``.
+
+    Attributes
+    ----------
+    b : casadi.SX
+        ``y^(alpha)`` at ``u = 0`` (g x 1).
+    D : casadi.SX
+        The decoupling matrix ``d y^(alpha) / d u^T`` (g x j), derived from the plant's graph.
+    Dinv : casadi.SX
+        Its inverse (``"exact"``: :func:`matrix_inverse`) or the inverse of its diagonal
+        (``"diagonal"``: each input assigned to its own output, the couplings ignored).
+    affine : bool
+        True when ``D`` does not depend on ``u`` (then ``u = Dinv (v - b)`` is the inverse map).
+    relative_degrees : list[int]
+    phi : casadi.SX
+        ``y^(alpha)`` as a function of the given ``x`` and of the SX ``u`` below.
+    u : casadi.SX
+        The input symbol ``phi`` and ``D`` depend on.
+    """
+
+    b: ca.SX
+    D: ca.SX
+    Dinv: ca.SX
+    affine: bool
+    relative_degrees: list
+    phi: ca.SX
+    u: ca.SX
+
+
+def matrix_inverse(D: ca.SX) -> ca.SX:
+    """Symbolic inverse of a square SX matrix: a 2 x 2 triangular one by substitution
+    (``[[1/a, 0], [-c/(a d), 1/d]]`` for ``[[a, 0], [c, d]]``, and its transpose form), any other by
+    CasADi's symbolic inverse."""
+    if D.shape == (2, 2):
+        a, b, c, d = D[0, 0], D[0, 1], D[1, 0], D[1, 1]
+        if b.is_zero() and not c.is_zero():
+            return ca.vertcat(ca.horzcat(1.0 / a, 0.0), ca.horzcat(-c / (a * d), 1.0 / d))
+        if c.is_zero() and not b.is_zero():
+            return ca.vertcat(ca.horzcat(1.0 / a, -b / (a * d)), ca.horzcat(0.0, 1.0 / d))
+        if b.is_zero() and c.is_zero():
+            return ca.diag(ca.vertcat(1.0 / a, 1.0 / d))
+    return ca.inv(D)
+
+
+def inverse_terms(plant: Plant, x, d, theta, variant: str = "exact") -> InverseTerms:
+    """Relative degrees (structural, Lie derivatives), ``b(x)``, ``D(x)`` and its inverse for ``plant``,
+    with the plant's state, disturbance and parameters replaced by the SX ``x``, ``d``, ``theta``
+    (e.g. a law's measured outputs and nominal-model parameters).  Square plants only."""
+    if variant not in ("exact", "diagonal"):
+        raise ValueError(f"inverse variant {variant!r} not in ('exact', 'diagonal')")
+    n, nu, ny = plant.nx, plant.nu, plant.ny
+    if nu != ny:
+        raise ValueError(f"plant {plant.name}: {nu} inputs and {ny} outputs; the inverse system needs a square plant")
+    xs, us, ds, ts = (ca.SX.sym(nm, k) for nm, k in (("x", n), ("u", nu), ("d", plant.nd), ("th", len(plant.params))))
+    xdot = plant.f(xs, us, ds, ts)
+    y = plant.h(xs, ts)
+    phis, alphas = [], []
+    for i in range(ny):
+        phi = y[i]
+        a = None
+        for k in range(1, n + 1):
+            phi = ca.mtimes(ca.jacobian(phi, xs), xdot)
+            if ca.depends_on(phi, us):
+                a = k
+                break
+        if a is None:
+            raise ValueError(f"plant {plant.name}: output {i} has no relative degree (no derivative up to order {n} depends on u)")
+        phis.append(phi)
+        alphas.append(a)
+    Y = ca.vertcat(*phis)
+    D = ca.jacobian(Y, us)
+    affine = not ca.depends_on(D, us)
+    b = ca.substitute(Y, us, ca.DM.zeros(nu))
+    Dinv = matrix_inverse(D) if variant == "exact" else ca.diag(ca.vertcat(*[1.0 / D[i, i] for i in range(nu)]))
+    sub_from = ca.vertcat(xs, ds, ts)
+    sub_to = ca.vertcat(x, d, theta)
+    b, D, Dinv, Y = (ca.substitute(e, sub_from, sub_to) for e in (b, D, Dinv, Y))
+    return InverseTerms(b, D, Dinv, affine, alphas, Y, us)
+
+
+def inverse_map(plant: Plant, x, v, d, theta, variant: str = "exact", newton_steps: int = 4) -> ca.SX:
+    """``u = psi(x, v)`` with ``y^(alpha)(x, u) = v`` (Eq. 15) in SX: ``D^-1 (v - b)`` when affine,
+    otherwise ``newton_steps`` Newton iterations from ``u = 0`` (the implicit inverse)."""
+    t = inverse_terms(plant, x, d, theta, variant)
+    if t.affine:
+        return ca.mtimes(t.Dinv, v - t.b)
+    u = ca.DM.zeros(plant.nu)
+    for _ in range(int(newton_steps)):
+        Du = ca.substitute(t.D, t.u, u)
+        Du = matrix_inverse(Du) if variant == "exact" else ca.diag(ca.vertcat(*[1.0 / Du[i, i] for i in range(plant.nu)]))
+        u = u - ca.mtimes(Du, ca.substitute(t.phi, t.u, u) - v)
+    return u
+
+
+# --- det D != 0 over a box of operating points --------------------------------------------------------
+
+@dataclass
+class BoxProof:
+    """``det D`` of a plant on a box of (state, input, disturbance, parameter) values (:func:`prove_nonsingular`)."""
+
+    plant: str
+    box: dict  # name -> (lo, hi) of the ranges that are not fixed
+    fixed: dict  # name -> value of the others
+    proved: bool
+    sign: int
+    boxes: int
+    min_abs_det: float
+    unresolved: list  # [(ranges {name: (lo, hi)}, det at the centre)]
+    sign_change: bool
+    witness: dict | None = None  # a sampled point where det D has the sign opposite to the box's nominal point
+
+    def text(self) -> str:
+        rng = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in self.box.items())
+        if self.proved:
+            return (f"det D of {self.plant} is {'positive' if self.sign > 0 else 'negative'} on the whole box {rng} "
+                    f"(interval arithmetic, {self.boxes} sub-boxes; |det D| >= {self.min_abs_det:.4g})")
+        where = "; ".join(", ".join(f"{k} in [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in r.items()) + f" (det at centre {v:.4g})"
+                          for r, v in self.unresolved[:3])
+        wit = ""
+        if self.witness:
+            wit = "det D = {:.4g} at {}; ".format(self.witness["det"], ", ".join(f"{k} = {v:.4g}" for k, v in self.witness.items()
+                                                                               if k != "det"))
+        return (f"det D of {self.plant} NOT proved nonzero on {rng}: "
+                + ("it changes sign (a singular point is inside); " if self.sign_change else "") + wit
+                + f"{len(self.unresolved)} sub-boxes unresolved after {self.boxes}, e.g. {where}")
+
+
+def determinant_function(plant: Plant) -> tuple[ca.Function, list[str]]:
+    """``det D(x, u, d, theta)`` of a square plant as a CasADi function of one stacked vector, and the names
+    of its entries (states, inputs, disturbances, parameters), from the plant's graph."""
+    n, nu = plant.nx, plant.nu
+    xs, us, ds, ts = (ca.SX.sym(nm, k) for nm, k in (("x", n), ("u", nu), ("d", plant.nd), ("th", len(plant.params))))
+    t = inverse_terms(plant, xs, ds, ts)
+    D = ca.substitute(t.D, t.u, us)
+    v = ca.vertcat(xs, us, ds, ts)
+    names = ([s.name for s in plant.states] + [s.name for s in plant.inputs] + [s.name for s in plant.disturbances]
+             + list(plant.params.names))
+    return ca.Function("detD", [v], [ca.det(D)]), names
+
+
+def prove_nonsingular(plant: Plant, box: Mapping[str, tuple[float, float]], max_boxes: int = 200000,
+                      samples: int = 20000, seed: int = 0) -> BoxProof:
+    """Prove ``det D != 0`` on a box by interval arithmetic (:mod:`smcgen.core.interval`).
+
+    ``box`` gives ranges by name (states, inputs, disturbances, parameters); every other quantity is
+    fixed at the plant's nominal point (x0, u = 0, d nominal, default parameters).  ``samples``
+    random points of the box are also evaluated: one with the sign opposite to the nominal point's
+    is a witness that det D vanishes inside (reported with the point).
+    """
+    f, names = determinant_function(plant)
+    nominal = list(plant.x0) + [0.0] * plant.nu + list(plant.d_nominal) + [plant.params.defaults()[p] for p in plant.params.names]
+    unknown = set(box) - set(names)
+    if unknown:
+        raise ValueError(f"plant {plant.name}: box names {sorted(unknown)} are not states, inputs, disturbances or parameters")
+    lo = np.array([box[nm][0] if nm in box else v for nm, v in zip(names, nominal)], dtype=float)
+    hi = np.array([box[nm][1] if nm in box else v for nm, v in zip(names, nominal)], dtype=float)
+    res = prove_sign(f, lo, hi, max_boxes=max_boxes)
+    idx = [i for i, nm in enumerate(names) if nm in box]
+    unres = [({names[i]: (float(a[i]), float(b[i])) for i in idx}, v) for a, b, v in res.unresolved]
+    witness = None
+    sign_change = res.sign_change
+    if samples and not res.proved:
+        rng = np.random.default_rng(seed)
+        V = lo + (hi - lo) * rng.random((int(samples), lo.size))
+        dets = np.array(f.map(V.shape[0])(V.T)).ravel()
+        nominal_det = float(np.array(f(np.array(nominal, dtype=float))).ravel()[0])
+        ref = float(np.sign(nominal_det)) or 1.0
+        opp = np.flatnonzero(np.sign(dets) != ref)
+        if opp.size:
+            j = opp[np.argmax(np.abs(dets[opp]))]
+            witness = {names[i]: float(V[j, i]) for i in idx} | {"det": float(dets[j])}
+            sign_change = True
+    return BoxProof(plant.name, {names[i]: (float(lo[i]), float(hi[i])) for i in idx},
+                    {nm: float(v) for nm, v in zip(names, nominal) if nm not in box}, res.proved, res.sign, res.boxes,
+                    res.min_abs, unres, sign_change, witness)

@@ -28,7 +28,7 @@ state is unchanged and the outputs are the last ones a status-0 step produced.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Callable, Mapping, Sequence
 
@@ -67,6 +67,8 @@ TAG_ROLES = (
     "adaptation",  # the rate of an adapted quantity (its update / Ts)
     "control",  # the control before limits
     "fractional",  # the output of a fractional operator
+    "integral",  # a running integral (its rate is the integrand)
+    "anti_windup",  # nonzero while a state update is held because the control is limited (0 in the analysed region)
     "intermediate",  # any other named quantity
 )
 
@@ -171,6 +173,56 @@ class Option:
 
 
 @dataclass
+class Evidence:
+    """Whether an assumed form holds for the implemented law (:mod:`smcgen.core.analysis` proves it).
+
+    Attributes
+    ----------
+    what : str
+        The assumed form, e.g. ``"alpha = (1/chi)(-G_hat + T1_ref_dot + (kappa/eta + g0_hat) sign(s) + B/eta)"``.
+    applies : bool
+        True when the implemented law has that form.
+    how : str
+        ``"symbolic"`` (the difference simplifies to 0 in SymPy), ``"sampled"`` (equal at ``points``
+        random points of (state, inputs, parameters) within ``max_deviation`` relative) or
+        ``"structural"`` (a property of the graph, e.g. linear with these constant coefficients).
+    points : int
+        Number of sampled points (0 when not sampled).
+    max_deviation : float or None
+        Largest relative deviation found (sampled and structural checks).
+    differs : str
+        When it does not apply: the term that differs.
+    detail : str
+        Anything else worth saying (the derived expression, where it holds).
+    """
+
+    what: str
+    applies: bool
+    how: str = "symbolic"
+    points: int = 0
+    max_deviation: float | None = None
+    differs: str = ""
+    detail: str = ""
+
+    def text(self) -> str:
+        """``yes (symbolic)``, ``yes (sampled: N points, max deviation x)`` or ``NO (which term differs)``."""
+        if not self.applies:
+            return f"NO ({self.differs or self.detail or 'the form differs'})"
+        if self.how == "sampled":
+            return f"yes (sampled: {self.points} points, max deviation {self.max_deviation:.3g})"
+        if self.how == "structural" and self.max_deviation is not None:
+            return f"yes (structural, max deviation {self.max_deviation:.3g})"
+        return f"yes ({self.how})"
+
+    def as_dict(self) -> dict:
+        return {"what": self.what, "applies": bool(self.applies), "how": self.how, "points": self.points,
+                "max_deviation": self.max_deviation, "differs": self.differs, "detail": self.detail}
+
+
+ORIGINS = ("derived", "assumption", "paper")
+
+
+@dataclass
 class CheckResult:
     """Outcome of one stability / gain condition for the chosen parameters.
 
@@ -208,6 +260,14 @@ class CheckResult:
     for ``>`` and ``>=``, ``min(value - lower, bound - value)`` for a two-sided condition.  So
     ``[PASS] G_tilde_max < kappa  value = 50, bound = 200, margin = 150`` and
     ``[PASS] kappa > G_tilde_max  value = 200, bound = 50, margin = 150`` say the same thing.
+
+    The analysis fields (all optional, so a law may return the plain form): ``origin`` -- where
+    the condition comes from, one of :data:`ORIGINS`: ``"derived"`` (from the law's step graph and
+    the plant model), ``"assumption"`` (a stated assumption; ``assumed`` gives its value and
+    ``checked_along`` where the simulation measures it) or ``"paper"`` (as printed, ``eq``);
+    ``evidence`` -- the forms of the implemented law the condition relies on (:class:`Evidence`);
+    ``paper`` -- the paper's printed condition beside a derived one and ``paper_relation`` how the
+    two differ.
     """
 
     name: str
@@ -221,6 +281,13 @@ class CheckResult:
     required: bool = True  # False: reported for information, does not block generation
     relation: str = "<"  # value <relation> bound when the condition holds
     lower: float | None = None  # two-sided: lower < value < bound
+    origin: str = ""
+    origin_detail: str = ""
+    assumed: dict = field(default_factory=dict)
+    checked_along: str = ""
+    evidence: list = field(default_factory=list)
+    paper: str = ""
+    paper_relation: str = ""
 
     def __post_init__(self) -> None:
         if self.relation not in RELATIONS:
@@ -239,6 +306,13 @@ class CheckResult:
             m = min(m, v - float(self.lower))
         return float(m)
 
+    @property
+    def applies(self) -> bool | None:
+        """True when every form the condition relies on holds for the implemented law (None: not stated)."""
+        if not self.evidence:
+            return None
+        return all(e.applies for e in self.evidence)
+
     def as_dict(self) -> dict:
         """The result as plain JSON-able data (with :attr:`margin`)."""
         return {
@@ -254,6 +328,14 @@ class CheckResult:
             "detail": self.detail,
             "latex": self.latex,
             "required": self.required,
+            "origin": self.origin or None,
+            "origin_detail": self.origin_detail,
+            "assumed": dict(self.assumed),
+            "checked_along": self.checked_along,
+            "applies": self.applies,
+            "evidence": [e.as_dict() for e in self.evidence],
+            "paper": self.paper,
+            "paper_relation": self.paper_relation,
         }
 
 
@@ -473,6 +555,7 @@ class Law:
     assumptions: ParamSet = ParamSet()  # quantities only the stability conditions use (bounds, constants)
     _range_overrides: dict = {}  # the option input_ranges (set by __init__)
     option_docs: Sequence[Option] = ()  # words and applies-when of the structural options (header of the C)
+    plant = None  # the plant model the analysis reasons about (a Plant; a case study sets it when the law does not)
 
     def __init__(self, Ts: float, name: str | None = None, title: str | None = None, **options):
         """Build the law at sample time ``Ts`` with structural ``options``.
@@ -571,7 +654,16 @@ class Law:
             ``value`` and ``bound`` are the two sides of ``value <relation> bound`` and the margin
             is positive on a pass for every relation (see :class:`CheckResult`).
         """
-        return []
+        analysis = self.analysis()
+        return analysis.conditions(values, assumptions) if analysis is not None else []
+
+    def analysis(self):
+        """The law's derived stability analysis (a :class:`smcgen.core.analysis.Analysis`), or None.
+
+        A law with an analysis returns it here; :meth:`conditions` then evaluates it.  The analysis
+        reads the law's step graph (:attr:`tags`, state updates, outputs) and :attr:`plant`.
+        """
+        return None
 
     def math(self) -> list:
         """Readable equations for ``smcgen inspect`` and the report (optional).

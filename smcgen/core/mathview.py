@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import base64
 import io
+import math
 import re
 import sys
 from dataclasses import dataclass
 
 import sympy as sp
-from smcgen.core.decoupling import casadi_to_sympy
+from smcgen.core.translate import casadi_to_sympy
 
 MAX_DERIVED_INSTRUCTIONS = 300
 
@@ -115,8 +116,19 @@ def readable_numbers(expr):
     """
     if not isinstance(expr, sp.Basic):
         return expr
-    rats = [a for a in expr.atoms(sp.Rational) if not a.is_Integer]
-    return expr.xreplace({a: short_float(float(a)) for a in rats}) if rats else expr
+    nums = [a for a in expr.atoms(sp.Rational) if not a.is_Integer] + list(expr.atoms(sp.Float))
+    return expr.xreplace({a: short_float(_display_value(a)) for a in nums}) if nums else expr
+
+
+def _display_value(a) -> float:
+    """A translated constant as shown: a 17-digit float (a folded product, or ``1/3`` as a double) reads
+    as the nearby short rational when one lies within 1e-15 relative (``0.06999999999999999`` -> 0.07)."""
+    v = float(a)
+    if isinstance(a, sp.Float) and v != 0 and math.isfinite(v):
+        r = sp.nsimplify(v, rational=True)
+        if abs(float(r) - v) <= 1e-15 * abs(v):
+            return float(r)
+    return v
 
 
 def docstring_math(law) -> list[MathItem]:

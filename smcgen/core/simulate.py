@@ -47,6 +47,8 @@ class SimResult:
     label: str = ""
     exo: dict = field(default_factory=dict)
     z_final: np.ndarray | None = None  # the law memory after the last sample (flat, the reference's order)
+    dist: np.ndarray | None = None  # (N, nd) the plant's disturbance inputs per sample
+    dist_names: list[str] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in self.output_names:
@@ -57,7 +59,10 @@ class SimResult:
             return self.x[:-1, self.state_names.index(name)]
         if name in self.exo:
             return self.exo[name]
-        raise KeyError(f"{name!r} is not a signal of this run: {self.output_names + self.measurement_names + list(self.exo)}")
+        if name in self.dist_names and self.dist is not None:
+            return self.dist[:, self.dist_names.index(name)]
+        raise KeyError(f"{name!r} is not a signal of this run: "
+                       f"{self.output_names + self.measurement_names + list(self.exo) + self.dist_names}")
 
     def diverged(self) -> bool:
         return not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.out)))
@@ -236,7 +241,7 @@ class ClosedLoop:
         return SimResult(
             self.t, X, REC[:, :ny], REC[:, ny:], [s.name for s in self.plant.states],
             [s.name for s in self.law.outputs], [s.name for s in self.plant.outputs], wall, status, label,
-            dict(self.exo_dict),
+            dict(self.exo_dict), dist=self.dist, dist_names=[s.name for s in self.plant.disturbances],
         )
 
 def compare(a: SimResult, b: SimResult, n: int | None = None) -> dict:

@@ -41,8 +41,17 @@ def law_notes(law: Law, sets: Mapping[str, float] | Overrides | None = None, all
     ov = sets if isinstance(sets, Overrides) else law_overrides(law, None, sets or {})
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    failed = [c for c in law.conditions(values, asets or None) if c.required and not c.passed]
+    checks = law.conditions(values, asets or None)
+    failed = [c for c in checks if c.required and not c.passed and c.applies is not False]
+    foreign = [c for c in checks if c.applies is False]
     notes = []
+    if foreign:
+        msg = "; ".join(f"{c.name}: {next(e for e in c.evidence if not e.applies).what} -- "
+                        f"{next(e for e in c.evidence if not e.applies).differs}" for c in foreign[:3])
+        if not allow_unverified:
+            raise ParameterError(f"{law.title}: refusing to generate, the stability analysis does not apply to the law as "
+                                 f"implemented: {msg}; smcgen inspect {law.name} shows every condition, or pass --allow-unverified")
+        notes.append(f"UNVERIFIED: generated although the analysis does not apply: {msg}")
     if failed:
         msg = "; ".join(failure_text(c) for c in failed)
         if not allow_unverified:
@@ -79,7 +88,7 @@ def law_source_files(case, entry, precision: str = "double", allow_unverified: b
     Raises :class:`ParameterError` when a required condition fails, unless ``allow_unverified``
     (or the entry's own flag).
     """
-    law = entry.factory()
+    law = case.with_plant(entry.factory())
     ov = law_overrides(law, params, sets or {})
     policy, psets = law_notes(law, ov, allow_unverified or entry.allow_unverified)
     return law_sources(law, precision, policy + list(notes or []), defaults=psets or None,
@@ -103,7 +112,7 @@ def generated_laws():
 def law_of(key: str) -> Law:
     """The law registered as ``key``, built once (its case study's settings)."""
     case, entry = find_law(key)
-    return entry.factory()
+    return case.with_plant(entry.factory())
 
 
 @functools.lru_cache(maxsize=None)

@@ -20,6 +20,8 @@ from smcgen.core.tables import fmt
 from smcgen.core.mathview import latex_png
 from smcgen.core.mathview import items
 
+from .inspect import applies_text, origin_text
+
 CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px;
        color: #222; line-height: 1.4; padding: 0 1em; }
@@ -67,6 +69,8 @@ def _equation(latex: str, alt: str) -> str:
 
 
 def _status(c: dict) -> _Raw:
+    if c.get("applies") is False:
+        return _Raw('<span class="fail">DOES NOT APPLY</span>')
     if c["passed"]:
         return _Raw('<span class="pass">PASS</span>')
     return _Raw('<span class="fail">FAIL</span>' if c["required"] else '<span class="note">NOTE</span>')
@@ -74,7 +78,7 @@ def _status(c: dict) -> _Raw:
 
 def _law_section(case, entry) -> list[str]:
     out = []
-    law = entry.factory()
+    law = case.with_plant(entry.factory())
     out.append(f"<h4>{_e(entry.label)} <code>{_e(entry.key)}</code></h4>")
     out.append(f"<p class=\"notes\">{_e(law.source)}; Ts = {_e(fmt(law.Ts))} s</p>")
     try:
@@ -94,9 +98,10 @@ def _law_section(case, entry) -> list[str]:
         rows = []
         for c in checks:
             rows.append([_status(c), c["statement"], c["eq"], c["value"], c["bound"], c["margin"],
-                         _Raw(_equation(c["latex"], c["name"]) if c["latex"] else ""), c["detail"]])
-        out.append(_table(["status", "condition", "equation", "value", "bound", "margin", "math", "detail"], rows,
-                          left=(0, 1, 2, 6, 7)))
+                         _Raw(_equation(c["latex"], c["name"]) if c["latex"] else ""), c["detail"], origin_text(c),
+                         applies_text(c), (c["paper"] + (f" -- {c['paper_relation']}" if c["paper_relation"] else "")) if c["paper"] else ""])
+        out.append(_table(["status", "condition", "equation", "value", "bound", "margin", "math", "detail", "origin", "applies",
+                           "paper"], rows, left=(0, 1, 2, 6, 7, 8, 9, 10)))
     else:
         out.append('<p class="note">no stability or gain conditions declared</p>')
     return out

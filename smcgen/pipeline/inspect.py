@@ -16,7 +16,7 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
     applied to the law's defaults and assumptions.
     """
     case, entry = find_law(name)
-    law = entry.factory()
+    law = case.with_plant(entry.factory())
     ov = law_overrides(law, params, sets)
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
@@ -29,9 +29,44 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
         "structural_options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in law.options.items()},
         "input_ranges": {s.name: {"range": [v if np.isfinite(v) else None for v in law.input_ranges[s.name]],
                                   "unit": s.unit, "reason": law.input_range_reason(s.name)} for s in law.inputs},
+        "plant": getattr(law.plant, "name", None),
         "state_size": law.nz, "operations": law.step_function.n_instructions(),
         "math": [m.as_dict() | {"pretty": m.text()} for m in items(law)],
         "conditions": [c.as_dict() for c in checks],
         "parameter_file": ov.file.provenance if ov.file is not None else None,
-        "all_required_pass": all(c.passed for c in checks if c.required),
+        "all_required_pass": all(c.passed for c in checks if c.required) and all(c.applies is not False for c in checks),
+        "analysis_applies": all(c.applies is not False for c in checks),
     }
+
+
+def origin_text(c: dict) -> str:
+    """One line: where a condition comes from (see :class:`smcgen.core.law.CheckResult`)."""
+    o = c.get("origin")
+    if not o:
+        return ""
+    words = {"derived": "derived", "assumption": "assumption", "paper": "as printed in the paper"}[o]
+    extra = c.get("origin_detail") or ""
+    if o == "paper" and c.get("eq"):
+        words += f" ({c['eq']})"
+    if c.get("assumed"):
+        extra += ("; " if extra else "") + "assumed " + ", ".join(f"{k} = {v:g}" for k, v in c["assumed"].items())
+    if c.get("checked_along"):
+        extra += f"; checked along the simulation: {c['checked_along']}"
+    return words + (f": {extra}" if extra else "")
+
+
+def applies_text(c: dict) -> str:
+    """``yes (symbolic)``, ``yes (sampled: N points, max deviation x)`` or ``NO (which term differs)``."""
+    ev = c.get("evidence") or []
+    if not ev:
+        return ""
+    bad = [e for e in ev if not e["applies"]]
+    if bad:
+        e = bad[0]
+        return f"NO ({e['what']}: {e['differs'] or e['detail']})"
+    sampled = [e for e in ev if e["how"] == "sampled"]
+    if sampled:
+        n = max(e["points"] for e in sampled)
+        dev = max(e["max_deviation"] or 0.0 for e in sampled)
+        return f"yes (sampled: {n} points, max deviation {dev:.3g}; {len(ev) - len(sampled)} symbolic/structural)"
+    return "yes (symbolic)" if all(e["how"] == "symbolic" for e in ev) else "yes (symbolic and structural)"

@@ -58,6 +58,7 @@ from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.util import c_identifier, did_you_mean
 from smcgen.pipeline.plots import time_panels
+from smcgen.pipeline.trajectory import trajectory_check
 
 DEFAULT_TS = 1e-3
 DEFAULT_HORIZON = 2.0
@@ -252,7 +253,7 @@ class UserCase(CaseStudy):
             t.rows.append([sc, key, float(np.mean(np.abs(e))), float(np.max(np.abs(e))), float(abs(e[-1])),
                            float(np.min(u)), float(np.max(u)), r.diverged()])
         t.notes.append("e = reference - output of the law's 'e' diagnostic; control = the law's first output.")
-        return [t]
+        return [t, trajectory_check(self, runs)]
 
     def plots(self, runs, out_dir: Path):
         y = self._plant.outputs[0].name if self._plant.ny == 1 else None

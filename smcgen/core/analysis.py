@@ -1,0 +1,842 @@
+"""Derived stability analysis: from a law's step graph and a plant model to its conditions.
+
+A sliding-mode law's proof reasons about a few parts of the law -- the sliding variable, the
+equivalent control, the switching term, the adaptive laws -- and about the plant's input-output
+relation.  This module reads those parts off the law's own CasADi step graph (named with
+:meth:`smcgen.core.law.StepBuilder.tag`), forms the closed-loop sliding dynamics in SymPy and
+derives the reaching condition or the Lyapunov derivative from them.  Nothing here names a paper;
+a paper's assumptions, its printed conditions and the comparison with them live in
+``laws/<paper>/analysis.py``.
+
+Pieces:
+
+* :class:`StepGraph` -- a law's step as SX (tags, outputs, state updates) with SymPy symbols for
+  its parameters, inputs, state slots and tags; :meth:`StepGraph.sympy` translates an SX
+  quantity with chosen named sub-expressions kept as symbols (:mod:`smcgen.core.translate`).
+* :func:`prove_form` -- that a quantity of the implemented law has an assumed form: symbolic
+  (translate, simplify the difference) or, where SymPy cannot decide, equality at >= 1000 random
+  points of (state, inputs, parameters) to 1e-12 relative; the result is an
+  :class:`~smcgen.core.law.Evidence` that says which term differs when it does not hold.
+* :func:`linear_form` -- a quantity linear in a memory window with given constant coefficients
+  (e.g. a Grunwald-Letnikov operator against independently computed weights, :func:`gl_weights_exact`).
+* :class:`ContinuousModel` -- the continuous-time reading of the sampled step: running integrals
+  (rate = integrand), held values (rate 0), backward differences (a derivative), declared rates of
+  inputs and measured outputs; :meth:`ContinuousModel.derivative` is d/dt by the chain rule.
+* :func:`worst_case`, :func:`reaching` -- ``s ds/dt`` bounded for each sign of ``s`` over named
+  lumped terms with stated bounds: the margin ``eta`` of ``s ds/dt <= -eta |s|`` (outside a
+  boundary layer), or the term that stops the bound (an unbounded quantity, a switching
+  function the argument cannot use).
+* :func:`routh_hurwitz`, :func:`sampled_property` -- a characteristic polynomial's conditions; a
+  property of an update map checked at random points (e.g. an adaptive gain never drops below its
+  floor).
+* :class:`Analysis` -- the base of a law's analysis: derived once per law definition (cached),
+  evaluated for parameter values and assumptions; :class:`Reaching` and :class:`Bound` describe
+  what :func:`trajectory_table` measures along simulated closed loops.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import pickle
+import sys
+from fractions import Fraction
+from pathlib import Path
+from dataclasses import dataclass
+from typing import Callable, Iterable, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from smcgen.core.law import CheckResult, Evidence, Law
+from smcgen.core.params import SmcgenError
+from smcgen.core.tables import Table
+from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
+
+SAMPLES = 1000  # random points of a sampled form proof
+RTOL = 1e-12  # relative tolerance of a sampled form proof
+STEADY_K = 1.0e6  # the sample counter after start-up (every delay line full)
+SIMPLIFY_OPS = 600  # sympy.simplify only below this operation count
+
+
+class AnalysisError(SmcgenError):
+    """A law's analysis that cannot be formed (a missing tag, an unknown rate)."""
+
+
+def _lower_bound(text: str) -> tuple[float, bool] | None:
+    """``(lower bound, strict)`` a condition text states (``"> 1"``, ``">= 0"``, ``"in 0 < x < 1"``), or None."""
+    t = text.strip().split()
+    try:
+        if t and t[0] in (">", ">="):
+            return float(t[1]), t[0] == ">"
+        if len(t) >= 3 and t[0] == "in":
+            return float(t[1]), t[2] == "<"
+    except (ValueError, IndexError):
+        return None
+    return None
+
+
+def _param_symbol(p) -> sp.Symbol:
+    texts = {c.text for c in p.conditions}
+    lows = [lb for lb in map(_lower_bound, texts) if lb is not None]
+    if texts & {"positive integer", "positive odd integer"} or any(lo > 0 or (lo == 0 and strict) for lo, strict in lows):
+        return sp.Symbol(p.name, positive=True)
+    if any(lo >= 0 for lo, _ in lows):
+        return sp.Symbol(p.name, nonnegative=True)
+    if "< 0" in texts:
+        return sp.Symbol(p.name, negative=True)
+    if "!= 0" in texts:
+        return sp.Symbol(p.name, nonzero=True, real=True)
+    return sp.Symbol(p.name, real=True)
+
+
+def _names(name: str, size: int) -> list[str]:
+    return [name] if size == 1 else [f"{name}_{i}" for i in range(size)]
+
+
+class StepGraph:
+    """A law's step graph with SymPy names (see the module docstring).
+
+    Attributes
+    ----------
+    law : Law
+    tags, outputs : dict
+        The tagged quantities (:class:`~smcgen.core.law.Tag`) and the outputs (SX) by name.
+    slots : dict
+        The state slots (:class:`~smcgen.core.law.Slot`, ``sym`` and ``next``) by name.
+    symbols : dict
+        SymPy symbol (or list for a vector) of every parameter, input and slot by name (a slot named
+        like a parameter or an input is only in ``slot_symbols``, as ``z_<name>``).
+    slot_symbols : dict
+        SymPy symbol (or list) of every state slot by slot name.
+    held : list of str
+        The law's ``anti_windup`` tags (hold conditions of states while the control is limited).
+        ``tags``, ``outputs`` and the slots' ``next`` are read with every one of them 0: the
+        analysis is of the law while its control is within its limits, as the proofs assume.
+    """
+
+    def __init__(self, law: Law):
+        b, self.function = law._built
+        self.law, self.Ts, self.builder = law, law.Ts, b
+        # the analysed region: the control within its limits, every anti-windup hold condition 0
+        self.held = [t.name for t in b.tags if t.role == "anti_windup"]
+        within = [(x, ca.SX(0.0)) for t in b.tags if t.role == "anti_windup" for x in scalars(t.expr)]
+        region = (lambda x: rewrite(x, within)) if within else (lambda x: x)
+        self.tags = {t.name: dataclasses.replace(t, expr=region(t.expr)) for t in b.tags if t.role != "anti_windup"}
+        self.outputs = {k: region(v) for k, v in b.outputs.items()}
+        self.slots = {s.name: dataclasses.replace(s, next=region(s.next) if s.next is not None else None) for s in b.slots}
+        self.symbols: dict[str, object] = {}
+        self.sources: dict[sp.Symbol, ca.SX] = {}  # SymPy symbol -> the SX it stands for (for sampling)
+        pairs = []
+        for name in law.params.names:
+            sym = _param_symbol(law.params[name])
+            self.symbols[name] = sym
+            pairs.append((b.p[name], sym))
+            self.sources[sym] = b.p[name]
+        for s in law.inputs:
+            syms = [sp.Symbol(n, real=True) for n in _names(s.name, s.size)]
+            self.symbols[s.name] = syms[0] if s.size == 1 else syms
+            pairs.append((b.inp[s.name], syms[0] if s.size == 1 else syms))
+            for sym, el in zip(syms, scalars(b.inp[s.name])):
+                self.sources[sym] = el
+        self.slot_symbols: dict[str, object] = {}
+        for sl in b.slots:
+            base = sl.name if sl.name not in self.symbols else f"z_{sl.name}"  # a slot named like a parameter
+            syms = [sp.Symbol(n, real=True) for n in _names(base, sl.size)]
+            self.slot_symbols[sl.name] = syms[0] if sl.size == 1 else syms
+            if sl.name not in self.symbols:
+                self.symbols[sl.name] = self.slot_symbols[sl.name]
+            pairs.append((sl.sym, syms[0] if sl.size == 1 else syms))
+            for sym, el in zip(syms, scalars(sl.sym)):
+                self.sources[sym] = el
+        self.base = node_map(pairs)
+        self._tag_syms: dict[str, object] = {}
+
+    # names ------------------------------------------------------------------------------------
+    def tag(self, name: str) -> ca.SX:
+        """The SX of tag ``name`` (a clear error naming the tags otherwise)."""
+        if name not in self.tags:
+            self.law.tag(name)  # the error naming the known tags
+            raise AnalysisError(f"law {self.law.name}: tag {name!r} is a hold condition (anti-windup), not analysed")
+        return self.tags[name].expr
+
+    def has_tag(self, name: str) -> bool:
+        return name in self.tags
+
+    def tag_symbol(self, name: str, real: bool = True):
+        """SymPy symbol of tag ``name`` (a list for a vector tag)."""
+        if name not in self._tag_syms:
+            ex = self.tag(name)
+            taken = set(self.symbols) | {str(x) for v in self.slot_symbols.values() for x in (v if isinstance(v, list) else [v])}
+            names = _names(name, ex.numel())
+            if ex.numel() > 1 and taken & set(names):
+                names = _names(f"tag_{name}", ex.numel())
+            syms = [sp.Symbol(n, real=True) for n in names]
+            self._tag_syms[name] = syms[0] if ex.numel() == 1 else syms
+            for sym, el in zip(syms, scalars(ex)):
+                self.sources[sym] = el
+        return self._tag_syms[name]
+
+    def sym(self, name: str):
+        """SymPy symbol of a parameter, input, slot or tag."""
+        if name in self.symbols:
+            return self.symbols[name]
+        return self.tag_symbol(name)
+
+    def next(self, slot: str) -> ca.SX:
+        return self.slots[slot].next
+
+    # translation ------------------------------------------------------------------------------
+    def replacements(self, keep: Iterable[str] = (), extra: Sequence = ()) -> dict[int, object]:
+        known = dict(self.base)
+        for name in keep:
+            known.update(node_map([(self.tag(name), self.tag_symbol(name))]))
+        for sx, val in extra:
+            if isinstance(val, sp.Symbol) and val not in self.sources and len(scalars(sx)) == 1:
+                self.sources[val] = scalars(sx)[0]
+            known.update(node_map([(sx, val)]))
+        return known
+
+    def sympy(self, expr, keep: Iterable[str] = (), extra: Sequence = ()):
+        """SymPy value of the SX ``expr`` (a tag name is accepted), with tags ``keep`` as symbols."""
+        if isinstance(expr, str):
+            expr = self.tag(expr)
+        return to_sympy(expr, self.replacements(keep, extra))
+
+    # sampling ---------------------------------------------------------------------------------
+    def random_point_values(self, n: int, seed: int = 0, steady: bool = True):
+        """``(Z, W, P)`` arrays of ``n`` random points: parameters around their defaults (x U(0.5, 1.5),
+        integers kept), inputs N(0, 1), state slots N(0, 1) scaled by their initial value, the sample
+        counter after start-up."""
+        rng = np.random.default_rng(seed)
+        law = self.law
+        defaults = law.resolve()
+        P = []
+        for name in law.params.names:
+            v = float(defaults[name])
+            texts = {c.text for c in law.params[name].conditions}
+            if texts & {"positive integer", "positive odd integer"}:
+                P.append(np.full(n, v))
+            elif v == 0.0:
+                P.append(rng.uniform(0.0, 1.0, n))
+            else:
+                P.append(v * rng.uniform(0.5, 1.5, n))
+        W = rng.standard_normal((n, law.nw))
+        Z = []
+        for sl in law.slots:
+            if sl.name == "k":
+                Z.append(np.full((n, 1), STEADY_K if steady else 0.0))
+                continue
+            scale = 1.0
+            if isinstance(sl.init, str):
+                scale = max(1.0, abs(float(defaults[sl.init])))
+            elif np.ndim(sl.init) == 0:
+                scale = max(1.0, abs(float(sl.init)))
+            Z.append(scale * rng.standard_normal((n, sl.size)))
+        Zm = np.hstack(Z) if Z else np.zeros((n, 0))
+        Pm = np.column_stack(P) if P else np.zeros((n, 0))
+        return Zm, W, Pm
+
+    def evaluate(self, exprs: Sequence[ca.SX], Z, W, P) -> list[np.ndarray]:
+        """Values of the SX ``exprs`` (functions of (z, w, p)) at the rows of ``Z, W, P``."""
+        b = self.builder
+        z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+        outs = [ca.densify(ca.vec(e if isinstance(e, ca.SX) else ca.SX(e))) for e in exprs]
+        f = ca.Function("probe", [z, b.w_vec, b.p_vec], outs)
+        n = Z.shape[0]
+        res = f.map(n)(Z.T, W.T, P.T)
+        res = res if isinstance(res, (list, tuple)) else [res]
+        return [np.array(r, dtype=float).T for r in res]
+
+
+# --- form proofs -----------------------------------------------------------------------------------
+
+def _short(e, n: int = 160) -> str:
+    t = sp.sstr(e)
+    return t if len(t) <= n else t[: n - 3] + "..."
+
+
+def expr_text(e) -> str:
+    """``sp.sstr`` with the positive terms of a sum first: ``kappa - G_tilde_max``, not ``-G_tilde_max + kappa``."""
+    e = sp.sympify(e)
+    if not e.is_Add:
+        return sp.sstr(e)
+    pos = [t for t in e.args if not t.could_extract_minus_sign()]
+    neg = [-t for t in e.args if t.could_extract_minus_sign()]
+    if not pos:
+        return sp.sstr(e)
+    return " - ".join([" + ".join(sp.sstr(t) for t in pos)] + [f"({sp.sstr(t)})" if t.is_Add else sp.sstr(t) for t in neg])
+
+
+def is_zero(d) -> bool | None:
+    """True when SymPy shows ``d == 0``; None when it cannot decide."""
+    d = sp.piecewise_fold(sp.expand(d))
+    if d == 0:
+        return True
+    if sp.count_ops(d) <= SIMPLIFY_OPS:
+        try:
+            if sp.simplify(d) == 0:
+                return True
+        except (TypeError, ValueError, NotImplementedError, RecursionError):
+            return None
+    return None
+
+
+def difference_text(actual, expected) -> str:
+    """Which term differs: functions only one side uses, else the leading terms of the difference."""
+    fa = {f for f in actual.atoms(sp.Function)}
+    fe = {f for f in expected.atoms(sp.Function)}
+    only_a = sorted((sp.sstr(f) for f in fa - fe), key=len)
+    only_e = sorted((sp.sstr(f) for f in fe - fa), key=len)
+    if only_a and only_e:
+        return f"the law uses {', '.join(only_a[:2])} where the form has {', '.join(only_e[:2])}"
+    if only_a:
+        return f"the law has {', '.join(only_a[:2])}, absent from the form"
+    terms = sp.Add.make_args(sp.expand(actual - expected))
+    terms = sorted(terms, key=lambda t: len(sp.sstr(t)))
+    return "law - form = " + _short(sp.Add(*terms[:4]))
+
+
+def prove_form(graph: StepGraph, what: str, actual, expected, keep: Iterable[str] = (), extra: Sequence = (),
+               subs: Mapping | None = None, sample: bool = True, n: int = SAMPLES, seed: int = 0) -> Evidence:
+    """That the SX ``actual`` (or tag name) of the law equals the SymPy ``expected``.
+
+    ``expected`` is written in the symbols of :class:`StepGraph` (parameters, inputs, slots, the
+    tags ``keep``) and of ``extra`` (``[(sx node, symbol)]``: a quantity of the graph kept under a
+    name).  ``subs`` is applied to both sides first (e.g. the sample counter after start-up).
+    Symbolic when SymPy simplifies the difference to 0; otherwise sampled at ``n`` random points
+    of (state, inputs, parameters): equal to :data:`RTOL` relative, or the term that differs.
+    """
+    keep = tuple(k for k in keep if not (isinstance(actual, str) and k == actual))
+    sx = graph.tag(actual) if isinstance(actual, str) else actual
+    act = graph.sympy(sx, keep, extra)
+    act = list(act) if isinstance(act, list) else [act]
+    exp = [sp.sympify(x) for x in (expected if isinstance(expected, (list, tuple, sp.MatrixBase)) else [expected])]
+    if len(exp) != len(act):
+        return Evidence(what, False, "symbolic", differs=f"{len(act)} elements where the form has {len(exp)}")
+    if subs:
+        act, exp = [a.subs(subs) for a in act], [e.subs(subs) for e in exp]
+    undecided = [i for i, (a, e) in enumerate(zip(act, exp)) if not is_zero(a - e)]
+    if not undecided:
+        return Evidence(what, True, "symbolic")
+    i0 = undecided[0]
+    if not sample:
+        return Evidence(what, False, "symbolic", differs=difference_text(act[i0], exp[i0]))
+    free = sorted(set().union(*[e.free_symbols for e in exp]) - set((subs or {}).keys()), key=lambda x: x.name)
+    missing = [x for x in free if x not in graph.sources]
+    if missing:
+        return Evidence(what, False, "symbolic", differs=difference_text(act[i0], exp[i0]),
+                        detail=f"not sampled: {', '.join(map(str, missing))} are not quantities of the law")
+    Z, W, P = graph.random_point_values(n, seed)
+    vals = graph.evaluate([sx] + [graph.sources[x] for x in free], Z, W, P)
+    a = vals[0].reshape(n, -1)
+    args = [v.reshape(n) for v in vals[1:]]
+    with np.errstate(all="ignore"):
+        cols = []
+        for e in exp:
+            fe = sp.lambdify(free, e, "numpy")
+            cols.append(np.broadcast_to(np.asarray(fe(*args) if free else float(e), dtype=float), (n,)))
+        ev = np.column_stack(cols)
+        scale = np.maximum(np.maximum(np.abs(a), np.abs(ev)), 1e-300)
+        rel = np.where(a == ev, 0.0, np.abs(a - ev) / scale)
+    rel = np.where(np.isfinite(a) & np.isfinite(ev), rel, np.where(np.isnan(a) & np.isnan(ev), 0.0, np.inf))
+    dev = float(np.max(rel)) if rel.size else 0.0
+    if dev <= RTOL:
+        return Evidence(what, True, "sampled", points=n, max_deviation=dev)
+    j = int(np.argmax(np.max(rel, axis=0)))
+    return Evidence(what, False, "sampled", points=n, max_deviation=dev, differs=difference_text(act[j], exp[j]))
+
+
+def linear_form(graph: StepGraph, what: str, expr, variables: ca.SX, coefficients: np.ndarray,
+                rtol: float = RTOL) -> Evidence:
+    """That ``expr`` (SX or tag name) is ``coefficients . variables`` exactly: linear in the SX
+    ``variables`` (constant Jacobian, nothing else), coefficients equal to ``rtol`` relative."""
+    ex = graph.tag(expr) if isinstance(expr, str) else expr
+    J = ca.jacobian(ex, variables)
+    if not all(J[i].is_constant() for i in range(J.numel())) and J.nnz() > 0:
+        return Evidence(what, False, "structural", differs="not linear in the window (the Jacobian is not constant)")
+    rest = ca.simplify(ex - ca.mtimes(J, variables))
+    zero = ca.substitute(rest, variables, ca.DM.zeros(variables.shape))
+    if not (zero.is_zero() or (zero.is_constant() and float(zero) == 0.0)) or ca.depends_on(rest, variables):
+        extra = ca.Function("r", [variables], [rest])(np.zeros(variables.numel()))
+        if float(np.max(np.abs(np.array(extra)))) != 0.0 or ca.depends_on(rest, variables):
+            return Evidence(what, False, "structural", differs="has terms besides the weighted window")
+    got = np.array(ca.DM(ca.densify(J)), dtype=float).ravel()
+    want = np.asarray(coefficients, dtype=float).ravel()
+    if got.size != want.size:
+        return Evidence(what, False, "structural", differs=f"{got.size} terms where the form has {want.size}")
+    scale = np.maximum(np.maximum(np.abs(got), np.abs(want)), 1e-300)
+    rel = np.where(got == want, 0.0, np.abs(got - want) / scale)
+    j = int(np.argmax(rel))
+    dev = float(rel[j])
+    if dev <= rtol:
+        return Evidence(what, True, "structural", max_deviation=dev,
+                        detail=f"linear in {got.size} window values, coefficients equal to {dev:.2g} relative")
+    return Evidence(what, False, "structural", max_deviation=dev,
+                    differs=f"coefficient {j} is {got[j]:.17g}, the form has {want[j]:.17g}")
+
+
+def gl_weights_exact(order: float, L: int) -> np.ndarray:
+    """Grunwald-Letnikov weights ``w_j = (-1)^j binom(order, j)``, j < L, in exact rational arithmetic
+    (``order`` read as the decimal it prints as), rounded to double once: independent of the
+    double-precision recurrence a law uses."""
+    a = Fraction(repr(float(order)))
+    w, out = Fraction(1), [1.0]
+    for j in range(1, int(L)):
+        w = w * (j - 1 - a) / j
+        out.append(float(w))
+    return np.array(out[: int(L)])
+
+
+def window_shift(graph: StepGraph, slot: str, current) -> Evidence:
+    """That slot ``slot`` is a window of past values of ``current``: next = [current; slot[0:n-1]]."""
+    sl = graph.slots[slot]
+    cur = scalars(current)[0].element_hash()
+    nxt = scalars(sl.next)
+    old = scalars(sl.sym)
+    ok = nxt[0].element_hash() == cur and all(nxt[i].element_hash() == old[i - 1].element_hash() for i in range(1, len(nxt)))
+    return Evidence(f"{slot} holds the past values of its signal", ok, "structural",
+                    differs="" if ok else f"the update of {slot} is not the shift [v; {slot}[0:{sl.size - 1}]]")
+
+
+def sampled_property(what: str, predicate: Callable[[int], np.ndarray], n: int = SAMPLES) -> Evidence:
+    """``predicate(n) -> bool array``: a property checked at ``n`` random points."""
+    ok = np.asarray(predicate(n), dtype=bool)
+    bad = int(np.count_nonzero(~ok))
+    if bad == 0:
+        return Evidence(what, True, "sampled", points=ok.size, max_deviation=0.0)
+    return Evidence(what, False, "sampled", points=ok.size, differs=f"fails at {bad} of {ok.size} random points")
+
+
+def combine(what: str, parts: Sequence[Evidence]) -> Evidence:
+    """One evidence for a conjunction of forms (the first that fails says why)."""
+    for p in parts:
+        if not p.applies:
+            return Evidence(what, False, p.how, p.points, p.max_deviation, f"{p.what}: {p.differs}", p.detail)
+    hows = {p.how for p in parts}
+    how = "sampled" if "sampled" in hows else ("structural" if hows == {"structural"} else "symbolic")
+    pts = max((p.points for p in parts), default=0)
+    devs = [p.max_deviation for p in parts if p.max_deviation is not None]
+    return Evidence(what, True, how, pts, max(devs) if devs else None, "", "; ".join(p.what for p in parts))
+
+
+# --- continuous-time reading ------------------------------------------------------------------------
+
+class ContinuousModel:
+    """The continuous-time reading of a sampled law (see the module docstring).
+
+    Each reading replaces a quantity of the step by a SymPy symbol with a known time derivative
+    and records the evidence that the step has the form the reading presumes.
+    """
+
+    def __init__(self, graph: StepGraph, keep: Iterable[str] = ()):
+        self.g = graph
+        self.keep = list(keep)
+        self.extra: list[tuple[ca.SX, object]] = []
+        self.values: dict[sp.Symbol, sp.Expr] = {}  # symbol -> what it stands for
+        self.rates: dict[sp.Symbol, sp.Expr] = {}
+        self.evidence: list[Evidence] = []
+        self.steady = {graph.slot_symbols["k"]: STEADY_K} if "k" in graph.slot_symbols else {}
+
+    def keep_tags(self, *names: str) -> None:
+        self.keep += [n for n in names if n not in self.keep]
+
+    def sympy(self, expr, exclude: Iterable[str] = ()):
+        """SymPy value of ``expr`` (SX or tag name) under the readings; tags ``exclude`` are expanded."""
+        ex = set(exclude) | ({expr} if isinstance(expr, str) else set())
+        e = self.g.sympy(expr, [k for k in self.keep if k not in ex], self.extra)
+        e = e.subs(self.steady) if self.steady else e
+        return e.subs(self.values) if self.values else e
+
+    def rate(self, symbol, expr) -> None:
+        """Declare d(symbol)/dt = expr (an input's rate, a measured output's derivative)."""
+        self.rates[symbol] = sp.sympify(expr)
+
+    def integrator(self, slot: str, integrand, what: str = "") -> sp.Symbol:
+        """Slot ``slot`` is a running integral of ``integrand`` (SymPy in graph symbols, or a tag name):
+        its updated value is read as a symbol with that rate.  Returns the symbol."""
+        g = self.g
+        sl = g.slots[slot]
+        z = g.slot_symbols[slot]
+        rate = g.tag_symbol(integrand) if isinstance(integrand, str) else sp.sympify(integrand)
+        if isinstance(integrand, str):
+            self.keep_tags(integrand)
+        ev = prove_form(g, what or f"{slot}(k) = {slot}(k-1) + Ts {_short(rate, 60)} (running integral)", sl.next,
+                        z + sympy_const(g.Ts) * rate, keep=self.keep, extra=self.extra, subs=self.steady)
+        self.evidence.append(ev)
+        sym = sp.Symbol(f"I_{slot}", real=True)
+        self.extra.append((sl.next, sym))
+        self.rates[sym] = rate
+        return sym
+
+    def hold(self, slot: str, what: str = "") -> sp.Symbol:
+        """Slot ``slot`` keeps its value after the first sample (rate 0)."""
+        g = self.g
+        sl = g.slots[slot]
+        z = g.slot_symbols[slot]
+        ev = prove_form(g, what or f"{slot} is held after the first sample", sl.next, z, keep=self.keep,
+                        extra=self.extra, subs=self.steady)
+        self.evidence.append(ev)
+        sym = sp.Symbol(slot, real=True)
+        self.extra.append((sl.next, sym))
+        self.rates[sym] = sp.Integer(0)
+        return sym
+
+    def backward_difference(self, tag: str, signal: str, prev_slot: str, reference=None, derivative=None,
+                            what: str = "") -> None:
+        """Tag ``tag`` is ``reference - (signal_k - signal_(k-1))/Ts`` (``prev_slot`` holds the previous
+        sample): read as ``reference - derivative`` (``derivative`` the symbol of d signal/dt)."""
+        g = self.g
+        y = g.symbols[signal]
+        prev = g.slot_symbols[prev_slot]
+        ref = sp.Integer(0) if reference is None else sp.sympify(reference)
+        ev1 = prove_form(g, f"{prev_slot} holds the previous sample of {signal}", g.next(prev_slot), y)
+        ev2 = prove_form(g, what or f"{tag} = {_short(ref, 40)} - ({signal}(k) - {signal}(k-1))/Ts", tag,
+                         ref - (y - prev) / sympy_const(g.Ts), keep=self.keep, extra=self.extra, subs=self.steady)
+        self.evidence += [ev1, ev2]
+        self.keep_tags(tag)
+        self.values[g.tag_symbol(tag)] = ref - derivative
+
+    def reading(self, symbol, value=None, rate=None) -> None:
+        """A quantity read as ``value`` (default itself) with time derivative ``rate`` (None: unknown)."""
+        if value is not None:
+            self.values[symbol] = sp.sympify(value)
+        if rate is not None:
+            self.rates[symbol] = sp.sympify(rate)
+
+    def derivative(self, expr) -> tuple[sp.Expr, list[sp.Symbol]]:
+        """d/dt by the chain rule: ``(derivative, symbols without a rate that it depends on)``.
+
+        Parameters are constant.  A symbol without a declared rate is returned in the second list
+        (the derivative is then incomplete and the caller reports it).
+        """
+        params = {s for s in self.g.symbols.values() if isinstance(s, sp.Symbol)
+                  and s.name in self.g.law.params.names}
+        out = sp.Integer(0)
+        missing = []
+        for s in sorted(expr.free_symbols, key=lambda x: x.name):
+            if s in params:
+                continue
+            d = sp.diff(expr, s)
+            if d == 0:
+                continue
+            if s not in self.rates:
+                missing.append(s)
+                continue
+            out += d * self.rates[s]
+        return out, missing
+
+
+# --- reaching conditions -------------------------------------------------------------------------------
+
+@dataclass
+class Bounded:
+    """A lumped quantity with a stated bound: ``|symbol| <= bound`` (``symmetric``) or ``lo <= symbol <= hi``."""
+
+    symbol: sp.Symbol
+    bound: sp.Expr | None = None
+    lo: sp.Expr | None = None
+    hi: sp.Expr | None = None
+
+
+def worst_case(expr, bounded: Sequence[Bounded]) -> tuple[sp.Expr, list[str]]:
+    """Upper bound of ``expr`` over the bounded quantities (``expr`` affine in each).
+
+    Returns ``(bound, problems)``; a problem is a quantity ``expr`` is not affine in.
+    """
+    e = sp.expand(expr)
+    problems = []
+    for bq in bounded:
+        x = bq.symbol
+        if not e.has(x):
+            continue
+        c = sp.expand(sp.diff(e, x))
+        if c.has(x):
+            problems.append(f"not affine in {x}")
+            continue
+        rest = sp.expand(e - c * x)
+        if bq.bound is not None:
+            e = rest + sp.Abs(c) * bq.bound
+        else:
+            if c.is_nonpositive:
+                e = rest + c * bq.lo
+            elif c.is_nonnegative:
+                e = rest + c * bq.hi
+            else:
+                e = rest + sp.Max(c * bq.lo, c * bq.hi)
+        e = sp.expand(e)
+    return e, problems
+
+
+@dataclass
+class ReachingResult:
+    """``s ds/dt <= -eta |s|`` for ``|s| > layer`` (each side), or why the argument does not apply."""
+
+    eta: sp.Expr | None  # the margin (SymPy, in parameters and assumption symbols); None when it does not apply
+    sides: dict  # {+1: margin, -1: margin}
+    evidence: Evidence
+    sdot: sp.Expr
+    layer: sp.Expr
+
+
+def reaching(sdot, s: sp.Symbol, bounded: Sequence[Bounded], layer=0, allowed: Iterable[sp.Symbol] = (),
+             what: str = "s ds/dt <= -eta |s|") -> ReachingResult:
+    """The margin ``eta`` of ``s ds/dt <= -eta |s|`` outside ``|s| <= layer``.
+
+    For each side ``s = +-(layer + t)``, ``t > 0``, ``d|s|/dt = sign(s) ds/dt`` is bounded over the
+    ``bounded`` quantities; what remains must depend only on ``allowed`` symbols (parameters,
+    assumption bounds) and on ``t``, and not increase with ``t`` (then the worst case is at the
+    layer).  ``eta`` is the smaller of the two sides' margins.
+    """
+    t = sp.Symbol("t_s", positive=True)
+    layer = sp.sympify(layer)
+    allowed = set(allowed) | {t}
+    margins = {}
+    for side in (1, -1):
+        a = layer + t
+        rate = sp.expand(side * sp.sympify(sdot).subs(s, side * a))
+        rate = sp.piecewise_fold(rate)
+        bound, problems = worst_case(rate, bounded)
+        if bound.free_symbols - allowed and sp.count_ops(bound) <= SIMPLIFY_OPS and not bound.has(sp.tanh, sp.Piecewise):
+            bound = sp.cancel(bound)
+        if problems:
+            return ReachingResult(None, {}, Evidence(what, False, "symbolic", differs="; ".join(problems)), sdot, layer)
+        stray = sorted(bound.free_symbols - allowed, key=lambda x: x.name)
+        if stray or bound.has(sp.Piecewise):
+            why = (f"unbounded terms in {', '.join(map(str, stray))}" if stray
+                   else "the switching term is piecewise outside the boundary layer")
+            return ReachingResult(None, {}, Evidence(what, False, "symbolic", differs=f"{why}: d|s|/dt <= {_short(bound)}"),
+                                  sdot, layer)
+        if bound.has(t):
+            slope = sp.diff(bound, t)
+            if not slope.is_nonpositive:
+                slope = sp.simplify(slope)
+            if not slope.is_nonpositive:
+                return ReachingResult(None, {}, Evidence(what, False, "symbolic",
+                                                         differs=f"d|s|/dt <= {_short(bound)} may grow with |s|"), sdot, layer)
+            bound = sp.limit(bound, t, 0, "+")
+        margins[side] = sp.expand(-bound)
+    eta = margins[1] if sp.expand(margins[1] - margins[-1]) == 0 else sp.Min(margins[1], margins[-1])
+    return ReachingResult(eta, margins, Evidence(what, True, "symbolic",
+                                                 detail=f"s ds/dt <= -({_short(eta, 80)}) |s| for |s| > {layer}"), sdot, layer)
+
+
+def routh_hurwitz(coeffs: Sequence[sp.Expr]) -> list[sp.Expr]:
+    """First column of the Routh array of ``c0 s^n + ... + cn`` (all of one sign <=> Hurwitz)."""
+    c = [sp.sympify(x) for x in coeffs]
+    n = len(c) - 1
+    rows = [c[0::2], c[1::2] + [sp.Integer(0)] * (len(c[0::2]) - len(c[1::2]))]
+    while len(rows) < n + 1:
+        a, b = rows[-2], rows[-1]
+        if b[0] == 0:
+            break
+        new = [sp.simplify((b[0] * a[i + 1] - a[0] * b[i + 1]) / b[0]) for i in range(len(a) - 1)] + [sp.Integer(0)]
+        rows.append(new)
+    return [r[0] for r in rows[: n + 1]]
+
+
+# --- the analysis object ---------------------------------------------------------------------------------
+
+@dataclass
+class Reaching:
+    """What the trajectory check needs: the sliding variables (law outputs), ``eta`` and the layer."""
+
+    signals: Sequence[str]
+    eta: Sequence[float]
+    layer: Sequence[float]
+    statement: str = "s ds/dt <= -eta |s|"
+
+
+@dataclass
+class Bound:
+    """An assumed bound and how to measure the quantity along a simulated loop.
+
+    ``measure(run, law, values) -> array`` (the quantity per sample); the table reports its max |.|
+    (``kind="max"``) or its min (``kind="min"``) against ``value``.
+    """
+
+    name: str
+    value: float
+    unit: str
+    measure: Callable
+    kind: str = "max"
+    used_by: str = ""
+
+
+_CACHE: dict[str, dict] = {}
+_SOURCES: dict[str, bytes] = {}
+
+
+def cache_dir() -> Path:
+    """Where derived analyses are kept between runs: ``$SMCGEN_CACHE/analysis`` (default ``~/.cache/smcgen``)."""
+    return Path(os.environ.get("SMCGEN_CACHE") or Path.home() / ".cache" / "smcgen") / "analysis"
+
+
+def _source(module_name: str) -> bytes:
+    if module_name not in _SOURCES:
+        mod = sys.modules.get(module_name)
+        path = getattr(mod, "__file__", None)
+        _SOURCES[module_name] = Path(path).read_bytes() if path and Path(path).exists() else module_name.encode()
+    return _SOURCES[module_name]
+
+
+def _graph_hash(h, f: ca.Function) -> None:
+    """Feed the instruction list of the SX function ``f`` (operations, operands, constants) to ``h``."""
+    if not f.is_a("SXFunction"):
+        f = f.expand()
+    parts = []
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        parts.append(f"{op}:{f.instruction_input(k)}:{f.instruction_output(k)}"
+                     + (f"={f.instruction_constant(k)!r}" if op == ca.OP_CONST else ""))
+    h.update(";".join(parts).encode())
+
+
+def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
+    """A hash of the law's definition (its step and tag graphs, slot, input, parameter and tag names),
+    of the plant model's equations and of the source of the analysis code (so a changed derivation
+    is never read from the cache).  Two laws with the same graph and names share the key, whatever
+    their title or parameter defaults."""
+    h = hashlib.sha256()
+    for m in (__name__, "smcgen.core.translate", *analysis_modules):
+        h.update(_source(m))
+    _graph_hash(h, law.step_function)
+    _graph_hash(h, law.tag_function)
+    h.update(repr([(s.name, s.size) for s in law.slots]).encode())
+    h.update(repr([(s.name, s.size) for s in law.inputs] + list(law.params.names)).encode())
+    h.update(repr([(t.name, t.expr.numel()) for t in law.tags]).encode())
+    h.update(repr(law.Ts).encode())
+    if plant is not None:
+        x, u, d, th = (ca.SX.sym(n, k) for n, k in (("x", plant.nx), ("u", plant.nu), ("d", plant.nd), ("th", len(plant.params))))
+        h.update(type(plant).__qualname__.encode())
+        h.update(repr([p.name for p in plant.params] + [p.default for p in plant.params] + list(plant.x0)
+                      + list(plant.d_nominal)).encode())
+        _graph_hash(h, ca.Function("f", [x, u, d, th], [plant.f(x, u, d, th), plant.h(x, th)]))
+    return h.hexdigest()
+
+
+class Analysis:
+    """Base of a law's derived analysis (subclassed in ``laws/<paper>/analysis.py``).
+
+    :meth:`derive` forms the symbolic part once per law definition and plant (cached by
+    :func:`law_key`); :meth:`conditions` evaluates it for parameter values and assumptions;
+    :meth:`reaching` and :meth:`bounds` feed :func:`trajectory_table`.
+    """
+
+    def __init__(self, law: Law, plant=None):
+        self.law = law
+        self.plant = plant
+
+    @property
+    def derived(self) -> dict:
+        """The symbolic part, from the in-process cache, the disk cache (keyed by :func:`law_key`) or :meth:`derive`."""
+        mods = sorted({c.__module__ for c in type(self).__mro__ if c.__module__ not in ("builtins", __name__)})
+        key = law_key(self.law, self.plant, mods) + "-" + type(self).__qualname__
+        if key in _CACHE:
+            return _CACHE[key]
+        path = cache_dir() / f"{key}.pickle"
+        try:
+            _CACHE[key] = pickle.loads(path.read_bytes())
+            return _CACHE[key]
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+            pass
+        _CACHE[key] = self.derive(StepGraph(self.law))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_bytes(pickle.dumps(_CACHE[key]))
+            os.replace(tmp, path)
+        except (OSError, pickle.PicklingError, TypeError, AttributeError):
+            pass
+        return _CACHE[key]
+
+    def derive(self, graph: StepGraph) -> dict:  # pragma: no cover - written by a law's analysis
+        raise NotImplementedError
+
+    def conditions(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[CheckResult]:
+        raise NotImplementedError  # pragma: no cover
+
+    def reaching(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> Reaching | None:
+        return None
+
+    def bounds(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[Bound]:
+        return []
+
+
+def numeric(expr, values: Mapping) -> float:
+    """A SymPy expression evaluated with ``{name: value}`` for its symbols."""
+    e = sp.sympify(expr)
+    sub = {s: values[s.name] for s in e.free_symbols if s.name in values}
+    missing = [s.name for s in e.free_symbols if s.name not in values]
+    if missing:
+        raise AnalysisError(f"no value for {', '.join(sorted(missing))} in {_short(e)}")
+    return float(e.subs(sub).evalf(30))
+
+
+# --- along the trajectory ----------------------------------------------------------------------------------
+
+def reaching_fraction(s: np.ndarray, Ts: float, eta: float, layer: float) -> tuple[int, float]:
+    """Samples with ``|s_k| > layer`` and the fraction of them with ``s_k (s_(k+1) - s_k)/Ts <= -eta |s_k|``."""
+    s = np.asarray(s, dtype=float)
+    if s.size < 2:
+        return 0, float("nan")
+    sk, sdot = s[:-1], np.diff(s) / Ts
+    out = np.abs(sk) > layer
+    n = int(np.count_nonzero(out))
+    if n == 0:
+        return 0, float("nan")
+    ok = sk[out] * sdot[out] <= -eta * np.abs(sk[out])
+    return n, float(np.mean(ok))
+
+
+TRAJECTORY_COLUMNS = ["scene", "law", "condition", "eta", "samples |s| > layer", "fraction s ds/dt <= -eta |s|",
+                      "assumed quantity", "value used", "measured", "holds"]
+
+
+def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
+    """Along simulated closed loops: the reaching condition and the measured assumed bounds.
+
+    ``entries``: ``(scene, law label, law, SimResult)`` or ``(..., parameter values)`` (default: the
+    law's defaults).  For every law with an analysis, one row
+    per sliding variable (the fraction of samples outside the boundary layer with
+    ``s ds/dt <= -eta |s|``, ``ds/dt`` the forward difference) and one row per assumed bound
+    (its measured max |.| or min against the value the condition uses).
+    """
+    tab = Table(key, title, list(TRAJECTORY_COLUMNS))
+    for entry in entries:
+        scene, label, law, run = entry[:4]
+        an = law.analysis()
+        if an is None or run is None:
+            continue
+        values = entry[4] if len(entry) > 4 and entry[4] is not None else law.resolve()
+        if run.diverged():
+            tab.rows.append([scene, label, "diverged", None, None, None, None, None, None, None])
+            continue
+        try:
+            r = an.reaching(values)
+            bounds = an.bounds(values)
+        except SmcgenError as exc:
+            tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None])
+            continue
+        if r is not None:
+            for sig, eta, layer in zip(r.signals, r.eta, r.layer):
+                n, frac = reaching_fraction(run[sig], law.Ts, eta, layer)
+                tab.rows.append([scene, label, f"{r.statement} ({sig}, |{sig}| > {layer:.4g})", eta, n, frac,
+                                 None, None, None, None])
+        for bd in bounds:
+            q = np.asarray(bd.measure(run, law, values), dtype=float)
+            q = q[np.isfinite(q)]
+            if not q.size:
+                tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]", bd.value, None,
+                                 "no samples"])
+                continue
+            m = float(np.max(np.abs(q))) if bd.kind == "max" else float(np.min(q))
+            holds = m <= bd.value if bd.kind == "max" else m >= bd.value
+            tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]"
+                             + (" (max |.|)" if bd.kind == "max" else " (min)"), bd.value, m, bool(holds)])
+    tab.notes.append("eta: the margin the analysis derives for the stated assumptions (smcgen inspect LAW); ds/dt is the "
+                     "forward difference (s(k+1) - s(k))/Ts of the sampled loop. A fraction below 1 means the sampled loop "
+                     "leaves the continuous-time reaching condition on those samples; 'holds' compares the measured "
+                     "quantity with the value the condition uses.")
+    return tab

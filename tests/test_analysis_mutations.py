@@ -1,0 +1,310 @@
+"""Mutated copies of the proposed laws and of TDESlidingMode: the derived analysis must notice.
+
+Each mutation changes the law's CasADi step (never a parameter value): sign -> tanh inside the law,
+a switching gain scaled inside the graph, one Grunwald-Letnikov weight changed, a surface
+coefficient changed, an adaptive rate's sign flipped.  The analysis must then report that it does
+not apply (the term that differs) or derive the changed condition that is expected by hand.  The
+unmutated law passes the same checks first, so a check that cannot fail would show here.
+"""
+import casadi as ca
+import numpy as np
+import pytest
+
+import smcgen.laws.blocks.fontsm as fontsm_mod
+import smcgen.laws.blocks.gl as gl_mod
+import smcgen.laws.blocks.reaching as reaching_mod
+import smcgen.laws.blocks.tde as tde_mod
+import smcgen.laws.fomr.fst_smc as fst_mod
+import smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc as ann_mod
+import smcgen.laws.gtestd.tde_gfoftsmc_mfipidc as gf_mod
+import smcgen.laws.pda.afsta_fontsm as afsta_mod
+import smcgen.laws.pda.common as pda_common
+import smcgen.laws.tde_sliding_mode as tdesm_mod
+from smcgen.core.params import ParameterError
+from smcgen.core.symbolic import Vars
+from smcgen.laws.blocks.adaptive import BSplineRBFGain
+from smcgen.laws.blocks.super_twisting import omega1 as omega1_orig
+from smcgen.laws.fomr.fst_smc import FSTSMCRetuned
+from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
+from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+from smcgen.laws.tde_sliding_mode import TDESlidingMode
+from smcgen.pipeline.generate import law_notes
+
+
+def checks(law, assumptions=None):
+    return {c.name: c for c in law.conditions(law.resolve(), assumptions)}
+
+
+def scaled_inside(cls, param: str, factor: float, **kw):
+    """A copy of ``cls`` whose step uses ``factor * param`` where it reads the parameter ``param``."""
+
+    class Scaled(cls):
+        def define(self, b):
+            orig = b.p
+            b.p = Vars({**{k: orig[k] for k in orig}, param: factor * orig[param]})
+            try:
+                super().define(b)
+            finally:
+                b.p = orig
+
+    return Scaled(**kw)
+
+
+def changed_gl_weight(monkeypatch, module, j: int = 3, rel: float = 1e-3):
+    orig = gl_mod.gl_weights
+
+    def weights(a, L):
+        w = orig(a, L).copy()
+        if len(w) > j:
+            w[j] *= 1.0 + rel
+        return w
+
+    monkeypatch.setattr(module, "gl_weights", weights)
+
+
+# --- seed 000: TDE-ANNGFOFTSMC-MFIPIDC -----------------------------------------------------------------
+
+def ann(**options):
+    return TDEANNGFOFTSMCMFIPIDC(2e-5, L=100, **options)
+
+
+def test_gtestd_proposed_unmutated_applies():
+    c = checks(ann())
+    for k in ("closed_loop_surface", "lyapunov_derivative", "negative_definite"):
+        assert c[k].applies and c[k].passed, k
+    assert c["negative_definite"].bound == pytest.approx(50 / 0.02)
+    assert c["lyapunov_derivative"].paper_relation == "equal"
+
+
+def test_gtestd_proposed_sign_to_tanh(monkeypatch):
+    monkeypatch.setattr(gf_mod, "sign", ca.tanh)
+    c = checks(ann())
+    assert "tanh(s)" in c["closed_loop_surface"].statement
+    assert c["negative_definite"].applies is False and not c["lyapunov_derivative"].passed
+    with pytest.raises(ParameterError, match="does not apply"):
+        law_notes(ann())
+
+
+def test_gtestd_proposed_switching_gain_scaled_in_the_graph():
+    law = scaled_inside(TDEANNGFOFTSMCMFIPIDC, "kappa", 2.0, Ts=2e-5, L=100)
+    c = checks(law)
+    # derived from the graph: sigma_a,max < 2 kappa/eta, not the kappa/eta the parameter would suggest
+    assert c["negative_definite"].applies and c["negative_definite"].bound == pytest.approx(2 * 50 / 0.02)
+    assert c["negative_definite"].statement == "sigma_a,max < 2*kappa / eta"
+    assert not c["lyapunov_derivative"].passed and c["lyapunov_derivative"].paper_relation == "differs"
+
+
+def test_gtestd_proposed_one_gl_weight(monkeypatch):
+    changed_gl_weight(monkeypatch, gl_mod)
+    c = checks(ann())
+    ev = [e for e in c["closed_loop_surface"].evidence if not e.applies]
+    assert c["closed_loop_surface"].applies is False and "coefficient 3" in ev[0].differs
+
+
+def test_gtestd_proposed_surface_coefficient(monkeypatch):
+    orig = ann_mod.gfoftsm_surface_parts
+
+    def parts(b, e, eta, *a, **k):
+        return orig(b, e, 1.1 * eta, *a, **k)  # the surface gets 1.1 eta, the equivalent law keeps eta
+
+    monkeypatch.setattr(ann_mod, "gfoftsm_surface_parts", parts)
+    c = checks(ann())
+    assert c["closed_loop_surface"].applies is False
+    assert c["negative_definite"].applies is False
+
+
+def test_gtestd_proposed_adaptive_rate_flipped(monkeypatch):
+    class Flipped(BSplineRBFGain):
+        def __init__(self, b, *a, **k):
+            super().__init__(b, *a, **k)
+            self.next = 2 * self.W - self.next  # W - Ts varsigma eta H |s|
+
+    monkeypatch.setattr(ann_mod, "BSplineRBFGain", Flipped)
+    c = checks(ann())
+    assert c["negative_definite"].applies is False and not c["lyapunov_derivative"].passed
+
+
+# --- seed 001: AFSTA-FONTSM ---------------------------------------------------------------------------------
+
+def afsta(**options):
+    return AFSTAFONTSM(1e-4, L=20, **options)
+
+
+def test_afsta_unmutated_applies():
+    c = checks(afsta())
+    for k in ("closed_loop_surface", "Q_matches_eq34", "Q_min_eig_ge_2eps", "reaching_step1"):
+        assert c[k].applies and c[k].passed, k
+
+
+def test_afsta_sign_to_tanh(monkeypatch):
+    monkeypatch.setattr(reaching_mod, "sign", ca.tanh)
+    c = checks(afsta())
+    assert c["closed_loop_surface"].applies is False
+    assert c["Q_min_eig_ge_2eps"].applies is False
+
+
+def test_afsta_switching_gain_scaled_in_the_graph(monkeypatch):
+    orig = afsta_mod.fsta
+    monkeypatch.setattr(afsta_mod, "fsta", lambda s, w, k1, k2, k3, p: orig(s, w, 2.0 * k1, k2, k3, p))
+    c = checks(afsta())
+    assert c["Q_matches_eq34"].applies is False or not c["Q_matches_eq34"].passed
+    assert c["Q_min_eig_ge_2eps"].applies is False
+
+
+def test_afsta_one_gl_weight(monkeypatch):
+    changed_gl_weight(monkeypatch, fontsm_mod)
+    c = checks(afsta())
+    assert c["closed_loop_surface"].applies is False
+
+
+def test_afsta_surface_coefficient(monkeypatch):
+    orig = pda_common.fontsm_surface
+
+    def surface(b, name, e, edot, alpha1, *a, **k):
+        fo = orig(b, name, e, edot, alpha1, *a, **k)
+        fo.s = fo.s + 0.1 * alpha1 * fo.D_l1  # alpha1 -> 1.1 alpha1 in s, not in the feed-forward
+        return fo
+
+    monkeypatch.setattr(pda_common, "fontsm_surface", surface)
+    c = checks(afsta())
+    assert c["closed_loop_surface"].applies is False
+
+
+def test_afsta_adaptive_rate_flipped(monkeypatch):
+    monkeypatch.setattr(afsta_mod, "sign", lambda x: -ca.sign(x))
+    c = checks(afsta())
+    ev = [e for e in c["Q_min_eig_ge_2eps"].evidence if not e.applies]
+    assert c["Q_min_eig_ge_2eps"].applies is False and "k1_hat stays" in ev[0].what
+
+
+# --- seed 002: FST-SMC + MFNN ---------------------------------------------------------------------------------
+
+def fst():
+    return FSTSMCRetuned(1e-3)
+
+
+def test_fst_unmutated_applies():
+    c = checks(fst())
+    for k in ("closed_loop_surface", "eq29", "eq31_channel1", "eq31_channel2", "thm2_rates"):
+        assert c[k].applies and c[k].passed, k
+
+
+def test_fst_sign_to_tanh(monkeypatch):
+    def omega2(s, z1, z2, a):
+        return 0.5 * z1 * z1 * ca.tanh(s) + (0.5 + a) * z1 * z2 * ca.sign(s) * ca.fabs(s) ** (a - 0.5) \
+            + a * z2 * z2 * ca.sign(s) * ca.fabs(s) ** (2 * a - 1)
+
+    monkeypatch.setattr(fst_mod, "omega2", omega2)
+    c = checks(fst())
+    assert c["eq29"].applies is False
+
+
+def test_fst_switching_gain_scaled_in_the_graph(monkeypatch):
+    monkeypatch.setattr(fst_mod, "omega1", lambda s, z1, z2, a: 1.5 * omega1_orig(s, z1, z2, a))
+    c = checks(fst())
+    assert c["eq29"].applies is False
+
+
+def test_fst_one_gl_weight(monkeypatch):
+    changed_gl_weight(monkeypatch, gl_mod, j=2)
+    c = checks(fst())
+    assert c["closed_loop_surface"].applies is False
+
+
+def test_fst_surface_coefficient(monkeypatch):
+    orig = fst_mod.terminal_surface
+
+    def terminal(b, e):
+        term, xi = orig(b, e)
+        return 1.1 * term, xi  # lambda -> 1.1 lambda in s, Xi keeps lambda
+
+    monkeypatch.setattr(fst_mod, "terminal_surface", terminal)
+    c = checks(fst())
+    assert c["closed_loop_surface"].applies is False
+
+
+def test_fst_adaptive_rate_flipped(monkeypatch):
+    def flipped(b, name, s, sigma_min, omega_thr, mu1, aw=None):
+        sg = b.state(name, 1, sigma_min, doc="flipped rule")
+        smin = b.p[sigma_min]
+        grow = ca.logic_or(sg <= smin, ca.fabs(s) >= omega_thr)
+        nxt = sg + b.Ts * ca.if_else(grow, -mu1, mu1)
+        if aw is None:
+            b.update(name, nxt)
+        else:
+            aw.update(name, sg, nxt)
+        return sg
+
+    monkeypatch.setattr(fst_mod, "adaptive_sigma1", flipped)
+    c = checks(fst())
+    assert c["eq31_channel1"].applies is False
+
+
+# --- TDESlidingMode (the README's DC-motor configuration) ----------------------------------------------------------
+
+DC = dict(name="dc_motor_smc", output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
+          gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+          assume={"chi_plant": 1250.0, "G_tilde_max": 50.0, "s0": 20.0})
+
+
+def test_tdesm_unmutated():
+    c = checks(TDESlidingMode(1e-3, **DC))
+    assert c["reaching"].applies and c["reaching"].bound == 200.0
+    assert c["discrete_boundary_layer"].value == pytest.approx(200 * 1e-3 / 0.5)
+
+
+def test_tdesm_sat_to_tanh(monkeypatch):
+    monkeypatch.setattr(tdesm_mod, "sat_linear", lambda s, D: ca.tanh(s / D))
+    c = checks(TDESlidingMode(1e-3, **DC))
+    assert c["reaching"].applies is False  # tanh(s/Delta) is not sign(s) outside the layer
+
+
+def test_tdesm_sign_to_tanh(monkeypatch):
+    monkeypatch.setattr(tdesm_mod, "sign", ca.tanh)
+    c = checks(TDESlidingMode(1e-3, **{**DC, "switching": "sign"}))
+    assert c["reaching"].applies is False
+
+
+def test_tdesm_switching_gain_scaled_in_the_graph():
+    law = scaled_inside(TDESlidingMode, "kappa", 1.5, Ts=1e-3, **DC)
+    c = checks(law)
+    assert c["reaching"].applies and c["reaching"].bound == pytest.approx(300.0)  # 1.5 kappa, derived
+    assert c["discrete_boundary_layer"].value == pytest.approx(1.5 * 200 * 1e-3 / 0.5)
+
+
+def test_tdesm_surface_coefficient():
+    law = scaled_inside(TDESlidingMode, "lam", 1.1, Ts=1e-3, **DC)
+    c = checks(law)
+    assert c["surface_resolution"].value == pytest.approx(1.1 * 20 * 1e-3)  # the decay rate read off the graph
+
+
+def test_tdesm_tde_delay_form(monkeypatch):
+    """A TDE whose input gain differs from the law's chi is not the TDE form of the analysis."""
+    orig = tde_mod.TDE.__init__
+
+    def init(self, b, name, y, gain, d, order=1, scheme=None):
+        orig(self, b, name, y, 1.01 * gain, d, order, scheme)
+
+    monkeypatch.setattr(tde_mod.TDE, "__init__", init)
+    c = checks(TDESlidingMode(1e-3, **DC))
+    assert c["closed_loop_surface"].applies is False
+
+
+def test_limited_law_is_analysed_within_its_limits():
+    """With actuator limits the surface integral is held while u is limited (tag aw_int_e, role
+    anti_windup); the analysis reads the law with every hold 0 and derives what it derives without limits."""
+    base = {**DC, "order": 1}
+    limited = TDESlidingMode(1e-3, **base)
+    assert [t.name for t in limited.tags if t.role == "anti_windup"] == ["aw_int_e"]
+    free = checks(TDESlidingMode(1e-3, **{**base, "u_limits": None}))
+    held = checks(limited)
+    assert free.keys() == held.keys() and held["reaching"].applies and held["reaching"].bound == 200.0
+    for k in free:
+        assert (held[k].applies, held[k].passed, held[k].value, held[k].bound) == \
+            (free[k].applies, free[k].passed, free[k].value, free[k].bound), k
+
+
+def test_mutations_leave_the_registered_laws_alone():
+    """The analysis cache is keyed by the step graph: an unmutated law after the mutations still applies."""
+    c = checks(ann())
+    assert c["negative_definite"].applies and np.isclose(c["negative_definite"].bound, 2500.0)
