@@ -16,14 +16,14 @@ import smcgen.laws.blocks.reaching as reaching_mod
 import smcgen.laws.blocks.tde as tde_mod
 import smcgen.laws.fomr.fst_smc as fst_mod
 import smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc as ann_mod
-import smcgen.laws.gtestd.tde_gfoftsmc_mfipidc as gf_mod
 import smcgen.laws.pda.afsta_fontsm as afsta_mod
+import smcgen.laws.blocks.switching as switching_mod
 import smcgen.laws.pda.common as pda_common
 import smcgen.laws.tde_sliding_mode as tdesm_mod
 from smcgen.core.params import ParameterError
-from smcgen.core.symbolic import Vars
-from smcgen.laws.blocks.adaptive import BSplineRBFGain
+from smcgen.core.symbolic import Vars, sig
 from smcgen.laws.blocks.super_twisting import omega1 as omega1_orig
+from smcgen.laws.blocks.surfaces import gfoftsm_surface
 from smcgen.laws.fomr.fst_smc import FSTSMCRetuned
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
 from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
@@ -77,7 +77,7 @@ def test_gtestd_proposed_unmutated_applies():
 
 
 def test_gtestd_proposed_sign_to_tanh(monkeypatch):
-    monkeypatch.setattr(gf_mod, "sign", ca.tanh)
+    monkeypatch.setattr(switching_mod, "sign", ca.tanh)
     c = checks(ann())
     assert "tanh(s)" in c["closed_loop_surface"].statement
     assert c["negative_definite"].applies is False and not c["lyapunov_derivative"].passed
@@ -102,24 +102,26 @@ def test_gtestd_proposed_one_gl_weight(monkeypatch):
 
 
 def test_gtestd_proposed_surface_coefficient(monkeypatch):
-    orig = ann_mod.gfoftsm_surface_parts
+    def surface(law, b, e, aw=None, push_gain=None):  # the surface gets 1.1 eta, the equivalent law keeps eta
+        p, o = b.p, law.options
+        return gfoftsm_surface(b, "gfoftsm", e, 1.1 * p.eta, p.Upsilon, p.iota, p.p / p.q, o["phi"], o["L"],
+                               fractional=o["fractional"], N=o["oustaloup_N"], band=o["oustaloup_band"], aw=aw, push_gain=push_gain)
 
-    def parts(b, e, eta, *a, **k):
-        return orig(b, e, 1.1 * eta, *a, **k)  # the surface gets 1.1 eta, the equivalent law keeps eta
-
-    monkeypatch.setattr(ann_mod, "gfoftsm_surface_parts", parts)
+    monkeypatch.setattr(ann_mod, "surface", surface)
     c = checks(ann())
     assert c["closed_loop_surface"].applies is False
     assert c["negative_definite"].applies is False
 
 
 def test_gtestd_proposed_adaptive_rate_flipped(monkeypatch):
-    class Flipped(BSplineRBFGain):
-        def __init__(self, b, *a, **k):
-            super().__init__(b, *a, **k)
-            self.next = 2 * self.W - self.next  # W - Ts varsigma eta H |s|
+    orig = ann_mod.bspline_rbf_gain
 
-    monkeypatch.setattr(ann_mod, "BSplineRBFGain", Flipped)
+    def flipped(*a, **k):
+        gain = orig(*a, **k)
+        gain.next = 2 * gain.W - gain.next  # W - Ts varsigma eta H |s|
+        return gain
+
+    monkeypatch.setattr(ann_mod, "bspline_rbf_gain", flipped)
     c = checks(ann())
     assert c["negative_definite"].applies is False and not c["lyapunov_derivative"].passed
 
@@ -137,15 +139,16 @@ def test_afsta_unmutated_applies():
 
 
 def test_afsta_sign_to_tanh(monkeypatch):
-    monkeypatch.setattr(reaching_mod, "sign", ca.tanh)
+    monkeypatch.setitem(reaching_mod.REACHING_LAWS, "fsta",
+                        lambda s, w, k1, k2, k3, p: (-k1 * sig(s, 0.5) - k2 * sig(s, p) + w, -(k3 / 2.0) * ca.tanh(s)))
     c = checks(afsta())
     assert c["closed_loop_surface"].applies is False
     assert c["Q_min_eig_ge_2eps"].applies is False
 
 
 def test_afsta_switching_gain_scaled_in_the_graph(monkeypatch):
-    orig = afsta_mod.fsta
-    monkeypatch.setattr(afsta_mod, "fsta", lambda s, w, k1, k2, k3, p: orig(s, w, 2.0 * k1, k2, k3, p))
+    orig = reaching_mod.fsta
+    monkeypatch.setitem(reaching_mod.REACHING_LAWS, "fsta", lambda s, w, k1, k2, k3, p: orig(s, w, 2.0 * k1, k2, k3, p))
     c = checks(afsta())
     assert c["Q_matches_eq34"].applies is False or not c["Q_matches_eq34"].passed
     assert c["Q_min_eig_ge_2eps"].applies is False
@@ -160,9 +163,9 @@ def test_afsta_one_gl_weight(monkeypatch):
 def test_afsta_surface_coefficient(monkeypatch):
     orig = pda_common.fontsm_surface
 
-    def surface(b, name, e, edot, alpha1, *a, **k):
-        fo = orig(b, name, e, edot, alpha1, *a, **k)
-        fo.s = fo.s + 0.1 * alpha1 * fo.D_l1  # alpha1 -> 1.1 alpha1 in s, not in the feed-forward
+    def surface(b, name, e, edot, alpha1, alpha2, *a, **k):
+        fo = orig(b, name, e, edot, 1.1 * alpha1, alpha2, *a, **k)
+        fo.terms_sdot = alpha1 * fo.D_l1p1 + alpha2 * fo.D_l2  # alpha1 -> 1.1 alpha1 in s, not in the feed-forward
         return fo
 
     monkeypatch.setattr(pda_common, "fontsm_surface", surface)
@@ -190,7 +193,7 @@ def test_fst_unmutated_applies():
 
 
 def test_fst_sign_to_tanh(monkeypatch):
-    def omega2(s, z1, z2, a):
+    def omega2(b, name, s, z1, z2, a):
         return 0.5 * z1 * z1 * ca.tanh(s) + (0.5 + a) * z1 * z2 * ca.sign(s) * ca.fabs(s) ** (a - 0.5) \
             + a * z2 * z2 * ca.sign(s) * ca.fabs(s) ** (2 * a - 1)
 
@@ -200,7 +203,7 @@ def test_fst_sign_to_tanh(monkeypatch):
 
 
 def test_fst_switching_gain_scaled_in_the_graph(monkeypatch):
-    monkeypatch.setattr(fst_mod, "omega1", lambda s, z1, z2, a: 1.5 * omega1_orig(s, z1, z2, a))
+    monkeypatch.setattr(fst_mod, "omega1", lambda b, name, s, z1, z2, a: 1.5 * omega1_orig(b, name, s, z1, z2, a))
     c = checks(fst())
     assert c["eq29"].applies is False
 
@@ -254,13 +257,13 @@ def test_tdesm_unmutated():
 
 
 def test_tdesm_sat_to_tanh(monkeypatch):
-    monkeypatch.setattr(tdesm_mod, "sat_linear", lambda s, D: ca.tanh(s / D))
+    monkeypatch.setattr(switching_mod, "sat_linear", lambda s, D: ca.tanh(s / D))
     c = checks(TDESlidingMode(1e-3, **DC))
     assert c["reaching"].applies is False  # tanh(s/Delta) is not sign(s) outside the layer
 
 
 def test_tdesm_sign_to_tanh(monkeypatch):
-    monkeypatch.setattr(tdesm_mod, "sign", ca.tanh)
+    monkeypatch.setattr(switching_mod, "sign", ca.tanh)
     c = checks(TDESlidingMode(1e-3, **{**DC, "switching": "sign"}))
     assert c["reaching"].applies is False
 
@@ -280,12 +283,8 @@ def test_tdesm_surface_coefficient():
 
 def test_tdesm_tde_delay_form(monkeypatch):
     """A TDE whose input gain differs from the law's chi is not the TDE form of the analysis."""
-    orig = tde_mod.TDE.__init__
-
-    def init(self, b, name, y, gain, d, order=1, scheme=None):
-        orig(self, b, name, y, 1.01 * gain, d, order, scheme)
-
-    monkeypatch.setattr(tde_mod.TDE, "__init__", init)
+    orig = tde_mod.tde_estimate
+    monkeypatch.setattr(tdesm_mod, "tde_estimate", lambda b, name, y, gain, d, **k: orig(b, name, y, 1.01 * gain, d, **k))
     c = checks(TDESlidingMode(1e-3, **DC))
     assert c["closed_loop_surface"].applies is False
 

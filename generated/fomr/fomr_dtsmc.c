@@ -7,7 +7,7 @@
  * Precision: double.  C99, no heap, no recursion, no mutable file-scope state.
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
- *   inverse = exact  inverse system B^-1 of Eq. (15): exact or diagonal (docs/equations.md#s002-inverse)
+ *   inverse = exact  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
  * 80 arithmetic operations per step.
  */
 #include "fomr_dtsmc.h"
@@ -93,93 +93,107 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
     {
         /* Inputs: in->*, p->* and st->* are read where they are used */
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* D_inv[3] (Eq. 13, 15): p->I_z */
 
         /* Intermediate terms (80) */
-        const double t0 = in->beta - in->beta_r;
-        const double t1 = (t0 < 0.0 ? (-1.0) : (t0 > 0.0 ? 1.0 : t0));
-        const double t2 = fabs(t0);
-        const double t3 = p->eta1 / p->eta2;
-        const double t4 = pow(t2, t3);
-        const double t5 = t1 * t4;
-        const double t6 = p->lam1 * t5;
-        const double t7 = t0 + t6;
-        const double t8 = t7 / p->phi_b;
-        const double t9 = tanh(t8);
-        const double t10 = t3 - 1.0;
-        const double t11 = pow(t2, t10);
-        const double t12 = in->gamma - in->gamma_r;
-        const double t13 = (t12 < 0.0 ? (-1.0) : (t12 > 0.0 ? 1.0 : t12));
-        const double t14 = fabs(t12);
-        const double t15 = pow(t14, t3);
-        const double t16 = t13 * t15;
-        const double t17 = p->lam2 * t16;
-        const double t18 = t12 + t17;
-        const double t19 = t18 / p->phi_b;
-        const double t20 = tanh(t19);
-        const double t21 = pow(t14, t10);
-        const double t22 = st->k + 1.0;
-        const double t23 = fmin(t22, 1099511627776.0);
-        const double t24 = p->c_f + p->c_r;
-        const double t25 = (-2.0) * t24;
-        const double t26 = p->m * p->v_x;
-        const double t27 = t25 / t26;
-        const double t28 = t27 * in->beta;
-        const double t29 = p->c_r * p->l_r;
-        const double t30 = p->c_f * p->l_f;
-        const double t31 = t29 - t30;
-        const double t32 = 2.0 * t31;
-        const double t33 = t26 * p->v_x;
-        const double t34 = t32 / t33;
-        const double t35 = t34 - 1.0;
-        const double t36 = t35 * in->gamma;
-        const double t37 = t28 + t36;
-        const double t38 = in->beta_r_dot - t37;
-        const double t39 = p->K1_1 * t7;
-        const double t40 = p->K2_1 * t9;
-        const double t41 = t39 + t40;
-        const double t42 = p->lam1 * t3;
-        const double t43 = t42 * t11;
-        const double t44 = 1.0 + t43;
-        const double t45 = t41 / t44;
-        const double t46 = t38 - t45;
-        const double t47 = p->k * p->c_r;
-        const double t48 = p->c_f - t47;
-        const double t49 = 2.0 * t48;
-        const double t50 = t49 / t26;
-        const double t51 = t46 / t50;
-        const double t52 = t32 / p->I_z;
-        const double t53 = t52 * in->beta;
-        const double t54 = t29 * p->l_r;
-        const double t55 = t30 * p->l_f;
+        /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
+        /* e[0]: tracking error X - X_r (docs/equations.md#s002-baselines) */
+        const double e_0 = in->beta - in->beta_r;
+        const double t0 = (e_0 < 0.0 ? (-1.0) : (e_0 > 0.0 ? 1.0 : e_0));
+        const double t1 = fabs(e_0);
+        const double t2 = p->eta1 / p->eta2;
+        const double t3 = pow(t1, t2);
+        const double t4 = t0 * t3;
+        const double t5 = p->lam1 * t4;
+        /* s[0]: sliding variables (Eq. 17) */
+        const double s_0 = e_0 + t5;
+        const double t6 = s_0 / p->phi_b;
+        const double t7 = tanh(t6);
+        const double t8 = t2 - 1.0;
+        const double t9 = pow(t1, t8);
+        /* e[1] (docs/equations.md#s002-baselines) */
+        const double e_1 = in->gamma - in->gamma_r;
+        const double t10 = (e_1 < 0.0 ? (-1.0) : (e_1 > 0.0 ? 1.0 : e_1));
+        const double t11 = fabs(e_1);
+        const double t12 = pow(t11, t2);
+        const double t13 = t10 * t12;
+        const double t14 = p->lam2 * t13;
+        /* s[1] (Eq. 17) */
+        const double s_1 = e_1 + t14;
+        const double t15 = s_1 / p->phi_b;
+        const double t16 = tanh(t15);
+        const double t17 = pow(t11, t8);
+        const double t18 = st->k + 1.0;
+        const double t19 = fmin(t18, 1099511627776.0);
+        const double t20 = p->c_f + p->c_r;
+        const double t21 = (-2.0) * t20;
+        const double t22 = p->m * p->v_x;
+        const double t23 = t21 / t22;
+        const double t24 = t23 * in->beta;
+        const double t25 = p->c_r * p->l_r;
+        const double t26 = p->c_f * p->l_f;
+        const double t27 = t25 - t26;
+        const double t28 = 2.0 * t27;
+        const double t29 = t22 * p->v_x;
+        const double t30 = t28 / t29;
+        const double t31 = t30 - 1.0;
+        const double t32 = t31 * in->gamma;
+        /* b_X[0]: response of the design model at U = 0 (Eq. 15) */
+        const double b_X_0 = t24 + t32;
+        const double t33 = in->beta_r_dot - b_X_0;
+        const double t34 = p->K1_1 * s_0;
+        const double t35 = p->K2_1 * t7;
+        const double t36 = t34 + t35;
+        const double t37 = p->lam1 * t2;
+        const double t38 = t37 * t9;
+        /* Xi[0]: diagonal of Xi (Eq. 19) */
+        const double Xi_0 = 1.0 + t38;
+        /* reach[0]: Xi^-1 (K1 s + K2 tanh(s / phi_b)) (docs/equations.md#s002-baselines) */
+        const double reach_0 = t36 / Xi_0;
+        const double t39 = t33 - reach_0;
+        const double t40 = p->k * p->c_r;
+        const double t41 = p->c_f - t40;
+        const double t42 = 2.0 * t41;
+        const double t43 = t42 / t22;
+        /* U[0]: control (docs/equations.md#s002-baselines) */
+        const double U_0 = t39 / t43;
+        const double t44 = t28 / p->I_z;
+        const double t45 = t44 * in->beta;
+        const double t46 = t25 * p->l_r;
+        const double t47 = t26 * p->l_f;
+        const double t48 = t46 + t47;
+        const double t49 = (-2.0) * t48;
+        const double t50 = p->I_z * p->v_x;
+        const double t51 = t49 / t50;
+        const double t52 = t51 * in->gamma;
+        /* b_X[1] (Eq. 15) */
+        const double b_X_1 = t45 + t52;
+        const double t53 = in->gamma_r_dot - b_X_1;
+        const double t54 = p->K1_2 * s_1;
+        const double t55 = p->K2_2 * t16;
         const double t56 = t54 + t55;
-        const double t57 = (-2.0) * t56;
-        const double t58 = p->I_z * p->v_x;
-        const double t59 = t57 / t58;
-        const double t60 = t59 * in->gamma;
-        const double t61 = t53 + t60;
-        const double t62 = in->gamma_r_dot - t61;
-        const double t63 = p->K1_2 * t18;
-        const double t64 = p->K2_2 * t20;
-        const double t65 = t63 + t64;
-        const double t66 = p->lam2 * t3;
-        const double t67 = t66 * t21;
-        const double t68 = 1.0 + t67;
-        const double t69 = t65 / t68;
-        const double t70 = t62 - t69;
-        const double t71 = p->I_z * t70;
-        const double t72 = t47 * p->l_r;
-        const double t73 = t72 + t30;
-        const double t74 = 2.0 * t73;
-        const double t75 = t74 / p->I_z;
-        const double t76 = t50 / p->I_z;
-        const double t77 = t75 / t76;
-        const double t78 = t77 * t46;
-        const double t79 = t71 - t78;
+        const double t57 = p->lam2 * t2;
+        const double t58 = t57 * t17;
+        /* Xi[1] (Eq. 19) */
+        const double Xi_1 = 1.0 + t58;
+        /* reach[1] (docs/equations.md#s002-baselines) */
+        const double reach_1 = t56 / Xi_1;
+        const double t59 = t53 - reach_1;
+        const double t60 = p->I_z * t59;
+        const double t61 = t40 * p->l_r;
+        const double t62 = t61 + t26;
+        const double t63 = 2.0 * t62;
+        const double t64 = t63 / p->I_z;
+        const double t65 = t43 / p->I_z;
+        const double t66 = t64 / t65;
+        const double t67 = t66 * t39;
+        /* U[1] (docs/equations.md#s002-baselines) */
+        const double U_1 = t60 - t67;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t51 - t51) + (t79 - t79) + (t0 - t0) + (t12 - t12);
-        const double finite_0_1_ = (t7 - t7) + (t18 - t18) + (t23 - t23);
+        const double finite_0_0_ = (U_0 - U_0) + (U_1 - U_1) + (e_0 - e_0) + (e_1 - e_1);
+        const double finite_0_1_ = (s_0 - s_0) + (s_1 - s_1) + (t19 - t19);
         const double finite_res_ = finite_0_0_ + finite_0_1_;
         if (finite_res_ != finite_res_) {
             out->delta_f = st->held[0];
@@ -190,19 +204,19 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
             out->s2 = st->held[5];
             return FOMR_DTSMC_STATUS_NONFINITE_RESULT;
         }
-        out->delta_f = t51;
-        out->M_z = t79;
-        out->e_beta = t0;
-        out->e_gamma = t12;
-        out->s1 = t7;
-        out->s2 = t18;
-        st->k = t23;
-        st->held[0] = t51;
-        st->held[1] = t79;
-        st->held[2] = t0;
-        st->held[3] = t12;
-        st->held[4] = t7;
-        st->held[5] = t18;
+        out->delta_f = U_0;
+        out->M_z = U_1;
+        out->e_beta = e_0;
+        out->e_gamma = e_1;
+        out->s1 = s_0;
+        out->s2 = s_1;
+        st->k = t19;
+        st->held[0] = U_0;
+        st->held[1] = U_1;
+        st->held[2] = e_0;
+        st->held[3] = e_1;
+        st->held[4] = s_0;
+        st->held[5] = s_1;
     }
     return FOMR_DTSMC_STATUS_OK;
 }

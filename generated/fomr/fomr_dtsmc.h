@@ -7,7 +7,7 @@
  * Precision: double.  C99, no heap, no recursion, no mutable file-scope state.
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
- *   inverse = exact  inverse system B^-1 of Eq. (15): exact or diagonal (docs/equations.md#s002-inverse)
+ *   inverse = exact  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
  * 80 arithmetic operations per step.
  */
 #ifndef SMCGEN_FOMR_DTSMC_H

@@ -9,7 +9,7 @@
  * Structural options (fixed in this code):
  *   rho = 0.9               fractional order rho of D^(rho-1) e and D^rho e (Eq. 17)
  *   L = 5                   Grunwald-Letnikov memory [samples] (docs/equations.md#sall-gl)
- *   inverse = exact         inverse system B^-1 of Eq. (15): exact or diagonal (docs/equations.md#s002-inverse)
+ *   inverse = exact         inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
  *   mfnn = yes              MFNN disturbance estimator in the control (Eq. 36)
  *   centres = [[-0.01, -0.005, 0, 0.005, 0.01], [-0.04, -0.02, 0, 0.02, 0.04]]  MFNN membership centres a, one row per error (Eqs. 46-47, docs/equations.md#s002-mfnn-layout)
  *   widths = [[0.005, 0.005, 0.005, 0.005, 0.005], [0.02, 0.02, 0.02, 0.02, 0.02]]  MFNN membership widths b (Eqs. 46-47)

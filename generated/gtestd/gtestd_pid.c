@@ -81,22 +81,23 @@ int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         /* D_e: filtered derivative N s/(s + N), backward_euler (docs/equations.md#s000-pid) */
         const double D_e = 100.0 * t7;
         const double t8 = p->K_td * D_e;
-        const double t9 = t4 + t8;
+        /* alpha: firing angle before the actuator limits (Eq. 63) */
+        const double alpha = t4 + t8;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_res_ = (t9 - t9) + (t0 - t0) + (t7 - t7) + (int_e - int_e);
+        const double finite_res_ = (alpha - alpha) + (t0 - t0) + (t7 - t7) + (int_e - int_e);
         if (finite_res_ != finite_res_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             return GTESTD_PID_STATUS_NONFINITE_RESULT;
         }
-        out->alpha = t9;
+        out->alpha = alpha;
         out->e = t0;
         st->D_e_r = t7;
         st->D_e_prev = t0;
         st->int_e = int_e;
-        st->held[0] = t9;
+        st->held[0] = alpha;
         st->held[1] = t0;
     }
     return GTESTD_PID_STATUS_OK;

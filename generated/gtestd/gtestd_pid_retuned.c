@@ -70,25 +70,28 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
         /* Intermediate terms (15) */
         const double t0 = st->k + 1.0;
         const double t1 = fmin(t0, 1099511627776.0);
-        const double t2 = in->T1_ref - in_T1;
-        const double t3 = p->K_tp * t2;
-        const double t4 = 2.0e-5 * t2;
+        /* e: tracking error T1* - T1 (Eq. 20) */
+        const double e = in->T1_ref - in_T1;
+        const double t2 = p->K_tp * e;
+        const double t3 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t4;
-        const double t5 = p->K_ti * int_e;
-        const double t6 = t3 + t5;
-        const double t7 = ((double)(1.0 <= st->k));
-        const double t8 = in_T1 - st->T1_prev;
-        const double t9 = t8 / 2.0e-5;
+        const double int_e = st->int_e + t3;
+        const double t4 = p->K_ti * int_e;
+        const double t5 = t2 + t4;
+        const double t6 = ((double)(1.0 <= st->k));
+        const double t7 = in_T1 - st->T1_prev;
+        const double t8 = t7 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t7 != 0.0 ? t9 : 0.0);
-        const double t10 = in->T1_ref_dot - T1_dot;
-        const double t11 = p->K_td * t10;
-        const double t12 = t6 + t11;
+        const double T1_dot = (t6 != 0.0 ? t8 : 0.0);
+        /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
+        const double edot = in->T1_ref_dot - T1_dot;
+        const double t9 = p->K_td * edot;
+        /* alpha: firing angle before the actuator limits (Eq. 63) */
+        const double alpha = t5 + t9;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t12 - t12) + (t2 - t2) + (t1 - t1) + (in_T1 - in_T1);
+        const double finite_0_0_ = (alpha - alpha) + (e - e) + (t1 - t1) + (in_T1 - in_T1);
         const double finite_0_1_ = (int_e - int_e);
         const double finite_res_ = finite_0_0_ + finite_0_1_;
         if (finite_res_ != finite_res_) {
@@ -96,13 +99,13 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
             out->e = st->held[1];
             return GTESTD_PID_RETUNED_STATUS_NONFINITE_RESULT;
         }
-        out->alpha = t12;
-        out->e = t2;
+        out->alpha = alpha;
+        out->e = e;
         st->k = t1;
         st->T1_prev = in_T1;
         st->int_e = int_e;
-        st->held[0] = t12;
-        st->held[1] = t2;
+        st->held[0] = alpha;
+        st->held[1] = e;
     }
     return GTESTD_PID_RETUNED_STATUS_OK;
 }

@@ -104,25 +104,26 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
 
         /* Intermediate terms (50) */
-        const double t0 = in->T1_ref - in_T1;
-        const double t1 = fabs(t0);
-        const double t2 = p->p / p->q;
-        const double t3 = pow(t1, t2);
-        const double t4 = st->k + 1.0;
-        const double t5 = fmin(t4, 1099511627776.0);
-        const double t6 = ((double)(500.0 <= st->k));
-        const double t7 = tde_y_r[498] - tde_y_r[499];
+        /* e: tracking error T1* - T1 (Eq. 20) */
+        const double e = in->T1_ref - in_T1;
+        const double t0 = fabs(e);
+        const double t1 = p->p / p->q;
+        const double t2 = pow(t0, t1);
+        const double t3 = st->k + 1.0;
+        const double t4 = fmin(t3, 1099511627776.0);
+        const double t5 = ((double)(500.0 <= st->k));
+        const double t6 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t7 / 2.0e-5;
-        const double t8 = p->chi * tde_u_r[499];
-        const double t9 = tde_derivative - t8;
-        /* G_hat: TDE estimate y^(v)(t - nu) - chi u(t - nu), 0 until the history exists (docs/equations.md#sall-tde) */
-        const double G_hat = (t6 != 0.0 ? t9 : 0.0);
-        const double t10 = in->T1_ref_dot - G_hat;
-        const double t11 = t10 / p->chi;
-        const double t12 = (-0.5) * gfoftsm_De_hist_r[0];
-        const double t13 = (-0.125) * gfoftsm_De_hist_r[1];
-        const double t14 = (-0.0625) * gfoftsm_De_hist_r[2];
+        const double tde_derivative = t6 / 2.0e-5;
+        const double t7 = p->chi * tde_u_r[499];
+        const double t8 = tde_derivative - t7;
+        /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
+        const double G_hat = (t5 != 0.0 ? t8 : 0.0);
+        const double t9 = in->T1_ref_dot - G_hat;
+        const double t10 = t9 / p->chi;
+        const double t11 = (-0.5) * gfoftsm_De_hist_r[0];
+        const double t12 = (-0.125) * gfoftsm_De_hist_r[1];
+        const double t13 = (-0.0625) * gfoftsm_De_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 249 terms over gfoftsm_De_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[996] = {
             (-0.0390625), (-0.02734375), (-0.0205078125), (-0.01611328125),
@@ -376,56 +377,57 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
             (-8.977793865875615e-6), (-8.964286653439493e-6), (-8.950813276705867e-6), (-8.937373617131234e-6)
         };
         const double *const tx0 = gfoftsm_De_hist_r + 3;
-        double ta0_0 = t0;
-        double ta0_1 = t12;
-        double ta0_2 = t13;
-        double ta0_3 = t14;
+        double ta0_0 = e;
+        double ta0_1 = t11;
+        double ta0_2 = t12;
+        double ta0_3 = t13;
         for (int ti0 = 0; ti0 < 249; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t15 = ta0_0 + ta0_1;
-        const double t16 = ta0_2 + ta0_3;
-        const double t17 = t15 + t16;
+        const double t14 = ta0_0 + ta0_1;
+        const double t15 = ta0_2 + ta0_3;
+        const double t16 = t14 + t15;
         /* gfoftsm_De: fractional operator D^0.5 by Grunwald-Letnikov, memory L = 1000 (docs/equations.md#sall-gl) */
-        const double gfoftsm_De = 223.60679774997897 * t17;
-        const double t18 = (t0 < 0.0 ? (-1.0) : (t0 > 0.0 ? 1.0 : t0));
-        const double t19 = t18 * t3;
-        const double t20 = t19 / p->iota;
-        const double t21 = gfoftsm_De + t20;
+        const double gfoftsm_De = 223.60679774997897 * t16;
+        const double t17 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t18 = t17 * t2;
+        const double t19 = t18 / p->iota;
+        const double t20 = gfoftsm_De + t19;
         /* gfoftsm_bracket: bracket Upsilon [D^phi e + sig(e)^(p/q) / iota] (Eq. 30) */
-        const double gfoftsm_bracket = p->Upsilon * t21;
-        const double t22 = p->chi * p->eta;
-        const double t23 = gfoftsm_bracket / t22;
-        const double t24 = t11 + t23;
-        const double t25 = p->kappa / p->eta;
-        const double t26 = t25 + p->g0;
-        const double t27 = p->eta * t0;
-        const double t28 = 2.0e-5 * gfoftsm_bracket;
+        const double gfoftsm_bracket = p->Upsilon * t20;
+        const double t21 = p->chi * p->eta;
+        const double t22 = gfoftsm_bracket / t21;
+        const double t23 = t10 + t22;
+        const double t24 = p->kappa / p->eta;
+        const double t25 = t24 + p->g0;
+        const double t26 = p->eta * e;
+        const double t27 = 2.0e-5 * gfoftsm_bracket;
         /* gfoftsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_int = st->gfoftsm_int + t28;
-        const double t29 = t27 + gfoftsm_int;
-        const double t30 = ((double)(st->k < 1.0));
-        const double t31 = (t30 != 0.0 ? t0 : 0.0);
-        const double t32 = ((double)(!(t30 != 0.0)));
-        const double t33 = (t32 != 0.0 ? st->gfoftsm_e0 : 0.0);
+        const double gfoftsm_int = st->gfoftsm_int + t27;
+        const double t28 = t26 + gfoftsm_int;
+        const double t29 = ((double)(st->k < 1.0));
+        const double t30 = (t29 != 0.0 ? e : 0.0);
+        const double t31 = ((double)(!(t29 != 0.0)));
+        const double t32 = (t31 != 0.0 ? st->gfoftsm_e0 : 0.0);
         /* gfoftsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_e0 = t31 + t33;
-        const double t34 = p->eta * gfoftsm_e0;
+        const double gfoftsm_e0 = t30 + t32;
+        const double t33 = p->eta * gfoftsm_e0;
         /* s: sliding variable eta e + int bracket - eta e(0) (Eq. 30) */
-        const double s = t29 - t34;
+        const double s = t28 - t33;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t35 = t26 * sw;
-        const double t36 = t35 / p->chi;
-        const double t37 = t24 + t36;
+        const double t34 = t25 * sw;
+        const double t35 = t34 / p->chi;
+        /* alpha: firing angle before the actuator limits (Eq. 41) */
+        const double alpha = t23 + t35;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t37 - t37) + (t0 - t0) + (s - s) + (G_hat - G_hat);
-        const double finite_0_1_ = (t5 - t5) + (in_T1 - in_T1) + (gfoftsm_e0 - gfoftsm_e0) + (gfoftsm_int - gfoftsm_int);
+        const double finite_0_0_ = (alpha - alpha) + (e - e) + (s - s) + (G_hat - G_hat);
+        const double finite_0_1_ = (t4 - t4) + (in_T1 - in_T1) + (gfoftsm_e0 - gfoftsm_e0) + (gfoftsm_int - gfoftsm_int);
         const double finite_res_ = finite_0_0_ + finite_0_1_;
         if (finite_res_ != finite_res_) {
             out->alpha = st->held[0];
@@ -434,11 +436,11 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
             out->G_hat = st->held[3];
             return GTESTD_TDE_GFOFTSMC_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
-        out->alpha = t37;
-        out->e = t0;
+        out->alpha = alpha;
+        out->e = e;
         out->s = s;
         out->G_hat = G_hat;
-        st->k = t5;
+        st->k = t4;
         st->T1_prev = in_T1;
         st->gfoftsm_e0 = gfoftsm_e0;
         st->gfoftsm_int = gfoftsm_int;
@@ -447,15 +449,15 @@ int gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, co
         st->tde_y[tde_y_w + 500] = in_T1;
         st->tde_y_head = tde_y_w;
         const int tde_u_w = (tde_u_h == 0) ? 499 : (tde_u_h - 1);
-        st->tde_u[tde_u_w] = t37;
-        st->tde_u[tde_u_w + 500] = t37;
+        st->tde_u[tde_u_w] = alpha;
+        st->tde_u[tde_u_w + 500] = alpha;
         st->tde_u_head = tde_u_w;
         const int gfoftsm_De_hist_w = (gfoftsm_De_hist_h == 0) ? 998 : (gfoftsm_De_hist_h - 1);
-        st->gfoftsm_De_hist[gfoftsm_De_hist_w] = t0;
-        st->gfoftsm_De_hist[gfoftsm_De_hist_w + 999] = t0;
+        st->gfoftsm_De_hist[gfoftsm_De_hist_w] = e;
+        st->gfoftsm_De_hist[gfoftsm_De_hist_w + 999] = e;
         st->gfoftsm_De_hist_head = gfoftsm_De_hist_w;
-        st->held[0] = t37;
-        st->held[1] = t0;
+        st->held[0] = alpha;
+        st->held[1] = e;
         st->held[2] = s;
         st->held[3] = G_hat;
     }

@@ -89,48 +89,50 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
 
         /* Intermediate terms (30) */
-        const double t0 = in->T1_ref - in_T1;
-        const double t1 = fabs(t0);
-        const double t2 = p->n / p->m;
-        const double t3 = pow(t1, t2);
-        const double t4 = st->k + 1.0;
-        const double t5 = fmin(t4, 1099511627776.0);
-        const double t6 = ((double)(500.0 <= st->k));
-        const double t7 = tde_y_r[498] - tde_y_r[499];
+        /* e: tracking error T1* - T1 (Eq. 20) */
+        const double e = in->T1_ref - in_T1;
+        const double t0 = fabs(e);
+        const double t1 = p->n / p->m;
+        const double t2 = pow(t0, t1);
+        const double t3 = st->k + 1.0;
+        const double t4 = fmin(t3, 1099511627776.0);
+        const double t5 = ((double)(500.0 <= st->k));
+        const double t6 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t7 / 2.0e-5;
-        const double t8 = p->chi * tde_u_r[499];
-        const double t9 = tde_derivative - t8;
-        /* G_hat: TDE estimate y^(v)(t - nu) - chi u(t - nu), 0 until the history exists (docs/equations.md#sall-tde) */
-        const double G_hat = (t6 != 0.0 ? t9 : 0.0);
-        const double t10 = in->T1_ref_dot - G_hat;
-        const double t11 = (t0 < 0.0 ? (-1.0) : (t0 > 0.0 ? 1.0 : t0));
-        const double t12 = t11 * t3;
+        const double tde_derivative = t6 / 2.0e-5;
+        const double t7 = p->chi * tde_u_r[499];
+        const double t8 = tde_derivative - t7;
+        /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
+        const double G_hat = (t5 != 0.0 ? t8 : 0.0);
+        const double t9 = in->T1_ref_dot - G_hat;
+        const double t10 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t11 = t10 * t2;
         /* gtsm_term: integrand mu sig(e)^(n/m) (Eq. 65) */
-        const double gtsm_term = p->mu * t12;
-        const double t13 = 2.0e-5 * gtsm_term;
+        const double gtsm_term = p->mu * t11;
+        const double t12 = 2.0e-5 * gtsm_term;
         /* gtsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gtsm_int = st->gtsm_int + t13;
-        const double t14 = t0 + gtsm_int;
-        const double t15 = ((double)(st->k < 1.0));
-        const double t16 = (t15 != 0.0 ? t0 : 0.0);
-        const double t17 = ((double)(!(t15 != 0.0)));
-        const double t18 = (t17 != 0.0 ? st->gtsm_e0 : 0.0);
+        const double gtsm_int = st->gtsm_int + t12;
+        const double t13 = e + gtsm_int;
+        const double t14 = ((double)(st->k < 1.0));
+        const double t15 = (t14 != 0.0 ? e : 0.0);
+        const double t16 = ((double)(!(t14 != 0.0)));
+        const double t17 = (t16 != 0.0 ? st->gtsm_e0 : 0.0);
         /* gtsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gtsm_e0 = t16 + t18;
+        const double gtsm_e0 = t15 + t17;
         /* s: sliding variable e + int mu sig(e)^(n/m) - e(0) (Eq. 65) */
-        const double s = t14 - gtsm_e0;
+        const double s = t13 - gtsm_e0;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t19 = p->kappa * sw;
-        const double t20 = t10 + t19;
-        const double t21 = t20 + gtsm_term;
-        const double t22 = t21 / p->chi;
+        const double t18 = p->kappa * sw;
+        const double t19 = t9 + t18;
+        const double t20 = t19 + gtsm_term;
+        /* alpha: firing angle before the actuator limits (Eq. 67) */
+        const double alpha = t20 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t22 - t22) + (t0 - t0) + (s - s) + (G_hat - G_hat);
-        const double finite_0_1_ = (t5 - t5) + (in_T1 - in_T1) + (gtsm_e0 - gtsm_e0) + (gtsm_int - gtsm_int);
+        const double finite_0_0_ = (alpha - alpha) + (e - e) + (s - s) + (G_hat - G_hat);
+        const double finite_0_1_ = (t4 - t4) + (in_T1 - in_T1) + (gtsm_e0 - gtsm_e0) + (gtsm_int - gtsm_int);
         const double finite_res_ = finite_0_0_ + finite_0_1_;
         if (finite_res_ != finite_res_) {
             out->alpha = st->held[0];
@@ -139,11 +141,11 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
             out->G_hat = st->held[3];
             return GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
-        out->alpha = t22;
-        out->e = t0;
+        out->alpha = alpha;
+        out->e = e;
         out->s = s;
         out->G_hat = G_hat;
-        st->k = t5;
+        st->k = t4;
         st->T1_prev = in_T1;
         st->gtsm_e0 = gtsm_e0;
         st->gtsm_int = gtsm_int;
@@ -152,11 +154,11 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         st->tde_y[tde_y_w + 500] = in_T1;
         st->tde_y_head = tde_y_w;
         const int tde_u_w = (tde_u_h == 0) ? 499 : (tde_u_h - 1);
-        st->tde_u[tde_u_w] = t22;
-        st->tde_u[tde_u_w + 500] = t22;
+        st->tde_u[tde_u_w] = alpha;
+        st->tde_u[tde_u_w + 500] = alpha;
         st->tde_u_head = tde_u_w;
-        st->held[0] = t22;
-        st->held[1] = t0;
+        st->held[0] = alpha;
+        st->held[1] = e;
         st->held[2] = s;
         st->held[3] = G_hat;
     }

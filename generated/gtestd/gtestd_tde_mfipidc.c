@@ -93,31 +93,34 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const double tde_derivative = t3 / 2.0e-5;
         const double t4 = p->chi * tde_u_r[499];
         const double t5 = tde_derivative - t4;
-        /* G_hat: TDE estimate y^(v)(t - nu) - chi u(t - nu), 0 until the history exists (docs/equations.md#sall-tde) */
+        /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
         const double G_hat = (t2 != 0.0 ? t5 : 0.0);
         const double t6 = in->T1_ref_dot - G_hat;
-        const double t7 = in->T1_ref - in_T1;
-        const double t8 = p->K_p * t7;
-        const double t9 = 2.0e-5 * t7;
+        /* e: tracking error T1* - T1 (Eq. 20) */
+        const double e = in->T1_ref - in_T1;
+        const double t7 = p->K_p * e;
+        const double t8 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t9;
-        const double t10 = p->K_i * int_e;
-        const double t11 = t8 + t10;
-        const double t12 = ((double)(1.0 <= st->k));
-        const double t13 = in_T1 - st->T1_prev;
-        const double t14 = t13 / 2.0e-5;
+        const double int_e = st->int_e + t8;
+        const double t9 = p->K_i * int_e;
+        const double t10 = t7 + t9;
+        const double t11 = ((double)(1.0 <= st->k));
+        const double t12 = in_T1 - st->T1_prev;
+        const double t13 = t12 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t12 != 0.0 ? t14 : 0.0);
-        const double t15 = in->T1_ref_dot - T1_dot;
-        const double t16 = p->K_d * t15;
+        const double T1_dot = (t11 != 0.0 ? t13 : 0.0);
+        /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
+        const double edot = in->T1_ref_dot - T1_dot;
+        const double t14 = p->K_d * edot;
         /* delta: IPID feedback K_p e + K_i int e + K_d edot (Eq. 22) */
-        const double delta = t11 + t16;
-        const double t17 = t6 + delta;
-        const double t18 = t17 / p->chi;
+        const double delta = t10 + t14;
+        const double t15 = t6 + delta;
+        /* alpha: firing angle before the actuator limits (Eq. 22) */
+        const double alpha = t15 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t18 - t18) + (t7 - t7) + (G_hat - G_hat) + (t1 - t1);
+        const double finite_0_0_ = (alpha - alpha) + (e - e) + (G_hat - G_hat) + (t1 - t1);
         const double finite_0_1_ = (in_T1 - in_T1) + (int_e - int_e);
         const double finite_res_ = finite_0_0_ + finite_0_1_;
         if (finite_res_ != finite_res_) {
@@ -126,8 +129,8 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
             out->G_hat = st->held[2];
             return GTESTD_TDE_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
-        out->alpha = t18;
-        out->e = t7;
+        out->alpha = alpha;
+        out->e = e;
         out->G_hat = G_hat;
         st->k = t1;
         st->T1_prev = in_T1;
@@ -137,11 +140,11 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         st->tde_y[tde_y_w + 500] = in_T1;
         st->tde_y_head = tde_y_w;
         const int tde_u_w = (tde_u_h == 0) ? 499 : (tde_u_h - 1);
-        st->tde_u[tde_u_w] = t18;
-        st->tde_u[tde_u_w + 500] = t18;
+        st->tde_u[tde_u_w] = alpha;
+        st->tde_u[tde_u_w + 500] = alpha;
         st->tde_u_head = tde_u_w;
-        st->held[0] = t18;
-        st->held[1] = t7;
+        st->held[0] = alpha;
+        st->held[1] = e;
         st->held[2] = G_hat;
     }
     return GTESTD_TDE_MFIPIDC_STATUS_OK;

@@ -113,20 +113,22 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
         const double st_k1_hat = st->k1_hat;
         const double st_tde_y_0 = st->tde_y[0];
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k1_hat: adaptive gain k1_hat (Eq. 20): st->k1_hat */
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
         /* Intermediate terms (123) */
-        const double t0 = in->xd - in_x;
-        const double t1 = fabs(t0);
-        const double t2 = pow(t1, p->sigma1);
-        const double t3 = pow(t1, p->sigma2);
-        const double t4 = st->k + 1.0;
-        const double t5 = fmin(t4, 1099511627776.0);
-        const double t6 = (t0 < 0.0 ? (-1.0) : (t0 > 0.0 ? 1.0 : t0));
-        const double t7 = t6 * t2;
-        const double t8 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
-        const double t9 = 0.005049999999999891 * fontsm_f1_hist_r[1];
-        const double t10 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
+        /* e: tracking error x_d - x (Eq. 7) */
+        const double e = in->xd - in_x;
+        const double t0 = fabs(e);
+        const double t1 = pow(t0, p->sigma1);
+        const double t2 = pow(t0, p->sigma2);
+        const double t3 = st->k + 1.0;
+        const double t4 = fmin(t3, 1099511627776.0);
+        const double t5 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t6 = t5 * t1;
+        const double t7 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
+        const double t8 = 0.005049999999999891 * fontsm_f1_hist_r[1];
+        const double t9 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[196] = {
             0.0008290837499999824, 0.0004957920824999895, 0.000329701734862493, 0.00023503023670912003,
@@ -180,26 +182,26 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
             2.492291817246148e-7, 2.466862849973738e-7, 2.44182045437552e-7, 2.4171568407408726e-7
         };
         const double *const tx0 = fontsm_f1_hist_r + 3;
-        double ta0_0 = t7;
-        double ta0_1 = t8;
-        double ta0_2 = t9;
-        double ta0_3 = t10;
+        double ta0_0 = t6;
+        double ta0_1 = t7;
+        double ta0_2 = t8;
+        double ta0_3 = t9;
         for (int ti0 = 0; ti0 < 49; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t11 = ta0_0 + ta0_1;
-        const double t12 = ta0_2 + ta0_3;
-        const double t13 = t11 + t12;
+        const double t10 = ta0_0 + ta0_1;
+        const double t11 = ta0_2 + ta0_3;
+        const double t12 = t10 + t11;
         /* fontsm_f1_l1p1: D^1.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1p1 = 10964.78196143185 * t13;
-        const double t14 = p->alpha1 * fontsm_f1_l1p1;
-        const double t15 = t6 * t3;
-        const double t16 = (-0.99) * fontsm_f2_hist_r[0];
-        const double t17 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
-        const double t18 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1p1 = 10964.78196143185 * t12;
+        const double t13 = p->alpha1 * fontsm_f1_l1p1;
+        const double t14 = t5 * t2;
+        const double t15 = (-0.99) * fontsm_f2_hist_r[0];
+        const double t16 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
+        const double t17 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw1[196] = {
             (-0.0008374162500000006), (-0.0005041245825000004), (-0.0003369232626375003), (-0.0002411407922591252),
@@ -253,34 +255,35 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
             (-2.74602883763245e-7), (-2.718289764602559e-7), (-2.690969579594685e-7), (-2.664059883798738e-7)
         };
         const double *const tx1 = fontsm_f2_hist_r + 3;
-        double ta1_0 = t15;
-        double ta1_1 = t16;
-        double ta1_2 = t17;
-        double ta1_3 = t18;
+        double ta1_0 = t14;
+        double ta1_1 = t15;
+        double ta1_2 = t16;
+        double ta1_3 = t17;
         for (int ti1 = 0; ti1 < 49; ++ti1) {
             ta1_0 = ta1_0 + tw1[4 * ti1 + 0] * tx1[4 * ti1];
             ta1_1 = ta1_1 + tw1[4 * ti1 + 1] * tx1[4 * ti1 + 1];
             ta1_2 = ta1_2 + tw1[4 * ti1 + 2] * tx1[4 * ti1 + 2];
             ta1_3 = ta1_3 + tw1[4 * ti1 + 3] * tx1[4 * ti1 + 3];
         }
-        const double t19 = ta1_0 + ta1_1;
-        const double t20 = ta1_2 + ta1_3;
-        const double t21 = t19 + t20;
+        const double t18 = ta1_0 + ta1_1;
+        const double t19 = ta1_2 + ta1_3;
+        const double t20 = t18 + t19;
         /* fontsm_f2_l2: D^0.99[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2 = 9120.108393559096 * t21;
-        const double t22 = p->alpha2 * fontsm_f2_l2;
+        const double fontsm_f2_l2 = 9120.108393559096 * t20;
+        const double t21 = p->alpha2 * fontsm_f2_l2;
         /* fontsm_sdot_terms: alpha1 D^(lambda1+1)[sig(e)^sigma1] + alpha2 D^lambda2[sig(e)^sigma2] (feed-forward of Eqs. 14-19) (Eq. 7) */
-        const double fontsm_sdot_terms = t14 + t22;
-        const double t23 = in->xd_ddot + fontsm_sdot_terms;
-        const double t24 = ((double)(1.0 <= st->k));
-        const double t25 = in_x - st->x_prev;
-        const double t26 = t25 / 0.0001;
+        const double fontsm_sdot_terms = t13 + t21;
+        const double t22 = in->xd_ddot + fontsm_sdot_terms;
+        const double t23 = ((double)(1.0 <= st->k));
+        const double t24 = in_x - st->x_prev;
+        const double t25 = t24 / 0.0001;
         /* x_dot: backward difference (x_k - x_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double x_dot = (t24 != 0.0 ? t26 : 0.0);
-        const double t27 = in->xd_dot - x_dot;
-        const double t28 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
-        const double t29 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
-        const double t30 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
+        const double x_dot = (t23 != 0.0 ? t25 : 0.0);
+        /* edot: error rate dx_d/dt - (x(k) - x(k-1))/Ts (Eq. 7) */
+        const double edot = in->xd_dot - x_dot;
+        const double t26 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
+        const double t27 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
+        const double t28 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw2[196] = {
             (-0.0024544162500000025), (-0.001958624167500002), (-0.0016289224326375017), (-0.0013938921959283763),
@@ -334,25 +337,25 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
             (-4.8116037766815586e-5), (-4.7869351481818204e-5), (-4.762516943638065e-5), (-4.738345375230656e-5)
         };
         const double *const tx2 = fontsm_f1_hist_r + 3;
-        double ta2_0 = t7;
-        double ta2_1 = t28;
-        double ta2_2 = t29;
-        double ta2_3 = t30;
+        double ta2_0 = t6;
+        double ta2_1 = t26;
+        double ta2_2 = t27;
+        double ta2_3 = t28;
         for (int ti2 = 0; ti2 < 49; ++ti2) {
             ta2_0 = ta2_0 + tw2[4 * ti2 + 0] * tx2[4 * ti2];
             ta2_1 = ta2_1 + tw2[4 * ti2 + 1] * tx2[4 * ti2 + 1];
             ta2_2 = ta2_2 + tw2[4 * ti2 + 2] * tx2[4 * ti2 + 2];
             ta2_3 = ta2_3 + tw2[4 * ti2 + 3] * tx2[4 * ti2 + 3];
         }
-        const double t31 = ta2_0 + ta2_1;
-        const double t32 = ta2_2 + ta2_3;
-        const double t33 = t31 + t32;
+        const double t29 = ta2_0 + ta2_1;
+        const double t30 = ta2_2 + ta2_3;
+        const double t31 = t29 + t30;
         /* fontsm_f1_l1: D^0.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1 = 1.096478196143185 * t33;
-        const double t34 = p->alpha1 * fontsm_f1_l1;
-        const double t35 = 0.010000000000000009 * fontsm_f2_hist_r[0];
-        const double t36 = 0.005050000000000004 * fontsm_f2_hist_r[1];
-        const double t37 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1 = 1.096478196143185 * t31;
+        const double t32 = p->alpha1 * fontsm_f1_l1;
+        const double t33 = 0.010000000000000009 * fontsm_f2_hist_r[0];
+        const double t34 = 0.005050000000000004 * fontsm_f2_hist_r[1];
+        const double t35 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw3[196] = {
             0.0025460837500000015, 0.002041959167500001, 0.0017050359048625008, 0.0014638951126033756,
@@ -406,91 +409,96 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
             5.409122056835393e-5, 5.381939159189368e-5, 5.355029463393421e-5, 5.3283888645554337e-5
         };
         const double *const tx3 = fontsm_f2_hist_r + 3;
-        double ta3_0 = t15;
-        double ta3_1 = t35;
-        double ta3_2 = t36;
-        double ta3_3 = t37;
+        double ta3_0 = t14;
+        double ta3_1 = t33;
+        double ta3_2 = t34;
+        double ta3_3 = t35;
         for (int ti3 = 0; ti3 < 49; ++ti3) {
             ta3_0 = ta3_0 + tw3[4 * ti3 + 0] * tx3[4 * ti3];
             ta3_1 = ta3_1 + tw3[4 * ti3 + 1] * tx3[4 * ti3 + 1];
             ta3_2 = ta3_2 + tw3[4 * ti3 + 2] * tx3[4 * ti3 + 2];
             ta3_3 = ta3_3 + tw3[4 * ti3 + 3] * tx3[4 * ti3 + 3];
         }
-        const double t38 = ta3_0 + ta3_1;
-        const double t39 = ta3_2 + ta3_3;
-        const double t40 = t38 + t39;
+        const double t36 = ta3_0 + ta3_1;
+        const double t37 = ta3_2 + ta3_3;
+        const double t38 = t36 + t37;
         /* fontsm_f2_l2m1: D^-0.01[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2m1 = 0.9120108393559097 * t40;
-        const double t41 = p->alpha2 * fontsm_f2_l2m1;
-        const double t42 = t34 + t41;
+        const double fontsm_f2_l2m1 = 0.9120108393559097 * t38;
+        const double t39 = p->alpha2 * fontsm_f2_l2m1;
+        const double t40 = t32 + t39;
         /* s: FONTSM sliding variable e' + alpha1 D^lambda1[.] + alpha2 D^(lambda2-1)[.] (Eq. 7) */
-        const double s = t27 + t42;
-        const double t43 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t44 = fabs(s);
-        const double t45 = sqrt(t44);
-        const double t46 = t43 * t45;
-        const double t47 = st_k1_hat * t46;
+        const double s = edot + t40;
+        const double t41 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
+        const double t42 = fabs(s);
+        const double t43 = sqrt(t42);
+        const double t44 = t41 * t43;
+        const double t45 = st_k1_hat * t44;
         /* sdot: STA reaching law ds/dt without the disturbance (Table 1 (ref. [41])) */
-        const double sdot = st_omega - t47;
-        const double t48 = t23 - sdot;
-        const double t49 = p->Mbar * t48;
-        const double t50 = ((double)(2.0 <= st->k));
-        const double t51 = 2.0 * st_tde_y_0;
-        const double t52 = in_x - t51;
-        const double t53 = t52 + st->tde_y[1];
+        const double sdot = st_omega - t45;
+        const double t46 = t22 - sdot;
+        const double t47 = p->Mbar * t46;
+        const double t48 = ((double)(2.0 <= st->k));
+        const double t49 = 2.0 * st_tde_y_0;
+        const double t50 = in_x - t49;
+        const double t51 = t50 + st->tde_y[1];
         /* tde_derivative: y^(2)(t - nu), central difference, nu = 1 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t53 / 1.0e-8;
-        const double t54 = p->Mbar * tde_derivative;
-        const double t55 = (t50 != 0.0 ? t54 : 0.0);
-        const double t56 = st->tde_u - t55;
-        const double t57 = t49 + t56;
-        const double t58 = fmax(t57, (-20.0));
-        const double t59 = fmin(t58, 150.0);
-        const double t60 = p->theta3 * st_k1_hat;
-        const double t61 = ((double)(150.0 < t57));
-        const double t62 = ((double)(t57 < (-20.0)));
-        const double t63 = ((double)((t61 != 0.0) || (t62 != 0.0)));
-        const double t64 = (t63 != 0.0 ? st_k1_hat : 0.0);
-        const double t65 = ((double)(!(t63 != 0.0)));
-        const double t66 = ((double)(p->k1_max <= st_k1_hat));
-        const double t67 = -p->theta1;
-        const double t68 = (t66 != 0.0 ? t67 : 0.0);
-        const double t69 = ((double)(!(t66 != 0.0)));
-        const double t70 = ((double)(p->k1_min < st_k1_hat));
-        const double t71 = ((double)(st_k1_hat < p->k1_max));
-        const double t72 = ((double)((t70 != 0.0) && (t71 != 0.0)));
-        const double t73 = ((double)(t44 < p->Delta));
-        const double t74 = ((double)((t72 != 0.0) && (t73 != 0.0)));
-        const double t75 = -p->theta2;
-        const double t76 = (t74 != 0.0 ? t75 : 0.0);
-        const double t77 = ((double)(!(t74 != 0.0)));
-        const double t78 = (t77 != 0.0 ? p->theta1 : 0.0);
-        const double t79 = t76 + t78;
-        const double t80 = (t69 != 0.0 ? t79 : 0.0);
-        const double t81 = t68 + t80;
-        const double t82 = 0.0001 * t81;
-        const double t83 = st_k1_hat + t82;
-        const double t84 = (t65 != 0.0 ? t83 : 0.0);
-        const double t85 = t64 + t84;
-        const double t86 = t60 * t43;
-        const double t87 = ((double)(0.0 < t86));
-        const double t88 = ((double)((t61 != 0.0) && (t87 != 0.0)));
-        const double t89 = ((double)(t86 < 0.0));
-        const double t90 = ((double)((t62 != 0.0) && (t89 != 0.0)));
-        const double t91 = ((double)((t88 != 0.0) || (t90 != 0.0)));
-        const double t92 = (t91 != 0.0 ? st_omega : 0.0);
-        const double t93 = ((double)(!(t91 != 0.0)));
-        const double t94 = 0.0001 * t86;
-        const double t95 = st_omega - t94;
-        const double t96 = (t93 != 0.0 ? t95 : 0.0);
-        const double t97 = t92 + t96;
+        const double tde_derivative = t51 / 1.0e-8;
+        const double t52 = p->Mbar * tde_derivative;
+        const double t53 = (t48 != 0.0 ? t52 : 0.0);
+        /* H_hat: TDE estimate u(t - Dt) - Mbar x''(t - Dt) (Eq. 5) */
+        const double H_hat = st->tde_u - t53;
+        /* u: command voltage before the voltage limits (Eqs. 14-19) */
+        const double t54 = t47 + H_hat;
+        const double t55 = fmax(t54, (-20.0));
+        const double t56 = fmin(t55, 150.0);
+        /* k2_hat: adaptive gain k2_hat (Eq. 21) */
+        const double k2_hat = p->theta3 * st_k1_hat;
+        const double t57 = ((double)(150.0 < t54));
+        const double t58 = ((double)(t54 < (-20.0)));
+        /* aw_k1_hat: k1_hat held while the control is limited (docs/equations.md#sall-actuator-limits) */
+        const double aw_k1_hat = ((double)((t57 != 0.0) || (t58 != 0.0)));
+        const double t59 = (aw_k1_hat != 0.0 ? st_k1_hat : 0.0);
+        const double t60 = ((double)(!(aw_k1_hat != 0.0)));
+        const double t61 = ((double)(p->k1_max <= st_k1_hat));
+        const double t62 = -p->theta1;
+        const double t63 = (t61 != 0.0 ? t62 : 0.0);
+        const double t64 = ((double)(!(t61 != 0.0)));
+        const double t65 = ((double)(p->k1_min < st_k1_hat));
+        const double t66 = ((double)(st_k1_hat < p->k1_max));
+        const double t67 = ((double)((t65 != 0.0) && (t66 != 0.0)));
+        const double t68 = ((double)(t42 < p->Delta));
+        const double t69 = ((double)((t67 != 0.0) && (t68 != 0.0)));
+        const double t70 = -p->theta2;
+        const double t71 = (t69 != 0.0 ? t70 : 0.0);
+        const double t72 = ((double)(!(t69 != 0.0)));
+        const double t73 = (t72 != 0.0 ? p->theta1 : 0.0);
+        const double t74 = t71 + t73;
+        const double t75 = (t64 != 0.0 ? t74 : 0.0);
+        const double t76 = t63 + t75;
+        const double t77 = 0.0001 * t76;
+        const double t78 = st_k1_hat + t77;
+        const double t79 = (t60 != 0.0 ? t78 : 0.0);
+        const double t80 = t59 + t79;
+        const double t81 = k2_hat * t41;
+        const double t82 = ((double)(0.0 < t81));
+        const double t83 = ((double)((t57 != 0.0) && (t82 != 0.0)));
+        const double t84 = ((double)(t81 < 0.0));
+        const double t85 = ((double)((t58 != 0.0) && (t84 != 0.0)));
+        /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
+        const double aw_omega = ((double)((t83 != 0.0) || (t85 != 0.0)));
+        const double t86 = (aw_omega != 0.0 ? st_omega : 0.0);
+        const double t87 = ((double)(!(aw_omega != 0.0)));
+        const double t88 = 0.0001 * t81;
+        const double t89 = st_omega - t88;
+        const double t90 = (t87 != 0.0 ? t89 : 0.0);
+        const double t91 = t86 + t90;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t59 - t59) + (t0 - t0) + (s - s) + (t56 - t56);
-        const double finite_0_1_ = (st_k1_hat - st_k1_hat) + (t60 - t60) + (st_omega - st_omega) + (t5 - t5);
-        const double finite_0_2_ = (in_x - in_x) + (st_tde_y_0 - st_tde_y_0) + (t85 - t85) + (t97 - t97);
-        const double finite_0_3_ = (t7 - t7) + (t15 - t15);
+        const double finite_0_0_ = (t56 - t56) + (e - e) + (s - s) + (H_hat - H_hat);
+        const double finite_0_1_ = (st_k1_hat - st_k1_hat) + (k2_hat - k2_hat) + (st_omega - st_omega) + (t4 - t4);
+        const double finite_0_2_ = (in_x - in_x) + (st_tde_y_0 - st_tde_y_0) + (t80 - t80) + (t91 - t91);
+        const double finite_0_3_ = (t6 - t6) + (t14 - t14);
         const double finite_res_ = finite_0_0_ + finite_0_1_ + finite_0_2_ + finite_0_3_;
         if (finite_res_ != finite_res_) {
             out->u = st->held[0];
@@ -502,34 +510,34 @@ int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_para
             out->omega = st->held[6];
             return PDA_ASTA_FONTSM_STATUS_NONFINITE_RESULT;
         }
-        out->u = t59;
-        out->e = t0;
+        out->u = t56;
+        out->e = e;
         out->s = s;
-        out->H_hat = t56;
+        out->H_hat = H_hat;
         out->k1_hat = st_k1_hat;
-        out->k2_hat = t60;
+        out->k2_hat = k2_hat;
         out->omega = st_omega;
-        st->k = t5;
+        st->k = t4;
         st->x_prev = in_x;
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
-        st->tde_u = t59;
-        st->k1_hat = t85;
-        st->omega = t97;
+        st->tde_u = t56;
+        st->k1_hat = t80;
+        st->omega = t91;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
-        st->fontsm_f1_hist[fontsm_f1_hist_w] = t7;
-        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t7;
+        st->fontsm_f1_hist[fontsm_f1_hist_w] = t6;
+        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t6;
         st->fontsm_f1_hist_head = fontsm_f1_hist_w;
         const int fontsm_f2_hist_w = (fontsm_f2_hist_h == 0) ? 198 : (fontsm_f2_hist_h - 1);
-        st->fontsm_f2_hist[fontsm_f2_hist_w] = t15;
-        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t15;
+        st->fontsm_f2_hist[fontsm_f2_hist_w] = t14;
+        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t14;
         st->fontsm_f2_hist_head = fontsm_f2_hist_w;
-        st->held[0] = t59;
-        st->held[1] = t0;
+        st->held[0] = t56;
+        st->held[1] = e;
         st->held[2] = s;
-        st->held[3] = t56;
+        st->held[3] = H_hat;
         st->held[4] = st_k1_hat;
-        st->held[5] = t60;
+        st->held[5] = k2_hat;
         st->held[6] = st_omega;
     }
     return PDA_ASTA_FONTSM_STATUS_OK;

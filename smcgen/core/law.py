@@ -251,6 +251,22 @@ class CheckResult:
     lower : float, optional
         The lower end of a two-sided condition ``lower < value < bound`` (``relation`` is then
         ``"<"`` or ``"<="`` and applies to both ends).
+    origin : {"derived", "assumption", "paper"}, optional
+        Where the condition comes from (:data:`ORIGINS`): derived from the law's step graph and the
+        plant model, a stated assumption, or as printed in the paper (``eq``).
+    origin_detail : str, optional
+        What it is derived from, or which assumption / printed equation it is.
+    assumed : dict, optional
+        The assumed quantities the condition uses, by name, with their values.
+    checked_along : str, optional
+        Where the simulation measures those assumptions (e.g. a table of ``smcgen run``).
+    evidence : list of Evidence, optional
+        The forms of the implemented law the condition relies on; :attr:`applies` is True only
+        when every one holds.
+    paper : str, optional
+        The paper's printed condition beside a derived one.
+    paper_relation : str, optional
+        How the derived condition relates to the printed one (``"equal"``, or the difference).
 
     Notes
     -----
@@ -261,13 +277,7 @@ class CheckResult:
     ``[PASS] G_tilde_max < kappa  value = 50, bound = 200, margin = 150`` and
     ``[PASS] kappa > G_tilde_max  value = 200, bound = 50, margin = 150`` say the same thing.
 
-    The analysis fields (all optional, so a law may return the plain form): ``origin`` -- where
-    the condition comes from, one of :data:`ORIGINS`: ``"derived"`` (from the law's step graph and
-    the plant model), ``"assumption"`` (a stated assumption; ``assumed`` gives its value and
-    ``checked_along`` where the simulation measures it) or ``"paper"`` (as printed, ``eq``);
-    ``evidence`` -- the forms of the implemented law the condition relies on (:class:`Evidence`);
-    ``paper`` -- the paper's printed condition beside a derived one and ``paper_relation`` how the
-    two differ.
+    The analysis fields are all optional, so a law may return the plain form.
     """
 
     name: str
