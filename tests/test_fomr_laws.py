@@ -225,7 +225,7 @@ class EditedSingleTrack(FOMRSingleTrack):
     """The single-track model with one more term: the yaw moment also pushes the sideslip, c_mz M_z / (m v_x)."""
 
     name = "fomr_single_track_edited"
-    params = ParamSet(list(FOMRSingleTrack.params) + [Param("c_mz", 2.0, "-", "yaw moment into sideslip (test term)")],
+    params = ParamSet(list(FOMRSingleTrack.params) + [Param("c_mz", 2.0, unit="-", doc="yaw moment into sideslip (test term)")],
                       list(FOMRSingleTrack.params.relations))
 
     def dynamics(self, x, u, d, th):
@@ -236,8 +236,7 @@ class StifferSingleTrack(FOMRSingleTrack):
     """The single-track model with another front cornering stiffness default."""
 
     name = "fomr_single_track_stiff"
-    params = ParamSet([Param(p.name, 2.0e4 if p.name == "c_f" else p.default, p.unit, p.doc, p.symbol, p.eq, p.conditions,
-                             p.source) for p in FOMRSingleTrack.params], list(FOMRSingleTrack.params.relations))
+    params = ParamSet([Param(p.name, 2.0e4 if p.name == "c_f" else p.default, unit=p.unit, doc=p.doc, symbol=p.symbol, eq=p.eq, conditions=p.conditions, source=p.source) for p in FOMRSingleTrack.params], list(FOMRSingleTrack.params.relations))
 
 
 def _tag_value(law, name):
