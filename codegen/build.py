@@ -23,7 +23,6 @@ import json
 import os
 import re
 import shutil
-import stat
 import subprocess
 import tempfile
 import threading
@@ -31,6 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
+from smcgen.core.diskcache import CacheError, cache_dir
+from smcgen.core.diskcache import private as _private
+from smcgen.core.diskcache import sha256_file as _sha256
 from smcgen.core.params import SmcgenError
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wshadow", "-Werror")
@@ -137,34 +139,6 @@ def _version_text(cc: str) -> str:
 COMPILER_ENV = ("CPATH", "C_INCLUDE_PATH", "LIBRARY_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH", "SOURCE_DATE_EPOCH",
                 "CCC_OVERRIDE_OPTIONS", "LD_LIBRARY_PATH")
 MANIFEST = "manifest.json"
-
-
-class CacheError(SmcgenError):
-    """The build cache is not private to the current user (exit code 2)."""
-
-    exit_code = 2
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def _private(path: Path, what: str) -> None:
-    """Refuse ``path`` (not followed if a link) unless it is owned by this user and not writable by others."""
-    st = os.lstat(path)
-    me = os.geteuid()
-    if stat.S_ISLNK(st.st_mode):
-        raise CacheError(f"{what} {path} is a symbolic link: smcgen loads no compiled code through it; remove it")
-    if st.st_uid != me:
-        raise CacheError(f"{what} {path} is owned by uid {st.st_uid}, not by you (uid {me}): smcgen loads no compiled "
-                         f"code another user could have written; remove it or set SMCGEN_CACHE to a folder of your own")
-    if st.st_mode & 0o022:
-        raise CacheError(f"{what} {path} is writable by other users (mode {stat.S_IMODE(st.st_mode):04o}): smcgen loads "
-                         f"no compiled code from it; 'chmod go-w {path}' or set SMCGEN_CACHE to a folder of your own")
 
 
 def _valid_entry(entry: Path, key: str, target: str) -> bool:
@@ -342,25 +316,6 @@ def find_compiler() -> str:
     raise CompilerNotFound(
         "no C compiler found: set CC or install one of cc, gcc, clang (e.g. 'apt-get install gcc')"
     )
-
-
-def cache_dir() -> Path:
-    """The build cache folder (``$SMCGEN_CACHE``, default ``~/.cache/smcgen``), created private (0700).
-
-    Raises :class:`CacheError` unless it is a folder owned by the current user and not writable by
-    others: smcgen loads compiled code from it.
-    """
-    d = Path(os.environ.get("SMCGEN_CACHE") or Path.home() / ".cache" / "smcgen").resolve()
-    try:
-        d.mkdir(parents=True, exist_ok=True, mode=0o700)
-    except FileExistsError:
-        raise CacheError(f"build cache {d} (SMCGEN_CACHE) is a file, not a folder; set SMCGEN_CACHE to a folder of your own") from None
-    except OSError as exc:
-        raise CacheError(f"cannot create the build cache {d} (SMCGEN_CACHE): {exc.strerror or exc}") from None
-    if not d.is_dir():
-        raise CacheError(f"build cache {d} (SMCGEN_CACHE) is a file, not a folder; set SMCGEN_CACHE to a folder of your own")
-    _private(d, "build cache")
-    return d
 
 
 def compile_shared(sources: Mapping[str, str], name: str, extra_flags: Sequence[str] = (),

@@ -371,30 +371,35 @@ class GTESTDCase(CaseStudy):
                         "reads both off its Figs. 7-8 (Simulink ode45, variable step), this is the fixed-step mode.")
         return tq
 
+    def _scene_plots(self, sc, runs, labels, out_dir: Path) -> list[Path]:
+        """The response and adaptive-gain figures of scene ``sc``."""
+        paths = []
+        items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
+        items = [(k, r) for k, r in items if not self._stats(r)["diverged"]]
+        if not items:
+            return []
+        t = items[0][1].t
+        resp = [(t, items[0][1]["T1_ref"], "target T1*", {"color": "k", "linestyle": "--"})]
+        resp += [(r.t, r["T1"], labels[k]) for k, r in items]
+        err = [(r.t, r["e"], labels[k]) for k, r in items]
+        ctl = [(r.t, r["alpha"], labels[k]) for k, r in items]
+        paths.append(time_panels(out_dir / f"gtestd_{sc.key}.png", f"GTESTD {sc.title}", [
+            {"ylabel": "T1 [K]", "lines": resp},
+            {"ylabel": "e [K] (symlog)", "lines": err, "yscale": "symlog", "yscale_kw": {"linthresh": 0.01}},
+            {"ylabel": "alpha [rad]", "lines": ctl},
+        ]))
+        adaptive = [(r.t, r["g0_hat"], labels[k]) for k, r in items if "g0_hat" in r.output_names]
+        if adaptive:
+            paths.append(time_panels(out_dir / f"gtestd_{sc.key}_adaptive.png", f"GTESTD {sc.title}: adaptive gain",
+                                     [{"ylabel": "g0_hat [K/s]", "lines": adaptive}]))
+        return paths
+
     def plots(self, runs, out_dir: Path):
         labels = {e.key: e.label for e in self.law_entries()}
         paths = []
         for sc in self.scenarios():
-            if sc.key.endswith("_tuned"):  # the tuned copies are in the tables and the convergence plot
-                continue
-            items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
-            items = [(k, r) for k, r in items if not self._stats(r)["diverged"]]
-            if not items:
-                continue
-            t = items[0][1].t
-            resp = [(t, items[0][1]["T1_ref"], "target T1*", {"color": "k", "linestyle": "--"})]
-            resp += [(r.t, r["T1"], labels[k]) for k, r in items]
-            err = [(r.t, r["e"], labels[k]) for k, r in items]
-            ctl = [(r.t, r["alpha"], labels[k]) for k, r in items]
-            paths.append(time_panels(out_dir / f"gtestd_{sc.key}.png", f"GTESTD {sc.title}", [
-                {"ylabel": "T1 [K]", "lines": resp},
-                {"ylabel": "e [K] (symlog)", "lines": err, "yscale": "symlog", "yscale_kw": {"linthresh": 0.01}},
-                {"ylabel": "alpha [rad]", "lines": ctl},
-            ]))
-            adaptive = [(r.t, r["g0_hat"], labels[k]) for k, r in items if "g0_hat" in r.output_names]
-            if adaptive:
-                paths.append(time_panels(out_dir / f"gtestd_{sc.key}_adaptive.png", f"GTESTD {sc.title}: adaptive gain",
-                                         [{"ylabel": "g0_hat [K/s]", "lines": adaptive}]))
+            if not sc.key.endswith("_tuned"):  # the tuned copies are in the tables and the convergence plot
+                paths += self._scene_plots(sc, runs, labels, out_dir)  # one scene's runs alive at a time
         docs = {self.law(k).title: d for k in TUNING.laws if (d := self.tuned_document(k)) is not None}
         if docs:
             paths.append(tuning_convergence(out_dir / "gtestd_tuning_convergence.png",

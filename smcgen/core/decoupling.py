@@ -25,6 +25,7 @@ For ``xdot = f(x, u, d, theta)``, ``y = h(x, theta)`` (n states, j inputs, g out
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -32,6 +33,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_digest
 from smcgen.core.plant import Plant
 
 # --- CasADi SX -> SymPy --------------------------------------------------------------------------
@@ -233,7 +235,16 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
 
     ``symbolic_params``: keep the parameters as symbols (the determinant then shows the parameter
     conditions); the nominal-point evaluation uses the defaults updated by ``plant_params``.
+    The result is cached on disk (:func:`smcgen.core.diskcache.cached`), keyed by the plant's
+    symbolic definition, the arguments, this module's source and the SymPy and CasADi versions.
     """
+    key = key_digest("analyse_decoupling", plant_fingerprint(plant), sorted((plant_params or {}).items()),
+                     symbolic_params, source_digest(sys.modules[__name__]), sp.__version__, ca.__version__)
+    return cached("decoupling", key, lambda: _analyse_decoupling(plant, plant_params, symbolic_params))
+
+
+def _analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = None,
+                        symbolic_params: bool = True) -> DecouplingResult:
     n, nu, ny, nd = plant.nx, plant.nu, plant.ny, plant.nd
     x = ca.SX.sym("x", n)
     u = ca.SX.sym("u", nu)

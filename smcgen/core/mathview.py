@@ -15,6 +15,7 @@ This module turns them into
 from __future__ import annotations
 
 import base64
+import functools
 import io
 import re
 import sys
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 from smcgen.core.decoupling import casadi_to_sympy
+from smcgen.core.diskcache import cached, key_digest, source_digest
 
 MAX_DERIVED_INSTRUCTIONS = 300
 
@@ -152,14 +154,28 @@ def docstring_math(law) -> list[MathItem]:
 
 
 # --- images --------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
 def latex_png(latex: str, fontsize: int = 13) -> bytes | None:
-    """PNG of ``$latex$`` rendered by matplotlib mathtext, or None if mathtext cannot parse it."""
+    """PNG of ``$latex$`` rendered by matplotlib mathtext, or None if mathtext cannot parse it.
+
+    Each distinct equation is rendered once per process and kept in the on-disk cache
+    (:func:`smcgen.core.diskcache.cached`, keyed by the LaTeX, the font size, matplotlib's version
+    and this module's source).
+    """
+    import matplotlib
+
+    key = key_digest("latex_png", latex, fontsize, matplotlib.__version__, source_digest(sys.modules[__name__]))
+    return cached("equations", key, lambda: _render_png(latex, fontsize))
+
+
+def _render_png(latex: str, fontsize: int) -> bytes | None:
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(0.01, 0.01))
+    # the figure's dpi is the output's, so the tight bounding box and the image parse the text once
+    fig = Figure(figsize=(0.01, 0.01), dpi=110)
     fig.text(0, 0, f"${_mathtext(latex)}$", fontsize=fontsize)
     buf = io.BytesIO()
     try:

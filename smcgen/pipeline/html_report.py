@@ -139,35 +139,51 @@ def _resources(generated_dir: Path, key: str) -> list[str]:
     return out
 
 
+def law_sections(case) -> str:
+    """The HTML of every law of ``case``: equations and conditions (the costly part of a case's
+    section: SymPy and the equation images; rendered in a worker process by ``smcgen run``)."""
+    body = []
+    for entry in case.law_entries():
+        body += _law_section(case, entry)
+    return "\n".join(body)
+
+
+def case_section(c: dict, generated_dir: Path = Path("generated"), laws_html: str | None = None) -> str:
+    """The HTML of one case study: ``c`` = {"case": CaseStudy, "tables": [Table], "plots": [Path],
+    "verification": [dict]}; ``laws_html`` is :func:`law_sections` when already rendered."""
+    case = c["case"]
+    body = [f'<h2 id="{_e(case.key)}">{_e(case.title)}</h2>']
+    body.append(f"<p>Paper: {_e(case.paper)}</p>")
+    body.append("<h3>Results</h3>")
+    for t in c["tables"]:
+        body.append(f"<h4>{_e(t.title)}</h4>")
+        body.append(_table(t.columns, t.rows))
+        for n in t.notes:
+            body.append(f'<p class="notes">{_e(n)}</p>')
+    if c["plots"]:
+        body.append("<h3>Plots</h3>")
+    for p in c["plots"]:
+        p = Path(p)
+        body.append(f"<figure>{_img(p.read_bytes(), p.stem)}<figcaption>{_e(p.name)}</figcaption></figure>")
+    body.append("<h3>Laws: equations and conditions</h3>")
+    body.append(law_sections(case) if laws_html is None else laws_html)
+    body.append("<h3>Verification: generated C vs Python reference</h3>")
+    rows = [[v["scenario"], v["law"], v["samples"], v["max_rel_dx"], v["max_rel_du"], v["bit_identical"],
+             _Raw('<span class="pass">PASS</span>' if v["passed"] else '<span class="fail">FAIL</span>')]
+            for v in c["verification"]]
+    body.append(_table(["scene", "law", "samples", "max rel |dx|", "max rel |du|", "bit-identical", "result"], rows, left=(0, 1)))
+    body += _resources(generated_dir, case.key)
+    return "\n".join(body)
+
+
 def render(cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None) -> str:
-    """``cases``: [{"case": CaseStudy, "tables": [Table], "plots": [Path], "verification": [dict], "wall_s": float}]."""
+    """``cases``: [{"case": CaseStudy, "tables": [Table], "plots": [Path], "verification": [dict], "wall_s": float}],
+    each optionally with its ``"html"`` already rendered by :func:`case_section`."""
     body = [f"<h1>smcgen report</h1><p>smcgen {_e(__version__)}"
             + (f"; wall time {wall_s:.1f} s" if wall_s is not None else "") + "</p>"]
     body.append("<nav>" + "".join(f'<a href="#{_e(c["case"].key)}">{_e(c["case"].key)}</a>' for c in cases) + "</nav>")
     for c in cases:
-        case = c["case"]
-        body.append(f'<h2 id="{_e(case.key)}">{_e(case.title)}</h2>')
-        body.append(f"<p>Paper: {_e(case.paper)}</p>")
-        body.append("<h3>Results</h3>")
-        for t in c["tables"]:
-            body.append(f"<h4>{_e(t.title)}</h4>")
-            body.append(_table(t.columns, t.rows))
-            for n in t.notes:
-                body.append(f'<p class="notes">{_e(n)}</p>')
-        if c["plots"]:
-            body.append("<h3>Plots</h3>")
-        for p in c["plots"]:
-            p = Path(p)
-            body.append(f"<figure>{_img(p.read_bytes(), p.stem)}<figcaption>{_e(p.name)}</figcaption></figure>")
-        body.append("<h3>Laws: equations and conditions</h3>")
-        for entry in case.law_entries():
-            body += _law_section(case, entry)
-        body.append("<h3>Verification: generated C vs Python reference</h3>")
-        rows = [[v["scenario"], v["law"], v["samples"], v["max_rel_dx"], v["max_rel_du"], v["bit_identical"],
-                 _Raw('<span class="pass">PASS</span>' if v["passed"] else '<span class="fail">FAIL</span>')]
-                for v in c["verification"]]
-        body.append(_table(["scene", "law", "samples", "max rel |dx|", "max rel |du|", "bit-identical", "result"], rows, left=(0, 1)))
-        body += _resources(generated_dir, case.key)
+        body.append(c["html"] if c.get("html") is not None else case_section(c, generated_dir))
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>smcgen report</title>\n"
             f"<style>{CSS}</style>\n</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n")

@@ -17,8 +17,10 @@ def _plt():
 
 
 def decimate(t, *ys, max_points: int = 4000):
+    """One sample in every ``ceil(len(t) / max_points)``, as new arrays (a plotted line keeps no
+    reference to the run's full arrays)."""
     step = max(1, int(np.ceil(len(t) / max_points)))
-    return (np.asarray(t)[::step],) + tuple(np.asarray(y)[::step] for y in ys)
+    return (np.array(np.asarray(t)[::step]),) + tuple(np.array(np.asarray(y)[::step]) for y in ys)
 
 
 def envelope(t, y, max_points: int = 4000):
@@ -37,7 +39,7 @@ def envelope(t, y, max_points: int = 4000):
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bins of a diverged run
         lo, hi, mean = np.nanmin(yy, axis=1), np.nanmax(yy, axis=1), np.nanmean(yy, axis=1)
-    return t[::step], lo, hi, mean
+    return np.array(t[::step]), lo, hi, mean
 
 
 MEAN_BINS = 10  # the mean line of a chattering signal averages this many envelope bins
@@ -116,11 +118,20 @@ def time_panels(path: Path, title: str, panels: list[dict], xlabel: str = "t [s]
         ax.legend(fontsize=7, loc="upper left" if zoom is not None else "best")
     axes[-1, 0].set_xlabel(xlabel)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    _margins(fig, len(panels))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return path
+
+
+def _margins(fig, n_panels: int) -> None:
+    """Fixed margins in inches (0.9 left, 0.2 right, 0.5 above the first panel for the title,
+    0.55 below the last for the time axis, 0.45 between panels): the figure is laid out without the
+    extra drawing pass of ``tight_layout``."""
+    w, h = fig.get_size_inches()
+    panel = max((h - 0.5 - 0.55 - 0.45 * (n_panels - 1)) / n_panels, 0.3)
+    fig.subplots_adjust(left=0.9 / w, right=1.0 - 0.2 / w, top=1.0 - 0.5 / h, bottom=0.55 / h, hspace=0.45 / panel)
 
 
 def _seconds(v: float) -> str:
@@ -137,7 +148,7 @@ def _inset(ax, drawn, k0: int, k1: int) -> None:
         if len(t) < k1:
             continue
         st = {k: v for k, v in style.items() if k in ("linestyle",)}
-        axins.plot((t[k0:k1] - t0[k0]) * 1e3, y[k0:k1], color=h.get_color(), linewidth=0.7, drawstyle="steps-post", **st)
+        axins.plot((t[k0:k1] - t0[k0]) * 1e3, np.array(y[k0:k1]), color=h.get_color(), linewidth=0.7, drawstyle="steps-post", **st)
         ys.append(y[k0:k1])
     if not ys:
         axins.remove()
