@@ -8,6 +8,7 @@ and ``generated/`` can be checked for staleness.
 """
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
 from dataclasses import dataclass
@@ -27,8 +28,10 @@ from smcgen.codegen.spec import (PAPER_DEFAULTS_DOC, RING_MIN, FileHeader, is_sh
 TEMPLATES = Path(__file__).parent / "templates" / "c"
 
 
+@functools.lru_cache(maxsize=None)
 def environment() -> jinja2.Environment:
-    """The Jinja2 environment of the C templates (strict: an undefined name is an error)."""
+    """The Jinja2 environment of the C templates (strict: an undefined name is an error), made once per
+    process (it keeps the compiled templates)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES)),
         undefined=jinja2.StrictUndefined,

@@ -36,6 +36,8 @@ Laws run in both scenes (labels in the tables):
 """
 from __future__ import annotations
 
+import functools
+
 import math
 from pathlib import Path
 
@@ -521,6 +523,12 @@ def sp_short(e, n=120):
     return s if len(s) <= n else s[:n] + " ..."
 
 
+def _analyses(case):
+    """The decoupling analysis of each plant (cached on disk; the decoupling table reads it)."""
+    return [functools.partial(analyse_decoupling, p) for p in case.plants()]
+
+
+FOMRCase.analyses = _analyses
 FOMRCase.tables = lambda self, runs: _tables(self, runs)
 FOMRCase.plots = lambda self, runs, out_dir: _plots(self, runs, Path(out_dir))
 FOMRCase.extra = lambda self, out_dir, quick=False: _extra(self, Path(out_dir), quick)

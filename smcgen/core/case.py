@@ -157,6 +157,12 @@ class CaseStudy:
         """Case-specific studies that are not closed loops of one law (e.g. reaching-law simulations)."""
         return [], []
 
+    def analyses(self) -> list[Callable[[], object]]:
+        """Independent symbolic analyses the case's tables or extra studies need (each a callable whose
+        result is cached on disk, e.g. a decoupling analysis of one plant); ``smcgen run`` runs them
+        first, in parallel worker processes, so the studies that use them find them computed."""
+        return []
+
     def conditions(self, law_key: str, values: dict) -> list[CheckResult]:
         return self.law(law_key).conditions(values)
 

@@ -3,6 +3,7 @@ verification of the generated C, and the report (``report.md``, ``report.html``,
 ``summary.json``)."""
 from __future__ import annotations
 
+import cProfile
 import ctypes
 import multiprocessing as mp
 import os
@@ -86,6 +87,13 @@ def _verify_task(key: str, scene_index: int, law: str):
     return res, [], t0, time.monotonic()
 
 
+def _analysis_task(key: str, index: int):
+    job = _JOBS[key]
+    t0 = time.monotonic()
+    job["case"].analyses()[index]()  # cached on disk: the study that needs it reads the cache
+    return None, [], t0, time.monotonic()
+
+
 def _laws_task(key: str):
     job = _JOBS[key]
     t0 = time.monotonic()
@@ -104,9 +112,20 @@ def return_large_blocks() -> None:
 
 
 def _call(task):
+    """Run one task; with ``$SMCGEN_PROFILE`` (a folder) under cProfile, its statistics written to
+    ``<folder>/<task>-<case>-<pid>-<n>.prof`` (``smcgen bench --sections profile`` merges them)."""
     fn, args = task
     return_large_blocks()
-    return fn(*args)
+    folder = os.environ.get("SMCGEN_PROFILE")
+    if not folder:
+        return fn(*args)
+    prof = cProfile.Profile()
+    try:
+        return prof.runcall(fn, *args)
+    finally:
+        fd, path = tempfile.mkstemp(prefix=f"{fn.__name__.strip('_')}-{args[0]}-{os.getpid()}-", suffix=".prof", dir=folder)
+        os.close(fd)
+        prof.dump_stats(path)
 
 
 def report_workers(n_tasks: int) -> int:
@@ -148,14 +167,20 @@ def _run_tasks(cases: dict, folders: dict, workers: int, progress):
     ready = []  # (priority, seq, case key, kind, task)
     seq = iter(range(1 << 30))
     pending_scenes = {}
+    pending_analyses = {}  # the extra studies start when the case's analyses are cached
     spilled = {k: {} for k in keys}
     results = {k: {"verification": {}, "start": None, "end": None, "lines": [], "n_open": 0} for k in keys}
     for k, case in cases.items():
         scenes = case.scenarios()
         pending_scenes[k] = len(scenes)
+        # (with the analysis cache off, the study computes its analyses itself)
+        n_analyses = pending_analyses[k] = len(case.analyses()) if os.environ.get("SMCGEN_ANALYSIS_CACHE", "1") != "0" else 0
+        for i in range(n_analyses):
+            ready.append(((-1, rank[k]), next(seq), k, "analysis", (_analysis_task, (k, i))))
         for i in range(len(scenes)):
             ready.append(((0, rank[k]), next(seq), k, "scene", (_scene_task, (k, i, str(folders[k])))))
-        ready.append(((2, rank[k]), next(seq), k, "extra", (_extra_task, (k,))))
+        if n_analyses == 0:
+            ready.append(((2, rank[k]), next(seq), k, "extra", (_extra_task, (k,))))
         ready.append(((2, rank[k]), next(seq), k, "laws", (_laws_task, (k,))))
         seen = set()
         for i, sc in enumerate(scenes):
@@ -165,7 +190,7 @@ def _run_tasks(cases: dict, folders: dict, workers: int, progress):
                 if law not in seen:
                     seen.add(law)
                     ready.append(((3, rank[k]), next(seq), k, ("verify", law), (_verify_task, (k, i, law))))
-        results[k]["n_open"] = len(scenes) + 3 + len(seen)  # scenes, tables, extra, laws, verifications
+        results[k]["n_open"] = n_analyses + len(scenes) + 3 + len(seen)  # analyses, scenes, tables, extra, laws, verifications
         if not scenes:
             ready.append(((1, rank[k]), next(seq), k, "tables", (_tables_task, (k, str(folders[k]), {}))))
     total = sum(r["n_open"] for r in results.values())
@@ -201,6 +226,10 @@ def _run_tasks(cases: dict, folders: dict, workers: int, progress):
                         ready.append(((1, rank[k]), next(seq), k, "tables", (_tables_task, (k, str(folders[k]), spilled[k]))))
                 elif isinstance(kind, tuple):
                     r["verification"][kind[1]] = res
+                elif kind == "analysis":
+                    pending_analyses[k] -= 1
+                    if pending_analyses[k] == 0:
+                        ready.append(((2, rank[k]), next(seq), k, "extra", (_extra_task, (k,))))
                 else:
                     r[kind] = res
                 if r["n_open"] == 0:
