@@ -19,16 +19,22 @@ figure is the median over many batches of the mean time per step within a batch.
 from __future__ import annotations
 
 import ctypes
+import functools
+import io
 import json
 import math
 import os
 import platform
+import pstats
+import re
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
+from dataclasses import replace as dc_replace
 from pathlib import Path
 
 import casadi as ca
@@ -100,6 +106,11 @@ int bench_run(const double *W, long n, long batch, long reps, double *ns, double
     free(in);
     free(st);
     return 0;
+}}
+
+long bench_state_size(void)
+{{
+    return (long)sizeof({prefix}_state_t);
 }}
 """
 
@@ -181,6 +192,7 @@ class StepLib:
     n_loads: int = 0
     n_stores: int = 0
     code_lines: int = 0
+    state_bytes: int = 0  # sizeof(<law>_state_t) (smcgen libraries)
 
     def run(self, W: np.ndarray, batch: int, reps: int) -> np.ndarray:
         W = np.ascontiguousarray(W, dtype=float)
@@ -213,8 +225,10 @@ def smcgen_lib(law: Law, precision: str = "double", ring_buffers: bool = True, t
     dt = time.perf_counter() - t0
     lib = ctypes.CDLL(str(path))
     lib.bench_run.restype = ctypes.c_int
+    lib.bench_state_size.restype = ctypes.c_long
     return StepLib(f"smcgen {precision}", lib, False, law.nw, compile_s=dt, n_operations=gen.n_operations,
-                   n_loads=gen.n_loads, n_stores=gen.n_stores, code_lines=_count_lines(gen.files))
+                   n_loads=gen.n_loads, n_stores=gen.n_stores, code_lines=_count_lines(gen.files),
+                   state_bytes=int(lib.bench_state_size()))
 
 
 def casadi_lib(law: Law, values=None) -> StepLib:
@@ -312,12 +326,14 @@ def bench_law(case, entry, quick: bool = False, python: bool = True, law_params:
     py = python_step_ns(law, W, 300 if quick else 2000, values) if python else float("nan")
     L = law.options.get("L")
     frac = law.options.get("fractional", "gl")
+    frac = frac if isinstance(frac, str) else repr(frac)
     return {
         "case": case.key, "law": entry.key, "label": entry.label, "proposed": bool(entry.proposed), "Ts": law.Ts,
         "memory_L": L, "fractional": frac, "nz": law.nz, "ring_slots": ring_slots(law),
         "ops": libs["double"].n_operations, "loads": libs["double"].n_loads, "stores_smcgen": libs["double"].n_stores,
         "stores_casadi": libs["casadi"].n_stores,
         "ns_smcgen_double": ns["double"], "ns_smcgen_float": ns["float"], "ns_casadi": ns["casadi"], "ns_python": py,
+        "state_bytes": libs["double"].state_bytes,
         "ratio_smcgen_casadi": ns["double"] / ns["casadi"],
         "compile_s": {k: v.compile_s for k, v in libs.items()}, "inputs": src,
         "fraction_of_Ts": ns["double"] * 1e-9 / law.Ts,
@@ -417,6 +433,190 @@ def scaling_soe(orders=(0.3, 0.5, 0.9, -0.5), Ls=(100, 1000, 10000, None), n: in
     return rows
 
 
+SOE_LAWS = (("gtestd", None), ("pda", "pda_afsta_fontsm"))  # (case, law key; None: the case's proposed law)
+
+
+def soe_law_rows(quick: bool = False, laws=SOE_LAWS) -> list[dict]:
+    """Laws whose fractional operators are GL by default, with the SOE-GL operator instead
+    (infinite memory and the law's window ``L``) beside the default: ns per step (double, float,
+    CasADi C), the law's state bytes, and, for a law with one fractional surface (option ``phi``),
+    the operator's own state (``sizeof(state_t)`` of the :class:`FractionalProbe` with the same
+    order and operator: the operator's state plus one held output)."""
+    rows = []
+    for case_key, key in laws:
+        case = get_case(case_key)
+        entry = next(e for e in case.law_entries() if e.proposed) if key is None else case.entry(key)
+        for label, spec in (("gl", "gl"), ("soe_infinite", SOE(memory="infinite")), ("soe_window", SOE(memory="window"))):
+            e = dc_replace(entry, factory=functools.partial(entry.factory, fractional=spec))
+            r = bench_law(case, e, quick, python=False)
+            law = e.factory()
+            L = int(law.options["L"])
+            r.update({"operator": label, "L": L})
+            if "phi" in law.options:
+                order = float(law.options["phi"])
+                probe = FractionalProbe(law.Ts, order=order, L=L, fractional=spec)
+                r.update({"order": order, "operator_state_bytes": smcgen_lib(probe, "double", tag=f"_state_{label}").state_bytes})
+            if label != "gl":
+                orders = [float(law.options["phi"])] if "phi" in law.options else \
+                    [float(law.options["lambda1"]), float(law.options["lambda2"]) - 1.0]  # D^lambda1, D^(lambda2 - 1) (Eq. 7)
+                fits = [soe_fit(a, spec.J0, L if spec.memory == "window" else None, spec.tol, spec.horizon, spec.M_max) for a in orders]
+                r.update({"M": max(f.M for f in fits), "J0": spec.J0, "tol": spec.tol, "memory": spec.memory})
+            rows.append(r)
+    return rows
+
+
+# --- smcgen run: fresh clone, cold and warm caches, and its profile -----------------------------
+def _proc_tree(pid: int) -> list[int]:
+    kids: dict[int, list[int]] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                ppid = int(Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(d))
+    out = [pid]
+    i = 0
+    while i < len(out):
+        out += kids.get(out[i], [])
+        i += 1
+    return out
+
+
+def _rss_pss_kb(pid: int) -> tuple[int, int]:
+    rss = pss = 0
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Rss:"):
+                rss = int(line.split()[1])
+            elif line.startswith("Pss:"):
+                pss = int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return rss, pss
+
+
+def measured_run(cmd: list[str], env: dict, cwd: str | None = None, interval: float = 0.1) -> dict:
+    """Run ``cmd``; wall time, CPU time (user + system of the process and its descendants, from
+    ``wait4``) and memory sampled every ``interval`` s from ``/proc``: the peak of the summed PSS of
+    the process tree (shared pages counted once), the peak summed RSS, the largest single RSS and
+    ``ru_maxrss`` (the largest process, kernel's count)."""
+    load = os.getloadavg()
+    t0 = time.perf_counter()
+    p = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peak_pss = peak_rss = peak_one = 0
+    stop = threading.Event()
+
+    def sample():
+        nonlocal peak_pss, peak_rss, peak_one
+        while not stop.is_set():
+            mem = [_rss_pss_kb(q) for q in _proc_tree(p.pid)]
+            peak_rss = max(peak_rss, sum(m[0] for m in mem))
+            peak_pss = max(peak_pss, sum(m[1] for m in mem))
+            peak_one = max([peak_one] + [m[0] for m in mem])
+            stop.wait(interval)
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    err = p.stderr.read()
+    _, status, ru = os.wait4(p.pid, 0)
+    p.returncode = os.waitstatus_to_exitcode(status)
+    stop.set()
+    th.join()
+    return {"wall_s": time.perf_counter() - t0, "cpu_s": ru.ru_utime + ru.ru_stime, "exit": p.returncode,
+            "peak_pss_tree_mb": peak_pss / 1024, "peak_rss_tree_mb": peak_rss / 1024, "peak_rss_process_mb": peak_one / 1024,
+            "maxrss_mb": ru.ru_maxrss / 1024, "load_before": load, "stderr_tail": err[-2000:] if p.returncode else ""}
+
+
+def repo_root() -> Path | None:
+    """The git work tree smcgen runs from (None for an installed copy)."""
+    root = Path(__file__).resolve().parents[1]
+    return root if (root / ".git").exists() and (root / "pyproject.toml").is_file() else None
+
+
+def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
+    """``smcgen run`` end to end in a new process: cold caches (empty ``SMCGEN_CACHE`` and matplotlib
+    cache), then a rerun with the caches warm.  With ``fresh_clone`` (and a git work tree), in a fresh
+    ``git clone`` of the committed HEAD with its own virtual environment (``pip install`` of the clone;
+    the installation is not timed), so the run sees exactly what a new user sees; otherwise with this
+    interpreter.  Each run: :func:`measured_run` figures and the per-case wall times of the report."""
+    res: dict = {"load_before": os.getloadavg()}
+    with tempfile.TemporaryDirectory(prefix="smcgen-bench-run-") as tmp:
+        tmp = Path(tmp)
+        root = repo_root()
+        cwd, py = None, sys.executable
+        if fresh_clone and root is not None:
+            clone = tmp / "clone"
+            subprocess.run(["git", "clone", "--quiet", "--no-hardlinks", str(root), str(clone)], check=True)
+            head = subprocess.run(["git", "-C", str(clone), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+            subprocess.run([sys.executable, "-m", "venv", str(tmp / "venv")], check=True)
+            py = str(tmp / "venv" / "bin" / "python")
+            t0 = time.perf_counter()
+            pip = subprocess.run([py, "-m", "pip", "install", "-q", str(clone)], capture_output=True, text=True)
+            if pip.returncode != 0:
+                raise SmcgenError(f"bench run: pip install of the fresh clone failed: {pip.stderr[-500:]}")
+            res.update({"fresh_clone": True, "commit": head, "install_s": time.perf_counter() - t0})
+            cwd = str(clone)
+        else:
+            res["fresh_clone"] = False
+        env = dict(os.environ, SMCGEN_CACHE=str(tmp / "cache"), MPLCONFIGDIR=str(tmp / "mpl"))
+        env.pop("SMCGEN_PROFILE", None)
+        for label in ("cold_cache", "warm_cache"):
+            out = str(tmp / "report") if fresh_clone else out_dir
+            r = measured_run([py, "-m", "smcgen", "run", "--out", out, "--quiet"], env, cwd)
+            try:  # per case study, as the report states them
+                summ = json.loads((Path(out) / "summary.json").read_text())
+                r["cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
+            except (OSError, ValueError):
+                pass
+            res[label] = r
+            res[label + "_s"] = r["wall_s"]
+            res[label + "_exit"] = r["exit"]
+    res["load_after"] = os.getloadavg()
+    return res
+
+
+def profile_run(top: int = 40) -> dict:
+    """``smcgen run`` with every task under cProfile (``SMCGEN_PROFILE``), cold then warm caches:
+    the tasks' statistics merged (times summed over the worker processes, cProfile's overhead
+    included, so only the shares count) as text: time per task kind and case, then the ``top``
+    entries by cumulative time."""
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="smcgen-bench-profile-") as tmp:
+        tmp = Path(tmp)
+        env = dict(os.environ, SMCGEN_CACHE=str(tmp / "cache"), MPLCONFIGDIR=str(tmp / "mpl"))
+        for label in ("cold", "warm"):
+            pdir = tmp / f"prof_{label}"
+            pdir.mkdir()
+            env["SMCGEN_PROFILE"] = str(pdir)
+            r = measured_run([sys.executable, "-m", "smcgen", "run", "--out", str(tmp / "report"), "--quiet"], env)
+            files = sorted(str(f) for f in pdir.glob("*.prof"))
+            per: dict[str, float] = {}
+            for f in files:
+                kind = Path(f).name.rsplit("-", 2)[0]
+                per[kind] = per.get(kind, 0.0) + pstats.Stats(f).total_tt
+            buf = io.StringIO()
+            if files:
+                st = pstats.Stats(*files, stream=buf)
+                st.strip_dirs().sort_stats("cumulative").print_stats(top)
+            text = re.sub(r"^.*\.prof\n", "", buf.getvalue(), flags=re.M)  # the per-file header lines
+            out[label] = {"run": r, "tasks_s": dict(sorted(per.items(), key=lambda kv: -kv[1])), "stats": text.strip()}
+    return out
+
+
+def profile_text(prof: dict, machine_text: str, load: tuple) -> str:
+    """One profile (:func:`profile_run` entry) as the committed text file."""
+    r = prof["run"]
+    lines = ["Command: SMCGEN_PROFILE=DIR SMCGEN_CACHE=<new folder> python -m smcgen run --out <tmp> --quiet "
+             "(made by `smcgen bench --sections profile --out benchmarks`)",
+             f"Machine: {machine_text}; load average before the run {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}",
+             f"Run under cProfile: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (profiler overhead included: only the shares count)",
+             "", "Profiled time per task (summed over tasks and worker processes) [s]:"]
+    lines += [f"  {v:8.1f}  {k}" for k, v in prof["tasks_s"].items()]
+    lines += ["", prof["stats"], ""]
+    return "\n".join(lines)
+
+
 # --- closed loops ------------------------------------------------------------------------------
 def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
     """Samples per second of every law's first scene: Python reference vs compiled C closed loop,
@@ -465,25 +665,6 @@ def _generation_time(cl) -> float:
     plant_sources(cl.plant, cl.law.Ts, cl.n_sub)
     closed_loop_source(cl.law, cl.plant, cl.exo_names)
     return time.perf_counter() - t0
-
-
-def run_wall(out_dir: str) -> dict:
-    """Wall time of ``smcgen run`` end to end in a fresh process, cold and warm compile cache."""
-    res = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, SMCGEN_CACHE=cache)
-        for label in ("cold_cache", "warm_cache"):
-            t0 = time.perf_counter()
-            r = subprocess.run([sys.executable, "-m", "smcgen", "run", "--out", out_dir, "--quiet"], env=env,
-                               capture_output=True, text=True)
-            res[label + "_s"] = time.perf_counter() - t0
-            res[label + "_exit"] = r.returncode
-            try:  # per case study, as the report states them
-                summ = json.loads((Path(out_dir) / "summary.json").read_text())
-                res[label + "_cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
-            except (OSError, ValueError):
-                pass
-    return res
 
 
 def sweep_rate(quick: bool = False) -> list[dict]:
@@ -552,11 +733,97 @@ def targets(laws: list[dict]) -> list[str]:
     return out
 
 
+PID_LAWS = ("gtestd_pid", "gtestd_pid_retuned")
+FONTSM_LAWS = ("pda_afsta_fontsm", "pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm")
+
+
+def perf_targets(res: dict) -> list[dict]:
+    """The performance targets against this run's figures: ``{"target", "measured", "met"}`` with
+    ``met`` None when the run did not measure it (a section left out)."""
+    out = []
+
+    def add(target, measured, met):
+        out.append({"target": target, "measured": measured, "met": met})
+
+    rw = res.get("run_wall") or {}
+    cold, warm = rw.get("cold_cache"), rw.get("warm_cache")
+    where = "fresh clone" if rw.get("fresh_clone") else "this installation"
+    if cold:
+        add("`smcgen run`, cold caches: wall <= 30 s", f"{cold['wall_s']:.1f} s ({where}, {cold['cpu_s']:.0f} s CPU)",
+            cold["exit"] == 0 and cold["wall_s"] <= 30.0)
+        add("`smcgen run`, cold caches: peak memory <= 600 MB", f"{cold['peak_pss_tree_mb']:.0f} MB PSS of the process tree "
+            f"(summed RSS {cold['peak_rss_tree_mb']:.0f} MB, largest process {cold['peak_rss_process_mb']:.0f} MB)",
+            cold["peak_pss_tree_mb"] <= 600.0)
+    else:
+        add("`smcgen run`, cold caches: wall <= 30 s, peak memory <= 600 MB", "not measured (section run)", None)
+    if warm:
+        add("`smcgen run`, warm caches: wall <= 15 s", f"{warm['wall_s']:.1f} s ({warm['cpu_s']:.0f} s CPU)",
+            warm["exit"] == 0 and warm["wall_s"] <= 15.0)
+    else:
+        add("`smcgen run`, warm caches: wall <= 15 s", "not measured (section run)", None)
+    laws = {r["law"]: r for r in res.get("laws") or []}
+    pid = [laws[k] for k in PID_LAWS if k in laws]
+    add("PID laws <= 1.0 x CasADi's C", ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in pid) or "not measured",
+        all(r["ratio_smcgen_casadi"] <= 1.0 for r in pid) if pid else None)
+    fontsm = [laws[k] for k in FONTSM_LAWS if k in laws]
+    add("PDA FONTSM laws (GL, L = 200) <= 0.3 x CasADi's C",
+        ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in fontsm) or "not measured",
+        all(r["ratio_smcgen_casadi"] <= 0.3 for r in fontsm) if fontsm else None)
+    soe = {(r["law"], r["operator"]): r for r in res.get("soe_laws") or []}
+    prop = next((r for (k, op), r in soe.items() if k.startswith("gtestd") and op == "soe_infinite"), None)
+    if prop:
+        add("seed 000 proposed law with the SOE surface: <= 60 ns per step with fractional state <= 1 KB",
+            f"{prop['ns_smcgen_double']:.1f} ns (infinite memory, M = {prop.get('M')}), operator state "
+            f"{prop.get('operator_state_bytes')} B", prop["ns_smcgen_double"] <= 60.0 and (prop.get("operator_state_bytes") or 1e9) <= 1024)
+    else:
+        add("seed 000 proposed law with the SOE surface: <= 60 ns per step with fractional state <= 1 KB", "not measured (section soe)", None)
+    fst = laws.get("fomr_fst_smc")
+    add("`fomr_fst_smc` float step <= double step", f"float {fst['ns_smcgen_float']:.0f} ns, double {fst['ns_smcgen_double']:.0f} ns"
+        if fst else "not measured", fst["ns_smcgen_float"] <= fst["ns_smcgen_double"] if fst else None)
+    return out
+
+
+def targets_markdown(res: dict) -> list[str]:
+    """The targets block: each target, the measured value, met / not met."""
+    rows = perf_targets(res)
+    out = ["Performance targets, this run:", "", "| target | measured | |", "|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['target']} | {r['measured']} | {'met' if r['met'] else ('not measured' if r['met'] is None else '**not met**')} |")
+    out.append("")
+    return out
+
+
+README_BEGIN = "<!-- smcgen bench --out benchmarks: begin (generated from benchmarks/results.json) -->"
+README_END = "<!-- smcgen bench: end -->"
+
+
+def readme_section(res: dict) -> str:
+    """The README's measured performance part (``README_section.md``): the machine and load, the
+    targets block, the laws, the SOE tables and ``smcgen run``; every other table is in results.md."""
+    keep = {k: res[k] for k in ("machine", "quick", "load_before", "load_after", "laws", "soe", "soe_laws", "run_wall",
+                                "scaling_gl") if k in res}
+    return markdown(keep)
+
+
+def splice_readme(readme: Path, section: str) -> None:
+    """Replace the text between :data:`README_BEGIN` and :data:`README_END` of ``readme`` by ``section``."""
+    text = readme.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        raise SmcgenError(f"--readme {readme}: no '{README_BEGIN}' ... '{README_END}' markers to replace")
+    head, rest = text.split(README_BEGIN, 1)
+    _, tail = rest.split(README_END, 1)
+    readme.write_text(head + README_BEGIN + "\n\n" + section.strip() + "\n\n" + README_END + tail)
+
+
 def markdown(res: dict) -> str:
     m = res["machine"]
     out = [f"Measured by `smcgen bench` on {m['cpu']} ({m['cores']} cores), {m['compiler']}, `{m['flags']}`, "
-           f"CasADi {m['casadi']}, Python {m['python']}. Median time per `step` call; ratio = smcgen double / CasADi "
-           "C, both measured in the same run.", ""]
+           f"CasADi {m['casadi']}, Python {m['python']}"
+           + (f"; load average {res['load_before'][0]:.2f} / {res['load_before'][1]:.2f} / {res['load_before'][2]:.2f} "
+              f"(1 / 5 / 15 min) at the start, {res.get('load_after', res['load_before'])[0]:.2f} at the end"
+              if res.get("load_before") else "")
+           + ". Median time per `step` call; ratio = smcgen double / CasADi C, both measured in the same run.", ""]
+    out += targets_markdown(res)
     if res.get("laws"):
         out += ["| law | Ts [us] | L | ops/step | smcgen double [ns] | smcgen float [ns] | CasADi C [ns] | Python [ns] | "
                 "smcgen/CasADi | double step / Ts [%] |",
@@ -603,14 +870,52 @@ def markdown(res: dict) -> str:
             out.append(f"| `{r['law']}` | {r['case']}:{r['scene']} | {_f(r['samples_per_s_reference'])} | {_f(r['samples_per_s_c'])} | "
                        f"{r['speedup']:.0f} | {r['generate_s']:.2f} | {r['compile_s']:.2f} |")
         out.append("")
+    if res.get("soe"):
+        out += ["SOE-GL operator (laws/blocks/soe.py, J0 = 16 exact weights, fit tolerance 1e-7) on the probe y = D^alpha u "
+                f"(Ts = 1e-4 s): M exponentials, max relative weight error (S6), max |y_soe - y_gl| relative to max |y_gl| and to "
+                f"RMS(y_gl) over {res['soe'][0]['n_samples']:,} broadband samples (sines 2-900 Hz plus white noise) against the exact "
+                "GL sum of the same memory (infinite: the whole history), ns per step of the generated C beside GL of the same "
+                "window, and sizeof(state_t) of the probe (the operator's state plus the held output).", "",
+                "| alpha | L | J0 | M | weight err | out err / max | out err / RMS | SOE [ns] | GL [ns] | state [B] |",
+                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in res["soe"]:
+            out.append(f"| {r['order']:g} | {r['L']} | {r['J0']} | {r['M']} | {r['weight_rel_err']:.1e} | {r['out_err_max']:.1e} | "
+                       f"{r['out_err_rms']:.1e} | {_f(r['ns_soe'])} | {_f(r['ns_gl'])} | {r['state_bytes']:,} |")
+        out.append("")
+    if res.get("soe_laws"):
+        out += ["Laws with the SOE-GL operator instead of their default GL (option fractional; the case studies keep GL): ns per "
+                "step, ratio to CasADi's C of the same symbolic step, the law's state and the fractional operator's own state "
+                "(probe with the same order and operator).", "",
+                "| law | operator | L | M | smcgen double [ns] | smcgen float [ns] | CasADi C [ns] | smcgen/CasADi | law state [B] | operator state [B] |",
+                "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in res["soe_laws"]:
+            out.append(f"| `{r['law']}` | {r['operator']} | {r['L']} | {r.get('M', '-')} | {_f(r['ns_smcgen_double'], 1)} | "
+                       f"{_f(r['ns_smcgen_float'], 1)} | {_f(r['ns_casadi'], 1)} | {r['ratio_smcgen_casadi']:.2f} | "
+                       f"{r['state_bytes']:,} | {_f(r.get('operator_state_bytes'))} |")
+        out.append("")
     if res.get("run_wall"):
         rw = res["run_wall"]
-        parts = []
+        where = (f"a fresh `git clone` (commit {rw['commit'][:10]}) installed into a new virtual environment"
+                 if rw.get("fresh_clone") else "this installation")
+        out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; warm: "
+                f"the same caches again. Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
+                "Memory: peak of the summed PSS of the process tree (shared pages counted once), peak summed RSS, largest "
+                "single process.", "",
+                "| caches | wall [s] | CPU [s] | peak PSS, tree [MB] | peak RSS, tree [MB] | largest process [MB] | per case [s] | exit |",
+                "|---|---:|---:|---:|---:|---:|---|---:|"]
         for label in ("cold_cache", "warm_cache"):
-            t, rc = rw.get(label + "_s", float("nan")), rw.get(label + "_exit")
-            what = label.replace("_", " ")
-            parts.append(f"{t:.1f} s with a {what}" if rc == 0 else f"stopped after {t:.1f} s with a {what} (exit {rc})")
-        out.append("`smcgen run` end to end: " + "; ".join(parts) + ".")
+            r = rw.get(label)
+            if not r:
+                continue
+            cases = ", ".join(f"{k} {v:.1f}" for k, v in (r.get("cases_s") or {}).items())
+            out.append(f"| {label.split('_')[0]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_pss_tree_mb']:.0f} | "
+                       f"{r['peak_rss_tree_mb']:.0f} | {r['peak_rss_process_mb']:.0f} | {cases} | {r['exit']} |")
+        out.append("")
+    if res.get("profile"):
+        for label, prof in res["profile"].items():
+            top = ", ".join(f"{k} {v:.1f} s" for k, v in list(prof["tasks_s"].items())[:6])
+            out.append(f"Profile ({label} caches, `benchmarks/profile_{label}.txt`): {prof['run']['wall_s']:.1f} s under cProfile; "
+                       f"largest task kinds: {top}.")
         out.append("")
     if res.get("sweep"):
         out += ["`smcgen sweep` (closed loops over parameter uncertainty):", "",
@@ -628,7 +933,7 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
     """Every section of ``smcgen bench``; ``law_params`` ``{law key: {parameter: value}}`` for the laws section."""
     law_params = law_params or {}
     cases = all_cases() if cases is None else cases
-    res: dict = {"machine": machine(), "quick": quick}
+    res: dict = {"machine": machine(), "quick": quick, "load_before": os.getloadavg()}
     if "laws" in sections:
         res["laws"] = []
         for case in cases.values():
@@ -647,6 +952,15 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
         for r in res["scaling_oustaloup"]:
             say(f"  Oustaloup N={r['N']:<3} {r['ns_smcgen']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns  "
                 f"gain err {r['max_gain_err_db']:.3f} dB  phase err {r['max_phase_err_deg']:.3f} deg")
+    if "soe" in sections:
+        res["soe"] = scaling_soe((0.3, 0.5, 0.9), (100, 1000, 10000, None), n=20_000 if quick else 100_000, quick=quick)
+        for r in res["soe"]:
+            say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
+                f"state {r['state_bytes']} B")
+        res["soe_laws"] = soe_law_rows(quick)
+        for r in res["soe_laws"]:
+            say(f"  {r['law']:<36} {r['operator']:<13} {r['ns_smcgen_double']:7.1f} ns  ratio {r['ratio_smcgen_casadi']:.2f}  "
+                f"state {r['state_bytes']} B")
     if "closed_loop" in sections:
         res["closed_loop"] = closed_loop_rates(cases, quick)
         for r in res["closed_loop"]:
@@ -654,18 +968,29 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
                 f"build {r['generate_compile_s']:.2f} s")
     if "run" in sections and run_out:
         res["run_wall"] = run_wall(run_out)
-        say(f"  smcgen run: {res['run_wall']}")
+        for label in ("cold_cache", "warm_cache"):
+            r = res["run_wall"][label]
+            say(f"  smcgen run, {label.replace('_', ' ')}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU, peak PSS "
+                f"{r['peak_pss_tree_mb']:.0f} MB, exit {r['exit']}")
+    if "profile" in sections:
+        res["profile"] = profile_run()
+        for label, prof in res["profile"].items():
+            say(f"  profile {label}: {prof['run']['wall_s']:.1f} s under cProfile")
     if "sweep" in sections:
         res["sweep"] = sweep_rate(quick)
         for r in res["sweep"]:
             say(f"  sweep {r['law']:<40} {r['backend']:<8} {r['sims_per_s']:.1f} simulations/s")
+    res["load_after"] = os.getloadavg()
     return res
+
+
+DEFAULT_SECTIONS = ("laws", "scaling", "soe", "closed_loop", "sweep")
 
 
 def cmd_bench(args) -> int:
     cases = all_cases() if not args.case else {args.case: get_case(args.case)}
-    sections = tuple(s.strip() for s in args.sections.split(",")) if args.sections else ("laws", "scaling", "closed_loop", "sweep")
-    known = {"laws", "scaling", "closed_loop", "run", "sweep"}
+    sections = tuple(s.strip() for s in args.sections.split(",")) if args.sections else DEFAULT_SECTIONS
+    known = {"laws", "scaling", "soe", "closed_loop", "run", "sweep", "profile"}
     bad = set(sections) - known
     if bad:
         raise SmcgenError(f"--sections {args.sections!r}: unknown {sorted(bad)}; known: {', '.join(sorted(known))}")
@@ -691,6 +1016,13 @@ def cmd_bench(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
         (out / "results.md").write_text(markdown(res) + "\n")
+        (out / "README_section.md").write_text(readme_section(res) + "\n")
+        for label, prof in (res.get("profile") or {}).items():
+            m = res["machine"]
+            (out / f"profile_{label}.txt").write_text(profile_text(prof, f"{m['cpu']} ({m['cores']} cores), Python {m['python']}",
+                                                                   prof["run"].get("load_before", res["load_before"])))
+    if args.readme:
+        splice_readme(Path(args.readme), readme_section(res))
     if args.json:
         print(dump_json(res))
     elif not args.quiet:
@@ -702,9 +1034,11 @@ def add_command(add) -> None:
     sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, sweeps")
     sp.add_argument("--case", help="only this case study")
     sp.add_argument("--law", action="append", help="only this law (repeatable)")
-    sp.add_argument("--sections", help="comma-separated: laws,scaling,closed_loop,run,sweep (default: all but run)")
+    sp.add_argument("--sections", help="comma-separated: laws,scaling,soe,closed_loop,run,sweep,profile "
+                                       "(default: all but run and profile)")
     sp.add_argument("--quick", action="store_true", help="fewer repetitions and sizes")
     sp.add_argument("--no-python", action="store_true", help="skip the Python reference timings")
-    sp.add_argument("--out", help="write results.json and results.md into this folder")
+    sp.add_argument("--out", help="write results.json, results.md, README_section.md (and profile_cold.txt, profile_warm.txt) into this folder")
+    sp.add_argument("--readme", help="replace the generated part of this README (between its smcgen bench markers) by README_section.md")
     add_param_arguments(sp, "time the law with this parameter value (repeatable; wins over --params; one --law)")
     sp.set_defaults(func=cmd_bench)

@@ -28,6 +28,7 @@ from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
 from smcgen.laws.gtestd.tde_gfoftsmc_mfipidc import TDEGFOFTSMCMFIPIDC
 from smcgen.laws.gtestd.tde_gtsmc_mfipidc import TDEGTSMCMFIPIDC
 from smcgen.laws.gtestd.tde_mfipidc import TDEMFIPIDC
+from smcgen.laws.blocks.soe import SOE
 from smcgen.models.gtestd import GTESTD, GTESTDTemperatureResistance, resistance_case3, target, target_dot
 
 from smcgen.core import metrics
@@ -39,6 +40,7 @@ from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_fac
 from . import readings
 
 TS = 2e-5  # s, law sample time (paper-faithful mode)
+SOE_VARIANTS = (("_soe_inf", SOE(memory="infinite")), ("_soe_win", SOE(memory="window")))  # (scene suffix, operator)
 HORIZON = 15.0  # s
 N_SUB = 4
 
@@ -179,10 +181,43 @@ class GTESTDCase(CaseStudy):
             Scenario("hazard_pid_unfiltered", "Hazard: PID with an unfiltered derivative (Case II)", ["gtestd_pid"], self._make(),
                      law_options={"gtestd_pid": {"derivative": "unfiltered"}}, verify=False),
         ]
-        return base + self.tuned_copies(base)
+        # the proposed law's D^phi e by the SOE-GL operator instead of GL (not from paper; tables only, no plots)
+        soe = [Scenario(f"case2{sfx}", f"Case II, D^phi e by the SOE-GL operator ({spec.memory} memory)",
+                        ["gtestd_tde_anngfoftsmc_mfipidc"], self._make(),
+                        law_options={"gtestd_tde_anngfoftsmc_mfipidc": {"fractional": spec}}, verify=False)
+               for sfx, spec in SOE_VARIANTS]
+        return base + soe + self.tuned_copies(base)
 
     def tuning_setup(self):
         return TUNING
+
+    def soe_table(self, runs) -> Table:
+        """The proposed law with the paper's GL operator (L = 1000) and with the SOE-GL operator, Case II:
+        the paper's MAE and its difference from GL."""
+        key = "gtestd_tde_anngfoftsmc_mfipidc"
+        tab = Table("gtestd_soe", "Case II, proposed law: D^phi e by GL (paper, L = 1000) vs the SOE-GL operator",
+                    ["operator", "memory", "MAE no dist [K]", "MAE - MAE(GL) [K]", "relative [%]", "max|e| [K]"])
+        base = runs.get(("case2", key))
+        if base is None:
+            return tab
+        sb = self._stats(base)
+        tab.rows.append(["GL (paper)", "window L = 1000", sb.get("mae", "diverged"), 0.0, 0.0, sb.get("max", "diverged")])
+        for sfx, spec in SOE_VARIANTS:
+            r = runs.get((f"case2{sfx}", key))
+            if r is None:
+                continue
+            st = self._stats(r)
+            if st["diverged"] or sb["diverged"]:
+                tab.rows.append([f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})", spec.memory, "diverged", "-", "-", "-"])
+                continue
+            tab.rows.append([f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})",
+                             "window L = 1000" if spec.memory == "window" else "infinite", st["mae"], st["mae"] - sb["mae"],
+                             100.0 * (st["mae"] - sb["mae"]) / sb["mae"], st["max"]])
+        tab.notes.append("The case study keeps the paper's GL operator; SOE rows are the same law and scene with option "
+                         "fractional = SOE(...) (laws/blocks/soe.py: J0 exact GL weights plus a fitted sum of exponentials; "
+                         "window: the truncated GL sum over L samples to the fit tolerance, infinite: the whole history). "
+                         "Not from paper.")
+        return tab
 
     # --- results --------------------------------------------------------------------------------
     @staticmethod
@@ -237,6 +272,7 @@ class GTESTDCase(CaseStudy):
             tt.rows.append([labels[key], sa.get("mae", "diverged"), sa.get("max", "diverged"),
                             sb.get("mae", "diverged"), sb.get("max", "diverged")])
         tabs.append(tt)
+        tabs.append(self.soe_table(runs))
         t1 = Table("gtestd_case1", "Case I: sign(s) vs saturation function (no disturbance)",
                    ["law", "MSE", "MAE [K]", "max|e| [K]", "mean |d alpha| per sample [rad]"])
         for key in self.scenario("case1").laws:
@@ -398,7 +434,7 @@ class GTESTDCase(CaseStudy):
         labels = {e.key: e.label for e in self.law_entries()}
         paths = []
         for sc in self.scenarios():
-            if not sc.key.endswith("_tuned"):  # the tuned copies are in the tables and the convergence plot
+            if not sc.key.endswith("_tuned") and "_soe" not in sc.key:  # tuned copies and SOE variants: tables only
                 paths += self._scene_plots(sc, runs, labels, out_dir)  # one scene's runs alive at a time
         docs = {self.law(k).title: d for k in TUNING.laws if (d := self.tuned_document(k)) is not None}
         if docs:

@@ -66,6 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smcgen.laws.blocks.soe import SOE
 from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
 from smcgen.laws.pda.amsta_fontsm import AMSTAFONTSM
 from smcgen.laws.pda.asta_fontsm import ASTAFONTSM
@@ -136,6 +137,10 @@ TUNING = TuningSetup(
 
 def _factory(cls, name=None, title=None, **fixed):
     return law_factory(cls, TS, name, title, **fixed)
+
+
+SOE_VARIANTS = (("_soe_inf", SOE(memory="infinite")), ("_soe_win", SOE(memory="window")))  # (scene suffix, operator)
+SOE_SCENES = (("cos_T2", "Scene two (T = 2 s cosine)", 2.0), ("cos_T1", "Scene three (T = 1 s cosine)", 1.0))
 
 
 def panels(path: Path, title: str, rows: list[dict], xlabel: str = "t [s]", sharex: bool = True) -> Path:
@@ -591,6 +596,11 @@ class PDACase(CaseStudy):
             *[Scenario(f"{key}_fn100", f"{title}; 100 Hz stand-in plant (earlier default, not from paper)", CONTROLLERS,
                        pda_scene(kind, per, load, plant_params=plant_variant(FN_STANDIN)))
               for key, title, kind, per, load in PAPER_SCENES],
+            # AFSTA-FONTSM's four operators by the SOE-GL operator instead of GL (not from paper; tables only, no plots)
+            *[Scenario(f"{sc}{sfx}", f"{title}, AFSTA-FONTSM's operators by the SOE-GL operator ({spec.memory} memory)",
+                       ["pda_afsta_fontsm"], pda_scene("cos", per), law_options={"pda_afsta_fontsm": {"fractional": spec}},
+                       verify=False)
+              for sc, title, per in SOE_SCENES for sfx, spec in SOE_VARIANTS],
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
         ]
@@ -687,6 +697,33 @@ class PDACase(CaseStudy):
             tabs.append(tl)
         return tabs
 
+    def soe_table(self, runs) -> Table:
+        """AFSTA-FONTSM with the paper's GL operators (L = 200) and with the SOE-GL operator, scenes two and
+        three: the paper's RMSE and its difference from GL."""
+        key = "pda_afsta_fontsm"
+        tab = Table("pda_soe", "AFSTA-FONTSM, default plant: fractional operators by GL (paper, L = 200) vs the SOE-GL operator",
+                    ["scene", "operator", "memory", "RMSE [um]", "RMSE - RMSE(GL) [um]", "relative [%]", "MAX [um]"])
+        for sc, title, _ in SOE_SCENES:
+            base = runs.get((sc, key))
+            if base is None:
+                continue
+            mb = tracking_metrics(base)
+            tab.rows.append([title, "GL (paper)", "window L = 200", mb["RMSE"], 0.0, 0.0, mb["MAX"]])
+            for sfx, spec in SOE_VARIANTS:
+                r = runs.get((sc + sfx, key))
+                if r is None:
+                    continue
+                if r.diverged():
+                    tab.rows.append([title, f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})", spec.memory, "diverged", "-", "-", "-"])
+                    continue
+                m = tracking_metrics(r)
+                tab.rows.append([title, f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})",
+                                 "window L = 200" if spec.memory == "window" else "infinite", m["RMSE"], m["RMSE"] - mb["RMSE"],
+                                 100.0 * (m["RMSE"] - mb["RMSE"]) / mb["RMSE"], m["MAX"]])
+        tab.notes.append("The case study keeps the paper's GL operators; SOE rows are the same law and scene with option "
+                         "fractional = SOE(...) (laws/blocks/soe.py). RMSE over 0-4 s as in the scene tables. Not from paper.")
+        return tab
+
     def tables(self, runs):
         labels = self._labels()
         d0, d1 = PDA.nominal_inertia(), PDA.nominal_inertia(m_load=LOAD_CONST)
@@ -701,6 +738,7 @@ class PDACase(CaseStudy):
             runs, "_fn100", f"{FN_STANDIN:g} Hz stand-in (earlier default, not from paper)",
             f"Stand-in plant f_n = {FN_STANDIN:g} Hz (same mass, damping ratio and static gain): Mbar/(m/T_em) = {CASE_MBAR / s1[0]:.2f} "
             f"without load, {CASE_MBAR / s1[1]:.2f} with {LOAD_CONST:g} kg (closer to 1: the TDE improves).")
+        tabs.append(self.soe_table(runs))
         te = Table("pda_tde_error", "TDE error xi = (H - H_hat)/Mbar seen by AFSTA-FONTSM vs the assumption L of the stability checks",
                    ["scene", "rms xi [mm/s^2]", "max |xi| [mm/s^2]", "rms dxi/dt [mm/s^3]", "max |dxi/dt| [mm/s^3]",
                     "median |s| [mm/s]", "fraction |s| <= mu", "k1_hat at end"])
@@ -782,7 +820,7 @@ class PDACase(CaseStudy):
         out_dir = Path(out_dir)
         paths = []
         for sc in self.scenarios():
-            if sc.key.endswith("_tuned"):  # the tuned copies are in the tables and the convergence plot
+            if sc.key.endswith("_tuned") or "_soe" in sc.key:  # tuned copies and SOE variants: tables (and convergence plot)
                 continue
             items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
             items = [(k, r) for k, r in items if not r.diverged()]

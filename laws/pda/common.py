@@ -72,11 +72,14 @@ COMMON_PARAMS = [
     Param("sigma2", 0.95, unit="-", doc="FONTSM power sigma2", symbol="sigma2", eq="Eq. 7, Sec. 4.1", conditions=(in_range(0.0, 1.0),)),
 ]
 
-COMMON_OPTIONS = {"lambda1": 0.01, "lambda2": 0.99, "L": 200, "nu": 1e-4, "lpf_hz": None, "u_limits": (-20.0, 150.0)}
+COMMON_OPTIONS = {"lambda1": 0.01, "lambda2": 0.99, "L": 200, "nu": 1e-4, "lpf_hz": None, "u_limits": (-20.0, 150.0),
+                  "fractional": "gl"}
 COMMON_OPTION_DOCS = (
     Option("lambda1", "fractional order lambda1 (Eq. 7)"),
     Option("lambda2", "fractional order lambda2 (Eq. 7)"),
     Option("L", "Grunwald-Letnikov memory [samples] (docs/equations.md#sall-gl)"),
+    Option("fractional", "method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe "
+                         "(GL with a sum-of-exponentials tail, window L or infinite memory)"),
     Option("nu", "TDE delay Dt [s] (Eqs. 4-6)"),
     Option("lpf_hz", "first-order low-pass filter of x''(t - Dt) [Hz]", none="off"),
     Option("u_limits", "command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)"),
@@ -131,9 +134,9 @@ class PDALaw(Law):
         p, o, w = b.p, self.options, b.inp
         e = w.xd - w.x
         edot = w.xd_dot - backward_difference(b, "x", w.x)
-        # fractional: "gl" unless a variant declares the option ("soe" or SOE(...), blocks.fontsm)
+        # fractional: "gl" (the paper's), "soe" or SOE(...) (blocks.fontsm)
         fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, p.sigma1, p.sigma2, o["lambda1"], o["lambda2"], o["L"],
-                            o.get("fractional", "gl"))
+                            o["fractional"])
         s = fo.s
         est = tde_estimate(b, "tde", w.x, 1.0 / p.Mbar, self.d, order=2, scheme="central")
         xdd = ca.if_else(est.valid, est.derivative, 0.0)  # Eq. (6)
