@@ -27,11 +27,9 @@ import _fw as fw
 from _c_helpers import LAWS, driver, parallel, replay
 
 CC = "gcc"  # ASan + UBSan (+ float-divide-by-zero); gcc builds the sanitised harness twice as fast as clang
-# Measured by this harness (README, "Limits and open points"): after a few samples with the errors at the ends of
-# their ranges (|beta - beta_r| = 2 pi) the MFNN has learned varpi5 ~ 1e12, and in float (eps - a)^2 / b^2 of
-# Eqs. (46)-(47) then overflows on the input accepted before: the guard holds state and outputs (status 2) and the
-# law needs <law>_init.  In double the same bursts recover.
-FLOAT_EXTREME_LATCH = {"fomr_fst_smc"}
+# Every law, in both precisions, is OK again after every burst of in-range extremes.  (Without the MFNN's
+# projection box, fomr_fst_smc learned varpi5 ~ 1e12 from such a burst and its float step then overflowed
+# for good: 3 of 25 bursts latched it until <law>_init.)
 CASES = [(k, p) for k in LAWS for p in ("double", "float")]
 
 
@@ -61,8 +59,7 @@ def test_fuzz_under_sanitizers(fuzz_runs, key, precision):
     assert sviol == 0, f"{key} ({precision}): {sviol} OK steps left a non-finite value in the state"
     assert bviol == 0, f"{key} ({precision}): {bviol} huge bursts changed the state"  # huge values never enter
     assert recovery <= fw.longest_memory(fw._law(key))
-    if precision == "double" or key not in FLOAT_EXTREME_LATCH:
-        assert xlatched == 0, f"{key} ({precision}): not OK again after {xlatched} bursts of in-range extremes"
+    assert xlatched == 0, f"{key} ({precision}): not OK again after {xlatched} bursts of in-range extremes"
     assert ok >= 1000 and nin > 0.05 * calls and nrange > 0.05 * calls  # the valid and the guarded paths are exercised
     assert psets >= 20 and bursts >= 20  # varied parameter structs and bursts happened
 

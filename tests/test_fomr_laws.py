@@ -288,3 +288,49 @@ def test_four_wheel_truth_det_on_the_operating_box():
     assert not big.proved and big.sign_change and big.witness["det"] < 0  # the front tyres saturate: det D crosses 0
     single = prove_nonsingular(FOMRSingleTrack(), {"k": (0.5, 1.5)}, max_boxes=2000)
     assert not single.proved and single.sign_change  # c_f = k c_r at k = 1
+
+
+@pytest.mark.parametrize("box, word", [({"w": -1.0, "centre": 1.0, "width": 1.0, "varpi": 1.0}, "mfnn_box['w']"),
+                                       ({"w": 1.0, "centre": 1.0, "width": float("nan"), "varpi": 1.0}, "mfnn_box['width']"),
+                                       ({"w": 1.0}, "mfnn_box"),
+                                       ({"w": 1.0, "centre": 1.0, "width": 1e-4, "varpi": 1.0}, "width bound")])
+def test_mfnn_box_errors(box, word):
+    with pytest.raises(ParameterError) as exc:
+        CASE.law("fomr_fst_smc", mfnn_box=box)
+    assert word in str(exc.value) and "\n" not in str(exc.value)
+
+
+def _learned_after_extremes(box, n=300):
+    """The learned MFNN slots after n samples with every input at a random end of its range (seeded)."""
+    law = CASE.law("fomr_fst_smc", mfnn_box=box)
+    f, z, p = law.step_function, law.initial_state(law.params.defaults()), law.pvec(law.params.defaults())
+    lo, hi = law.input_bounds()
+    rng = np.random.default_rng(7)
+    for k in range(n):
+        _, z = f(z, np.where(rng.random(law.nw) < 0.5, lo, hi), p)
+    z = np.array(z, dtype=float).ravel()
+    out, off = {}, 0
+    for s in law.slots:
+        out[s.name] = z[off:off + s.size]
+        off += s.size
+    return out
+
+
+def test_mfnn_box_bounds_what_the_network_learns_from_extreme_errors():
+    """Errors at the ends of their ranges: the unbounded law learns feedback gains far outside any
+    useful range (varpi5 ~ 1e12 was what latched the float build); the box keeps every learned slot in it."""
+    box = CASE.law("fomr_fst_smc").options["mfnn_box"]
+    free = _learned_after_extremes(None)
+    boxed = _learned_after_extremes(box)
+    learned = [k for k in boxed if k.startswith("mfnn_") and k not in ("mfnn_k1", "mfnn_k2", "mfnn_r", "mfnn_y")]
+    assert max(np.max(np.abs(free[k])) for k in learned) > 10.0 * max(box.values())
+    for k in learned:
+        v = boxed[k]
+        bound = {"w": box["w"], "b": box["width"], "a": box["centre"]}.get(k.split("_")[1][0], box["varpi"])
+        assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= bound), (k, v)
+
+
+def test_mfnn_box_never_acts_on_the_case_study_scenes():
+    """The box is a guard, not a change of the law on its scenes: with and without it Case 1 is identical."""
+    runs = [make_case("case1")(CASE.law("fomr_fst_smc", **opt)).truncated(4000).run_reference() for opt in ({}, {"mfnn_box": None})]
+    assert np.array_equal(runs[0].out, runs[1].out) and np.array_equal(runs[0].x, runs[1].x)

@@ -46,6 +46,15 @@ The gradients dr/dvarpi_i are CasADi Jacobians of this sample's r with the recur
 widths are kept above 10 % of their initial values (a projection the paper does not state, so
 the 1/b^2 of (46)-(47) can never divide by zero).
 
+Projection box (argument ``box``, not from paper, docs/equations.md#s002-mfnn): each learned quantity
+is clamped into a box after its update -- |w_hat| <= box["w"], |a| <= box["centre"],
+b <= box["width"], |varpi3|, |varpi4|, |varpi5| <= box["varpi"] -- the projection modification of
+robust adaptive control (an update leaving the box is put back on its boundary).  Inside the box the
+learning law is the one above; each clamp is tagged ``proj_<slot>`` (role ``projection``, nonzero
+while it acts) and the analysis reads it as 0, as the proof of Theorem 2 assumes bounded learned
+quantities.  What it prevents: without it a burst of extreme in-range errors teaches varpi5 ~ 1e12,
+and (eps - a)^2 / b^2 of (46)-(47) then overflows float.  ``None`` is the printed, unbounded law.
+
 Every weight and parameter is an explicit state slot: ``<name>_w`` (25 x 2, column-major by
 channel), ``<name>_a1_<i>`` / ``<name>_a2_<j>`` (centres, one slot each because their initial values
 differ), ``<name>_b1``, ``<name>_b2``, ``<name>_v3``, ``<name>_v4``, ``<name>_v5``, and the recurrent
@@ -62,6 +71,61 @@ from smcgen.core.params import ParameterError
 
 N_MF = 5
 BASES = ("printed", "hermite_functions")
+BOX_KEYS = ("w", "centre", "width", "varpi")
+
+
+def check_box(box, where: str = "mfnn_estimator"):
+    """``box`` validated (None, or a mapping of :data:`BOX_KEYS` to finite positive bounds); a
+    :class:`~smcgen.core.params.ParameterError` naming the bound otherwise.
+
+    Parameters
+    ----------
+    box : None or mapping
+        The projection box of :func:`mfnn_estimator`.
+    where : str, optional
+        Who asks (the start of the error message).
+
+    Returns
+    -------
+    None or dict
+        The box as a plain dict of floats.
+    """
+    if box is None:
+        return None
+    if not hasattr(box, "keys") or set(box.keys()) != set(BOX_KEYS):
+        raise ParameterError(f"{where}: option mfnn_box = {box!r} violates mfnn_box = None or keys {BOX_KEYS} (docs/equations.md#s002-mfnn)")
+    out = {}
+    for k in BOX_KEYS:
+        v = box[k]
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(f"{where}: option mfnn_box[{k!r}] = {v!r} violates 0 < bound < inf (docs/equations.md#s002-mfnn)")
+        out[k] = float(v)
+    return out
+
+
+def project(b, slot: str, nxt, lo: float, hi: float):
+    """``nxt`` clamped into ``[lo, hi]`` (element-wise); the clamp tagged ``proj_<slot>`` (role
+    ``projection``: nonzero while it acts, read as 0 by the analysis).
+
+    Parameters
+    ----------
+    b : StepBuilder
+        The law's builder.
+    slot : str
+        The learned slot the update is for (names the tag).
+    nxt : casadi.SX
+        The update.
+    lo, hi : float
+        The box.
+
+    Returns
+    -------
+    casadi.SX
+        The projected update.
+    """
+    out = b.tag(f"proj_{slot}", ca.logic_or(nxt > hi, nxt < lo), eq="docs/equations.md#s002-mfnn",
+                doc=f"{slot} projected into [{lo:g}, {hi:g}]", role="projection")
+    return ca.if_else(out, ca.fmin(ca.fmax(nxt, lo), hi), nxt)
 
 
 def hermite_type(theta, n: int):
@@ -188,7 +252,7 @@ def mfnn_forward(eps1, eps2, a1, a2, b1, b2, v3, v4, k1p, k2p, rp, c, psi, basis
 
 
 def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, varpi0, basis: str = "printed",
-                   mf_cutoff=None, aw=None):
+                   mf_cutoff=None, aw=None, box=None):
     """``G_hat`` (2 values) from the errors ``e``, learning with ``zeta = Xi^T s`` (Eqs. 37-48, Theorem 2).
 
     Tags ``<name>_eps`` (Eq. 42), ``<name>_theta`` (Eq. 45), ``<name>_r`` (Eq. 43) and ``G_hat`` (Eq. 48).
@@ -222,6 +286,8 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     aw : AntiWindup, optional
         The law's :class:`~.memory.AntiWindup`; the learned quantities (w_hat, varpi1 .. varpi5)
         then stop learning while the controls are limited (the recurrent memories keep running).
+    box : mapping, optional
+        The projection box of the learned quantities (module docstring), or None (unbounded).
 
     Returns
     -------
@@ -232,6 +298,7 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         raise ParameterError(f"mfnn_estimator: basis = {basis!r} violates basis in {BASES} (Eqs. 43-44)")
     if mf_cutoff is not None and not (isinstance(mf_cutoff, (int, float)) and math.isfinite(mf_cutoff) and mf_cutoff > 0):
         raise ParameterError(f"mfnn_estimator: mf_cutoff = {mf_cutoff!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
+    box = check_box(box)
     centres = np.asarray(centres, dtype=float)
     widths = np.asarray(widths, dtype=float)
     if centres.shape != (2, N_MF) or widths.shape != (2, N_MF):
@@ -270,14 +337,17 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     G = [ca.dot(Wm[:, 0], rv), ca.dot(Wm[:, 1], rv)]
     b.tag("G_hat", ca.vertcat(*G), eq="Eq. 48", doc="MFNN estimate of the disturbance G", role="estimate")
     z = ca.vertcat(zeta[0], zeta[1])
-    def learn(slot, prev, nxt):
+    def learn(slot, prev, nxt, bound=None):
+        if box is not None and bound is not None:
+            nxt = project(b, slot, nxt, *bound)
         if aw is None:
             b.update(slot, nxt)
         else:
             aw.update(slot, prev, nxt)
 
     # learning (Theorem 2, Eqs. 56): w_hat += Ts tau_w r zeta^T ; varpi_i += Ts tau_i (dr/dvarpi_i)^T w_hat zeta
-    learn(f"{name}_w", W, W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]))
+    sym = (lambda k: (-box[k], box[k])) if box is not None else (lambda k: None)
+    learn(f"{name}_w", W, W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]), sym("w"))
     wz = ca.mtimes(Wm, z)  # (25 x 1) = w_hat zeta
     groups = [
         (ca.vertcat(*a1, *a2), tau[0]), (ca.vertcat(B1, B2), tau[1]), (V3, tau[2]), (V4, tau[3]), (V5, tau[4]),
@@ -288,13 +358,17 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         steps.append(var + b.Ts * rate * ca.mtimes(J.T, wz))
     sa, sb, s3, s4, s5 = steps
     for i in range(N_MF):
-        learn(f"{name}_a1_{i + 1}", a1[i], sa[i])
-        learn(f"{name}_a2_{i + 1}", a2[i], sa[N_MF + i])
-    learn(f"{name}_b1", B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])))
-    learn(f"{name}_b2", B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])))
-    learn(f"{name}_v3", V3, s3)
-    learn(f"{name}_v4", V4, s4)
-    learn(f"{name}_v5", V5, s5)
+        learn(f"{name}_a1_{i + 1}", a1[i], sa[i], sym("centre"))
+        learn(f"{name}_a2_{i + 1}", a2[i], sa[N_MF + i], sym("centre"))
+    wb = None if box is None else box["width"]
+    if wb is not None and not wb > 0.1 * float(np.max(widths)):
+        raise ParameterError(f"mfnn_estimator: mfnn_box['width'] = {wb!r} violates width bound > 0.1 max(widths) = "
+                             f"{0.1 * float(np.max(widths))!r} (docs/equations.md#s002-mfnn)")
+    learn(f"{name}_b1", B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])), None if wb is None else (-wb, wb))
+    learn(f"{name}_b2", B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])), None if wb is None else (-wb, wb))
+    learn(f"{name}_v3", V3, s3, sym("varpi"))
+    learn(f"{name}_v4", V4, s4, sym("varpi"))
+    learn(f"{name}_v5", V5, s5, sym("varpi"))
     b.update(f"{name}_k1", ca.vertcat(*k1))
     b.update(f"{name}_k2", ca.vertcat(*k2))
     b.update(f"{name}_r", rv)

@@ -39,7 +39,7 @@ import numpy as np
 from smcgen.core.law import Option
 from smcgen.core.params import Param, ParameterError, in_range, nonnegative, positive
 
-from smcgen.laws.blocks.estimators import BASES, mfnn_estimator
+from smcgen.laws.blocks.estimators import BASES, check_box, mfnn_estimator
 from smcgen.laws.blocks.gl import gl_derivative
 from smcgen.laws.blocks.memory import AntiWindup, check_limits, integrate_aw
 from smcgen.laws.blocks.super_twisting import adaptive_sigma1, omega1, omega2
@@ -64,6 +64,13 @@ VARPI0 = (0.1, 0.1, 0.1)
 # quantities (a one-ulp change of psi_r changed its sideslip Max by 77 %).  A = 20 (exp(-20) = 2.1e-9)
 # removes both; Case 1 metrics change by < 1e-5 relative.
 MF_CUTOFF = 20.0
+# Projection box of the learned MFNN quantities (option mfnn_box, not from paper, docs/equations.md#s002-mfnn):
+# |w_hat| <= 1, |a| <= 1, b <= 1, |varpi3,4,5| <= 1.  Along the case study's scenes (default and tuned
+# gains) the learned values stay below 0.01 (w_hat), 0.19 (a), 0.07 (b) and 0.11 (varpi), so the box never
+# acts there; it keeps every learned quantity bounded after bursts of extreme in-range errors, where the
+# unbounded law learned varpi5 ~ 1e12 and the float step overflowed.  The paper-rate variants keep the
+# printed, unbounded learning law (None).
+MFNN_BOX = {"w": 1.0, "centre": 1.0, "width": 1.0, "varpi": 1.0}
 
 FST_PARAMS = [
     Param("tau1", 1.0, unit="-", doc="fractional surface weight tau (channel 1)", symbol="tau", eq="Eq. 17, Sec. V.A", conditions=(positive(),)),
@@ -121,6 +128,9 @@ class FSTSMC(FOMRLaw):
         Option("basis", "MFNN rule basis: printed (Eqs. 43-44) or hermite_functions (orthonormal)", applies=lambda o: bool(o["mfnn"])),
         Option("mf_cutoff", "MFNN membership cutoff A: exp(-x) is 0 for x >= A (Eqs. 46-47)", none="none (plain exponential)",
                applies=lambda o: bool(o["mfnn"])),
+        Option("mfnn_box", "projection box of the learned MFNN quantities: bounds of |w_hat|, |a|, b, |varpi3,4,5| "
+               "(docs/equations.md#s002-mfnn)", none="none (the printed, unbounded learning law)",
+               applies=lambda o: bool(o["mfnn"])),
         Option("u_limits", "limits of (delta_f, M_z); none: not limited (docs/equations.md#sall-actuator-limits)"),
     )
 
@@ -131,7 +141,7 @@ class FSTSMC(FOMRLaw):
     @classmethod
     def default_options(cls):
         return {"rho": 0.9, "L": 5, "inverse": "exact", "mfnn": True, "centres": CENTRES, "widths": WIDTHS, "varpi0": VARPI0,
-                "basis": "printed", "mf_cutoff": MF_CUTOFF, "u_limits": None}
+                "basis": "printed", "mf_cutoff": MF_CUTOFF, "mfnn_box": None, "u_limits": None}
 
     def validate_options(self):
         o = self.options
@@ -145,6 +155,11 @@ class FSTSMC(FOMRLaw):
         A = o["mf_cutoff"]
         if A is not None and not (isinstance(A, (int, float)) and math.isfinite(A) and A > 0):
             raise ParameterError(f"{self.title}: option mf_cutoff = {A!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
+        o["mfnn_box"] = check_box(o["mfnn_box"], self.title)
+        wmin = 0.1 * float(np.max(o["widths"]))
+        if o["mfnn_box"] is not None and not o["mfnn_box"]["width"] > wmin:
+            raise ParameterError(f"{self.title}: option mfnn_box['width'] = {o['mfnn_box']['width']!r} violates width bound > "
+                                 f"0.1 max(widths) = {wmin!r} (docs/equations.md#s002-mfnn)")
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"], channels=2)
 
     def analysis(self):
@@ -194,7 +209,7 @@ class FSTSMC(FOMRLaw):
         if o["mfnn"]:
             G, _ = mfnn_estimator(b, "mfnn", [e[0], e[1]], [xi[0] * s[0], xi[1] * s[1]], p.tau_w,
                                   [p.tau_v1, p.tau_v2, p.tau_v3, p.tau_v4, p.tau_v5], "w0", p.c_mf, p.psi_r,
-                                  o["centres"], o["widths"], o["varpi0"], o["basis"], o["mf_cutoff"], aw)
+                                  o["centres"], o["widths"], o["varpi0"], o["basis"], o["mf_cutoff"], aw, o["mfnn_box"])
         else:
             G = [0.0 * e[0], 0.0 * e[1]]
         b.tag("G_hat", ca.vertcat(*G), eq="Eq. 37, 48", doc="estimated disturbance (MFNN)", role="estimate")
@@ -239,4 +254,4 @@ class FSTSMCRetuned(FSTSMC):
 
     @classmethod
     def default_options(cls):
-        return {**FSTSMC.default_options(), "varpi0": (0.1, 0.1, 0.0)}
+        return {**FSTSMC.default_options(), "varpi0": (0.1, 0.1, 0.0), "mfnn_box": dict(MFNN_BOX)}

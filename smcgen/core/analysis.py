@@ -58,6 +58,8 @@ SAMPLES = 1000  # random points of a sampled form proof
 RTOL = 1e-12  # relative tolerance of a sampled form proof
 STEADY_K = 1.0e6  # the sample counter after start-up (every delay line full)
 SIMPLIFY_OPS = 600  # sympy.simplify only below this operation count
+# tag roles that bound the analysed region: 0 there (the control within its limits, learned quantities inside their box)
+REGION_ROLES = ("anti_windup", "projection")
 
 
 class AnalysisError(SmcgenError):
@@ -111,19 +113,21 @@ class StepGraph:
     slot_symbols : dict
         SymPy symbol (or list) of every state slot by slot name.
     held : list of str
-        The law's ``anti_windup`` tags (hold conditions of states while the control is limited).
-        ``tags``, ``outputs`` and the slots' ``next`` are read with every one of them 0: the
-        analysis is of the law while its control is within its limits, as the proofs assume.
+        The law's ``anti_windup`` and ``projection`` tags (hold conditions of states while the
+        control is limited, clamps of learned quantities into their box).  ``tags``, ``outputs``
+        and the slots' ``next`` are read with every one of them 0: the analysis is of the law while
+        its control is within its limits and its learned quantities inside their box, as the
+        proofs assume.
     """
 
     def __init__(self, law: Law):
         b, self.function = law._built
         self.law, self.Ts, self.builder = law, law.Ts, b
         # the analysed region: the control within its limits, every anti-windup hold condition 0
-        self.held = [t.name for t in b.tags if t.role == "anti_windup"]
-        within = [(x, ca.SX(0.0)) for t in b.tags if t.role == "anti_windup" for x in scalars(t.expr)]
+        self.held = [t.name for t in b.tags if t.role in REGION_ROLES]
+        within = [(x, ca.SX(0.0)) for t in b.tags if t.role in REGION_ROLES for x in scalars(t.expr)]
         region = (lambda x: rewrite(x, within)) if within else (lambda x: x)
-        self.tags = {t.name: dataclasses.replace(t, expr=region(t.expr)) for t in b.tags if t.role != "anti_windup"}
+        self.tags = {t.name: dataclasses.replace(t, expr=region(t.expr)) for t in b.tags if t.role not in REGION_ROLES}
         self.outputs = {k: region(v) for k, v in b.outputs.items()}
         self.slots = {s.name: dataclasses.replace(s, next=region(s.next) if s.next is not None else None) for s in b.slots}
         self.symbols: dict[str, object] = {}
@@ -158,7 +162,7 @@ class StepGraph:
         """The SX of tag ``name`` (a clear error naming the tags otherwise)."""
         if name not in self.tags:
             self.law.tag(name)  # the error naming the known tags
-            raise AnalysisError(f"law {self.law.name}: tag {name!r} is a hold condition (anti-windup), not analysed")
+            raise AnalysisError(f"law {self.law.name}: tag {name!r} is a region condition (anti-windup or projection), not analysed")
         return self.tags[name].expr
 
     def has_tag(self, name: str) -> bool:

@@ -69,6 +69,7 @@ TAG_ROLES = (
     "fractional",  # the output of a fractional operator
     "integral",  # a running integral (its rate is the integrand)
     "anti_windup",  # nonzero while a state update is held because the control is limited (0 in the analysed region)
+    "projection",  # nonzero while a learned quantity is clamped into its box (0 in the analysed region)
     "intermediate",  # any other named quantity
 )
 
@@ -107,7 +108,7 @@ def option_text(value: Any, none: str = "none") -> str:
     Parameters
     ----------
     value : object
-        The value: None, bool, number, string, tuple/list or numpy array (any shape).
+        The value: None, bool, number, string, tuple/list, numpy array (any shape) or mapping.
     none : str, optional
         How ``None`` reads (e.g. ``"off"``, ``"not limited"``).
 
@@ -115,7 +116,7 @@ def option_text(value: Any, none: str = "none") -> str:
     -------
     str
         Arrays and sequences as ``[a, b, ...]`` (nested for 2-D), each number the shortest text that
-        reads back to it (``1.0`` is ``1``).
+        reads back to it (``1.0`` is ``1``); a mapping as ``key = value, ...``.
     """
     if value is None:
         return none
@@ -130,6 +131,8 @@ def option_text(value: Any, none: str = "none") -> str:
         return option_text(value.tolist(), none)
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(option_text(v, none) for v in value) + "]"
+    if isinstance(value, dict):
+        return ", ".join(f"{k} = {option_text(v, none)}" for k, v in value.items())
     return str(value)
 
 
