@@ -13,6 +13,7 @@
  *   nu = 0.0001            TDE delay Dt [s] (Eqs. 4-6)
  *   lpf_hz = off           first-order low-pass filter of x''(t - Dt) [Hz]
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
+ *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = msta1        msta1 (the adaptive MSTA1 of Table 1) or literal (the printed Eq. 17), docs/equations.md#s001-amsta
  * 1668 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.

@@ -41,8 +41,11 @@ explicit Euler at Ts with zeta = Xi^T s::
     dw_hat/dt      = tau_w r_hat zeta^T
     dvarpi_i/dt    = tau_i (dr/dvarpi_i)^T w_hat zeta,   i = 1..5
 
-The gradients dr/dvarpi_i are CasADi Jacobians of this sample's r with the recurrent quantities
+The gradients dr/dvarpi_i are derivatives of this sample's r with the recurrent quantities
 (kappa(N-1), r(N-1), y(N-1)) held constant -- a one-step truncated gradient (not from paper).  The
+products (dr/dvarpi)^T w_hat zeta are formed by one reverse-mode sweep (CasADi ``jtimes``, a
+vector-Jacobian product) over all learned quantities at once, never as Jacobian matrices: 2752
+instead of 5465 operations per step of ``fomr_fst_smc``.  The
 widths are kept above 10 % of their initial values (a projection the paper does not state, so
 the 1/b^2 of (46)-(47) can never divide by zero).
 
@@ -352,10 +355,14 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     groups = [
         (ca.vertcat(*a1, *a2), tau[0]), (ca.vertcat(B1, B2), tau[1]), (V3, tau[2]), (V4, tau[3]), (V5, tau[4]),
     ]
-    steps = []
+    # one reverse-mode sweep: (dr/dvarpi)^T (w_hat zeta) for every learned quantity at once
+    allv = ca.vertcat(*[v for v, _ in groups])
+    g_all = ca.jtimes(rv, allv, wz, True)
+    steps, o = [], 0
     for var, rate in groups:
-        J = ca.jacobian(rv, var)
-        steps.append(var + b.Ts * rate * ca.mtimes(J.T, wz))
+        n = var.numel()
+        steps.append(var + b.Ts * rate * g_all[o:o + n])
+        o += n
     sa, sb, s3, s4, s5 = steps
     for i in range(N_MF):
         learn(f"{name}_a1_{i + 1}", a1[i], sa[i], sym("centre"))
