@@ -54,18 +54,21 @@ checked on *every* lag ``j`` (``w_j`` by the GL recurrence in double, relative e
 ``|error_k| <= tol * sum_(j >= J0) |w_j| * max |f|`` (plus rounding).
 
 The fitted ``(c_m, r_m)`` are structural constants of the generated code, like the GL weights;
-fits are cached per process (:func:`functools.lru_cache`).  The symbolic operator, with its order
+fits are cached per process (:func:`functools.lru_cache`) and on disk (:func:`smcgen.core.diskcache.cached`).  The symbolic operator, with its order
 of operations, is :func:`soe_derivative` (:func:`soe_apply` on a delay line the caller owns).
 """
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+import scipy
 
+from smcgen.core.diskcache import cached, key_digest, source_digest
 from smcgen.core.params import ParameterError
 from smcgen.laws.blocks.gl import gl_weights, split_dot
 
@@ -271,10 +274,18 @@ def soe_fit(a: float, J0: int = 16, L: int | None = None, tol: float = 1e-7, hor
     -------
     SOEFit
         The first ``M`` that meets (S6) on every lag; ``M`` grows one term at a time, each fit
-        started from the previous optimum plus the best inserted rate (continuation).
+        started from the previous optimum plus the best inserted rate (continuation).  Cached per
+        process and on disk (:func:`smcgen.core.diskcache.cached`, keyed by the arguments, this
+        module's source and the NumPy and SciPy versions).
     """
-    spec = SOE(J0=J0, tol=tol, memory="window" if L is not None else "infinite", horizon=horizon, M_max=M_max)
     a = float(a)
+    key = key_digest("soe_fit", a, int(J0), None if L is None else int(L), float(tol), int(horizon), int(M_max),
+                     source_digest(sys.modules[__name__]), np.__version__, scipy.__version__)
+    return cached("soe", key, lambda: _soe_fit(a, J0, L, tol, horizon, M_max))
+
+
+def _soe_fit(a: float, J0: int, L: int | None, tol: float, horizon: int, M_max: int) -> SOEFit:
+    spec = SOE(J0=J0, tol=tol, memory="window" if L is not None else "infinite", horizon=horizon, M_max=M_max)
     if not (math.isfinite(a) and a > -1.0):
         raise _fail("a", a, "a > -1 (Beta integral S5)")
     if a == round(a):
