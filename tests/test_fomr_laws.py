@@ -161,17 +161,23 @@ def test_rule_energy_and_learning_loop_check_per_basis():
     assert not ch.passed  # 1.26 > 1 at the paper's tau_w = 3e5
 
 
-def test_membership_cutoff_zero_beyond_and_exact_below():
+def test_membership_cutoff_zero_beyond_and_continuous_below():
     from smcgen.laws.blocks.estimators import membership
 
     x = ca.SX.sym("x")
     f = ca.Function("f", [x], [membership(x, 20.0), ca.jacobian(membership(x, 20.0), x)])
+    tail = math.exp(-20.0)
     for v in (0.0, 0.3, 5.0, 19.999):
         k, d = (float(q) for q in f(v))
-        assert k == math.exp(-v) and d == -math.exp(-v)
+        assert k == pytest.approx((math.exp(-v) - tail) / (1.0 - tail), rel=1e-15, abs=1e-300)
+        assert d == pytest.approx(-math.exp(-v) / (1.0 - tail), rel=1e-15)
+        assert abs(k - math.exp(-v)) <= tail  # within exp(-A) of the Gaussian
+    assert float(f(0.0)[0]) == 1.0
     for v in (20.0, 25.0, 400.0, 1e300):
         k, d = (float(q) for q in f(v))
         assert k == 0.0 and d == 0.0
+    # continuous at A: just below it the membership is ~ exp(-A) (A - x), not exp(-A)
+    assert 0.0 < float(f(20.0 - 1e-6)[0]) < 1e-6 * tail * 1.01
 
 
 @pytest.mark.parametrize("opt, word", [({"basis": "hermite"}, "basis"), ({"mf_cutoff": -1.0}, "mf_cutoff"),
@@ -206,7 +212,8 @@ def test_membership_cutoff_removes_tiny_memberships():
     plain = _memberships("fomr_fst_smc", 1200, mf_cutoff=None)
     assert np.any((plain > 0) & (plain < 1e-100))
     cut = _memberships("fomr_fst_smc", 1200)
-    assert not np.any((cut > 0) & (cut < math.exp(-20.0)))
+    # nothing between 0 and 1e-30 (a membership that small needs x within 1e-21 of A)
+    assert not np.any((cut > 0) & (cut < 1e-30))
 
 
 def test_case2_is_not_chaotic_in_rounding_with_the_cutoff():

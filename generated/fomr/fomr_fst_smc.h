@@ -18,7 +18,7 @@
  *   mf_cutoff = 20          MFNN membership cutoff A: exp(-x) is 0 for x >= A (Eqs. 46-47)
  *   mfnn_box = w = 1, centre = 1, width = 1, varpi = 1  projection box of the learned MFNN quantities: bounds of |w_hat|, |a|, b, |varpi3,4,5| (docs/equations.md#s002-mfnn)
  *   u_limits = none         limits of (delta_f, M_z); none: not limited (docs/equations.md#sall-actuator-limits)
- * 2325 arithmetic operations per step.
+ * 2355 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): De_frac1_hist, De_frac2_hist, De_int1_hist, De_int2_hist.
  */
 #ifndef SMCGEN_FOMR_FST_SMC_H

@@ -26,13 +26,17 @@ Rule basis (option ``basis``, not from paper):
   psi_0 = pi^(-1/4) exp(-theta^2/2), psi_1 = sqrt(2) theta psi_0,
   psi_m = sqrt(2/m) theta psi_(m-1) - sqrt((m-1)/m) psi_(m-2).
 
-Membership cutoff (option ``mf_cutoff`` = A, not from paper): ``kappa = exp(-x)`` when ``x < A`` and
-exactly 0 otherwise, x = c (...)^2 / b^2 of (46)-(47).  A membership below exp(-A) is then "does
+Membership cutoff (option ``mf_cutoff`` = A, not from paper): ``kappa = (exp(-x) - exp(-A)) / (1 - exp(-A))``
+when ``x < A`` and exactly 0 otherwise, x = c (...)^2 / b^2 of (46)-(47): the Gaussian shifted down by
+exp(-A) and rescaled so that it is 1 at x = 0 and reaches 0 continuously at x = A (it differs from
+exp(-x) by less than exp(-A) = 2.1e-9 for A = 20).  A membership far out in the tail is then "does
 not fire" in both precisions instead of a number that its products with other small factors (rule
 activations theta, the gradients dr/dvarpi, w_hat zeta) push into the subnormal range, where x86-64 SSE
 arithmetic takes microcode assists (the float step of ``fomr_fst_smc`` took 2.5x its double step, 3x its
-own time with flush-to-zero set) and ``float`` loses all relative precision.  The step at x = A is exp(-A) (A = 20: 2.1e-9 of a full activation).  ``None`` (no cutoff)
-is the plain (46)-(47).
+own time with flush-to-zero set) and ``float`` loses all relative precision.  Continuity matters: the
+first form, ``exp(-x)`` cut to 0 at A, jumped by exp(-A) there, and a float rounding that moved x across
+A changed the learning by that jump (the float build's per-step error reached 5x the error of
+float32-rounded inputs).  ``None`` (no cutoff) is the plain (46)-(47).
 
 varpi1 = centres a, varpi2 = widths b (the paper's text contradicts itself; (46)-(47) decide),
 varpi3, varpi4 inner-feedback gains, varpi5 outer-feedback gain.  Learning laws (Theorem 2),
@@ -201,7 +205,8 @@ def rule_basis(theta, j: int, basis: str = "printed"):
 
 
 def membership(x, cutoff=None):
-    """Gaussian membership exp(-x) of Eqs. (46)-(47), x = c (...)^2 / b^2 >= 0; exactly 0 for x >= cutoff when given.
+    """Gaussian membership exp(-x) of Eqs. (46)-(47), x = c (...)^2 / b^2 >= 0; with a cutoff A the shifted
+    exponential (exp(-x) - exp(-A)) / (1 - exp(-A)) below A and exactly 0 from A on (continuous at A).
 
     Parameters
     ----------
@@ -213,7 +218,9 @@ def membership(x, cutoff=None):
     if cutoff is None:
         return ca.exp(-x)
     fires = x < cutoff  # 1 or 0; a comparison has a zero derivative, so the Jacobians stay as small as exp's
-    return fires * ca.exp(-(fires * x))  # beyond the cutoff exp(-0) * 0: exp never underflows
+    tail = math.exp(-float(cutoff))
+    # (exp(-x) - exp(-A)) / (1 - exp(-A)): 1 at x = 0, 0 at x = A, continuous; beyond A exp(-0) - exp(-0)... * 0
+    return fires * ((ca.exp(-(fires * x)) - tail) / (1.0 - tail))
 
 
 def mfnn_forward(eps1, eps2, a1, a2, b1, b2, v3, v4, k1p, k2p, rp, c, psi, basis: str = "printed", mf_cutoff=None):

@@ -279,7 +279,7 @@ def soe_fit(a: float, J0: int = 16, L: int | None = None, tol: float = 1e-7, hor
         module's source and the NumPy and SciPy versions).
     """
     a = float(a)
-    key = key_digest("soe_fit", a, int(J0), None if L is None else int(L), float(tol), int(horizon), int(M_max),
+    key = key_digest("soe_fit", a, J0, L, tol, horizon, M_max,
                      source_digest(sys.modules[__name__]), np.__version__, scipy.__version__)
     return cached("soe", key, lambda: _soe_fit(a, J0, L, tol, horizon, M_max))
 

@@ -27,7 +27,7 @@ mu1 = (0.01, 0.01), tau_w = 3e5, tau_i = 1e4, w = 0.1176 (initial output weights
 
 MFNN options (not from paper, :mod:`smcgen.laws.blocks.estimators`): ``basis`` -- ``"printed"`` (default,
 Eq. 44 as printed) or ``"hermite_functions"`` (orthonormal Hermite functions, ||r||^2 = 5.29 instead of
-5205 at e = 0); ``mf_cutoff`` -- memberships below exp(-A) are exactly 0 (default A = 20, see MF_CUTOFF).
+5205 at e = 0); ``mf_cutoff`` -- memberships are exactly 0 from c (...)^2 / b^2 = A on, reached continuously (default A = 20, see MF_CUTOFF).
 """
 from __future__ import annotations
 
@@ -53,7 +53,8 @@ from smcgen.laws.fomr.analysis import ASSUMPTIONS, FSTSMCAnalysis
 CENTRES = np.array([[-0.01, -0.005, 0.0, 0.005, 0.01], [-0.04, -0.02, 0.0, 0.02, 0.04]])
 WIDTHS = np.array([[0.005] * 5, [0.02] * 5])
 VARPI0 = (0.1, 0.1, 0.1)
-# Membership cutoff A (option mf_cutoff, not from paper): kappa = 0 where c (...)^2 / b^2 >= A, see
+# Membership cutoff A (option mf_cutoff, not from paper): kappa = 0 where c (...)^2 / b^2 >= A (the Gaussian
+# shifted down by exp(-A) below it, so kappa is continuous), see
 # smcgen.laws.blocks.estimators.  Why a default: with the case study's widths and varpi3 = varpi4 = 0.1 the
 # inner recurrence kappa(N) = exp(-c (eps + varpi kappa(N-1) - a)^2 / b^2) of (46)-(47) has no stable fixed
 # point for the inner memberships (|d kappa / d kappa(N-1)| reaches 0.86 varpi / b = 17 for b = 0.005); at
