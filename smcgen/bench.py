@@ -537,8 +537,8 @@ def repo_root() -> Path | None:
 def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
     """``smcgen run`` end to end in a new process: cold caches (empty ``SMCGEN_CACHE`` and matplotlib
     cache), then a rerun with the caches warm.  With ``fresh_clone`` (and a git work tree), in a fresh
-    ``git clone`` of the committed HEAD with its own virtual environment (``pip install`` of the clone;
-    the installation is not timed), so the run sees exactly what a new user sees; otherwise with this
+    ``git clone`` of the committed HEAD with its own virtual environment (``pip install -e`` of the
+    clone and its ``smcgen`` script, as the README's quick start; the installation is timed apart), so the run sees exactly what a new user sees; otherwise with this
     interpreter.  Each run: :func:`measured_run` figures and the per-case wall times of the report."""
     res: dict = {"load_before": os.getloadavg()}
     with tempfile.TemporaryDirectory(prefix="smcgen-bench-run-") as tmp:
@@ -552,7 +552,8 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             subprocess.run([sys.executable, "-m", "venv", str(tmp / "venv")], check=True)
             py = str(tmp / "venv" / "bin" / "python")
             t0 = time.perf_counter()
-            pip = subprocess.run([py, "-m", "pip", "install", "-q", str(clone)], capture_output=True, text=True)
+            # as the README's quick start: an editable install of the clone, then the `smcgen` script
+            pip = subprocess.run([py, "-m", "pip", "install", "-q", "-e", str(clone)], capture_output=True, text=True)
             if pip.returncode != 0:
                 raise SmcgenError(f"bench run: pip install of the fresh clone failed: {pip.stderr[-500:]}")
             res.update({"fresh_clone": True, "commit": head, "install_s": time.perf_counter() - t0})
@@ -563,7 +564,11 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
         env.pop("SMCGEN_PROFILE", None)
         for label in ("cold_cache", "warm_cache"):
             out = str(tmp / "report") if fresh_clone else out_dir
-            r = measured_run([py, "-m", "smcgen", "run", "--out", out, "--quiet"], env, cwd)
+            cmd = [str(Path(py).parent / "smcgen")] if cwd else [py, "-m", "smcgen"]
+            r = measured_run(cmd + ["run", "--out", out, "--quiet"], env, cwd)
+            if r["exit"] != 0:  # a failed run measures nothing
+                raise SmcgenError(f"bench run: `smcgen run` ({label.replace('_', ' ')}) exited {r['exit']}: "
+                                  + (r["stderr_tail"].strip().splitlines() or ["no message"])[-1])
             try:  # per case study, as the report states them
                 summ = json.loads((Path(out) / "summary.json").read_text())
                 r["cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}

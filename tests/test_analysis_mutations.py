@@ -243,6 +243,30 @@ def test_fst_adaptive_rate_flipped(monkeypatch):
     assert c["eq31_channel1"].applies is False
 
 
+def test_fst_projection_box_is_read_as_inactive():
+    """The MFNN's projection clamps (role projection) bound the analysed region like anti-windup holds:
+    the boxed law's conditions are those of the unbounded learning law."""
+    boxed, free = fst(), FSTSMCRetuned(1e-3, mfnn_box=None)
+    assert sum(t.role == "projection" for t in boxed.tags) == 16 and not any(t.role == "projection" for t in free.tags)
+    cb, cf = checks(boxed), checks(free)
+    assert {k: (c.applies, c.passed) for k, c in cb.items()} == {k: (c.applies, c.passed) for k, c in cf.items()}
+    assert cb["thm2_rates"].applies
+
+
+def test_fst_projection_tagged_as_an_intermediate_breaks_the_learning_form(monkeypatch):
+    """Mutation: the same clamps, but tagged as ordinary intermediates -- the analysis then reads the
+    clamped update and the learning law of Theorem 2 no longer has its form."""
+    import smcgen.laws.blocks.estimators as est
+
+    def project(b, slot, nxt, lo, hi):
+        out = b.tag(f"proj_{slot}", ca.logic_or(nxt > hi, nxt < lo), doc="clamp", role="intermediate")
+        return ca.if_else(out, ca.fmin(ca.fmax(nxt, lo), hi), nxt)
+
+    monkeypatch.setattr(est, "project", project)
+    c = checks(fst())
+    assert c["thm2_rates"].applies is False
+
+
 # --- TDESlidingMode (the README's DC-motor configuration) ----------------------------------------------------------
 
 DC = dict(name="dc_motor_smc", output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
