@@ -698,7 +698,7 @@ def _graph_hash(h, f: ca.Function) -> None:
 
 
 def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
-    """A hash of the law's definition (its step and tag graphs, slot, input, parameter and tag names),
+    """A hash of the law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
     of the plant model's equations and of the source of the analysis code (so a changed derivation
     is never read from the cache).  Two laws with the same graph and names share the key, whatever
     their title or parameter defaults."""
@@ -709,7 +709,7 @@ def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
     _graph_hash(h, law.tag_function)
     h.update(repr([(s.name, s.size) for s in law.slots]).encode())
     h.update(repr([(s.name, s.size) for s in law.inputs] + list(law.params.names)).encode())
-    h.update(repr([(t.name, t.expr.numel()) for t in law.tags]).encode())
+    h.update(repr([(t.name, t.expr.numel(), t.role) for t in law.tags]).encode())  # roles decide the analysed region
     h.update(repr(law.Ts).encode())
     if plant is not None:
         x, u, d, th = (ca.SX.sym(n, k) for n, k in (("x", plant.nx), ("u", plant.nu), ("d", plant.nd), ("th", len(plant.params))))
