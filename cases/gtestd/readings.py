@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smcgen.laws.gtestd.analysis import tde_error
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import CENTRES, CENTRES_COLUMNWISE, WIDTHS
 
 from smcgen.core.tables import Table, fmt
@@ -142,12 +143,6 @@ def scene_metrics(r, kappa_over_eta: float, chi: float, Ts: float) -> dict:
             "g0_p99": float(np.percentile(g, 99)), "Gt_p99": float(np.percentile(Gt, 99)),
             "frac_g0_bounds": float(np.mean(gk >= Gt)), "frac_reaching": float(np.mean(Gt < kappa_over_eta + gk)),
             "alpha_min": float(np.min(r["alpha"])), "alpha_max": float(np.max(r["alpha"]))}
-
-
-def tde_error(r, chi: float, Ts: float) -> np.ndarray:
-    """G_tilde(k) = G(k) - G_hat(k), G(k) = (T1(k+1) - T1(k))/Ts - chi alpha(k) (the sample's own lumped term)."""
-    T = r.x[:, 0]
-    return (T[1:] - T[:-1]) / Ts - chi * r["alpha"] - r["G_hat"]
 
 
 def network_reading_rows(case, readings=None, workers: int = 1) -> list[dict]:

@@ -68,6 +68,7 @@ import numpy as np
 
 from smcgen.laws.blocks.soe import SOE
 from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+from smcgen.laws.pda.analysis import tde_error
 from smcgen.laws.pda.amsta_fontsm import AMSTAFONTSM
 from smcgen.laws.pda.asta_fontsm import ASTAFONTSM
 from smcgen.laws.pda.msta_fontsm import MSTAFONTSM
@@ -522,15 +523,6 @@ def tracking_metrics(r) -> dict:
 
 
 CASE_MBAR = 0.004
-
-
-def tde_error(r, Mbar: float) -> np.ndarray:
-    """xi_k = (H_k - H_hat_k)/Mbar, H_k = u_k - Mbar x''_k with x''_k the mean acceleration over sample k (from 10 ms on)."""
-    Ts = r.t[1] - r.t[0]
-    acc = np.diff(r.x[:, 1]) / Ts
-    H = r["u"] - Mbar * acc
-    xi = (H - r["H_hat"]) / Mbar
-    return xi[int(round(0.01 / Ts)):]
 
 
 def reduction(base, v):
