@@ -81,14 +81,17 @@ BASES = ("printed", "hermite_functions")
 BOX_KEYS = ("w", "centre", "width", "varpi")
 
 
-def check_box(box, where: str = "mfnn_estimator"):
-    """``box`` validated (None, or a mapping of :data:`BOX_KEYS` to finite positive bounds); a
-    :class:`~smcgen.core.params.ParameterError` naming the bound otherwise.
+def check_box(box, widths, where: str = "mfnn_estimator"):
+    """``box`` validated (None, or a mapping of :data:`BOX_KEYS` to finite positive bounds, the width
+    bound above the widths' floor 0.1 max(widths)); a :class:`~smcgen.core.params.ParameterError`
+    naming the bound otherwise.
 
     Parameters
     ----------
     box : None or mapping
         The projection box of :func:`mfnn_estimator`.
+    widths : array_like
+        The initial widths b (their floor is 10 % of the initial value).
     where : str, optional
         Who asks (the start of the error message).
 
@@ -107,6 +110,10 @@ def check_box(box, where: str = "mfnn_estimator"):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ParameterError(f"{where}: option mfnn_box[{k!r}] = {v!r} violates 0 < bound < inf (docs/equations.md#s002-mfnn)")
         out[k] = float(v)
+    floor = 0.1 * float(np.max(widths))
+    if not out["width"] > floor:
+        raise ParameterError(f"{where}: option mfnn_box['width'] = {out['width']!r} violates width bound > 0.1 max(widths) = "
+                             f"{floor!r} (docs/equations.md#s002-mfnn)")
     return out
 
 
@@ -219,7 +226,8 @@ def membership(x, cutoff=None):
         return ca.exp(-x)
     fires = x < cutoff  # 1 or 0; a comparison has a zero derivative, so the Jacobians stay as small as exp's
     tail = math.exp(-float(cutoff))
-    # (exp(-x) - exp(-A)) / (1 - exp(-A)): 1 at x = 0, 0 at x = A, continuous; beyond A exp(-0) - exp(-0)... * 0
+    # (exp(-x) - exp(-A)) / (1 - exp(-A)): 1 at x = 0, 0 at x = A, continuous; beyond A, fires = 0: exp(-0)
+    # is evaluated (exp never underflows) and the product is 0
     return fires * ((ca.exp(-(fires * x)) - tail) / (1.0 - tail))
 
 
@@ -308,13 +316,13 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         raise ParameterError(f"mfnn_estimator: basis = {basis!r} violates basis in {BASES} (Eqs. 43-44)")
     if mf_cutoff is not None and not (isinstance(mf_cutoff, (int, float)) and math.isfinite(mf_cutoff) and mf_cutoff > 0):
         raise ParameterError(f"mfnn_estimator: mf_cutoff = {mf_cutoff!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
-    box = check_box(box)
     centres = np.asarray(centres, dtype=float)
     widths = np.asarray(widths, dtype=float)
     if centres.shape != (2, N_MF) or widths.shape != (2, N_MF):
         raise ParameterError(f"mfnn_estimator: centres {centres.shape} / widths {widths.shape} violate shape (2, 5) (Eqs. 46-47)")
     if np.any(widths <= 0) or not np.all(np.isfinite(widths)):
         raise ParameterError(f"mfnn_estimator: widths = {widths.tolist()} violate b > 0 (Eqs. 46-47)")
+    box = check_box(box, widths)
     nr = N_MF * N_MF
     W = b.state(f"{name}_w", 2 * nr, w0, doc="MFNN output weights w_hat (Eq. 48), channel 1 then channel 2")
     a1 = [b.state(f"{name}_a1_{i + 1}", 1, float(centres[0, i]), doc=f"MFNN centre a_1{i + 1} (varpi1)") for i in range(N_MF)]
@@ -347,17 +355,16 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     G = [ca.dot(Wm[:, 0], rv), ca.dot(Wm[:, 1], rv)]
     b.tag("G_hat", ca.vertcat(*G), eq="Eq. 48", doc="MFNN estimate of the disturbance G", role="estimate")
     z = ca.vertcat(zeta[0], zeta[1])
-    def learn(slot, prev, nxt, bound=None):
-        if box is not None and bound is not None:
-            nxt = project(b, slot, nxt, *bound)
+    def learn(slot, prev, nxt, key=None):
+        if box is not None and key is not None:  # the box's bound of this quantity, symmetric
+            nxt = project(b, slot, nxt, -box[key], box[key])
         if aw is None:
             b.update(slot, nxt)
         else:
             aw.update(slot, prev, nxt)
 
     # learning (Theorem 2, Eqs. 56): w_hat += Ts tau_w r zeta^T ; varpi_i += Ts tau_i (dr/dvarpi_i)^T w_hat zeta
-    sym = (lambda k: (-box[k], box[k])) if box is not None else (lambda k: None)
-    learn(f"{name}_w", W, W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]), sym("w"))
+    learn(f"{name}_w", W, W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]), "w")
     wz = ca.mtimes(Wm, z)  # (25 x 1) = w_hat zeta
     groups = [
         (ca.vertcat(*a1, *a2), tau[0]), (ca.vertcat(B1, B2), tau[1]), (V3, tau[2]), (V4, tau[3]), (V5, tau[4]),
@@ -372,17 +379,13 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         o += n
     sa, sb, s3, s4, s5 = steps
     for i in range(N_MF):
-        learn(f"{name}_a1_{i + 1}", a1[i], sa[i], sym("centre"))
-        learn(f"{name}_a2_{i + 1}", a2[i], sa[N_MF + i], sym("centre"))
-    wb = None if box is None else box["width"]
-    if wb is not None and not wb > 0.1 * float(np.max(widths)):
-        raise ParameterError(f"mfnn_estimator: mfnn_box['width'] = {wb!r} violates width bound > 0.1 max(widths) = "
-                             f"{0.1 * float(np.max(widths))!r} (docs/equations.md#s002-mfnn)")
-    learn(f"{name}_b1", B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])), None if wb is None else (-wb, wb))
-    learn(f"{name}_b2", B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])), None if wb is None else (-wb, wb))
-    learn(f"{name}_v3", V3, s3, sym("varpi"))
-    learn(f"{name}_v4", V4, s4, sym("varpi"))
-    learn(f"{name}_v5", V5, s5, sym("varpi"))
+        learn(f"{name}_a1_{i + 1}", a1[i], sa[i], "centre")
+        learn(f"{name}_a2_{i + 1}", a2[i], sa[N_MF + i], "centre")
+    learn(f"{name}_b1", B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])), "width")
+    learn(f"{name}_b2", B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])), "width")
+    learn(f"{name}_v3", V3, s3, "varpi")
+    learn(f"{name}_v4", V4, s4, "varpi")
+    learn(f"{name}_v5", V5, s5, "varpi")
     b.update(f"{name}_k1", ca.vertcat(*k1))
     b.update(f"{name}_k2", ca.vertcat(*k2))
     b.update(f"{name}_r", rv)

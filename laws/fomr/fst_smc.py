@@ -157,11 +157,7 @@ class FSTSMC(FOMRLaw):
         A = o["mf_cutoff"]
         if A is not None and not (isinstance(A, (int, float)) and math.isfinite(A) and A > 0):
             raise ParameterError(f"{self.title}: option mf_cutoff = {A!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
-        o["mfnn_box"] = check_box(o["mfnn_box"], self.title)
-        wmin = 0.1 * float(np.max(o["widths"]))
-        if o["mfnn_box"] is not None and not o["mfnn_box"]["width"] > wmin:
-            raise ParameterError(f"{self.title}: option mfnn_box['width'] = {o['mfnn_box']['width']!r} violates width bound > "
-                                 f"0.1 max(widths) = {wmin!r} (docs/equations.md#s002-mfnn)")
+        o["mfnn_box"] = check_box(o["mfnn_box"], o["widths"], self.title)
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"], channels=2)
 
     def analysis(self):
