@@ -37,8 +37,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
-import pickle
 import sys
 from fractions import Fraction
 from pathlib import Path
@@ -49,6 +47,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from smcgen.core.diskcache import cached, key_digest
 from smcgen.core.law import CheckResult, Evidence, Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table
@@ -672,11 +671,6 @@ _CACHE: dict[str, dict] = {}
 _SOURCES: dict[str, bytes] = {}
 
 
-def cache_dir() -> Path:
-    """Where derived analyses are kept between runs: ``$SMCGEN_CACHE/analysis`` (default ``~/.cache/smcgen``)."""
-    return Path(os.environ.get("SMCGEN_CACHE") or Path.home() / ".cache" / "smcgen") / "analysis"
-
-
 def _source(module_name: str) -> bytes:
     if module_name not in _SOURCES:
         mod = sys.modules.get(module_name)
@@ -734,25 +728,12 @@ class Analysis:
 
     @property
     def derived(self) -> dict:
-        """The symbolic part, from the in-process cache, the disk cache (keyed by :func:`law_key`) or :meth:`derive`."""
+        """The symbolic part, from the in-process cache, the disk cache (:func:`smcgen.core.diskcache.cached`,
+        keyed by :func:`law_key`) or :meth:`derive`."""
         mods = sorted({c.__module__ for c in type(self).__mro__ if c.__module__ not in ("builtins", __name__)})
-        key = law_key(self.law, self.plant, mods) + "-" + type(self).__qualname__
-        if key in _CACHE:
-            return _CACHE[key]
-        path = cache_dir() / f"{key}.pickle"
-        try:
-            _CACHE[key] = pickle.loads(path.read_bytes())
-            return _CACHE[key]
-        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
-            pass
-        _CACHE[key] = self.derive(StepGraph(self.law))
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_bytes(pickle.dumps(_CACHE[key]))
-            os.replace(tmp, path)
-        except (OSError, pickle.PicklingError, TypeError, AttributeError):
-            pass
+        key = key_digest(law_key(self.law, self.plant, mods), type(self).__qualname__)
+        if key not in _CACHE:
+            _CACHE[key] = cached("analysis", key, lambda: self.derive(StepGraph(self.law)))
         return _CACHE[key]
 
     def derive(self, graph: StepGraph) -> dict:  # pragma: no cover - written by a law's analysis

@@ -16,6 +16,7 @@ processes computing the same key do not collide.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -87,15 +88,20 @@ def cache_dir() -> Path:
     return d
 
 
+@functools.lru_cache(maxsize=None)
+def _file_bytes(path: str) -> bytes:
+    return Path(path).read_bytes()  # a module's source, read once per process
+
+
 def source_digest(*modules) -> str:
     """SHA-256 of the source files of ``modules`` (module objects): part of a cache key, so an
-    edited analysis is recomputed."""
+    edited analysis is recomputed.  Each file is read once per process."""
     h = hashlib.sha256()
     for m in modules:
         path = getattr(m, "__file__", None)
         h.update((getattr(m, "__name__", "") + "\0").encode())
         if path:
-            h.update(Path(path).read_bytes())
+            h.update(_file_bytes(path))
     return h.hexdigest()
 
 
