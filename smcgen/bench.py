@@ -43,6 +43,7 @@ import numpy as np
 from smcgen.codegen.build import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_compiler, tool_version
 from smcgen.codegen.compiled import CompiledLoop, compiled, run_c
 from smcgen.codegen.generate import closed_loop_source, law_prefix, law_sources, plant_sources, ring_slots
+from smcgen.core.reproduce import host_record
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import dump_json
@@ -687,7 +688,8 @@ def machine() -> dict:
     except OSError:
         pass
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "casadi": ca.__version__,
-            "compiler": tool_version(find_compiler()), "flags": " ".join(OPT_FLAGS + EXACT_FLAGS)}
+            "compiler": tool_version(find_compiler()), "flags": " ".join(OPT_FLAGS + EXACT_FLAGS),
+            **{k: v for k, v in host_record().items() if k not in ("cpu", "cores", "python", "casadi")}}
 
 
 def _f(v, nd=0):

@@ -95,6 +95,8 @@ import numpy as np
 from smcgen.codegen.compiled import compiled, run_c
 from smcgen.core.law import Law
 from smcgen.core.params import Param, ParameterError, SmcgenError
+from smcgen.core.diskcache import write_atomic
+from smcgen.core.reproduce import Reproduction, flatten, host_record, measure, nudge
 from smcgen.core.tables import dump_json, fmt
 from smcgen.core.util import did_you_mean
 from smcgen.pipeline.generate import failure_text
@@ -859,6 +861,7 @@ def tuned_document(res: dict) -> dict:
             "generations": res["generations"], "restarts": res["restarts"], "popsize": res["popsize"],
             "optimizer": f"CMA-ES with IPOP restarts (cma {version('cma')}), unit box of the scaled parameters, sigma0 = {spec.sigma0}",
             "wall_s": res["wall_s"], "workers": res["workers"], "backend": res["backend"], "machine": machine(),
+            "computed_on": host_record(),
             "samples_per_evaluation": res["samples_per_evaluation"],
             "history": res["history"],
         },
@@ -917,6 +920,150 @@ def tune_comparison(case_key: str, out: Path | None = None, workers: int | None 
     return results
 
 
+# --- reproduction of the committed comparisons (smcgen.core.reproduce) -----------------------------------
+def _figures(cost: float, breakdown: dict) -> dict:
+    """The figures of a tuned set that a re-evaluation reproduces: the cost and its per-scene terms."""
+    return {"cost": cost, "cost_breakdown": {k: v for k, v in breakdown.items() if k not in ("formula", "metric_definition")}}
+
+
+def committed_comparison_figures(case_key: str) -> dict:
+    """``{law: figures}`` of a case study's committed tuned sets, as recorded in ``<tuned_dir>/<law>.json``.
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with a tuning comparison.
+
+    Returns
+    -------
+    dict
+        ``{law: {"cost", "cost_breakdown"}}``.
+    """
+    case = get_case(case_key)
+    out = {}
+    for spec in comparison_specs(case_key):
+        t = case.tuned_document(spec.law)["tuning"]
+        out[spec.law] = _figures(t["cost"], t["cost_breakdown"])
+    return out
+
+
+def comparison_figures(case_key: str, perturb: int = 0) -> dict:
+    """Re-evaluate every committed tuned set of a comparison with its declared setup.
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with a tuning comparison.
+    perturb : int
+        Ulps by which the first tuned parameter of each set is nudged (0: the committed values), for
+        :func:`smcgen.core.reproduce.measure`.
+
+    Returns
+    -------
+    dict
+        ``{law: {"cost", "cost_breakdown"}}``, as :func:`committed_comparison_figures`.
+    """
+    case = get_case(case_key)
+    out = {}
+    for spec in comparison_specs(case_key):
+        t = case.tuned_document(spec.law)
+        values = {k: t["parameters"][k] for k in t["tuning"]["tuned"]}
+        if perturb:
+            first = t["tuning"]["tuned"][0]
+            values[first] = nudge(values[first], perturb)
+        r = evaluate_candidate(spec, values)
+        out[spec.law] = _figures(r["cost"], _breakdown(spec, r) if "runs" in r else {"status": r["status"]})
+    return out
+
+
+def comparison_reproduction(case_key: str, law_key: str) -> Reproduction:
+    """The measured tolerances recorded in a committed tuned set (``tuning.reproduction``).
+
+    Parameters
+    ----------
+    case_key, law_key : str
+        The comparison and its law.
+
+    Returns
+    -------
+    Reproduction
+        The record.
+
+    Raises
+    ------
+    SmcgenError
+        The file carries no record (``smcgen tune --comparison CASE --measure-tolerance`` writes it).
+    """
+    t = get_case(case_key).tuned_document(law_key)["tuning"]
+    if "reproduction" not in t:
+        raise SmcgenError(f"tune: {law_key}.json of {case_key!r} records no measured tolerance; run "
+                          f"`smcgen tune --comparison {case_key} --measure-tolerance`")
+    return Reproduction.from_json(t["reproduction"])
+
+
+def measure_comparison_tolerance(case_key: str, say=lambda text: None) -> dict:
+    """Measure the tolerance of every committed figure of a comparison and record it in its files.
+
+    Each tuned set is re-evaluated under every code path of :data:`smcgen.core.reproduce.CODE_PATHS`
+    and with its first tuned parameter nudged by +1, -1 and +2 ulps; ``tuning.reproduction`` of
+    ``<tuned_dir>/<law>.json`` gets the tolerances (the tuned values are not changed).
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with a tuning comparison.
+    say : callable
+        Progress lines.
+
+    Returns
+    -------
+    dict
+        ``{law: Reproduction}``.
+    """
+    case = get_case(case_key)
+    committed = committed_comparison_figures(case_key)
+    rec = measure("smcgen.tune:comparison_figures", {"case_key": case_key}, committed,
+                  describe="the first tuned parameter")
+    out = {}
+    for law_key in committed:
+        pre = f"{law_key}."
+        sub = Reproduction({k[len(pre):]: v for k, v in rec.rel_tol.items() if k.startswith(pre)},
+                           {k[len(pre):]: v for k, v in rec.max_deviation.items() if k.startswith(pre)},
+                           rec.variants, rec.measured_on, rec.method)
+        path = case.tuned_dir / f"{law_key}.json"
+        doc = json.loads(path.read_text())
+        if "computed_on" not in doc["tuning"]:  # a file tuned before hosts were recorded in full: what it recorded
+            doc["tuning"]["computed_on"] = {"machine": doc["tuning"].get("machine", "not recorded"),
+                                            "not_recorded": "CPU flags, glibc and library versions (the file predates them)"}
+        doc["tuning"]["reproduction"] = sub.to_json()
+        write_atomic(path, dump_document(doc))
+        worst = max(sub.max_deviation.values(), default=0.0)
+        say(f"{law_key}: largest relative deviation {worst:.3g} over {len(sub.variants)} variants -> {path}")
+        out[law_key] = sub
+    return out
+
+
+def check_comparison(case_key: str) -> list[str]:
+    """Re-evaluate a comparison's committed tuned sets here and compare them with their files.
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with a tuning comparison.
+
+    Returns
+    -------
+    list of str
+        One line per figure outside its measured tolerance (empty: reproduced).
+    """
+    fresh = comparison_figures(case_key)
+    out = []
+    for law_key, stored in committed_comparison_figures(case_key).items():
+        rec = comparison_reproduction(case_key, law_key)
+        out += [f"{law_key}: {m}" for m in rec.mismatches(flatten(stored), flatten(fresh[law_key]))]
+    return out
+
+
 # --- command line -----------------------------------------------------------------------------------------
 def _parse_bounds(items) -> tuple[tuple[str, float, float], ...]:
     out = []
@@ -966,6 +1113,21 @@ def cmd_tune(args) -> int:
         if args.comparison == "all":
             keys = [k for k in keys if get_case(k).tuning_setup() is not None]
         say = (lambda text: None) if (args.quiet or args.json) else print
+        if args.measure_tolerance or args.check:
+            if args.out:
+                raise SmcgenError("tune: --measure-tolerance and --check work on the committed files; give no --out")
+            bad = []
+            for k in keys:
+                if args.measure_tolerance:
+                    measure_comparison_tolerance(k, say=say)
+                else:
+                    bad += check_comparison(k)
+            for line in bad:
+                print(line)
+            if args.check and not args.quiet:
+                print(f"tune --check: {len(bad)} figure(s) outside their measured tolerance" if bad
+                      else "tune --check: every committed figure reproduced within its measured tolerance")
+            return 1 if bad else 0
         out = []
         for k in keys:
             target = (Path(args.out) / k) if (args.out and len(keys) > 1) else (Path(args.out) if args.out else None)
@@ -1041,4 +1203,10 @@ def add_command(add) -> None:
     sp.add_argument("--comparison", metavar="CASE", help="tune every law of a case study's comparison with its declared setup "
                     "('all': every case study that declares one) into its tuned/ folder (or --out)")
     sp.add_argument("--out", help="write OUT/tuned.json and OUT/convergence.png (with --comparison: OUT/<law>.json)")
+    sp.add_argument("--measure-tolerance", action="store_true",
+                    help="with --comparison: re-evaluate the committed sets on every libm code path and with one-ulp nudges, "
+                    "and record each figure's tolerance in its file (tuning.reproduction); nothing is tuned")
+    sp.add_argument("--check", action="store_true",
+                    help="with --comparison: re-evaluate the committed sets on this host and compare them with their files "
+                    "within the recorded tolerances (exit 1 if a figure is outside)")
     sp.set_defaults(func=cmd_tune)

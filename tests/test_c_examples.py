@@ -5,6 +5,8 @@ import subprocess
 
 import pytest
 
+from smcgen.core.reproduce import CODE_PATHS, Reproduction, flatten
+from smcgen.pipeline.firmware import example_figures, example_reference
 from smcgen.pipeline.registry import all_cases
 import _fw as fw
 
@@ -38,3 +40,17 @@ def test_example_builds_and_matches_reference(repo_root, tmp_path, case, cc):
     assert "DIFFERENT" not in r.stdout
     n_fig = sum(1 for line in r.stdout.splitlines() if line.rstrip().endswith(" ok"))
     assert n_fig >= 4 * len(laws)
+
+
+@pytest.mark.results
+@pytest.mark.parametrize("case", CASES)
+def test_example_reference_figures_are_reproduced(case):
+    """The committed reference figures of the example (example_reference.json, which the example's C compares
+    with) recomputed now, within each figure's measured tolerance (4 x the largest deviation over both glibc
+    libm code paths and +1/-1/+2-ulp nudges of the plant's first initial state, at least 1e-9)."""
+    doc = example_reference(case)
+    assert doc is not None, f"{case}: no committed example_reference.json; run `python -m smcgen.pipeline.firmware --measure-tolerance`"
+    rec = Reproduction.from_json(doc["reproduction"])
+    assert rec.variants[: len(CODE_PATHS)] == list(CODE_PATHS) and doc["computed_on"]["cpu_flags"]
+    bad = rec.mismatches(flatten(doc["figures"]), flatten(example_figures(case)))
+    assert not bad, "\n".join(bad)

@@ -216,20 +216,23 @@ def test_membership_cutoff_removes_tiny_memberships():
     assert not np.any((cut > 0) & (cut < 1e-30))
 
 
-def test_case2_is_not_chaotic_in_rounding_with_the_cutoff():
-    """One- and two-ulp changes of psi_r: Case 2's sideslip Max moves by < 1 % with the cutoff (measured at
-    most 0.6 %) and by > 10 % without it (measured 17 %): the tiny memberships made the loop chaotic."""
-    def sideslip_max(A, psi):
-        law = CASE.law("fomr_fst_smc", mf_cutoff=A)
+@pytest.mark.results
+def test_case2_is_sensitive_to_the_last_bit_with_the_cutoff():
+    """Case 2 of the proposed law (default gains) amplifies last-bit changes, with the membership cutoff as
+    without it: among one- to four-ulp nudges of psi_r some nudge moves the sideslip Max by more than 1 %
+    (measured on a 2-core AMD EPYC: 3.0 % on glibc's default libm variants, 95 % without AVX2 and FMA; 17-224 %
+    without the cutoff), while most nudges move it by less than 1e-6. This is why the figures of this loop
+    are compared within measured tolerances and quoted with their stable digits (docs/reproducibility.md)."""
+    law = CASE.law("fomr_fst_smc")
+    assert law.options["mf_cutoff"] == 20.0
+
+    def sideslip_max(psi):
         cl = make_case("case2")(law).replace(law_params={"psi_r": psi})
         return criteria(cl.run_reference()["e_beta"])[0]
 
-    def spread(A):
-        base = sideslip_max(A, 0.5)
-        return max(abs(sideslip_max(A, 0.5 + k * 2.0**-53) / base - 1.0) for k in (1, 2, -1))
-
-    assert spread(20.0) < 0.01
-    assert spread(None) > 0.1
+    base = sideslip_max(0.5)
+    devs = sorted(abs(sideslip_max(0.5 + k * 2.0**-53) / base - 1.0) for k in (1, 2, 3, 4, -1, -2, -3, -4))
+    assert devs[-1] > 0.01 and devs[0] < 1e-6, devs
 
 
 # --- the design model drives the inverse system (Eq. 15) ------------------------------------------------------

@@ -1,12 +1,12 @@
 """Seed 000 network readings (Eqs. 42-48): the committed result file against a recomputed subset, the
 README table against the file, and the findings the report states."""
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from smcgen.cases.gtestd import readings as R
+from smcgen.core.reproduce import CODE_PATHS, flatten
 from smcgen.cases.gtestd.study import CASE, PAPER_TABLE5
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,25 +25,15 @@ def test_file_holds_every_reading_once_in_order(rows):
         R.reading("R99")
 
 
-def _same(a, b, path=""):
-    if isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for k in a:
-            _same(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, float) and math.isnan(a):
-        assert isinstance(b, float) and math.isnan(b), path
-    elif isinstance(a, float):
-        assert b == pytest.approx(a, rel=1e-9, abs=1e-300), path
-    else:
-        assert a == b, path
-
-
+@pytest.mark.results
 def test_subset_recomputed_matches_the_file(rows):
-    """The default, the 4h^3 normaliser and W0 = 100, rerun now (generated C loops, Case II and III)."""
-    fresh = R.network_reading_rows(CASE, [R.reading(k) for k in R.SUBSET], workers=2)
-    stored = {r["key"]: r for r in rows}
-    for r in fresh:
-        _same(stored[r["key"]], r, r["key"])
+    """The default, the 4h^3 normaliser and W0 = 100, rerun now (generated C loops, Case II and III), against
+    the file within each figure's measured tolerance (key ``reproduction`` of the file: 4 x the largest
+    deviation over both glibc libm code paths and +1/-1/+2-ulp nudges of kappa, at least 1e-9)."""
+    rec = R.load_reproduction()
+    assert rec.variants[: len(CODE_PATHS)] == list(CODE_PATHS) and len(rec.variants) == len(CODE_PATHS) + 3
+    bad = rec.mismatches(flatten(R.committed_subset(rows)), flatten(R.subset_figures()))
+    assert not bad, "\n".join(bad)
 
 
 def test_readme_table_is_generated_from_the_file(rows):

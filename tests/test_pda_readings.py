@@ -5,10 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from smcgen.cases.pda.study import (CASE, SWEEP_COMMAND, PlantReading, default_reading, k1_hat_finding, load_sweep,
+from smcgen.cases.pda.study import (CASE, SWEEP_COMMAND, SWEEP_SUBSET, PlantReading, committed_sweep_figures,
+                                    load_sweep_reproduction, default_reading, k1_hat_finding, load_sweep,
                                     markdown_sweep, pda_scene, plant_readings, reading_sweep, reading_tables, save_sweep)
 from smcgen.models.pda import F_N, PDA, PDACreep
 from smcgen.core.params import SmcgenError
+from smcgen.core.reproduce import CODE_PATHS, flatten
 from smcgen.core.simulate import ClosedLoop, compare
 from smcgen.codegen.compiled import run_c
 
@@ -84,40 +86,27 @@ def test_sweep_on_the_50hz_reading_orders_the_laws_as_the_paper():
 
 # --- the committed sweep ----------------------------------------------------------------------------
 ROOT = Path(__file__).resolve().parents[1]
-SUBSET = ("fn50", "fn100", "fn50_noise3nm")  # the default, the 100 Hz stand-in, a noise reading
-
-
 @pytest.fixture(scope="module")
 def sweep():
     return load_sweep()
-
-
-def _same(a, b, path=""):
-    if isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for k in a:
-            _same(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, float) and math.isnan(a):
-        assert isinstance(b, float) and math.isnan(b), path
-    elif isinstance(a, float):
-        assert b == pytest.approx(a, rel=1e-9, abs=1e-300), path
-    else:
-        assert a == b, path
 
 
 def test_sweep_file_holds_every_reading(sweep):
     assert [r["reading"] for r in sweep] == plant_readings()
 
 
+@pytest.mark.results
 def test_sweep_subset_recomputed_matches_the_file(sweep, tmp_path):
-    keys = {r.key: r for r in plant_readings()}
-    fresh = reading_sweep([keys[k] for k in SUBSET], runner="c", workers=2)
+    """The default, the 100 Hz stand-in and a noise reading rerun now, against the file within each figure's
+    measured tolerance (key ``reproduction``: 4 x the largest deviation over both glibc libm code paths and
+    +1/-1/+2-ulp nudges of f_n, at least 1e-9; figures that diverge on some variant are checked for finiteness only)."""
+    fresh = reading_sweep([r for r in plant_readings() if r.key in SWEEP_SUBSET], runner="c", workers=2)
     save_sweep(fresh, tmp_path / "sub.json")  # the file's own round trip
-    stored = {r["reading"].key: r for r in sweep}
-    for r in load_sweep(tmp_path / "sub.json"):
-        s = stored[r["reading"].key]
-        assert r["reading"] == s["reading"]
-        _same({k: v for k, v in s.items() if k != "reading"}, {k: v for k, v in r.items() if k != "reading"}, r["reading"].key)
+    assert [r["reading"] for r in load_sweep(tmp_path / "sub.json")] == [r["reading"] for r in fresh]
+    rec = load_sweep_reproduction()
+    assert rec.variants[: len(CODE_PATHS)] == list(CODE_PATHS) and len(rec.variants) == len(CODE_PATHS) + 3
+    bad = rec.mismatches(flatten(committed_sweep_figures()), flatten(committed_sweep_figures(tmp_path / "sub.json")))
+    assert not bad, "\n".join(bad)
 
 
 def test_rule_pick_is_the_case_studys_default_plant(sweep):

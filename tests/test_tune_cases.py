@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from smcgen import tune as T
+from smcgen.core.reproduce import CODE_PATHS, flatten
 from smcgen.pipeline.params import load_params
 from smcgen.pipeline.registry import all_cases, get_case
 
@@ -37,7 +38,8 @@ def test_committed_result(case_key, law_key, fresh):
     assert path.is_file(), f"missing {path}: run `smcgen tune --comparison {case_key}`"
     doc = case.tuned_document(law_key)
     assert set(doc) == set(fresh) == {"parameters", "tuning"}
-    assert set(doc["tuning"]) == set(fresh["tuning"])
+    assert set(doc["tuning"]) == set(fresh["tuning"]) | {"reproduction"}  # the committed files carry measured tolerances
+    assert "computed_on" in fresh["tuning"] and fresh["tuning"]["computed_on"]["cpu_flags"]  # a new run records its host
     assert set(doc["tuning"]["cost_breakdown"]) >= {"formula", "metric", "scenes", "status"}
     t = doc["tuning"]
     assert t["law"] == law_key and t["metric"] == setup.cost and t["budget"] == setup.budget and t["seed"] == setup.seed
@@ -66,13 +68,25 @@ def test_tuned_scenes_run_the_committed_gains(case_key):
             assert all(np.isclose(cl.values[k], doc["parameters"][k], rtol=0, atol=0) for k in doc["tuning"]["tuned"])
 
 
+@pytest.mark.results
 @pytest.mark.parametrize("case_key", sorted(COMPARISONS))
 def test_committed_costs_are_reproduced(case_key):
-    """Re-evaluating each committed tuned set with the declared setup gives its recorded cost: the files
-    are not stale (after a law or scene changes, `smcgen tune --comparison CASE` regenerates them)."""
-    case = COMPARISONS[case_key]
-    for spec in T.comparison_specs(case_key):
-        doc = case.tuned_document(spec.law)
-        r = T.evaluate_candidate(spec, {k: doc["parameters"][k] for k in doc["tuning"]["tuned"]})
-        assert r["status"] == "ok" and r["cost"] == pytest.approx(doc["tuning"]["cost"], rel=1e-9), \
-            f"{spec.law}: cost {r['cost']!r} != committed {doc['tuning']['cost']!r}; run `smcgen tune --comparison {case_key}`"
+    """Re-evaluating each committed tuned set with the declared setup gives its recorded cost and per-scene
+    figures: the files are not stale (after a law or scene changes, `smcgen tune --comparison CASE` regenerates
+    them). The tolerance of each figure is the one measured and recorded in the file (tuning.reproduction:
+    4 x its largest deviation over both glibc libm code paths and +1/-1/+2-ulp nudges of the first tuned
+    parameter, at least 1e-9; smcgen.core.reproduce), so the check holds on any x86-64 host."""
+    bad = T.check_comparison(case_key)
+    assert not bad, "\n".join(bad) + f"\nrun `smcgen tune --comparison {case_key}` (and --measure-tolerance)"
+
+
+@pytest.mark.results
+@pytest.mark.parametrize("case_key, law_key", ITEMS)
+def test_committed_tolerances_were_measured(case_key, law_key):
+    """Every figure of every committed set has a measured tolerance from both code paths and three nudges."""
+    t = COMPARISONS[case_key].tuned_document(law_key)["tuning"]
+    rec = T.comparison_reproduction(case_key, law_key)
+    assert rec.variants[:2] == list(CODE_PATHS) and len(rec.variants) == len(CODE_PATHS) + 3
+    floats = [k for k, v in flatten(T._figures(t["cost"], t["cost_breakdown"])).items() if isinstance(v, float)]
+    assert "cost" in floats and set(floats) <= set(rec.rel_tol)
+    assert rec.measured_on["cpu_flags"] and rec.measured_on["glibc"] and "computed_on" in t

@@ -31,8 +31,10 @@ import numpy as np
 from smcgen.laws.gtestd.analysis import tde_error
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import CENTRES, CENTRES_COLUMNWISE, WIDTHS
 
+from smcgen.core.reproduce import Reproduction, host_record, nudge, record_in_file, write_json
 from smcgen.core.tables import Table, fmt
 from smcgen.codegen.compiled import run_c
+from smcgen.pipeline.registry import get_case
 
 RESULT_FILE = Path(__file__).with_name("network_readings.json")
 COMMAND = "python -m smcgen.cases.gtestd network-readings"
@@ -183,21 +185,98 @@ def load_rows(path: Path = RESULT_FILE) -> list[dict]:
     return json.loads(Path(path).read_text())["rows"]
 
 
-def _cell(m: dict, key: str, digits: int = 4) -> str:
-    return f"diverged at {m['t_div']:.3g} s" if m["diverged"] else fmt(m[key], digits)
+def load_reproduction(path: Path = RESULT_FILE) -> Reproduction:
+    """The measured tolerances of the file's :data:`SUBSET` figures (key ``reproduction``; :func:`measure_tolerance`)."""
+    doc = json.loads(Path(path).read_text())
+    if "reproduction" not in doc:
+        raise KeyError(f"{path} records no measured tolerance; run `{COMMAND} --measure-tolerance`")
+    return Reproduction.from_json(doc["reproduction"])
 
 
-def network_readings_table(rows: list[dict]) -> Table:
-    """The rows as the report's table ``gtestd_network_readings``."""
+def subset_figures(perturb: int = 0, keys: tuple | list = SUBSET) -> dict:
+    """The rows of ``keys`` recomputed, as ``{key: {"case2": metrics, "case3": metrics}}``.
+
+    Parameters
+    ----------
+    perturb : int
+        Ulps by which the switching gain kappa of each reading is nudged (0: as committed), for
+        :func:`smcgen.core.reproduce.measure`.
+    keys : tuple or list of str
+        The readings.
+
+    Returns
+    -------
+    dict
+        The figures, as :func:`committed_subset` gives the stored ones.
+    """
+    case = get_case("gtestd")
+    rds = []
+    for k in keys:
+        rd = reading(k)
+        if perturb:
+            kappa = rd.loop(case, SCENES[0]).values["kappa"]
+            rd = NetworkReading(rd.key, rd.label, rd.options, {**rd.params, "kappa": nudge(kappa, perturb)})
+        rds.append(rd)
+    return {r["key"]: {sc: r[sc] for sc in SCENES} for r in network_reading_rows(case, rds, workers=2)}
+
+
+def committed_subset(rows: list[dict], keys: tuple = SUBSET) -> dict:
+    """The stored figures of ``keys`` in the form of :func:`subset_figures`."""
+    by = {r["key"]: r for r in rows}
+    return {k: {sc: by[k][sc] for sc in SCENES} for k in keys}
+
+
+def measure_tolerance(path: Path = RESULT_FILE, keys: tuple | None = None) -> Reproduction:
+    """Measure the tolerance of the rows' figures across code paths and record it in the file.
+
+    Parameters
+    ----------
+    path : Path
+        The result file; its rows are kept, ``reproduction`` is written (and ``computed_on`` if missing).
+    keys : tuple of str, optional
+        The readings measured (default every row: the README quotes each figure with its stable digits).
+
+    Returns
+    -------
+    Reproduction
+        The record.
+    """
+    doc = json.loads(Path(path).read_text())
+    keys = tuple(r["key"] for r in doc["rows"]) if keys is None else tuple(keys)
+    return record_in_file(path, "smcgen.cases.gtestd.readings:subset_figures", {"keys": list(keys)},
+                          committed_subset(doc["rows"], keys), "the switching gain kappa")
+
+
+def _cell(m: dict, key: str, digits: int = 4, rec: Reproduction | None = None, path: str = "") -> str:
+    if m["diverged"]:
+        return f"diverged at {fmt(m['t_div'], rec.digits(path + '.t_div', 3) if rec else 3)} s"
+    return fmt(m[key], rec.digits(f"{path}.{key}", digits) if rec else digits)
+
+
+def _reproduction_or_none() -> Reproduction | None:
+    try:
+        return load_reproduction()
+    except KeyError:
+        return None
+
+
+def network_readings_table(rows: list[dict], rec: Reproduction | None = None) -> Table:
+    """The rows as the report's table ``gtestd_network_readings``.
+
+    Each figure is quoted with the digits that every measured code path and nudge leaves unchanged
+    (``rec``, default the file's own record; :meth:`smcgen.core.reproduce.Reproduction.digits`).
+    """
+    rec = _reproduction_or_none() if rec is None else rec
     t = Table("gtestd_network_readings",
               "Readings of the adaptive network (Eqs. 42-48): what g0_hat does and what the MAE does (generated C loops)",
               ["reading", "what it changes", "g0_hat min / max / p99 [K/s]", "p99 |G_tilde| [K/s]",
                "share g0_hat >= |G_tilde|", "share |G_tilde| < kappa/eta + g0_hat", "MAE Case II [K]", "MAE Case III [K]"])
     for r in rows:
         a, b = r["case2"], r["case3"]
-        g = "-" if a["diverged"] else f"{fmt(a['g0_min'])} / {fmt(a['g0_max'])} / {fmt(a['g0_p99'])}"
-        t.rows.append([r["key"], r["label"], g, _cell(a, "Gt_p99"), _cell(a, "frac_g0_bounds", 2), _cell(a, "frac_reaching", 2),
-                       _cell(a, "mae"), _cell(b, "mae")])
+        p2, p3 = f"{r['key']}.case2", f"{r['key']}.case3"
+        g = "-" if a["diverged"] else " / ".join(_cell(a, k, 4, rec, p2) for k in ("g0_min", "g0_max", "g0_p99"))
+        t.rows.append([r["key"], r["label"], g, _cell(a, "Gt_p99", 4, rec, p2), _cell(a, "frac_g0_bounds", 2, rec, p2),
+                       _cell(a, "frac_reaching", 2, rec, p2), _cell(a, "mae", 4, rec, p2), _cell(b, "mae", 4, rec, p3)])
     t.notes.extend(notes(rows))
     return t
 
@@ -229,16 +308,16 @@ def notes(rows: list[dict]) -> list[str]:
     return out
 
 
-def markdown(rows: list[dict]) -> str:
-    """The README's table (the same rows and columns as :func:`network_readings_table`, without title and notes)."""
-    t = network_readings_table(rows)
+def markdown(rows: list[dict], rec: Reproduction | None = None) -> str:
+    """The README's table (the same rows, columns and stable digits as :func:`network_readings_table`, without title and notes)."""
+    t = network_readings_table(rows, rec)
     t.notes = []
     return "\n".join(t.markdown().splitlines()[2:]) + "\n"
 
 
 def write_rows(rows: list[dict], path: Path = RESULT_FILE) -> None:
     """Write ``rows`` of :func:`network_reading_rows` as the result file."""
-    Path(path).write_text(json.dumps({"command": COMMAND, "scenes": list(SCENES), "rows": rows}, indent=1) + "\n")
+    write_json({"command": COMMAND, "scenes": list(SCENES), "computed_on": host_record(), "rows": rows}, path)
 
 
 def main(case, argv=None) -> int:
@@ -246,8 +325,15 @@ def main(case, argv=None) -> int:
     ap = argparse.ArgumentParser(prog=COMMAND, description="Run every network reading of seed 000 and write the result file.")
     ap.add_argument("--out", type=Path, default=RESULT_FILE, help=f"result file (default {RESULT_FILE})")
     ap.add_argument("--workers", type=int, default=2, help="parallel compiled loops (default 2)")
+    ap.add_argument("--measure-tolerance", action="store_true",
+                    help="keep the rows; measure the tolerance of the recomputed subset on every libm code path and record it")
     args = ap.parse_args(argv)
+    if args.measure_tolerance:
+        rec = measure_tolerance(args.out)
+        print(f"largest relative deviation {max(rec.max_deviation.values()):.3g} over {len(rec.variants)} variants -> {args.out}")
+        return 0
     rows = network_reading_rows(case, workers=args.workers)
     write_rows(rows, args.out)
+    print(f"rows written; record their tolerances with `{COMMAND} --measure-tolerance`")
     print(markdown(rows))
     return 0

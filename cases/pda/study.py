@@ -77,6 +77,7 @@ from smcgen.models.pda import F_N, PDA, PDACreep
 from smcgen.models.sliding_variable import SlidingVariable
 
 from smcgen.core import metrics
+from smcgen.core.reproduce import Reproduction, host_record, nudge, record_in_file, write_json
 from smcgen.core.tables import Table, fmt
 from smcgen.pipeline.plots import time_panels, tuning_convergence
 from smcgen.pipeline.trajectory import trajectory_check
@@ -86,6 +87,7 @@ from smcgen.codegen.compiled import run_c
 
 SWEEP_FILE = Path(__file__).with_name("plant_readings.json")
 SWEEP_COMMAND = "python -m smcgen.cases.pda plant-readings"
+SWEEP_SUBSET = ("fn50", "fn100", "fn50_noise3nm")  # recomputed by the tests: the default, the 100 Hz stand-in, a noise reading
 
 TS = 1e-4  # s, 10 kHz (Section 4.1), Dt = Ts
 HORIZON = 4.0  # s, every controller scene (not from paper; the sponge scene lasts 4 s)
@@ -358,11 +360,70 @@ def default_reading(rows: list[dict]) -> dict | None:
     return min(tied, key=key)
 
 
+def _serial(rows: list[dict]) -> list[dict]:
+    return [{**{k: v for k, v in r.items() if k not in ("reading", "m")}, "reading": asdict(r["reading"]),
+             "m": {f"{sk}|{k}": v for (sk, k), v in r["m"].items()}} for r in rows]
+
+
 def save_sweep(rows: list[dict], path: Path = SWEEP_FILE) -> None:
-    """Write rows of :func:`reading_sweep` as JSON (the committed result file ``plant_readings.json``)."""
-    ser = [{**{k: v for k, v in r.items() if k not in ("reading", "m")}, "reading": asdict(r["reading"]),
-            "m": {f"{sk}|{k}": v for (sk, k), v in r["m"].items()}} for r in rows]
-    Path(path).write_text(json.dumps({"command": SWEEP_COMMAND, "rows": ser}, indent=1) + "\n")
+    """Write rows of :func:`reading_sweep` as JSON (the committed result file ``plant_readings.json``), with the host."""
+    write_json({"command": SWEEP_COMMAND, "computed_on": host_record(), "rows": _serial(rows)}, path)
+
+
+def sweep_figures(perturb: int = 0, keys: tuple | list = SWEEP_SUBSET) -> dict:
+    """The sweep rows of ``keys`` recomputed (generated C loops), as ``{key: row without its reading}``.
+
+    Parameters
+    ----------
+    perturb : int
+        Ulps by which each reading's resonance f_n is nudged (0: as committed), for
+        :func:`smcgen.core.reproduce.measure`.
+    keys : tuple or list of str
+        Readings of :func:`plant_readings`.
+
+    Returns
+    -------
+    dict
+        The figures, as :func:`committed_sweep_figures` gives the stored ones.
+    """
+    by = {r.key: r for r in plant_readings()}
+    rds = [PlantReading(**{**asdict(by[k]), "f_n": nudge(by[k].f_n, perturb)}) for k in keys]
+    return {r["reading"]["key"]: {k: v for k, v in r.items() if k != "reading"} for r in _serial(reading_sweep(rds, runner="c", workers=2))}
+
+
+def committed_sweep_figures(path: Path = SWEEP_FILE, keys: tuple = SWEEP_SUBSET) -> dict:
+    """The stored figures of ``keys`` in the form of :func:`sweep_figures`."""
+    rows = {r["reading"]["key"]: r for r in json.loads(Path(path).read_text())["rows"]}
+    return {k: {n: v for n, v in rows[k].items() if n != "reading"} for k in keys}
+
+
+def load_sweep_reproduction(path: Path = SWEEP_FILE) -> Reproduction:
+    """The measured tolerances of the file's :data:`SWEEP_SUBSET` figures (key ``reproduction``)."""
+    doc = json.loads(Path(path).read_text())
+    if "reproduction" not in doc:
+        raise KeyError(f"{path} records no measured tolerance; run `{SWEEP_COMMAND} --measure-tolerance`")
+    return Reproduction.from_json(doc["reproduction"])
+
+
+def measure_sweep_tolerance(path: Path = SWEEP_FILE, keys: tuple | None = None) -> Reproduction:
+    """Measure the tolerance of the sweep's figures across code paths and record it in the file.
+
+    Parameters
+    ----------
+    path : Path
+        The result file; its rows are kept, ``reproduction`` is written (and ``computed_on`` if missing).
+    keys : tuple of str, optional
+        The readings measured (default every row: the README quotes each figure with its stable digits).
+
+    Returns
+    -------
+    Reproduction
+        The record.
+    """
+    doc = json.loads(Path(path).read_text())
+    keys = tuple(r["reading"]["key"] for r in doc["rows"]) if keys is None else tuple(keys)
+    return record_in_file(path, "smcgen.cases.pda.study:sweep_figures", {"keys": list(keys)},
+                          committed_sweep_figures(path, keys), "the resonance f_n")
 
 
 def load_sweep(path: Path = SWEEP_FILE) -> list[dict]:
@@ -376,9 +437,16 @@ def sweep_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog=SWEEP_COMMAND, description="Run the seed-001 plant-reading sweep (generated C loops).")
     ap.add_argument("--out", type=Path, default=SWEEP_FILE, help=f"result file (default {SWEEP_FILE})")
     ap.add_argument("--workers", type=int, default=2, help="parallel readings (default 2)")
+    ap.add_argument("--measure-tolerance", action="store_true",
+                    help="keep the rows; measure the tolerance of the recomputed subset on every libm code path and record it")
     args = ap.parse_args(argv)
+    if args.measure_tolerance:
+        rec = measure_sweep_tolerance(args.out)
+        print(f"largest relative deviation {max(rec.max_deviation.values()):.3g} over {len(rec.variants)} variants -> {args.out}")
+        return 0
     rows = reading_sweep(runner="c", workers=args.workers)
     save_sweep(rows, args.out)
+    print(f"rows written; record their tolerances with `{SWEEP_COMMAND} --measure-tolerance`")
     print(markdown_sweep(rows))
     return 0
 
@@ -429,19 +497,39 @@ def k1_hat_finding(rows: list[dict]) -> str:
             "|s| <= mu holds on most samples, which no reading reaches.")
 
 
-def markdown_sweep(rows: list[dict]) -> str:
+def markdown_sweep(rows: list[dict], rec: Reproduction | None = None) -> str:
     """The README's sweep table: per reading the RMSE of the four laws on the T = 1 s cosine and AFSTA's reductions,
-    D, |s| <= mu and k1_hat (columns of :func:`reading_tables`)."""
+    D, |s| <= mu and k1_hat (columns of :func:`reading_tables`).
+
+    Each figure is quoted with the digits that every measured code path and nudge leaves unchanged (``rec``,
+    default the file's own record; :meth:`smcgen.core.reproduce.Reproduction.digits`).
+    """
+    if rec is None:
+        try:
+            rec = load_sweep_reproduction()
+        except KeyError:
+            rec = Reproduction({}, {}, [], {}, "not measured")
+
+    def q(v, path, digits):
+        return fmt(v, rec.digits(path, digits))
+
+    def q1(v, path):  # one decimal at most, fewer digits where they are not stable
+        fixed = f"{v:.1f}"
+        return fixed if not math.isfinite(v) or v == 0 else fmt(round(v, 1), min(rec.digits(path, 4), max(1, len(fixed.replace(".", "").lstrip("0")))))
+
+    af = "pda_afsta_fontsm"
     t = Table("pda_plant_readings_readme", "", ["reading", "Mbar/(m/T_em)", "RMSE T=1 s MSTA / AMSTA / ASTA / AFSTA [um]",
                                                  "AFSTA red. step / T=2 s / T=1 s [%] (paper 56.86 / 54.03 / 50.24)", "D",
                                                  "AFSTA |s|<=mu step/T2/T1 [%]", "AFSTA k1_hat at 4 s step/T2/T1", "plausible"])
     pick = default_reading(rows)
     for r in rows:
-        rm = [r["m"][("cos_T1", k)]["RMSE"] for k in CONTROLLERS]
-        t.rows.append([r["reading"].key + (" (default)" if r is pick else ""), r["ratio"], " / ".join(fmt(v, 3) for v in rm),
-                       " / ".join(fmt(r["red"][sk], 3) for sk, _, _ in SWEEP_SCENES), r["D"],
-                       "/".join(f"{100 * r['m'][(sk, 'pda_afsta_fontsm')]['frac_s_mu']:.1f}" for sk, _, _ in SWEEP_SCENES),
-                       "/".join(f"{r['m'][(sk, 'pda_afsta_fontsm')].get('k1_hat_end', float('nan')):.1f}" for sk, _, _ in SWEEP_SCENES),
+        key = r["reading"].key
+        t.rows.append([key + (" (default)" if r is pick else ""), q(r["ratio"], f"{key}.ratio", 4),
+                       " / ".join(q(r["m"][("cos_T1", k)]["RMSE"], f"{key}.m.cos_T1|{k}.RMSE", 3) for k in CONTROLLERS),
+                       " / ".join(q(r["red"][sk], f"{key}.red.{sk}", 3) for sk, _, _ in SWEEP_SCENES), q(r["D"], f"{key}.D", 4),
+                       "/".join(q1(100 * r["m"][(sk, af)]["frac_s_mu"], f"{key}.m.{sk}|{af}.frac_s_mu") for sk, _, _ in SWEEP_SCENES),
+                       "/".join(q1(r["m"][(sk, af)].get("k1_hat_end", float("nan")), f"{key}.m.{sk}|{af}.k1_hat_end")
+                                for sk, _, _ in SWEEP_SCENES),
                        r["plausible"]])
     return "\n".join(t.markdown().splitlines()[2:]) + "\n"
 

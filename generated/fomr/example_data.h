@@ -277,7 +277,9 @@ static const double ex_x0[2] = { 0.0, 0.0 };
 static const double ex_theta[14] = { 1000.0, 130.0, 0.33, 0.37, 15000.0, 15000.0, 1.0, 0.0, 0.53, 0.53, 0.8, 20000.0, 0.1, 9.81 };
 
 /* Figures of the Python reference (smcgen, CasADi evaluator) on the same signals: per law output
- * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step. */
+ * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step.
+ * Computed on AMD EPYC, glibc 2.36, glibc tunables '' (example_reference.json).
+ * ex_tol_*: relative tolerance of each figure, 4 x its largest deviation over both glibc libm code paths and one-ulp nudges of the initial state, at least 1e-09 (docs/reproducibility.md). */
 #define EX_REF_FOMR_TSMC_SAMPLES_OK 10000L
 static const double ex_ref_fomr_tsmc[6][4] = {
     { 0.029586241815271423, 0.0016436175254033803, 0.09259502690529155, -1.2297981794954947e-57 }, /* delta_f */
@@ -287,7 +289,16 @@ static const double ex_ref_fomr_tsmc[6][4] = {
     { 0.016856676635270365, 0.0005961675876173137, 0.06719987424490267, 6.987754645693246e-57 }, /* s1 */
     { 0.16640969758431925, 0.049433762638112035, 0.432266738122839, 9.775860781993049e-57 }, /* s2 */
 };
+static const double ex_tol_fomr_tsmc[6][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* delta_f */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* M_z */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e_beta */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e_gamma */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s1 */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s2 */
+};
 static const double ex_ref_fomr_tsmc_x_final[2] = { 6.546837968372217e-57, 9.065051711877043e-57 };
+static const double ex_tol_fomr_tsmc_x_final[2] = { 1e-09, 1e-09 };
 #define EX_REF_FOMR_DTSMC_SAMPLES_OK 10000L
 static const double ex_ref_fomr_dtsmc[6][4] = {
     { 0.05251233907172644, 0.005239270235552761, 0.10899914175988017, -2.371648062155878e-57 }, /* delta_f */
@@ -297,7 +308,16 @@ static const double ex_ref_fomr_dtsmc[6][4] = {
     { 0.00015982215952956399, 5.247946399796231e-07, 0.007036852502503896, 6.166384102401166e-57 }, /* s1 */
     { 0.0007865239970697122, 1.3429008722956115e-05, 0.031573065554196256, 2.0158760676335263e-55 }, /* s2 */
 };
+static const double ex_tol_fomr_dtsmc[6][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* delta_f */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* M_z */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e_beta */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e_gamma */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s1 */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s2 */
+};
 static const double ex_ref_fomr_dtsmc_x_final[2] = { 5.776096106799579e-57, 1.8884732771058182e-55 };
+static const double ex_tol_fomr_dtsmc_x_final[2] = { 1e-09, 1e-09 };
 #define EX_REF_FOMR_FST_SMC_SAMPLES_OK 10000L
 static const double ex_ref_fomr_fst_smc[10][4] = {
     { 0.05271276280939909, 0.005220931502785199, 0.11636396452996062, -2.0130605939699606e-05 }, /* delta_f */
@@ -311,6 +331,19 @@ static const double ex_ref_fomr_fst_smc[10][4] = {
     { 0.028189108672261137, 0.003133399394122989, 0.5352768712160297, -0.04918151263768296 }, /* G1_hat */
     { 0.05807658499413298, 0.017018517228797114, 1.4039393691184645, -0.01335032307417236 }, /* G2_hat */
 };
+static const double ex_tol_fomr_fst_smc[10][4] = {
+    { 0.02752444221753591, 0.0024784601660486935, 0.052892834192680906, 7.459577390954553 }, /* delta_f */
+    { 1.4016743499478035, 2.305157954696648, 0.5196090436773956, 4.904606508064454 }, /* M_z */
+    { 1.045805035306976, 1.4214191602904835, 1.511611616303493, 5.726764109312129 }, /* e_beta */
+    { 2.1814807647159213, 3.0443246601269474, 1.9213652927870584, 4.071176305329907 }, /* e_gamma */
+    { 1.0254106247911516, 1.4351099747645497, 1.5309308450240235, 5.757776266805769 }, /* s1 */
+    { 2.1902359927174424, 3.0554989072143015, 1.9441835560567358, 4.071799550085414 }, /* s2 */
+    { 7.412632592140173e-05, 0.00014853040663767513, 0.0044262476485603455, 1e-09 }, /* sigma1_1 */
+    { 0.0015787092755625988, 0.0031667121070516418, 0.02615587846766132, 1e-09 }, /* sigma1_2 */
+    { 1.0665507694913314, 1.4321157152090014, 0.916817755188256, 5.607747462192855 }, /* G1_hat */
+    { 1.9486263187522144, 2.5262927229867618, 1.105861643881056, 7.20552297188077 }, /* G2_hat */
+};
 static const double ex_ref_fomr_fst_smc_x_final[2] = { 1.991960964815834e-07, 1.4014603713236002e-06 };
+static const double ex_tol_fomr_fst_smc_x_final[2] = { 4.038428595538866, 4.079653419144391 };
 
 #endif /* SMCGEN_EXAMPLE_DATA_H */

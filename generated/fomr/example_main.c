@@ -9,7 +9,8 @@
 /* Stand-alone firmware example: every generated law of scene "case1" runs against the
  * recorded reference trajectory of example_data.h in closed loop with the plant model
  * (example_plant.c), and prints its figures beside those of the Python reference.
- * Build and run without Python: `make run` (exit code 0: every figure matches bit for bit). */
+ * Build and run without Python: `make run` (exit code 0: every figure matches, bit for bit on a host whose libm
+ * takes the reference's code path, else within its measured tolerance; see report()). */
 #include <math.h>
 #include <stdio.h>
 
@@ -32,11 +33,18 @@ static void example_signals(long k, double *sig)
     }
 }
 
-static int report(const char *law, const char *signal, const char *figure, double value, double ref)
+/* A figure matches when it is bit-identical to the reference (the reference was computed with the same libm
+ * code path) or within its relative tolerance tol, measured across libm code paths and one-ulp nudges
+ * (docs/reproducibility.md): another CPU's libm variants move the last bits of exp, pow, sin, which the
+ * closed loop can amplify. */
+static int report(const char *law, const char *signal, const char *figure, double value, double ref, double tol)
 {
+    const double scale = fabs(value) > fabs(ref) ? fabs(value) : fabs(ref);
     const int same = value == ref;
-    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref, same ? "ok" : "DIFFERENT");
-    return same ? 0 : 1;
+    const int within = same || fabs(value - ref) <= tol * scale;
+    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref,
+           same ? "ok" : (within ? "within tolerance ok" : "DIFFERENT"));
+    return within ? 0 : 1;
 }
 
 /* TSMC (default gains) */
@@ -100,13 +108,14 @@ static int run_fomr_tsmc(void)
     failures += n_ok != EX_REF_FOMR_TSMC_SAMPLES_OK;
     for (i = 0; i < 6; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("fomr_tsmc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_tsmc[i][0]);
-        failures += report("fomr_tsmc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_tsmc[i][1]);
-        failures += report("fomr_tsmc", names[i], "max|v|", max_abs[i], ex_ref_fomr_tsmc[i][2]);
-        failures += report("fomr_tsmc", names[i], "last", last[i], ex_ref_fomr_tsmc[i][3]);
+        failures += report("fomr_tsmc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_tsmc[i][0], ex_tol_fomr_tsmc[i][0]);
+        failures += report("fomr_tsmc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_tsmc[i][1], ex_tol_fomr_tsmc[i][1]);
+        failures += report("fomr_tsmc", names[i], "max|v|", max_abs[i], ex_ref_fomr_tsmc[i][2], ex_tol_fomr_tsmc[i][2]);
+        failures += report("fomr_tsmc", names[i], "last", last[i], ex_ref_fomr_tsmc[i][3], ex_tol_fomr_tsmc[i][3]);
     }
     for (i = 0; i < 2; ++i) {
-        failures += report("fomr_tsmc", "plant x", "final", x[i], ex_ref_fomr_tsmc_x_final[i]);
+        failures += report("fomr_tsmc", "plant x", "final", x[i], ex_ref_fomr_tsmc_x_final[i],
+                           ex_tol_fomr_tsmc_x_final[i]);
     }
     return failures;
 }
@@ -172,13 +181,14 @@ static int run_fomr_dtsmc(void)
     failures += n_ok != EX_REF_FOMR_DTSMC_SAMPLES_OK;
     for (i = 0; i < 6; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("fomr_dtsmc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_dtsmc[i][0]);
-        failures += report("fomr_dtsmc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_dtsmc[i][1]);
-        failures += report("fomr_dtsmc", names[i], "max|v|", max_abs[i], ex_ref_fomr_dtsmc[i][2]);
-        failures += report("fomr_dtsmc", names[i], "last", last[i], ex_ref_fomr_dtsmc[i][3]);
+        failures += report("fomr_dtsmc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_dtsmc[i][0], ex_tol_fomr_dtsmc[i][0]);
+        failures += report("fomr_dtsmc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_dtsmc[i][1], ex_tol_fomr_dtsmc[i][1]);
+        failures += report("fomr_dtsmc", names[i], "max|v|", max_abs[i], ex_ref_fomr_dtsmc[i][2], ex_tol_fomr_dtsmc[i][2]);
+        failures += report("fomr_dtsmc", names[i], "last", last[i], ex_ref_fomr_dtsmc[i][3], ex_tol_fomr_dtsmc[i][3]);
     }
     for (i = 0; i < 2; ++i) {
-        failures += report("fomr_dtsmc", "plant x", "final", x[i], ex_ref_fomr_dtsmc_x_final[i]);
+        failures += report("fomr_dtsmc", "plant x", "final", x[i], ex_ref_fomr_dtsmc_x_final[i],
+                           ex_tol_fomr_dtsmc_x_final[i]);
     }
     return failures;
 }
@@ -248,13 +258,14 @@ static int run_fomr_fst_smc(void)
     failures += n_ok != EX_REF_FOMR_FST_SMC_SAMPLES_OK;
     for (i = 0; i < 10; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("fomr_fst_smc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_fst_smc[i][0]);
-        failures += report("fomr_fst_smc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_fst_smc[i][1]);
-        failures += report("fomr_fst_smc", names[i], "max|v|", max_abs[i], ex_ref_fomr_fst_smc[i][2]);
-        failures += report("fomr_fst_smc", names[i], "last", last[i], ex_ref_fomr_fst_smc[i][3]);
+        failures += report("fomr_fst_smc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_fomr_fst_smc[i][0], ex_tol_fomr_fst_smc[i][0]);
+        failures += report("fomr_fst_smc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_fomr_fst_smc[i][1], ex_tol_fomr_fst_smc[i][1]);
+        failures += report("fomr_fst_smc", names[i], "max|v|", max_abs[i], ex_ref_fomr_fst_smc[i][2], ex_tol_fomr_fst_smc[i][2]);
+        failures += report("fomr_fst_smc", names[i], "last", last[i], ex_ref_fomr_fst_smc[i][3], ex_tol_fomr_fst_smc[i][3]);
     }
     for (i = 0; i < 2; ++i) {
-        failures += report("fomr_fst_smc", "plant x", "final", x[i], ex_ref_fomr_fst_smc_x_final[i]);
+        failures += report("fomr_fst_smc", "plant x", "final", x[i], ex_ref_fomr_fst_smc_x_final[i],
+                           ex_tol_fomr_fst_smc_x_final[i]);
     }
     return failures;
 }

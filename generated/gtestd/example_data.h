@@ -277,26 +277,44 @@ static const double ex_x0[1] = { 289.1 };
 static const double ex_theta[9] = { 220.0, 130.0, 0.0146, 0.0029, 0.97, 11.6, 5.67e-08, 174.0, 1.0 };
 
 /* Figures of the Python reference (smcgen, CasADi evaluator) on the same signals: per law output
- * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step. */
+ * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step.
+ * Computed on AMD EPYC, glibc 2.36, glibc tunables '' (example_reference.json).
+ * ex_tol_*: relative tolerance of each figure, 4 x its largest deviation over both glibc libm code paths and one-ulp nudges of the initial state, at least 1e-09 (docs/reproducibility.md). */
 #define EX_REF_GTESTD_PID_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_pid[2][4] = {
     { 2.1842580538864356, 4.835315591286361, 2.492920166288795, -2.492920166288795 }, /* alpha */
     { 3.8908863682681636, 19.254620370799763, 7.284791196281503, 7.284791196281503 }, /* e */
 };
+static const double ex_tol_gtestd_pid[2][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* alpha */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e */
+};
 static const double ex_ref_gtestd_pid_x_final[1] = { 321.8849698357025 };
+static const double ex_tol_gtestd_pid_x_final[1] = { 1e-09 };
 #define EX_REF_GTESTD_PID_RETUNED_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_pid_retuned[2][4] = {
     { 1.544156371516983, 2.496374351908219, 2.1010172343626494, -2.1010172343626494 }, /* alpha */
     { 7.602840356193025, 73.12300497870066, 13.531621179418607, 13.531621179418607 }, /* e */
 };
+static const double ex_tol_gtestd_pid_retuned[2][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* alpha */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e */
+};
 static const double ex_ref_gtestd_pid_retuned_x_final[1] = { 315.63789135285623 };
+static const double ex_tol_gtestd_pid_retuned_x_final[1] = { 1e-09 };
 #define EX_REF_GTESTD_TDE_MFIPIDC_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_tde_mfipidc[3][4] = {
     { 4.221266200866055, 18.053312102636898, 5.168917724612667, -4.381383815403972 }, /* alpha */
     { 0.03479120046418726, 0.005833986463269548, 0.33774708695568734, -0.006607603299983111 }, /* e */
     { 7813.652696106469, 65172888.562110364, 10090.311263282441, -8525.63732511734 }, /* G_hat */
 };
+static const double ex_tol_gtestd_tde_mfipidc[3][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* alpha */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* G_hat */
+};
 static const double ex_ref_gtestd_tde_mfipidc_x_final[1] = { 329.1769939349792 };
+static const double ex_tol_gtestd_tde_mfipidc_x_final[1] = { 1e-09 };
 #define EX_REF_GTESTD_TDE_GTSMC_MFIPIDC_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_tde_gtsmc_mfipidc[4][4] = {
     { 13.255124360293438, 290.5178308217658, 44.79369857436587, -3.2442039508084646 }, /* alpha */
@@ -304,7 +322,14 @@ static const double ex_ref_gtestd_tde_gtsmc_mfipidc[4][4] = {
     { 0.011408195889074673, 0.0009140360522478183, 0.19355539217611153, 0.0182533987866314 }, /* s */
     { 23664.839694965383, 976822699.3601223, 84381.58287378203, -1282.5873957701017 }, /* G_hat */
 };
+static const double ex_tol_gtestd_tde_gtsmc_mfipidc[4][4] = {
+    { 0.1666763996971738, 0.2958629040310058, 3.4764395124338105e-06, 3.3672723294063527 }, /* alpha */
+    { 0.09329549353632947, 0.13330835116191, 0.06886359672766612, 3.4859538222295026 }, /* e */
+    { 0.09329549265379304, 0.13330845363281466, 0.06886359794909809, 3.485947037130253 }, /* s */
+    { 0.16457052985140475, 0.2929683441885701, 3.4940081400428567e-06, 3.8567454626354305 }, /* G_hat */
+};
 static const double ex_ref_gtestd_tde_gtsmc_mfipidc_x_final[1] = { 329.15160316110104 };
+static const double ex_tol_gtestd_tde_gtsmc_mfipidc_x_final[1] = { 0.00026802076295446377 };
 #define EX_REF_GTESTD_TDE_GFOFTSMC_MFIPIDC_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_tde_gfoftsmc_mfipidc[4][4] = {
     { 4.116450049817891, 22.231151101846596, 13.847375181829443, -2.411000818676288 }, /* alpha */
@@ -312,7 +337,14 @@ static const double ex_ref_gtestd_tde_gfoftsmc_mfipidc[4][4] = {
     { 0.12854445362620123, 0.06329191118904036, 0.9702896268171352, -0.11242744559412776 }, /* s */
     { 7634.1794885218505, 80271030.0524196, 27219.522827035966, -4100.086073071733 }, /* G_hat */
 };
+static const double ex_tol_gtestd_tde_gfoftsmc_mfipidc[4][4] = {
+    { 0.01132673179664726, 0.029808384644126742, 0.4777362371473407, 2.1130142557847984 }, /* alpha */
+    { 0.1368318186488705, 0.16204287807957735, 0.34306253662267927, 1.796387979264752 }, /* e */
+    { 0.06065893089046112, 0.021429979121357842, 0.006594407633073539, 0.5784469745091533 }, /* s */
+    { 0.007746574135122857, 0.03300368483817646, 0.4781658279902791, 0.9459195213342035 }, /* G_hat */
+};
 static const double ex_ref_gtestd_tde_gfoftsmc_mfipidc_x_final[1] = { 329.0910104496174 };
+static const double ex_tol_gtestd_tde_gfoftsmc_mfipidc_x_final[1] = { 0.0004216758515132792 };
 #define EX_REF_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAMPLES_OK 10000L
 static const double ex_ref_gtestd_tde_anngfoftsmc_mfipidc[5][4] = {
     { 4.043670331314161, 21.031632542171042, 13.195474778931223, -1.8178675033711316 }, /* alpha */
@@ -321,6 +353,14 @@ static const double ex_ref_gtestd_tde_anngfoftsmc_mfipidc[5][4] = {
     { 7480.469009013525, 75742113.45090875, 25939.997942837424, -11920.31053472878 }, /* G_hat */
     { 0.0007466469993957942, 5.444548068110917e-06, 0.012191005431970759, 0.0 }, /* g0_hat */
 };
+static const double ex_tol_gtestd_tde_anngfoftsmc_mfipidc[5][4] = {
+    { 0.008311005960361802, 0.009824671945083878, 0.17574918529044822, 4.099772589096662 }, /* alpha */
+    { 0.03170541844539224, 0.05285729401159807, 0.21354271278180487, 0.3807405193125881 }, /* e */
+    { 0.013784387641736645, 0.014415816128727459, 0.005939179989238891, 0.7565371664127799 }, /* s */
+    { 0.0057061895300090084, 0.007828039929604765, 0.17557841835855806, 1.3268983275428026 }, /* G_hat */
+    { 0.033230879073039406, 0.11805263655981614, 0.030632743612758445, 1e-09 }, /* g0_hat */
+};
 static const double ex_ref_gtestd_tde_anngfoftsmc_mfipidc_x_final[1] = { 329.3041065710293 };
+static const double ex_tol_gtestd_tde_anngfoftsmc_mfipidc_x_final[1] = { 0.00015702114402949422 };
 
 #endif /* SMCGEN_EXAMPLE_DATA_H */

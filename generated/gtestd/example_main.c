@@ -9,7 +9,8 @@
 /* Stand-alone firmware example: every generated law of scene "case2" runs against the
  * recorded reference trajectory of example_data.h in closed loop with the plant model
  * (example_plant.c), and prints its figures beside those of the Python reference.
- * Build and run without Python: `make run` (exit code 0: every figure matches bit for bit). */
+ * Build and run without Python: `make run` (exit code 0: every figure matches, bit for bit on a host whose libm
+ * takes the reference's code path, else within its measured tolerance; see report()). */
 #include <math.h>
 #include <stdio.h>
 
@@ -35,11 +36,18 @@ static void example_signals(long k, double *sig)
     }
 }
 
-static int report(const char *law, const char *signal, const char *figure, double value, double ref)
+/* A figure matches when it is bit-identical to the reference (the reference was computed with the same libm
+ * code path) or within its relative tolerance tol, measured across libm code paths and one-ulp nudges
+ * (docs/reproducibility.md): another CPU's libm variants move the last bits of exp, pow, sin, which the
+ * closed loop can amplify. */
+static int report(const char *law, const char *signal, const char *figure, double value, double ref, double tol)
 {
+    const double scale = fabs(value) > fabs(ref) ? fabs(value) : fabs(ref);
     const int same = value == ref;
-    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref, same ? "ok" : "DIFFERENT");
-    return same ? 0 : 1;
+    const int within = same || fabs(value - ref) <= tol * scale;
+    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref,
+           same ? "ok" : (within ? "within tolerance ok" : "DIFFERENT"));
+    return within ? 0 : 1;
 }
 
 /* PID (paper gains, filtered derivative N = 100) */
@@ -96,13 +104,14 @@ static int run_gtestd_pid(void)
     failures += n_ok != EX_REF_GTESTD_PID_SAMPLES_OK;
     for (i = 0; i < 2; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_pid", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_pid[i][0]);
-        failures += report("gtestd_pid", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_pid[i][1]);
-        failures += report("gtestd_pid", names[i], "max|v|", max_abs[i], ex_ref_gtestd_pid[i][2]);
-        failures += report("gtestd_pid", names[i], "last", last[i], ex_ref_gtestd_pid[i][3]);
+        failures += report("gtestd_pid", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_pid[i][0], ex_tol_gtestd_pid[i][0]);
+        failures += report("gtestd_pid", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_pid[i][1], ex_tol_gtestd_pid[i][1]);
+        failures += report("gtestd_pid", names[i], "max|v|", max_abs[i], ex_ref_gtestd_pid[i][2], ex_tol_gtestd_pid[i][2]);
+        failures += report("gtestd_pid", names[i], "last", last[i], ex_ref_gtestd_pid[i][3], ex_tol_gtestd_pid[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_pid", "plant x", "final", x[i], ex_ref_gtestd_pid_x_final[i]);
+        failures += report("gtestd_pid", "plant x", "final", x[i], ex_ref_gtestd_pid_x_final[i],
+                           ex_tol_gtestd_pid_x_final[i]);
     }
     return failures;
 }
@@ -161,13 +170,14 @@ static int run_gtestd_pid_retuned(void)
     failures += n_ok != EX_REF_GTESTD_PID_RETUNED_SAMPLES_OK;
     for (i = 0; i < 2; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_pid_retuned", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_pid_retuned[i][0]);
-        failures += report("gtestd_pid_retuned", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_pid_retuned[i][1]);
-        failures += report("gtestd_pid_retuned", names[i], "max|v|", max_abs[i], ex_ref_gtestd_pid_retuned[i][2]);
-        failures += report("gtestd_pid_retuned", names[i], "last", last[i], ex_ref_gtestd_pid_retuned[i][3]);
+        failures += report("gtestd_pid_retuned", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_pid_retuned[i][0], ex_tol_gtestd_pid_retuned[i][0]);
+        failures += report("gtestd_pid_retuned", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_pid_retuned[i][1], ex_tol_gtestd_pid_retuned[i][1]);
+        failures += report("gtestd_pid_retuned", names[i], "max|v|", max_abs[i], ex_ref_gtestd_pid_retuned[i][2], ex_tol_gtestd_pid_retuned[i][2]);
+        failures += report("gtestd_pid_retuned", names[i], "last", last[i], ex_ref_gtestd_pid_retuned[i][3], ex_tol_gtestd_pid_retuned[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_pid_retuned", "plant x", "final", x[i], ex_ref_gtestd_pid_retuned_x_final[i]);
+        failures += report("gtestd_pid_retuned", "plant x", "final", x[i], ex_ref_gtestd_pid_retuned_x_final[i],
+                           ex_tol_gtestd_pid_retuned_x_final[i]);
     }
     return failures;
 }
@@ -227,13 +237,14 @@ static int run_gtestd_tde_mfipidc(void)
     failures += n_ok != EX_REF_GTESTD_TDE_MFIPIDC_SAMPLES_OK;
     for (i = 0; i < 3; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_tde_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_mfipidc[i][0]);
-        failures += report("gtestd_tde_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_mfipidc[i][1]);
-        failures += report("gtestd_tde_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_mfipidc[i][2]);
-        failures += report("gtestd_tde_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_mfipidc[i][3]);
+        failures += report("gtestd_tde_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_mfipidc[i][0], ex_tol_gtestd_tde_mfipidc[i][0]);
+        failures += report("gtestd_tde_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_mfipidc[i][1], ex_tol_gtestd_tde_mfipidc[i][1]);
+        failures += report("gtestd_tde_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_mfipidc[i][2], ex_tol_gtestd_tde_mfipidc[i][2]);
+        failures += report("gtestd_tde_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_mfipidc[i][3], ex_tol_gtestd_tde_mfipidc[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_tde_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_mfipidc_x_final[i]);
+        failures += report("gtestd_tde_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_mfipidc_x_final[i],
+                           ex_tol_gtestd_tde_mfipidc_x_final[i]);
     }
     return failures;
 }
@@ -294,13 +305,14 @@ static int run_gtestd_tde_gtsmc_mfipidc(void)
     failures += n_ok != EX_REF_GTESTD_TDE_GTSMC_MFIPIDC_SAMPLES_OK;
     for (i = 0; i < 4; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_gtsmc_mfipidc[i][0]);
-        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_gtsmc_mfipidc[i][1]);
-        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_gtsmc_mfipidc[i][2]);
-        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_gtsmc_mfipidc[i][3]);
+        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_gtsmc_mfipidc[i][0], ex_tol_gtestd_tde_gtsmc_mfipidc[i][0]);
+        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_gtsmc_mfipidc[i][1], ex_tol_gtestd_tde_gtsmc_mfipidc[i][1]);
+        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_gtsmc_mfipidc[i][2], ex_tol_gtestd_tde_gtsmc_mfipidc[i][2]);
+        failures += report("gtestd_tde_gtsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_gtsmc_mfipidc[i][3], ex_tol_gtestd_tde_gtsmc_mfipidc[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_tde_gtsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_gtsmc_mfipidc_x_final[i]);
+        failures += report("gtestd_tde_gtsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_gtsmc_mfipidc_x_final[i],
+                           ex_tol_gtestd_tde_gtsmc_mfipidc_x_final[i]);
     }
     return failures;
 }
@@ -361,13 +373,14 @@ static int run_gtestd_tde_gfoftsmc_mfipidc(void)
     failures += n_ok != EX_REF_GTESTD_TDE_GFOFTSMC_MFIPIDC_SAMPLES_OK;
     for (i = 0; i < 4; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][0]);
-        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][1]);
-        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][2]);
-        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][3]);
+        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][0], ex_tol_gtestd_tde_gfoftsmc_mfipidc[i][0]);
+        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][1], ex_tol_gtestd_tde_gfoftsmc_mfipidc[i][1]);
+        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][2], ex_tol_gtestd_tde_gfoftsmc_mfipidc[i][2]);
+        failures += report("gtestd_tde_gfoftsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc[i][3], ex_tol_gtestd_tde_gfoftsmc_mfipidc[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_tde_gfoftsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc_x_final[i]);
+        failures += report("gtestd_tde_gfoftsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_gfoftsmc_mfipidc_x_final[i],
+                           ex_tol_gtestd_tde_gfoftsmc_mfipidc_x_final[i]);
     }
     return failures;
 }
@@ -429,13 +442,14 @@ static int run_gtestd_tde_anngfoftsmc_mfipidc(void)
     failures += n_ok != EX_REF_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAMPLES_OK;
     for (i = 0; i < 5; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][0]);
-        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][1]);
-        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][2]);
-        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][3]);
+        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][0], ex_tol_gtestd_tde_anngfoftsmc_mfipidc[i][0]);
+        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][1], ex_tol_gtestd_tde_anngfoftsmc_mfipidc[i][1]);
+        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "max|v|", max_abs[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][2], ex_tol_gtestd_tde_anngfoftsmc_mfipidc[i][2]);
+        failures += report("gtestd_tde_anngfoftsmc_mfipidc", names[i], "last", last[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc[i][3], ex_tol_gtestd_tde_anngfoftsmc_mfipidc[i][3]);
     }
     for (i = 0; i < 1; ++i) {
-        failures += report("gtestd_tde_anngfoftsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc_x_final[i]);
+        failures += report("gtestd_tde_anngfoftsmc_mfipidc", "plant x", "final", x[i], ex_ref_gtestd_tde_anngfoftsmc_mfipidc_x_final[i],
+                           ex_tol_gtestd_tde_anngfoftsmc_mfipidc_x_final[i]);
     }
     return failures;
 }

@@ -277,7 +277,9 @@ static const double ex_x0[4] = { 0.0, 0.0, 0.0, 0.0 };
 static const double ex_theta[8] = { 0.05, 4.71238898038469, 4934.80220054468, 0.00493480220054468, 3.183098861837907e-05, 0.3, 0.02, 0.005 };
 
 /* Figures of the Python reference (smcgen, CasADi evaluator) on the same signals: per law output
- * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step. */
+ * {mean |v|, mean v^2, max |v|, last v} over the samples before the first non-OK step.
+ * Computed on AMD EPYC, glibc 2.36, glibc tunables '' (example_reference.json).
+ * ex_tol_*: relative tolerance of each figure, 4 x its largest deviation over both glibc libm code paths and one-ulp nudges of the initial state, at least 1e-09 (docs/reproducibility.md). */
 #define EX_REF_PDA_MSTA_FONTSM_SAMPLES_OK 10000L
 static const double ex_ref_pda_msta_fontsm[5][4] = {
     { 68.38510052944092, 5346.588941983652, 94.77760219996689, 94.72574131281111 }, /* u */
@@ -286,7 +288,15 @@ static const double ex_ref_pda_msta_fontsm[5][4] = {
     { 68.37528137440128, 5345.766623681318, 94.76798711829714, 94.71613983268746 }, /* H_hat */
     { 0.06210533616682325, 0.004684858334805305, 0.08956560078555807, -0.08948986078653545 }, /* omega */
 };
+static const double ex_tol_pda_msta_fontsm[5][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* u */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* H_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* omega */
+};
 static const double ex_ref_pda_msta_fontsm_x_final[4] = { 0.0906951978281322, 0.02300242283493285, 94.72479723877586, 4.025904300422586 };
+static const double ex_tol_pda_msta_fontsm_x_final[4] = { 1e-09, 1e-09, 1e-09, 1e-09 };
 #define EX_REF_PDA_AMSTA_FONTSM_SAMPLES_OK 10000L
 static const double ex_ref_pda_amsta_fontsm[6][4] = {
     { 68.47038344639485, 5361.702080599963, 94.85626286924783, 94.77366450067278 }, /* u */
@@ -296,7 +306,16 @@ static const double ex_ref_pda_amsta_fontsm[6][4] = {
     { 0.00025408903271983296, 3.9784274964306973e-07, 0.008737271372236337, 0.00017118040530235588 }, /* rho_hat */
     { 0.00013951550776639354, 2.059781210670699e-08, 0.00016602098974318288, -0.0001659702298180276 }, /* omega */
 };
+static const double ex_tol_pda_amsta_fontsm[6][4] = {
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* u */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* e */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* s */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* H_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* rho_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* omega */
+};
 static const double ex_ref_pda_amsta_fontsm_x_final[4] = { 0.09069217157930212, 0.023441892652916508, 94.77405774843614, 4.093254641451028 };
+static const double ex_tol_pda_amsta_fontsm_x_final[4] = { 1e-09, 1e-09, 1e-09, 1e-09 };
 #define EX_REF_PDA_ASTA_FONTSM_SAMPLES_OK 10000L
 static const double ex_ref_pda_asta_fontsm[7][4] = {
     { 67.62314854408385, 5217.090935749275, 94.27004207959762, 94.19451135723943 }, /* u */
@@ -307,7 +326,17 @@ static const double ex_ref_pda_asta_fontsm[7][4] = {
     { 2.2980500759999725, 5.2814015844017375, 2.352329999999934, 2.2937699999999874 }, /* k2_hat */
     { 0.7478069858090889, 0.6454172589628018, 0.9634211249999898, -0.9154668209999893 }, /* omega */
 };
+static const double ex_tol_pda_asta_fontsm[7][4] = {
+    { 6.304726338278299e-08, 1.2902920252282931e-07, 1.1476993491331199e-08, 1.1452446844175293e-08 }, /* u */
+    { 6.836572077548743e-09, 6.289428906926168e-09, 1e-09, 1.9447756035220985e-08 }, /* e */
+    { 1.4916756643467436e-06, 9.121856297761232e-08, 1e-09, 1.6276250167730242e-07 }, /* s */
+    { 6.305473117461653e-08, 1.2904591727338303e-07, 1.1490360027689743e-08, 1.145891130015425e-08 }, /* H_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* k1_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* k2_hat */
+    { 1e-09, 1e-09, 1e-09, 1e-09 }, /* omega */
+};
 static const double ex_ref_pda_asta_fontsm_x_final[4] = { 0.09073134884009981, 0.02309015831579781, 94.19422599415101, 3.4713498447447146 };
+static const double ex_tol_pda_asta_fontsm_x_final[4] = { 1.98669027682283e-09, 1.915502937573167e-08, 1.145271327216681e-08, 3.627835085750789e-07 };
 #define EX_REF_PDA_AFSTA_FONTSM_SAMPLES_OK 10000L
 static const double ex_ref_pda_afsta_fontsm[7][4] = {
     { 67.8583121435382, 5255.20106238393, 94.2856398907684, 94.28380787267777 }, /* u */
@@ -318,6 +347,16 @@ static const double ex_ref_pda_afsta_fontsm[7][4] = {
     { 2.322837136369627, 5.3958844566571145, 2.3561566063941326, 2.3561566063941326 }, /* k3_hat */
     { 0.4177415050913367, 0.20614274040937144, 0.5580563745946878, -0.554178175585814 }, /* omega */
 };
+static const double ex_tol_pda_afsta_fontsm[7][4] = {
+    { 0.00019025521227044445, 0.0004085966390872456, 0.00013062383793952046, 0.0030766091022640476 }, /* u */
+    { 4.291358297707477e-06, 3.085749836510253e-06, 1e-09, 8.25027431937951e-05 }, /* e */
+    { 0.0011356423363276657, 2.1047665930602633e-05, 1e-09, 4.608438250008315 }, /* s */
+    { 0.00019054874226492516, 0.00040931053478015405, 0.00013071583019607798, 0.001947574144650812 }, /* H_hat */
+    { 0.000234831635178414, 0.0004701631875019324, 0.00047539887043925976, 0.0005186169495701015 }, /* k1_hat */
+    { 0.00023481950354886693, 0.00047013887400886836, 0.000475374658183877, 0.0005185905362010729 }, /* k3_hat */
+    { 0.0031192989590504276, 0.006944351260127779, 0.004086570924075239, 0.0032698414502330916 }, /* omega */
+};
 static const double ex_ref_pda_afsta_fontsm_x_final[4] = { 0.09071403807417804, 0.023867445781485953, 94.2838655053152, 3.5171241269761406 };
+static const double ex_tol_pda_afsta_fontsm_x_final[4] = { 9.669739177613849e-06, 0.005035996465649937, 0.0030379263511682466, 0.023096635197391042 };
 
 #endif /* SMCGEN_EXAMPLE_DATA_H */

@@ -9,7 +9,8 @@
 /* Stand-alone firmware example: every generated law of scene "step" runs against the
  * recorded reference trajectory of example_data.h in closed loop with the plant model
  * (example_plant.c), and prints its figures beside those of the Python reference.
- * Build and run without Python: `make run` (exit code 0: every figure matches bit for bit). */
+ * Build and run without Python: `make run` (exit code 0: every figure matches, bit for bit on a host whose libm
+ * takes the reference's code path, else within its measured tolerance; see report()). */
 #include <math.h>
 #include <stdio.h>
 
@@ -33,11 +34,18 @@ static void example_signals(long k, double *sig)
     }
 }
 
-static int report(const char *law, const char *signal, const char *figure, double value, double ref)
+/* A figure matches when it is bit-identical to the reference (the reference was computed with the same libm
+ * code path) or within its relative tolerance tol, measured across libm code paths and one-ulp nudges
+ * (docs/reproducibility.md): another CPU's libm variants move the last bits of exp, pow, sin, which the
+ * closed loop can amplify. */
+static int report(const char *law, const char *signal, const char *figure, double value, double ref, double tol)
 {
+    const double scale = fabs(value) > fabs(ref) ? fabs(value) : fabs(ref);
     const int same = value == ref;
-    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref, same ? "ok" : "DIFFERENT");
-    return same ? 0 : 1;
+    const int within = same || fabs(value - ref) <= tol * scale;
+    printf("%-36s %-10s %-9s % .17e  reference % .17e  %s\n", law, signal, figure, value, ref,
+           same ? "ok" : (within ? "within tolerance ok" : "DIFFERENT"));
+    return within ? 0 : 1;
 }
 
 /* MSTA-FONTSM */
@@ -98,13 +106,14 @@ static int run_pda_msta_fontsm(void)
     failures += n_ok != EX_REF_PDA_MSTA_FONTSM_SAMPLES_OK;
     for (i = 0; i < 5; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("pda_msta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_msta_fontsm[i][0]);
-        failures += report("pda_msta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_msta_fontsm[i][1]);
-        failures += report("pda_msta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_msta_fontsm[i][2]);
-        failures += report("pda_msta_fontsm", names[i], "last", last[i], ex_ref_pda_msta_fontsm[i][3]);
+        failures += report("pda_msta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_msta_fontsm[i][0], ex_tol_pda_msta_fontsm[i][0]);
+        failures += report("pda_msta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_msta_fontsm[i][1], ex_tol_pda_msta_fontsm[i][1]);
+        failures += report("pda_msta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_msta_fontsm[i][2], ex_tol_pda_msta_fontsm[i][2]);
+        failures += report("pda_msta_fontsm", names[i], "last", last[i], ex_ref_pda_msta_fontsm[i][3], ex_tol_pda_msta_fontsm[i][3]);
     }
     for (i = 0; i < 4; ++i) {
-        failures += report("pda_msta_fontsm", "plant x", "final", x[i], ex_ref_pda_msta_fontsm_x_final[i]);
+        failures += report("pda_msta_fontsm", "plant x", "final", x[i], ex_ref_pda_msta_fontsm_x_final[i],
+                           ex_tol_pda_msta_fontsm_x_final[i]);
     }
     return failures;
 }
@@ -168,13 +177,14 @@ static int run_pda_amsta_fontsm(void)
     failures += n_ok != EX_REF_PDA_AMSTA_FONTSM_SAMPLES_OK;
     for (i = 0; i < 6; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("pda_amsta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_amsta_fontsm[i][0]);
-        failures += report("pda_amsta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_amsta_fontsm[i][1]);
-        failures += report("pda_amsta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_amsta_fontsm[i][2]);
-        failures += report("pda_amsta_fontsm", names[i], "last", last[i], ex_ref_pda_amsta_fontsm[i][3]);
+        failures += report("pda_amsta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_amsta_fontsm[i][0], ex_tol_pda_amsta_fontsm[i][0]);
+        failures += report("pda_amsta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_amsta_fontsm[i][1], ex_tol_pda_amsta_fontsm[i][1]);
+        failures += report("pda_amsta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_amsta_fontsm[i][2], ex_tol_pda_amsta_fontsm[i][2]);
+        failures += report("pda_amsta_fontsm", names[i], "last", last[i], ex_ref_pda_amsta_fontsm[i][3], ex_tol_pda_amsta_fontsm[i][3]);
     }
     for (i = 0; i < 4; ++i) {
-        failures += report("pda_amsta_fontsm", "plant x", "final", x[i], ex_ref_pda_amsta_fontsm_x_final[i]);
+        failures += report("pda_amsta_fontsm", "plant x", "final", x[i], ex_ref_pda_amsta_fontsm_x_final[i],
+                           ex_tol_pda_amsta_fontsm_x_final[i]);
     }
     return failures;
 }
@@ -239,13 +249,14 @@ static int run_pda_asta_fontsm(void)
     failures += n_ok != EX_REF_PDA_ASTA_FONTSM_SAMPLES_OK;
     for (i = 0; i < 7; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("pda_asta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_asta_fontsm[i][0]);
-        failures += report("pda_asta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_asta_fontsm[i][1]);
-        failures += report("pda_asta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_asta_fontsm[i][2]);
-        failures += report("pda_asta_fontsm", names[i], "last", last[i], ex_ref_pda_asta_fontsm[i][3]);
+        failures += report("pda_asta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_asta_fontsm[i][0], ex_tol_pda_asta_fontsm[i][0]);
+        failures += report("pda_asta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_asta_fontsm[i][1], ex_tol_pda_asta_fontsm[i][1]);
+        failures += report("pda_asta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_asta_fontsm[i][2], ex_tol_pda_asta_fontsm[i][2]);
+        failures += report("pda_asta_fontsm", names[i], "last", last[i], ex_ref_pda_asta_fontsm[i][3], ex_tol_pda_asta_fontsm[i][3]);
     }
     for (i = 0; i < 4; ++i) {
-        failures += report("pda_asta_fontsm", "plant x", "final", x[i], ex_ref_pda_asta_fontsm_x_final[i]);
+        failures += report("pda_asta_fontsm", "plant x", "final", x[i], ex_ref_pda_asta_fontsm_x_final[i],
+                           ex_tol_pda_asta_fontsm_x_final[i]);
     }
     return failures;
 }
@@ -310,13 +321,14 @@ static int run_pda_afsta_fontsm(void)
     failures += n_ok != EX_REF_PDA_AFSTA_FONTSM_SAMPLES_OK;
     for (i = 0; i < 7; ++i) {
         const double n = n_ok > 0 ? (double)n_ok : 1.0;
-        failures += report("pda_afsta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_afsta_fontsm[i][0]);
-        failures += report("pda_afsta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_afsta_fontsm[i][1]);
-        failures += report("pda_afsta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_afsta_fontsm[i][2]);
-        failures += report("pda_afsta_fontsm", names[i], "last", last[i], ex_ref_pda_afsta_fontsm[i][3]);
+        failures += report("pda_afsta_fontsm", names[i], "mean|v|", n_ok > 0 ? sum_abs[i] / n : 0.0, ex_ref_pda_afsta_fontsm[i][0], ex_tol_pda_afsta_fontsm[i][0]);
+        failures += report("pda_afsta_fontsm", names[i], "mean v^2", n_ok > 0 ? sum_sq[i] / n : 0.0, ex_ref_pda_afsta_fontsm[i][1], ex_tol_pda_afsta_fontsm[i][1]);
+        failures += report("pda_afsta_fontsm", names[i], "max|v|", max_abs[i], ex_ref_pda_afsta_fontsm[i][2], ex_tol_pda_afsta_fontsm[i][2]);
+        failures += report("pda_afsta_fontsm", names[i], "last", last[i], ex_ref_pda_afsta_fontsm[i][3], ex_tol_pda_afsta_fontsm[i][3]);
     }
     for (i = 0; i < 4; ++i) {
-        failures += report("pda_afsta_fontsm", "plant x", "final", x[i], ex_ref_pda_afsta_fontsm_x_final[i]);
+        failures += report("pda_afsta_fontsm", "plant x", "final", x[i], ex_ref_pda_afsta_fontsm_x_final[i],
+                           ex_tol_pda_afsta_fontsm_x_final[i]);
     }
     return failures;
 }

@@ -61,10 +61,10 @@ VARPI0 = (0.1, 0.1, 0.1)
 # e = 0 it alternates between 1 and exp(-400) (a = 0, b = 0.005), exp(-25) (a = 0, b = 0.02) or exp(-40)
 # (|a| = b = 0.005).  Products of such memberships in theta and in the gradients dr/dvarpi fall below the
 # smallest normal float (1.2e-38): the float step then ran on subnormal operands in 2966 of 4000 Case-1
-# samples and took 2.5x the double step on x86-64; and Case 2 in double was chaotic in these 1e-40
-# quantities (one- and two-ulp changes of psi_r move its sideslip Max by up to 17 %).  A = 20
-# (exp(-20) = 2.1e-9) removes the subnormals and damps the sensitivity to at most 0.6 % for the same
-# changes; Case 1 metrics change by < 1e-5 relative.
+# samples and took 2.5x the double step on x86-64.  A = 20 (exp(-20) = 2.1e-9) removes the subnormals;
+# Case 1 metrics change by < 1e-5 relative.  It does not make Case 2 insensitive to the last bit: with and
+# without it some one- to four-ulp nudges of psi_r move the sideslip Max by 1-95 % (glibc's libm code paths
+# differ likewise), so this loop's figures are compared within measured tolerances (docs/reproducibility.md).
 MF_CUTOFF = 20.0
 # Projection box of the learned MFNN quantities (option mfnn_box, not from paper, docs/equations.md#s002-mfnn):
 # |w_hat| <= 1, |a| <= 1, b <= 1, |varpi3,4,5| <= 1.  Along the case study's scenes (default and tuned

@@ -135,7 +135,18 @@ def _load(folder: Path, key: str):
         return False, None
 
 
-def _write_atomic(path: Path, blob: bytes) -> None:
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` through a unique temporary file renamed into place (never left truncated).
+
+    Parameters
+    ----------
+    path : Path
+        The target; its folder must exist.
+    data : bytes or str
+        The content (text is written as UTF-8).
+    """
+    blob = data.encode() if isinstance(data, str) else data
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -178,8 +189,8 @@ def cached(kind: str, key: str, compute: Callable[[], T]) -> T:
         return value
     value = compute()
     blob = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
-    _write_atomic(folder / f"{key}.pickle", blob)
-    _write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest()}).encode())
+    write_atomic(folder / f"{key}.pickle", blob)
+    write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest()}).encode())
     return value
 
 

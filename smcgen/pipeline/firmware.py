@@ -10,6 +10,8 @@ Everything is deterministic: no timestamps, sorted iteration, ``repr`` numbers.
 from __future__ import annotations
 
 import functools
+import inspect
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +20,7 @@ import numpy as np
 
 from smcgen.codegen.generate import FileHeader, comment_safe, environment, law_prefix, plant_sources, write_files
 from smcgen.core.params import SmcgenError
+from smcgen.core.reproduce import FACTOR, REL_FLOOR, Reproduction, host_record, measure, nudge, write_json
 from smcgen.core.simulate import input_sources
 from smcgen.core.util import c_identifier
 
@@ -48,6 +51,8 @@ class ExampleLaw:
         The plant's final state of the reference (when every sample was OK).
     samples_ok : int
         Samples before the first non-OK step.
+    tol_outputs, tol_x_final : tuple of str
+        Relative tolerance of each figure (C literals; docs/reproducibility.md).
     """
 
     key: str
@@ -60,6 +65,8 @@ class ExampleLaw:
     fig_outputs: tuple[tuple[str, ...], ...]
     x_final: tuple[str, ...] | None
     samples_ok: int
+    tol_outputs: tuple[tuple[str, ...], ...]
+    tol_x_final: tuple[str, ...] | None
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,8 @@ class ExampleSpec:
         The laws, in registry order.
     signal_names, dist_names : tuple of str
         Names of the recorded columns.
+    reference_note, tolerance_note : str
+        Where the reference figures were computed, and where their tolerances come from.
     """
 
     header: FileHeader
@@ -117,10 +126,13 @@ class ExampleSpec:
     laws: tuple[ExampleLaw, ...]
     signal_names: tuple[str, ...]
     dist_names: tuple[str, ...]
+    reference_note: str
+    tolerance_note: str
 
 # --- stand-alone examples ---------------------------------------------------------------------------
 EXAMPLE_SAMPLES = 10_000  # closed-loop samples of an example (the scene's first samples)
 EXAMPLE_POINTS = 250  # recorded reference points (linear interpolation in between)
+EXAMPLE_REFERENCE = "example_reference.json"  # committed reference figures of a case's example, beside its case module
 
 
 def example_scene(case):
@@ -169,13 +181,12 @@ def _c_num(x: float) -> str:
     return s if ("." in s or "e" in s) else s + ".0"
 
 
-@functools.lru_cache(maxsize=None)
-def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
-    """``example_main.c``, ``example_data.h``, ``example_plant.{c,h}`` and ``Makefile`` of a case."""
+def _example_setup(case_key: str):
+    """The example's scene, laws, loops and recorded signals (shared by the files and the figures)."""
     case = get_case(case_key)
     picked = example_scene(case)
     if picked is None:
-        return ()
+        return None
     sc, keys = picked
     loops = {k: sc.closed_loop(case, k) for k in keys}
     first = loops[keys[0]]
@@ -192,16 +203,119 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
                 or not np.array_equal(np.hstack([cl.exo[idx], cl.dist[idx]]), rows)):
             raise SmcgenError(f"example of {case_key}: law {k} does not share the scene's plant and signals")
     sig = _interp(rows, N, D)
-    laws = []
+    return case, sc, keys, loops, first, N, D, M, rows, sig
+
+
+def example_figures(case_key: str, perturb: int = 0) -> dict:
+    """The Python reference's figures of a case's stand-alone example, computed now.
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with an example (:func:`example_scene`).
+    perturb : int
+        Ulps by which the plant's first initial state is nudged (0: the scene's), for
+        :func:`smcgen.core.reproduce.measure`.
+
+    Returns
+    -------
+    dict
+        ``{law: {"samples_ok", "outputs": [[mean |v|, mean v^2, max |v|, last v] per output], "x_final"}}``.
+    """
+    setup = _example_setup(case_key)
+    if setup is None:
+        return {}
+    case, sc, keys, loops, first, N, D, M, rows, sig = setup
+    ne, nd = len(first.exo_names), first.plant.nd
+    out = {}
     for k in keys:
         cl0 = loops[k]
         exo = {n: sig[:, i] for i, n in enumerate(cl0.exo_names)}
-        cl = cl0.replace(N=N, exo=exo, dist=sig[:, ne:ne + nd])
+        x0 = np.array(cl0.x0, dtype=float)
+        x0[0] = nudge(x0[0], perturb)
+        cl = cl0.replace(N=N, exo=exo, dist=sig[:, ne:ne + nd], x0=x0 if perturb else None)
         ref = cl.run_reference()
         n_ok = cl.guarded_samples(ref)  # the C step rejects this sample: non-finite or out-of-range input, non-finite result
+        fig = _figures(ref.out, ref.x, n_ok, N)
+        out[k] = {"samples_ok": fig["samples_ok"], "outputs": [list(r) for r in fig["outputs"]], "x_final": fig["x_final"]}
+    return out
+
+
+def example_reference_path(case_key: str) -> Path:
+    """The committed reference figures of a case's example: ``example_reference.json`` beside its case module."""
+    return Path(inspect.getfile(type(get_case(case_key)))).with_name(EXAMPLE_REFERENCE)
+
+
+def example_reference(case_key: str) -> dict | None:
+    """The committed reference figures, host and tolerances of a case's example (None: none committed)."""
+    p = example_reference_path(case_key)
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def measure_example_reference(case_key: str) -> Path:
+    """Compute a case's example figures here, measure their tolerance across code paths, and commit both.
+
+    Parameters
+    ----------
+    case_key : str
+        A case study with an example.
+
+    Returns
+    -------
+    Path
+        The written ``example_reference.json``.
+    """
+    figures = example_figures(case_key)
+    rec = measure("smcgen.pipeline.firmware:example_figures", {"case_key": case_key}, figures,
+                  describe="the plant's first initial state")
+    p = example_reference_path(case_key)
+    doc = {"command": "python -m smcgen.pipeline.firmware --measure-tolerance", "case": case_key,
+           "computed_on": host_record(), "figures": figures, "reproduction": rec.to_json()}
+    write_json(doc, p)
+    return p
+
+
+def _tolerances(rec: Reproduction | None, law: str, fig: dict) -> tuple[tuple[tuple[str, ...], ...], tuple[str, ...] | None]:
+    def tol(path: str) -> str:
+        t = rec.tolerance(path) if rec is not None else REL_FLOOR
+        return _c_num(t if t is not None else 1.0)  # an unstable figure: only its sign and kind are checked
+    outs = tuple(tuple(tol(f"{law}.outputs[{i}][{j}]") for j in range(4)) for i in range(len(fig["outputs"])))
+    xf = None if fig["x_final"] is None else tuple(tol(f"{law}.x_final[{i}]") for i in range(len(fig["x_final"])))
+    return outs, xf
+
+
+@functools.lru_cache(maxsize=None)
+def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
+    """``example_main.c``, ``example_data.h``, ``example_plant.{c,h}`` and ``Makefile`` of a case.
+
+    The reference figures come from the committed ``example_reference.json`` (:func:`example_reference`), so the
+    files are the same on every host; without one they are computed here, with the floor tolerance.
+    """
+    setup = _example_setup(case_key)
+    if setup is None:
+        return ()
+    case, sc, keys, loops, first, N, D, M, rows, sig = setup
+    plant = first.plant
+    ne, nd = len(first.exo_names), plant.nd
+    committed = example_reference(case_key)
+    if committed is not None and set(committed["figures"]) == set(keys):
+        figures, rec = committed["figures"], Reproduction.from_json(committed["reproduction"])
+        host = committed["computed_on"]
+        ref_note = (f"Computed on {comment_safe(host.get('cpu', '?'))}, {host.get('glibc', '?')}, "
+                    f"glibc tunables '{host.get('glibc_tunables', '')}' ({EXAMPLE_REFERENCE}).")
+        tol_note = comment_safe(f"{FACTOR:g} x its largest deviation over both glibc libm code paths and one-ulp nudges "
+                                f"of the initial state, at least {REL_FLOOR:g} (docs/reproducibility.md).")
+    else:
+        figures, rec = example_figures(case_key), None
+        ref_note = "Computed when this file was generated (no committed reference figures)."
+        tol_note = f"the floor {REL_FLOOR:g} (no measured tolerance)."
+    laws = []
+    for k in keys:
+        cl0 = loops[k]
         law = cl0.law
         defaults = law.resolve()
-        fig = _figures(ref.out, ref.x, n_ok, N)
+        fig = figures[k]
+        tol_out, tol_x = _tolerances(rec, k, fig)
         laws.append(ExampleLaw(
             key=k, prefix=law_prefix(law), label=comment_safe(case.entry(k).label),
             outputs=tuple(s.name for s in law.outputs), n_control=law.n_control,
@@ -210,7 +324,7 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
                          for s, (kind, i) in zip(law.inputs, input_sources(law, plant, first.exo_names))),
             fig_outputs=tuple(tuple(_c_num(v) for v in row) for row in fig["outputs"]),
             x_final=None if fig["x_final"] is None else tuple(_c_num(v) for v in fig["x_final"]),
-            samples_ok=fig["samples_ok"]))
+            samples_ok=fig["samples_ok"], tol_outputs=tol_out, tol_x_final=tol_x))
     pprefix = c_identifier(plant.name) + "_plant"
     pf = plant_sources(plant, first.law.Ts, first.n_sub, "double").files
     files = {
@@ -224,7 +338,7 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
         rows=tuple(tuple(_c_num(v) for v in r) for r in rows), Ts=repr(first.law.Ts), n_sub=first.n_sub,
         x0=tuple(_c_num(v) for v in first.x0), theta=tuple(_c_num(v) for v in first.theta), nx=plant.nx, ny=plant.ny,
         nu=plant.nu, ntheta=len(first.theta), plant=pprefix, laws=tuple(laws), signal_names=tuple(first.exo_names),
-        dist_names=tuple(f"d{i}" for i in range(nd)))
+        dist_names=tuple(f"d{i}" for i in range(nd)), reference_note=ref_note, tolerance_note=tol_note)
     env = environment()
     for name, tpl in (("example_data.h", "example_data.h.jinja"), ("example_main.c", "example_main.c.jinja"),
                       ("Makefile", "Makefile.jinja")):
@@ -260,7 +374,15 @@ def main(argv=None) -> int:
                                  description="write the firmware examples and resource reports under generated/<case>/")
     ap.add_argument("--out", default="generated")
     ap.add_argument("--no-resources", action="store_true", help="only the examples")
+    ap.add_argument("--measure-tolerance", action="store_true",
+                    help="first compute each example's reference figures here, measure their tolerance on every libm "
+                    "code path and commit them (example_reference.json beside each case module)")
     args = ap.parse_args(argv)
+    if args.measure_tolerance:
+        for key in all_cases():
+            if example_scene(get_case(key)) is not None:
+                print(measure_example_reference(key))
+        example_files.cache_clear()
     for p in write_committed(args.out, not args.no_resources):
         print(p)
     return 0
