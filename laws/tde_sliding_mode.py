@@ -404,14 +404,16 @@ class TDESlidingModeAnalysis(Analysis):
             sb = gmax / (-cv) if linear and cv < 0 else math.inf
             eb = sb / lam if law.options["order"] == 2 else 2 * sb
             out.append(CheckResult("ultimate_bound", "|s| <= G_tilde_max / |d(ds/dt)/ds| inside the layer, |e| bounded accordingly",
-                                   "boundary layer", True, value=eb, detail=f"|s| <= {sb:.6g}, |e| <= {eb:.6g} (steady state)",
+                                   "boundary layer", math.isfinite(eb), value=eb,
+                                   detail=f"informational (not required): |s| <= {sb:.6g}, |e| <= {eb:.6g} (steady state)",
                                    latex=r"|s|\le\Delta\tilde G_{\max}/\kappa", required=False, origin="derived",
                                    origin_detail="the derived ds/dt inside the boundary layer", assumed={"G_tilde_max": gmax},
                                    evidence=loop_ev + [lin_ev]))
         else:
             band = (kappa + gmax) * Ts
             out.append(CheckResult("chattering_band", "|s| band ~ (kappa + G_tilde_max) Ts with sign switching", "sampled sign",
-                                   True, value=band, detail=f"band ~ {band:.6g}; use switching='sat' to remove chattering",
+                                   math.isfinite(band), value=band,
+                                   detail=f"informational (not required): band ~ {band:.6g}; use switching='sat' to remove chattering",
                                    required=False, origin="derived", origin_detail="the derived ds/dt with sign(s), one sample",
                                    assumed={"G_tilde_max": gmax}, evidence=rev))
         rate = numeric(d["surface_rate"], values)

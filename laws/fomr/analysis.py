@@ -35,7 +35,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, sampled_property)
+                                  prove_form, reaching, sampled_property, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
@@ -82,6 +82,15 @@ def decoupling_check(law, res: dict, values) -> CheckResult:
         origin="derived", origin_detail=f"design model {law.plant.name} (smcgen.core.decoupling.analyse_decoupling)",
         evidence=[Evidence("decoupling matrix of the design model", res["decouplable"], "symbolic",
                            differs="" if res["decouplable"] else res["reason"])])
+
+
+def pm_evidence(d: dict) -> Evidence:
+    """Pm of Eq. (27): det Pm = P and Pm22 = 1 (SymPy), so Pm > 0 exactly when P > 0."""
+    _s1, _s2, P, _Q = d["symbols"]
+    Pm = d["Pm"]
+    ok = sp.simplify(d["detPm"] - P) == 0 and Pm[1, 1] == 1
+    return Evidence("Pm = [[P + Q^2, -Q], [-Q, 1]]: det Pm = P, Pm22 = 1 (Eq. 27, SymPy)", ok, "symbolic",
+                    differs="" if ok else f"det Pm = {sp.sstr(d['detPm'])}", detail=f"det Pm = {sp.sstr(d['detPm'])}")
 
 
 # --- the closed loop ------------------------------------------------------------------------------------------
@@ -361,7 +370,7 @@ class FSTSMCAnalysis(Analysis):
         out.append(CheckResult("Pm_positive", "Pm = [[P+Q^2, -Q], [-Q, 1]] > 0 (det Pm = P > 0, trace > 0)", "Eq. 27",
                                P > 0 and (P + Q * Q + 1) > 0, value=0.0, bound=float(d["detPm"].subs({Ps: P, Qs: Q})),
                                origin="paper", origin_detail="the paper's Lyapunov matrix (Eq. 27)",
-                               evidence=[Evidence("Pm is a choice of the proof", True)]))
+                               evidence=[pm_evidence(d)]))
         bnd = float(d["sigma1_bound"].subs({Ps: P, Qs: Q})) if d["sigma1_bound"] is not None else math.nan
         Ts = law.Ts
         for i in (1, 2):
@@ -374,7 +383,9 @@ class FSTSMCAnalysis(Analysis):
                                    origin_detail="Eq. (31) solved from the derived Qm; the floor from the law's sigma1 rule",
                                    assumed={"G_tilde": 0.0}, checked_along=TRAJECTORY,
                                    evidence=th1 + [d["ev_s2"], d["ev_floor"][i - 1]],
-                                   paper="sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q) (Eq. 31)", paper_relation="same"))
+                                   paper="sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q) (Eq. 31)",
+                                   paper_relation=threshold_relation(d["sigma1_bound"], (2 * Ps * Qs + 2 * Qs**3 + Qs) / (2 * Ps),
+                                                                     {"P": P, "Q": Q}, side="lower")))
         Pm = np.array([[P + Q * Q, -Q], [-Q, 1.0]])
         ev = np.linalg.eigvalsh(Pm)
         ups = 0.5 * values["zeta1"] ** 2 * Q * math.sqrt(ev[0]) / ev[1]
@@ -460,7 +471,7 @@ class TSMCAnalysis(Analysis):
         loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
         res = [decoupling_check(law, d["decoupling"], values), CheckResult(
             "closed_loop_surface", "ds/dt = " + "; ".join(sp.sstr(x) for x in d["sdot"]), "docs/equations.md#s002-baselines",
-            True, detail="U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G; lumped terms: "
+            bool(loop_ev[0].applies), detail="U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G; lumped terms: "
             + "; ".join(f"channel {i + 1}: {sp.sstr(c['lumped'])}" for i, c in enumerate(d["channels"])),
             origin="derived", origin_detail=f"law graph + design model {law.plant.name}", evidence=loop_ev,
             paper="ds/dt = -K1 s - K2 tanh(s/phi_b) + Xi G (the baselines' definition, docs/equations.md#s002-baselines)",

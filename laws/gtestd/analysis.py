@@ -32,7 +32,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, routh_hurwitz)
+                                  prove_form, reaching, routh_hurwitz, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -285,7 +285,7 @@ class ProposedAnalysis(_GTESTDAnalysis):
         loop_ev = [combine("closed-loop sliding dynamics from the law graph", base)]
         if d["missing"]:
             loop_ev.append(Evidence("ds/dt complete", False, differs=f"no rate for {', '.join(map(str, d['missing']))}"))
-        eta, kappa, varsigma = values["eta"], values["kappa"], values["varsigma"]
+        eta, varsigma = values["eta"], values["varsigma"]
         sa = a["sigma_a_max"]
         red = d["red"]
         out = [relative_degree_check(self.law, facts), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
@@ -320,7 +320,7 @@ class ProposedAnalysis(_GTESTDAnalysis):
             origin_detail="worst case of the derived dV/dt over the TDE error bound of Eq. (44)",
             assumed={"sigma_a_max": sa}, checked_along=TRAJECTORY, evidence=red_ev,
             paper="sigma_a,max < kappa/eta (Eq. 55)",
-            paper_relation=("same threshold" if thr is not None and sp.simplify(thr - KAPPA / ETA) == 0 else "differs")))
+            paper_relation=threshold_relation(thr, KAPPA / ETA, {**values, "sigma_a_max": sa}, side="upper")))
         margin = (bound - sa) * eta if thr is not None else -1.0
         V0 = a["s0"] ** 2 / 2 + a["W_star_norm"] ** 2 / (2 * varsigma)
         ts = math.sqrt(2.0) * math.sqrt(V0) / (margin * a["theta0"]) if margin > 0 else math.inf
@@ -330,12 +330,16 @@ class ProposedAnalysis(_GTESTDAnalysis):
             latex=r"t_s \le \frac{\sqrt2 V_0^{1/2}}{(\kappa-\eta\sigma_a)\theta_0}", origin="paper",
             origin_detail="Eq. (59) as printed, with the derived margin", assumed={k: a[k] for k in ("W_star_norm", "theta0", "s0")},
             evidence=red_ev))
-        tr = abs(a["s0"]) / kappa
+        tr = abs(a["s0"]) / margin if margin > 0 else math.inf
         out.append(CheckResult(
-            "reaching_time_bound", "t_r <= |s(0)| / kappa", "Eq. 62", True, value=tr,
-            detail=f"t_r <= {tr:.6g} s (s(0) = {a['s0']!r}: the global surface starts on s = 0)",
-            latex=r"t_r \le |s(0)|/\kappa", origin="paper", origin_detail="Eq. (62) as printed", assumed={"s0": a["s0"]},
-            evidence=[combine("surface of Eq. (30) (s(0) = 0 by construction)", base)]))
+            "reaching_time_bound", "t_r <= |s(0)| / (derived margin of dV/dt <= -margin |s|)", "Eq. 62", margin > 0, value=tr,
+            detail=(f"informational (not required: a time estimate, the stability condition is negative_definite): "
+                    f"t_r <= {tr:.6g} s with the derived margin {margin:.6g} and s(0) = {a['s0']!r} "
+                    "(the global surface starts on s = 0)"),
+            latex=r"t_r \le |s(0)|/\kappa", required=False, origin="derived",
+            origin_detail="the margin of the derived dV/dt over the TDE error bound; Eq. (62) prints kappa",
+            assumed={"s0": a["s0"], "sigma_a_max": sa}, evidence=red_ev, paper="t_r <= |s(0)| / kappa (Eq. 62)",
+            paper_relation=threshold_relation(d["eta_V"], KAPPA, {**values, "sigma_a_max": sa}, side="lower")))
         p, q = values["p"], values["q"]
         odd = int(p) % 2 == 1 and int(q) % 2 == 1
         out.append(CheckResult(
@@ -401,6 +405,23 @@ class _ReachingTDEAnalysis(_GTESTDAnalysis):
             detail=f"derived from ds/dt = {sp.sstr(d['sdot'])}; t_r <= |s| / (eta)", origin="derived",
             origin_detail="worst case of the derived s ds/dt over |G_tilde| <= G_tilde_max", assumed={"G_tilde_max": gmax},
             checked_along=TRAJECTORY, evidence=loop_ev + [red.evidence], latex=r"\tilde G_{\max} < \ldots")
+
+    def threshold(self):
+        """The derived threshold on G_tilde_max (SymPy), or None when the reaching argument does not apply."""
+        d = self.derived
+        if d["red"].eta is None:
+            return None
+        thr = sp.solve(sp.Eq(d["red"].eta, 0), d["Gmax"])
+        return sp.simplify(thr[0]) if thr else None
+
+    def printed_relation(self, values, printed) -> str:
+        """The printed bound on G_tilde_max against the derived threshold (:func:`threshold_relation`)."""
+        thr = self.threshold()
+        names = {x.name: x for x in (thr.free_symbols if thr is not None else ())}
+        printed = sp.sympify(printed).subs({x: names[x.name] for x in sp.sympify(printed).free_symbols if x.name in names})
+        rel = threshold_relation(thr, printed, values, side="upper")
+        return (f"{rel}: the printed G_tilde_max <= {sp.sstr(printed)} against the derived G_tilde_max < "
+                f"{sp.sstr(thr) if thr is not None else '(none)'}")
 
     def loop_check(self, eq: str, paper: str) -> CheckResult:
         d = self.derived
@@ -472,7 +493,7 @@ class GFOFTSMCAnalysis(_ReachingTDEAnalysis):
                 latex=r"g_0\ge|\tilde G|_{\max}", origin="paper", origin_detail="Eqs. (37)-(40) as printed",
                 assumed={"G_tilde_max": a["G_tilde_max"]}, checked_along=TRAJECTORY, evidence=loop_ev,
                 paper="g0 >= |G_tilde|max (Eq. 37-40)",
-                paper_relation="sufficient for the rate kappa; the derived reaching condition needs only G_tilde_max < g0 + kappa/eta"),
+                paper_relation=self.printed_relation(values, sp.Symbol("g0", positive=True))),
             tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant),
         ]
 

@@ -27,11 +27,13 @@ from smcgen.core.symbolic import Signal, sig
 from smcgen.laws.blocks.reaching import reaching_law, twisting_state
 from smcgen.laws.blocks.switching import sign
 from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PARAMS, PDALaw
+from smcgen.laws.pda.analysis import AMSTAAnalysis
 from smcgen.laws.pda.common import common_math
 
 
 class AMSTAFONTSM(PDALaw):
     name = "pda_amsta_fontsm"
+    analysis_class = AMSTAAnalysis  # paper_form: the law's reaching law
     title = "AMSTA-FONTSM"
     source = "seed 001, Eqs. (7), (17), (18), Section 4.1"
     extra_outputs = (

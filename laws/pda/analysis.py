@@ -124,7 +124,17 @@ def tde_condition(values: dict, facts: dict) -> CheckResult:
         latex=r"0 < \bar M T_{em}/m < 2", origin="derived",
         origin_detail=f"plant model {facts['plant']}: m/T_em = 1/(d x''/d u_a) at the nominal parameters",
         checked_along=TRAJECTORY,
-        evidence=[Evidence("m/T_em from the plant's x''", True, "symbolic", detail=f"m/T_em = {sp.sstr(facts['M'])}")])
+        evidence=[gain_evidence(facts)])
+
+
+def gain_evidence(facts: dict) -> Evidence:
+    """That the plant's m/T_em = 1/(d x''/d u_a) exists: relative degree 2 in u_a, finite and nonzero at the nominal point."""
+    M = facts["M_value"]
+    ok = facts["order_ua"] == 2 and math.isfinite(M) and M != 0.0
+    return Evidence("m/T_em = 1/(d x''/d u_a) from the plant's x'' (finite, nonzero)", ok, "symbolic",
+                    differs="" if ok else (f"relative degree {facts['order_ua']} in u_a" if facts["order_ua"] != 2
+                                           else f"m/T_em = {M!r} at the nominal point"),
+                    detail=f"m/T_em = {sp.sstr(facts['M'])} = {M:.6g}")
 
 
 # --- the FONTSM closed loop ---------------------------------------------------------------------------------
@@ -221,45 +231,37 @@ def _sides_equal(a, b, s) -> bool:
 class FONTSMAnalysis(Analysis):
     """The four FONTSM laws: the derived sliding dynamics against the paper's reaching law, the TDE condition."""
 
-    paper_form = None  # (ds/dt, domega/dt, text) of the law's printed reaching law; written per law below
-
     def __init__(self, law, plant=None):
         super().__init__(law, plant or PDA())
 
     def facts(self):
         return self.derived["facts"]
 
-    def expected(self, g: StepGraph, S: dict):
-        """The printed closed loop of the law (ds/dt without xi, domega/dt), by the law's reaching term."""
-        s, w = S["s"], g.slot_symbols.get("omega")
-        name = type(self.law).__name__
-        variant = self.law.options.get("variant", "")
-        k = {n: g.sym(n) for n in g.law.params.names}
-        if name.startswith("AFSTA"):
-            return (-g.tag_symbol("k1_hat") * _sig(s, sp.Rational(1, 2)) - k["k2"] * _sig(s, k["p"]) + g.tag_symbol("omega"),
-                    -(g.tag_symbol("k3_hat") / 2) * sp.sign(s), "FSTA with adaptive gains (Eqs. 8, 15, 23)")
-        if name.startswith("MSTA"):
-            return (-k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -k["k3"] * sp.sign(s) - k["k4"] * s, "MSTA2 of Table 1 (Eq. 16)")
-        if name.startswith("AMSTA"):
-            rho = g.tag_symbol("rho_hat")
-            if variant == "literal":
-                return -k["k1"] * _sig(s, sp.Rational(1, 2)) - rho * sp.sign(s), None, "Eq. (17) as printed"
-            return (-k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -rho * sp.sign(s), "adaptive MSTA1 of Table 1 (Eqs. 17-18)")
-        if name.startswith("ASTA"):
-            k1, k2 = g.tag_symbol("k1_hat"), g.tag_symbol("k2_hat")
-            if variant == "literal":
-                return -k1 * _sig(s, sp.Rational(1, 2)) - k2 * sp.sign(s), None, "Eq. (19) as printed"
-            return -k1 * _sig(s, sp.Rational(1, 2)) + w, -k2 * sp.sign(s), "adaptive STA of Table 1 (Eqs. 19-21)"
-        raise NotImplementedError(name)  # pragma: no cover
+    def paper_form(self, g: StepGraph, S: dict):
+        """The printed closed loop of the law: ``(ds/dt without xi, domega/dt or None, text)``.
+
+        The hook an analysis subclass writes for its law's reaching term (:class:`MSTAAnalysis`,
+        :class:`AMSTAAnalysis`, :class:`ASTAAnalysis`, :class:`AFSTAAnalysis`); a law picks its
+        analysis class (``PDALaw.analysis_class``), so the form follows the law's structure and is
+        inherited by a subclass under any name.  None here: no printed form is declared, and the
+        closed-loop condition reports that it does not apply.
+        """
+        return None
 
     def derive(self, g: StepGraph) -> dict:
         cm, S = fontsm_model(g, self.law)
         sdot, wdot, missing = sliding_dynamics(cm, S)
-        exp_s, exp_w, text = self.expected(g, S)
-        ok_s = _sides_equal(sdot, exp_s + S["xi"], S["s"])
-        ok_w = exp_w is None or (wdot is not None and _sides_equal(wdot, exp_w, S["s"]))
-        ev = Evidence(f"ds/dt = reaching law + xi: {text}", ok_s and ok_w and not missing, "symbolic",
-                      differs="" if ok_s and ok_w else ("ds/dt: " + sp.sstr(sdot) if not ok_s else "domega/dt: " + sp.sstr(wdot)))
+        form = self.paper_form(g, S)
+        if form is None:
+            text = "no printed reaching law declared for this analysis"
+            ev = Evidence("ds/dt = reaching law + xi", False, "symbolic",
+                          differs=f"{type(self).__name__} declares no paper_form (the law's analysis_class names the form)")
+        else:
+            exp_s, exp_w, text = form
+            ok_s = _sides_equal(sdot, exp_s + S["xi"], S["s"])
+            ok_w = exp_w is None or (wdot is not None and _sides_equal(wdot, exp_w, S["s"]))
+            ev = Evidence(f"ds/dt = reaching law + xi: {text}", ok_s and ok_w and not missing, "symbolic",
+                          differs="" if ok_s and ok_w else ("ds/dt: " + sp.sstr(sdot) if not ok_s else "domega/dt: " + sp.sstr(wdot)))
         return {"facts": plant_facts(self.plant), "sdot": sdot, "wdot": wdot, "missing": missing, "evidence": cm.evidence,
                 "form": ev, "text": text, "S": S, "omega_expr": cm.sympy("omega") if g.has_tag("omega") else None}
 
@@ -286,6 +288,38 @@ class FONTSMAnalysis(Analysis):
                       used_by="tde_gain_ratio")]
 
 
+class MSTAAnalysis(FONTSMAnalysis):
+    """MSTA-FONTSM: the MSTA2 reaching law of Table 1 (Eq. 16)."""
+
+    def paper_form(self, g, S):
+        s, w = S["s"], g.slot_symbols.get("omega")
+        k = {n: g.sym(n) for n in g.law.params.names}
+        return -k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -k["k3"] * sp.sign(s) - k["k4"] * s, "MSTA2 of Table 1 (Eq. 16)"
+
+
+class AMSTAAnalysis(FONTSMAnalysis):
+    """AMSTA-FONTSM: adaptive MSTA1 of Table 1 (Eqs. 17-18), or Eq. (17) as printed (option variant)."""
+
+    def paper_form(self, g, S):
+        s, w = S["s"], g.slot_symbols.get("omega")
+        k = {n: g.sym(n) for n in g.law.params.names}
+        rho = g.tag_symbol("rho_hat")
+        if self.law.options.get("variant", "") == "literal":
+            return -k["k1"] * _sig(s, sp.Rational(1, 2)) - rho * sp.sign(s), None, "Eq. (17) as printed"
+        return -k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -rho * sp.sign(s), "adaptive MSTA1 of Table 1 (Eqs. 17-18)"
+
+
+class ASTAAnalysis(FONTSMAnalysis):
+    """ASTA-FONTSM: adaptive STA of Table 1 (Eqs. 19-21), or Eq. (19) as printed (option variant)."""
+
+    def paper_form(self, g, S):
+        s, w = S["s"], g.slot_symbols.get("omega")
+        k1, k2 = g.tag_symbol("k1_hat"), g.tag_symbol("k2_hat")
+        if self.law.options.get("variant", "") == "literal":
+            return -k1 * _sig(s, sp.Rational(1, 2)) - k2 * sp.sign(s), None, "Eq. (19) as printed"
+        return -k1 * _sig(s, sp.Rational(1, 2)) + w, -k2 * sp.sign(s), "adaptive STA of Table 1 (Eqs. 19-21)"
+
+
 def tde_error(r, Mbar: float) -> np.ndarray:
     """xi_k = (H_k - H_hat_k)/Mbar, H_k = u_k - Mbar x''_k with x''_k the mean acceleration over sample k (from 10 ms on)."""
     Ts = r.t[1] - r.t[0]
@@ -299,6 +333,11 @@ def tde_error(r, Mbar: float) -> np.ndarray:
 
 class AFSTAAnalysis(FONTSMAnalysis):
     """AFSTA-FONTSM: Eqs. (9)-(13), (23)-(40) with A, k3_hat and the k1_hat floor read off the law."""
+
+    def paper_form(self, g, S):
+        s = S["s"]
+        return (-g.tag_symbol("k1_hat") * _sig(s, sp.Rational(1, 2)) - g.sym("k2") * _sig(s, g.sym("p")) + g.tag_symbol("omega"),
+                -(g.tag_symbol("k3_hat") / 2) * sp.sign(s), "FSTA with adaptive gains (Eqs. 8, 15, 23)")
 
     def derive(self, g: StepGraph) -> dict:
         d = super().derive(g)
@@ -389,6 +428,16 @@ class AFSTAAnalysis(FONTSMAnalysis):
                   "ev_floor": ev_floor, "red": red, "symbols": syms})
         return d
 
+    def _p_evidence(self) -> Evidence:
+        """P of Eq. (32) with the law's eps: det P = lam and P11 = lam + 4 eps^2, both positive for lam > 0 (SymPy)."""
+        d = self.derived
+        lam = d["symbols"]["lam"]
+        P = d["P"]
+        ok = sp.simplify(d["detP"] - lam) == 0 and bool(sp.simplify(P[0, 0]).is_positive) and P[1, 1] == 1
+        return Evidence("P = [[lam + 4 eps^2, -2 eps], [-2 eps, 1]] > 0 for lam > 0 (Eq. 32, SymPy)", ok, "symbolic",
+                        differs="" if ok else f"det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(P[0, 0])}",
+                        detail=f"det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(P[0, 0])}")
+
     def _floor_evidence(self, g: StepGraph) -> Evidence:
         """k1_hat(k) >= k_m - Ts eta1/sqrt 2 for every k: the update keeps the set (sampled at random |s|, k1_hat)."""
         law = self.law
@@ -465,7 +514,7 @@ class AFSTAAnalysis(FONTSMAnalysis):
             detail=f"SymPy: det P = {sp.sstr(d['detP'])}, P11 = {sp.sstr(d['P'][0, 0])} (both > 0 for lam > 0); lam = {lam:g}",
             latex=r"\det P=\lambda>0,\; P_{11}=\lambda+4\varepsilon^2>0", origin="paper",
             origin_detail="the paper's Lyapunov matrix (Eq. 32); lam assumed", assumed={"lam": lam},
-            evidence=[Evidence("P is a choice of the proof (Eq. 32)", True, "symbolic")]))
+            evidence=[self._p_evidence()]))
         out.append(CheckResult(
             "Q_matches_eq34", "Q = -(A^T P + P A), A derived from the law, equals the entries printed in Eq. (34)", "Eq. 30, 34",
             d["residual34"] == sp.zeros(2, 2) and d["ev_A"].applies,
@@ -554,7 +603,21 @@ class AFSTAAnalysis(FONTSMAnalysis):
             origin="derived", origin_detail="worst case of the derived s ds/dt over |omega + xi| <= omega_bar_max, |s| > eps1",
             assumed={"omega_bar_max": a["omega_bar_max"]}, checked_along=TRAJECTORY, evidence=ev,
             paper="d|s|/dt <= -k2 |s|^p for |s| > eps1 (Eqs. 24-26)",
-            paper_relation="the printed step drops k1_hat |s|^(1/2) - sign(s)(omega + xi), which is >= 0 only under the bound above")
+            paper_relation=self._step1_relation())
+
+    def _step1_relation(self) -> str:
+        """How the printed Step 1 (d|s|/dt <= -k2 |s|^p) relates to the derived ds/dt: the terms it drops, computed."""
+        d = self.derived
+        s = d["S"]["s"]
+        syms = {x.name: x for x in d["sdot"].free_symbols}
+        k2, p = syms.get("k2", sp.Symbol("k2", positive=True)), syms.get("p", sp.Symbol("p", positive=True))
+        t = sp.Symbol("t_s", positive=True)
+        rest = sp.expand((d["sdot"] + k2 * _sig(s, p)).subs(s, t))  # s > 0: d|s|/dt + k2 |s|^p
+        rest = rest.subs(t, s)
+        if rest == 0:
+            return "same"
+        return (f"differs: the printed step drops {expr_text(rest)} (s > 0) from d|s|/dt, "
+                "which is <= 0 only under the bound above")
 
     def reaching(self, values, assumptions=None):
         a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)

@@ -25,11 +25,13 @@ from smcgen.core.symbolic import Signal, sig
 from smcgen.laws.blocks.reaching import reaching_law, twisting_state
 from smcgen.laws.blocks.switching import sign
 from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PARAMS, PDALaw
+from smcgen.laws.pda.analysis import ASTAAnalysis
 from smcgen.laws.pda.common import common_math
 
 
 class ASTAFONTSM(PDALaw):
     name = "pda_asta_fontsm"
+    analysis_class = ASTAAnalysis  # paper_form: the law's reaching law
     title = "ASTA-FONTSM"
     source = "seed 001, Eqs. (7), (19)-(21), Section 4.1"
     extra_outputs = (

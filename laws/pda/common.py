@@ -161,8 +161,10 @@ class PDALaw(Law):
         for k, v in diag.items():
             b.output(k, v)
 
+    analysis_class = FONTSMAnalysis  # the analysis whose paper_form is this law's reaching law (a subclass inherits it)
+
     def analysis(self):
-        return FONTSMAnalysis(self, self.plant)
+        return self.analysis_class(self, self.plant)
 
 
 def common_math(reaching_latex: str, eq: str) -> list:

@@ -13,11 +13,13 @@ from smcgen.core.symbolic import Signal
 
 from smcgen.laws.blocks.reaching import reaching_law, twisting_state
 from smcgen.laws.pda.common import COMMON_PARAMS, PDALaw
+from smcgen.laws.pda.analysis import MSTAAnalysis
 from smcgen.laws.pda.common import common_math
 
 
 class MSTAFONTSM(PDALaw):
     name = "pda_msta_fontsm"
+    analysis_class = MSTAAnalysis  # paper_form: the law's reaching law
     title = "MSTA-FONTSM"
     source = "seed 001, Eqs. (7), (16), Section 4.1"
     extra_outputs = (Signal("omega", "mm/s^2", "super-twisting state omega = -int(k3 sign s + k4 s)"),)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import sys
 from fractions import Fraction
 from pathlib import Path
@@ -623,6 +624,38 @@ def reaching(sdot, s: sp.Symbol, bounded: Sequence[Bounded], layer=0, allowed: I
     eta = margins[1] if sp.expand(margins[1] - margins[-1]) == 0 else sp.Min(margins[1], margins[-1])
     return ReachingResult(eta, margins, Evidence(what, True, "symbolic",
                                                  detail=f"s ds/dt <= -({_short(eta, 80)}) |s| for |s| > {layer}"), sdot, layer)
+
+
+def threshold_relation(derived, printed, values: Mapping[str, float] | None = None, side: str = "upper") -> str:
+    """How a printed threshold relates to the derived one, computed (docs/equations.md#sall-analysis-round-two).
+
+    Both are thresholds on the same quantity ``x``: ``x < threshold`` (``side="upper"``) or
+    ``x > threshold`` (``side="lower"``).  Returns ``"same"`` when SymPy shows them equal,
+    ``"stronger"`` when the printed condition excludes every ``x`` the derived one excludes and
+    more (it is sufficient for the derived one), ``"weaker"`` when it admits an ``x`` the derived
+    condition rejects, decided symbolically from the parameters' signs or, failing that, at
+    ``values``; ``"differs"`` when neither decides.
+    """
+    d = sp.sympify(derived) if derived is not None else None
+    p = sp.sympify(printed) if printed is not None else None
+    if d is None or p is None or d.has(sp.nan) or p.has(sp.nan):
+        return "differs (no derived threshold)" if d is None or d.has(sp.nan) else "differs"
+    diff = sp.simplify(d - p)
+    if diff == 0:
+        return "same"
+    gap = diff if side == "upper" else -diff  # > 0: the printed threshold is the tighter one
+    sign = gap.is_positive
+    if sign is None and gap.is_negative:
+        sign = False
+    if sign is None and values is not None:
+        try:
+            v = numeric(gap, values)
+        except (AnalysisError, TypeError, ValueError):
+            v = math.nan
+        sign = None if not math.isfinite(v) or v == 0 else v > 0
+    if sign is None:
+        return "differs"
+    return "stronger" if sign else "weaker"
 
 
 def routh_hurwitz(coeffs: Sequence[sp.Expr]) -> list[sp.Expr]:
