@@ -49,6 +49,7 @@ import pytest
 
 from smcgen.codegen.build import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_check, find_compiler
 from smcgen.codegen.compiled import c_law_instance, run_c, run_driver
+from smcgen.core.analysis import checked_conditions
 from smcgen.core.params import SmcgenError
 from smcgen.pipeline.generate import failure_text, law_source_files
 from smcgen.pipeline.user import case_from_module, expected_failures, float_bound, load_module
@@ -192,9 +193,10 @@ class LawNode(pytest.Collector):
         return self.model.case.entry(self.name)
 
     def collect(self):
-        law = self.entry.factory()  # builds the step graph: an error in define() is a collection error here
+        # builds the step graph (an error in define() is a collection error here), with the plant attached as inspect does
+        law = self.model.case.with_plant(self.entry.factory())
         expected = dict(self.model.expected.get(self.name, {}))
-        checks = [c for c in law.conditions(law.resolve()) if c.required]
+        checks = [c for c in checked_conditions(law, law.resolve()) if c.required]
         unknown = sorted(set(expected) - {c.name for c in checks})
         if unknown:
             raise SmcgenError(f"model file {self.model.path.name}: EXPECTED_FAILURES[{self.name!r}] names {unknown[0]!r}, "
@@ -238,10 +240,12 @@ class CheckItem(pytest.Item):
         kind, arg = self.check
         case, key = self.model.case, self.parent.name
         if kind == "condition":
-            law = self.parent.entry.factory()
-            c = next(c for c in law.conditions(law.resolve()) if c.name == arg)
-            if not c.passed:
-                raise SmcgenCheckFailed(f"[FAIL] {failure_text(c)}" + (f"\n  {c.detail}" if c.detail else ""))
+            law = case.with_plant(self.parent.entry.factory())
+            c = next(c for c in checked_conditions(law, law.resolve()) if c.name == arg)
+            if not c.passed or c.applies is False:  # as smcgen inspect: a condition whose analysis does not apply fails
+                why = "" if c.applies is not False else "\n  the analysis does not apply: " + "; ".join(
+                    f"{e.what}: {e.differs}" for e in c.evidence if not e.applies)
+                raise SmcgenCheckFailed(f"[FAIL] {failure_text(c)}" + (f"\n  {c.detail}" if c.detail else "") + why)
         elif kind == "compile":
             files = law_source_files(case, self.parent.entry, arg, allow_unverified=True)
             flags = [*(FLOAT_FLAGS if arg == "float" else STRICT_FLAGS), *OPT_FLAGS]

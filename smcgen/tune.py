@@ -93,6 +93,7 @@ import casadi as ca
 import numpy as np
 
 from smcgen.codegen.compiled import compiled, run_c
+from smcgen.core.analysis import checked_conditions
 from smcgen.core.law import Law
 from smcgen.core.params import Param, ParameterError, SmcgenError
 from smcgen.core.tables import dump_json, fmt
@@ -444,7 +445,7 @@ def check_candidate(law: Law, values: dict) -> tuple[dict | None, list[str]]:
         resolved = law.resolve(values)
     except ParameterError as exc:
         return None, [str(exc)]
-    failed = [c for c in law.conditions(resolved) if c.required and not c.passed]
+    failed = [c for c in checked_conditions(law, resolved) if c.required and not c.passed]
     return resolved, [failure_text(c) for c in failed]
 
 

@@ -61,3 +61,59 @@ def test_pda_step1_relation_names_the_dropped_terms():
     rel = c["reaching_step1"].paper_relation
     assert rel.startswith("differs") and "k1_hat" in rel and "omega" in rel
     assert c["P_positive_definite"].applies and c["tde_gain_ratio"].applies
+
+
+def test_renamed_subclass_picks_its_form_from_the_structure(tmp_path, monkeypatch):
+    from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+    from smcgen.laws.pda.msta_fontsm import MSTAFONTSM
+    import smcgen.core.analysis as analysis
+
+    class MyController(MSTAFONTSM):  # no name of a paper's law: the form comes from analysis_class
+        pass
+
+    cache = tmp_path / "cache"
+    cache.mkdir(mode=0o700)
+    monkeypatch.setenv("SMCGEN_CACHE", str(cache))
+    analysis._CACHE.clear()
+    law = MyController(1e-4, L=20)
+    c = {c.name: c for c in analysis.checked_conditions(law, law.resolve())}
+    assert c["closed_loop_surface"].applies and c["closed_loop_surface"].passed
+    # the class is part of the cache key: the renamed copy and the original do not share an entry
+    from smcgen.core.analysis import law_key
+    assert law_key(law) != law_key(MSTAFONTSM(1e-4, L=20))
+    assert law_key(AFSTAFONTSM(1e-4, L=20)) != law_key(AFSTAFONTSM(1e-4, L=20, k3_placement="outside"))
+
+
+def test_unbounded_lyapunov_bound_is_a_failed_condition_not_an_internal_error(monkeypatch):
+    import casadi as ca
+    import smcgen.laws.blocks.switching as switching_mod
+    from smcgen.core.analysis import checked_conditions
+    from smcgen.core.mathview import items
+    from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
+    monkeypatch.setattr(switching_mod, "sign", ca.tanh)  # the seed-000 Lyapunov bound no longer applies
+    law = TDEANNGFOFTSMCMFIPIDC(2e-5, L=100)
+    c = {c.name: c for c in checked_conditions(law, law.resolve())}
+    assert not c["negative_definite"].passed and c["negative_definite"].applies is False
+    text = [m.text() for m in items(law) if m.name == "Lyapunov bound (derived)"]
+    assert text and "no bound" in text[0]
+
+
+def test_nan_value_fails_and_a_broken_analysis_is_one_failed_condition():
+    from smcgen.core.analysis import checked_conditions
+    from smcgen.core.law import CheckResult
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    class NaNLaw(TDESlidingMode):
+        def conditions(self, values, assumptions=None):
+            return [CheckResult("x", "x < 1", "", True, value=float("nan"), bound=1.0)]
+
+    class Broken(TDESlidingMode):
+        def conditions(self, values, assumptions=None):
+            raise TypeError("invalid NaN comparison")
+
+    law = NaNLaw(1e-3, output="y", order=1, control="u")
+    (c,) = checked_conditions(law, law.resolve())
+    assert not c.passed and "NaN" in c.detail
+    law = Broken(1e-3, output="y", order=1, control="u")
+    (c,) = checked_conditions(law, law.resolve())
+    assert c.name == "analysis" and not c.passed and c.applies is False and "invalid NaN comparison" in c.detail

@@ -40,19 +40,20 @@ def test_readme_section_verbatim(folder):
     out = _readme.run_section(text, folder)
     first = next(r for c, r in out.items() if c.startswith("pytest --smcgen-model dc_motor.py"))
     ids = re.findall(r"^(dc_motor\.py::\S+) PASSED", first.stdout, re.M)
-    assert ids == ["dc_motor.py::dc_motor_smc::condition[tde_contraction]", "dc_motor.py::dc_motor_smc::condition[closed_loop_surface]",
+    # the law's conditions with its plant attached, as smcgen inspect derives them (relative_degree comes from the plant)
+    assert ids == ["dc_motor.py::dc_motor_smc::condition[relative_degree]", "dc_motor.py::dc_motor_smc::condition[tde_contraction]", "dc_motor.py::dc_motor_smc::condition[closed_loop_surface]",
                    "dc_motor.py::dc_motor_smc::condition[reaching]", "dc_motor.py::dc_motor_smc::condition[discrete_boundary_layer]",
                    "dc_motor.py::dc_motor_smc::compile[double]", "dc_motor.py::dc_motor_smc::compile[float]",
                    "dc_motor.py::dc_motor_smc::verify[step]", "dc_motor.py::dc_motor_smc::float[step]",
                    "dc_motor.py::dc_motor_smc::verify[sine]", "dc_motor.py::dc_motor_smc::float[sine]"], first.stdout
-    assert "10 passed" in first.stdout
+    assert "11 passed" in first.stdout
     pi = next(r for c, r in out.items() if "dc_motor_pi.py" in c)
     assert "XFAIL dc_motor_pi.py::dc_motor_pi_fast::condition[routh] - Ki = 100 > a Kp = 76" in pi.stdout, pi.stdout
     assert re.search(r"\b\d+ passed, 1 xfailed\b", pi.stdout) and "failed," not in pi.stdout.replace("xfailed", "")
     last = out["pytest -q -rx"]
     # both model files through conftest.py, and the three tests of test_dc_motor.py (each narrowed to one law)
     m = re.search(r"(\d+) passed, 1 xfailed", last.stdout)
-    assert m and int(m.group(1)) == int(re.search(r"(\d+) passed", pi.stdout).group(1)) + 10 + 3, last.stdout
+    assert m and int(m.group(1)) == int(re.search(r"(\d+) passed", pi.stdout).group(1)) + 11 + 3, last.stdout
 
 
 def test_readme_float_figures_are_measured(folder):
@@ -133,4 +134,4 @@ def test_plugin_is_inert_without_models(folder):
 def test_ini_file_names_models(folder):
     (folder / "pytest.ini").write_text("[pytest]\nsmcgen_models = dc_motor.py\n")
     r = pytest_in(folder, "-q", "--collect-only")
-    assert "10 tests collected" in r.stdout, r.stdout
+    assert "11 tests collected" in r.stdout, r.stdout

@@ -150,7 +150,9 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
             m.switching("switching law", kappa / eta + g0h, m.sw_function(self), "Eq. 49"), m.control(),
             ("Lyapunov function", sp.Eq(m.V, m.s**2 / 2 + sp.Abs(sp.Symbol("Wtilde")) ** 2 / (2 * varsigma)), "Eq. 50"),
             ("Lyapunov derivative (derived)", sp.Eq(m.Vdot, der["Vdot_abs"]), "Eq. 51-53, from the law graph"),
-            ("Lyapunov bound (derived)", sp.Le(m.Vdot, -der["eta_V"] * sp.Abs(m.s)), "Eq. 55, from the law graph"),
+            ("Lyapunov bound (derived)", sp.Le(m.Vdot, -der["eta_V"] * sp.Abs(m.s)) if not der["eta_V"].has(sp.nan)
+             else r"\text{no bound: the derived } \dot V \text{ is not bounded by } -\eta|s| \text{ (smcgen inspect: negative\_definite)}",
+             "Eq. 55, from the law graph"),
         ]
 
     def analysis(self):

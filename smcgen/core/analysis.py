@@ -50,7 +50,7 @@ import sympy as sp
 
 from smcgen.core.diskcache import cached, key_digest
 from smcgen.core.law import CheckResult, Evidence, Law
-from smcgen.core.params import SmcgenError
+from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
@@ -724,14 +724,33 @@ def _graph_hash(h, f: ca.Function) -> None:
     h.update(";".join(parts).encode())
 
 
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, dict):
+        return sorted((str(k), _plain(x)) for k, x in v.items())
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
 def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
-    """A hash of the law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
-    of the plant model's equations and of the source of the analysis code (so a changed derivation
-    is never read from the cache).  Two laws with the same graph and names share the key, whatever
-    their title or parameter defaults."""
+    """A hash of everything a derived verdict depends on (docs/equations.md#sall-analysis-round-two).
+
+    The law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
+    its class (the classes of its MRO and the source of their modules: a law or analysis picks
+    forms by its class, e.g. ``analysis_class``), its structural options and parameter defaults
+    (an analysis may sample the law's update at its defaults), the plant model's equations and
+    parameters, and the source of the analysis code (so a changed derivation is never read from
+    the cache).  The title is not part of it.
+    """
     h = hashlib.sha256()
-    for m in (__name__, "smcgen.core.translate", *analysis_modules):
+    law_mods = [c.__module__ for c in type(law).__mro__ if c.__module__ not in ("builtins",)]
+    for m in (__name__, "smcgen.core.translate", *analysis_modules, *law_mods):
         h.update(_source(m))
+    h.update(repr([f"{c.__module__}.{c.__qualname__}" for c in type(law).__mro__]).encode())
+    h.update(repr(_plain(dict(law.options))).encode())
+    h.update(repr(sorted((k, repr(v)) for k, v in law.resolve().items())).encode())
     _graph_hash(h, law.step_function)
     _graph_hash(h, law.tag_function)
     h.update(repr([(s.name, s.size) for s in law.slots]).encode())
@@ -783,13 +802,55 @@ class Analysis:
 
 
 def numeric(expr, values: Mapping) -> float:
-    """A SymPy expression evaluated with ``{name: value}`` for its symbols."""
+    """A SymPy expression evaluated with ``{name: value}`` for its symbols.
+
+    A value that is not a real number (NaN, complex infinity, a complex value) is returned as NaN,
+    so a comparison with it fails instead of raising (docs/equations.md#sall-analysis-round-two).
+    """
     e = sp.sympify(expr)
     sub = {s: values[s.name] for s in e.free_symbols if s.name in values}
     missing = [s.name for s in e.free_symbols if s.name not in values]
     if missing:
         raise AnalysisError(f"no value for {', '.join(sorted(missing))} in {_short(e)}")
-    return float(e.subs(sub).evalf(30))
+    v = e.subs(sub).evalf(30)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _not_finite(x) -> bool:
+    return x is not None and isinstance(x, (float, int, np.floating)) and math.isnan(float(x))
+
+
+def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[CheckResult]:
+    """The law's conditions (``law.conditions``) as ``smcgen inspect``, ``generate``, ``tune`` and the pytest plugin read them.
+
+    The one path to the conditions (docs/equations.md#sall-analysis-round-two): the caller attaches
+    the plant first (:meth:`smcgen.core.case.CaseStudy.with_plant`).  A condition whose value or
+    bound is NaN fails, saying so; an analysis that cannot be formed or evaluated on a law that
+    builds (a missing tag, a term SymPy cannot compare, an unbounded quantity) gives one failing
+    condition ``analysis`` naming the error, with evidence that does not apply -- never an
+    internal error.  A parameter or assumption error (:class:`~smcgen.core.params.ParameterError`)
+    is the user's and propagates.
+    """
+    try:
+        checks = list(law.conditions(values, assumptions))
+    except ParameterError:
+        raise
+    except (SmcgenError, ArithmeticError, TypeError, ValueError, KeyError, IndexError, NotImplementedError,
+            RecursionError, AttributeError) as exc:
+        why = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+        return [CheckResult("analysis", "the law's stability analysis can be formed and evaluated", "analysis", False,
+                            detail=f"the analysis of {law.name} could not be evaluated: {why}", origin="derived",
+                            origin_detail="the law graph and its analysis",
+                            evidence=[Evidence("analysis formed on the law graph", False, "structural", differs=why)])]
+    for c in checks:
+        bad = [n for n in ("value", "bound", "lower") if _not_finite(getattr(c, n))]
+        if bad and c.passed and c.required:
+            c.passed = False
+            c.detail = (c.detail + "; " if c.detail else "") + f"fails: {' and '.join(bad)} not a number (NaN)"
+    return checks
 
 
 # --- along the trajectory ----------------------------------------------------------------------------------

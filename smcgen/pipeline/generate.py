@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Mapping
 
 from smcgen.codegen.generate import law_sources, write_files
+from smcgen.core.analysis import checked_conditions
 from smcgen.core.law import Law
 from smcgen.core.params import ParameterError
 from smcgen.core.tables import fmt
@@ -41,7 +42,7 @@ def law_notes(law: Law, sets: Mapping[str, float] | Overrides | None = None, all
     ov = sets if isinstance(sets, Overrides) else law_overrides(law, None, sets or {})
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = law.conditions(values, asets or None)
+    checks = checked_conditions(law, values, asets or None)
     failed = [c for c in checks if c.required and not c.passed and c.applies is not False]
     foreign = [c for c in checks if c.applies is False]
     notes = []

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from smcgen.core.mathview import items
+from smcgen.core.analysis import checked_conditions
+from smcgen.core.mathview import MathItem, items
 
 from .params import law_overrides
 from .registry import find_law
@@ -20,7 +21,7 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
     ov = law_overrides(law, params, sets)
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = law.conditions(values, asets)
+    checks = checked_conditions(law, values, asets)
     anames = set(law.assumptions.names) if len(law.assumptions) else set()
     return {
         "law": law.name, "title": law.title, "case": case.key, "source": law.source, "Ts": law.Ts,
@@ -31,12 +32,21 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
                                   "unit": s.unit, "reason": law.input_range_reason(s.name)} for s in law.inputs},
         "plant": getattr(law.plant, "name", None),
         "state_size": law.nz, "operations": law.step_function.n_instructions(),
-        "math": [m.as_dict() | {"pretty": m.text()} for m in items(law)],
+        "math": [m.as_dict() | {"pretty": m.text()} for m in law_math(law)],
         "conditions": [c.as_dict() for c in checks],
         "parameter_file": ov.file.provenance if ov.file is not None else None,
         "all_required_pass": all(c.passed for c in checks if c.required) and all(c.applies is not False for c in checks),
         "analysis_applies": all(c.applies is not False for c in checks),
     }
+
+
+def law_math(law) -> list:
+    """The law's readable equations; an equation that cannot be formed is shown as a line saying why (never an internal error)."""
+    try:
+        return items(law)
+    except (ArithmeticError, TypeError, ValueError, KeyError, IndexError, NotImplementedError, AttributeError) as exc:
+        why = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+        return [MathItem("equations", f"the law's equations could not be formed: {why}", "", is_text=True)]
 
 
 def origin_text(c: dict) -> str:
