@@ -445,7 +445,7 @@ def check_candidate(law: Law, values: dict) -> tuple[dict | None, list[str]]:
         resolved = law.resolve(values)
     except ParameterError as exc:
         return None, [str(exc)]
-    failed = [c for c in checked_conditions(law, resolved) if c.required and not c.passed]
+    failed = [c for c in checked_conditions(law, resolved) if (c.required and not c.passed) or c.applies is False]
     return resolved, [failure_text(c) for c in failed]
 
 

@@ -125,6 +125,11 @@ def test_mutations_same_verdict_on_cold_and_warm_cache(tmp_path, monkeypatch):
     assert 70 not in codes, {k: v for k, v in cold.items() if v[0] == 70}
     assert set(codes) <= {0, 1}, {k: v[1] for k, v in cold.items() if v[0] not in (0, 1)}
     assert {k: (c, verdict(i)) for k, (c, i) in cold.items()} == {k: (c, verdict(i)) for k, (c, i) in warm.items()}
+    # the control output scaled by -1 or 0 after its tag: the plant does not receive the analysed control
+    for k, (code, info) in cold.items():
+        kind, _what, f, _sw = muts[int(k[-2:])]
+        if kind == "scale" and f in (-1.0, 0.0):
+            assert code == 1 and not info["analysis_applies"], (k, muts[int(k[-2:])])
     assert 0 in codes and 1 in codes  # some mutations are harmless (a factor 1 + 1e-6 on a gain), some are caught
 
 

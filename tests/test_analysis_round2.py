@@ -117,3 +117,112 @@ def test_nan_value_fails_and_a_broken_analysis_is_one_failed_condition():
     law = Broken(1e-3, output="y", order=1, control="u")
     (c,) = checked_conditions(law, law.resolve())
     assert c.name == "analysis" and not c.passed and c.applies is False and "invalid NaN comparison" in c.detail
+
+
+# --- item: what the plant receives is the analysed control --------------------------------------------
+
+def _output_mutated(cls, out_name: str, fn, **kw):
+    """A copy of ``cls`` whose output ``output`` is ``fn(value)`` (a change after the control tag)."""
+
+    class Mutated(cls):
+        def define(self, b):
+            out0 = b.output
+            b.output = lambda name, value: out0(name, fn(value) if name == out_name else value)
+            try:
+                super().define(b)
+            finally:
+                b.output = out0
+
+    return Mutated(**kw)
+
+
+def _applies(law):
+    from smcgen.core.analysis import checked_conditions
+    checks = checked_conditions(law, law.resolve())
+    bad = [e for c in checks for e in c.evidence if not e.applies]
+    return all(c.applies is not False for c in checks), bad
+
+
+def _tdesm(**kw):
+    return dict(Ts=1e-3, output="theta", order=2, control="V", gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+                assume={"chi_plant": 1250.0, "G_tilde_max": 50.0}, **kw)
+
+
+@pytest.mark.parametrize("fn, caught", [(lambda u: -u, True), (lambda u: 2.0 * u, True), (lambda u: u + 0.5, True),
+                                        (lambda u: (u + 1.0) - 1.0, False), (lambda u: 0.5 * (u + u), False)])
+def test_tdesm_output_after_the_tag(fn, caught):
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    ok, bad = _applies(_output_mutated(TDESlidingMode, "V", fn, **_tdesm()))
+    assert ok is not caught
+    if caught:
+        assert any("output V" in e.differs for e in bad), bad
+
+
+@pytest.mark.parametrize("which", ["gtestd", "pda", "fomr"])
+def test_proposed_law_output_sign_flipped_after_the_tag(which):
+    if which == "gtestd":
+        from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC as cls
+        kw, out = dict(Ts=2e-5, L=100), "alpha"
+    elif which == "pda":
+        from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM as cls
+        kw, out = dict(Ts=1e-4, L=20), "u"
+    else:
+        from smcgen.laws.fomr.fst_smc import FSTSMCRetuned as cls
+        kw, out = dict(Ts=1e-3), "delta_f"
+    law = _output_mutated(cls, out, lambda u: -u, **kw)
+    ok, bad = _applies(law)
+    assert not ok and any(f"output {out}" in e.differs for e in bad), bad
+
+
+# --- item: the region roles are proven, not trusted ----------------------------------------------------
+
+def _sign_flip_tagged_anti_windup(cls, out_name: str, band: float, **kw):
+    """``cls`` whose control output flips sign outside ``|u| <= band``, the flag tagged ``anti_windup``."""
+    import casadi as ca
+
+    class Flipped(cls):
+        def define(self, b):
+            out0 = b.output
+
+            def output(name, value):
+                if name == out_name:
+                    flag = b.tag("aw_flip", ca.fabs(value) > band, doc="flips the sign", role="anti_windup")
+                    value = ca.if_else(flag, -value, value)
+                out0(name, value)
+
+            b.output = output
+            try:
+                super().define(b)
+            finally:
+                b.output = out0
+
+    return Flipped(**kw)
+
+
+@pytest.mark.parametrize("which", ["tdesm", "gtestd", "pda", "fomr"])
+def test_sign_flip_tagged_anti_windup_is_caught(which):
+    import math as m
+    if which == "tdesm":
+        from smcgen.laws.tde_sliding_mode import TDESlidingMode as cls
+        kw, out = _tdesm(u_limits=(-12.0, 12.0)), "V"
+    elif which == "gtestd":
+        from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC as cls
+        kw, out = dict(Ts=2e-5, L=100, alpha_limits=(0.0, m.pi)), "alpha"
+    elif which == "pda":
+        from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM as cls
+        kw, out = dict(Ts=1e-4, L=20, u_limits=(-10.0, 10.0)), "u"
+    else:
+        from smcgen.laws.fomr.fst_smc import FSTSMCRetuned as cls
+        kw, out = dict(Ts=1e-3), "delta_f"
+    law = _sign_flip_tagged_anti_windup(cls, out, 1.0, **kw)
+    ok, bad = _applies(law)
+    assert not ok and any("aw_flip" in e.differs for e in bad), bad
+    why = " ".join(e.differs for e in law.analysis().derived["roles"] if not e.applies)
+    assert "aw_flip is active" in why and "aw_flip = 0 and = 1" in why, why
+
+
+def test_genuine_anti_windup_is_proved():
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    law = TDESlidingMode(1e-3, output="y", order=1, control="u", u_limits=(-12.0, 12.0))  # order 1: the integral is held
+    roles = law.analysis().derived["roles"]
+    assert len(roles) == 2 and all(e.applies and e.what.startswith("aw_int_e") for e in roles), roles

@@ -650,7 +650,7 @@ class PIDAnalysis(_GTESTDAnalysis):
                         f"pole z_D(K) = {sp.sstr(d['pole'])} = {pole:.6g} at K = {loop:.6g}; stable for {K_lo:.6g} < K < {K_hi:.6g}"),
                 latex=r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<K_{hi}", origin="derived",
                 origin_detail="law graph (the derivative path linearised) + plant model (dT1dot/dalpha)",
-                assumed={"R_min": a["R_min"]}, checked_along=TRAJECTORY, evidence=[ev]),
+                assumed={"R_min": a["R_min"]}, checked_along=TRAJECTORY, evidence=[ev, d["outputs"], *d["roles"]]),
         ]
 
     def bounds(self, values, assumptions=None):

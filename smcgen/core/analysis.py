@@ -425,6 +425,161 @@ def combine(what: str, parts: Sequence[Evidence]) -> Evidence:
     return Evidence(what, True, how, pts, max(devs) if devs else None, "", "; ".join(p.what for p in parts))
 
 
+# --- what the plant receives ------------------------------------------------------------------------
+
+def control_box(law: Law, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` per control channel from the law's ``*_limits`` options (a pair, or one pair per channel); +-inf otherwise."""
+    lo, hi = np.full(size, -np.inf), np.full(size, np.inf)
+    for name, val in sorted(law.options.items()):
+        if not name.endswith("limits") or val is None:
+            continue
+        try:
+            arr = np.array(val, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        if arr.shape == (2,):
+            lo, hi = np.full(size, arr[0]), np.full(size, arr[1])
+        elif arr.shape == (size, 2):
+            lo, hi = arr[:, 0].copy(), arr[:, 1].copy()
+    return lo, hi
+
+
+def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Evidence:
+    """That the outputs the plant receives equal the analysed control inside the analysed region.
+
+    The analysis reasons about the tag with role ``control``; the plant receives the law's first
+    ``n_control`` outputs.  The control tag is replaced by a free symbol ``v`` in those outputs
+    (with the region roles 0, :attr:`StepGraph.held`); the outputs must then be ``v`` itself
+    (the same SX node: symbolic), or equal ``v`` at ``n`` random points of (state, inputs,
+    parameters) with ``v`` inside the law's declared control limits (``*_limits`` options) to
+    1e-12 relative.  Otherwise the evidence names the output and the deviation
+    (docs/equations.md#sall-analysis-round-two).
+    """
+    law, b = graph.law, graph.builder
+    what = "the outputs the plant receives equal the analysed control (inside its limits)"
+    ctags = [t for t in b.tags if t.role == "control"]
+    outs = [s.name for s in list(law.outputs)[: law.n_control]]
+    if len(ctags) != 1:
+        return Evidence(what, False, "structural", differs=f"{len(ctags)} tags with role control (one is analysed)")
+    tag = ctags[0]
+    missing = [o for o in outs if o not in b.outputs]
+    if missing:
+        return Evidence(what, False, "structural", differs=f"output {missing[0]} is not written")
+    out_sx = ca.vertcat(*[ca.densify(ca.vec(b.outputs[o])) for o in outs])
+    k = tag.expr.numel()
+    if out_sx.numel() != k:
+        return Evidence(what, False, "structural", differs=f"outputs {', '.join(outs)} have {out_sx.numel()} elements, "
+                                                          f"the control tag {tag.name} {k}")
+    v = ca.SX.sym("v_control", k)
+    within = [(x, ca.SX(0.0)) for t in b.tags if t.role in REGION_ROLES for x in scalars(t.expr)]
+    r = rewrite(out_sx, list(zip(scalars(tag.expr), scalars(v))) + within)
+    names = [f"{o}[{i}]" if b.outputs[o].numel() > 1 else o for o in outs for i in range(b.outputs[o].numel())]
+    if all(ca.is_equal(ri, vi, 4) for ri, vi in zip(scalars(r), scalars(v))):
+        return Evidence(what, True, "symbolic", detail=f"{', '.join(outs)} = {tag.name} (the same graph node)")
+    Z, W, P = graph.random_point_values(n, seed)
+    V = _inside(law, k, n, np.random.default_rng(seed + 1))
+    z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+    f = ca.Function("outputs", [z, b.w_vec, b.p_vec, v], [r])
+    R = np.array(f.map(n)(Z.T, W.T, P.T, V.T), dtype=float).T.reshape(n, k)
+    dev = np.abs(R - V) / np.maximum(np.abs(V), 1.0)
+    dev = np.where(np.isfinite(dev), dev, np.inf)
+    worst = float(np.max(dev)) if dev.size else 0.0
+    if worst <= RTOL:
+        return Evidence(what, True, "sampled", n, worst, detail=f"{', '.join(outs)} = {tag.name} within the limits")
+    j, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    return Evidence(what, False, "sampled", n, worst,
+                    differs=(f"output {names[i]} = {R[j, i]:.6g} where the analysed control {tag.name} = {V[j, i]:.6g} "
+                             f"(relative deviation {worst:.3g} > {RTOL:g}): the plant does not receive the analysed control"))
+
+
+def _inside(law: Law, k: int, n: int, rng) -> np.ndarray:
+    """``n`` random control values strictly inside the law's declared limits (:func:`control_box`)."""
+    lo, hi = control_box(law, k)
+    V = np.empty((n, k))
+    for i in range(k):
+        if np.isfinite(lo[i]) and np.isfinite(hi[i]):
+            V[:, i] = lo[i] + (hi[i] - lo[i]) * rng.uniform(0.01, 0.99, n)
+        else:
+            V[:, i] = np.clip(10.0 * rng.standard_normal(n), lo[i] + 1e-9 if np.isfinite(lo[i]) else -np.inf,
+                              hi[i] - 1e-9 if np.isfinite(hi[i]) else np.inf)
+    return V
+
+
+def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evidence]:
+    """That the region roles do what the analysis reads them as (docs/equations.md#sall-analysis-round-two).
+
+    The analysis sets every ``anti_windup`` and ``projection`` tag to 0.  That is sound only when
+    (1) an ``anti_windup`` tag is 0 whenever the control (the tag with role ``control``, replaced by
+    a free value inside the declared limits) is inside its limits, at ``n`` random points of
+    (state, inputs, parameters); and (2) no tag of either role changes an output: every output
+    is the same with the tag forced to 0 and to 1 at those points (the roles may only hold or clamp
+    states).  A ``projection`` tag acts on the learned states only; (2) is what is proved of it here.
+    """
+    law, b = graph.law, graph.builder
+    region = [t for t in b.tags if t.role in REGION_ROLES]
+    if not region:
+        return []
+    ctags = [t for t in b.tags if t.role == "control"]
+    out_sx = ca.vertcat(*[ca.densify(ca.vec(v)) for v in b.outputs.values()])
+    z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+    Z, W, P = graph.random_point_values(n, seed)
+    rng = np.random.default_rng(seed + 2)
+    pairs, V, v = [], np.zeros((n, 0)), ca.SX.sym("v_control", 0)
+    if len(ctags) == 1:
+        k = ctags[0].expr.numel()
+        v = ca.SX.sym("v_control", k)
+        pairs = list(zip(scalars(ctags[0].expr), scalars(v)))
+        V = _inside(law, k, n, rng)
+    out = []
+    aw = [t for t in region if t.role == "anti_windup"]
+    if aw and len(ctags) != 1:
+        out += [Evidence(f"{t.name} (anti_windup) is 0 while the control is inside its limits", False, "structural",
+                         differs="no single control tag to test it against") for t in aw]
+    elif aw:
+        els = [x for t in aw for x in scalars(t.expr)]
+        f = ca.Function("aw", [z, b.w_vec, b.p_vec, v], [rewrite(ca.vertcat(*els), pairs)])
+        A = np.array(f.map(n)(Z.T, W.T, P.T, V.T), dtype=float).T.reshape(n, len(els))
+        i0 = 0
+        for t in aw:
+            m = t.expr.numel()
+            active = np.flatnonzero(np.any(A[:, i0:i0 + m] != 0.0, axis=1))
+            i0 += m
+            ok = active.size == 0
+            out.append(Evidence(f"{t.name} (anti_windup) is 0 while the control is inside its limits", ok, "sampled", n,
+                                0.0 if ok else 1.0,
+                                differs="" if ok else (f"{t.name} is active at {active.size} of {n} points with the control inside "
+                                                       f"its limits (e.g. control = {V[active[0]].tolist()}): it acts on more "
+                                                       "than a limited control")))
+    # no region tag changes an output: all 0, all 1 and random 0/1 patterns give the same outputs
+    els = [x for t in region for x in scalars(t.expr)]
+    sizes = [t.expr.numel() for t in region]
+    a = ca.SX.sym("a_role", len(els))
+    r = rewrite(out_sx, pairs + list(zip(els, scalars(a))))
+    f = ca.Function("outs", [z, b.w_vec, b.p_vec, v, a], [r]).map(n)
+    base = np.array(f(Z.T, W.T, P.T, V.T, np.zeros((len(els), n))), dtype=float)
+    bits = (rng.uniform(size=(len(els), n)) < 0.5).astype(float)
+    changed = np.zeros(len(region), dtype=bool)
+    for pattern in (np.ones((len(els), n)), bits):
+        Op = np.array(f(Z.T, W.T, P.T, V.T, pattern), dtype=float)
+        if np.all((Op == base) | (np.isnan(Op) & np.isnan(base))):
+            continue
+        i0 = 0
+        for j, m in enumerate(sizes):  # which tag: that tag alone set to 1
+            one = np.zeros((len(els), n))
+            one[i0:i0 + m] = 1.0
+            i0 += m
+            Oj = np.array(f(Z.T, W.T, P.T, V.T, one), dtype=float)
+            changed[j] |= not np.all((Oj == base) | (np.isnan(Oj) & np.isnan(base)))
+        if not changed.any():
+            changed[:] = True  # only a combination changes an output: none of them is proved
+    for t, c in zip(region, changed):
+        out.append(Evidence(f"{t.name} ({t.role}) changes no output (it only holds or clamps states)", not c, "sampled", n,
+                            1.0 if c else 0.0,
+                            differs=(f"an output differs with {t.name} = 0 and = 1: the tag changes what the plant receives, "
+                                     "not only a state") if c else ""))
+    return out
+
+
 # --- continuous-time reading ------------------------------------------------------------------------
 
 class ContinuousModel:
@@ -785,8 +940,19 @@ class Analysis:
         mods = sorted({c.__module__ for c in type(self).__mro__ if c.__module__ not in ("builtins", __name__)})
         key = key_digest(law_key(self.law, self.plant, mods), type(self).__qualname__)
         if key not in _CACHE:
-            _CACHE[key] = cached("analysis", key, lambda: self.derive(StepGraph(self.law)))
+            _CACHE[key] = cached("analysis", key, self._derive_all)
         return _CACHE[key]
+
+    def _derive_all(self) -> dict:
+        """:meth:`derive` and the output evidence (:func:`output_evidence`), which joins the closed-loop evidence."""
+        g = StepGraph(self.law)
+        d = self.derive(g)
+        ev = output_evidence(g)
+        roles = role_evidence(g)
+        d["outputs"], d["roles"] = ev, roles
+        if isinstance(d.get("evidence"), list):
+            d["evidence"] = d["evidence"] + [ev] + roles
+        return d
 
     def derive(self, graph: StepGraph) -> dict:  # pragma: no cover - written by a law's analysis
         raise NotImplementedError
