@@ -54,8 +54,9 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, expr_text, numeric,
-                                  prove_form, reaching)
+                                  prove_form, reaching, sampled_sign_law)
 from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law, Option
 from smcgen.core.params import Param, ParamSet, ParameterError, nonnegative, nonzero, positive
 from smcgen.core.symbolic import Signal
@@ -303,7 +304,7 @@ class TDESlidingModeAnalysis(Analysis):
         else:
             rate = sp.simplify(sp.diff(s_expr, cm.extra[-1][1]) / sp.diff(s_expr, r))
         return {"sdot": sdot_full, "sdot_out": sdot_out, "surface_rate": rate, "Vdot_out": sp.expand(s * sdot_out).subs(s * sp.sign(s), sp.Abs(s)),
-                "missing": missing, "evidence": cm.evidence, "ev_sw": ev_sw, "red": red, "Gmax": Gmax,
+                "missing": missing, "evidence": cm.evidence, "ev_sw": ev_sw, "red": red, "Gmax": Gmax, "Gt": Gt, "s": s,
                 "inside_slope": inside, "plant": self._plant_facts()}
 
     def _plant_facts(self):
@@ -328,7 +329,63 @@ class TDESlidingModeAnalysis(Analysis):
         sub.update(dict(zip(res.symbols["d"], plant.d_nominal)))
         sub.update({uu: 0 for uu in res.symbols["u"]})
         return {"order": res.relative_degrees[iy], "chi": float(sp.sympify(ex).subs(sub)), "expr": sp.simplify(ex),
-                "plant": plant.name}
+                "plant": plant.name, "range": self._gain_range(plant, iy, iu, res.relative_degrees[iy])}
+
+    def _gain_range(self, plant, iy: int, iu: int, order):
+        """The plant's input gain d y^(order)/d u over its declared ranges (docs/equations.md#sall-analysis-round-two).
+
+        The box: each state, input and disturbance over its declared ``range`` (a signal without one
+        at x0, the nominal disturbance, and the control within the law's ``u_limits`` or at 0), the
+        parameters at their defaults.  The gain is enclosed by interval arithmetic on its CasADi
+        graph (:func:`smcgen.core.interval.evaluate`); 1000 random points and the box's corners give
+        the worst point.  ``local`` is True when no range is declared (the box is one point).
+        """
+        if order is None:
+            return None
+        x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", plant.nu)
+        dd, th = ca.SX.sym("d", plant.nd), ca.SX.sym("th", len(plant.params))
+        phi = plant.h(x, th)[iy]
+        xdot = plant.f(x, u, dd, th)
+        for _ in range(int(order)):
+            phi = ca.mtimes(ca.jacobian(phi, x), xdot)
+        gain = ca.jacobian(phi, u)[iu]
+        names, lo, hi = [], [], []
+
+        def add(signals, point, prefix):
+            k = 0
+            for sg in signals:
+                for j in range(sg.size):
+                    rng = getattr(sg, "range", None)
+                    a, b = (float(rng[0]), float(rng[1])) if rng is not None else (float(point[k]), float(point[k]))
+                    names.append(sg.name if sg.size == 1 else f"{sg.name}[{j}]")
+                    lo.append(a)
+                    hi.append(b)
+                    k += 1
+
+        add(plant.states, list(plant.x0), "x")
+        lim = self.law.options.get("u_limits")
+        upoint = [0.0] * plant.nu
+        add(plant.inputs, upoint, "u")
+        if lim is not None and lo[plant.nx + iu] == hi[plant.nx + iu]:
+            lo[plant.nx + iu], hi[plant.nx + iu] = float(lim[0]), float(lim[1])
+        add(plant.disturbances, list(plant.d_nominal), "d")
+        defaults = plant.params.defaults()
+        for nm in plant.params.names:
+            names.append(nm)
+            lo.append(float(defaults[nm]))
+            hi.append(float(defaults[nm]))
+        v = ca.vertcat(x, u, dd, th)
+        f = ca.Function("gain", [v], [gain])
+        glo, ghi = interval_evaluate(f, np.array([lo]), np.array([hi]))
+        lo_a, hi_a = np.array(lo), np.array(hi)
+        span = hi_a - lo_a
+        finite = np.isfinite(span)
+        rng = np.random.default_rng(3)
+        pts = lo_a + np.where(finite, span, 0.0) * rng.uniform(size=(1000, len(lo)))
+        vals = np.array(f.map(pts.shape[0])(pts.T), dtype=float).ravel()
+        local = bool(np.all(span == 0))
+        return {"lo": float(glo[0, 0]), "hi": float(ghi[0, 0]), "points": pts, "values": vals, "names": names, "local": local,
+                "box": [(n_, a, b) for n_, a, b in zip(names, lo, hi) if a != b]}
 
     def conditions(self, values, assumptions=None):
         law = self.law
@@ -350,17 +407,33 @@ class TDESlidingModeAnalysis(Analysis):
                 detail=f"derived from the plant {pf['plant']}", origin="derived", origin_detail=f"plant model {pf['plant']}",
                 evidence=[Evidence("relative degree of the plant output", ok, "symbolic",
                                    differs="" if ok else f"the plant's relative degree is {pf['order']}")]))
+        where = ""
         if pf is not None and pf["chi"] is not None:
             chi_p = pf["chi"]
-            origin, od = "derived", (f"plant model {pf['plant']}: chi_plant = d y^(order)/d u = {sp.sstr(pf['expr'])} at its nominal point"
+            gr = pf.get("range")
+            origin, od = "derived", (f"plant model {pf['plant']}: chi_plant = d y^(order)/d u = {sp.sstr(pf['expr'])}"
                                      + (f" (the stated assumption chi_plant = {a['chi_plant']:.6g}"
-                                        + (" agrees)" if abs(a["chi_plant"] - chi_p) <= 1e-9 * abs(chi_p) else " differs; the plant's value is used)")))
+                                        + (" agrees at the nominal point)" if abs(a["chi_plant"] - chi_p) <= 1e-9 * abs(chi_p)
+                                           else " differs; the plant's value is used)")))
+            if gr is not None and not gr["local"]:
+                ends = [gr["lo"], gr["hi"]]
+                ratio = max(abs(1.0 - g / chi) if math.isfinite(g) else math.inf for g in ends)
+                j = int(np.argmax(np.abs(1.0 - gr["values"] / chi)))
+                ranged = {n for n, _, _ in gr["box"]}
+                pt = ", ".join(f"{n} = {v:.4g}" for n, v in zip(gr["names"], gr["points"][j]) if n in ranged)
+                where = (f"; over the plant's declared ranges ({', '.join(f'{n} in [{a_:g}, {b_:g}]' for n, a_, b_ in gr['box'])}) "
+                         f"chi_plant in [{gr['lo']:.6g}, {gr['hi']:.6g}] (interval arithmetic); worst sampled point {pt}: "
+                         f"chi_plant = {gr['values'][j]:.6g}")
+                od += "; bounded over the plant's declared ranges (smcgen.core.interval)"
+            else:
+                ratio = abs(1.0 - chi_p / chi)
+                where = "; at the plant's nominal point only (x0, nominal disturbance, u = 0: the plant declares no ranges; a local condition)"
         else:
             chi_p, origin, od = a["chi_plant"], "assumption", "chi_plant stated by the user (no plant model given)"
-        ratio = abs(1.0 - chi_p / chi)
+            ratio = abs(1.0 - chi_p / chi)
         out.append(CheckResult("tde_contraction", "|1 - chi_plant/chi| < 1 (TDE error contracts)", "TDE error dynamics",
                                ratio < 1.0, value=ratio, bound=1.0,
-                               detail=f"chi_plant = {chi_p:.6g}, chi = {chi:.6g}: 0 < chi_plant/chi < 2 is needed",
+                               detail=f"chi_plant = {chi_p:.6g}, chi = {chi:.6g}: 0 < chi_plant/chi < 2 is needed{where}",
                                latex=r"\left|1-\chi_p/\chi\right| < 1", origin=origin, origin_detail=od,
                                assumed={} if origin == "derived" else {"chi_plant": chi_p},
                                evidence=loop_ev[:1]))
@@ -431,6 +504,19 @@ class TDESlidingModeAnalysis(Analysis):
         eta = numeric(red.eta, {**values, "G_tilde_max": a["G_tilde_max"]})
         layer = values["Delta"] if self.law.options["switching"] == "sat" else 0.0
         return Reaching(["s"], [eta], [layer], "s ds/dt <= -eta |s|")
+
+    def sampled(self, values, assumptions=None):
+        """The sampled law of s (docs/equations.md#sall-sampled-law): Euler of the ultra-local model, u held over Ts."""
+        a = self.law.assumptions.resolve(f"{self.law.title} assumptions", assumptions)
+        d = self.derived
+        o = self.law.options
+        gmax = a["G_tilde_max"]
+        s_max = max(abs(a["s0"]), 1.0)
+        return [sampled_sign_law("s", d["sdot"], d["s"], [Bounded(d["Gt"], d["Gmax"])], {**values, "G_tilde_max": gmax},
+                                 self.law.Ts, s_max,
+                                 f"explicit Euler of the ultra-local model y^({o['order']}) = G + chi u with u held over Ts "
+                                 f"(the derived ds/dt), |G_tilde| <= G_tilde_max = {gmax:g}, |s| up to max(|s(0)|, 1)",
+                                 band_limit=values["Delta"] if o["switching"] == "sat" else None)]
 
     def bounds(self, values, assumptions=None):
         a = self.law.assumptions.resolve(f"{self.law.title} assumptions", assumptions)

@@ -156,6 +156,14 @@ def cmd_inspect(args) -> int:
                 print(f"         applies: {applies_text(c)}")
             if c.get("paper"):
                 print(f"         paper: {c['paper']}" + (f" -- {c['paper_relation']}" if c.get("paper_relation") else ""))
+        for sl in info.get("sampled") or []:  # origin: derived, sampled law (docs/equations.md#sall-sampled-law)
+            if sl.get("signal") is None:
+                print(f"sampled law: {sl['detail']}")
+                continue
+            ts_max = "inf" if sl["Ts_max"] is None else fmt(sl["Ts_max"])
+            print(f"sampled law ({sl['origin']}): {sl['signal']}: band {fmt(sl['band'])} (order {sl['order']}), "
+                  f"Ts = {fmt(sl['Ts'])} s, largest Ts {ts_max} s{'' if sl['holds'] else '  [Ts beyond it]'}")
+            print(f"         {sl['discretisation']}")
     return EXIT_OK if info["all_required_pass"] else EXIT_FAIL
 
 

@@ -226,3 +226,109 @@ def test_genuine_anti_windup_is_proved():
     law = TDESlidingMode(1e-3, output="y", order=1, control="u", u_limits=(-12.0, 12.0))  # order 1: the integral is held
     roles = law.analysis().derived["roles"]
     assert len(roles) == 2 and all(e.applies and e.what.startswith("aw_int_e") for e in roles), roles
+
+
+# --- item: the sampled law -------------------------------------------------------------------------------
+
+def test_sampled_sat_law_matches_the_hand_computation():
+    """Euler of ds/dt = -G - kappa sat(s/Delta): band G Delta/kappa for Ts kappa/Delta < 1; Ts_max = 2 Delta/(kappa + G)."""
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    law = TDESlidingMode(**_tdesm())
+    (sl,) = law.analysis().sampled(law.resolve())
+    assert sl.order == "Ts" and sl.holds
+    assert sl.band == pytest.approx(50.0 * 0.5 / 200.0, rel=1e-6)
+    assert sl.Ts_max == pytest.approx(2 * 0.5 / (200.0 + 50.0), rel=1e-6)
+    slow = TDESlidingMode(**{**_tdesm(), "Ts": 5e-3})  # beyond Ts_max: the band leaves the boundary layer
+    (sl5,) = slow.analysis().sampled(slow.resolve())
+    assert not sl5.holds
+
+
+def test_sampled_sign_law_band_is_Ts_times_gain_plus_bound():
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    law = TDESlidingMode(**_tdesm(switching="sign"))
+    (sl,) = law.analysis().sampled(law.resolve())
+    assert sl.band == pytest.approx(1e-3 * (200.0 + 50.0), rel=1e-6)
+    assert sl.holds and sl.check().required is False and sl.check().passed
+
+
+def test_sampled_twisting_band_is_of_order_Ts_squared():
+    import sympy as sp
+    from smcgen.core.analysis import sampled_twisting_law
+    s, z = sp.symbols("s z", real=True)
+    sdot = -1.5 * sp.sqrt(sp.Abs(s)) * sp.sign(s) + z
+    wdot = -1.1 * sp.sign(s)
+    b1 = sampled_twisting_law("s", sdot, wdot, s, z, {}, 1e-3, 1.0, 0.1, "Euler", steps=20000).band
+    b2 = sampled_twisting_law("s", sdot, wdot, s, z, {}, 5e-4, 1.0, 0.1, "Euler", steps=40000).band
+    assert 2.5 < b1 / b2 < 6.0  # Levant: the band scales with Ts^2 (a sign law's would halve)
+
+
+def test_inspect_json_carries_the_sampled_law():
+    from smcgen.pipeline.inspect import inspect_law
+    for name in ("gtestd_tde_anngfoftsmc_mfipidc", "pda_afsta_fontsm", "fomr_tsmc_retuned"):
+        info = inspect_law(name, {})
+        assert info["sampled"], name
+        for sl in info["sampled"]:
+            assert sl["origin"] == "derived, sampled law" and sl["band"] > 0 and sl["Ts_max"] and sl["Ts_max"] > info["Ts"]
+
+
+def test_measured_band_and_the_trajectory_table_columns():
+    import numpy as np
+    from smcgen.core.analysis import measured_band, trajectory_table
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    s = np.array([2.0, 1.0, 0.3, -0.1, 0.05, -0.08, 0.02])
+    assert measured_band(s) == pytest.approx(0.1)
+    assert np.isnan(measured_band(np.array([3.0, 2.0, 1.0])))
+
+    class Run:
+        def diverged(self):
+            return False
+
+        def __getitem__(self, k):
+            return s
+
+    law = TDESlidingMode(**_tdesm())
+    tab = trajectory_table("x", "t", [("scene", "law", law, Run())])
+    row = next(r for r in tab.rows if r[3] is not None)
+    assert tab.columns[-2].startswith("predicted band") and row[-2] == pytest.approx(0.125, rel=1e-6)
+    assert row[-1] == pytest.approx(0.3)  # from the first entry into |s| <= Delta = 0.5 (the sample 0.3) on
+
+
+# --- item: the plant over its declared range -------------------------------------------------------------
+
+def test_tdesm_input_gain_over_the_plants_declared_range():
+    """y'' = (1 + x^2/2) u with x declared in [-2, 2]: the gain is 1 at x0 = 0 (|1 - 1/1.2| < 1), up to 3 on the range."""
+    import casadi as ca
+    from smcgen.core import Param, ParamSet, Plant, Signal, positive
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    class Varying(Plant):
+        """x'' = (1 + c x^2) u: an input gain that varies with the state."""
+        name = "varying_gain"
+        title = "varying gain"
+        states = (Signal("x", "m", "position", range=(-2.0, 2.0)), Signal("v", "m/s", "speed"))
+        x0 = (0.0, 0.0)
+        inputs = (Signal("u", "N", "force"),)
+        outputs = (Signal("x", "m", "position"),)
+        params = ParamSet([Param("c", 0.5, unit="1/m^2", doc="gain variation", conditions=(positive(),))])
+
+        def dynamics(self, x, u, d, th):
+            return ca.vertcat(x.v, (1 + th.c * x.x ** 2) * u.u)
+
+    def law(plant):
+        lw = TDESlidingMode(1e-3, output="x", order=2, control="u", gains={"chi": 1.2, "lam": 5.0, "kappa": 2.0, "Delta": 0.5},
+                            assume={"chi_plant": 1.0, "G_tilde_max": 0.5})
+        lw.plant = plant
+        return {c.name: c for c in lw.conditions(lw.resolve())}
+
+    c = law(Varying())["tde_contraction"]
+    assert not c.passed and c.value == pytest.approx(abs(1 - 3.0 / 1.2), rel=1e-9)
+    assert "[1, 3]" in c.detail and "x in [-2, 2]" in c.detail
+    assert "x = 1.9" in c.detail or "x = -1.9" in c.detail or "x = 2" in c.detail or "x = -2" in c.detail
+
+    class Narrow(Varying):
+        """The same plant declared over |x| <= 0.5."""
+        name = "varying_gain_narrow"
+        states = (Signal("x", "m", "position", range=(-0.5, 0.5)), Signal("v", "m/s", "speed"))
+
+    ok = law(Narrow())["tde_contraction"]
+    assert ok.passed and ok.value == pytest.approx(abs(1 - 1.0 / 1.2), rel=1e-9) and "[1, 1.125]" in ok.detail

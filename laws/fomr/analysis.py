@@ -35,7 +35,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, sampled_property, threshold_relation)
+                                  prove_form, reaching, sampled_property, sampled_sign_law, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
@@ -496,6 +496,20 @@ class TSMCAnalysis(Analysis):
                 origin="derived", origin_detail="worst case of the derived s ds/dt over the lumped term, outside the boundary layer",
                 assumed={f"d_max_{i + 1}": dm}, checked_along=TRAJECTORY, evidence=ev))
         return res
+
+    def sampled(self, values, assumptions=None):
+        """The sampled law of s1, s2 (docs/equations.md#sall-sampled-law): Euler of the design model, U held over Ts."""
+        a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)
+        d = self.derived
+        out = []
+        for i, c in enumerate(d["channels"]):
+            ell = sp.Symbol(f"l_{i + 1}", real=True)
+            out.append(sampled_sign_law(f"s{i + 1}", c["reach"] + ell, d["s"][i], [Bounded(ell, c["dmax"])], {**values, **a},
+                                        self.law.Ts, 1.0,
+                                        f"explicit Euler of the design model dX/dt = f(X, U, 0) + G with U held over Ts (the "
+                                        f"derived ds{i + 1}/dt), |l_{i + 1}| <= d_max_{i + 1} = {a[f'd_max_{i + 1}']:g}, "
+                                        f"|s{i + 1}| up to 1", band_limit=values["phi_b"]))
+        return out
 
     def reaching(self, values, assumptions=None):
         a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)

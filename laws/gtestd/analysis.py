@@ -32,7 +32,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, routh_hurwitz, threshold_relation)
+                                  prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -349,6 +349,26 @@ class ProposedAnalysis(_GTESTDAnalysis):
             required=False, origin="paper", origin_detail="Eq. (30) wording",
             evidence=[e for e in base if e.what.startswith("B =")]))
         return out
+
+    def sampled(self, values, assumptions=None):
+        """The sampled law of s (docs/equations.md#sall-sampled-law): Euler of the ultra-local model, alpha held over Ts.
+
+        The ideal-weights case of Eq. (55): g0_hat = W_hat^T H has learned W*^T H, so the remaining
+        |G_tilde - g0_hat| <= sigma_a,max; read with g0_hat = 0 and |G_tilde| <= sigma_a,max.
+        """
+        a = self._a(assumptions, ASSUMPTIONS)
+        d = self.derived
+        syms = {x.name: x for x in d["sdot"].free_symbols}
+        if "G_tilde" not in syms or "s" not in syms:
+            return []
+        sdot = d["sdot"].subs({syms[n]: 0 for n in ("g0_hat",) if n in syms})
+        sat = self.law.options.get("switching", "sign") != "sign"
+        return [sampled_sign_law("s", sdot, syms["s"], [Bounded(syms["G_tilde"], sp.Symbol("sigma_a_max"))],
+                                 {**values, "sigma_a_max": a["sigma_a_max"]}, self.law.Ts, max(abs(a["s0"]), 1.0),
+                                 "explicit Euler of the ultra-local model dT1/dt = G + chi alpha with alpha held over Ts (the "
+                                 f"derived ds/dt), g0_hat = 0 and |G_tilde| <= sigma_a,max = {a['sigma_a_max']:g} (the ideal "
+                                 "weights of Eq. 55), |s| up to max(|s(0)|, 1) K",
+                                 band_limit=values["Delta"] if sat else None)]
 
     def reaching(self, values, assumptions=None):
         a = self._a(assumptions, ASSUMPTIONS)

@@ -39,7 +39,8 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph, combine,
-                                  expr_text, numeric, prove_form, reaching, sampled_property)
+                                  expr_text, numeric, prove_form, reaching, sampled_property,
+                                  sampled_twisting_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -618,6 +619,26 @@ class AFSTAAnalysis(FONTSMAnalysis):
             return "same"
         return (f"differs: the printed step drops {expr_text(rest)} (s > 0) from d|s|/dt, "
                 "which is <= 0 only under the bound above")
+
+    def sampled(self, values, assumptions=None):
+        """The sampled super-twisting map of (s, omega + xi) (docs/equations.md#sall-sampled-law), k1_hat at its floor."""
+        a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)
+        d = self.derived
+        if d.get("omega_expr") is None or d["wdot"] is None or not d["omega_expr"].is_Symbol:
+            return []
+        S, sy = d["S"], d["symbols"]
+        z = sp.Symbol("z_omega", real=True)
+        k1 = self.floor(values)
+        k1h = next((x for x in d["sdot"].free_symbols if x.name == "k1_hat"), None)
+        k3h = next((x for x in d["wdot"].free_symbols if x.name == "k3_hat"), None)
+        k3 = float(d["k3_law"].subs({sy["k1"]: k1, **{x: values[x.name] for x in d["k3_law"].free_symbols if x.name in values}}))
+        sub = {k1h: k1} if k1h is not None else {}
+        sd = sp.expand(d["sdot"].subs(d["omega_expr"], z - S["xi"]).subs(sub))
+        wd = d["wdot"].subs({k3h: k3} if k3h is not None else {})
+        return [sampled_twisting_law("s", sd, wd, S["s"], z, values, self.law.Ts, 10.0 * values["eps1"], a["L"],
+                                     "explicit Euler of the ultra-local model Mbar x'' + H = u with u held over Ts (the derived "
+                                     f"ds/dt and domega/dt), k1_hat at its floor {k1:.6g}, k3_hat = {k3:.6g} (Eq. 10), "
+                                     f"|d xi/dt| <= L = {a['L']:g} at its worst, from s = 10 eps1", steps=20000)]
 
     def reaching(self, values, assumptions=None):
         a = AFSTA_ASSUMPTIONS.resolve("AFSTA-FONTSM assumptions", assumptions)

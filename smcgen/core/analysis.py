@@ -966,6 +966,10 @@ class Analysis:
     def bounds(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[Bound]:
         return []
 
+    def sampled(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list:
+        """The sampled law of each sliding variable (:class:`SampledLaw`); empty when the analysis derives none."""
+        return []
+
 
 def numeric(expr, values: Mapping) -> float:
     """A SymPy expression evaluated with ``{name: value}`` for its symbols.
@@ -1019,6 +1023,226 @@ def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mappi
     return checks
 
 
+
+# --- the sampled law ---------------------------------------------------------------------------------
+
+SAMPLED_GRID = 4001  # points of |s| per side in the one-step map's checks
+
+
+@dataclass
+class SampledLaw:
+    """What the zero-order hold does to a reaching law (docs/equations.md#sall-sampled-law).
+
+    Attributes
+    ----------
+    signal : str
+        The sliding variable (a law output).
+    discretisation : str
+        The one-step map used (which plant discretisation).
+    band : float
+        The predicted quasi-sliding band: |s_k| stays <= band once inside it.
+    Ts : float
+        The law's sample time.
+    Ts_max : float
+        The largest Ts for which |s_(k+1)| < |s_k| holds outside the band over the operating range
+        (``inf``: every Ts, the band growing with Ts).
+    holds : bool
+        The decrease holds outside the band at the law's Ts.
+    order : str
+        How the band scales with Ts (``"Ts"`` for a sign law, ``"Ts^2"`` for the super-twisting family).
+    detail : str
+        The map and the numbers it rests on.
+    """
+
+    signal: str
+    discretisation: str
+    band: float
+    Ts: float
+    Ts_max: float
+    holds: bool
+    order: str
+    detail: str = ""
+
+    def as_dict(self) -> dict:
+        """Plain data for ``smcgen inspect --json`` (origin: derived, sampled law)."""
+        return {"signal": self.signal, "discretisation": self.discretisation, "band": self.band, "Ts": self.Ts,
+                "Ts_max": self.Ts_max if math.isfinite(self.Ts_max) else None, "holds": self.holds, "order": self.order,
+                "detail": self.detail, "origin": "derived, sampled law"}
+
+    def check(self, name: str = "sampled_reaching") -> CheckResult:
+        """The informational condition ``Ts < Ts_max`` with the predicted band (origin derived, sampled law)."""
+        return CheckResult(name, f"Ts < Ts_max: |{self.signal}_(k+1)| < |{self.signal}_k| outside the band "
+                           f"{self.band:.4g} (sampled law, band of order {self.order})", "sampled law (ZOH)",
+                           self.holds, value=self.Ts, bound=self.Ts_max if math.isfinite(self.Ts_max) else None,
+                           detail=f"informational (not required): {self.detail}", required=False, origin="derived",
+                           origin_detail=f"sampled law: {self.discretisation}")
+
+
+def _envelopes(sdot, s: sp.Symbol, bounded: Sequence[Bounded], values: Mapping[str, float]):
+    """(lower, upper) numeric envelopes of ds/dt as functions of s over the bounded quantities, or a reason."""
+    hi, p1 = worst_case(sdot, bounded)
+    lo, p2 = worst_case(-sdot, bounded)
+    if p1 or p2:
+        return None, "; ".join(p1 + p2)
+    fs = []
+    for e in (-lo, hi):
+        e = sp.sympify(e)
+        sub = {x: values[x.name] for x in e.free_symbols if x.name in values}
+        e = e.subs(sub)
+        stray = sorted(str(x) for x in e.free_symbols - {s})
+        if stray:
+            return None, f"no value for {', '.join(stray)}"
+        fs.append(sp.lambdify(s, e, "numpy"))
+    return fs, ""
+
+
+def sampled_sign_law(signal: str, sdot, s: sp.Symbol, bounded: Sequence[Bounded], values: Mapping[str, float], Ts: float,
+                     s_max: float, discretisation: str, band_limit: float | None = None) -> SampledLaw | None:
+    """The one-step map ``s_(k+1) = s_k + Ts ds/dt(s_k)`` of a first-order sliding law under the zero-order hold.
+
+    ``ds/dt`` is the derived closed loop (the lumped terms within their bounds, the control held
+    over the sample: explicit Euler of the model the continuous-time analysis used).  The band is
+    the smallest ``b`` with ``|s_k| <= b => |s_(k+1)| <= b`` over the worst case of the lumped terms
+    (Gao, Wang and Homaifa 1995; Bartoszewicz 1998: of order Ts (switching gain + bound) for a sign
+    law); the decrease ``|s_(k+1)| < |s_k|`` outside it (Sarpturk, Istefanopulos and Kaynak 1987) is
+    checked on a grid of ``|s|`` up to ``s_max``; ``Ts_max`` is the largest Ts (bisection) for which
+    it holds with the band below ``band_limit`` (the boundary layer of a saturated law, whose linear
+    part the continuous-time analysis uses; default ``s_max``: the band as large as the operating
+    range).  A ``SampledLaw`` saying why when ds/dt has a quantity without a value.
+    """
+    band_limit = s_max if band_limit is None else float(band_limit)
+    env, why = _envelopes(sdot, s, bounded, values)
+    if env is None:
+        return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts", f"not evaluated: {why}")
+    f_lo, f_hi = env
+    mags = np.concatenate([np.geomspace(1e-12 * s_max, s_max, SAMPLED_GRID)])
+    grid = np.concatenate([-mags[::-1], mags])
+
+    def F(T, x):
+        with np.errstate(all="ignore"):
+            a = x + T * np.broadcast_to(np.asarray(f_lo(x), dtype=float), x.shape)
+            c = x + T * np.broadcast_to(np.asarray(f_hi(x), dtype=float), x.shape)
+        return np.maximum(np.abs(a), np.abs(c))
+
+    tiny = 1e-12 * s_max
+
+    def band(T):
+        b = float(np.max(F(T, np.array([-tiny, tiny]))))  # the jump at s = 0
+        for _ in range(2000):
+            if not math.isfinite(b) or b > s_max:
+                return math.inf
+            x = np.linspace(-b, b, 2001)
+            x = x[x != 0.0]
+            nb = max(b, float(np.max(F(T, x))))
+            if nb <= b * (1 + 1e-9):
+                return nb
+            b = nb
+        return b
+
+    def decreases(T):
+        b = band(T)
+        if not math.isfinite(b) or b >= band_limit:
+            return False, b
+        out = grid[np.abs(grid) > b * (1 + 1e-6)]
+        return bool(np.all(F(T, out) < np.abs(out))), b
+
+    ok, b = decreases(Ts)
+    lo, hi = Ts * 1e-6, Ts
+    if ok:
+        hi = Ts
+        while hi < Ts * 1e6 and decreases(hi * 2.0)[0]:
+            hi *= 2.0
+        if hi >= Ts * 1e6:
+            Tmax = math.inf
+        else:
+            lo, hi = hi, hi * 2.0
+    else:
+        while hi > Ts * 1e-6 and not decreases(hi)[0]:
+            hi /= 2.0
+        lo, hi = hi, hi * 2.0
+    if not (ok and hi >= Ts * 1e6):
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if decreases(mid)[0]:
+                lo = mid
+            else:
+                hi = mid
+        Tmax = lo
+    detail = (f"s_(k+1) = s_k + Ts ds/dt(s_k), ds/dt = {_short(sdot, 120)}; band {b:.6g} at Ts = {Ts:g} s "
+              f"(|s| up to {s_max:g} checked); Ts_max = {Tmax:.6g} s (the decrease fails, or the band reaches "
+              f"{band_limit:g}, beyond it)" if math.isfinite(Tmax) else
+              f"s_(k+1) = s_k + Ts ds/dt(s_k), ds/dt = {_short(sdot, 120)}; band {b:.6g} at Ts = {Ts:g} s "
+              f"(|s| up to {s_max:g} checked); the decrease holds outside the band for every Ts (the band grows with Ts)")
+    return SampledLaw(signal, discretisation, b, Ts, Tmax, ok, "Ts", detail)
+
+
+def sampled_twisting_law(signal: str, sdot, wdot, s: sp.Symbol, w: sp.Symbol, values: Mapping[str, float], Ts: float,
+                         s0: float, L: float, discretisation: str, steps: int = 20000) -> SampledLaw:
+    """The super-twisting family's sampled map: ``s_(k+1) = s_k + Ts (f(s_k) + z_k)``, ``z_(k+1) = z_k + Ts (g(s_k) + phi_k)``.
+
+    ``z`` is the twisting state plus the perturbation (``omega + xi``), ``|phi| <= L`` its rate
+    bound, taken at its worst (``phi = L sign(z)``, pushing ``z`` away from 0).  The map is iterated
+    from ``s = s0`` for ``steps`` samples; the band is the largest ``|s|`` over the last half
+    (Levant: of order Ts^2 for the homogeneous second-order laws); ``Ts_max`` is the largest Ts
+    (bisection) for which the iteration converges into a band smaller than ``|s0|``.
+    """
+    fs = []
+    for e in (sdot, wdot):
+        e = sp.sympify(e)
+        e = e.subs({x: values[x.name] for x in e.free_symbols if x.name in values})
+        stray = sorted(str(x) for x in e.free_symbols - {s, w})
+        if stray:
+            return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts^2", f"not evaluated: no value for {', '.join(stray)}")
+        fs.append(sp.lambdify((s, w), e, "math"))
+    f, g = fs
+
+    def iterate(T):
+        sk, zk = float(s0), 0.0
+        tail = 0.0
+        for k in range(steps):
+            try:
+                ds, dz = f(sk, zk), g(sk, zk) + L * (1.0 if zk >= 0 else -1.0)
+            except (OverflowError, ValueError, ZeroDivisionError):
+                return math.inf
+            sk, zk = sk + T * ds, zk + T * dz
+            if not (math.isfinite(sk) and abs(sk) < 1e6 * max(abs(s0), 1.0)):
+                return math.inf
+            if k >= steps // 2:
+                tail = max(tail, abs(sk))
+        return tail
+
+    b = iterate(Ts)
+    ok = math.isfinite(b) and b < abs(s0)
+    lo, hi = (Ts, Ts * 2.0) if ok else (Ts * 1e-4, Ts)
+    if ok:
+        while hi < Ts * 1e4 and (lambda v: math.isfinite(v) and v < abs(s0))(iterate(hi)):
+            lo, hi = hi, hi * 2.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        v = iterate(mid)
+        if math.isfinite(v) and v < abs(s0):
+            lo = mid
+        else:
+            hi = mid
+    Tmax = lo if (ok or lo > Ts * 1e-4) else 0.0
+    detail = (f"s_(k+1) = s_k + Ts (ds/dt), z_(k+1) = z_k + Ts (dz/dt + L sign z), ds/dt = {_short(sdot, 100)}, "
+              f"domega/dt = {_short(wdot, 60)}; iterated {steps} samples from s = {s0:g} with L = {L:g}: band {b:.6g} "
+              f"= {b / Ts**2:.4g} Ts^2 at Ts = {Ts:g} s; Ts_max = {Tmax:.6g} s")
+    return SampledLaw(signal, discretisation, b, Ts, Tmax, ok, "Ts^2", detail)
+
+
+def measured_band(s: np.ndarray, layer: float = 0.0) -> float:
+    """max |s| after reaching: from the first sample where s changes sign (or enters |s| <= layer) to the end; NaN if never."""
+    s = np.asarray(s, dtype=float)
+    s = s[np.isfinite(s)]
+    if s.size < 2:
+        return math.nan
+    cross = np.flatnonzero((np.sign(s[1:]) != np.sign(s[:-1])) | (np.abs(s[1:]) <= layer))
+    if not cross.size:
+        return math.nan
+    return float(np.max(np.abs(s[cross[0] + 1:])))
+
+
 # --- along the trajectory ----------------------------------------------------------------------------------
 
 def reaching_fraction(s: np.ndarray, Ts: float, eta: float, layer: float) -> tuple[int, float]:
@@ -1036,7 +1260,8 @@ def reaching_fraction(s: np.ndarray, Ts: float, eta: float, layer: float) -> tup
 
 
 TRAJECTORY_COLUMNS = ["scene", "law", "condition", "eta", "samples |s| > layer", "fraction s ds/dt <= -eta |s|",
-                      "assumed quantity", "value used", "measured", "holds"]
+                      "assumed quantity", "value used", "measured", "holds", "predicted band (sampled law)",
+                      "measured band (max |s| after reaching)"]
 
 
 def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
@@ -1056,32 +1281,37 @@ def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
             continue
         values = entry[4] if len(entry) > 4 and entry[4] is not None else law.resolve()
         if run.diverged():
-            tab.rows.append([scene, label, "diverged", None, None, None, None, None, None, None])
+            tab.rows.append([scene, label, "diverged", None, None, None, None, None, None, None, None, None])
             continue
         try:
             r = an.reaching(values)
             bounds = an.bounds(values)
+            bands = {sl.signal: sl.band for sl in an.sampled(values)}
         except SmcgenError as exc:
-            tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None])
+            tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None, None, None])
             continue
         if r is not None:
             for sig, eta, layer in zip(r.signals, r.eta, r.layer):
                 n, frac = reaching_fraction(run[sig], law.Ts, eta, layer)
+                band = bands.get(sig)
                 tab.rows.append([scene, label, f"{r.statement} ({sig}, |{sig}| > {layer:.4g})", eta, n, frac,
-                                 None, None, None, None])
+                                 None, None, None, None, band if band is not None and math.isfinite(band) else None,
+                                 measured_band(run[sig], layer)])
         for bd in bounds:
             q = np.asarray(bd.measure(run, law, values), dtype=float)
             q = q[np.isfinite(q)]
             if not q.size:
                 tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]", bd.value, None,
-                                 "no samples"])
+                                 "no samples", None, None])
                 continue
             m = float(np.max(np.abs(q))) if bd.kind == "max" else float(np.min(q))
             holds = m <= bd.value if bd.kind == "max" else m >= bd.value
             tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]"
-                             + (" (max |.|)" if bd.kind == "max" else " (min)"), bd.value, m, bool(holds)])
+                             + (" (max |.|)" if bd.kind == "max" else " (min)"), bd.value, m, bool(holds), None, None])
     tab.notes.append("eta: the margin the analysis derives for the stated assumptions (smcgen inspect LAW); ds/dt is the "
                      "forward difference (s(k+1) - s(k))/Ts of the sampled loop. A fraction below 1 means the sampled loop "
                      "leaves the continuous-time reaching condition on those samples; 'holds' compares the measured "
-                     "quantity with the value the condition uses.")
+                     "quantity with the value the condition uses. Predicted band: the quasi-sliding band of the derived "
+                     "one-step map of s under the zero-order hold (smcgen inspect LAW: sampled); measured band: max |s| "
+                     "from the first sign change of s (or its entry into the boundary layer) to the end of the run.")
     return tab

@@ -22,6 +22,11 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
     checks = checked_conditions(law, values, asets)
+    an = law.analysis()
+    try:
+        sampled = [sl.as_dict() for sl in an.sampled(values, asets)] if an is not None and hasattr(an, "sampled") else []
+    except (ArithmeticError, TypeError, ValueError, KeyError, NotImplementedError) as exc:
+        sampled = [{"signal": None, "detail": f"not evaluated: {type(exc).__name__}: {exc}", "origin": "derived, sampled law"}]
     anames = set(law.assumptions.names) if len(law.assumptions) else set()
     return {
         "law": law.name, "title": law.title, "case": case.key, "source": law.source, "Ts": law.Ts,
@@ -34,6 +39,7 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
         "state_size": law.nz, "operations": law.step_function.n_instructions(),
         "math": [m.as_dict() | {"pretty": m.text()} for m in law_math(law)],
         "conditions": [c.as_dict() for c in checks],
+        "sampled": sampled,
         "parameter_file": ov.file.provenance if ov.file is not None else None,
         "all_required_pass": all(c.passed for c in checks if c.required) and all(c.applies is not False for c in checks),
         "analysis_applies": all(c.applies is not False for c in checks),
