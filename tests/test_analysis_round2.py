@@ -332,3 +332,64 @@ def test_tdesm_input_gain_over_the_plants_declared_range():
 
     ok = law(Narrow())["tde_contraction"]
     assert ok.passed and ok.value == pytest.approx(abs(1 - 1.0 / 1.2), rel=1e-9) and "[1, 1.125]" in ok.detail
+
+
+# --- item: what the law cancels and what remains in the lumped term -----------------------------------------
+
+def test_tsmc_without_the_model_compensation_rests_on_an_assumption(monkeypatch):
+    import smcgen.laws.fomr.tsmc as tsmc_mod
+    from smcgen.laws.fomr.dtsmc import DTSMC
+    ok = DTSMC(1e-3)
+    c = {c.name: c for c in ok.conditions(ok.resolve())}["reaching_channel1"]
+    assert c.origin == "derived" and "cancels every term" in c.detail
+    orig = tsmc_mod.model
+
+    def no_bx(b, law, inverse):
+        bx, dinv = orig(b, law, inverse)
+        return 0.0 * bx, dinv  # the law no longer compensates b(X) = A X
+
+    monkeypatch.setattr(tsmc_mod, "model", no_bx)
+    bad = DTSMC(1e-3)
+    c = {c.name: c for c in bad.conditions(bad.resolve())}["reaching_channel1"]
+    assert c.origin == "assumption" and "uncancelled" in c.detail and "the user must supply" in c.detail
+    assert "beta" in c.detail or "gamma" in c.detail  # the state-dependent remainder is named
+
+
+def _tde_dropped(cls, tag_name: str, est: str, sign: float, gain, **kw):
+    """``cls`` whose control tag ``tag_name`` no longer cancels the TDE estimate ``est`` (sign * est * gain(p) added)."""
+
+    class Dropped(cls):
+        def define(self, b):
+            tag0, seen = b.tag, {}
+
+            def tag(name, value, *a, **k):
+                if name == tag_name and est in seen:
+                    value = value + sign * seen[est] * gain(b.p)
+                out = tag0(name, value, *a, **k)
+                seen[name] = out
+                return out
+
+            b.tag = tag
+            try:
+                super().define(b)
+            finally:
+                b.tag = tag0
+
+    return Dropped(**kw)
+
+
+@pytest.mark.parametrize("which", ["tdesm", "gtestd", "pda"])
+def test_dropped_tde_compensation_is_caught(which):
+    if which == "tdesm":
+        from smcgen.laws.tde_sliding_mode import TDESlidingMode
+        law = _tde_dropped(TDESlidingMode, "u", "G_hat", 1.0, lambda p: 1.0 / p.chi, **_tdesm())
+    elif which == "gtestd":
+        from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
+        law = _tde_dropped(TDEANNGFOFTSMCMFIPIDC, "alpha", "G_hat", 1.0, lambda p: 1.0 / p.chi, Ts=2e-5, L=100)
+    else:
+        from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+        law = _tde_dropped(AFSTAFONTSM, "u", "H_hat", -1.0, lambda p: 1.0, Ts=1e-4, L=20)
+    ok, bad = _applies(law)
+    assert not ok, which
+    # the estimate is no longer cancelled: it (or the delay line it is read from) stays in ds/dt unbounded, or the form differs
+    assert any(k in e.differs for e in bad for k in ("G_hat", "H_hat", "tde_", "ds/dt", "unbounded")), bad

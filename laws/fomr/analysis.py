@@ -489,11 +489,18 @@ class TSMCAnalysis(Analysis):
             vals = {**values, **a}
             bound = numeric(thr[0], vals) if thr else None
             dm = a[f"d_max_{i + 1}"]
+            rest = c["coupling"]
+            rests = (f"; the law leaves {sp.sstr(rest)} uncancelled (a state-dependent term of the design model): the condition "
+                     f"rests on the assumption that d_max_{i + 1} bounds Xi_{i + 1} G_{i + 1} plus that term over the operating "
+                     "range, which the user must supply (no bound is derived here)") if rest != 0 else \
+                f"; the law cancels every term of the design model: l_{i + 1} = Xi_{i + 1} G_{i + 1}, the disturbance alone"
             res.append(CheckResult(
                 f"reaching_channel{i + 1}", f"d_max_{i + 1} < {_pretty(thr[0]) if thr else '?'}  (s ds/dt <= -eta |s| for |s| > phi_b)",
                 "Lyapunov, V = s^2/2", bound is not None and dm < bound, value=dm, bound=bound,
-                detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max",
-                origin="derived", origin_detail="worst case of the derived s ds/dt over the lumped term, outside the boundary layer",
+                detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max{rests}",
+                origin="derived" if rest == 0 else "assumption",
+                origin_detail=("worst case of the derived s ds/dt over the lumped term, outside the boundary layer"
+                               + ("" if rest == 0 else f"; assumption: |Xi G + {sp.sstr(rest)}| <= d_max_{i + 1}")),
                 assumed={f"d_max_{i + 1}": dm}, checked_along=TRAJECTORY, evidence=ev))
         return res
 
