@@ -264,7 +264,7 @@ def test_sampled_twisting_band_is_of_order_Ts_squared():
 
 def test_inspect_json_carries_the_sampled_law():
     from smcgen.pipeline.inspect import inspect_law
-    for name in ("gtestd_tde_anngfoftsmc_mfipidc", "pda_afsta_fontsm", "fomr_tsmc_retuned"):
+    for name in ("gtestd_tde_anngfoftsmc_mfipidc", "pda_afsta_fontsm", "fomr_tsmc_retuned", "fomr_fst_smc"):
         info = inspect_law(name, {})
         assert info["sampled"], name
         for sl in info["sampled"]:

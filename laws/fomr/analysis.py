@@ -35,7 +35,8 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, sampled_property, sampled_sign_law, threshold_relation)
+                                  prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
+                                  threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
@@ -421,6 +422,34 @@ class FSTSMCAnalysis(Analysis):
                                    detail=(f"||r||^2 = {r2:.6g}: the law's rule outputs at e = 0 (its step iterated 300 samples "
                                            f"with learning off), Ts = {Ts:g} s"), required=False, origin="derived",
                                    origin_detail="law graph (the learning law and the rule outputs r)", evidence=[d["ev_learn"]]))
+        return out
+
+    def sampled(self, values, assumptions=None):
+        """The sampled generalised super-twisting map of each channel (docs/equations.md#sall-sampled-law).
+
+        From the forms proved on the law's graph (Eq. 25 with Omega1 of Eq. 21, Omega2 = Omega1' Omega1
+        of Eq. 22, sigma2 of Eq. 30): ``s_(k+1) = s_k + Ts (-sigma1 Omega1(s_k) + z_k)``,
+        ``z_(k+1) = z_k - Ts sigma2 Omega2(s_k)`` with ``z = -sigma2 int Omega2``, sigma1 at the floor its
+        rule keeps, Theorem 1's setting G = G_hat (no perturbation rate), from |s(0)| = s0_i.
+        """
+        a = ASSUMPTIONS.resolve("FST-SMC assumptions", assumptions)
+        d = self.derived
+        if not (d["ev25"].applies and all(e.applies for e in d["ev_forms"][:2]) and d["ev_s2"].applies):
+            return []
+        s, z = sp.Symbol("s_ch", real=True), sp.Symbol("z_ch", real=True)
+        z1, z2, al = values["zeta1"], values["zeta2"], values["alpha"]
+        om1 = z1 * sp.sign(s) * sp.sqrt(sp.Abs(s)) + z2 * sp.sign(s) * sp.Abs(s) ** al
+        dom1 = z1 / (2 * sp.sqrt(sp.Abs(s))) + z2 * al * sp.Abs(s) ** (al - 1)
+        out = []
+        for i in (1, 2):
+            sg1 = values[f"sigma_min_{i}"] - values[f"mu1_{i}"] * self.law.Ts
+            sg2 = values["P"] + values["Q"] ** 2 + sg1 * values["Q"]
+            out.append(sampled_twisting_law(f"s{i}", -sg1 * om1 + z, -sg2 * dom1 * om1, s, z, values, self.law.Ts,
+                                            a[f"s0_{i}"], 0.0,
+                                            "explicit Euler of the design model dX/dt = f(X, U, 0) + G with U held over Ts "
+                                            f"(Eq. 25 derived on the law's graph), sigma1 at its floor {sg1:.6g}, sigma2 = "
+                                            f"P + Q^2 + sigma1 Q = {sg2:.6g} (Eq. 30), G = G_hat (Theorem 1), from s = s0_{i}",
+                                            steps=20000))
         return out
 
     def bounds(self, values, assumptions=None):

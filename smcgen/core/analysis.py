@@ -1186,6 +1186,17 @@ def sampled_twisting_law(signal: str, sdot, wdot, s: sp.Symbol, w: sp.Symbol, va
     (Levant: of order Ts^2 for the homogeneous second-order laws); ``Ts_max`` is the largest Ts
     (bisection) for which the iteration converges into a band smaller than ``|s0|``.
     """
+    key = (signal, sp.srepr(sdot), sp.srepr(wdot), str(s), str(w), Ts, s0, L, steps, discretisation,
+           repr(sorted((k, repr(v)) for k, v in values.items())))
+    if key not in _SAMPLED:
+        _SAMPLED[key] = _twisting(signal, sdot, wdot, s, w, values, Ts, s0, L, discretisation, steps)
+    return _SAMPLED[key]
+
+
+_SAMPLED: dict = {}  # the iterated maps of this process (a trajectory table asks once per scene)
+
+
+def _twisting(signal, sdot, wdot, s, w, values, Ts, s0, L, discretisation, steps) -> SampledLaw:
     fs = []
     for e in (sdot, wdot):
         e = sp.sympify(e)
