@@ -393,3 +393,26 @@ def test_dropped_tde_compensation_is_caught(which):
     assert not ok, which
     # the estimate is no longer cancelled: it (or the delay line it is read from) stays in ds/dt unbounded, or the form differs
     assert any(k in e.differs for e in bad for k in ("G_hat", "H_hat", "tde_", "ds/dt", "unbounded")), bad
+
+
+def test_pda_tde_ratio_over_a_declared_load_range():
+    from smcgen.core import Signal
+    from smcgen.laws.pda.analysis import plant_facts, tde_condition
+    from smcgen.models.pda import PDA
+
+    nominal = plant_facts()
+    assert nominal["M_range"] is None and "local" in tde_condition({"Mbar": 0.015}, nominal).detail
+
+    class Loaded(PDA):
+        """The PDA with its load mass declared in [0, 0.5] kg."""
+        name = "pda_loaded"
+        disturbances = (Signal("m_load", "kg", "load mass", range=(0.0, 0.5)), PDA.disturbances[1])
+
+    f = plant_facts(Loaded())
+    lo, hi, _ = f["M_range"]
+    assert lo == pytest.approx(nominal["M_value"]) and hi > 10 * lo
+    mbar = 1.5 * lo  # Mbar/M = 1.5 unloaded, 0.14 at full load: the loaded end is the nearer boundary (0)
+    c = tde_condition({"Mbar": mbar}, f)
+    assert c.passed and c.value == pytest.approx(mbar / hi)
+    c = tde_condition({"Mbar": 2.5 * lo}, f)
+    assert not c.passed and "m_load in [0, 0.5]" in c.detail

@@ -97,8 +97,20 @@ def plant_facts(plant=None) -> dict:
     M = sp.simplify(1 / gain)
     vals = plant.params.defaults()
     sub = {**{t: vals[t.name] for t in ts}, **{dd: v for dd, v in zip(ds, plant.d_nominal)}}
+    M_load = M.subs({t: vals[t.name] for t in ts})
+    # over the declared ranges of the disturbances (docs/equations.md#sall-analysis-round-two); none declared: local
+    box = [(dd, sg.range) for dd, sg in zip(ds, plant.disturbances) if getattr(sg, "range", None) is not None]
+    M_range = None
+    if box:
+        grids = [np.linspace(float(r[0]), float(r[1]), 201) if all(np.isfinite(r)) else None for _, r in box]
+        if all(g is not None for g in grids):
+            fM = sp.lambdify([dd for dd, _ in box], M.subs({t: vals[t.name] for t in ts}).subs(
+                {dd: v for dd, v in zip(ds, plant.d_nominal) if dd not in {b for b, _ in box}}), "numpy")
+            mesh = np.meshgrid(*grids, indexing="ij")
+            Mv = np.broadcast_to(np.asarray(fM(*mesh), dtype=float), mesh[0].shape)
+            M_range = (float(np.min(Mv)), float(np.max(Mv)), ", ".join(f"{dd} in [{r[0]:g}, {r[1]:g}]" for dd, r in box))
     return {"order_u": res.relative_degrees[0], "order_ua": order_ua, "M": M, "M_value": float(M.subs(sub)),
-            "M_load": M.subs({t: vals[t.name] for t in ts}), "load": ds[0], "plant": plant.name}
+            "M_load": M_load, "load": ds[0], "plant": plant.name, "M_range": M_range}
 
 
 def relative_degree_check(facts: dict) -> CheckResult:
@@ -118,10 +130,16 @@ def tde_condition(values: dict, facts: dict) -> CheckResult:
     """0 < Mbar / (m/T_em) < 2, m/T_em from the plant's graph: the TDE loop converges (docs/equations.md#s001-tde)."""
     M = facts["M_value"]
     r = values["Mbar"] / M
+    where = " at the nominal disturbances (no load): a local condition, the plant declares no disturbance range"
+    mr = facts.get("M_range")
+    if mr is not None:  # the worst end of Mbar/M over the declared range
+        ends = [values["Mbar"] / m for m in mr[:2] if m != 0]
+        r = min(ends, key=lambda x: min(x, 2.0 - x)) if len(ends) == 2 else math.nan
+        where = f" over {mr[2]}: m/T_em in [{mr[0]:.6g}, {mr[1]:.6g}], the worst end used"
     return CheckResult(
         "tde_gain_ratio", "0 < Mbar / (m/T_em) < 2", "Eq. 3-5 (standard TDC condition, docs/equations.md#s001-tde)",
         0.0 < r < 2.0, value=r, bound=2.0, lower=0.0,
-        detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {sp.sstr(facts['M'])} = {M:.6g} V s^2/mm (derived from the plant, no load)",
+        detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {sp.sstr(facts['M'])} = {M:.6g} V s^2/mm (derived from the plant){where}",
         latex=r"0 < \bar M T_{em}/m < 2", origin="derived",
         origin_detail=f"plant model {facts['plant']}: m/T_em = 1/(d x''/d u_a) at the nominal parameters",
         checked_along=TRAJECTORY,
