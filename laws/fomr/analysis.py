@@ -35,7 +35,8 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, sampled_property)
+                                  prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
+                                  threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
@@ -82,6 +83,15 @@ def decoupling_check(law, res: dict, values) -> CheckResult:
         origin="derived", origin_detail=f"design model {law.plant.name} (smcgen.core.decoupling.analyse_decoupling)",
         evidence=[Evidence("decoupling matrix of the design model", res["decouplable"], "symbolic",
                            differs="" if res["decouplable"] else res["reason"])])
+
+
+def pm_evidence(d: dict) -> Evidence:
+    """Pm of Eq. (27): det Pm = P and Pm22 = 1 (SymPy), so Pm > 0 exactly when P > 0."""
+    _s1, _s2, P, _Q = d["symbols"]
+    Pm = d["Pm"]
+    ok = sp.simplify(d["detPm"] - P) == 0 and Pm[1, 1] == 1
+    return Evidence("Pm = [[P + Q^2, -Q], [-Q, 1]]: det Pm = P, Pm22 = 1 (Eq. 27, SymPy)", ok, "symbolic",
+                    differs="" if ok else f"det Pm = {sp.sstr(d['detPm'])}", detail=f"det Pm = {sp.sstr(d['detPm'])}")
 
 
 # --- the closed loop ------------------------------------------------------------------------------------------
@@ -361,7 +371,7 @@ class FSTSMCAnalysis(Analysis):
         out.append(CheckResult("Pm_positive", "Pm = [[P+Q^2, -Q], [-Q, 1]] > 0 (det Pm = P > 0, trace > 0)", "Eq. 27",
                                P > 0 and (P + Q * Q + 1) > 0, value=0.0, bound=float(d["detPm"].subs({Ps: P, Qs: Q})),
                                origin="paper", origin_detail="the paper's Lyapunov matrix (Eq. 27)",
-                               evidence=[Evidence("Pm is a choice of the proof", True)]))
+                               evidence=[pm_evidence(d)]))
         bnd = float(d["sigma1_bound"].subs({Ps: P, Qs: Q})) if d["sigma1_bound"] is not None else math.nan
         Ts = law.Ts
         for i in (1, 2):
@@ -374,7 +384,9 @@ class FSTSMCAnalysis(Analysis):
                                    origin_detail="Eq. (31) solved from the derived Qm; the floor from the law's sigma1 rule",
                                    assumed={"G_tilde": 0.0}, checked_along=TRAJECTORY,
                                    evidence=th1 + [d["ev_s2"], d["ev_floor"][i - 1]],
-                                   paper="sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q) (Eq. 31)", paper_relation="same"))
+                                   paper="sigma1 > (2P)^-1 (2PQ + 2Q^3 + Q) (Eq. 31)",
+                                   paper_relation=threshold_relation(d["sigma1_bound"], (2 * Ps * Qs + 2 * Qs**3 + Qs) / (2 * Ps),
+                                                                     {"P": P, "Q": Q}, side="lower")))
         Pm = np.array([[P + Q * Q, -Q], [-Q, 1.0]])
         ev = np.linalg.eigvalsh(Pm)
         ups = 0.5 * values["zeta1"] ** 2 * Q * math.sqrt(ev[0]) / ev[1]
@@ -410,6 +422,34 @@ class FSTSMCAnalysis(Analysis):
                                    detail=(f"||r||^2 = {r2:.6g}: the law's rule outputs at e = 0 (its step iterated 300 samples "
                                            f"with learning off), Ts = {Ts:g} s"), required=False, origin="derived",
                                    origin_detail="law graph (the learning law and the rule outputs r)", evidence=[d["ev_learn"]]))
+        return out
+
+    def sampled(self, values, assumptions=None):
+        """The sampled generalised super-twisting map of each channel (docs/equations.md#sall-sampled-law).
+
+        From the forms proved on the law's graph (Eq. 25 with Omega1 of Eq. 21, Omega2 = Omega1' Omega1
+        of Eq. 22, sigma2 of Eq. 30): ``s_(k+1) = s_k + Ts (-sigma1 Omega1(s_k) + z_k)``,
+        ``z_(k+1) = z_k - Ts sigma2 Omega2(s_k)`` with ``z = -sigma2 int Omega2``, sigma1 at the floor its
+        rule keeps, Theorem 1's setting G = G_hat (no perturbation rate), from |s(0)| = s0_i.
+        """
+        a = ASSUMPTIONS.resolve("FST-SMC assumptions", assumptions)
+        d = self.derived
+        if not (d["ev25"].applies and all(e.applies for e in d["ev_forms"][:2]) and d["ev_s2"].applies):
+            return []
+        s, z = sp.Symbol("s_ch", real=True), sp.Symbol("z_ch", real=True)
+        z1, z2, al = values["zeta1"], values["zeta2"], values["alpha"]
+        om1 = z1 * sp.sign(s) * sp.sqrt(sp.Abs(s)) + z2 * sp.sign(s) * sp.Abs(s) ** al
+        dom1 = z1 / (2 * sp.sqrt(sp.Abs(s))) + z2 * al * sp.Abs(s) ** (al - 1)
+        out = []
+        for i in (1, 2):
+            sg1 = values[f"sigma_min_{i}"] - values[f"mu1_{i}"] * self.law.Ts
+            sg2 = values["P"] + values["Q"] ** 2 + sg1 * values["Q"]
+            out.append(sampled_twisting_law(f"s{i}", -sg1 * om1 + z, -sg2 * dom1 * om1, s, z, values, self.law.Ts,
+                                            a[f"s0_{i}"], 0.0,
+                                            "explicit Euler of the design model dX/dt = f(X, U, 0) + G with U held over Ts "
+                                            f"(Eq. 25 derived on the law's graph), sigma1 at its floor {sg1:.6g}, sigma2 = "
+                                            f"P + Q^2 + sigma1 Q = {sg2:.6g} (Eq. 30), G = G_hat (Theorem 1), from s = s0_{i}",
+                                            steps=20000))
         return out
 
     def bounds(self, values, assumptions=None):
@@ -460,7 +500,7 @@ class TSMCAnalysis(Analysis):
         loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"])]
         res = [decoupling_check(law, d["decoupling"], values), CheckResult(
             "closed_loop_surface", "ds/dt = " + "; ".join(sp.sstr(x) for x in d["sdot"]), "docs/equations.md#s002-baselines",
-            True, detail="U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G; lumped terms: "
+            bool(loop_ev[0].applies), detail="U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G; lumped terms: "
             + "; ".join(f"channel {i + 1}: {sp.sstr(c['lumped'])}" for i, c in enumerate(d["channels"])),
             origin="derived", origin_detail=f"law graph + design model {law.plant.name}", evidence=loop_ev,
             paper="ds/dt = -K1 s - K2 tanh(s/phi_b) + Xi G (the baselines' definition, docs/equations.md#s002-baselines)",
@@ -478,13 +518,34 @@ class TSMCAnalysis(Analysis):
             vals = {**values, **a}
             bound = numeric(thr[0], vals) if thr else None
             dm = a[f"d_max_{i + 1}"]
+            rest = c["coupling"]
+            rests = (f"; the law leaves {sp.sstr(rest)} uncancelled (a state-dependent term of the design model): the condition "
+                     f"rests on the assumption that d_max_{i + 1} bounds Xi_{i + 1} G_{i + 1} plus that term over the operating "
+                     "range, which the user must supply (no bound is derived here)") if rest != 0 else \
+                f"; the law cancels every term of the design model: l_{i + 1} = Xi_{i + 1} G_{i + 1}, the disturbance alone"
             res.append(CheckResult(
                 f"reaching_channel{i + 1}", f"d_max_{i + 1} < {_pretty(thr[0]) if thr else '?'}  (s ds/dt <= -eta |s| for |s| > phi_b)",
                 "Lyapunov, V = s^2/2", bound is not None and dm < bound, value=dm, bound=bound,
-                detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max",
-                origin="derived", origin_detail="worst case of the derived s ds/dt over the lumped term, outside the boundary layer",
+                detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max{rests}",
+                origin="derived" if rest == 0 else "assumption",
+                origin_detail=("worst case of the derived s ds/dt over the lumped term, outside the boundary layer"
+                               + ("" if rest == 0 else f"; assumption: |Xi G + {sp.sstr(rest)}| <= d_max_{i + 1}")),
                 assumed={f"d_max_{i + 1}": dm}, checked_along=TRAJECTORY, evidence=ev))
         return res
+
+    def sampled(self, values, assumptions=None):
+        """The sampled law of s1, s2 (docs/equations.md#sall-sampled-law): Euler of the design model, U held over Ts."""
+        a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)
+        d = self.derived
+        out = []
+        for i, c in enumerate(d["channels"]):
+            ell = sp.Symbol(f"l_{i + 1}", real=True)
+            out.append(sampled_sign_law(f"s{i + 1}", c["reach"] + ell, d["s"][i], [Bounded(ell, c["dmax"])], {**values, **a},
+                                        self.law.Ts, 1.0,
+                                        f"explicit Euler of the design model dX/dt = f(X, U, 0) + G with U held over Ts (the "
+                                        f"derived ds{i + 1}/dt), |l_{i + 1}| <= d_max_{i + 1} = {a[f'd_max_{i + 1}']:g}, "
+                                        f"|s{i + 1}| up to 1", band_limit=values["phi_b"]))
+        return out
 
     def reaching(self, values, assumptions=None):
         a = BASE_ASSUMPTIONS.resolve(f"{self.law.title} assumptions", assumptions)

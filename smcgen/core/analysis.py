@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import sys
 from fractions import Fraction
 from pathlib import Path
@@ -49,7 +50,7 @@ import sympy as sp
 
 from smcgen.core.diskcache import cached, key_digest
 from smcgen.core.law import CheckResult, Evidence, Law
-from smcgen.core.params import SmcgenError
+from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
@@ -424,6 +425,161 @@ def combine(what: str, parts: Sequence[Evidence]) -> Evidence:
     return Evidence(what, True, how, pts, max(devs) if devs else None, "", "; ".join(p.what for p in parts))
 
 
+# --- what the plant receives ------------------------------------------------------------------------
+
+def control_box(law: Law, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` per control channel from the law's ``*_limits`` options (a pair, or one pair per channel); +-inf otherwise."""
+    lo, hi = np.full(size, -np.inf), np.full(size, np.inf)
+    for name, val in sorted(law.options.items()):
+        if not name.endswith("limits") or val is None:
+            continue
+        try:
+            arr = np.array(val, dtype=float)
+        except (TypeError, ValueError):
+            continue
+        if arr.shape == (2,):
+            lo, hi = np.full(size, arr[0]), np.full(size, arr[1])
+        elif arr.shape == (size, 2):
+            lo, hi = arr[:, 0].copy(), arr[:, 1].copy()
+    return lo, hi
+
+
+def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Evidence:
+    """That the outputs the plant receives equal the analysed control inside the analysed region.
+
+    The analysis reasons about the tag with role ``control``; the plant receives the law's first
+    ``n_control`` outputs.  The control tag is replaced by a free symbol ``v`` in those outputs
+    (with the region roles 0, :attr:`StepGraph.held`); the outputs must then be ``v`` itself
+    (the same SX node: symbolic), or equal ``v`` at ``n`` random points of (state, inputs,
+    parameters) with ``v`` inside the law's declared control limits (``*_limits`` options) to
+    1e-12 relative.  Otherwise the evidence names the output and the deviation
+    (docs/equations.md#sall-analysis-round-two).
+    """
+    law, b = graph.law, graph.builder
+    what = "the outputs the plant receives equal the analysed control (inside its limits)"
+    ctags = [t for t in b.tags if t.role == "control"]
+    outs = [s.name for s in list(law.outputs)[: law.n_control]]
+    if len(ctags) != 1:
+        return Evidence(what, False, "structural", differs=f"{len(ctags)} tags with role control (one is analysed)")
+    tag = ctags[0]
+    missing = [o for o in outs if o not in b.outputs]
+    if missing:
+        return Evidence(what, False, "structural", differs=f"output {missing[0]} is not written")
+    out_sx = ca.vertcat(*[ca.densify(ca.vec(b.outputs[o])) for o in outs])
+    k = tag.expr.numel()
+    if out_sx.numel() != k:
+        return Evidence(what, False, "structural", differs=f"outputs {', '.join(outs)} have {out_sx.numel()} elements, "
+                                                          f"the control tag {tag.name} {k}")
+    v = ca.SX.sym("v_control", k)
+    within = [(x, ca.SX(0.0)) for t in b.tags if t.role in REGION_ROLES for x in scalars(t.expr)]
+    r = rewrite(out_sx, list(zip(scalars(tag.expr), scalars(v))) + within)
+    names = [f"{o}[{i}]" if b.outputs[o].numel() > 1 else o for o in outs for i in range(b.outputs[o].numel())]
+    if all(ca.is_equal(ri, vi, 4) for ri, vi in zip(scalars(r), scalars(v))):
+        return Evidence(what, True, "symbolic", detail=f"{', '.join(outs)} = {tag.name} (the same graph node)")
+    Z, W, P = graph.random_point_values(n, seed)
+    V = _inside(law, k, n, np.random.default_rng(seed + 1))
+    z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+    f = ca.Function("outputs", [z, b.w_vec, b.p_vec, v], [r])
+    R = np.array(f.map(n)(Z.T, W.T, P.T, V.T), dtype=float).T.reshape(n, k)
+    dev = np.abs(R - V) / np.maximum(np.abs(V), 1.0)
+    dev = np.where(np.isfinite(dev), dev, np.inf)
+    worst = float(np.max(dev)) if dev.size else 0.0
+    if worst <= RTOL:
+        return Evidence(what, True, "sampled", n, worst, detail=f"{', '.join(outs)} = {tag.name} within the limits")
+    j, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    return Evidence(what, False, "sampled", n, worst,
+                    differs=(f"output {names[i]} = {R[j, i]:.6g} where the analysed control {tag.name} = {V[j, i]:.6g} "
+                             f"(relative deviation {worst:.3g} > {RTOL:g}): the plant does not receive the analysed control"))
+
+
+def _inside(law: Law, k: int, n: int, rng) -> np.ndarray:
+    """``n`` random control values strictly inside the law's declared limits (:func:`control_box`)."""
+    lo, hi = control_box(law, k)
+    V = np.empty((n, k))
+    for i in range(k):
+        if np.isfinite(lo[i]) and np.isfinite(hi[i]):
+            V[:, i] = lo[i] + (hi[i] - lo[i]) * rng.uniform(0.01, 0.99, n)
+        else:
+            V[:, i] = np.clip(10.0 * rng.standard_normal(n), lo[i] + 1e-9 if np.isfinite(lo[i]) else -np.inf,
+                              hi[i] - 1e-9 if np.isfinite(hi[i]) else np.inf)
+    return V
+
+
+def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evidence]:
+    """That the region roles do what the analysis reads them as (docs/equations.md#sall-analysis-round-two).
+
+    The analysis sets every ``anti_windup`` and ``projection`` tag to 0.  That is sound only when
+    (1) an ``anti_windup`` tag is 0 whenever the control (the tag with role ``control``, replaced by
+    a free value inside the declared limits) is inside its limits, at ``n`` random points of
+    (state, inputs, parameters); and (2) no tag of either role changes an output: every output
+    is the same with the tag forced to 0 and to 1 at those points (the roles may only hold or clamp
+    states).  A ``projection`` tag acts on the learned states only; (2) is what is proved of it here.
+    """
+    law, b = graph.law, graph.builder
+    region = [t for t in b.tags if t.role in REGION_ROLES]
+    if not region:
+        return []
+    ctags = [t for t in b.tags if t.role == "control"]
+    out_sx = ca.vertcat(*[ca.densify(ca.vec(v)) for v in b.outputs.values()])
+    z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+    Z, W, P = graph.random_point_values(n, seed)
+    rng = np.random.default_rng(seed + 2)
+    pairs, V, v = [], np.zeros((n, 0)), ca.SX.sym("v_control", 0)
+    if len(ctags) == 1:
+        k = ctags[0].expr.numel()
+        v = ca.SX.sym("v_control", k)
+        pairs = list(zip(scalars(ctags[0].expr), scalars(v)))
+        V = _inside(law, k, n, rng)
+    out = []
+    aw = [t for t in region if t.role == "anti_windup"]
+    if aw and len(ctags) != 1:
+        out += [Evidence(f"{t.name} (anti_windup) is 0 while the control is inside its limits", False, "structural",
+                         differs="no single control tag to test it against") for t in aw]
+    elif aw:
+        els = [x for t in aw for x in scalars(t.expr)]
+        f = ca.Function("aw", [z, b.w_vec, b.p_vec, v], [rewrite(ca.vertcat(*els), pairs)])
+        A = np.array(f.map(n)(Z.T, W.T, P.T, V.T), dtype=float).T.reshape(n, len(els))
+        i0 = 0
+        for t in aw:
+            m = t.expr.numel()
+            active = np.flatnonzero(np.any(A[:, i0:i0 + m] != 0.0, axis=1))
+            i0 += m
+            ok = active.size == 0
+            out.append(Evidence(f"{t.name} (anti_windup) is 0 while the control is inside its limits", ok, "sampled", n,
+                                0.0 if ok else 1.0,
+                                differs="" if ok else (f"{t.name} is active at {active.size} of {n} points with the control inside "
+                                                       f"its limits (e.g. control = {V[active[0]].tolist()}): it acts on more "
+                                                       "than a limited control")))
+    # no region tag changes an output: all 0, all 1 and random 0/1 patterns give the same outputs
+    els = [x for t in region for x in scalars(t.expr)]
+    sizes = [t.expr.numel() for t in region]
+    a = ca.SX.sym("a_role", len(els))
+    r = rewrite(out_sx, pairs + list(zip(els, scalars(a))))
+    f = ca.Function("outs", [z, b.w_vec, b.p_vec, v, a], [r]).map(n)
+    base = np.array(f(Z.T, W.T, P.T, V.T, np.zeros((len(els), n))), dtype=float)
+    bits = (rng.uniform(size=(len(els), n)) < 0.5).astype(float)
+    changed = np.zeros(len(region), dtype=bool)
+    for pattern in (np.ones((len(els), n)), bits):
+        Op = np.array(f(Z.T, W.T, P.T, V.T, pattern), dtype=float)
+        if np.all((Op == base) | (np.isnan(Op) & np.isnan(base))):
+            continue
+        i0 = 0
+        for j, m in enumerate(sizes):  # which tag: that tag alone set to 1
+            one = np.zeros((len(els), n))
+            one[i0:i0 + m] = 1.0
+            i0 += m
+            Oj = np.array(f(Z.T, W.T, P.T, V.T, one), dtype=float)
+            changed[j] |= not np.all((Oj == base) | (np.isnan(Oj) & np.isnan(base)))
+        if not changed.any():
+            changed[:] = True  # only a combination changes an output: none of them is proved
+    for t, c in zip(region, changed):
+        out.append(Evidence(f"{t.name} ({t.role}) changes no output (it only holds or clamps states)", not c, "sampled", n,
+                            1.0 if c else 0.0,
+                            differs=(f"an output differs with {t.name} = 0 and = 1: the tag changes what the plant receives, "
+                                     "not only a state") if c else ""))
+    return out
+
+
 # --- continuous-time reading ------------------------------------------------------------------------
 
 class ContinuousModel:
@@ -625,6 +781,38 @@ def reaching(sdot, s: sp.Symbol, bounded: Sequence[Bounded], layer=0, allowed: I
                                                  detail=f"s ds/dt <= -({_short(eta, 80)}) |s| for |s| > {layer}"), sdot, layer)
 
 
+def threshold_relation(derived, printed, values: Mapping[str, float] | None = None, side: str = "upper") -> str:
+    """How a printed threshold relates to the derived one, computed (docs/equations.md#sall-analysis-round-two).
+
+    Both are thresholds on the same quantity ``x``: ``x < threshold`` (``side="upper"``) or
+    ``x > threshold`` (``side="lower"``).  Returns ``"same"`` when SymPy shows them equal,
+    ``"stronger"`` when the printed condition excludes every ``x`` the derived one excludes and
+    more (it is sufficient for the derived one), ``"weaker"`` when it admits an ``x`` the derived
+    condition rejects, decided symbolically from the parameters' signs or, failing that, at
+    ``values``; ``"differs"`` when neither decides.
+    """
+    d = sp.sympify(derived) if derived is not None else None
+    p = sp.sympify(printed) if printed is not None else None
+    if d is None or p is None or d.has(sp.nan) or p.has(sp.nan):
+        return "differs (no derived threshold)" if d is None or d.has(sp.nan) else "differs"
+    diff = sp.simplify(d - p)
+    if diff == 0:
+        return "same"
+    gap = diff if side == "upper" else -diff  # > 0: the printed threshold is the tighter one
+    sign = gap.is_positive
+    if sign is None and gap.is_negative:
+        sign = False
+    if sign is None and values is not None:
+        try:
+            v = numeric(gap, values)
+        except (AnalysisError, TypeError, ValueError):
+            v = math.nan
+        sign = None if not math.isfinite(v) or v == 0 else v > 0
+    if sign is None:
+        return "differs"
+    return "stronger" if sign else "weaker"
+
+
 def routh_hurwitz(coeffs: Sequence[sp.Expr]) -> list[sp.Expr]:
     """First column of the Routh array of ``c0 s^n + ... + cn`` (all of one sign <=> Hurwitz)."""
     c = [sp.sympify(x) for x in coeffs]
@@ -691,14 +879,33 @@ def _graph_hash(h, f: ca.Function) -> None:
     h.update(";".join(parts).encode())
 
 
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, dict):
+        return sorted((str(k), _plain(x)) for k, x in v.items())
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
 def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
-    """A hash of the law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
-    of the plant model's equations and of the source of the analysis code (so a changed derivation
-    is never read from the cache).  Two laws with the same graph and names share the key, whatever
-    their title or parameter defaults."""
+    """A hash of everything a derived verdict depends on (docs/equations.md#sall-analysis-round-two).
+
+    The law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
+    its class (the classes of its MRO and the source of their modules: a law or analysis picks
+    forms by its class, e.g. ``analysis_class``), its structural options and parameter defaults
+    (an analysis may sample the law's update at its defaults), the plant model's equations and
+    parameters, and the source of the analysis code (so a changed derivation is never read from
+    the cache).  The title is not part of it.
+    """
     h = hashlib.sha256()
-    for m in (__name__, "smcgen.core.translate", *analysis_modules):
+    law_mods = [c.__module__ for c in type(law).__mro__ if c.__module__ not in ("builtins",)]
+    for m in (__name__, "smcgen.core.translate", *analysis_modules, *law_mods):
         h.update(_source(m))
+    h.update(repr([f"{c.__module__}.{c.__qualname__}" for c in type(law).__mro__]).encode())
+    h.update(repr(_plain(dict(law.options))).encode())
+    h.update(repr(sorted((k, repr(v)) for k, v in law.resolve().items())).encode())
     _graph_hash(h, law.step_function)
     _graph_hash(h, law.tag_function)
     h.update(repr([(s.name, s.size) for s in law.slots]).encode())
@@ -733,8 +940,19 @@ class Analysis:
         mods = sorted({c.__module__ for c in type(self).__mro__ if c.__module__ not in ("builtins", __name__)})
         key = key_digest(law_key(self.law, self.plant, mods), type(self).__qualname__)
         if key not in _CACHE:
-            _CACHE[key] = cached("analysis", key, lambda: self.derive(StepGraph(self.law)))
+            _CACHE[key] = cached("analysis", key, self._derive_all)
         return _CACHE[key]
+
+    def _derive_all(self) -> dict:
+        """:meth:`derive` and the output evidence (:func:`output_evidence`), which joins the closed-loop evidence."""
+        g = StepGraph(self.law)
+        d = self.derive(g)
+        ev = output_evidence(g)
+        roles = role_evidence(g)
+        d["outputs"], d["roles"] = ev, roles
+        if isinstance(d.get("evidence"), list):
+            d["evidence"] = d["evidence"] + [ev] + roles
+        return d
 
     def derive(self, graph: StepGraph) -> dict:  # pragma: no cover - written by a law's analysis
         raise NotImplementedError
@@ -748,15 +966,292 @@ class Analysis:
     def bounds(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[Bound]:
         return []
 
+    def sampled(self, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list:
+        """The sampled law of each sliding variable (:class:`SampledLaw`); empty when the analysis derives none."""
+        return []
+
 
 def numeric(expr, values: Mapping) -> float:
-    """A SymPy expression evaluated with ``{name: value}`` for its symbols."""
+    """A SymPy expression evaluated with ``{name: value}`` for its symbols.
+
+    A value that is not a real number (NaN, complex infinity, a complex value) is returned as NaN,
+    so a comparison with it fails instead of raising (docs/equations.md#sall-analysis-round-two).
+    """
     e = sp.sympify(expr)
     sub = {s: values[s.name] for s in e.free_symbols if s.name in values}
     missing = [s.name for s in e.free_symbols if s.name not in values]
     if missing:
         raise AnalysisError(f"no value for {', '.join(sorted(missing))} in {_short(e)}")
-    return float(e.subs(sub).evalf(30))
+    v = e.subs(sub).evalf(30)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _not_finite(x) -> bool:
+    return x is not None and isinstance(x, (float, int, np.floating)) and math.isnan(float(x))
+
+
+def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[CheckResult]:
+    """The law's conditions (``law.conditions``) as ``smcgen inspect``, ``generate``, ``tune`` and the pytest plugin read them.
+
+    The one path to the conditions (docs/equations.md#sall-analysis-round-two): the caller attaches
+    the plant first (:meth:`smcgen.core.case.CaseStudy.with_plant`).  A condition whose value or
+    bound is NaN fails, saying so; an analysis that cannot be formed or evaluated on a law that
+    builds (a missing tag, a term SymPy cannot compare, an unbounded quantity) gives one failing
+    condition ``analysis`` naming the error, with evidence that does not apply -- never an
+    internal error.  A parameter or assumption error (:class:`~smcgen.core.params.ParameterError`)
+    is the user's and propagates.
+    """
+    try:
+        checks = list(law.conditions(values, assumptions))
+    except ParameterError:
+        raise
+    except (SmcgenError, ArithmeticError, TypeError, ValueError, KeyError, IndexError, NotImplementedError,
+            RecursionError, AttributeError) as exc:
+        why = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+        return [CheckResult("analysis", "the law's stability analysis can be formed and evaluated", "analysis", False,
+                            detail=f"the analysis of {law.name} could not be evaluated: {why}", origin="derived",
+                            origin_detail="the law graph and its analysis",
+                            evidence=[Evidence("analysis formed on the law graph", False, "structural", differs=why)])]
+    for c in checks:
+        bad = [n for n in ("value", "bound", "lower") if _not_finite(getattr(c, n))]
+        if bad and c.passed and c.required:
+            c.passed = False
+            c.detail = (c.detail + "; " if c.detail else "") + f"fails: {' and '.join(bad)} not a number (NaN)"
+    return checks
+
+
+
+# --- the sampled law ---------------------------------------------------------------------------------
+
+SAMPLED_GRID = 4001  # points of |s| per side in the one-step map's checks
+
+
+@dataclass
+class SampledLaw:
+    """What the zero-order hold does to a reaching law (docs/equations.md#sall-sampled-law).
+
+    Attributes
+    ----------
+    signal : str
+        The sliding variable (a law output).
+    discretisation : str
+        The one-step map used (which plant discretisation).
+    band : float
+        The predicted quasi-sliding band: |s_k| stays <= band once inside it.
+    Ts : float
+        The law's sample time.
+    Ts_max : float
+        The largest Ts for which |s_(k+1)| < |s_k| holds outside the band over the operating range
+        (``inf``: every Ts, the band growing with Ts).
+    holds : bool
+        The decrease holds outside the band at the law's Ts.
+    order : str
+        How the band scales with Ts (``"Ts"`` for a sign law, ``"Ts^2"`` for the super-twisting family).
+    detail : str
+        The map and the numbers it rests on.
+    """
+
+    signal: str
+    discretisation: str
+    band: float
+    Ts: float
+    Ts_max: float
+    holds: bool
+    order: str
+    detail: str = ""
+
+    def as_dict(self) -> dict:
+        """Plain data for ``smcgen inspect --json`` (origin: derived, sampled law)."""
+        return {"signal": self.signal, "discretisation": self.discretisation, "band": self.band, "Ts": self.Ts,
+                "Ts_max": self.Ts_max if math.isfinite(self.Ts_max) else None, "holds": self.holds, "order": self.order,
+                "detail": self.detail, "origin": "derived, sampled law"}
+
+    def check(self, name: str = "sampled_reaching") -> CheckResult:
+        """The informational condition ``Ts < Ts_max`` with the predicted band (origin derived, sampled law)."""
+        return CheckResult(name, f"Ts < Ts_max: |{self.signal}_(k+1)| < |{self.signal}_k| outside the band "
+                           f"{self.band:.4g} (sampled law, band of order {self.order})", "sampled law (ZOH)",
+                           self.holds, value=self.Ts, bound=self.Ts_max if math.isfinite(self.Ts_max) else None,
+                           detail=f"informational (not required): {self.detail}", required=False, origin="derived",
+                           origin_detail=f"sampled law: {self.discretisation}")
+
+
+def _envelopes(sdot, s: sp.Symbol, bounded: Sequence[Bounded], values: Mapping[str, float]):
+    """(lower, upper) numeric envelopes of ds/dt as functions of s over the bounded quantities, or a reason."""
+    hi, p1 = worst_case(sdot, bounded)
+    lo, p2 = worst_case(-sdot, bounded)
+    if p1 or p2:
+        return None, "; ".join(p1 + p2)
+    fs = []
+    for e in (-lo, hi):
+        e = sp.sympify(e)
+        sub = {x: values[x.name] for x in e.free_symbols if x.name in values}
+        e = e.subs(sub)
+        stray = sorted(str(x) for x in e.free_symbols - {s})
+        if stray:
+            return None, f"no value for {', '.join(stray)}"
+        fs.append(sp.lambdify(s, e, "numpy"))
+    return fs, ""
+
+
+def sampled_sign_law(signal: str, sdot, s: sp.Symbol, bounded: Sequence[Bounded], values: Mapping[str, float], Ts: float,
+                     s_max: float, discretisation: str, band_limit: float | None = None) -> SampledLaw | None:
+    """The one-step map ``s_(k+1) = s_k + Ts ds/dt(s_k)`` of a first-order sliding law under the zero-order hold.
+
+    ``ds/dt`` is the derived closed loop (the lumped terms within their bounds, the control held
+    over the sample: explicit Euler of the model the continuous-time analysis used).  The band is
+    the smallest ``b`` with ``|s_k| <= b => |s_(k+1)| <= b`` over the worst case of the lumped terms
+    (Gao, Wang and Homaifa 1995; Bartoszewicz 1998: of order Ts (switching gain + bound) for a sign
+    law); the decrease ``|s_(k+1)| < |s_k|`` outside it (Sarpturk, Istefanopulos and Kaynak 1987) is
+    checked on a grid of ``|s|`` up to ``s_max``; ``Ts_max`` is the largest Ts (bisection) for which
+    it holds with the band below ``band_limit`` (the boundary layer of a saturated law, whose linear
+    part the continuous-time analysis uses; default ``s_max``: the band as large as the operating
+    range).  A ``SampledLaw`` saying why when ds/dt has a quantity without a value.
+    """
+    band_limit = s_max if band_limit is None else float(band_limit)
+    env, why = _envelopes(sdot, s, bounded, values)
+    if env is None:
+        return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts", f"not evaluated: {why}")
+    f_lo, f_hi = env
+    mags = np.concatenate([np.geomspace(1e-12 * s_max, s_max, SAMPLED_GRID)])
+    grid = np.concatenate([-mags[::-1], mags])
+
+    def F(T, x):
+        with np.errstate(all="ignore"):
+            a = x + T * np.broadcast_to(np.asarray(f_lo(x), dtype=float), x.shape)
+            c = x + T * np.broadcast_to(np.asarray(f_hi(x), dtype=float), x.shape)
+        return np.maximum(np.abs(a), np.abs(c))
+
+    tiny = 1e-12 * s_max
+
+    def band(T):
+        b = float(np.max(F(T, np.array([-tiny, tiny]))))  # the jump at s = 0
+        for _ in range(2000):
+            if not math.isfinite(b) or b > s_max:
+                return math.inf
+            x = np.linspace(-b, b, 2001)
+            x = x[x != 0.0]
+            nb = max(b, float(np.max(F(T, x))))
+            if nb <= b * (1 + 1e-9):
+                return nb
+            b = nb
+        return b
+
+    def decreases(T):
+        b = band(T)
+        if not math.isfinite(b) or b >= band_limit:
+            return False, b
+        out = grid[np.abs(grid) > b * (1 + 1e-6)]
+        return bool(np.all(F(T, out) < np.abs(out))), b
+
+    ok, b = decreases(Ts)
+    lo, hi = Ts * 1e-6, Ts
+    if ok:
+        hi = Ts
+        while hi < Ts * 1e6 and decreases(hi * 2.0)[0]:
+            hi *= 2.0
+        if hi >= Ts * 1e6:
+            Tmax = math.inf
+        else:
+            lo, hi = hi, hi * 2.0
+    else:
+        while hi > Ts * 1e-6 and not decreases(hi)[0]:
+            hi /= 2.0
+        lo, hi = hi, hi * 2.0
+    if not (ok and hi >= Ts * 1e6):
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if decreases(mid)[0]:
+                lo = mid
+            else:
+                hi = mid
+        Tmax = lo
+    detail = (f"s_(k+1) = s_k + Ts ds/dt(s_k), ds/dt = {_short(sdot, 120)}; band {b:.6g} at Ts = {Ts:g} s "
+              f"(|s| up to {s_max:g} checked); Ts_max = {Tmax:.6g} s (the decrease fails, or the band reaches "
+              f"{band_limit:g}, beyond it)" if math.isfinite(Tmax) else
+              f"s_(k+1) = s_k + Ts ds/dt(s_k), ds/dt = {_short(sdot, 120)}; band {b:.6g} at Ts = {Ts:g} s "
+              f"(|s| up to {s_max:g} checked); the decrease holds outside the band for every Ts (the band grows with Ts)")
+    return SampledLaw(signal, discretisation, b, Ts, Tmax, ok, "Ts", detail)
+
+
+def sampled_twisting_law(signal: str, sdot, wdot, s: sp.Symbol, w: sp.Symbol, values: Mapping[str, float], Ts: float,
+                         s0: float, L: float, discretisation: str, steps: int = 20000) -> SampledLaw:
+    """The super-twisting family's sampled map: ``s_(k+1) = s_k + Ts (f(s_k) + z_k)``, ``z_(k+1) = z_k + Ts (g(s_k) + phi_k)``.
+
+    ``z`` is the twisting state plus the perturbation (``omega + xi``), ``|phi| <= L`` its rate
+    bound, taken at its worst (``phi = L sign(z)``, pushing ``z`` away from 0).  The map is iterated
+    from ``s = s0`` for ``steps`` samples; the band is the largest ``|s|`` over the last half
+    (Levant: of order Ts^2 for the homogeneous second-order laws); ``Ts_max`` is the largest Ts
+    (bisection) for which the iteration converges into a band smaller than ``|s0|``.
+    """
+    key = (signal, sp.srepr(sdot), sp.srepr(wdot), str(s), str(w), Ts, s0, L, steps, discretisation,
+           repr(sorted((k, repr(v)) for k, v in values.items())))
+    if key not in _SAMPLED:
+        _SAMPLED[key] = _twisting(signal, sdot, wdot, s, w, values, Ts, s0, L, discretisation, steps)
+    return _SAMPLED[key]
+
+
+_SAMPLED: dict = {}  # the iterated maps of this process (a trajectory table asks once per scene)
+
+
+def _twisting(signal, sdot, wdot, s, w, values, Ts, s0, L, discretisation, steps) -> SampledLaw:
+    fs = []
+    for e in (sdot, wdot):
+        e = sp.sympify(e)
+        e = e.subs({x: values[x.name] for x in e.free_symbols if x.name in values})
+        stray = sorted(str(x) for x in e.free_symbols - {s, w})
+        if stray:
+            return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts^2", f"not evaluated: no value for {', '.join(stray)}")
+        fs.append(sp.lambdify((s, w), e, "math"))
+    f, g = fs
+
+    def iterate(T):
+        sk, zk = float(s0), 0.0
+        tail = 0.0
+        for k in range(steps):
+            try:
+                ds, dz = f(sk, zk), g(sk, zk) + L * (1.0 if zk >= 0 else -1.0)
+            except (OverflowError, ValueError, ZeroDivisionError):
+                return math.inf
+            sk, zk = sk + T * ds, zk + T * dz
+            if not (math.isfinite(sk) and abs(sk) < 1e6 * max(abs(s0), 1.0)):
+                return math.inf
+            if k >= steps // 2:
+                tail = max(tail, abs(sk))
+        return tail
+
+    b = iterate(Ts)
+    ok = math.isfinite(b) and b < abs(s0)
+    lo, hi = (Ts, Ts * 2.0) if ok else (Ts * 1e-4, Ts)
+    if ok:
+        while hi < Ts * 1e4 and (lambda v: math.isfinite(v) and v < abs(s0))(iterate(hi)):
+            lo, hi = hi, hi * 2.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        v = iterate(mid)
+        if math.isfinite(v) and v < abs(s0):
+            lo = mid
+        else:
+            hi = mid
+    Tmax = lo if (ok or lo > Ts * 1e-4) else 0.0
+    detail = (f"s_(k+1) = s_k + Ts (ds/dt), z_(k+1) = z_k + Ts (dz/dt + L sign z), ds/dt = {_short(sdot, 100)}, "
+              f"domega/dt = {_short(wdot, 60)}; iterated {steps} samples from s = {s0:g} with L = {L:g}: band {b:.6g} "
+              f"= {b / Ts**2:.4g} Ts^2 at Ts = {Ts:g} s; Ts_max = {Tmax:.6g} s")
+    return SampledLaw(signal, discretisation, b, Ts, Tmax, ok, "Ts^2", detail)
+
+
+def measured_band(s: np.ndarray, layer: float = 0.0) -> float:
+    """max |s| after reaching: from the first sample where s changes sign (or enters |s| <= layer) to the end; NaN if never."""
+    s = np.asarray(s, dtype=float)
+    s = s[np.isfinite(s)]
+    if s.size < 2:
+        return math.nan
+    cross = np.flatnonzero((np.sign(s[1:]) != np.sign(s[:-1])) | (np.abs(s[1:]) <= layer))
+    if not cross.size:
+        return math.nan
+    return float(np.max(np.abs(s[cross[0] + 1:])))
 
 
 # --- along the trajectory ----------------------------------------------------------------------------------
@@ -776,7 +1271,8 @@ def reaching_fraction(s: np.ndarray, Ts: float, eta: float, layer: float) -> tup
 
 
 TRAJECTORY_COLUMNS = ["scene", "law", "condition", "eta", "samples |s| > layer", "fraction s ds/dt <= -eta |s|",
-                      "assumed quantity", "value used", "measured", "holds"]
+                      "assumed quantity", "value used", "measured", "holds", "predicted band (sampled law)",
+                      "measured band (max |s| after reaching)"]
 
 
 def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
@@ -796,32 +1292,37 @@ def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
             continue
         values = entry[4] if len(entry) > 4 and entry[4] is not None else law.resolve()
         if run.diverged():
-            tab.rows.append([scene, label, "diverged", None, None, None, None, None, None, None])
+            tab.rows.append([scene, label, "diverged", None, None, None, None, None, None, None, None, None])
             continue
         try:
             r = an.reaching(values)
             bounds = an.bounds(values)
+            bands = {sl.signal: sl.band for sl in an.sampled(values)}
         except SmcgenError as exc:
-            tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None])
+            tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None, None, None])
             continue
         if r is not None:
             for sig, eta, layer in zip(r.signals, r.eta, r.layer):
                 n, frac = reaching_fraction(run[sig], law.Ts, eta, layer)
+                band = bands.get(sig)
                 tab.rows.append([scene, label, f"{r.statement} ({sig}, |{sig}| > {layer:.4g})", eta, n, frac,
-                                 None, None, None, None])
+                                 None, None, None, None, band if band is not None and math.isfinite(band) else None,
+                                 measured_band(run[sig], layer)])
         for bd in bounds:
             q = np.asarray(bd.measure(run, law, values), dtype=float)
             q = q[np.isfinite(q)]
             if not q.size:
                 tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]", bd.value, None,
-                                 "no samples"])
+                                 "no samples", None, None])
                 continue
             m = float(np.max(np.abs(q))) if bd.kind == "max" else float(np.min(q))
             holds = m <= bd.value if bd.kind == "max" else m >= bd.value
             tab.rows.append([scene, label, bd.used_by, None, None, None, f"{bd.name} [{bd.unit}]"
-                             + (" (max |.|)" if bd.kind == "max" else " (min)"), bd.value, m, bool(holds)])
+                             + (" (max |.|)" if bd.kind == "max" else " (min)"), bd.value, m, bool(holds), None, None])
     tab.notes.append("eta: the margin the analysis derives for the stated assumptions (smcgen inspect LAW); ds/dt is the "
                      "forward difference (s(k+1) - s(k))/Ts of the sampled loop. A fraction below 1 means the sampled loop "
                      "leaves the continuous-time reaching condition on those samples; 'holds' compares the measured "
-                     "quantity with the value the condition uses.")
+                     "quantity with the value the condition uses. Predicted band: the quasi-sliding band of the derived "
+                     "one-step map of s under the zero-order hold (smcgen inspect LAW: sampled); measured band: max |s| "
+                     "from the first sign change of s (or its entry into the boundary layer) to the end of the run.")
     return tab
