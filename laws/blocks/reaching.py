@@ -16,6 +16,19 @@ The right-hand sides :func:`sta`, :func:`msta1`, :func:`msta2`, :func:`fsta` are
 expressions or numbers; the block :func:`reaching_law` evaluates one of them in a law and tags its
 result.  :func:`twisting_state` holds ``omega`` as a state slot and advances it by forward Euler,
 ``omega_(k+1) = omega_k + Ts domega/dt_k``; the step uses ``omega_k``.
+
+:func:`implicit_reaching` is the backward-Euler (implicit) step of the same right-hand sides
+(Brogliato, Polyakov and Efimov, IEEE TAC 2020; docs/equations.md#sall-implicit).  With the one-step
+model ``s_(k+1) = s_k + Ts ds/dt`` the implicit Euler step of ``ds/dt = -k1 sig(s)^(1/2) - ks s + omega + f``,
+``domega/dt = -kw v - k4 s``, ``v in Sgn(s)``, evaluated at ``(s_(k+1), omega_(k+1))``, is the scalar inclusion::
+
+    a s_(k+1) + c sig(s_(k+1))^(1/2) + d Sgn(s_(k+1))  contains  z,
+    a = 1 + Ts ks + Ts^2 k4,  c = Ts k1,  d = Ts^2 kw,  z = s_k + Ts (omega_k + f_k)
+
+whose one solution is :func:`sta_inclusion`: ``s_(k+1) = 0`` and ``v = z / d`` where ``|z| <= d``, else
+``sig(s_(k+1))^(1/2) = sign(z) r`` with ``a r^2 + c r = |z| - d`` (r >= 0) and ``v = sign(z)``.  Terms with no
+closed form are explicit (evaluated at k, inside ``f``): FSTA's ``-k2 sig(s)^p``; adaptive gains are
+their values at k.
 """
 from __future__ import annotations
 
@@ -162,3 +175,87 @@ def twisting_state(b, name: str = "omega", init: float | str = 0.0) -> TwistingS
     b.tag(name, omega, eq="docs/equations.md#sall-discretisation", doc="super-twisting state (forward Euler)",
           role="intermediate")
     return TwistingState(b, name, omega)
+
+
+def sta_inclusion(z, a, c, d):
+    """The one solution ``(s, r, v)`` of ``a s + c sig(s)^(1/2) + d v = z``, ``v in Sgn(s)`` (a, c, d > 0).
+
+    ``v = clip(z / d, -1, 1)``; ``r = 2 m / (c + sqrt(c^2 + 4 a m))`` with ``m = max(|z| - d, 0)`` is the
+    non-negative root of ``a r^2 + c r = m`` written without cancellation; ``sig(s)^(1/2) = sign(z) r`` and
+    ``s = sign(z) r^2`` (docs/equations.md#sall-implicit).
+
+    Parameters
+    ----------
+    z : casadi.SX or float
+        The right-hand side (the explicit part of the step).
+    a, c, d : casadi.SX or float
+        Coefficients of ``s``, ``sig(s)^(1/2)`` and ``Sgn(s)``; ``a > 0``, ``c > 0``, ``d > 0``.
+
+    Returns
+    -------
+    tuple
+        ``(s, sig(s)^(1/2), v)``.
+    """
+    m = ca.fmax(ca.fabs(z) - d, 0.0)
+    r = 2.0 * m / (c + ca.sqrt(c * c + 4.0 * a * m))
+    sz = ca.sign(z)
+    return sz * r * r, sz * r, ca.fmin(ca.fmax(z / d, -1.0), 1.0)
+
+
+# coefficients of the implicit step: (k1, ks of s in ds/dt, kw of v in domega/dt, k4 of s in domega/dt,
+# explicit extra term f of ds/dt) for each law of Table 1
+def _implicit_terms(kind, s, gains):
+    if kind == "sta":
+        k1, k2 = gains
+        return k1, 0.0, k2, 0.0, 0.0
+    if kind == "msta1":
+        k1, k2, k3 = gains
+        return k1, k2, k3, 0.0, 0.0
+    if kind == "msta2":
+        k1, k2, k3, k4 = gains
+        return k1, k2, k3, k4, 0.0
+    k1, k2, k3, p = gains  # fsta: the fixed-time term -k2 sig(s)^p has no closed form: explicit at k
+    return k1, 0.0, k3 / 2.0, 0.0, -k2 * sig(s, p)
+
+
+def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
+    """Backward-Euler step of the reaching law ``kind``: ``(ds/dt, omega_(k+1))``; tags ``s_next``, ``sdot``, ``omega_dot``.
+
+    ``ds/dt`` is the right-hand side at ``(s_(k+1), omega_(k+1))`` of the inclusion solved by
+    :func:`sta_inclusion` (module docstring), so ``s_k + Ts ds/dt = s_(k+1)`` for the one-step model
+    ``s_(k+1) = s_k + Ts (ds/dt + drift)``; ``domega/dt = (omega_(k+1) - omega_k) / Ts`` is what
+    :meth:`TwistingState.commit` integrates.
+
+    Parameters
+    ----------
+    b : StepBuilder
+        The law's builder.
+    kind : {"sta", "msta1", "msta2", "fsta"}
+        Which law (:data:`REACHING_LAWS`).
+    s, omega : casadi.SX
+        ``s_k`` and ``omega_k``.
+    *gains : casadi.SX
+        The law's gains in the order of its right-hand side (as :func:`reaching_law`).
+    drift : casadi.SX or float, optional
+        The rest of the one-step model's ds/dt at k (0 when the law's equivalent control cancels it).
+
+    Returns
+    -------
+    tuple
+        ``(ds/dt, domega/dt)``: the reaching term and the rate that advances omega to ``omega_(k+1)``.
+    """
+    if kind not in REACHING_LAWS:
+        raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
+    h = b.Ts
+    k1, ks, kw, k4, f = _implicit_terms(kind, s, gains)
+    z = s + h * (omega + f + drift)
+    s1, sq1, v = sta_inclusion(z, 1.0 + h * ks + h * h * k4, h * k1, h * h * kw)
+    b.tag("s_next", s1, eq="docs/equations.md#sall-implicit", doc="implicit step: predicted s_(k+1) of the one-step model",
+          role="intermediate")
+    wdot = -kw * v - k4 * s1
+    w1 = omega + h * wdot
+    sdot = -k1 * sq1 - ks * s1 + w1 + f
+    eq = REACHING_EQ[kind] + ", implicit"
+    b.tag("sdot", sdot, eq=eq, doc=f"{kind.upper()} reaching law ds/dt at (s_(k+1), omega_(k+1)) (backward Euler)", role="switching")
+    b.tag("omega_dot", wdot, eq=eq, doc=f"{kind.upper()} rate of the super-twisting state at k+1 (backward Euler)", role="adaptation")
+    return sdot, wdot

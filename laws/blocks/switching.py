@@ -2,6 +2,12 @@
 
 :func:`sign`, :func:`sat_paper` and :func:`sat_linear` are helpers of expressions; the block
 :func:`switching_function` picks one for a law (a structural option) and tags it ``sw``.
+
+``discretisation="implicit"`` replaces the explicit ``sign(s_k)`` by the backward-Euler value of the
+set-valued sign (Acary and Brogliato 2010, docs/equations.md#sall-implicit): with the one-step model
+``s_(k+1) = s_free - Ts g v`` (``s_free`` the predicted s without the switching term, ``g > 0`` the
+gain of ``-sw`` in ds/dt) the inclusion ``v in Sgn(s_(k+1))`` has the one solution
+``v = clip(s_free / (Ts g), -1, 1)`` (:func:`implicit_sign`).
 """
 from __future__ import annotations
 
@@ -10,6 +16,41 @@ import casadi as ca
 from smcgen.core.params import ParameterError
 
 SWITCHING_FUNCTIONS = ("sign", "sat", "sat_linear")
+DISCRETISATIONS = ("explicit", "implicit")
+IMPLICIT_EQ = "docs/equations.md#sall-implicit"
+
+
+def check_discretisation(owner: str, value) -> str:
+    """``value`` if it is one of :data:`DISCRETISATIONS`, else a :class:`ParameterError` naming it.
+
+    Parameters
+    ----------
+    owner : str
+        The law's title (first word of the message).
+    value : object
+        The option's value.
+    """
+    if value not in DISCRETISATIONS:
+        raise ParameterError(f"{owner}: option discretisation = {value!r} violates discretisation in {DISCRETISATIONS}")
+    return value
+
+
+def implicit_sign(s_free, gain_Ts):
+    """Backward-Euler sign: the ``v in Sgn(s_free - gain_Ts v)`` of the one-step model, ``clip(s_free / gain_Ts, -1, 1)``.
+
+    ``s_(k+1) = s_free - gain_Ts v`` with ``v in Sgn(s_(k+1))`` (``Sgn(0) = [-1, 1]``) is solved by
+    ``v = sign(s_free)`` where ``|s_free| > gain_Ts`` (then ``s_(k+1) = s_free - gain_Ts sign(s_free)``
+    keeps the sign of ``s_free``) and by ``v = s_free / gain_Ts`` otherwise (``s_(k+1) = 0``): the
+    projection of ``s_free / gain_Ts`` onto ``[-1, 1]`` (docs/equations.md#sall-implicit).
+
+    Parameters
+    ----------
+    s_free : casadi.SX or float
+        The predicted sliding variable at k+1 without the switching term.
+    gain_Ts : casadi.SX or float
+        ``Ts g`` with ``g > 0`` the gain of ``-v`` in ds/dt.
+    """
+    return ca.fmin(ca.fmax(s_free / gain_Ts, -1.0), 1.0)
 SWITCHING_EQ = {"sign": "docs/equations.md#sall-conventions", "sat": "docs/equations.md#s000-sat",
                 "sat_linear": "docs/equations.md#s000-sat"}
 
@@ -56,8 +97,11 @@ def sat_linear(s, Delta):
     return ca.fmin(ca.fmax(s / Delta, -1.0), 1.0)
 
 
-def switching_function(b, kind: str, s, varpi=None, Delta=None):
+def switching_function(b, kind: str, s, varpi=None, Delta=None, discretisation: str = "explicit", s_free=None, gain=None):
     """The switching function ``kind`` of ``s`` (``"sign"``, ``"sat"`` of Case I, ``"sat_linear"``); tag ``sw``.
+
+    With ``discretisation="implicit"`` (``kind`` must be ``"sign"``) the tag ``sw`` is the
+    backward-Euler sign :func:`implicit_sign` of the one-step model ``s_(k+1) = s_free - Ts gain sw``.
 
     Parameters
     ----------
@@ -71,7 +115,23 @@ def switching_function(b, kind: str, s, varpi=None, Delta=None):
         Design parameter of ``"sat"``.
     Delta : casadi.SX, optional
         Boundary layer of ``"sat"`` and ``"sat_linear"``.
+    discretisation : {"explicit", "implicit"}, optional
+        Explicit ``sign(s_k)`` or the backward-Euler sign of the one-step model.
+    s_free : casadi.SX, optional
+        Implicit only: the predicted s at k+1 without the switching term (default ``s``: the law's
+        equivalent control cancels the nominal drift).
+    gain : casadi.SX, optional
+        Implicit only: the gain ``g > 0`` of ``-sw`` in the law's ds/dt.
     """
+    check_discretisation("switching_function", discretisation)
+    if discretisation == "implicit":
+        if kind != "sign":
+            raise ParameterError(f"switching_function: kind = {kind!r} violates kind = 'sign' with discretisation = 'implicit'")
+        if gain is None:
+            raise ParameterError("switching_function: gain = None violates gain given with discretisation = 'implicit'")
+        sw = implicit_sign(s if s_free is None else s_free, b.Ts * gain)
+        return b.tag("sw", sw, eq=IMPLICIT_EQ, doc="implicit (backward-Euler) sign: clip(s_free / (Ts g), -1, 1)",
+                     role="switching_function")
     if kind == "sign":
         sw = sign(s)
     elif kind == "sat":
