@@ -31,7 +31,11 @@ Structural options (fixed at construction): ``output`` (name of the plant output
 ``tde_scheme``, ``switching`` (``"sat"`` or ``"sign"``), ``u_limits`` (actuator limits or None; with
 limits the surface integral of order 1 is frozen while u is limited and it would drive u further
 out, and the TDE remembers the applied control, docs/equations.md#sall-actuator-limits),
-``control`` (name of the control output) and ``unit`` (unit of ``y``).
+``control`` (name of the control output), ``unit`` (unit of ``y``) and ``discretisation``
+(``"explicit"``, default: ``sw(s_k)``; ``"implicit"``: the backward-Euler value of the switching
+function, ``sw = clip(s_k / (Ts kappa), -1, 1)`` for sign and ``clip(s_k / (Delta + Ts kappa), -1, 1)``
+for sat: the one-step model ``s_(k+1) = s_k - Ts kappa sw`` is the derived ``ds/dt`` with ``G_tilde = 0``,
+the equivalent control cancelling the rest, docs/equations.md#sall-implicit).
 
 Gains (tunable, fields of the generated C parameter struct): ``chi``, ``lam``, ``kappa``, ``Delta``;
 pass other defaults with ``gains={...}``.  Assumptions used only by the stability checks:
@@ -62,7 +66,7 @@ from smcgen.core.symbolic import Signal
 from smcgen.core.util import c_identifier, did_you_mean
 
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, integrate_aw
-from smcgen.laws.blocks.switching import switching_function
+from smcgen.laws.blocks.switching import check_discretisation, switching_function
 from smcgen.laws.blocks.tde import SCHEMES, delay_samples, tde_estimate, tde_terms
 
 REF = "Youcef-Toumi & Ito 1990 (TDE); Slotine & Li 1991 (sliding mode)"
@@ -122,6 +126,24 @@ class TDESlidingMode(Law):
             Signal("G_hat", f"{unit}/s^{self.options['order']}", "TDE estimate of G"),
         )
 
+    def variant(self, Ts: float | None = None, **options) -> "TDESlidingMode":
+        """The same law (name, title, gains, assumptions, input ranges) with other structural options.
+
+        Parameters
+        ----------
+        Ts : float, optional
+            Sample time (default: this law's); ``nu`` follows it when it was one sample.
+        **options
+            Structural options that replace this law's (e.g. ``discretisation="implicit"``).
+        """
+        opts = dict(self.options)
+        if Ts is not None and opts["nu"] == self.Ts and "nu" not in options:
+            opts["nu"] = float(Ts)
+        law = TDESlidingMode(self.Ts if Ts is None else float(Ts), name=self.name, title=self.title, gains=self.params.defaults(),
+                             assume=self.assumptions.defaults(), input_ranges=self._range_overrides, **{**opts, **options})
+        law.plant = self.plant
+        return law
+
     def _control_doc(self) -> str:
         c, lim = self.options["control"], self.options["u_limits"]
         doc = f"control signal {c} = u_eq + u_sw"
@@ -136,12 +158,14 @@ class TDESlidingMode(Law):
         Option("u_limits", "control limits; none: not limited"),
         Option("control", "name of the control output"),
         Option("unit", "unit of y"),
+        Option("discretisation", "explicit sw(s_k) or implicit (backward-Euler switching, docs/equations.md#sall-implicit)",
+               applies=lambda o: o["discretisation"] != "explicit"),
     )
 
     @classmethod
     def default_options(cls):
         return {"output": "y", "order": 2, "nu": None, "tde_scheme": None, "switching": "sat", "u_limits": None,
-                "control": "u", "unit": "-"}
+                "control": "u", "unit": "-", "discretisation": "explicit"}
 
     def validate_options(self):
         o = self.options
@@ -164,6 +188,7 @@ class TDESlidingMode(Law):
         if o["switching"] not in ("sat", "sign"):
             raise ParameterError(f"{self.title}: option switching = {o['switching']!r} violates switching in ('sat', 'sign')")
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"])
+        check_discretisation(self.title, o["discretisation"])
 
     def define(self, b):
         o, p = self.options, b.p
@@ -184,7 +209,8 @@ class TDESlidingMode(Law):
             u_eq = (b.inp[f"{y}_ref_ddot"] - est.estimate + p.lam * edot) / p.chi
         b.tag("s", s, eq="surface", doc="sliding variable", role="sliding_variable")
         b.tag("u_eq", u_eq, eq="equivalent law", doc="equivalent control", role="equivalent_control")
-        sw = switching_function(b, "sat_linear" if o["switching"] == "sat" else "sign", s, Delta=p.Delta)
+        sw = switching_function(b, "sat_linear" if o["switching"] == "sat" else "sign", s, Delta=p.Delta,
+                                discretisation=o["discretisation"], gain=p.kappa)
         u = u_eq + p.kappa * sw / p.chi
         b.tag("u", u, eq="u = u_eq + u_sw", doc="control before the actuator limits", role="control")
         aw.commit(u)
@@ -216,6 +242,9 @@ class TDESlidingMode(Law):
             surface = S["edot"] + S["lambda"] * S["e"]
             u_eq = (S["yddot_ref"] - S["Ghat"] + S["lambda"] * S["edot"]) / S["chi"]
         sw = sp.Function("sat")(S["s"] / S["Delta"]) if o["switching"] == "sat" else sp.sign(S["s"])
+        if o["discretisation"] == "implicit":  # backward-Euler value of sw (docs/equations.md#sall-implicit)
+            Ts = sp.Symbol("T_s", positive=True)
+            sw = sp.Function("sat")(S["s"] / ((S["Delta"] if o["switching"] == "sat" else 0) + Ts * S["kappa"]))
         u_sw = S["kappa"] * sw / S["chi"]
         out = [
             ("sliding surface", sp.Eq(S["s"], surface), "surface"),
@@ -238,6 +267,12 @@ class TDESlidingMode(Law):
 
     def analysis(self):
         return TDESlidingModeAnalysis(self, self.plant)
+
+
+def _layer(options, Delta, kappa, Ts):
+    """Width of the layer where ``sw`` is not ``sign(s)``: ``Delta`` (sat), 0 (sign); implicit: ``+ Ts kappa``."""
+    base = Delta if options["switching"] == "sat" else sp.Integer(0)
+    return base + Ts * kappa if options["discretisation"] == "implicit" else base
 
 
 class TDESlidingModeAnalysis(Analysis):
@@ -281,7 +316,7 @@ class TDESlidingModeAnalysis(Analysis):
         sw = g.tag_symbol("sw")
         sw_val = g.sympy("sw", keep=["s"])
         Delta, _kappa = g.sym("Delta"), g.sym("kappa")
-        layer = Delta if o["switching"] == "sat" else sp.Integer(0)
+        layer = _layer(o, Delta, _kappa, law.Ts)
         tpos = sp.Symbol("t_s", positive=True)
         ok_out = all(sp.simplify(sw_val.subs(s, side * (layer + tpos)) - side) == 0 for side in (1, -1))
         ev_sw = Evidence(f"sw(s) = sign(s) for |s| > {layer}", ok_out, "symbolic",
@@ -290,12 +325,14 @@ class TDESlidingModeAnalysis(Analysis):
         sdot_out = sp.expand(sdot.subs(sw, sp.sign(s)))
         Gmax = sp.Symbol("G_tilde_max", nonnegative=True)
         params = [g.sym(n) for n in law.params.names]
-        red = reaching(sdot_full, s, [Bounded(Gt, Gmax)], layer, allowed=params + [Gmax])
+        # implicit: outside its layer sw = sign(s) (ev_sw proves it on the graph), so the margin is taken on that form
+        red = reaching(sdot_out if o["discretisation"] == "implicit" else sdot_full, s, [Bounded(Gt, Gmax)], layer,
+                       allowed=params + [Gmax])
         inside = None
-        if o["switching"] == "sat":
+        if o["switching"] == "sat" or o["discretisation"] == "implicit":
             q = sp.Symbol("q_s", positive=True)
-            sd_in = sp.simplify(sdot_full.subs(s, Delta / (1 + q)))  # 0 < s < Delta
-            sd_in = sp.expand(sd_in.subs(q, Delta / s - 1))
+            sd_in = sp.simplify(sdot_full.subs(s, layer / (1 + q)))  # 0 < s < layer
+            sd_in = sp.expand(sd_in.subs(q, layer / s - 1))
             inside = sp.simplify(sp.diff(sd_in, s))
         # decay rate of e on s = 0: s = c1 de/dt + c0 e (order 2) or s = c1 e + c0 int e (order 1) -> rate c0 / c1
         if order == 2:
@@ -388,19 +425,23 @@ class TDESlidingModeAnalysis(Analysis):
                                detail=f"|s(0)| = {a['s0']:.6g}, eta = {eta:.6g}: t_r <= {tr:.6g} s",
                                latex=r"t_r \le |s(0)|/(\kappa-\tilde G_{\max})", required=False, origin="derived",
                                origin_detail="from the derived margin", assumed={"s0": a["s0"]}, evidence=rev))
-        if law.options["switching"] == "sat":
+        implicit = law.options["discretisation"] == "implicit"
+        if law.options["switching"] == "sat" or implicit:
             c = d["inside_slope"]
             linear = c is not None and all(x.name in values for x in c.free_symbols)
             cv = numeric(c, values) if linear else math.nan
             q = -cv * Ts
             lin_ev = Evidence("ds/dt is linear in s inside the boundary layer (sat(s/Delta) = s/Delta)", linear, "symbolic",
                               differs="" if linear else f"d(ds/dt)/ds = {sp.sstr(c)}")
-            out.append(CheckResult("discrete_boundary_layer", "kappa Ts / Delta < 2 (sampled sat(s/Delta) is stable)",
+            out.append(CheckResult("discrete_boundary_layer",
+                                   "-Ts d(ds/dt)/ds < 2 inside the implicit layer (sampled implicit switching is stable)" if implicit
+                                   else "kappa Ts / Delta < 2 (sampled sat(s/Delta) is stable)",
                                    "sampled boundary layer", 0 < q < 2.0, value=q, bound=2.0, evidence=loop_ev + [lin_ev],
                                    detail=(f"inside |s| < Delta the derived ds/dt has slope d(ds/dt)/ds = {sp.sstr(c)}: "
                                            f"s_(k+1) = (1 + Ts ({cv:.6g})) s_k - Ts G_tilde, Ts = {Ts:g} s"),
-                                   latex=r"\kappa T_s/\Delta < 2", origin="derived",
-                                   origin_detail="the derived ds/dt inside the boundary layer, explicit Euler at Ts"))
+                                   latex=r"\kappa T_s/(\Delta + \kappa T_s) < 2" if implicit else r"\kappa T_s/\Delta < 2", origin="derived",
+                                   origin_detail="the derived ds/dt inside the boundary layer, "
+                                   + ("the implicit layer of width Delta + Ts kappa (sign: Ts kappa)" if implicit else "explicit Euler at Ts")))
             sb = gmax / (-cv) if linear and cv < 0 else math.inf
             eb = sb / lam if law.options["order"] == 2 else 2 * sb
             out.append(CheckResult("ultimate_bound", "|s| <= G_tilde_max / |d(ds/dt)/ds| inside the layer, |e| bounded accordingly",
@@ -427,16 +468,21 @@ class TDESlidingModeAnalysis(Analysis):
         if red.eta is None:
             return None
         eta = numeric(red.eta, {**values, "G_tilde_max": a["G_tilde_max"]})
-        layer = values["Delta"] if self.law.options["switching"] == "sat" else 0.0
+        layer = float(_layer(self.law.options, values["Delta"], values["kappa"], self.law.Ts))
         return Reaching(["s"], [eta], [layer], "s ds/dt <= -eta |s|")
 
     def bounds(self, values, assumptions=None):
         a = self.law.assumptions.resolve(f"{self.law.title} assumptions", assumptions)
         kappa, Delta, Ts, sat = values["kappa"], values["Delta"], self.law.Ts, self.law.options["switching"] == "sat"
 
+        implicit = self.law.options["discretisation"] == "implicit"
+
         def gt(run, law, v):
             sv = run["s"]
-            sw = np.clip(sv / Delta, -1.0, 1.0) if sat else np.sign(sv)
+            if implicit:
+                sw = np.clip(sv / float(_layer(self.law.options, Delta, kappa, Ts)), -1.0, 1.0)
+            else:
+                sw = np.clip(sv / Delta, -1.0, 1.0) if sat else np.sign(sv)
             return -(np.diff(sv) / Ts + kappa * sw[:-1])
 
         return [Bound("G_tilde = -(ds/dt + kappa sw(s))", a["G_tilde_max"], "-", gt, used_by="reaching (G_tilde_max)")]

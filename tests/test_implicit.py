@@ -68,3 +68,96 @@ def test_sta_inclusion_dead_zone_and_branch_edges():
 def test_discretisation_option_error_names_value_and_condition():
     with pytest.raises(ParameterError, match=r"law: option discretisation = 'backward' violates discretisation in \('explicit', 'implicit'\)"):
         check_discretisation("law", "backward")
+
+
+def _sig(x, a):
+    return np.sign(x) * abs(x) ** a
+
+
+@pytest.mark.parametrize("kind", ["sta", "msta1", "msta2", "fsta"])
+def test_reaching_law_implicit_step_is_the_backward_euler_step(kind):
+    """u_k = ds/dt at (s_(k+1), omega_(k+1)) with s_(k+1) = s_k + Ts u_k: checked against the Table-1
+    right-hand side, s_(k+1) found by bisection, at random states of both branches (dead zone and outside)."""
+    from smcgen.laws.pda.sta_reaching import REACHING_CLASSES
+
+    cls = REACHING_CLASSES[kind]
+    for Ts in (1e-4, 1e-2):
+        law = cls(Ts, discretisation="implicit")
+        g = law.params.defaults()
+        k1 = g["k1"]
+        ks = {"sta": 0.0, "msta1": g.get("k2", 0.0), "msta2": g.get("k2", 0.0), "fsta": 0.0}[kind]
+        kw = {"sta": g.get("k2"), "msta1": g.get("k3"), "msta2": g.get("k3"), "fsta": g.get("k3", 0.0) / 2.0}[kind]
+        k4 = g.get("k4", 0.0) if kind == "msta2" else 0.0
+        for s_k, w_k in [(4.0, 1.0), (-0.3, 2.0), (1e-9, 0.0), (0.5 * Ts * Ts * kw, 0.0), (-2.0 * Ts * Ts * kw, 1e-6)]:
+            f = -g["k2"] * _sig(s_k, g["p"]) if kind == "fsta" else 0.0  # FSTA's sig(s)^p term: explicit at k
+            inst = law.instance()
+            inst.z[0] = w_k  # the one state slot: omega
+            out = inst.step(s=s_k, s_ref=0.0)
+            u = out["u"]
+            w1 = float(inst.z[0])
+            s1 = _brute(1.0 + Ts * ks + Ts * Ts * k4, Ts * k1, Ts * Ts * kw, s_k + Ts * (w_k + f))
+            assert s_k + Ts * u == pytest.approx(s1, rel=1e-9, abs=1e-12 * max(1.0, abs(s_k)))
+            v = (w_k - w1) / Ts / kw - k4 * s1 / kw  # omega_(k+1) = omega_k - Ts (kw v + k4 s_(k+1))
+            assert -1.0 - 1e-9 <= v <= 1.0 + 1e-9 and (abs(s1) < 1e-300 or v == pytest.approx(np.sign(s1), abs=1e-9))
+            assert u == pytest.approx(-k1 * _sig(s1, 0.5) - ks * s1 + w1 + f, rel=1e-9, abs=1e-9)
+
+
+def test_explicit_is_the_default_and_header_does_not_list_it():
+    from smcgen.laws.pda.sta_reaching import STAReaching
+
+    law = STAReaching(1e-4)
+    assert law.options["discretisation"] == "explicit"
+    assert "discretisation" not in [r[0] for r in law.option_descriptions()]
+    assert "discretisation" in [r[0] for r in STAReaching(1e-4, discretisation="implicit").option_descriptions()]
+    with pytest.raises(ParameterError, match=r"option discretisation = 'Implicit' violates"):
+        STAReaching(1e-4, discretisation="Implicit")
+
+
+def _motor(discretisation, switching):
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    from smcgen.pipeline.registry import register_user_module
+
+    from pathlib import Path
+
+    case = register_user_module(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+    base = case.law("dc_motor_smc")
+    law = TDESlidingMode(base.Ts, name="dc_motor_smc_implicit", gains=base.params.defaults(), assume=base.assumptions.defaults(),
+                         input_ranges=base._range_overrides,
+                         **{**base.options, "discretisation": discretisation, "switching": switching})
+    return case, case.with_plant(law)
+
+
+@pytest.mark.parametrize("switching", ["sign", "sat"])
+def test_tde_sliding_mode_implicit_conditions_derive_from_its_graph(switching):
+    """The implicit layer's width, its sampled slope and the residual band come from the law's graph:
+    sign: q = Ts kappa / (Ts kappa) = 1 (one-step), band G_tilde_max Ts; sat: q = Ts kappa / (Delta + Ts kappa)."""
+    from smcgen.pipeline.registry import clear_user_modules
+
+    try:
+        _, law = _motor("implicit", switching)
+        v = law.params.defaults()
+        res = {c.name: c for c in law.conditions(v)}
+        Ts, kappa, Delta, gmax = law.Ts, v["kappa"], v["Delta"], law.assumptions.defaults()["G_tilde_max"]
+        width = Ts * kappa + (Delta if switching == "sat" else 0.0)
+        assert res["discrete_boundary_layer"].passed
+        assert res["discrete_boundary_layer"].value == pytest.approx(Ts * kappa / width, rel=1e-12)
+        assert res["ultimate_bound"].value == pytest.approx(gmax * width / kappa / v["lam"], rel=1e-12)
+        assert res["reaching"].passed and res["reaching"].bound == pytest.approx(kappa)
+        assert law.analysis().reaching(v).layer == [pytest.approx(width, rel=1e-12)]
+    finally:
+        clear_user_modules()
+
+
+def test_tde_sliding_mode_implicit_c_is_bit_identical_to_its_reference():
+    from smcgen.pipeline.registry import clear_user_modules
+    from smcgen.pipeline.verify import verify_loop
+
+    try:
+        case, law = _motor("implicit", "sign")
+        cl = case.scenarios()[1].make(law).truncated(400)
+        d = verify_loop(cl, tol=0.0)
+        assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0
+        sw = np.clip(cl.run_reference()["s"] / (law.Ts * law.params.defaults()["kappa"]), -1.0, 1.0)
+        assert np.max(np.abs(sw)) > 0  # the switching term acts in this run
+    finally:
+        clear_user_modules()

@@ -103,6 +103,8 @@ REACH_TOL = 1e-3  # |s| band for the reaching-law convergence time (docs/equatio
 CONTROLLERS = ["pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm", "pda_afsta_fontsm"]
 REACHING = ["pda_sta_reaching", "pda_msta1_reaching", "pda_msta2_reaching", "pda_fsta_reaching"]
 LITERAL = ["pda_amsta_fontsm_literal", "pda_asta_fontsm_literal", "pda_afsta_fontsm_literal"]
+# the reaching laws with the implicit (backward-Euler) step (docs/implicit.md); not from paper
+REACHING_IMPLICIT = [k + "_implicit" for k in REACHING]
 
 # Seed 001, copied (docs/equations.md#s001-reaching-criterion, docs/equations.md#s001-paper-results).
 PAPER_REACH = {  # (s0 = 10, s0 = 200, increase %)
@@ -569,6 +571,10 @@ class PDACase(CaseStudy):
             LawEntry("pda_asta_fontsm_literal", "ASTA-FONTSM (literal Eq. 19: k2_hat sign(s))",
                      _factory(ASTAFONTSM, "pda_asta_fontsm_literal", "ASTA-FONTSM (literal)", variant="literal"),
                      generate=False),
+            *[LawEntry(k + "_implicit", f"{lab} (implicit, backward Euler)",
+                       _factory(cls, k + "_implicit", f"{lab} reaching law (implicit)", discretisation="implicit"), generate=False)
+              for k, lab, cls in zip(REACHING, ("STA", "MSTA1", "MSTA2", "FSTA"),
+                                     (STAReaching, MSTA1Reaching, MSTA2Reaching, FSTAReaching))],
         ]
 
     def tuning_setup(self):
@@ -596,6 +602,10 @@ class PDACase(CaseStudy):
               for sc, title, per in SOE_SCENES for sfx, spec in SOE_VARIANTS],
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
+            Scenario("reach_s0_10_implicit", "Section 3, scene one, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
+                     reaching_scene(10.0, 2.0)),
+            Scenario("reach_s0_200_implicit", "Section 3, scene two, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
+                     reaching_scene(200.0, 10.0)),
         ]
 
     # --- results --------------------------------------------------------------------------------

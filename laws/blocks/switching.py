@@ -35,8 +35,11 @@ def check_discretisation(owner: str, value) -> str:
     return value
 
 
-def implicit_sign(s_free, gain_Ts):
+def implicit_sign(s_free, gain_Ts, Delta=None):
     """Backward-Euler sign: the ``v in Sgn(s_free - gain_Ts v)`` of the one-step model, ``clip(s_free / gain_Ts, -1, 1)``.
+
+    With a boundary layer ``Delta`` (the switching function ``sat_linear``) the backward-Euler value of
+    ``v = clip(s_(k+1) / Delta, -1, 1)`` is ``clip(s_free / (Delta + gain_Ts), -1, 1)``.
 
     ``s_(k+1) = s_free - gain_Ts v`` with ``v in Sgn(s_(k+1))`` (``Sgn(0) = [-1, 1]``) is solved by
     ``v = sign(s_free)`` where ``|s_free| > gain_Ts`` (then ``s_(k+1) = s_free - gain_Ts sign(s_free)``
@@ -49,8 +52,11 @@ def implicit_sign(s_free, gain_Ts):
         The predicted sliding variable at k+1 without the switching term.
     gain_Ts : casadi.SX or float
         ``Ts g`` with ``g > 0`` the gain of ``-v`` in ds/dt.
+    Delta : casadi.SX or float, optional
+        Boundary-layer width of ``sat_linear`` (none: the sign).
     """
-    return ca.fmin(ca.fmax(s_free / gain_Ts, -1.0), 1.0)
+    den = gain_Ts if Delta is None else Delta + gain_Ts
+    return ca.fmin(ca.fmax(s_free / den, -1.0), 1.0)
 SWITCHING_EQ = {"sign": "docs/equations.md#sall-conventions", "sat": "docs/equations.md#s000-sat",
                 "sat_linear": "docs/equations.md#s000-sat"}
 
@@ -100,8 +106,8 @@ def sat_linear(s, Delta):
 def switching_function(b, kind: str, s, varpi=None, Delta=None, discretisation: str = "explicit", s_free=None, gain=None):
     """The switching function ``kind`` of ``s`` (``"sign"``, ``"sat"`` of Case I, ``"sat_linear"``); tag ``sw``.
 
-    With ``discretisation="implicit"`` (``kind`` must be ``"sign"``) the tag ``sw`` is the
-    backward-Euler sign :func:`implicit_sign` of the one-step model ``s_(k+1) = s_free - Ts gain sw``.
+    With ``discretisation="implicit"`` (``kind`` ``"sign"`` or ``"sat_linear"``) the tag ``sw`` is the
+    backward-Euler value :func:`implicit_sign` of the one-step model ``s_(k+1) = s_free - Ts gain sw``.
 
     Parameters
     ----------
@@ -125,13 +131,14 @@ def switching_function(b, kind: str, s, varpi=None, Delta=None, discretisation: 
     """
     check_discretisation("switching_function", discretisation)
     if discretisation == "implicit":
-        if kind != "sign":
-            raise ParameterError(f"switching_function: kind = {kind!r} violates kind = 'sign' with discretisation = 'implicit'")
+        if kind not in ("sign", "sat_linear"):
+            raise ParameterError(f"switching_function: kind = {kind!r} violates kind in ('sign', 'sat_linear') with discretisation = 'implicit'")
         if gain is None:
             raise ParameterError("switching_function: gain = None violates gain given with discretisation = 'implicit'")
-        sw = implicit_sign(s if s_free is None else s_free, b.Ts * gain)
-        return b.tag("sw", sw, eq=IMPLICIT_EQ, doc="implicit (backward-Euler) sign: clip(s_free / (Ts g), -1, 1)",
-                     role="switching_function")
+        layer = Delta if kind == "sat_linear" else None
+        sw = implicit_sign(s if s_free is None else s_free, b.Ts * gain, layer)
+        what = "clip(s_free / (Ts g), -1, 1)" if layer is None else "clip(s_free / (Delta + Ts g), -1, 1)"
+        return b.tag("sw", sw, eq=IMPLICIT_EQ, doc=f"implicit (backward-Euler) {kind}: {what}", role="switching_function")
     if kind == "sign":
         sw = sign(s)
     elif kind == "sat":

@@ -17,6 +17,12 @@ k2 = 10, k3 = 5; MSTA2 the same and k4 = 1.  omega(0) = 0 (Section 3).
 Option ``u_limits`` (default None, as in Section 3): limits on u; while u is limited omega is
 frozen when its update would drive u further out (docs/equations.md#sall-actuator-limits).
 
+Option ``discretisation`` (default ``"explicit"``, the paper's): ``"implicit"`` takes the backward-Euler
+step of the reaching law (:func:`.blocks.reaching.implicit_reaching`, Brogliato, Polyakov and Efimov 2020):
+``u = ds/dt`` at ``(s_(k+1), omega_(k+1))`` of the one-step model ``s_(k+1) = s_k + Ts u`` (the plant's
+``ds/dt = u + xi`` with ``xi = 0``), in closed form; FSTA's ``-k2 sig(s)^p`` stays explicit
+(docs/equations.md#sall-implicit).
+
 The laws act on ``s - s_ref`` with an exogenous ``s_ref`` (0 in Section 3, where ``s - 0.0`` is ``s``
 bit for bit).  ``s_ref`` exists because the spine's closed-loop C template does not compile a law
 without any exogenous input (``exo`` is an unused parameter under ``-Werror``).
@@ -33,7 +39,8 @@ from smcgen.core.symbolic import Signal
 from smcgen.models.sliding_variable import S_RANGE, SlidingVariable
 
 from smcgen.laws.blocks.memory import AntiWindup, check_limits
-from smcgen.laws.blocks.reaching import reaching_law, twisting_state
+from smcgen.laws.blocks.reaching import implicit_reaching, reaching_law, twisting_state
+from smcgen.laws.blocks.switching import check_discretisation
 
 INPUTS = (dataclasses.replace(SlidingVariable.outputs[0]),
           Signal("s_ref", "-", "target of the sliding variable (0 in Section 3)", range=S_RANGE,
@@ -52,21 +59,25 @@ class _Reaching(Law):
     outputs = OUTPUTS
     kind = ""  # the reaching law of Table 1 (smcgen.laws.blocks.reaching.REACHING_LAWS)
     gains: tuple = ()
-    option_docs = (Option("u_limits", "limits of u; none: not limited (docs/equations.md#sall-actuator-limits)"),)
+    option_docs = (Option("u_limits", "limits of u; none: not limited (docs/equations.md#sall-actuator-limits)"),
+                   Option("discretisation", "explicit (forward Euler, the paper's) or implicit (backward-Euler reaching step, "
+                          "docs/equations.md#sall-implicit)", applies=lambda o: o["discretisation"] != "explicit"))
 
     @classmethod
     def default_options(cls):
-        return {"u_limits": None}
+        return {"u_limits": None, "discretisation": "explicit"}
 
     def validate_options(self):
         self.options["u_limits"] = check_limits(self.title, "u_limits", self.options["u_limits"])
+        check_discretisation(self.title, self.options["discretisation"])
 
     def define(self, b):
         lim = self.options["u_limits"]
         aw = AntiWindup(b, lim)
         st = twisting_state(b, "omega")
         sigma = b.inp.s - b.inp.s_ref  # = s exactly when s_ref = 0
-        sdot, wdot = reaching_law(b, self.kind, sigma, st.omega, *[b.p[g] for g in self.gains])
+        step = implicit_reaching if self.options["discretisation"] == "implicit" else reaching_law
+        sdot, wdot = step(b, self.kind, sigma, st.omega, *[b.p[g] for g in self.gains])
         st.commit(wdot, aw, 1.0)  # u = ds/dt contains +omega
         aw.commit(sdot)
         if lim is not None:
