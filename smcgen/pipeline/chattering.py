@@ -1,0 +1,150 @@
+"""Chattering of the explicit and the implicit (backward-Euler) switching, side by side.
+
+For every law of the registered case studies that has the structural option ``discretisation``
+(docs/implicit.md), on every verified scene that runs it, at the scene's sample period and at 5x
+and 10x it, the explicit and the implicit form run the same closed loop (the generated C,
+:func:`smcgen.codegen.compiled.run_c`) and are compared over the last half of the run (the part
+after reaching; :data:`WINDOW`):
+
+* ``mean |du|``: the mean of ``|u_k - u_(k-1)|`` of the law's control (its first output);
+* ``HF share``: the share of the power of ``u - mean(u)`` above a tenth of the Nyquist frequency;
+* ``band``: ``max |s|`` of the sliding variable ``s``;
+* ``rms e``: the RMS of the law's first tracking error (:attr:`Law.error_signals`), else of ``s``.
+
+The ratio explicit / implicit of ``mean |du|`` is the figure of docs/implicit.md (goal >= 10 at equal
+or better tracking error); :func:`chattering_table` notes every row that misses it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from smcgen.codegen.compiled import run_c
+from smcgen.core.tables import Table, write_tables
+
+FACTORS = (1, 5, 10)  # multiples of the scene's sample period
+WINDOW = 0.5  # the metrics use the last half of each run
+HF_FRACTION = 0.1  # "high frequency": above this fraction of the Nyquist frequency
+GOAL = 10.0  # mean |du| explicit / implicit
+
+
+def chattering_metrics(u, s, e, Ts: float, window: float = WINDOW) -> dict:
+    """``mean_du``, ``hf_share``, ``band``, ``rms_e`` of one run over its last ``window`` (module docstring).
+
+    Parameters
+    ----------
+    u, s, e : array_like
+        The control, the sliding variable and the tracking error per sample.
+    Ts : float
+        Sample period [s].
+    window : float, optional
+        Fraction of the run at its end that the metrics use (0 < window <= 1).
+    """
+    u, s, e = (np.asarray(a, dtype=float) for a in (u, s, e))
+    k0 = int(len(u) * (1.0 - window))
+    uw = u[k0:]
+    x = uw - np.mean(uw)
+    P = np.abs(np.fft.rfft(x)) ** 2
+    f = np.fft.rfftfreq(len(x), Ts)
+    total = float(np.sum(P))
+    hf = float(np.sum(P[f > HF_FRACTION * 0.5 / Ts])) / total if total > 0 else 0.0
+    return {"mean_du": float(np.mean(np.abs(np.diff(uw)))) if len(uw) > 1 else 0.0, "hf_share": hf,
+            "band": float(np.max(np.abs(s[k0:]))), "rms_e": float(np.sqrt(np.mean(e[k0:] ** 2)))}
+
+
+def _variant(case, key: str, options: dict):
+    """The law ``key`` of ``case`` with ``options``: from its factory, or (a law given as an instance
+    in a model file) rebuilt by its own :meth:`variant`."""
+    law = case.law(key)
+    if hasattr(law, "variant"):
+        return case.with_plant(law.variant(**options))
+    return case.law(key, **options)
+
+
+def _signals(law, run):
+    u = run[law.outputs[0].name]
+    s = run["s"]
+    errs = list(getattr(law, "error_signals", ()) or [])
+    e = run[errs[0]] if errs else (s - run["s_ref"] if "s_ref" in [x.name for x in law.inputs] else s)
+    return u, s, e
+
+
+def chattering_pairs(cases):
+    """``(case, scene, law key)`` of every explicit law with the option ``discretisation`` on each verified scene."""
+    for case in cases.values():
+        for entry in case.law_entries():
+            law = case.law(entry.key)
+            if law.options.get("discretisation") != "explicit":
+                continue
+            for sc in case.scenarios():
+                if sc.verify and entry.key in sc.laws:
+                    yield case, sc, entry.key
+
+
+def chattering_rows(cases, factors=FACTORS) -> list[dict]:
+    """One dict per (scene, law, sample-period factor): the metrics of the explicit and the implicit form."""
+    rows = []
+    for case, sc, key in chattering_pairs(cases):
+        for fac in factors:
+            res = {}
+            for disc in ("explicit", "implicit"):
+                base = sc.law_options.get(key, {})
+                law0 = _variant(case, key, dict(base))
+                opts = {**base, "discretisation": disc, "Ts": law0.Ts * fac}
+                law = _variant(case, key, opts)
+                cl = sc.make(law)
+                if sc.law_params.get(key):
+                    cl = cl.replace(law_params={**cl.values, **sc.law_params[key]})
+                r = run_c(cl)
+                res[disc] = chattering_metrics(*_signals(law, r), law.Ts) | {"status": int(r.status), "Ts": law.Ts}
+            rows.append({"case": case.key, "scene": sc.key, "law": key, "factor": fac, **res})
+    return rows
+
+
+def chattering_table(rows) -> Table:
+    """The table of :func:`chattering_rows`, with a note on every row below the goal."""
+    tab = Table("chattering", "Explicit vs implicit (backward-Euler) switching: chattering over the last half of each run",
+                ["scene", "law", "Ts [s]", "mean|du| expl", "mean|du| impl", "ratio", "HF share expl", "HF share impl",
+                 "band max|s| expl", "band impl", "rms e expl", "rms e impl"])
+    for r in rows:
+        x, m = r["explicit"], r["implicit"]
+        ratio = x["mean_du"] / m["mean_du"] if m["mean_du"] > 0 else float("inf")
+        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["Ts"], x["mean_du"], m["mean_du"], ratio, x["hf_share"],
+                         m["hf_share"], x["band"], m["band"], x["rms_e"], m["rms_e"]])
+        misses = []
+        if ratio < GOAL:
+            misses.append(f"mean|du| ratio {ratio:.3g} < {GOAL:g}")
+        if m["rms_e"] > x["rms_e"]:
+            misses.append(f"rms e implicit {m['rms_e']:.3g} > explicit {x['rms_e']:.3g}")
+        if x["status"] or m["status"]:
+            misses.append(f"step status explicit {x['status']}, implicit {m['status']}")
+        if misses:
+            tab.notes.append(f"{r['case']}:{r['scene']} {r['law']} at {m['Ts']:g} s misses the goal: {'; '.join(misses)} "
+                             "(docs/implicit.md#when-it-does-not-help)")
+    tab.notes.append(f"Metrics over the last {WINDOW:.0%} of each run (after reaching); HF share: power of u - mean(u) above "
+                     f"{HF_FRACTION:g} x Nyquist; goal: mean|du| explicit / implicit >= {GOAL:g} at equal or better rms e "
+                     "(docs/implicit.md).")
+    return tab
+
+
+def chattering_report(cases, out, say=None, factors=FACTORS) -> list[str]:
+    """Run :func:`chattering_rows`, write the table into ``out/chattering/`` and return its Markdown lines.
+
+    Parameters
+    ----------
+    cases : dict
+        ``{key: CaseStudy}`` as ``smcgen run`` has them.
+    out : path
+        The report folder.
+    say : callable, optional
+        Receives the table as text.
+    factors : sequence of int, optional
+        Multiples of each scene's sample period.
+    """
+    rows = chattering_rows(cases, factors)
+    if not rows:
+        return []
+    tab = chattering_table(rows)
+    write_tables([tab], out / "chattering")
+    if say is not None:
+        say(tab.text() + "\n")
+    return ["## Explicit vs implicit switching", "", tab.markdown(), ""]

@@ -1,0 +1,41 @@
+"""The chattering table: its metrics on signals with known answers, and one explicit/implicit pair."""
+import numpy as np
+import pytest
+
+from smcgen.pipeline.chattering import chattering_metrics, chattering_rows, chattering_table
+
+
+def test_metrics_on_known_signals():
+    Ts, N = 1e-3, 4000
+    t = Ts * np.arange(N)
+    alt = np.where(np.arange(N) % 2 == 0, 1.0, -1.0)  # switches every sample: all power at Nyquist
+    m = chattering_metrics(alt, 0.5 * alt, alt, Ts)
+    assert m["mean_du"] == 2.0 and m["hf_share"] == pytest.approx(1.0) and m["band"] == 0.5 and m["rms_e"] == 1.0
+    slow = np.sin(2 * np.pi * 1.0 * t)  # 1 Hz, far below a tenth of Nyquist (50 Hz)
+    m = chattering_metrics(slow, slow, slow, Ts)
+    assert m["hf_share"] < 1e-6 and m["mean_du"] == pytest.approx(np.mean(np.abs(np.diff(slow[N // 2:]))))
+    # only the last half counts
+    step = np.concatenate([np.zeros(N // 2), np.ones(N // 2)])
+    assert chattering_metrics(alt * (1 - step), step, step, Ts)["mean_du"] == 0.0
+
+
+def test_motor_pair_rows_and_notes():
+    from smcgen.pipeline.registry import clear_user_modules, register_user_module
+    from pathlib import Path
+
+    try:
+        case = register_user_module(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+        rows = chattering_rows({case.key: case}, factors=(1, 5))
+    finally:
+        clear_user_modules()
+    assert [(r["scene"], r["factor"]) for r in rows] == [("step", 1), ("step", 5), ("sine", 1), ("sine", 5)]
+    for r in rows:
+        assert r["implicit"]["Ts"] == pytest.approx(r["factor"] * 1e-3)
+        assert r["explicit"]["status"] == 0 and r["implicit"]["status"] == 0
+    # at 5 Ts the explicit boundary layer (kappa Ts / Delta = 2) is at its sampled stability limit; the implicit one is not
+    five = [r for r in rows if r["factor"] == 5]
+    assert all(r["explicit"]["mean_du"] > 10 * r["implicit"]["mean_du"] for r in five)
+    assert all(r["implicit"]["rms_e"] < r["explicit"]["rms_e"] for r in five)
+    tab = chattering_table(rows)
+    assert len(tab.rows) == 4
+    assert any("dc_motor:step dc_motor_smc at 0.001 s misses the goal" in n for n in tab.notes)  # equal at Ts: explained
