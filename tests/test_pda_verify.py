@@ -23,6 +23,7 @@ from smcgen.pipeline import verify
 PAIRS = [(sc.key, k) for sc in CASE.scenarios() for k in sc.laws]
 PREFIX = {"cos_T1_variants": 1.0, "cos_T1_lpf": 1.0, "cos_T1_Mbar_matched": 1.0}  # s
 PREFIX.update({sc.key: 1.0 for sc in CASE.scenarios() if sc.key.endswith("_fn100")})
+PREFIX.update({sc.key: 1.0 for sc in CASE.scenarios() if sc.key.endswith("_implicit")})  # implicit reaching steps
 _REF = {}
 
 
