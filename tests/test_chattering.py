@@ -20,14 +20,12 @@ def test_metrics_on_known_signals():
 
 
 def test_motor_pair_rows_and_notes():
-    from smcgen.pipeline.registry import clear_user_modules, register_user_module
     from pathlib import Path
 
-    try:
-        case = register_user_module(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
-        rows = chattering_rows({case.key: case}, factors=(1, 5))
-    finally:
-        clear_user_modules()
+    from smcgen.pipeline.user import load_case
+
+    case = load_case(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+    rows = chattering_rows({case.key: case}, factors=(1, 5))
     assert [(r["scene"], r["factor"]) for r in rows] == [("step", 1), ("step", 5), ("sine", 1), ("sine", 5)]
     for r in rows:
         assert r["implicit"]["Ts"] == pytest.approx(r["factor"] * 1e-3)

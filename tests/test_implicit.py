@@ -115,11 +115,11 @@ def test_explicit_is_the_default_and_header_does_not_list_it():
 
 def _motor(discretisation, switching):
     from smcgen.laws.tde_sliding_mode import TDESlidingMode
-    from smcgen.pipeline.registry import register_user_module
-
     from pathlib import Path
 
-    case = register_user_module(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+    from smcgen.pipeline.user import load_case
+
+    case = load_case(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
     base = case.law("dc_motor_smc")
     law = TDESlidingMode(base.Ts, name="dc_motor_smc_implicit", gains=base.params.defaults(), assume=base.assumptions.defaults(),
                          input_ranges=base._range_overrides,
@@ -131,33 +131,24 @@ def _motor(discretisation, switching):
 def test_tde_sliding_mode_implicit_conditions_derive_from_its_graph(switching):
     """The implicit layer's width, its sampled slope and the residual band come from the law's graph:
     sign: q = Ts kappa / (Ts kappa) = 1 (one-step), band G_tilde_max Ts; sat: q = Ts kappa / (Delta + Ts kappa)."""
-    from smcgen.pipeline.registry import clear_user_modules
-
-    try:
-        _, law = _motor("implicit", switching)
-        v = law.params.defaults()
-        res = {c.name: c for c in law.conditions(v)}
-        Ts, kappa, Delta, gmax = law.Ts, v["kappa"], v["Delta"], law.assumptions.defaults()["G_tilde_max"]
-        width = Ts * kappa + (Delta if switching == "sat" else 0.0)
-        assert res["discrete_boundary_layer"].passed
-        assert res["discrete_boundary_layer"].value == pytest.approx(Ts * kappa / width, rel=1e-12)
-        assert res["ultimate_bound"].value == pytest.approx(gmax * width / kappa / v["lam"], rel=1e-12)
-        assert res["reaching"].passed and res["reaching"].bound == pytest.approx(kappa)
-        assert law.analysis().reaching(v).layer == [pytest.approx(width, rel=1e-12)]
-    finally:
-        clear_user_modules()
+    _, law = _motor("implicit", switching)
+    v = law.params.defaults()
+    res = {c.name: c for c in law.conditions(v)}
+    Ts, kappa, Delta, gmax = law.Ts, v["kappa"], v["Delta"], law.assumptions.defaults()["G_tilde_max"]
+    width = Ts * kappa + (Delta if switching == "sat" else 0.0)
+    assert res["discrete_boundary_layer"].passed
+    assert res["discrete_boundary_layer"].value == pytest.approx(Ts * kappa / width, rel=1e-12)
+    assert res["ultimate_bound"].value == pytest.approx(gmax * width / kappa / v["lam"], rel=1e-12)
+    assert res["reaching"].passed and res["reaching"].bound == pytest.approx(kappa)
+    assert law.analysis().reaching(v).layer == [pytest.approx(width, rel=1e-12)]
 
 
 def test_tde_sliding_mode_implicit_c_is_bit_identical_to_its_reference():
-    from smcgen.pipeline.registry import clear_user_modules
     from smcgen.pipeline.verify import verify_loop
 
-    try:
-        case, law = _motor("implicit", "sign")
-        cl = case.scenarios()[1].make(law).truncated(400)
-        d = verify_loop(cl, tol=0.0)
-        assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0
-        sw = np.clip(cl.run_reference()["s"] / (law.Ts * law.params.defaults()["kappa"]), -1.0, 1.0)
-        assert np.max(np.abs(sw)) > 0  # the switching term acts in this run
-    finally:
-        clear_user_modules()
+    case, law = _motor("implicit", "sign")
+    cl = case.scenarios()[1].make(law).truncated(400)
+    d = verify_loop(cl, tol=0.0)
+    assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0
+    sw = np.clip(cl.run_reference()["s"] / (law.Ts * law.params.defaults()["kappa"]), -1.0, 1.0)
+    assert np.max(np.abs(sw)) > 0  # the switching term acts in this run

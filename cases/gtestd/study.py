@@ -144,6 +144,12 @@ class GTESTDCase(CaseStudy):
                 "gtestd_tde_anngfoftsmc_mfipidc_sat", "TDE-ANNGFOFTSMC-MFIPIDC (sat)",
                 _factory(TDEANNGFOFTSMCMFIPIDC, "gtestd_tde_anngfoftsmc_mfipidc_sat", "TDE-ANNGFOFTSMC-MFIPIDC (sat)", switching="sat"),
             ),
+            LawEntry(  # not from paper: the backward-Euler sign (docs/implicit.md)
+                "gtestd_tde_anngfoftsmc_mfipidc_implicit", "TDE-ANNGFOFTSMC-MFIPIDC (implicit sign)",
+                _factory(TDEANNGFOFTSMCMFIPIDC, "gtestd_tde_anngfoftsmc_mfipidc_implicit", "TDE-ANNGFOFTSMC-MFIPIDC (implicit sign)",
+                         discretisation="implicit"),
+                generate=False,
+            ),
         ]
 
     @staticmethod
@@ -171,6 +177,8 @@ class GTESTDCase(CaseStudy):
             Scenario("case1", "Case I: sign vs saturation (no disturbance)",
                      ["gtestd_tde_anngfoftsmc_mfipidc", "gtestd_tde_anngfoftsmc_mfipidc_sat"], self._make()),
             Scenario("case2", "Case II: no disturbance", main, self._make()),
+            Scenario("case2_implicit", "Case II, the proposed law with the implicit (backward-Euler) sign (not from paper)",
+                     ["gtestd_tde_anngfoftsmc_mfipidc_implicit"], self._make()),
             Scenario("case3", "Case III: resistance disturbance R = 3.08(1 + 0.0045 dT1*/dt)", main, self._make("case3")),
             Scenario("case3_tcr", "Case III variant: R = 3.08(1 + 0.0045 (T1 - T0)) (temperature coefficient)", main,
                      self._make("tcr")),

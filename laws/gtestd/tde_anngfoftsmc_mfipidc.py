@@ -22,6 +22,10 @@ above; every other value is not from the paper):
 * ``input_scale``: ``(X_e, X_edot)``; the network sees ``x = [e / X_e, edot / X_edot]``
   (default ``(1, 1)``: the unscaled x of Eq. 46).
 ``switching="sat"`` is the Case I saturation variant (docs/equations.md#s000-sat, confidence low).
+``discretisation="implicit"`` (not from paper, docs/implicit.md) takes the backward-Euler sign of the one-step
+model ``s_(k+1) = s_k - Ts (kappa + eta g0_hat) sw`` (the closed loop below with G_tilde = 0; g0_hat its value at k,
+the adaptation explicit): ``sw = clip(s_k / (Ts (kappa + eta g0_hat)), -1, 1)``; it needs ``switching="sign"``
+and a non-negative weight law (``g0_hat >= 0``, so the gain is at least kappa > 0).
 
 Closed loop with perfect knowledge of the TDE error: ds/dt = -eta G_tilde - (kappa + eta g0_hat) sign(s).
 Stability (Eqs. 50-55): V = s^2/2 + W_tilde^T W_tilde / (2 varsigma) gives
@@ -38,6 +42,7 @@ from smcgen.core.symbolic import Signal
 
 from smcgen.laws.blocks.adaptive import RATE_FORMS, bspline_rbf_gain
 from smcgen.laws.blocks.memory import AntiWindup, windup_freeze
+from smcgen.laws.blocks.switching import check_discretisation, switching_function
 from smcgen.laws.gtestd.common import ALPHA, ERROR, GTESTDTDELaw, G_HAT, errors, limit, tde
 from smcgen.laws.gtestd.tde_gfoftsmc_mfipidc import (PQ, SAT_PARAMS, SURFACE_OPTION_DOCS, SURFACE_PARAMS, surface, surface_options, switch,
                                                      validate_surface_options)
@@ -80,6 +85,8 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         Option("adaptation", "weight law: eta_abs_s = varsigma eta H |s| (Eq. 44), abs_s_over_eta, eta_s"),
         Option("W0", "initial value of every RBF weight (Eq. 44)"),
         Option("input_scale", "(X_e, X_edot): the network sees [e / X_e, edot / X_edot] (Eq. 46)"),
+        Option("discretisation", "explicit sign(s_k) or implicit (backward-Euler sign, docs/equations.md#sall-implicit)",
+               applies=lambda o: o["discretisation"] != "explicit"),
     )
 
     @property
@@ -89,7 +96,7 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
     @classmethod
     def default_options(cls):
         return {**surface_options(), "bspline_norm": "h2", "centres": CENTRES, "widths": WIDTHS,
-                "adaptation": "eta_abs_s", "W0": 0.0, "input_scale": (1.0, 1.0)}
+                "adaptation": "eta_abs_s", "W0": 0.0, "input_scale": (1.0, 1.0), "discretisation": "explicit"}
 
     def validate_options(self):
         validate_surface_options(self)
@@ -110,6 +117,13 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         if len(sc) != 2 or not all(np.isfinite(v) and v > 0 for v in sc):
             raise ParameterError(f"{self.title}: option input_scale = {o['input_scale']!r} violates (X_e, X_edot) both > 0 and finite (Eq. 46)")
         o["input_scale"] = sc
+        if check_discretisation(self.title, o["discretisation"]) == "implicit":
+            if o["switching"] != "sign":
+                raise ParameterError(f"{self.title}: option switching = {o['switching']!r} violates switching = 'sign' with "
+                                     "discretisation = 'implicit'")
+            if o["adaptation"] == "eta_s" or o["W0"] < 0:
+                raise ParameterError(f"{self.title}: option adaptation = {o['adaptation']!r}, W0 = {o['W0']!r} violates "
+                                     "g0_hat >= 0 (adaptation in ('eta_abs_s', 'abs_s_over_eta'), W0 >= 0) with discretisation = 'implicit'")
 
     def define(self, b):
         e, edot = errors(b)
@@ -123,7 +137,10 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         gain = bspline_rbf_gain(b, "W_hat", x, s, p.varsigma, p.eta, o["centres"], o["widths"], o["bspline_norm"],
                                 rate_form=o["adaptation"], w0=o["W0"])
         g0_hat = gain.g0
-        sw = switch(self, b, s)
+        if o["discretisation"] == "implicit":
+            sw = switching_function(b, "sign", s, discretisation="implicit", gain=p.kappa + p.eta * g0_hat)
+        else:
+            sw = switch(self, b, s)
         alpha = (-est.estimate + b.inp.T1_ref_dot + (p.kappa / p.eta + g0_hat) * sw + bracket / p.eta) / p.chi
         b.tag("alpha", alpha, eq="Eq. 49", doc="firing angle before the actuator limits", role="control")
         # conditional adaptation: H >= 0, so the update raises g0_hat and moves alpha by sw/chi per unit
@@ -142,16 +159,24 @@ class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
         g0h, What, H, Wdot = sp.symbols("ghat_0 What H(x) Whatdot", real=True)
         eta, bracket, surface = m.gfoftsm_surface()
         der = self.analysis().derived
-        return [
+        if self.options["discretisation"] == "implicit":  # backward-Euler sign (docs/equations.md#sall-implicit)
+            sw_row = m.switching("switching law (implicit)", kappa / eta + g0h,
+                                 sp.Function("sat")(m.s / (sp.Symbol("T_s", positive=True) * (kappa + eta * g0h))),
+                                 "docs/equations.md#sall-implicit")
+        else:
+            sw_row = m.switching("switching law", kappa / eta + g0h, m.sw_function(self), "Eq. 49")
+        rows = [
             m.error(), m.tde_estimate(), *surface,
             ("adaptive gain", sp.Eq(g0h, What * H), "Eq. 44 (W_hat^T H(x))"),
             ("adaptation law", sp.Eq(Wdot, varsigma * eta * H * sp.Abs(m.s)), "Eq. 46"),
             ("equivalent law", sp.Eq(m.alpha_eq, (-m.Ghat + m.T1dot_ref + sp.Symbol("B") / eta) / m.chi), "Eq. 49"),
-            m.switching("switching law", kappa / eta + g0h, m.sw_function(self), "Eq. 49"), m.control(),
+            sw_row, m.control(),
             ("Lyapunov function", sp.Eq(m.V, m.s**2 / 2 + sp.Abs(sp.Symbol("Wtilde")) ** 2 / (2 * varsigma)), "Eq. 50"),
             ("Lyapunov derivative (derived)", sp.Eq(m.Vdot, der["Vdot_abs"]), "Eq. 51-53, from the law graph"),
-            ("Lyapunov bound (derived)", sp.Le(m.Vdot, -der["eta_V"] * sp.Abs(m.s)), "Eq. 55, from the law graph"),
         ]
+        if der["eta_V"] is not None and der["eta_V"] != sp.nan:  # the explicit sign's margin; not derived for the implicit layer
+            rows.append(("Lyapunov bound (derived)", sp.Le(m.Vdot, -der["eta_V"] * sp.Abs(m.s)), "Eq. 55, from the law graph"))
+        return rows
 
     def analysis(self):
         return ProposedAnalysis(self, self.plant)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from smcgen.codegen.compiled import run_c
+from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, write_tables
 
 FACTORS = (1, 5, 10)  # multiples of the scene's sample period
@@ -74,6 +75,10 @@ def chattering_pairs(cases):
         for entry in case.law_entries():
             law = case.law(entry.key)
             if law.options.get("discretisation") != "explicit":
+                continue
+            try:
+                _variant(case, entry.key, {"discretisation": "implicit"})
+            except SmcgenError:  # a model file's law given as an instance, without variant(): not rebuilt
                 continue
             for sc in case.scenarios():
                 if sc.verify and entry.key in sc.laws:

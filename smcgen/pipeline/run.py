@@ -18,6 +18,7 @@ from smcgen import __version__
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, dump_json, write_tables
 
+from .chattering import chattering_report
 from .html_report import case_section, law_sections, write_html_report
 from .runstore import RunStore
 from .scenes import run_scenario
@@ -302,6 +303,7 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
                 html_cases.append(c)
         finally:
             _JOBS.clear()
+    md += chattering_report(cases, out, say=say, factors=(1,) if quick else (1, 5, 10))  # explicit vs implicit switching
     summary["wall_s"] = time.perf_counter() - t_start
     (out / "report.md").write_text("\n".join(md) + "\n")
     dump_json(summary, out / "summary.json")
