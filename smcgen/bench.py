@@ -943,7 +943,7 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
         res["laws"] = []
         for case in cases.values():
             for e in case.law_entries():
-                if not e.generate or (laws and e.key not in laws):
+                if (laws and e.key not in laws) or (not laws and not e.generate):  # --law also names variants not in generated/
                     continue
                 r = bench_law(case, e, quick, python, law_params.get(e.key))
                 say(f"  {e.key:<40} smcgen {r['ns_smcgen_double']:9.0f} ns  float {r['ns_smcgen_float']:9.0f} ns  "

@@ -37,3 +37,18 @@ def test_motor_pair_rows_and_notes():
     tab = chattering_table(rows)
     assert len(tab.rows) == 4
     assert any("dc_motor:step dc_motor_smc at 0.001 s misses the goal" in n for n in tab.notes)  # equal at Ts: explained
+
+
+def test_float_rows_of_the_motor():
+    from pathlib import Path
+
+    from smcgen.pipeline.chattering import float_rows, float_table
+    from smcgen.pipeline.user import load_case
+
+    case = load_case(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+    rows = float_rows({case.key: case}, samples=2000)
+    assert [r["law"] for r in rows] == ["dc_motor_smc"]  # one row per law (its first scene)
+    for d in ("explicit", "implicit"):
+        env = rows[0][d]
+        assert env["compared_samples"] == env["samples"] > 0 and 0 < env["envelope"] <= env["bound"] and env["passed"]
+    assert float_table(rows).rows[0][1] == "dc_motor_smc"

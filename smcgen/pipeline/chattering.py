@@ -4,7 +4,8 @@ For every law of the registered case studies that has the structural option ``di
 (docs/implicit.md), on every verified scene that runs it, at the scene's sample period and at 5x
 and 10x it, the explicit and the implicit form run the same closed loop (the generated C,
 :func:`smcgen.codegen.compiled.run_c`) and are compared over the last half of the run (the part
-after reaching; :data:`WINDOW`):
+after reaching; :data:`WINDOW`; a run is at most :data:`MAX_SAMPLES` samples, the first part of
+its scene):
 
 * ``mean |du|``: the mean of ``|u_k - u_(k-1)|`` of the law's control (its first output);
 * ``HF share``: the share of the power of ``u - mean(u)`` above a tenth of the Nyquist frequency;
@@ -16,16 +17,23 @@ or better tracking error); :func:`chattering_table` notes every row that misses 
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
-from smcgen.codegen.compiled import run_c
+from smcgen.codegen.compiled import compiled, run_c
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, write_tables
+
+from .verify import float_envelope
 
 FACTORS = (1, 5, 10)  # multiples of the scene's sample period
 WINDOW = 0.5  # the metrics use the last half of each run
 HF_FRACTION = 0.1  # "high frequency": above this fraction of the Nyquist frequency
 GOAL = 10.0  # mean |du| explicit / implicit
+MAX_SAMPLES = 200_000  # each loop runs at most this many samples (the first part of its scene)
+FLOAT_SAMPLES = 5_000  # the float32 rows: the first samples of each law's first scene
 
 
 def chattering_metrics(u, s, e, Ts: float, window: float = WINDOW) -> dict:
@@ -85,24 +93,39 @@ def chattering_pairs(cases):
                     yield case, sc, entry.key
 
 
-def chattering_rows(cases, factors=FACTORS) -> list[dict]:
-    """One dict per (scene, law, sample-period factor): the metrics of the explicit and the implicit form."""
-    rows = []
+def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES) -> list[dict]:
+    """One dict per (scene, law, sample-period factor): the metrics of the explicit and the implicit form.
+
+    Each loop runs at most ``max_samples`` samples (the first part of the scene); the compiled loops are
+    built one by one, then run on all cores (threads: the C loop releases the GIL).
+    """
+    jobs = []
     for case, sc, key in chattering_pairs(cases):
+        base = sc.law_options.get(key, {})
+        Ts0 = _variant(case, key, dict(base)).Ts
         for fac in factors:
-            res = {}
             for disc in ("explicit", "implicit"):
-                base = sc.law_options.get(key, {})
-                law0 = _variant(case, key, dict(base))
-                opts = {**base, "discretisation": disc, "Ts": law0.Ts * fac}
-                law = _variant(case, key, opts)
+                law = _variant(case, key, {**base, "discretisation": disc, "Ts": Ts0 * fac})
                 cl = sc.make(law)
                 if sc.law_params.get(key):
                     cl = cl.replace(law_params={**cl.values, **sc.law_params[key]})
-                r = run_c(cl)
-                res[disc] = chattering_metrics(*_signals(law, r), law.Ts) | {"status": int(r.status), "Ts": law.Ts}
-            rows.append({"case": case.key, "scene": sc.key, "law": key, "factor": fac, **res})
-    return rows
+                if cl.N > max_samples:
+                    cl = cl.truncated(max_samples)
+                compiled(cl)
+                jobs.append(((case.key, sc.key, key, fac), disc, law, cl))
+
+    def one(job):
+        _, disc, law, cl = job
+        r = run_c(cl)
+        return chattering_metrics(*_signals(law, r), law.Ts) | {"status": int(r.status), "Ts": law.Ts, "samples": cl.N}
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+        metrics = list(pool.map(one, jobs))
+    rows = {}
+    for (ident, disc, _, _), m in zip(jobs, metrics):
+        c, s, k, fac = ident
+        rows.setdefault(ident, {"case": c, "scene": s, "law": k, "factor": fac})[disc] = m
+    return list(rows.values())
 
 
 def chattering_table(rows) -> Table:
@@ -112,22 +135,56 @@ def chattering_table(rows) -> Table:
                  "band max|s| expl", "band impl", "rms e expl", "rms e impl"])
     for r in rows:
         x, m = r["explicit"], r["implicit"]
-        ratio = x["mean_du"] / m["mean_du"] if m["mean_du"] > 0 else float("inf")
+        ratio = x["mean_du"] / m["mean_du"] if m["mean_du"] > 0 else (float("nan") if x["mean_du"] == 0 else float("inf"))
         tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["Ts"], x["mean_du"], m["mean_du"], ratio, x["hf_share"],
                          m["hf_share"], x["band"], m["band"], x["rms_e"], m["rms_e"]])
         misses = []
-        if ratio < GOAL:
+        if not ratio >= GOAL:
             misses.append(f"mean|du| ratio {ratio:.3g} < {GOAL:g}")
         if m["rms_e"] > x["rms_e"]:
             misses.append(f"rms e implicit {m['rms_e']:.3g} > explicit {x['rms_e']:.3g}")
         if x["status"] or m["status"]:
-            misses.append(f"step status explicit {x['status']}, implicit {m['status']}")
+            misses.append(f"step status explicit {x['status']}, implicit {m['status']} (a rejected step holds u: the loop left "
+                          "its ranges)")
         if misses:
             tab.notes.append(f"{r['case']}:{r['scene']} {r['law']} at {m['Ts']:g} s misses the goal: {'; '.join(misses)} "
                              "(docs/implicit.md#when-it-does-not-help)")
-    tab.notes.append(f"Metrics over the last {WINDOW:.0%} of each run (after reaching); HF share: power of u - mean(u) above "
+    tab.notes.append(f"Metrics over the last {WINDOW:.0%} of each run (after reaching; a run is the first {MAX_SAMPLES} samples "
+                     f"of its scene at most); HF share: power of u - mean(u) above "
                      f"{HF_FRACTION:g} x Nyquist; goal: mean|du| explicit / implicit >= {GOAL:g} at equal or better rms e "
                      "(docs/implicit.md).")
+    return tab
+
+
+def float_rows(cases, samples: int = FLOAT_SAMPLES) -> list[dict]:
+    """The float32 build's closed-loop envelope (:func:`~.verify.float_envelope`) of the explicit and the implicit
+    form of every law of :func:`chattering_pairs`, on its first scene's first ``samples`` samples."""
+    rows, seen = [], set()
+    for case, sc, key in chattering_pairs(cases):
+        if key in seen:
+            continue
+        seen.add(key)
+        row = {"case": case.key, "scene": sc.key, "law": key}
+        for disc in ("explicit", "implicit"):
+            law = _variant(case, key, {**sc.law_options.get(key, {}), "discretisation": disc})
+            cl = sc.make(law).truncated(samples)
+            if sc.law_params.get(key):
+                cl = cl.replace(law_params={**cl.values, **sc.law_params[key]})
+            row[disc] = float_envelope(cl)
+        rows.append(row)
+    return rows
+
+
+def float_table(rows) -> Table:
+    """The table of :func:`float_rows`."""
+    tab = Table("chattering_float", "Float32 build, explicit vs implicit switching: closed-loop state envelope against the double reference",
+                ["scene", "law", "samples", "envelope expl", "envelope impl", "bound", "passed expl", "passed impl"])
+    for r in rows:
+        x, m = r["explicit"], r["implicit"]
+        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["compared_samples"], x["envelope"], m["envelope"], m["bound"],
+                         x["passed"], m["passed"]])
+    tab.notes.append("Envelope: max over the plant states of max_k |x_float - x_double| / max_k |x_double| "
+                     "(smcgen.pipeline.verify.float_envelope).")
     return tab
 
 
@@ -148,8 +205,9 @@ def chattering_report(cases, out, say=None, factors=FACTORS) -> list[str]:
     rows = chattering_rows(cases, factors)
     if not rows:
         return []
-    tab = chattering_table(rows)
-    write_tables([tab], out / "chattering")
+    tabs = [chattering_table(rows), float_table(float_rows(cases))]
+    write_tables(tabs, out / "chattering")
     if say is not None:
-        say(tab.text() + "\n")
-    return ["## Explicit vs implicit switching", "", tab.markdown(), ""]
+        for tab in tabs:
+            say(tab.text() + "\n")
+    return ["## Explicit vs implicit switching", ""] + [tab.markdown() for tab in tabs] + [""]
