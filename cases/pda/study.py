@@ -571,6 +571,9 @@ class PDACase(CaseStudy):
             LawEntry("pda_asta_fontsm_literal", "ASTA-FONTSM (literal Eq. 19: k2_hat sign(s))",
                      _factory(ASTAFONTSM, "pda_asta_fontsm_literal", "ASTA-FONTSM (literal)", variant="literal"),
                      generate=False),
+            LawEntry("pda_afsta_fontsm_implicit", "AFSTA-FONTSM (implicit FSTA step)",
+                     _factory(AFSTAFONTSM, "pda_afsta_fontsm_implicit", "AFSTA-FONTSM (implicit)", discretisation="implicit"),
+                     generate=False),
             *[LawEntry(k + "_implicit", f"{lab} (implicit, backward Euler)",
                        _factory(cls, k + "_implicit", f"{lab} reaching law (implicit)", discretisation="implicit"), generate=False)
               for k, lab, cls in zip(REACHING, ("STA", "MSTA1", "MSTA2", "FSTA"),
@@ -602,6 +605,8 @@ class PDACase(CaseStudy):
               for sc, title, per in SOE_SCENES for sfx, spec in SOE_VARIANTS],
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
+            Scenario("cos_T1_implicit", "Scene three, AFSTA-FONTSM with the implicit FSTA step (not from paper)",
+                     ["pda_afsta_fontsm_implicit"], pda_scene("cos", 1.0)),
             Scenario("reach_s0_10_implicit", "Section 3, scene one, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
                      reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200_implicit", "Section 3, scene two, implicit reaching steps (not from paper)", REACHING_IMPLICIT,

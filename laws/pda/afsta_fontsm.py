@@ -12,6 +12,11 @@ analysis of Eqs. (8), (23) uses it (docs/equations.md#s001-afsta-k3, confidence 
 literal (15), ``(k3_hat/2) int sign(s) dt``.  k1_hat starts at k_m (not given in the paper) and is
 integrated by explicit Euler, so it may dip below k_m by at most Ts eta1/sqrt 2 = 2.1e-3 once.
 
+``discretisation="implicit"`` (not from paper, docs/implicit.md) takes the backward-Euler FSTA step of
+:func:`.blocks.reaching.implicit_reaching` with the one-step model ``s_(k+1) = s_k + Ts ds/dt`` (the TDE and
+the equivalent part of Eq. 15 cancel the rest): ``k1_hat``, ``k3_hat`` at k and ``k2 sig(s)^p`` explicit;
+it needs ``k3_placement="inside"``.
+
 Section 4.1: k_m = 190, k2 = 0.1, p = 1.5, mu = 0.00025, eps1 = 0.1, eps = 0.006, eta1 = 30.
 Stability conditions (P of Eq. 32, Q of Eq. 34 under Eq. 35, gain condition Eq. 11, T_f of
 Eq. 12, t0 of Eq. 13): :mod:`smcgen.laws.pda.analysis`.
@@ -26,8 +31,8 @@ from smcgen.core.law import Option
 from smcgen.core.params import Condition, Param, ParamSet, ParameterError, Relation, positive
 from smcgen.core.symbolic import Signal
 
-from smcgen.laws.blocks.reaching import reaching_law, twisting_state
-from smcgen.laws.blocks.switching import sign
+from smcgen.laws.blocks.reaching import implicit_reaching, reaching_law, twisting_state
+from smcgen.laws.blocks.switching import check_discretisation, sign
 from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PARAMS, PDALaw
 from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS, AFSTAAnalysis
 from smcgen.laws.pda.common import common_math
@@ -58,6 +63,8 @@ class AFSTAFONTSM(PDALaw):
 
     option_docs = COMMON_OPTION_DOCS + (
         Option("k3_placement", "k3_hat inside the integral (Eqs. 8, 23) or outside (literal Eq. 15), docs/equations.md#s001-afsta-k3"),
+        Option("discretisation", "explicit (forward Euler, the paper's) or implicit (backward-Euler FSTA step, "
+               "docs/equations.md#sall-implicit)", applies=lambda o: o["discretisation"] != "explicit"),
     )
 
     @property
@@ -66,7 +73,7 @@ class AFSTAFONTSM(PDALaw):
 
     @classmethod
     def default_options(cls):
-        return {**COMMON_OPTIONS, "k3_placement": "inside"}
+        return {**COMMON_OPTIONS, "k3_placement": "inside", "discretisation": "explicit"}
 
     def validate_options(self):
         super().validate_options()
@@ -74,6 +81,9 @@ class AFSTAFONTSM(PDALaw):
             raise ParameterError(
                 f"{self.title}: option k3_placement = {self.options['k3_placement']!r} violates k3_placement in ('inside', 'outside') (Eq. 15)"
             )
+        if check_discretisation(self.title, self.options["discretisation"]) == "implicit" and self.options["k3_placement"] != "inside":
+            raise ParameterError(f"{self.title}: option k3_placement = {self.options['k3_placement']!r} violates "
+                                 "k3_placement = 'inside' with discretisation = 'implicit'")
 
     def reaching(self, b, s, aw):
         p = b.p
@@ -86,7 +96,8 @@ class AFSTAFONTSM(PDALaw):
                    doc="adaptive gain k3_hat", role="adaptive_gain")  # Eq. (10)
         if self.options["k3_placement"] == "inside":
             st = twisting_state(b, "omega")
-            sdot, wdot = reaching_law(b, "fsta", s, st.omega, k1, p.k2, k3, p.p)
+            step = implicit_reaching if self.options["discretisation"] == "implicit" else reaching_law
+            sdot, wdot = step(b, "fsta", s, st.omega, k1, p.k2, k3, p.p)
             st.commit(wdot, aw, -1.0)  # R = -ds/dt contains -omega
             omega = st.omega
         else:

@@ -88,8 +88,8 @@ def chattering_pairs(cases):
                 _variant(case, entry.key, {"discretisation": "implicit"})
             except SmcgenError:  # a model file's law given as an instance, without variant(): not rebuilt
                 continue
-            for sc in case.scenarios():
-                if sc.verify and entry.key in sc.laws:
+            for sc in case.scenarios():  # a scene that changes the law's options or parameters is a variant: not repeated
+                if sc.verify and entry.key in sc.laws and not sc.law_options.get(entry.key) and not sc.law_params.get(entry.key):
                     yield case, sc, entry.key
 
 
@@ -102,10 +102,14 @@ def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES) -> l
     jobs = []
     for case, sc, key in chattering_pairs(cases):
         base = sc.law_options.get(key, {})
-        Ts0 = _variant(case, key, dict(base)).Ts
+        law0 = _variant(case, key, dict(base))
+        Ts0 = law0.Ts
         for fac in factors:
+            opts = {**base, "Ts": Ts0 * fac}
+            if law0.options.get("nu") == Ts0:  # a one-sample TDE delay stays one sample
+                opts["nu"] = Ts0 * fac
             for disc in ("explicit", "implicit"):
-                law = _variant(case, key, {**base, "discretisation": disc, "Ts": Ts0 * fac})
+                law = _variant(case, key, {**opts, "discretisation": disc})
                 cl = sc.make(law)
                 if sc.law_params.get(key):
                     cl = cl.replace(law_params={**cl.values, **sc.law_params[key]})
