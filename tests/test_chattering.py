@@ -36,7 +36,7 @@ def test_motor_pair_rows_and_notes():
     assert all(r["implicit"]["rms_e"] < r["explicit"]["rms_e"] for r in five)
     tab = chattering_table(rows)
     assert len(tab.rows) == 4
-    assert any("dc_motor:step dc_motor_smc at 0.001 s misses the goal" in n for n in tab.notes)  # equal at Ts: explained
+    assert any("dc_motor:step dc_motor_smc (V) at 0.001 s misses the goal" in n for n in tab.notes)  # equal at Ts: explained
 
 
 def test_float_rows_of_the_motor():

@@ -152,3 +152,39 @@ def test_tde_sliding_mode_implicit_c_is_bit_identical_to_its_reference():
     assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0
     sw = np.clip(cl.run_reference()["s"] / (law.Ts * law.params.defaults()["kappa"]), -1.0, 1.0)
     assert np.max(np.abs(sw)) > 0  # the switching term acts in this run
+
+
+def test_fst_smc_channel_implicit_step_solves_its_inclusion():
+    """implicit_switching: s_k + Ts sw = s_(k+1), with s_(k+1) the bisection solution of its inclusion and
+    Omega2's sign part in Sgn(s_(k+1))."""
+    from smcgen.laws.blocks.super_twisting import implicit_switching
+
+    class _B:
+        Ts = 1e-3
+
+        def tag(self, name, v, **kw):
+            return v
+
+    x = ca.SX.sym("x", 7)
+    sw, o1, o2, I_k = implicit_switching(_B(), "c", x[0], x[1], x[2], x[3], x[4], x[5], x[6])
+    f = ca.Function("f", [x], [sw, o2, I_k])
+    h = 1e-3
+    for s_k, I_prev in [(0.2, 0.0), (-1e-4, 0.3), (1e-9, -2e-6), (0.0, 0.0), (-0.05, -1.0)]:
+        z1, z2, al, s1g, s2g = 1.0, 1.0, 0.9, 0.18, 1.0 + 0.0025 + 0.18 * 0.05
+        sw_v, o2_v, I_v = (float(v) for v in f([s_k, I_prev, z1, z2, al, s1g, s2g]))
+        rest = (0.5 + al) * z1 * z2 * _sig(s_k, al - 0.5) + al * z2 * z2 * _sig(s_k, 2 * al - 1)
+        zz = s_k + h * (-s2g * I_prev - s1g * z2 * _sig(s_k, al) - h * s2g * rest)
+        s1 = _brute(1.0, h * s1g * z1, h * h * s2g * 0.5 * z1 * z1, zz)
+        assert s_k + h * sw_v == pytest.approx(s1, rel=1e-9, abs=1e-15)
+        v = (o2_v - rest) / (0.5 * z1 * z1)
+        assert -1.0 - 1e-12 <= v <= 1.0 + 1e-12 and (s1 == 0.0 or v == pytest.approx(np.sign(s1)))
+        assert I_v == pytest.approx(I_prev + h * o2_v, rel=1e-15, abs=1e-300)
+
+
+def test_fst_smc_implicit_c_is_bit_identical_to_its_reference():
+    from smcgen.pipeline.registry import get_case
+    from smcgen.pipeline.verify import verify_one
+
+    case = get_case("fomr")
+    r = verify_one(case, case.scenario("case2_implicit"), "fomr_fst_smc_implicit", horizon=2.0, tol=0.0)
+    assert r["passed"] and r["bit_identical"] and r["samples"] == 2000, r

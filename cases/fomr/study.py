@@ -179,6 +179,9 @@ class FOMRCase(CaseStudy):
                               basis="hermite_functions"), generate=False),
             LawEntry("fomr_fst_smc_nomfnn", "FST-SMC without MFNN (ablation)",
                      _factory(FSTSMCRetuned, "fomr_fst_smc_nomfnn", "FST-SMC without MFNN", mfnn=False), generate=False),
+            LawEntry("fomr_fst_smc_implicit", "FST-SMC + MFNN (implicit super-twisting core, not from paper)",
+                     _factory(FSTSMCRetuned, "fomr_fst_smc_implicit", "FST-SMC + MFNN (implicit)", discretisation="implicit"),
+                     generate=False),
         ]
 
     LAWS = ["fomr_tsmc", "fomr_dtsmc", "fomr_tsmc_retuned", "fomr_dtsmc_retuned", "fomr_fst_smc", "fomr_fst_smc_paper",
@@ -190,7 +193,9 @@ class FOMRCase(CaseStudy):
             Scenario("case1", "Case 1: Ackermann-mode references, uneven ground", list(self.LAWS), make_case("case1"), law_params=lp),
             Scenario("case2", "Case 2: sinusoidal references, oiled + uneven ground", list(self.LAWS), make_case("case2"), law_params=lp),
         ]
-        return base + self.tuned_copies(base)
+        implicit = [Scenario(f"{sc.key}_implicit", f"{sc.title}, FST-SMC with the implicit super-twisting core (not from paper)",
+                             ["fomr_fst_smc_implicit"], sc.make) for sc in base]
+        return base + implicit + self.tuned_copies(base)
 
     def tuning_setup(self):
         return TUNING

@@ -6,12 +6,19 @@
                 + alpha zeta2^2 sig(s)^(2 alpha - 1)                                           (22)
 
 Omega2 is bounded at s = 0 only for alpha >= 0.5 (the paper uses alpha = 0.9).
+
+:func:`implicit_switching` is the backward-Euler step of one channel's switching term
+``-sigma1 Omega1(s) - sigma2 int Omega2(s) dt`` (docs/equations.md#sall-implicit): the super-twisting core
+``zeta1 sig(s)^0.5`` and Omega2's ``0.5 zeta1^2 sign(s)`` implicit in closed form
+(:func:`.reaching.sta_inclusion`), the fractional powers ``sig(s)^alpha``, ``sig(s)^(alpha - 0.5)``,
+``sig(s)^(2 alpha - 1)`` (no closed form) and the gains explicit, at k.
 """
 from __future__ import annotations
 
 import casadi as ca
 
 from smcgen.core.symbolic import sig
+from smcgen.laws.blocks.reaching import sta_inclusion
 
 
 def omega1(b, name: str, s, zeta1, zeta2, alpha):
@@ -88,3 +95,52 @@ def adaptive_sigma1(b, name, s, sigma_min, omega_thr, mu1, aw=None):
     else:
         aw.update(name, sg, nxt)
     return b.tag(name, sg, eq="Sec. IV.B.1", doc="adaptive super-twisting gain sigma1", role="adaptive_gain")
+
+
+def implicit_switching(b, name: str, s, I_prev, zeta1, zeta2, alpha, sigma1, sigma2):
+    """Backward-Euler step of ``sw = -sigma1 Omega1(s) - sigma2 I``, ``dI/dt = Omega2(s)`` for one channel.
+
+    With the one-step model ``s_(k+1) = s_k + Ts sw`` (Eq. 25 without the estimation error) and
+    ``rest = (0.5 + alpha) zeta1 zeta2 sig(s_k)^(alpha - 0.5) + alpha zeta2^2 sig(s_k)^(2 alpha - 1)``,
+    ``f = -sigma1 zeta2 sig(s_k)^alpha`` explicit::
+
+        s_(k+1) + Ts sigma1 zeta1 sig(s_(k+1))^0.5 + Ts^2 sigma2 (zeta1^2 / 2) Sgn(s_(k+1))
+            contains  z = s_k + Ts (-sigma2 I_(k-1) + f - Ts sigma2 rest)
+
+    solved by :func:`.reaching.sta_inclusion` (``v`` the selected sign); then
+    ``Omega2 = (zeta1^2 / 2) v + rest``, ``I_k = I_(k-1) + Ts Omega2`` and
+    ``sw = -sigma1 zeta1 sig(s_(k+1))^0.5 + f - sigma2 I_k`` (so ``s_k + Ts sw = s_(k+1)``).  Tags
+    ``<name>_s_next``.
+
+    Parameters
+    ----------
+    b : StepBuilder
+        The law's builder.
+    name : str
+        Tag prefix (one per channel).
+    s : casadi.SX
+        ``s_k`` of the channel.
+    I_prev : casadi.SX
+        ``I_(k-1)``, the stored integral of Omega2.
+    zeta1, zeta2, alpha : casadi.SX
+        Gains and fractional power of Eq. (21).
+    sigma1, sigma2 : casadi.SX
+        The switching gains at k (> 0).
+
+    Returns
+    -------
+    tuple
+        ``(sw, Omega1, Omega2, I_k)``: the switching term, Omega1 with its square-root term at k+1,
+        the Omega2 the integral advances by, and the integral.
+    """
+    h = b.Ts
+    rest = (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5) + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0)
+    sa = zeta2 * sig(s, alpha)
+    z = s + h * (-sigma2 * I_prev - sigma1 * sa - h * sigma2 * rest)
+    s1, sq1, v = sta_inclusion(z, 1.0, h * sigma1 * zeta1, h * h * sigma2 * (0.5 * zeta1 * zeta1))
+    b.tag(f"{name}_s_next", s1, eq="docs/equations.md#sall-implicit", doc="implicit step: predicted s_(k+1) of the one-step model",
+          role="intermediate")
+    o1 = zeta1 * sq1 + sa
+    o2 = 0.5 * zeta1 * zeta1 * v + rest
+    I_k = I_prev + h * o2
+    return -sigma1 * o1 - sigma2 * I_k, o1, o2, I_k

@@ -25,6 +25,12 @@ paper).  Section V.A values: eta1 = 5, eta2 = 3, rho = alpha = 0.9, zeta1 = zeta
 lambda = diag{2, 1}, sigma_min = (0.18, 0.3), omega1 = (0.0017, 0.002), tau = (1, 1),
 mu1 = (0.01, 0.01), tau_w = 3e5, tau_i = 1e4, w = 0.1176 (initial output weights).
 
+Option ``discretisation`` (not from paper, docs/implicit.md): ``"implicit"`` takes the backward-Euler step of each
+channel's switching term (:func:`.blocks.super_twisting.implicit_switching`): the super-twisting core
+``zeta1 sig(s)^0.5`` and ``0.5 zeta1^2 sign(s)`` of Omega2 implicit in closed form on the one-step model
+``s_(k+1) = s_k + Ts (-sigma1 Omega1 - sigma2 int Omega2)`` (Eq. 25 without the estimation error), the powers
+``sig(s)^alpha``, ``sig(s)^(alpha - 0.5)``, ``sig(s)^(2 alpha - 1)`` and the gains explicit.
+
 MFNN options (not from paper, :mod:`smcgen.laws.blocks.estimators`): ``basis`` -- ``"printed"`` (default,
 Eq. 44 as printed) or ``"hermite_functions"`` (orthonormal Hermite functions, ||r||^2 = 5.29 instead of
 5205 at e = 0); ``mf_cutoff`` -- memberships are exactly 0 from c (...)^2 / b^2 = A on, reached continuously (default A = 20, see MF_CUTOFF).
@@ -42,7 +48,8 @@ from smcgen.core.params import Param, ParameterError, in_range, nonnegative, pos
 from smcgen.laws.blocks.estimators import BASES, check_box, mfnn_estimator
 from smcgen.laws.blocks.gl import gl_derivative
 from smcgen.laws.blocks.memory import AntiWindup, check_limits, integrate_aw
-from smcgen.laws.blocks.super_twisting import adaptive_sigma1, omega1, omega2
+from smcgen.laws.blocks.super_twisting import adaptive_sigma1, implicit_switching, omega1, omega2
+from smcgen.laws.blocks.switching import check_discretisation
 from smcgen.laws.fomr.common import (CONTROLS, DIAG, ETA_RATIO, INVERSE, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals,
                                      terminal_surface)
 from smcgen.models.fomr_single_track import INVERTIBLE
@@ -134,6 +141,8 @@ class FSTSMC(FOMRLaw):
                "(docs/equations.md#s002-mfnn)", none="none (the printed, unbounded learning law)",
                applies=lambda o: bool(o["mfnn"])),
         Option("u_limits", "limits of (delta_f, M_z); none: not limited (docs/equations.md#sall-actuator-limits)"),
+        Option("discretisation", "explicit (the paper's) or implicit (backward-Euler super-twisting core, "
+               "docs/equations.md#sall-implicit)", applies=lambda o: o["discretisation"] != "explicit"),
     )
 
     @property
@@ -143,7 +152,8 @@ class FSTSMC(FOMRLaw):
     @classmethod
     def default_options(cls):
         return {"rho": 0.9, "L": 5, "inverse": "exact", "mfnn": True, "centres": CENTRES, "widths": WIDTHS, "varpi0": VARPI0,
-                "basis": "printed", "mf_cutoff": MF_CUTOFF, "mfnn_box": None, "u_limits": None}
+                "basis": "printed", "mf_cutoff": MF_CUTOFF, "mfnn_box": None, "u_limits": None,
+                "discretisation": "explicit"}
 
     def validate_options(self):
         o = self.options
@@ -159,6 +169,7 @@ class FSTSMC(FOMRLaw):
             raise ParameterError(f"{self.title}: option mf_cutoff = {A!r} violates mf_cutoff > 0, finite, or None (Eqs. 46-47)")
         o["mfnn_box"] = check_box(o["mfnn_box"], o["widths"], self.title)
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"], channels=2)
+        check_discretisation(self.title, o["discretisation"])
 
     def analysis(self):
         return FSTSMCAnalysis(self, self.plant)
@@ -190,10 +201,22 @@ class FSTSMC(FOMRLaw):
         sw, sig2s, om1, om2, I2s = [], [], [], [], []
         for i in range(2):
             sig2 = p.P + p.Q * p.Q + sig1[i] * p.Q
-            o2 = omega2(b, f"Omega2_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
-            I2 = integrate_aw(b, f"int_Omega2_{i + 1}", o2, aw)
-            o1 = omega1(b, f"Omega1_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
-            sw.append((-sig1[i] * o1 - sig2 * I2) / xi[i])
+            if o["discretisation"] == "implicit":  # backward-Euler super-twisting core (docs/equations.md#sall-implicit)
+                nm = f"int_Omega2_{i + 1}"
+                I_prev = b.state(nm, 1, 0.0, doc=f"integral of {nm}")
+                sw_i, o1, o2, I2 = implicit_switching(b, f"sw{i + 1}", s[i], I_prev, p.zeta1, p.zeta2, p.alpha, sig1[i], sig2)
+                b.tag(nm, I2, eq="docs/equations.md#sall-implicit", doc="running integral of the implicit Omega2",
+                      role="intermediate")
+                aw.update(nm, I_prev, I2, None)
+                o1 = b.tag(f"Omega1_{i + 1}", o1, eq="Eq. 21", doc="Omega1 with its square-root term at k+1 (implicit)",
+                           role="switching")
+                o2 = b.tag(f"Omega2_{i + 1}", o2, eq="Eq. 22", doc="Omega2 with the implicit sign (implicit)", role="switching")
+                sw.append(sw_i / xi[i])
+            else:
+                o2 = omega2(b, f"Omega2_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
+                I2 = integrate_aw(b, f"int_Omega2_{i + 1}", o2, aw)
+                o1 = omega1(b, f"Omega1_{i + 1}", s[i], p.zeta1, p.zeta2, p.alpha)
+                sw.append((-sig1[i] * o1 - sig2 * I2) / xi[i])
             sig2s.append(sig2)
             om1.append(o1)
             om2.append(o2)

@@ -1,16 +1,16 @@
 """Chattering of the explicit and the implicit (backward-Euler) switching, side by side.
 
-For every law of the registered case studies that has the structural option ``discretisation``
+For every shipped law (in ``generated/``) of the registered case studies that has the structural option ``discretisation``
 (docs/implicit.md), on every verified scene that runs it, at the scene's sample period and at 5x
 and 10x it, the explicit and the implicit form run the same closed loop (the generated C,
 :func:`smcgen.codegen.compiled.run_c`) and are compared over the last half of the run (the part
 after reaching; :data:`WINDOW`; a run is at most :data:`MAX_SAMPLES` samples, the first part of
 its scene):
 
-* ``mean |du|``: the mean of ``|u_k - u_(k-1)|`` of the law's control (its first output);
+* ``mean |du|``: the mean of ``|u_k - u_(k-1)|`` of each control the law feeds the plant (one row each);
 * ``HF share``: the share of the power of ``u - mean(u)`` above a tenth of the Nyquist frequency;
-* ``band``: ``max |s|`` of the sliding variable ``s``;
-* ``rms e``: the RMS of the law's first tracking error (:attr:`Law.error_signals`), else of ``s``.
+* ``band``: ``max |s|`` of the channel's sliding variable (``s``, or ``s1``, ``s2``, ...);
+* ``rms e``: the RMS of the channel's tracking error (:attr:`Law.error_signals`), else of ``s``.
 
 The ratio explicit / implicit of ``mean |du|`` is the figure of docs/implicit.md (goal >= 10 at equal
 or better tracking error); :func:`chattering_table` notes every row that misses it.
@@ -69,18 +69,31 @@ def _variant(case, key: str, options: dict):
     return case.law(key, **options)
 
 
-def _signals(law, run):
-    u = run[law.outputs[0].name]
-    s = run["s"]
+def _signals(law, plant, run):
+    """``[(control name, u, s, e)]`` per channel: the law's outputs that drive the plant, its sliding
+    variables (``s`` or ``s1``, ``s2``, ...) and tracking errors (:attr:`Law.error_signals`, else ``s``), in order."""
+    outs = [o.name for o in law.outputs]
+    us = [n for n in outs if n in {i.name for i in plant.inputs}] or outs[:1]
+    ss = ["s"] if "s" in outs or "s" in run.measurement_names else [n for n in outs if n[:1] == "s" and n[1:].isdigit()]
     errs = list(getattr(law, "error_signals", ()) or [])
-    e = run[errs[0]] if errs else (s - run["s_ref"] if "s_ref" in [x.name for x in law.inputs] else s)
-    return u, s, e
+    rows = []
+    for j, un in enumerate(us):
+        sn = ss[min(j, len(ss) - 1)]
+        s = run[sn]
+        if errs:
+            e = run[errs[min(j, len(errs) - 1)]]
+        else:
+            e = s - run["s_ref"] if "s_ref" in [x.name for x in law.inputs] else s
+        rows.append((un, run[un], s, e))
+    return rows
 
 
 def chattering_pairs(cases):
     """``(case, scene, law key)`` of every explicit law with the option ``discretisation`` on each verified scene."""
     for case in cases.values():
         for entry in case.law_entries():
+            if not entry.generate:  # the shipped laws (variants kept for comparison are not repeated)
+                continue
             law = case.law(entry.key)
             if law.options.get("discretisation") != "explicit":
                 continue
@@ -121,26 +134,28 @@ def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES) -> l
     def one(job):
         _, disc, law, cl = job
         r = run_c(cl)
-        return chattering_metrics(*_signals(law, r), law.Ts) | {"status": int(r.status), "Ts": law.Ts, "samples": cl.N}
+        return [(un, chattering_metrics(u, s, e, law.Ts) | {"status": int(r.status), "Ts": law.Ts, "samples": cl.N})
+                for un, u, s, e in _signals(law, cl.plant, r)]
 
     with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
         metrics = list(pool.map(one, jobs))
     rows = {}
-    for (ident, disc, _, _), m in zip(jobs, metrics):
+    for (ident, disc, _, _), per_channel in zip(jobs, metrics):
         c, s, k, fac = ident
-        rows.setdefault(ident, {"case": c, "scene": s, "law": k, "factor": fac})[disc] = m
+        for un, m in per_channel:
+            rows.setdefault(ident + (un,), {"case": c, "scene": s, "law": k, "factor": fac, "control": un})[disc] = m
     return list(rows.values())
 
 
 def chattering_table(rows) -> Table:
     """The table of :func:`chattering_rows`, with a note on every row below the goal."""
     tab = Table("chattering", "Explicit vs implicit (backward-Euler) switching: chattering over the last half of each run",
-                ["scene", "law", "Ts [s]", "mean|du| expl", "mean|du| impl", "ratio", "HF share expl", "HF share impl",
+                ["scene", "law", "u", "Ts [s]", "mean|du| expl", "mean|du| impl", "ratio", "HF share expl", "HF share impl",
                  "band max|s| expl", "band impl", "rms e expl", "rms e impl"])
     for r in rows:
         x, m = r["explicit"], r["implicit"]
         ratio = x["mean_du"] / m["mean_du"] if m["mean_du"] > 0 else (float("nan") if x["mean_du"] == 0 else float("inf"))
-        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["Ts"], x["mean_du"], m["mean_du"], ratio, x["hf_share"],
+        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], r["control"], m["Ts"], x["mean_du"], m["mean_du"], ratio, x["hf_share"],
                          m["hf_share"], x["band"], m["band"], x["rms_e"], m["rms_e"]])
         misses = []
         if not ratio >= GOAL:
@@ -151,7 +166,7 @@ def chattering_table(rows) -> Table:
             misses.append(f"step status explicit {x['status']}, implicit {m['status']} (a rejected step holds u: the loop left "
                           "its ranges)")
         if misses:
-            tab.notes.append(f"{r['case']}:{r['scene']} {r['law']} at {m['Ts']:g} s misses the goal: {'; '.join(misses)} "
+            tab.notes.append(f"{r['case']}:{r['scene']} {r['law']} ({r['control']}) at {m['Ts']:g} s misses the goal: {'; '.join(misses)} "
                              "(docs/implicit.md#when-it-does-not-help)")
     tab.notes.append(f"Metrics over the last {WINDOW:.0%} of each run (after reaching; a run is the first {MAX_SAMPLES} samples "
                      f"of its scene at most); HF share: power of u - mean(u) above "
