@@ -275,6 +275,21 @@ def _layer(options, Delta, kappa, Ts):
     return base + Ts * kappa if options["discretisation"] == "implicit" else base
 
 
+def _implicit_layer(sw_val, s, nominal):
+    """Width of the implicit layer of the graph's ``sw = clip(s / w, -1, 1)``: ``1 / (d sw/ds)`` of its inner
+    branch when that slope is constant, else ``nominal`` (then the proof that sw = sign(s) outside fails)."""
+    def inner(*args):
+        var = [a for a in args if a.free_symbols]
+        return var[0] if len(var) == 1 else sp.Min(*args)
+
+    lin = sw_val.replace(sp.Min, inner)
+    lin = lin.replace(sp.Max, lambda *args: next((a for a in args if a.free_symbols), sp.Max(*args)))
+    slope = sp.simplify(sp.diff(lin, s))
+    if slope == 0 or slope.has(s) or slope.has(sp.Min, sp.Max):
+        return nominal
+    return sp.simplify(1 / slope)
+
+
 class TDESlidingModeAnalysis(Analysis):
     """The derived analysis of :class:`TDESlidingMode` (see the module docstring)."""
 
@@ -317,6 +332,8 @@ class TDESlidingModeAnalysis(Analysis):
         sw_val = g.sympy("sw", keep=["s"])
         Delta, _kappa = g.sym("Delta"), g.sym("kappa")
         layer = _layer(o, Delta, _kappa, law.Ts)
+        if o["discretisation"] == "implicit":  # the layer's width read off the graph: 1 / (slope of sw inside it)
+            layer = _implicit_layer(sw_val, s, layer)
         tpos = sp.Symbol("t_s", positive=True)
         ok_out = all(sp.simplify(sw_val.subs(s, side * (layer + tpos)) - side) == 0 for side in (1, -1))
         ev_sw = Evidence(f"sw(s) = sign(s) for |s| > {layer}", ok_out, "symbolic",
@@ -341,7 +358,7 @@ class TDESlidingModeAnalysis(Analysis):
             rate = sp.simplify(sp.diff(s_expr, cm.extra[-1][1]) / sp.diff(s_expr, r))
         return {"sdot": sdot_full, "sdot_out": sdot_out, "surface_rate": rate, "Vdot_out": sp.expand(s * sdot_out).subs(s * sp.sign(s), sp.Abs(s)),
                 "missing": missing, "evidence": cm.evidence, "ev_sw": ev_sw, "red": red, "Gmax": Gmax,
-                "inside_slope": inside, "plant": self._plant_facts()}
+                "inside_slope": inside, "plant": self._plant_facts(), "layer": layer}
 
     def _plant_facts(self):
         plant = self.plant
@@ -468,7 +485,8 @@ class TDESlidingModeAnalysis(Analysis):
         if red.eta is None:
             return None
         eta = numeric(red.eta, {**values, "G_tilde_max": a["G_tilde_max"]})
-        layer = float(_layer(self.law.options, values["Delta"], values["kappa"], self.law.Ts))
+        layer = numeric(self.derived["layer"], values) if self.law.options["discretisation"] == "implicit" else (
+            float(_layer(self.law.options, values["Delta"], values["kappa"], self.law.Ts)))
         return Reaching(["s"], [eta], [layer], "s ds/dt <= -eta |s|")
 
     def bounds(self, values, assumptions=None):

@@ -188,3 +188,62 @@ def test_fst_smc_implicit_c_is_bit_identical_to_its_reference():
     case = get_case("fomr")
     r = verify_one(case, case.scenario("case2_implicit"), "fomr_fst_smc_implicit", horizon=2.0, tol=0.0)
     assert r["passed"] and r["bit_identical"] and r["samples"] == 2000, r
+
+
+# --- mutations of the implicit TDESlidingMode: the derived analysis must notice -----------------------------------
+
+DC = dict(name="dc_motor_smc", output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
+          gains={"chi": 1500.0, "lam": 20.0, "kappa": 200.0, "Delta": 0.5},
+          assume={"chi_plant": 1250.0, "G_tilde_max": 50.0, "s0": 20.0}, switching="sign", discretisation="implicit")
+
+
+def _checks(law):
+    return {c.name: c for c in law.conditions(law.resolve())}
+
+
+def test_implicit_unmutated_derives_the_one_step_layer():
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    c = _checks(TDESlidingMode(1e-3, **DC))
+    assert c["reaching"].applies and c["reaching"].bound == pytest.approx(200.0)
+    assert c["discrete_boundary_layer"].value == pytest.approx(1.0)
+    assert c["ultimate_bound"].value == pytest.approx(50.0 * 1e-3 / 20.0)
+
+
+def test_implicit_layer_gain_doubled_in_the_graph(monkeypatch):
+    import smcgen.laws.blocks.switching as switching_mod
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    orig = switching_mod.implicit_sign
+    monkeypatch.setattr(switching_mod, "implicit_sign", lambda s, g, D=None: orig(s, 2.0 * g, D))
+    c = _checks(TDESlidingMode(1e-3, **DC))
+    assert c["discrete_boundary_layer"].value == pytest.approx(0.5)  # read off the graph, not assumed
+    assert c["ultimate_bound"].value == pytest.approx(2 * 50.0 * 1e-3 / 20.0)
+
+
+@pytest.mark.parametrize("mutant", [lambda s, g, D=None: ca.tanh(s / g), lambda s, g, D=None: s / g])
+def test_implicit_layer_without_the_projection_is_not_the_sign_outside(monkeypatch, mutant):
+    import smcgen.laws.blocks.switching as switching_mod
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    monkeypatch.setattr(switching_mod, "implicit_sign", mutant)
+    c = _checks(TDESlidingMode(1e-3, **DC))
+    assert c["reaching"].applies is False
+
+
+def test_implicit_switching_gain_scaled_in_the_graph():
+    from smcgen.core.symbolic import Vars
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    class Scaled(TDESlidingMode):
+        def define(self, b):
+            orig = b.p
+            b.p = Vars({**{k: orig[k] for k in orig}, "kappa": 1.5 * orig["kappa"]})
+            try:
+                super().define(b)
+            finally:
+                b.p = orig
+
+    c = _checks(Scaled(1e-3, **DC))
+    assert c["reaching"].applies and c["reaching"].bound == pytest.approx(300.0)  # 1.5 kappa, derived
+    assert c["discrete_boundary_layer"].value == pytest.approx(1.0)  # the layer scales with it: still one step
