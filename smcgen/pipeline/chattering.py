@@ -197,13 +197,15 @@ def float_rows(cases, samples: int = FLOAT_SAMPLES) -> list[dict]:
 def float_table(rows) -> Table:
     """The table of :func:`float_rows`."""
     tab = Table("chattering_float", "Float32 build, explicit vs implicit switching: closed-loop state envelope against the double reference",
-                ["scene", "law", "samples", "envelope expl", "envelope impl", "bound", "passed expl", "passed impl"])
+                ["scene", "law", "samples", "envelope expl", "envelope impl", "impl / expl", "status expl", "status impl"])
     for r in rows:
         x, m = r["explicit"], r["implicit"]
-        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["compared_samples"], x["envelope"], m["envelope"], m["bound"],
-                         x["passed"], m["passed"]])
-    tab.notes.append("Envelope: max over the plant states of max_k |x_float - x_double| / max_k |x_double| "
-                     "(smcgen.pipeline.verify.float_envelope).")
+        ratio = m["envelope"] / x["envelope"] if x["envelope"] > 0 else float("nan")
+        tab.rows.append([f"{r['case']}:{r['scene']}", r["law"], m["compared_samples"], x["envelope"], m["envelope"], ratio,
+                         x["float_status"], m["float_status"]])
+    tab.notes.append("Envelope: max over the plant states of max_k |x_float - x_double| / max_k |x_double| over the first "
+                     f"{FLOAT_SAMPLES} samples (smcgen.pipeline.verify.float_envelope); the measured bound of each shipped law's "
+                     "explicit form is in tests/test_c_float.py.")
     return tab
 
 
