@@ -247,3 +247,31 @@ def test_implicit_switching_gain_scaled_in_the_graph():
     c = _checks(Scaled(1e-3, **DC))
     assert c["reaching"].applies and c["reaching"].bound == pytest.approx(300.0)  # 1.5 kappa, derived
     assert c["discrete_boundary_layer"].value == pytest.approx(1.0)  # the layer scales with it: still one step
+
+
+@pytest.mark.parametrize("kind", ["sta", "msta2", "fsta"])
+def test_reaching_law_tde_one_step_adds_the_delay_estimate(kind):
+    """one_step = "tde": the second step's model is s_(k+1) = s_k + Ts (u_k + xi_hat), xi_hat = (s_k - s_(k-1))/Ts - u_(k-1)."""
+    from smcgen.laws.pda.sta_reaching import REACHING_CLASSES
+
+    Ts = 1e-4
+    law = REACHING_CLASSES[kind](Ts, discretisation="implicit", one_step="tde")
+    g = law.params.defaults()
+    k1 = g["k1"]
+    ks = g["k2"] if kind == "msta2" else 0.0
+    kw = {"sta": g["k2"], "msta2": g.get("k3", 0.0), "fsta": g.get("k3", 0.0) / 2.0}[kind]
+    k4 = g.get("k4", 0.0) if kind == "msta2" else 0.0
+    inst = law.instance()
+    s0 = 0.3
+    u0 = inst.step(s=s0, s_ref=0.0)["u"]
+    s1 = s0 + Ts * (u0 + 3.0)  # a plant ds/dt = u + 3
+    out = inst.step(s=s1, s_ref=0.0)
+    xi_hat = (s1 - s0) / Ts - u0
+    assert xi_hat == pytest.approx(3.0, rel=1e-6)  # the estimate acts in this check
+    f = -g["k2"] * _sig(s1, g["p"]) if kind == "fsta" else 0.0
+    w_1 = out["omega"]
+    s2 = _brute(1.0 + Ts * ks + Ts * Ts * k4, Ts * k1, Ts * Ts * kw, s1 + Ts * (w_1 + f + xi_hat))
+    assert s1 + Ts * (out["u"] + xi_hat) == pytest.approx(s2, rel=1e-9)
+    nominal = REACHING_CLASSES[kind](Ts, discretisation="implicit", one_step="nominal").instance()
+    nominal.step(s=s0, s_ref=0.0)
+    assert nominal.step(s=s1, s_ref=0.0)["u"] != pytest.approx(out["u"], rel=1e-6)  # the estimate changes the step

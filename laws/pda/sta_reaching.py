@@ -21,7 +21,10 @@ Option ``discretisation`` (default ``"explicit"``, the paper's): ``"implicit"`` 
 step of the reaching law (:func:`.blocks.reaching.implicit_reaching`, Brogliato, Polyakov and Efimov 2020):
 ``u = ds/dt`` at ``(s_(k+1), omega_(k+1))`` of the one-step model ``s_(k+1) = s_k + Ts u`` (the plant's
 ``ds/dt = u + xi`` with ``xi = 0``), in closed form; FSTA's ``-k2 sig(s)^p`` stays explicit
-(docs/equations.md#sall-implicit).
+(docs/equations.md#sall-implicit).  Option ``one_step`` (implicit only): ``"tde"`` (default): the one-step model adds the time-delay estimate
+``xi_hat = (s_k - s_(k-1)) / Ts - u_(k-1)`` of the disturbance (0 at the first sample), so the step also
+cancels the ``xi`` of the last sample (residual ``|s| ~ Ts^2 |dxi/dt|``); ``"nominal"``: ``xi = 0`` (residual
+``|s| ~ Ts |xi|``, docs/implicit.md).
 
 The laws act on ``s - s_ref`` with an exogenous ``s_ref`` (0 in Section 3, where ``s - 0.0`` is ``s``
 bit for bit).  ``s_ref`` exists because the spine's closed-loop C template does not compile a law
@@ -34,11 +37,11 @@ import dataclasses
 import casadi as ca
 
 from smcgen.core.law import Law, Option
-from smcgen.core.params import Condition, Param, ParamSet, positive
+from smcgen.core.params import Condition, Param, ParamSet, ParameterError, positive
 from smcgen.core.symbolic import Signal
 from smcgen.models.sliding_variable import S_RANGE, SlidingVariable
 
-from smcgen.laws.blocks.memory import AntiWindup, check_limits
+from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, sample_index
 from smcgen.laws.blocks.reaching import implicit_reaching, reaching_law, twisting_state
 from smcgen.laws.blocks.switching import check_discretisation
 
@@ -47,6 +50,9 @@ INPUTS = (dataclasses.replace(SlidingVariable.outputs[0]),
                  range_reason="a target within the range of s"))
 OUTPUTS = (Signal("u", "1/s", "reaching-law right-hand side ds/dt without the disturbance"),
            Signal("omega", "1/s", "super-twisting state omega"))
+
+
+ONE_STEP = ("nominal", "tde")
 
 
 def _k(name, default, eq, doc, source="paper"):
@@ -61,27 +67,43 @@ class _Reaching(Law):
     gains: tuple = ()
     option_docs = (Option("u_limits", "limits of u; none: not limited (docs/equations.md#sall-actuator-limits)"),
                    Option("discretisation", "explicit (forward Euler, the paper's) or implicit (backward-Euler reaching step, "
-                          "docs/equations.md#sall-implicit)", applies=lambda o: o["discretisation"] != "explicit"))
+                          "docs/equations.md#sall-implicit)", applies=lambda o: o["discretisation"] != "explicit"),
+                   Option("one_step", "one-step model of the implicit step: nominal (xi = 0) or tde (xi by time-delay estimation)",
+                          applies=lambda o: o["discretisation"] == "implicit"))
 
     @classmethod
     def default_options(cls):
-        return {"u_limits": None, "discretisation": "explicit"}
+        return {"u_limits": None, "discretisation": "explicit", "one_step": "tde"}
 
     def validate_options(self):
         self.options["u_limits"] = check_limits(self.title, "u_limits", self.options["u_limits"])
         check_discretisation(self.title, self.options["discretisation"])
+        if self.options["one_step"] not in ONE_STEP:
+            raise ParameterError(f"{self.title}: option one_step = {self.options['one_step']!r} violates one_step in {ONE_STEP}")
 
     def define(self, b):
         lim = self.options["u_limits"]
         aw = AntiWindup(b, lim)
         st = twisting_state(b, "omega")
         sigma = b.inp.s - b.inp.s_ref  # = s exactly when s_ref = 0
-        step = implicit_reaching if self.options["discretisation"] == "implicit" else reaching_law
-        sdot, wdot = step(b, self.kind, sigma, st.omega, *[b.p[g] for g in self.gains])
+        gains = [b.p[g] for g in self.gains]
+        u_prev = None
+        if self.options["discretisation"] != "implicit":
+            sdot, wdot = reaching_law(b, self.kind, sigma, st.omega, *gains)
+        elif self.options["one_step"] == "tde":
+            u_prev = b.state("u_prev", 1, 0.0, doc="applied u of the previous sample (time-delay estimate)")
+            xi_hat = b.tag("xi_hat", ca.if_else(sample_index(b) >= 1, backward_difference(b, "s", sigma) - u_prev, 0.0),
+                           eq="docs/equations.md#sall-implicit", doc="time-delay estimate of xi: (s_k - s_(k-1))/Ts - u_(k-1)",
+                           role="estimate")
+            sdot, wdot = implicit_reaching(b, self.kind, sigma, st.omega, *gains, drift=xi_hat)
+        else:
+            sdot, wdot = implicit_reaching(b, self.kind, sigma, st.omega, *gains)
         st.commit(wdot, aw, 1.0)  # u = ds/dt contains +omega
         aw.commit(sdot)
         if lim is not None:
             sdot = ca.fmin(ca.fmax(sdot, lim[0]), lim[1])
+        if u_prev is not None:
+            b.update("u_prev", sdot)
         b.output("u", sdot)
         b.output("omega", st.omega)
 
