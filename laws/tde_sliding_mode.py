@@ -443,6 +443,17 @@ class TDESlidingModeAnalysis(Analysis):
                                latex=r"t_r \le |s(0)|/(\kappa-\tilde G_{\max})", required=False, origin="derived",
                                origin_detail="from the derived margin", assumed={"s0": a["s0"]}, evidence=rev))
         implicit = law.options["discretisation"] == "implicit"
+        if implicit:
+            # outside the layer |s| decreases by at least Ts eta per sample (the derived margin); inside the sign layer
+            # (the derived slope -1/Ts) one sample maps s to -Ts G_tilde: finite-step reaching of the residual band
+            width = numeric(d["layer"], values)
+            steps = math.floor(max(a["s0"] - width, 0.0) / (Ts * eta)) + 2 if eta > 0 else math.inf
+            out.append(CheckResult("finite_step_reaching", "k_r <= floor((|s(0)| - layer) / (Ts eta)) + 2 samples to the band",
+                                   "implicit reaching", eta > 0, value=float(steps),
+                                   detail=f"|s(0)| = {a['s0']:.6g}, layer {width:.6g}, Ts eta = {Ts * eta:.6g}",
+                                   required=False, origin="derived",
+                                   origin_detail="the derived margin outside the implicit layer and its derived width",
+                                   assumed={"s0": a["s0"], "G_tilde_max": gmax}, evidence=rev))
         if law.options["switching"] == "sat" or implicit:
             c = d["inside_slope"]
             linear = c is not None and all(x.name in values for x in c.free_symbols)

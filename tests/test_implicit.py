@@ -208,6 +208,25 @@ def test_implicit_unmutated_derives_the_one_step_layer():
     assert c["reaching"].applies and c["reaching"].bound == pytest.approx(200.0)
     assert c["discrete_boundary_layer"].value == pytest.approx(1.0)
     assert c["ultimate_bound"].value == pytest.approx(50.0 * 1e-3 / 20.0)
+    # s(0) = 20, layer Ts kappa = 0.2, Ts (kappa - G_tilde_max) = 0.15 per sample
+    assert c["finite_step_reaching"].value == float(int((20.0 - 0.2) / 0.15) + 2)
+
+
+def test_implicit_finite_step_reaching_holds_on_the_derived_model():
+    """On the derived one-step model s_(k+1) = s_k - Ts kappa sw_k - Ts G_tilde (|G_tilde| <= G_tilde_max) the
+    band |s| <= Ts G_tilde_max is reached within the derived number of samples, for the worst-case disturbance."""
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    law = TDESlidingMode(1e-3, **DC)
+    c = _checks(law)
+    Ts, kappa, gmax, s = 1e-3, 200.0, 50.0, 20.0
+    k = 0
+    while abs(s) > Ts * gmax * (1 + 1e-12):
+        sw = min(max(s / (Ts * kappa), -1.0), 1.0)
+        s = s - Ts * kappa * sw + Ts * gmax * np.sign(s)  # the disturbance pushes away from 0
+        k += 1
+        assert k < 10**6
+    assert k <= c["finite_step_reaching"].value
 
 
 def test_implicit_layer_gain_doubled_in_the_graph(monkeypatch):
