@@ -605,8 +605,9 @@ class PDACase(CaseStudy):
               for sc, title, per in SOE_SCENES for sfx, spec in SOE_VARIANTS],
             Scenario("reach_s0_10", "Section 3, scene one: s(0) = 10, xi = 3 sin t", REACHING, reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200", "Section 3, scene two: s(0) = 200, xi = 3 sin t", REACHING, reaching_scene(200.0, 10.0)),
-            Scenario("cos_T1_implicit", "Scene three, AFSTA-FONTSM with the implicit FSTA step (not from paper)",
-                     ["pda_afsta_fontsm_implicit"], pda_scene("cos", 1.0)),
+            # the proposed law with the implicit FSTA step on the paper's scenes (not from paper, docs/implicit.md)
+            *[Scenario(f"{key}_implicit", f"{title}, AFSTA-FONTSM with the implicit FSTA step (not from paper)",
+                       ["pda_afsta_fontsm_implicit"], pda_scene(kind, per, load)) for key, title, kind, per, load in PAPER_SCENES],
             Scenario("reach_s0_10_implicit", "Section 3, scene one, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
                      reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200_implicit", "Section 3, scene two, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
