@@ -143,13 +143,16 @@ def test_tde_sliding_mode_implicit_conditions_derive_from_its_graph(switching):
     assert law.analysis().reaching(v).layer == [pytest.approx(width, rel=1e-12)]
 
 
-def test_tde_sliding_mode_implicit_c_is_bit_identical_to_its_reference():
+@pytest.mark.parametrize("switching", ["sign", "sat"])
+def test_tde_sliding_mode_implicit_c_is_bit_identical_to_its_reference(switching):
+    """The README motor's law, implicit, on both of its scenes over their whole horizon."""
     from smcgen.pipeline.verify import verify_loop
 
-    case, law = _motor("implicit", "sign")
-    cl = case.scenarios()[1].make(law).truncated(400)
-    d = verify_loop(cl, tol=0.0)
-    assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0
+    case, law = _motor("implicit", switching)
+    for sc in case.scenarios():
+        cl = sc.make(law)
+        d = verify_loop(cl, tol=0.0)
+        assert d["passed"] and d["max_rel_dx"] == 0.0 and d["max_rel_du"] == 0.0 and d["compared_samples"] == cl.N, (sc.key, d)
     sw = np.clip(cl.run_reference()["s"] / (law.Ts * law.params.defaults()["kappa"]), -1.0, 1.0)
     assert np.max(np.abs(sw)) > 0  # the switching term acts in this run
 
