@@ -177,8 +177,6 @@ class GTESTDCase(CaseStudy):
             Scenario("case1", "Case I: sign vs saturation (no disturbance)",
                      ["gtestd_tde_anngfoftsmc_mfipidc", "gtestd_tde_anngfoftsmc_mfipidc_sat"], self._make()),
             Scenario("case2", "Case II: no disturbance", main, self._make()),
-            Scenario("case2_implicit", "Case II, the proposed law with the implicit (backward-Euler) sign (not from paper)",
-                     ["gtestd_tde_anngfoftsmc_mfipidc_implicit"], self._make()),
             Scenario("case3", "Case III: resistance disturbance R = 3.08(1 + 0.0045 dT1*/dt)", main, self._make("case3")),
             Scenario("case3_tcr", "Case III variant: R = 3.08(1 + 0.0045 (T1 - T0)) (temperature coefficient)", main,
                      self._make("tcr")),
@@ -190,6 +188,12 @@ class GTESTDCase(CaseStudy):
             Scenario("hazard_pid_unfiltered", "Hazard: PID with an unfiltered derivative (Case II)", ["gtestd_pid"], self._make(),
                      law_options={"gtestd_pid": {"derivative": "unfiltered"}}, verify=False),
         ]
+        # the proposed law with the implicit (backward-Euler) sign on the scenes of its explicit form (not from paper)
+        imp = "gtestd_tde_anngfoftsmc_mfipidc_implicit"
+        base += [Scenario(f"{sc.key}_implicit", f"{sc.title}, the proposed law with the implicit sign (not from paper)", [imp],
+                          sc.make, law_options={imp: sc.law_options["gtestd_tde_anngfoftsmc_mfipidc"]}
+                          if "gtestd_tde_anngfoftsmc_mfipidc" in sc.law_options else {})
+                 for sc in base if sc.key in ("case2", "case3", "case3_tcr", "case2_limited")]
         # the proposed law's D^phi e by the SOE-GL operator instead of GL (not from paper; tables only, no plots)
         soe = [Scenario(f"case2{sfx}", f"Case II, D^phi e by the SOE-GL operator ({spec.memory} memory)",
                         ["gtestd_tde_anngfoftsmc_mfipidc"], self._make(),
