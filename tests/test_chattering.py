@@ -52,3 +52,18 @@ def test_float_rows_of_the_motor():
         env = rows[0][d]
         assert env["compared_samples"] == env["samples"] > 0 and 0 < env["envelope"] <= env["bound"] and env["passed"]
     assert float_table(rows).rows[0][1] == "dc_motor_smc"
+
+
+def test_report_writes_both_tables(tmp_path):
+    from pathlib import Path
+
+    from smcgen.pipeline.chattering import chattering_report
+    from smcgen.pipeline.user import load_case
+
+    case = load_case(Path(__file__).resolve().parents[1] / "examples" / "dc_motor.py")
+    said = []
+    md = chattering_report({case.key: case}, tmp_path, say=said.append, factors=(1,))
+    assert md[0] == "## Explicit vs implicit switching" and "dc_motor_smc" in md[2]
+    files = sorted(p.name for p in (tmp_path / "chattering").iterdir())
+    assert any(f.startswith("chattering.") for f in files) and any(f.startswith("chattering_float.") for f in files), files
+    assert len(said) == 2
