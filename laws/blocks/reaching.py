@@ -219,7 +219,7 @@ def _implicit_terms(kind, s, gains):
 
 
 def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
-    """Backward-Euler step of the reaching law ``kind``: ``(ds/dt, omega_(k+1))``; tags ``s_next``, ``sdot``, ``omega_dot``.
+    """Backward-Euler step of the reaching law ``kind``: ``(ds/dt, domega/dt)``; tags ``z_step``, ``v_step``, ``s_next``, ``sdot``, ``omega_dot``.
 
     ``ds/dt`` is the right-hand side at ``(s_(k+1), omega_(k+1))`` of the inclusion solved by
     :func:`sta_inclusion` (module docstring), so ``s_k + Ts ds/dt = s_(k+1)`` for the one-step model
@@ -248,8 +248,11 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
         raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
     h = b.Ts
     k1, ks, kw, k4, f = _implicit_terms(kind, s, gains)
-    z = s + h * (omega + f + drift)
+    z = b.tag("z_step", s + h * (omega + f + drift), eq="docs/equations.md#sall-implicit",
+              doc="implicit step: right-hand side z = s_k + Ts (omega_k + f_k + drift) of the inclusion", role="intermediate")
     s1, sq1, v = sta_inclusion(z, 1.0 + h * ks + h * h * k4, h * k1, h * h * kw)
+    v = b.tag("v_step", v, eq="docs/equations.md#sall-implicit", doc="implicit step: selected sign v = clip(z / d, -1, 1)",
+              role="intermediate")
     b.tag("s_next", s1, eq="docs/equations.md#sall-implicit", doc="implicit step: predicted s_(k+1) of the one-step model",
           role="intermediate")
     wdot = -kw * v - k4 * s1

@@ -110,7 +110,7 @@ def implicit_switching(b, name: str, s, I_prev, zeta1, zeta2, alpha, sigma1, sig
     solved by :func:`.reaching.sta_inclusion` (``v`` the selected sign); then
     ``Omega2 = (zeta1^2 / 2) v + rest``, ``I_k = I_(k-1) + Ts Omega2`` and
     ``sw = -sigma1 zeta1 sig(s_(k+1))^0.5 + f - sigma2 I_k`` (so ``s_k + Ts sw = s_(k+1)``).  Tags
-    ``<name>_s_next``.
+    ``<name>_z``, ``<name>_v``, ``<name>_s_next``.
 
     Parameters
     ----------
@@ -136,8 +136,11 @@ def implicit_switching(b, name: str, s, I_prev, zeta1, zeta2, alpha, sigma1, sig
     h = b.Ts
     rest = (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5) + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0)
     sa = zeta2 * sig(s, alpha)
-    z = s + h * (-sigma2 * I_prev - sigma1 * sa - h * sigma2 * rest)
+    z = b.tag(f"{name}_z", s + h * (-sigma2 * I_prev - sigma1 * sa - h * sigma2 * rest), eq="docs/equations.md#sall-implicit",
+              doc="implicit step: right-hand side z of the inclusion", role="intermediate")
     s1, sq1, v = sta_inclusion(z, 1.0, h * sigma1 * zeta1, h * h * sigma2 * (0.5 * zeta1 * zeta1))
+    v = b.tag(f"{name}_v", v, eq="docs/equations.md#sall-implicit", doc="implicit step: selected sign v = clip(z / d, -1, 1)",
+              role="intermediate")
     b.tag(f"{name}_s_next", s1, eq="docs/equations.md#sall-implicit", doc="implicit step: predicted s_(k+1) of the one-step model",
           role="intermediate")
     o1 = zeta1 * sq1 + sa
