@@ -297,3 +297,51 @@ def test_reaching_law_tde_one_step_adds_the_delay_estimate(kind):
     nominal = REACHING_CLASSES[kind](Ts, discretisation="implicit", one_step="nominal").instance()
     nominal.step(s=s0, s_ref=0.0)
     assert nominal.step(s=s1, s_ref=0.0)["u"] != pytest.approx(out["u"], rel=1e-6)  # the estimate changes the step
+
+
+# --- derived conditions of the implicit reaching laws (laws/pda/implicit_analysis.py) and their mutations ---------
+
+@pytest.mark.parametrize("kind", ["sta", "msta1", "msta2", "fsta"])
+@pytest.mark.parametrize("one_step", ["tde", "nominal"])
+def test_implicit_reaching_conditions_derive_from_the_step(kind, one_step):
+    from smcgen.laws.pda.sta_reaching import REACHING_CLASSES
+
+    law = REACHING_CLASSES[kind](1e-4, discretisation="implicit", one_step=one_step)
+    c = {r.name: r for r in law.conditions(law.resolve())}
+    assert c["one_step_reaching"].applies and c["one_step_reaching"].passed
+    assert 0 < c["one_step_reaching"].value <= c["one_step_reaching"].bound
+    band = c["residual_band"].value
+    assert band == pytest.approx(1e-8 * 3.0 if one_step == "tde" else 1e-4 * 3.0)
+    assert REACHING_CLASSES[kind](1e-4).conditions(law.resolve()) == []  # the explicit form states none, as before
+
+
+@pytest.mark.parametrize("mutant", ["dead_zone", "sqrt_gain", "drift"])
+def test_implicit_reaching_mutations_are_caught(monkeypatch, mutant):
+    import smcgen.laws.blocks.reaching as reaching_mod
+    from smcgen.laws.pda.sta_reaching import MSTA2Reaching
+
+    orig = reaching_mod.sta_inclusion
+    if mutant == "dead_zone":
+        monkeypatch.setattr(reaching_mod, "sta_inclusion", lambda z, a, c, d: orig(z, a, c, 1.5 * d))
+    elif mutant == "sqrt_gain":
+        monkeypatch.setattr(reaching_mod, "sta_inclusion", lambda z, a, c, d: orig(z, a, 0.9 * c, d))
+    else:  # the one-step model without the delay estimate while the law says tde
+        import smcgen.laws.pda.sta_reaching as sr
+
+        step = reaching_mod.implicit_reaching
+        monkeypatch.setattr(sr, "implicit_reaching", lambda b, kind, s, w, *g, drift=0.0: step(b, kind, s, w, *g))
+    law = MSTA2Reaching(1e-4, discretisation="implicit")
+    c = {r.name: r for r in law.conditions(law.resolve())}
+    assert c["one_step_reaching"].applies is False
+
+
+def test_implicit_reaching_band_holds_along_the_section3_scene():
+    from smcgen.codegen.compiled import run_c
+    from smcgen.pipeline.registry import get_case
+
+    case = get_case("pda")
+    law = case.law("pda_msta2_reaching_implicit")
+    band = {r.name: r for r in law.conditions(law.resolve())}["residual_band"].value
+    r = run_c(case.scenario("reach_s0_10_implicit").make(law))
+    s = r["s"]
+    assert np.max(np.abs(s[len(s) // 2:])) <= band

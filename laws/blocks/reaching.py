@@ -202,9 +202,21 @@ def sta_inclusion(z, a, c, d):
     return sz * r * r, sz * r, ca.fmin(ca.fmax(z / d, -1.0), 1.0)
 
 
-# coefficients of the implicit step: (k1, ks of s in ds/dt, kw of v in domega/dt, k4 of s in domega/dt,
-# explicit extra term f of ds/dt) for each law of Table 1
-def _implicit_terms(kind, s, gains):
+def implicit_coefficients(kind, s, gains):
+    """``(k1, ks, kw, k4, f)`` of the implicit step of the Table-1 law ``kind`` (module docstring).
+
+    ``k1`` multiplies ``sig(s)^(1/2)`` and ``ks`` s in ds/dt, ``kw`` the sign and ``k4`` s in domega/dt;
+    ``f`` is the explicit term of ds/dt at ``s`` (FSTA's ``-k2 sig(s)^p``, else 0).
+
+    Parameters
+    ----------
+    kind : {"sta", "msta1", "msta2", "fsta"}
+        Which law.
+    s : casadi.SX or float
+        ``s_k`` (for ``f``).
+    gains : sequence
+        The law's gains in the order of its right-hand side.
+    """
     if kind == "sta":
         k1, k2 = gains
         return k1, 0.0, k2, 0.0, 0.0
@@ -247,7 +259,7 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
     if kind not in REACHING_LAWS:
         raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
     h = b.Ts
-    k1, ks, kw, k4, f = _implicit_terms(kind, s, gains)
+    k1, ks, kw, k4, f = implicit_coefficients(kind, s, gains)
     z = b.tag("z_step", s + h * (omega + f + drift), eq="docs/equations.md#sall-implicit",
               doc="implicit step: right-hand side z = s_k + Ts (omega_k + f_k + drift) of the inclusion", role="intermediate")
     s1, sq1, v = sta_inclusion(z, 1.0 + h * ks + h * h * k4, h * k1, h * h * kw)

@@ -44,6 +44,8 @@ from smcgen.models.sliding_variable import S_RANGE, SlidingVariable
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, sample_index
 from smcgen.laws.blocks.reaching import implicit_reaching, reaching_law, twisting_state
 from smcgen.laws.blocks.switching import check_discretisation
+from smcgen.laws.pda.implicit_analysis import ASSUMPTIONS as IMPLICIT_ASSUMPTIONS
+from smcgen.laws.pda.implicit_analysis import conditions as implicit_conditions
 
 INPUTS = (dataclasses.replace(SlidingVariable.outputs[0]),
           Signal("s_ref", "-", "target of the sliding variable (0 in Section 3)", range=S_RANGE,
@@ -74,6 +76,15 @@ class _Reaching(Law):
     @classmethod
     def default_options(cls):
         return {"u_limits": None, "discretisation": "explicit", "one_step": "tde"}
+
+    @property
+    def assumptions(self):
+        return IMPLICIT_ASSUMPTIONS if self.options["discretisation"] == "implicit" else ParamSet([])
+
+    def conditions(self, values, assumptions=None):
+        if self.options["discretisation"] != "implicit":
+            return super().conditions(values, assumptions)
+        return implicit_conditions(self, values, assumptions)  # derived on the step (laws/pda/implicit_analysis.py)
 
     def validate_options(self):
         self.options["u_limits"] = check_limits(self.title, "u_limits", self.options["u_limits"])
