@@ -144,6 +144,12 @@ class GTESTDCase(CaseStudy):
                 "gtestd_tde_anngfoftsmc_mfipidc_sat", "TDE-ANNGFOFTSMC-MFIPIDC (sat)",
                 _factory(TDEANNGFOFTSMCMFIPIDC, "gtestd_tde_anngfoftsmc_mfipidc_sat", "TDE-ANNGFOFTSMC-MFIPIDC (sat)", switching="sat"),
             ),
+            LawEntry(  # not from paper: the backward-Euler sign (docs/implicit.md)
+                "gtestd_tde_anngfoftsmc_mfipidc_implicit", "TDE-ANNGFOFTSMC-MFIPIDC (implicit sign)",
+                _factory(TDEANNGFOFTSMCMFIPIDC, "gtestd_tde_anngfoftsmc_mfipidc_implicit", "TDE-ANNGFOFTSMC-MFIPIDC (implicit sign)",
+                         discretisation="implicit"),
+                generate=False,
+            ),
         ]
 
     @staticmethod
@@ -182,6 +188,12 @@ class GTESTDCase(CaseStudy):
             Scenario("hazard_pid_unfiltered", "Hazard: PID with an unfiltered derivative (Case II)", ["gtestd_pid"], self._make(),
                      law_options={"gtestd_pid": {"derivative": "unfiltered"}}, verify=False),
         ]
+        # the proposed law with the implicit (backward-Euler) sign on the scenes of its explicit form (not from paper)
+        imp = "gtestd_tde_anngfoftsmc_mfipidc_implicit"
+        base += [Scenario(f"{sc.key}_implicit", f"{sc.title}, the proposed law with the implicit sign (not from paper)", [imp],
+                          sc.make, law_options={imp: sc.law_options["gtestd_tde_anngfoftsmc_mfipidc"]}
+                          if "gtestd_tde_anngfoftsmc_mfipidc" in sc.law_options else {})
+                 for sc in base if sc.key in ("case2", "case3", "case3_tcr", "case2_limited")]
         # the proposed law's D^phi e by the SOE-GL operator instead of GL (not from paper; tables only, no plots)
         soe = [Scenario(f"case2{sfx}", f"Case II, D^phi e by the SOE-GL operator ({spec.memory} memory)",
                         ["gtestd_tde_anngfoftsmc_mfipidc"], self._make(),
