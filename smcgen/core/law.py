@@ -525,7 +525,18 @@ class StepBuilder:
         """
         if name in self.outputs:
             raise SmcgenError(f"law {self.law.name}: output {name!r} set twice")
-        self.outputs[name] = ca.SX(value) if not isinstance(value, ca.SX) else value
+        try:
+            v = ca.SX(value) if not isinstance(value, ca.SX) else value
+        except (TypeError, NotImplementedError, RuntimeError):
+            raise SmcgenError(f"law {self.law.name}: output {name!r} = {value!r} is not a CasADi expression or a number") from None
+        declared = [s.name for s in self.law.outputs]
+        if name not in declared:
+            raise SmcgenError(f"law {self.law.name}: output {name!r} is not declared{did_you_mean(name, declared)}; "
+                              f"declared outputs: {', '.join(declared) or 'none'}")
+        if v.shape != (1, 1):
+            raise SmcgenError(f"law {self.law.name}: output {name!r} is declared of size 1 (a scalar Signal) but is set to an "
+                              f"expression of size {v.shape[0]}x{v.shape[1]}; set it to one scalar (b.output({name!r}, value[0]))")
+        self.outputs[name] = v
 
 
 class Law:

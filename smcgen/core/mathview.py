@@ -23,6 +23,9 @@ import sys
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.printing.pretty.pretty import PrettyPrinter
+from sympy.printing.pretty.pretty_symbology import modifier_dict, pretty_use_unicode
+from sympy.printing.pretty.stringpict import prettyForm
 from smcgen.core.translate import casadi_to_sympy
 from smcgen.core.diskcache import cached, key_digest, source_digest
 
@@ -47,13 +50,58 @@ class MathItem:
             return self.expr
         if unicode is None:
             unicode = _terminal_unicode()
-        return sp.pretty(self.expr, use_unicode=unicode, wrap_line=False)
+        return pretty_text(self.expr, unicode)
 
     def plain(self) -> str:
         return self.expr if isinstance(self.expr, str) else sp.sstr(self.expr)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "eq": self.eq, "text": self.plain(), "latex": self.latex, "is_text": self.is_text}
+
+
+def _accent_subscript(name: str) -> bool:
+    """True when SymPy's pretty printer would read a subscript of ``name`` as an accent.
+
+    SymPy prints ``x1_ref_ddot`` as ``x_1_ref_ḋ``: the subscript ``ddot`` ends with the accent word
+    ``dot``, so its ``d`` gets a dot.  Such names are printed as written instead.
+    """
+    parts = name.split("_")[1:]
+    return any(p.lower().endswith(k) and len(p) > len(k) for p in parts for k in modifier_dict)
+
+
+class _NamePrinter(PrettyPrinter):
+    """SymPy's pretty printer, except that a symbol whose subscripts would turn into accents
+    (:func:`_accent_subscript`) is printed as written: its first part as SymPy shows it (a Greek
+    letter), the rest verbatim (``theta_ref_ddot`` -> ``θ_ref_ddot``, ``x1_ref_ddot`` as written)."""
+
+    def _print_Symbol(self, e, bold_name=False):
+        if not _accent_subscript(e.name):
+            return super()._print_Symbol(e, bold_name)
+        head, rest = e.name.split("_", 1)
+        first = str(super()._print_Symbol(sp.Symbol(head), bold_name)) if head.isalpha() else head
+        return prettyForm(first + "_" + rest)
+
+
+def pretty_text(expr, unicode: bool = True) -> str:
+    """``expr`` as terminal text (``sympy.pretty``), signal names kept readable.
+
+    Parameters
+    ----------
+    expr : sympy.Basic
+        The expression or relation.
+    unicode : bool, optional
+        Unicode (Greek letters, subscripts) or plain ASCII.
+
+    Returns
+    -------
+    str
+        The text; a name such as ``x1_ref_ddot`` stays ``x1_ref_ddot``, never ``x_1_ref_ḋ``.
+    """
+    flag = pretty_use_unicode(unicode)  # as sympy.pretty does: the symbol tables follow the flag
+    try:
+        return _NamePrinter({"use_unicode": unicode, "wrap_line": False}).doprint(expr)
+    finally:
+        pretty_use_unicode(flag)
 
 
 def _terminal_unicode() -> bool:
