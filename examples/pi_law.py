@@ -24,7 +24,6 @@ Several instances of the class live side by side with their own ``name=`` (and `
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import casadi as ca
@@ -45,17 +44,6 @@ PLANT_MODEL = ParamSet([
 ])
 
 
-def _with_defaults(pset: ParamSet, values: dict | None, owner: str) -> ParamSet:
-    """``pset`` with other defaults, each checked against its conditions."""
-    values = dict(values or {})
-    unknown = sorted(set(values) - set(pset.names))
-    if unknown:
-        raise ParameterError(f"{owner}: unknown name {unknown[0]!r}; known: {', '.join(pset.names)}")
-    out = ParamSet([dataclasses.replace(p, default=float(values[p.name])) if p.name in values else p for p in pset])
-    out.resolve(owner)
-    return out
-
-
 class PI(Law):
     """PI with conditional-integration anti-windup (see the module docstring)."""
 
@@ -66,8 +54,8 @@ class PI(Law):
     def __init__(self, Ts: float, name: str | None = None, title: str | None = None, gains: dict | None = None,
                  assume: dict | None = None, **options):
         super().__init__(Ts, name=name, title=title, **options)
-        self.params = _with_defaults(GAINS, gains, self.title)
-        self.assumptions = _with_defaults(PLANT_MODEL, assume, self.title)
+        self.params = GAINS.with_defaults(gains, self.title, "gain")
+        self.assumptions = PLANT_MODEL.with_defaults(assume, self.title, "assumption")
         y, unit = self.options["output"], self.options["unit"]
         self.inputs = (Signal(y, unit, "measured output"),) + (
             (Signal(f"{y}_ref", unit, "reference"),) if self.options["setpoint"] is None else ())

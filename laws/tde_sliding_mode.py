@@ -46,7 +46,6 @@ Example (a DC-motor position loop, see the README section "Adding your own plant
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import casadi as ca
@@ -59,7 +58,7 @@ from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence, Law, Option
 from smcgen.core.params import Param, ParamSet, ParameterError, nonnegative, nonzero, positive
 from smcgen.core.symbolic import Signal
-from smcgen.core.util import c_identifier, did_you_mean
+from smcgen.core.util import c_identifier
 
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, integrate_aw
 from smcgen.laws.blocks.switching import switching_function
@@ -85,17 +84,6 @@ ASSUMPTIONS = ParamSet(
 )
 
 
-def _with_defaults(pset: ParamSet, values: dict | None, owner: str, what: str) -> ParamSet:
-    values = dict(values or {})
-    unknown = set(values) - set(pset.names)
-    if unknown:
-        k = sorted(unknown)[0]
-        raise ParameterError(f"{owner}: unknown {what} {k!r}{did_you_mean(k, pset.names)}; known: {', '.join(pset.names)}")
-    out = ParamSet([dataclasses.replace(p, default=float(values[p.name])) if p.name in values else p for p in pset], list(pset.relations))
-    out.resolve(owner, None)  # every default checked (finite, conditions) at construction
-    return out
-
-
 class TDESlidingMode(Law):
     name = "tde_sliding_mode"
     title = "TDE sliding-mode tracking law"
@@ -105,10 +93,10 @@ class TDESlidingMode(Law):
     def __init__(self, Ts: float, name: str | None = None, title: str | None = None, gains: dict | None = None,
                  assume: dict | None = None, **options):
         super().__init__(Ts, name=name, title=title, **options)
-        self.params = _with_defaults(PARAMS, gains, self.title, "gain")
+        self.params = PARAMS.with_defaults(gains, self.title, "gain")
         assume = dict(assume or {})
         assume.setdefault("chi_plant", self.params["chi"].default)
-        self.assumptions = _with_defaults(ASSUMPTIONS, assume, self.title, "assumption")
+        self.assumptions = ASSUMPTIONS.with_defaults(assume, self.title, "assumption")
         y, unit = self.options["output"], self.options["unit"]
         ins = [Signal(y, unit, "measured output"), Signal(f"{y}_ref", unit, "reference"),
                Signal(f"{y}_ref_dot", f"{unit}/s", "reference rate")]

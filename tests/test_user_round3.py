@@ -94,3 +94,45 @@ def test_pretty_names_keep_their_subscripts():
         assert "ḋ" not in text
     assert "θ_ref_ddot" in MathItem("a", sp.Symbol("theta_ref_ddot")).text(True)
     assert MathItem("a", sp.Symbol("x_1")).text(True) == "x₁"  # plain subscripts as SymPy prints them
+
+
+def _dc_with(tmp_path, repo_root, old, new):
+    src = (repo_root / "examples" / "dc_motor.py").read_text()
+    assert old in src
+    return model(tmp_path, src.replace(old, new), name="dc_motor.py")
+
+
+@pytest.mark.parametrize("old, new, code, needle", [
+    ('"kappa": 200.0', '"kapa": 200.0', 2, "unknown gain 'kapa' (did you mean 'kappa'?); known: chi, lam, kappa, Delta"),
+    ('"s0": 20.0', '"s_0": 20.0', 2, "unknown assumption 's_0' (did you mean 's0'?)"),
+    ("order=2,", "ordr=2,", 2, "unknown option 'ordr' (did you mean 'order'?)"),
+    ('"theta_ref": THETA_RANGE', '"theta_rf": THETA_RANGE', 2, "option input_ranges names unknown input 'theta_rf'"),
+    ('"kappa": 200.0', '"kappa": -1.0', 3, "parameter kappa = -1.0 violates kappa > 0 (reaching law)"),
+    ('"kappa": 200.0', '"kappa": "big"', 3, "parameter kappa = 'big' is not a number"),
+])
+def test_unknown_names_in_a_model_file_are_usage_errors(capsys, tmp_path, repo_root, old, new, code, needle):
+    """One rule for every unknown name (exit 2, as --help says); a known name with a bad value is exit 3."""
+    path = _dc_with(tmp_path, repo_root, old, new)
+    rc, out, err = run(capsys, "--model", path, "list")
+    assert rc == code and needle in one_line_error(err), err
+
+
+def test_help_documents_exit_2_for_unknown_names(capsys):
+    with pytest.raises(SystemExit):
+        main(["list", "--help"])
+    out = capsys.readouterr().out
+    assert "2 usage or input error (arguments, unknown names, model files)" in " ".join(out.split())
+
+
+def test_gain_defaults_are_public_api():
+    from smcgen.core import Param, ParameterError, ParamSet, UnknownNameError, positive
+
+    gains = ParamSet([Param("kp", 1.0, conditions=(positive(),)), Param("ki", 2.0, conditions=(positive(),))])
+    new = gains.with_defaults({"ki": 5.0}, "my law", "gain")
+    assert new.defaults() == {"kp": 1.0, "ki": 5.0} and gains.defaults() == {"kp": 1.0, "ki": 2.0}
+    with pytest.raises(UnknownNameError, match=r"my law: unknown gain 'kq' \(did you mean 'kp'\?\); known: kp, ki") as exc:
+        gains.with_defaults({"kq": 1.0}, "my law", "gain")
+    assert exc.value.exit_code == 2 and isinstance(exc.value, ParameterError)
+    with pytest.raises(ParameterError, match=r"my law: parameter ki = -1.0 violates ki > 0") as exc:
+        gains.with_defaults({"ki": -1.0}, "my law", "gain")
+    assert exc.value.exit_code == 3

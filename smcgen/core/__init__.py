@@ -9,7 +9,7 @@ The author API (what a plant or law file needs) is re-exported here::
 from .case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
 from .law import CheckResult, Law, LawInstance, Option, Slot, StepBuilder, Tag, option_text
 from .params import (Condition, Param, ParameterError, ParamSet, Relation, SmcgenError, in_range, negative, nonnegative,
-                     nonzero, odd_positive_integer, positive, positive_integer)
+                     nonzero, odd_positive_integer, positive, positive_integer, UnknownNameError)
 from .plant import Plant
 from .simulate import ClosedLoop, SimResult, compare
 from .symbolic import Signal, Vars, sig
@@ -18,6 +18,6 @@ from .tables import Table
 __all__ = [
     "CaseStudy", "CheckResult", "ClosedLoop", "Condition", "Law", "LawEntry", "LawInstance", "Option", "Param", "ParamSet",
     "ParameterError", "Plant", "Relation", "Scenario", "SimResult", "Signal", "Slot", "SmcgenError", "StepBuilder",
-    "Table", "Tag", "TuningSetup", "Vars", "compare", "in_range", "law_factory", "negative", "nonnegative", "nonzero",
+    "Table", "Tag", "TuningSetup", "UnknownNameError", "Vars", "compare", "in_range", "law_factory", "negative", "nonnegative", "nonzero",
     "odd_positive_integer", "option_text", "positive", "positive_integer", "sig",
 ]

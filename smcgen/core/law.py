@@ -35,7 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from smcgen.core.params import ParamSet, ParameterError, SmcgenError
+from smcgen.core.params import ParamSet, ParameterError, SmcgenError, UnknownNameError
 from smcgen.core.symbolic import Signal, check_range, param_symbols, symbols
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean
@@ -608,7 +608,7 @@ class Law:
         known = self.default_options()
         for k in options:
             if k not in known:
-                raise ParameterError(
+                raise UnknownNameError(
                     f"{self.title}: unknown option {k!r}{did_you_mean(k, known)}; known: {', '.join(known) or 'none'}"
                 )
         self.options = {**known, **options}
@@ -779,8 +779,8 @@ class Law:
         names = [s.name for s in self.inputs]
         for k in self._range_overrides:
             if k not in names:
-                raise ParameterError(f"{self.title}: option input_ranges names unknown input {k!r}"
-                                     f"{did_you_mean(k, names)}; inputs: {', '.join(names)}")
+                raise UnknownNameError(f"{self.title}: option input_ranges names unknown input {k!r}"
+                                       f"{did_you_mean(k, names)}; inputs: {', '.join(names)}")
         return {s.name: self._range_overrides.get(s.name, s.range if s.range is not None else (-np.inf, np.inf))
                 for s in self.inputs}
 
@@ -811,7 +811,7 @@ class Law:
         rng = dict(self.input_ranges)
         for k, v in (ranges or {}).items():
             if k not in rng:
-                raise ParameterError(f"{self.title}: input range for unknown input {k!r}{did_you_mean(k, list(rng))}; "
+                raise UnknownNameError(f"{self.title}: input range for unknown input {k!r}{did_you_mean(k, list(rng))}; "
                                      f"inputs: {', '.join(rng)}")
             rng[k] = check_range(f"{self.title}: input range of {k!r}", v)
         lo = np.concatenate([np.full(s.size, rng[s.name][0]) for s in self.inputs]) if self.inputs else np.zeros(0)

@@ -10,7 +10,7 @@ breaks and the equation the condition comes from, e.g.::
 from __future__ import annotations
 
 import math
-from dataclasses import KW_ONLY, dataclass, field
+from dataclasses import KW_ONLY, dataclass, field, replace
 from typing import Callable, Iterable, Mapping
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean
@@ -26,6 +26,18 @@ class ParameterError(SmcgenError, ValueError):
     """A parameter value breaks a documented condition."""
 
     exit_code = 3
+
+
+class UnknownNameError(ParameterError):
+    """A name that is not one of the known ones (a parameter, assumption, option or input of a law).
+
+    Every unknown name is a usage/input error, exit code 2, wherever it is given (``--set``,
+    ``--params``, a model file's ``gains=``, a law's options); a known name with a value that breaks
+    its condition is a :class:`ParameterError` (exit code 3).  A subclass of
+    :class:`ParameterError`, so code that catches that keeps catching unknown names.
+    """
+
+    exit_code = 2
 
 
 @dataclass(frozen=True)
@@ -247,7 +259,7 @@ class ParamSet:
         values = self.defaults()
         for k, v in (overrides or {}).items():
             if k not in values:
-                raise ParameterError(
+                raise UnknownNameError(
                     f"{owner}: unknown parameter {k!r}{did_you_mean(k, values)}; known: {', '.join(values)}"
                 )
             values[k] = v
@@ -257,6 +269,44 @@ class ParamSet:
             if not r.test(*args):
                 shown = ", ".join(f"{n} = {out[n]!r}" for n in r.names)
                 raise ParameterError(f"{owner}: parameters {shown} violate {r.text} ({r.eq or 'definition'})")
+        return out
+
+    def with_defaults(self, values: Mapping[str, float] | None, owner: str, what: str = "parameter") -> "ParamSet":
+        """A copy whose defaults are ``values`` (the others kept), every default checked.
+
+        This is how a law takes its gains at construction (``MyLaw(Ts, gains={"kappa": 200.0})``)::
+
+            self.params = GAINS.with_defaults(gains, self.title, "gain")
+
+        Parameters
+        ----------
+        values : mapping or None
+            ``{name: value}``; None or empty keeps every default.
+        owner : str
+            Who asks (the law's title), the start of an error.
+        what : str, optional
+            What the names are, in errors (``"gain"``, ``"assumption"``).
+
+        Returns
+        -------
+        ParamSet
+            The same parameters and relations with the new defaults.
+
+        Raises
+        ------
+        UnknownNameError
+            A name that is not in the set (exit code 2), with a "did you mean".
+        ParameterError
+            A value that is not finite or breaks its parameter's conditions or a relation (exit code 3).
+        """
+        values = dict(values or {})
+        unknown = sorted(set(values) - set(self.names), key=str)
+        if unknown:
+            k = str(unknown[0])
+            raise UnknownNameError(f"{owner}: unknown {what} {k!r}{did_you_mean(k, self.names)}; known: {', '.join(self.names)}")
+        out = ParamSet([replace(p, default=p.check(values[p.name], owner)) if p.name in values else p for p in self.params],
+                       list(self.relations))
+        out.resolve(owner, None)  # every default checked (finite, conditions, relations)
         return out
 
     def vector(self, values: Mapping[str, float]) -> list[float]:

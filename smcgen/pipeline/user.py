@@ -438,6 +438,7 @@ def _validate_law(law: Law, plant: Plant, fname: str) -> None:
         _check_names(f"law {law.name}", law.assumptions, "assumption", fname)
     # the step graph is built when the law is first used (build_law), not here: listing stays fast
     _user_call(fname, f"law {law.name}", law.resolve)
+    _user_call(fname, f"law {law.name}", lambda: law.input_ranges)  # option input_ranges names only the law's inputs
     if law.n_control != plant.nu:
         raise ModelFileError(f"model file {fname}: law {law.name} has {law.n_control} control outputs, plant {plant.name} "
                              f"has {plant.nu} inputs")
