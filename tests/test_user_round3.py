@@ -136,3 +136,46 @@ def test_gain_defaults_are_public_api():
     with pytest.raises(ParameterError, match=r"my law: parameter ki = -1.0 violates ki > 0") as exc:
         gains.with_defaults({"ki": -1.0}, "my law", "gain")
     assert exc.value.exit_code == 3
+
+
+OWN_SCENES = '''
+import numpy as np
+from dc_motor import DCMotor, LAWS, TS  # noqa: F401
+from smcgen.core import ClosedLoop, Scenario
+
+PLANT = DCMotor
+CASE_KEY = "dc_own"
+HORIZON = {horizon}
+
+def make(law):
+    N = int(round(HORIZON / TS))
+    return ClosedLoop(law, DCMotor(), N, {{"theta_ref": np.ones(N), "theta_ref_dot": np.zeros(N), "theta_ref_ddot": np.zeros(N)}})
+
+SCENARIOS = [{scene}]
+'''
+
+
+@pytest.mark.parametrize("horizon, scene, needle", [
+    ("-1.0", 'Scenario("hold", "hold", ["dc_motor_smc"], make)', "HORIZON = -1.0 violates HORIZON > 0 (seconds, finite)"),
+    ("float('nan')", 'Scenario("hold", "hold", ["dc_motor_smc"], make)', "HORIZON = nan violates HORIZON > 0"),
+    ("0.1", 'Scenario("a b", "hold", ["dc_motor_smc"], make)', "(line 14): Scenario key = 'a b' violates key letters, digits"),
+    ("0.1", 'Scenario("hold", "hold", "dc_motor_smc", make)', "Scenario hold: laws = 'dc_motor_smc' violates laws a list of law names"),
+    ("0.1", 'Scenario("hold", "hold", ["dc_motor_smc"], None)', "Scenario hold: make = None violates make a function law -> ClosedLoop"),
+    ("0.1", 'Scenario("hold", "hold", ["dc_motor_sm"], make)', "scene hold names law 'dc_motor_sm' (did you mean 'dc_motor_smc'?)"),
+    ("0.1", 'Scenario("hold", "hold", ["dc_motor_smc"], lambda law: np.zeros(-1))',
+     "scene hold: make(dc_motor_smc): ValueError: negative dimensions are not allowed"),
+    ("0.1", 'Scenario("hold", "hold", ["dc_motor_smc"], lambda law: 3)', "scene hold: make(dc_motor_smc) returned int, not a"),
+])
+def test_own_scenes_are_checked_where_they_are_made(capsys, tmp_path, repo_root, horizon, scene, needle):
+    for name in ("dc_motor.py",):
+        (tmp_path / name).write_text((repo_root / "examples" / name).read_text())
+    path = model(tmp_path, OWN_SCENES.format(horizon=horizon, scene=scene), name="own.py")
+    rc, out, err = run(capsys, "--model", path, "verify", "dc_motor_smc", "--horizon", "0.01")
+    assert rc == 2 and needle in one_line_error(err), err
+
+
+def test_own_scene_that_is_right_runs(capsys, tmp_path, repo_root):
+    (tmp_path / "dc_motor.py").write_text((repo_root / "examples" / "dc_motor.py").read_text())
+    path = model(tmp_path, OWN_SCENES.format(horizon="0.05", scene='Scenario("hold", "hold", ["dc_motor_smc"], make)'), name="own.py")
+    rc, out, err = run(capsys, "--model", path, "simulate", "dc_own:hold", "--engine", "reference")
+    assert rc == 0 and "dc_motor_smc" in out, err

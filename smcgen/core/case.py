@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
@@ -17,7 +18,7 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
 from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop, SimResult
-from smcgen.core.util import did_you_mean
+from smcgen.core.util import c_identifier, did_you_mean
 
 
 @dataclass
@@ -58,6 +59,26 @@ class Scenario:
     law_options: dict = field(default_factory=dict)  # per-law structural options for this scene {key: {...}}
     law_params: dict = field(default_factory=dict)  # per-law parameter overrides {key: {...}}
     verify: bool = True  # part of `smcgen verify`
+
+    def __post_init__(self) -> None:
+        key = self.key
+        if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", key):
+            raise SmcgenError(f"Scenario key = {key!r} violates key letters, digits, '_', '.', '+', '-' (it names files and "
+                              f"CASE:SCENE on the command line); use {c_identifier(str(key)) if key else 'scene'!r}")
+        if not isinstance(self.title, str):
+            raise SmcgenError(f"Scenario {key}: title = {self.title!r} violates title a string")
+        laws = self.laws
+        if isinstance(laws, str) or not isinstance(laws, (list, tuple)) or not all(isinstance(k, str) for k in laws):
+            raise SmcgenError(f"Scenario {key}: laws = {laws!r} violates laws a list of law names")
+        self.laws = list(laws)
+        if not callable(self.make):
+            raise SmcgenError(f"Scenario {key}: make = {self.make!r} violates make a function law -> ClosedLoop")
+        for what in ("law_options", "law_params"):
+            v = getattr(self, what)
+            if not isinstance(v, dict) or not all(isinstance(x, dict) for x in v.values()):
+                raise SmcgenError(f"Scenario {key}: {what} = {v!r} violates {what} = {{law name: {{name: value}}}}")
+        if not isinstance(self.verify, bool):
+            raise SmcgenError(f"Scenario {key}: verify = {self.verify!r} violates verify True or False")
 
     def closed_loop(self, case: "CaseStudy", law_key: str) -> ClosedLoop:
         law = case.law(law_key, **self.law_options.get(law_key, {}))

@@ -42,6 +42,7 @@ through the generator's comment escaping.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib.util
 import sys
@@ -167,7 +168,34 @@ class UserCase(CaseStudy):
         if self.n_sub < 1 or self.n_sub != int(self.n_sub):
             raise ModelFileError(f"model file {self.path.name}: N_SUB = {self.n_sub!r} violates N_SUB positive integer (RK4 sub-steps)")
         self.n_sub = int(self.n_sub)
-        self._scenarios = scenarios if scenarios is not None else self._generic_scenarios()
+        if not (np.isfinite(self.horizon) and self.horizon > 0):  # also for the file's own SCENARIOS, which may read it
+            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds, finite)")
+        self._scenarios = self._own_scenarios(scenarios) if scenarios is not None else self._generic_scenarios()
+
+    def _own_scenarios(self, scenarios):
+        """The file's own scenes, each checked and its ``make`` run as user code (one line on an error)."""
+        fname, out = self.path.name, []
+        for sc in scenarios:
+            if not isinstance(sc, Scenario):
+                raise ModelFileError(f"model file {fname}: SCENARIOS entry {sc!r} is not a smcgen.core.case.Scenario")
+            for k in sc.laws:
+                if k not in self._laws:
+                    raise ModelFileError(f"model file {fname}: scene {sc.key} names law {k!r}{did_you_mean(k, list(self._laws))}; "
+                                         f"laws: {', '.join(self._laws)}")
+
+            def make(law, sc=sc):
+                cl = _user_call(fname, f"scene {sc.key}: make({law.name})", sc.make, law)
+                if not isinstance(cl, ClosedLoop):
+                    raise ModelFileError(f"model file {fname}: scene {sc.key}: make({law.name}) returned {type(cl).__name__}, "
+                                         "not a smcgen.core.simulate.ClosedLoop")
+                return cl
+
+            out.append(dataclasses.replace(sc, make=make))
+        keys = [sc.key for sc in out]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        if dup:
+            raise ModelFileError(f"model file {fname}: two scenes are keyed {dup[0]!r}; give each scene its own key")
+        return out
 
     # interface ---------------------------------------------------------------------------------
     def plants(self):
@@ -211,8 +239,6 @@ class UserCase(CaseStudy):
         for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq), ("HORIZON", self.horizon)):
             if not np.isfinite(v):
                 raise ModelFileError(f"model file {self.path.name}: {name} = {v!r} violates {name} finite")
-        if self.horizon <= 0:
-            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds)")
 
         def make(kind):
             def build(law):
@@ -513,7 +539,10 @@ def case_from_module(mod, reserved_keys=(), reserved_laws=()) -> CaseStudy:
             raise ModelFileError(f"model file {fname}: two laws are named {dup[0]!r}; give each law its own name")
         scen = None
         if hasattr(mod, "SCENARIOS"):
-            scen = list(mod.SCENARIOS)
+            try:
+                scen = list(mod.SCENARIOS)
+            except TypeError:
+                raise ModelFileError(f"model file {fname}: SCENARIOS = {mod.SCENARIOS!r} violates SCENARIOS a list of Scenario") from None
         elif callable(getattr(mod, "scenario", None)):
             fn = mod.scenario
             scen = [Scenario("custom", "scenario(law) of the model file", names,
