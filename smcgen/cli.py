@@ -351,11 +351,38 @@ def _report_error(args, exc, code: int, text: str) -> int:
     return code
 
 
+def check_output_folder(out) -> None:
+    """Refuse an output folder that cannot be one (it, or a folder above it, is a file), before any work.
+
+    Every command with ``--out`` (simulate, generate, run, bench, sweep, tune) checks it here, with
+    one message, before it simulates, compiles or measures anything.
+
+    Parameters
+    ----------
+    out : str or path or None
+        The ``--out`` value (None: the command writes nothing).
+
+    Raises
+    ------
+    SmcgenError
+        ``output folder OUT is a file, not a folder; choose another --out`` (exit 2); for a file
+        above it, ``output folder OUT: FILE is a file, not a folder; ...``.
+    """
+    if out is None:
+        return
+    out = Path(out)
+    for p in (out, *out.parents):
+        if p.exists() and not p.is_dir():
+            what = f"output folder {out} is a file" if p == out else f"output folder {out}: {p} is a file"
+            raise SmcgenError(f"{what}, not a folder; choose another --out")
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.model_files = list(args.model or []) + list(getattr(args, "model_sub", []) or [])
     try:
+        check_output_folder(getattr(args, "out", None))
         clear_user_modules()
         seen = set()
         for path in args.model_files:

@@ -179,3 +179,17 @@ def test_own_scene_that_is_right_runs(capsys, tmp_path, repo_root):
     path = model(tmp_path, OWN_SCENES.format(horizon="0.05", scene='Scenario("hold", "hold", ["dc_motor_smc"], make)'), name="own.py")
     rc, out, err = run(capsys, "--model", path, "simulate", "dc_own:hold", "--engine", "reference")
     assert rc == 0 and "dc_motor_smc" in out, err
+
+
+@pytest.mark.parametrize("command", [
+    ["simulate", "dc_motor:step", "--engine", "reference"], ["generate", "dc_motor_smc"], ["run", "--case", "dc_motor"],
+    ["bench", "--law", "dc_motor_smc"], ["sweep", "dc_motor:step", "-n", "2"], ["tune", "dc_motor_smc", "--scene", "dc_motor:step"],
+])
+@pytest.mark.parametrize("below", [False, True])
+def test_output_folder_that_is_a_file_is_one_message_before_any_work(capsys, tmp_path, dc, command, below):
+    (tmp_path / "taken").write_text("a file\n")
+    out = tmp_path / "taken" / "sub" if below else tmp_path / "taken"
+    rc, stdout, err = run(capsys, "--model", dc, *command, "--out", str(out))
+    where = f": {tmp_path / 'taken'} is a file" if below else " is a file"
+    assert rc == 2 and one_line_error(err) == f"smcgen: error: output folder {out}{where}, not a folder; choose another --out"
+    assert stdout == ""  # nothing measured, simulated or printed before the refusal
