@@ -193,3 +193,80 @@ def test_output_folder_that_is_a_file_is_one_message_before_any_work(capsys, tmp
     where = f": {tmp_path / 'taken'} is a file" if below else " is a file"
     assert rc == 2 and one_line_error(err) == f"smcgen: error: output folder {out}{where}, not a folder; choose another --out"
     assert stdout == ""  # nothing measured, simulated or printed before the refusal
+
+
+OLD_RELEASE_MODEL = '''
+"""A model file written for the previous release: old import names, Param fields by position, Integrator."""
+import casadi as ca
+
+from smcgen.law import Law
+from smcgen.params import Param, ParamSet, positive
+from smcgen.plant import Plant
+from smcgen.symbolic import Signal
+from smcgen.laws.blocks.memory import Integrator
+
+
+class Tank(Plant):
+    name = "old_tank"
+    states = (Signal("h", "m", "level"),)
+    x0 = (0.0,)
+    inputs = (Signal("q", "m/s", "inflow per area"),)
+    outputs = (Signal("h", "m", "level"),)
+    params = ParamSet([Param("a", 0.5, "1/s", "outflow rate", "a", "plant", (positive(),))])
+
+    def dynamics(self, x, u, d, th):
+        return ca.vertcat(u.q - th.a * x.h)
+
+
+class OldPI(Law):
+    name = "old_pi"
+    inputs = (Signal("h"), Signal("h_ref"), Signal("h_ref_dot"))
+    outputs = (Signal("q"), Signal("e"))
+    params = ParamSet([Param("kp", 2.0, "-", "proportional gain"), Param("ki", 1.0, "1/s", "integral gain")])
+
+    def define(self, b):
+        e = b.inp.h_ref - b.inp.h
+        it = Integrator(b, "int_e", e)
+        it.commit()
+        b.output("q", b.p.kp * e + b.p.ki * it.value)
+        b.output("e", e)
+'''
+
+
+def test_previous_release_model_file_loads_with_warnings_naming_the_new_names(tmp_path):
+    import subprocess
+    import sys
+
+    import _readme
+
+    (tmp_path / "old.py").write_text(OLD_RELEASE_MODEL)
+    r = subprocess.run([sys.executable, "-m", "smcgen", "--model", "old.py", "simulate", "old_tank:step", "--engine", "reference"],
+                       cwd=tmp_path, capture_output=True, text=True, env=_readme.environment(), timeout=300)
+    assert r.returncode == 0 and "old_pi" in r.stdout, r.stderr
+    for old, new in (("smcgen.law", "smcgen.core.law"), ("smcgen.params", "smcgen.core.params"), ("smcgen.plant", "smcgen.core.plant"),
+                     ("smcgen.symbolic", "smcgen.core.symbolic"),
+                     ("smcgen.laws.blocks.memory.Integrator", "smcgen.laws.blocks.memory.integral")):
+        assert f"DeprecationWarning: {old} is deprecated and will be removed in the next release; use {new}" in r.stderr, r.stderr
+    assert ("DeprecationWarning: Param('a', 0.5, '1/s', 'outflow rate', 'a', 'plant', (Condition(" in r.stderr
+            and "use Param('a', 0.5, unit=..., doc=..., symbol=..., eq=..., conditions=...) (keywords) instead" in r.stderr), r.stderr
+    assert "old.py:5: DeprecationWarning: smcgen.law is deprecated" in r.stderr  # at the user's line
+
+
+def test_old_names_are_the_new_objects():
+    import importlib
+
+    with pytest.warns(DeprecationWarning, match="use smcgen.laws.blocks.memory.integral"):
+        from smcgen.laws.blocks.memory import Integrator  # noqa: F401
+    from smcgen.core import law, params, plant, symbolic
+
+    for mod, new in (("smcgen.law", law), ("smcgen.params", params), ("smcgen.plant", plant), ("smcgen.symbolic", symbolic)):
+        assert importlib.import_module(mod) is new
+    from smcgen.core import Param
+
+    with pytest.warns(DeprecationWarning, match=r"Param\('k', 1.0, unit=..., doc=...\) \(keywords\)"):
+        p = Param("k", 1.0, "1/s", "a gain")
+    assert (p.unit, p.doc) == ("1/s", "a gain")
+    with pytest.raises(TypeError, match="multiple values for argument 'unit'"):
+        Param("k", 1.0, "1/s", unit="s")
+    with pytest.raises(ImportError, match="cannot import name 'Integrater'"):
+        from smcgen.laws.blocks.memory import Integrater  # noqa: F401

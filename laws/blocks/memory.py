@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from smcgen.core.params import ParameterError
+from smcgen.core.util import warn_deprecated
 
 COUNTER_CAP = 2.0**40  # the counter saturates (exact in float64 and far above any horizon)
 DISCRETISATION = "docs/equations.md#sall-discretisation"
@@ -432,3 +433,17 @@ def hold_first(b, name: str, v):
     first = ca.if_else(k < 1, v, slot)
     b.update(name, first)
     return b.tag(name, first, eq=DISCRETISATION, doc="value at the first sample, held", role="intermediate")
+
+
+def _deprecated_integrator(b, name: str, g, init: float = 0.0, clamp=None) -> Integral:
+    """The previous release's ``Integrator(b, name, g, init, clamp)``: now :func:`integral` (same arguments)."""
+    return integral(b, name, g, init, clamp)
+
+
+def __getattr__(name: str):
+    """Deprecated names of this module (kept for one release, with a :class:`DeprecationWarning`)."""
+    if name == "Integrator":
+        warn_deprecated("smcgen.laws.blocks.memory.Integrator", "smcgen.laws.blocks.memory.integral (same arguments; "
+                        "its .value and .commit(freeze) as before)")
+        return _deprecated_integrator
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

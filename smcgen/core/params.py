@@ -13,7 +13,7 @@ import math
 from dataclasses import KW_ONLY, dataclass, field, replace
 from typing import Callable, Iterable, Mapping
 from smcgen.core.util import c_identifier
-from smcgen.core.util import did_you_mean
+from smcgen.core.util import did_you_mean, warn_deprecated
 
 
 class SmcgenError(Exception):
@@ -180,6 +180,29 @@ class Param:
                     f"{owner}: parameter {self.name} = {v!r} violates {self.name} {c.text} ({self.eq or 'definition'})"
                 )
         return v
+
+
+_PARAM_INIT = Param.__init__
+_PARAM_POSITIONAL = ("unit", "doc", "symbol", "eq", "conditions", "source", "tunable")  # the previous release's order
+
+
+def _param_init(self, name, default, *args, **kwargs):
+    """``Param(name, default, unit=..., ...)``; the previous release's positional fields still work, with a warning."""
+    if args:
+        if len(args) > len(_PARAM_POSITIONAL):
+            raise TypeError(f"Param() takes at most {2 + len(_PARAM_POSITIONAL)} arguments ({2 + len(args)} given)")
+        names = _PARAM_POSITIONAL[:len(args)]
+        warn_deprecated(f"Param({name!r}, {default!r}, {', '.join(repr(a) for a in args)}) with fields after the default "
+                        "given by position", f"Param({name!r}, {default!r}, {', '.join(f'{n}=...' for n in names)}) (keywords)")
+        for n, v in zip(names, args):
+            if n in kwargs:
+                raise TypeError(f"Param() got multiple values for argument {n!r}")
+            kwargs[n] = v
+    _PARAM_INIT(self, name, default, **kwargs)
+
+
+_param_init.__doc__ = Param.__init__.__doc__
+Param.__init__ = _param_init
 
 
 @dataclass(frozen=True)

@@ -44,3 +44,41 @@ def import_optional(module: str):
         if exc.name == module:
             return None
         raise
+
+
+def warn_deprecated(old: str, new: str) -> None:
+    """A :class:`DeprecationWarning` ``OLD is deprecated ...; use NEW instead``, attributed to the user's code.
+
+    Called by a deprecated name's shim (a module's body or its ``__getattr__``); the warning points at
+    the line of the user's code that imported or used the old name (Python skips its own import
+    machinery's frames).
+
+    Parameters
+    ----------
+    old : str
+        The old name (``"smcgen.law"``).
+    new : str
+        What to write instead (``"smcgen.core.law"``).
+    """
+    import sys
+    import warnings
+
+    frame = sys._getframe(2)  # 1 is the shim (a module body or __getattr__), 2 its caller
+    while frame is not None and _machinery(frame):
+        frame = frame.f_back
+    if frame is None:  # pragma: no cover - there is always a caller
+        frame = sys._getframe(1)
+    g = frame.f_globals
+    warnings.warn_explicit(f"{old} is deprecated and will be removed in the next release; use {new} instead", DeprecationWarning,
+                           frame.f_code.co_filename, frame.f_lineno, module=g.get("__name__", "?"),
+                           registry=g.setdefault("__warningregistry__", {}), module_globals=g)
+
+
+def _machinery(frame) -> bool:
+    """A frame of Python's or pytest's import machinery (not the code that imported a name)."""
+    name = frame.f_globals.get("__name__", "") or ""
+    return (frame.f_code.co_filename.startswith("<frozen") or name.startswith(("importlib", "_pytest.assertion"))
+            or name in _SHIMS)
+
+
+_SHIMS = {"smcgen.law", "smcgen.params", "smcgen.plant", "smcgen.symbolic"}

@@ -47,6 +47,7 @@ import hashlib
 import importlib.util
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +63,7 @@ from smcgen.pipeline.plots import time_panels
 from smcgen.pipeline.trajectory import trajectory_check
 
 DEFAULT_TS = 1e-3
+DEPRECATION_MESSAGE = r".* is deprecated and will be removed in the next release; use "  # smcgen's deprecated names
 DEFAULT_HORIZON = 2.0
 
 
@@ -97,7 +99,9 @@ def load_module(path: str | Path):
     folder = str(p.parent)
     sys.path.insert(0, folder)  # modules beside the file import as they would for a script
     try:
-        spec.loader.exec_module(mod)
+        with warnings.catch_warnings():  # smcgen's own deprecations reach the user also from a file loaded by path
+            warnings.filterwarnings("default", category=DeprecationWarning, message=DEPRECATION_MESSAGE)
+            spec.loader.exec_module(mod)
     except SyntaxError as exc:
         sys.modules.pop(modname, None)
         raise ModelFileError(f"model file {p.name}: syntax error at line {exc.lineno}: {exc.msg}; fix the Python syntax") from None
