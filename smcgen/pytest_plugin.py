@@ -41,6 +41,8 @@ model files; ``@pytest.mark.smcgen(law=..., scene=...)`` narrows them to one law
 """
 from __future__ import annotations
 
+import ast
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -89,6 +91,7 @@ def model_paths(config) -> list[Path]:
         if isinstance(models, (str, Path)):
             models = [models]
         out += [Path(origin).parent / p for p in models]
+    out += _unloaded_conftest_models(config)
     out += [Path(p) for p in config.getini("smcgen_models")]
     seen, uniq = set(), []
     for p in out:
@@ -145,6 +148,32 @@ class _Models:
         return out
 
 
+def _unloaded_conftest_models(config) -> list[Path]:
+    """``SMCGEN_MODELS`` of the invocation folder's ``conftest.py`` when pytest did not load it.
+
+    pytest loads the conftest files along its arguments; ``pytest ../maglev.py::law::check`` (a node
+    id as the plugin prints it, for a model file beside the folder) skips the invocation folder's
+    conftest, so its ``SMCGEN_MODELS`` list (a literal list of paths) is read here without running it.
+    """
+    conf = Path(config.invocation_params.dir, "conftest.py").resolve()
+    loaded = {Path(f).resolve() for f in (getattr(p, "__file__", None) for p in config.pluginmanager.get_plugins()) if f}
+    if not conf.is_file() or conf in loaded:
+        return []
+    try:
+        tree = ast.parse(conf.read_text())
+    except (OSError, SyntaxError, ValueError):
+        return []
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "SMCGEN_MODELS" for t in node.targets):
+            try:
+                models = ast.literal_eval(node.value)
+            except ValueError:
+                return []
+            models = [models] if isinstance(models, str) else models
+            return [conf.parent / str(p) for p in models]
+    return []
+
+
 # --- collection -------------------------------------------------------------------------------------
 def pytest_collect_file(file_path, parent):
     p = Path(file_path).resolve()
@@ -160,8 +189,14 @@ def pytest_collection_modifyitems(session, config, items):
     for p in model_paths(config):
         if p in models.collected:
             continue
-        node = ModelFile.from_parent(session, path=p)
+        node = ModelFile.from_parent(session, path=p, nodeid=_nodeid(config, p))
         items.extend(session.genitems(node))
+
+
+def _nodeid(config, path: Path) -> str:
+    """The node id of a model file outside the collected folders: its path relative to the rootdir
+    (``../maglev.py``), so the ids pytest prints are ids it accepts for selection, never ``::...``."""
+    return Path(os.path.relpath(path, config.rootpath)).as_posix()
 
 
 class ModelFile(pytest.File):

@@ -134,3 +134,15 @@ def test_ini_file_names_models(folder):
     (folder / "pytest.ini").write_text("[pytest]\nsmcgen_models = dc_motor.py\n")
     r = pytest_in(folder, "-q", "--collect-only")
     assert "10 tests collected" in r.stdout, r.stdout
+
+
+def test_node_ids_of_a_model_file_beside_the_project_select(folder):
+    """conftest.py names ../dc_motor.py: the ids start with the file's path, and pytest runs an id it printed."""
+    proj = folder / "proj"
+    proj.mkdir()
+    (proj / "conftest.py").write_text('SMCGEN_MODELS = ["../dc_motor.py"]\n')
+    r = pytest_in(proj, "-q", "--collect-only")
+    ids = [ln for ln in r.stdout.splitlines() if "::" in ln]
+    assert len(ids) == 10 and all(i.startswith("../dc_motor.py::dc_motor_smc::") for i in ids), r.stdout
+    r = pytest_in(proj, "-q", "-rA", ids[2])
+    assert r.returncode == 0 and "1 passed" in r.stdout and "::condition[reaching]" in r.stdout, r.stdout + r.stderr
