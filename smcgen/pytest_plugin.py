@@ -293,7 +293,8 @@ class CheckItem(pytest.Item):
                                         f"max rel |dx| {r['max_rel_dx']:.3g}, |du| {r['max_rel_du']:.3g}, C status {r['c_status']}, "
                                         f"compared {r['compared_samples']} of {r['samples']} samples")
         elif kind == "float":
-            bound = float_bound(self.model.module, key) or FLOAT_ENVELOPE_BOUND
+            scenes = [sc.key for sc, _ in verify_pairs(case, key)]
+            bound = float_bound(self.model.module, key, arg, scenes) or FLOAT_ENVELOPE_BOUND
             r = float_envelope(self._loop(arg), bound)
             if not r["passed"]:
                 raise SmcgenCheckFailed(f"float build on {case.key}:{arg}: state envelope {r['envelope']:.3g} > bound {bound:g} "

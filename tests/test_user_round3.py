@@ -270,3 +270,41 @@ def test_old_names_are_the_new_objects():
         Param("k", 1.0, "1/s", unit="s")
     with pytest.raises(ImportError, match="cannot import name 'Integrater'"):
         from smcgen.laws.blocks.memory import Integrater  # noqa: F401
+
+
+def test_float_bound_per_law_and_scene(tmp_path):
+    import types
+
+    from smcgen.pipeline.user import ModelFileError, float_bound
+
+    mod = types.SimpleNamespace(__smcgen_path__=tmp_path / "m.py", FLOAT_BOUND={"a": {"step": 1e-9}, "b": 2e-3})
+    assert float_bound(mod, "a", "step", ["step", "sine"]) == 1e-9
+    assert float_bound(mod, "a", "sine", ["step", "sine"]) is None  # the default bound applies
+    assert float_bound(mod, "b", "sine") == 2e-3 and float_bound(mod, "c", "step") is None
+    mod.FLOAT_BOUND = {"a": {"stp": 1e-9}}
+    with pytest.raises(ModelFileError, match=r"FLOAT_BOUND\['a'\] names scene 'stp' \(did you mean 'step'\?\)"):
+        float_bound(mod, "a", "step", ["step", "sine"])
+    mod.FLOAT_BOUND = {"a": {"step": -1.0}}
+    with pytest.raises(ModelFileError, match=r"FLOAT_BOUND\['a'\]\['step'\] = -1.0 violates FLOAT_BOUND > 0"):
+        float_bound(mod, "a", "step", ["step"])
+
+
+def test_float_envelope_is_what_the_readme_says(repo_root, tmp_path):
+    """README: each state's largest float-vs-double difference divided by its peak |x| over the run."""
+    import numpy as np
+    import _readme
+
+    from smcgen.codegen.compiled import run_driver
+    from smcgen.pipeline.user import load_case
+    from smcgen.pipeline.verify import float_envelope
+
+    text = " ".join(_readme.section("Testing your model with pytest").split())
+    assert "`max_k |x_float - x_double|` of each state divided by that state's peak `|x|` over the run" in text
+    assert "relative to the state's range" not in text
+    case = load_case(repo_root / "examples" / "dc_motor.py")
+    cl = case.scenario("sine").closed_loop(case, "dc_motor_smc").truncated(300)
+    xd, xf = cl.run_reference().x, run_driver(cl, "float").x
+    expected = np.max(np.max(np.abs(xf - xd), axis=0) / np.max(np.abs(xd), axis=0))
+    assert float_envelope(cl)["envelope"] == pytest.approx(expected, rel=1e-12)
+    ranges = np.ptp(xd, axis=0)
+    assert not np.isclose(expected, np.max(np.max(np.abs(xf - xd), axis=0) / ranges), rtol=1e-3)  # the two readings differ here

@@ -32,8 +32,11 @@ a ``Plant`` subclass (required, exactly one, or name the one to use with ``PLANT
     ``{law name: {condition name: reason}}``: conditions the pytest plugin
     (:mod:`smcgen.pytest_plugin`) expects to fail (reported as xfail, an error if they pass);
 ``FLOAT_BOUND`` (optional)
-    the bound the pytest plugin holds the float build's closed loop to (relative state envelope,
-    default :data:`smcgen.pipeline.verify.FLOAT_ENVELOPE_BOUND`), a number or ``{law name: number}``.
+    the bound the pytest plugin (and ``smcgen pil``) holds the float build's closed loop to: the
+    largest float-vs-double difference of each plant state divided by that state's peak ``|x|``
+    (:func:`smcgen.pipeline.verify.float_envelope`; default
+    :data:`smcgen.pipeline.verify.FLOAT_ENVELOPE_BOUND`); a number, ``{law name: number}`` or
+    ``{law name: {scene: number}}`` (see :func:`float_bound`).
 
 Names that reach generated C are checked or sanitised here: law and plant names become C
 identifiers (:func:`smcgen.util.c_identifier`), parameter names must already be C identifiers
@@ -419,20 +422,50 @@ def expected_failures(mod, laws=None) -> dict[str, dict[str, str]]:
     return out
 
 
-def float_bound(mod, law_key: str) -> float | None:
-    """``FLOAT_BOUND`` of a model module for one law (a number for every law, or ``{law: number}``)."""
+def float_bound(mod, law_key: str, scene: str | None = None, scenes=None) -> float | None:
+    """``FLOAT_BOUND`` of a model module for one law (and scene), or None (the default bound applies).
+
+    ``FLOAT_BOUND`` is a number (every law, every scene), ``{law: number}`` or
+    ``{law: {scene: number}}`` (scenes not named keep the default).  The bound is on the float
+    build's closed-loop state envelope :func:`smcgen.pipeline.verify.float_envelope`: the largest
+    ``|x_float - x_double|`` of each plant state over the run, divided by that state's peak ``|x|``.
+
+    Parameters
+    ----------
+    mod : module
+        The model module.
+    law_key : str
+        The law.
+    scene : str, optional
+        The scene (needed for a per-scene table).
+    scenes : iterable of str, optional
+        The scenes of the law, to refuse a scene name that is not one of them.
+
+    Returns
+    -------
+    float or None
+        The bound, or None when the file sets none for this law and scene.
+    """
     raw = getattr(mod, "FLOAT_BOUND", None)
+    fname = Path(getattr(mod, "__smcgen_path__", "model file")).name
+    what = "FLOAT_BOUND"
     if isinstance(raw, dict):
-        raw = raw.get(law_key)
+        raw, what = raw.get(law_key), f"FLOAT_BOUND[{law_key!r}]"
+        if isinstance(raw, dict):
+            if scenes is not None:
+                extra = sorted(set(map(str, raw)) - set(scenes))
+                if extra:
+                    raise ModelFileError(f"model file {fname}: {what} names scene {extra[0]!r}{did_you_mean(extra[0], list(scenes))}; "
+                                         f"scenes: {', '.join(scenes)}")
+            raw, what = raw.get(scene), f"{what}[{scene!r}]"
     if raw is None:
         return None
-    fname = Path(getattr(mod, "__smcgen_path__", "model file")).name
     try:
         v = float(raw)
     except (TypeError, ValueError):
-        raise ModelFileError(f"model file {fname}: FLOAT_BOUND = {raw!r} is not a number") from None
+        raise ModelFileError(f"model file {fname}: {what} = {raw!r} is not a number") from None
     if not (np.isfinite(v) and v > 0):
-        raise ModelFileError(f"model file {fname}: FLOAT_BOUND = {v!r} violates FLOAT_BOUND > 0 (relative state envelope)")
+        raise ModelFileError(f"model file {fname}: {what} = {v!r} violates FLOAT_BOUND > 0 (relative state envelope)")
     return v
 
 
