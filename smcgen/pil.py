@@ -24,7 +24,7 @@ from .core.simulate import input_sources
 from .core.tables import dump_json
 from .core.util import did_you_mean
 from .pipeline.registry import find_law, find_scenario
-from .pipeline.verify import law_scene
+from .pipeline.verify import float_envelope, law_scene, scene_float_bound
 
 DEFAULT_SAMPLES = 2000
 
@@ -80,6 +80,16 @@ def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES
     out = {"law": key, "case": case.key, "scene": f"{case.key}:{sc.key}",
            "inputs": "law inputs of the double-precision Python reference closed loop, rounded to float32",
            "input_names": [s.name for s in cl.law.inputs], **d}
+    # the target agrees with the host's float build; is that build fit for the loop?  Its closed loop on
+    # the same samples against the double reference, under the bound of the pytest plugin's float check
+    env = float_envelope(cl, scene_float_bound(case, key, sc.key))
+    out["float_closed_loop"] = {k: env[k] for k in ("envelope", "bound", "compared_samples", "samples", "float_status", "passed")}
+    if not env["passed"]:
+        out["passed"] = False
+        out["reasons"] = list(out.get("reasons") or []) + [
+            f"the float build's closed loop leaves the double reference: state envelope {env['envelope']:.3g} > bound "
+            f"{env['bound']:g} (FLOAT_BOUND; compared {env['compared_samples']} of {env['samples']} samples), although the "
+            "target matches the host"]
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -121,6 +131,9 @@ def _text(r: dict) -> str:
                         + (f"; needed: {', '.join(d['necessary'])})" if d["necessary"] else ")")
                         if d["explained_by_libm"] else "NOT bit-identical: the difference is not only libm's"))
     lines.append(f"  bound: {r['bound']}")
+    f = r["float_closed_loop"]
+    lines.append(f"  float build in the closed loop vs the double reference: state envelope {f['envelope']:.3g}, bound "
+                 f"{f['bound']:g} (max |x_float - x_double| / peak |x| per state, {f['compared_samples']} samples)")
     lines.append(("PASS" if r["passed"] else "FAIL: " + "; ".join(r["reasons"])))
     return "\n".join(lines)
 

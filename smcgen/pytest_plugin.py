@@ -53,8 +53,8 @@ from smcgen.codegen.build import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c
 from smcgen.codegen.compiled import c_law_instance, run_c, run_driver
 from smcgen.core.params import SmcgenError
 from smcgen.pipeline.generate import failure_text, law_source_files
-from smcgen.pipeline.user import case_from_module, expected_failures, float_bound, load_module
-from smcgen.pipeline.verify import FLOAT_ENVELOPE_BOUND, float_envelope, verify_one, verify_pairs
+from smcgen.pipeline.user import case_from_module, expected_failures, load_module
+from smcgen.pipeline.verify import float_envelope, scene_float_bound, verify_one, verify_pairs
 
 FIXTURES = ("smcgen_law", "smcgen_closed_loop", "smcgen_c_step")
 _MODELS = pytest.StashKey["_Models"]()
@@ -199,6 +199,18 @@ def _nodeid(config, path: Path) -> str:
     return Path(os.path.relpath(path, config.rootpath)).as_posix()
 
 
+def _collection_failure(node, excinfo, fname: str, law: str | None):
+    """A collection error of a model file as one line: smcgen's own message, or the user code's
+    exception (type and message) with the file and law; the traceback with ``SMCGEN_DEBUG=1``."""
+    exc = excinfo.value
+    if isinstance(exc, SmcgenError):
+        return f"smcgen: {exc}"
+    if os.environ.get("SMCGEN_DEBUG"):
+        return pytest.Collector.repr_failure(node, excinfo)
+    where = f"model file {fname}" + (f": law {law}" if law else "")
+    return f"smcgen: {where}: {type(exc).__name__}: {exc} (SMCGEN_DEBUG=1 shows the traceback)"
+
+
 class ModelFile(pytest.File):
     """A model file: one collector per law."""
 
@@ -210,9 +222,7 @@ class ModelFile(pytest.File):
             yield LawNode.from_parent(self, name=key, model=model)
 
     def repr_failure(self, excinfo, style=None):
-        if isinstance(excinfo.value, SmcgenError):
-            return f"smcgen: {excinfo.value}"
-        return super().repr_failure(excinfo, style)
+        return _collection_failure(self, excinfo, self.path.name, None)
 
 
 class LawNode(pytest.Collector):
@@ -227,7 +237,7 @@ class LawNode(pytest.Collector):
         return self.model.case.entry(self.name)
 
     def collect(self):
-        law = self.entry.factory()  # builds the step graph: an error in define() is a collection error here
+        law = self.model.case.with_plant(self.entry.factory())  # builds the step graph: an error in define() is a collection error here
         expected = dict(self.model.expected.get(self.name, {}))
         checks = [c for c in law.conditions(law.resolve()) if c.required]
         unknown = sorted(set(expected) - {c.name for c in checks})
@@ -247,9 +257,7 @@ class LawNode(pytest.Collector):
             yield CheckItem.from_parent(self, name=f"float[{sc.key}]", check=("float", sc.key))
 
     def repr_failure(self, excinfo, style=None):
-        if isinstance(excinfo.value, SmcgenError):
-            return f"smcgen: {excinfo.value}"
-        return super().repr_failure(excinfo, style)
+        return _collection_failure(self, excinfo, self.model.path.name, self.name)
 
 
 class CheckItem(pytest.Item):
@@ -273,7 +281,7 @@ class CheckItem(pytest.Item):
         kind, arg = self.check
         case, key = self.model.case, self.parent.name
         if kind == "condition":
-            law = self.parent.entry.factory()
+            law = self.model.case.with_plant(self.parent.entry.factory())
             c = next(c for c in law.conditions(law.resolve()) if c.name == arg)
             if not c.passed:
                 raise SmcgenCheckFailed(f"[FAIL] {failure_text(c)}" + (f"\n  {c.detail}" if c.detail else ""))
@@ -293,8 +301,7 @@ class CheckItem(pytest.Item):
                                         f"max rel |dx| {r['max_rel_dx']:.3g}, |du| {r['max_rel_du']:.3g}, C status {r['c_status']}, "
                                         f"compared {r['compared_samples']} of {r['samples']} samples")
         elif kind == "float":
-            scenes = [sc.key for sc, _ in verify_pairs(case, key)]
-            bound = float_bound(self.model.module, key, arg, scenes) or FLOAT_ENVELOPE_BOUND
+            bound = scene_float_bound(case, key, arg)
             r = float_envelope(self._loop(arg), bound)
             if not r["passed"]:
                 raise SmcgenCheckFailed(f"float build on {case.key}:{arg}: state envelope {r['envelope']:.3g} > bound {bound:g} "

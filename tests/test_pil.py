@@ -151,3 +151,27 @@ def test_ulp_distance():
     assert pil.ulp_distance(tiny, -tiny) == 2  # across zero
     assert pil.ulp_distance(np.float32("nan"), np.float32("nan")) == 0
     assert pil.ulp_distance(np.float32("nan"), one) == 1 << 32
+
+
+@TOOLS
+def test_pil_fails_a_float_build_unfit_for_the_loop(tmp_path, repo_root, capsys):
+    """Target and host agree, but the float build's closed loop must also stay within the float bound
+    (the pytest plugin's FLOAT_BOUND): here a bound of 1e-12, which the measured ~1e-5 exceeds."""
+    from smcgen.pipeline.registry import clear_user_modules
+
+    src = (repo_root / "examples" / "dc_motor.py").read_text()
+    (tmp_path / "dc_tight.py").write_text(src.replace('TS = 1e-3', 'FLOAT_BOUND = {"dc_motor_smc": {"step": 1e-12}}\nTS = 1e-3'))
+    clear_user_modules()
+    try:
+        rc = main(["--model", str(tmp_path / "dc_tight.py"), "pil", "dc_motor_smc", "--scene", "dc_motor:step", "--samples", "300",
+                   "--json"])
+        r = json.loads(capsys.readouterr().out)
+        assert rc == 1 and not r["passed"]
+        assert r["comparison"]["status_mismatches"] == 0 and r["float_closed_loop"]["bound"] == 1e-12
+        assert 1e-7 < r["float_closed_loop"]["envelope"] < 1e-3
+        assert any("the float build's closed loop leaves the double reference" in x and "> bound 1e-12" in x for x in r["reasons"])
+        rc = main(["--model", str(tmp_path / "dc_tight.py"), "pil", "dc_motor_smc", "--scene", "dc_motor:sine", "--samples", "300"])
+        out = capsys.readouterr().out
+        assert rc == 0 and "state envelope" in out and "bound 0.001" in out and out.rstrip().endswith("PASS")  # default bound
+    finally:
+        clear_user_modules()

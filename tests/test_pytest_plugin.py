@@ -40,19 +40,20 @@ def test_readme_section_verbatim(folder):
     out = _readme.run_section(text, folder)
     first = next(r for c, r in out.items() if c.startswith("pytest --smcgen-model dc_motor.py"))
     ids = re.findall(r"^(dc_motor\.py::\S+) PASSED", first.stdout, re.M)
-    assert ids == ["dc_motor.py::dc_motor_smc::condition[tde_contraction]", "dc_motor.py::dc_motor_smc::condition[closed_loop_surface]",
+    # the plugin checks what inspect checks: with the plant given to the law, also its relative degree
+    assert ids == ["dc_motor.py::dc_motor_smc::condition[relative_degree]", "dc_motor.py::dc_motor_smc::condition[tde_contraction]", "dc_motor.py::dc_motor_smc::condition[closed_loop_surface]",
                    "dc_motor.py::dc_motor_smc::condition[reaching]", "dc_motor.py::dc_motor_smc::condition[discrete_boundary_layer]",
                    "dc_motor.py::dc_motor_smc::compile[double]", "dc_motor.py::dc_motor_smc::compile[float]",
                    "dc_motor.py::dc_motor_smc::verify[step]", "dc_motor.py::dc_motor_smc::float[step]",
                    "dc_motor.py::dc_motor_smc::verify[sine]", "dc_motor.py::dc_motor_smc::float[sine]"], first.stdout
-    assert "10 passed" in first.stdout
+    assert "11 passed" in first.stdout
     pi = next(r for c, r in out.items() if "dc_motor_pi.py" in c)
     assert "XFAIL dc_motor_pi.py::dc_motor_pi_fast::condition[routh] - Ki = 100 > a Kp = 76" in pi.stdout, pi.stdout
     assert re.search(r"\b\d+ passed, 1 xfailed\b", pi.stdout) and "failed," not in pi.stdout.replace("xfailed", "")
     last = out["pytest -q -rx"]
     # both model files through conftest.py, and the three tests of test_dc_motor.py (each narrowed to one law)
     m = re.search(r"(\d+) passed, 1 xfailed", last.stdout)
-    assert m and int(m.group(1)) == int(re.search(r"(\d+) passed", pi.stdout).group(1)) + 10 + 3, last.stdout
+    assert m and int(m.group(1)) == int(re.search(r"(\d+) passed", pi.stdout).group(1)) + 11 + 3, last.stdout
 
 
 def test_readme_float_figures_are_measured(folder):
@@ -133,7 +134,7 @@ def test_plugin_is_inert_without_models(folder):
 def test_ini_file_names_models(folder):
     (folder / "pytest.ini").write_text("[pytest]\nsmcgen_models = dc_motor.py\n")
     r = pytest_in(folder, "-q", "--collect-only")
-    assert "10 tests collected" in r.stdout, r.stdout
+    assert "11 tests collected" in r.stdout, r.stdout
 
 
 def test_node_ids_of_a_model_file_beside_the_project_select(folder):
@@ -143,6 +144,57 @@ def test_node_ids_of_a_model_file_beside_the_project_select(folder):
     (proj / "conftest.py").write_text('SMCGEN_MODELS = ["../dc_motor.py"]\n')
     r = pytest_in(proj, "-q", "--collect-only")
     ids = [ln for ln in r.stdout.splitlines() if "::" in ln]
-    assert len(ids) == 10 and all(i.startswith("../dc_motor.py::dc_motor_smc::") for i in ids), r.stdout
-    r = pytest_in(proj, "-q", "-rA", ids[2])
+    assert len(ids) == 11 and all(i.startswith("../dc_motor.py::dc_motor_smc::") for i in ids), r.stdout
+    r = pytest_in(proj, "-q", "-rA", next(i for i in ids if i.endswith("::condition[reaching]")))
     assert r.returncode == 0 and "1 passed" in r.stdout and "::condition[reaching]" in r.stdout, r.stdout + r.stderr
+
+
+HOT = '''
+from thermal_chain import *  # noqa: F401,F403 - the plant, the scenes and the law class of thermal_chain.py
+from thermal_chain import TS, ChainPI, ThermalChain
+
+PLANT = ThermalChain
+CASE_KEY = "thermal_hot"
+LAWS = [ChainPI(TS, name="thermal_pi_hot", output="T3", control="P", unit="degC", u_limits=(0.0, 100.0),
+                gains={"Kp": 20.0, "Ki": 100.0})]
+EXPECTED_FAILURES = {"thermal_pi_hot": {"closed_loop_poles": "Ki = 100 puts two poles in the right half plane"}}
+FLOAT_BOUND = {"thermal_pi_hot": {"sine": 1e-12}}
+'''
+
+
+def test_relative_degree_three_plant_of_a_user(folder, repo_root):
+    """A second user plant (examples/thermal_chain.py): three thermal masses, relative degree 3, operating
+    point 20 degC, a law whose condition reads the plant (self.plant), the generic scenes around 20 degC."""
+    shutil.copy(repo_root / "examples" / "thermal_chain.py", folder / "thermal_chain.py")
+    r = pytest_in(folder, "--smcgen-model", "thermal_chain.py", "-rA", "-q")
+    res = outcomes(r.stdout)
+    assert r.returncode == 0, r.stdout
+    assert res == {f"thermal_chain.py::thermal_pi::{c}": "PASSED" for c in (
+        "condition[closed_loop_poles]", "compile[double]", "compile[float]", "verify[step]", "float[step]", "verify[sine]",
+        "float[sine]")}, r.stdout
+    (folder / "hot.py").write_text(HOT)
+    r = pytest_in(folder, "--smcgen-model", "hot.py", "-rA", "-q", "--smcgen-horizon", "1.0")
+    res = outcomes(r.stdout)
+    assert res["hot.py::thermal_pi_hot::condition[closed_loop_poles]"] == "XFAIL", r.stdout
+    assert res["hot.py::thermal_pi_hot::float[sine]"] == "FAILED" and "> bound 1e-12" in r.stdout  # the per-scene bound
+    assert res["hot.py::thermal_pi_hot::float[step]"] == "PASSED"  # the default bound on the other scene
+    assert "Traceback" not in r.stdout
+
+
+def test_thermal_chain_scenes_start_at_the_operating_point(repo_root):
+    sys.path.insert(0, str(repo_root / "examples"))
+    try:
+        from smcgen.core.decoupling import analyse_decoupling
+        from smcgen.pipeline.user import load_case
+
+        case = load_case(repo_root / "examples" / "thermal_chain.py")
+        assert case.operating_point() == 20.0
+        step = case.scenario("step").closed_loop(case, "thermal_pi")
+        sine = case.scenario("sine").closed_loop(case, "thermal_pi")
+        assert set(step.exo_dict["T3_ref"]) == {25.0}
+        assert sine.exo_dict["T3_ref"][0] == 20.0 and abs(sine.exo_dict["T3_ref"].mean() - 20.0) < 0.05
+        r = step.run_reference()
+        assert r["T3"][0] == 20.0 and abs(r["e"][-1]) < 1e-3  # settles at 25 degC with the fan on from 5 s
+        assert analyse_decoupling(case.plants()[0]).relative_degrees == [3]
+    finally:
+        sys.path.remove(str(repo_root / "examples"))

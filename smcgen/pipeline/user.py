@@ -21,8 +21,10 @@ a ``Plant`` subclass (required, exactly one, or name the one to use with ``PLANT
 ``SCENARIOS`` (optional)
     a list of :class:`~smcgen.core.case.Scenario`, or a function ``scenario(law) -> ClosedLoop``
     (one scene ``custom``); default: two reference-tracking scenes ``step`` and ``sine`` for a plant
-    with one output ``y`` and laws whose inputs are ``y``, ``y_ref``, ``y_ref_dot`` (and
-    ``y_ref_ddot``); ``STEP = 1.0`` and ``SINE = (amplitude, frequency in Hz)`` set the references;
+    with one output (any name, say ``y``) and laws whose inputs are ``y``, ``y_ref``, ``y_ref_dot``
+    (and ``y_ref_ddot``), centred on the operating point ``y_op`` (``OPERATING_POINT``, default the
+    output at ``x0``): ``y_op + STEP`` and ``y_op + A sin(2 pi f t)``; ``STEP = 1.0`` and
+    ``SINE = (amplitude, frequency in Hz)`` set the references;
 ``DISTURBANCE`` (optional)
     the disturbance of the generic scenes instead of the plant's constant ``d_nominal``: a function
     ``f(t) -> value`` (one value per disturbance), a table ``[(t, value), ...]`` (linear
@@ -237,13 +239,14 @@ class UserCase(CaseStudy):
                 raise ModelFileError(
                     f"model file {self.path.name}: law {law.name} has inputs {names}; the generic tracking scenes give "
                     f"{sorted(allowed)} (plant output {y!r}): name the law's inputs so, or define SCENARIOS or scenario(law)")
+        y_op = self.operating_point()
         step = _number(self.module, "STEP", 1.0)
         sine = getattr(self.module, "SINE", (1.0, 0.5))
         try:
             amp, freq = (float(v) for v in sine)
         except (TypeError, ValueError):
             raise ModelFileError(f"model file {self.path.name}: SINE = {sine!r} violates SINE = (amplitude, frequency in Hz)") from None
-        for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq), ("HORIZON", self.horizon)):
+        for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq)):
             if not np.isfinite(v):
                 raise ModelFileError(f"model file {self.path.name}: {name} = {v!r} violates {name} finite")
 
@@ -251,11 +254,11 @@ class UserCase(CaseStudy):
             def build(law):
                 N = max(1, int(round(self.horizon / law.Ts)))
                 t = law.Ts * np.arange(N)
-                if kind == "step":
-                    r, r1, r2 = np.full(N, step), np.zeros(N), np.zeros(N)
-                else:
+                if kind == "step":  # from the operating point (where the plant starts) to STEP above it
+                    r, r1, r2 = np.full(N, y_op + step), np.zeros(N), np.zeros(N)
+                else:  # around the operating point
                     w = 2 * np.pi * freq
-                    r, r1, r2 = amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
+                    r, r1, r2 = y_op + amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
                 sig = {f"{y}_ref": r, f"{y}_ref_dot": r1, f"{y}_ref_ddot": r2}
                 exo = {s.name: sig[s.name] for s in law.inputs if s.name != y}
                 dist = None
@@ -271,8 +274,27 @@ class UserCase(CaseStudy):
         if dist_spec is not None:  # checked now (on a short time grid), so a bad profile fails at load
             disturbance_profile(dist_spec, np.linspace(0.0, self.horizon, 3), plant, fname)
         dnote = ", disturbance profile" if dist_spec is not None else ""
-        return [Scenario("step", f"step reference {step:g} {plant.outputs[0].unit}, {self.horizon:g} s{dnote}", laws, make("step")),
-                Scenario("sine", f"sine reference {amp:g} sin(2 pi {freq:g} t), {self.horizon:g} s{dnote}", laws, make("sine"))]
+        unit = plant.outputs[0].unit
+        at = f"{y_op:g} + " if y_op else ""
+        return [Scenario("step", f"step reference {at}{step:g} {unit}, {self.horizon:g} s{dnote}", laws, make("step")),
+                Scenario("sine", f"sine reference {at}{amp:g} sin(2 pi {freq:g} t), {self.horizon:g} s{dnote}", laws, make("sine"))]
+
+    def operating_point(self) -> float:
+        """The output value the generic scenes are centred on: ``OPERATING_POINT`` of the model file, or
+        the plant's output at its initial state, ``h(x0)`` with the nominal parameters.
+
+        The step scene's reference is ``y_op + STEP`` from t = 0 (the plant starts at ``x0``, so it is
+        a step of ``STEP`` from where the plant is); the sine scene's is ``y_op + A sin(2 pi f t)``.
+        """
+        plant, fname = self._plant, self.path.name
+        if getattr(self.module, "OPERATING_POINT", None) is not None:
+            y_op = _number(self.module, "OPERATING_POINT", 0.0)
+        else:
+            y_op = float(np.asarray(plant.h(np.asarray(plant.x0, dtype=float), plant.theta(None))).reshape(-1)[0])
+        if not np.isfinite(y_op):
+            raise ModelFileError(f"model file {fname}: OPERATING_POINT = {y_op!r} violates OPERATING_POINT finite "
+                                 f"(the output {plant.outputs[0].name} the generic scenes are centred on)")
+        return y_op
 
     # results -----------------------------------------------------------------------------------
     def tables(self, runs):

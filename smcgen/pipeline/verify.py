@@ -17,6 +17,7 @@ from smcgen.codegen.compiled import run_c, run_driver
 from smcgen.core.simulate import compare
 
 from .scenes import with_law_params
+from .user import float_bound
 
 TOLERANCE = 1e-9  # max relative difference of states and outputs (the scale is each signal's max |value|)
 # The float build's closed loop: max over plant states of max_k |x_float - x_double| / max_k |x_double|.
@@ -65,6 +66,32 @@ def verify_one(case, sc, key, horizon=None, tol: float = TOLERANCE, law_params=N
         cl = cl.truncated(max(1, int(round(horizon / cl.law.Ts))))
     d = verify_loop(cl, tol)
     return {"case": case.key, "scenario": sc.key, "law": key, **d}
+
+
+def scene_float_bound(case, law_key: str, scene_key: str) -> float:
+    """The bound on the float build's closed-loop envelope of a law on a scene.
+
+    The one definition the pytest plugin's ``float[SCENE]`` check and ``smcgen pil`` both use: the
+    model file's ``FLOAT_BOUND`` for this law and scene (:func:`smcgen.pipeline.user.float_bound`),
+    else :data:`FLOAT_ENVELOPE_BOUND`.
+
+    Parameters
+    ----------
+    case : CaseStudy
+        The law's case study (a model file's case carries its module).
+    law_key, scene_key : str
+        The law and the scene.
+
+    Returns
+    -------
+    float
+        The bound on :func:`float_envelope`.
+    """
+    mod = getattr(case, "module", None)
+    bound = None
+    if mod is not None:
+        bound = float_bound(mod, law_key, scene_key, [sc.key for sc, _ in verify_pairs(case, law_key)])
+    return FLOAT_ENVELOPE_BOUND if bound is None else bound
 
 
 def float_envelope(cl, bound: float = FLOAT_ENVELOPE_BOUND) -> dict:
