@@ -9,6 +9,7 @@ breaks and the equation the condition comes from, e.g.::
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import KW_ONLY, dataclass, field, replace
 from typing import Callable, Iterable, Mapping
@@ -201,8 +202,7 @@ def _param_init(self, name, default, *args, **kwargs):
     _PARAM_INIT(self, name, default, **kwargs)
 
 
-_param_init.__doc__ = Param.__init__.__doc__
-Param.__init__ = _param_init
+Param.__init__ = functools.update_wrapper(_param_init, _PARAM_INIT)  # the signature shown stays the keyword one
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,7 @@ def warn_deprecated(old: str, new: str) -> None:
     g = frame.f_globals
     warnings.warn_explicit(f"{old} is deprecated and will be removed in the next release; use {new} instead", DeprecationWarning,
                            frame.f_code.co_filename, frame.f_lineno, module=g.get("__name__", "?"),
-                           registry=g.setdefault("__warningregistry__", {}), module_globals=g)
+                           registry=g.setdefault("__warningregistry__", {}))
 
 
 def _machinery(frame) -> bool:
