@@ -6,7 +6,7 @@ unknown names, malformed model files); 3 a parameter breaks a condition; 4 no C 
 bug: ``SMCGEN_DEBUG=1`` shows the traceback); 130 interrupted.
 
 ``--model FILE`` (repeatable, before or after the command) loads a user's plant and laws from a
-Python file (see :mod:`smcgen.pipeline.user` and the README section "Adding your own plant"); its case study then appears beside the
+Python file (see :mod:`smcgen.pipeline.user` and docs/own-plant.md); its case study then appears beside the
 bundled ones in every command.
 """
 from __future__ import annotations
@@ -279,7 +279,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"smcgen: error: {message} (see '{self.prog} --help')\n")
 
 
-MODEL_HELP = "load your own plant and laws from this Python file (repeatable; see the README section 'Adding your own plant')"
+MODEL_HELP = "load your own plant and laws from this Python file (repeatable; see docs/own-plant.md)"
 
 
 def build_parser() -> argparse.ArgumentParser:

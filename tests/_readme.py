@@ -13,14 +13,44 @@ import sys
 from pathlib import Path
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+DOCS = README.parent / "docs"
+
+
+def pages() -> list[Path]:
+    """The documentation's Markdown sources: the README and every page of the Sphinx site under docs/."""
+    return [README, *sorted(DOCS.glob("*.md"))]
+
+
+def text() -> str:
+    """Every documentation source, concatenated (for checks that a text appears somewhere in it)."""
+    return "\n".join(p.read_text() for p in pages())
 
 
 def section(title: str) -> str:
-    """The README text from ``## title`` up to the next ``## `` heading."""
-    text = README.read_text()
-    start = text.index(f"\n## {title}\n")
-    end = text.find("\n## ", start + 5)
-    return text[start : end if end > 0 else len(text)]
+    """The text of the section whose heading starts with ``title``, in the README or a docs page.
+
+    The section runs from its heading (``# title`` or ``## title``) to the next heading of the same
+    or a higher level: a page's title (``#``) gives the whole page.
+    """
+    for page in pages():
+        lines = page.read_text().split("\n")
+        fence = False
+        for i, line in enumerate(lines):
+            if line.startswith("```"):
+                fence = not fence
+            m = re.match(r"^(#{1,2}) (.*)$", line)
+            if fence or not m or not m.group(2).startswith(title):
+                continue
+            level, end, inner = len(m.group(1)), len(lines), False
+            for j in range(i + 1, len(lines)):
+                if lines[j].startswith("```"):
+                    inner = not inner
+                h = re.match(r"^(#+) ", lines[j])
+                if h and not inner and len(h.group(1)) <= level:
+                    end = j
+                    break
+            return "\n" + "\n".join(lines[i:end])
+    raise KeyError(f"no section {title!r} in README.md or docs/*.md")
 
 
 def blocks(text: str) -> list[tuple[str, str, str]]:

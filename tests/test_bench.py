@@ -49,7 +49,7 @@ def test_committed_results_md_and_readme_are_the_markdown_of_results_json():
     md = markdown(res)
     assert (ROOT / "benchmarks" / "results.md").read_text() == md + "\n"
     laws_part = md.split("\nGrunwald-Letnikov memory length L")[0].rstrip("\n")
-    assert laws_part in (ROOT / "README.md").read_text()
+    assert laws_part in (ROOT / "docs" / "performance.md").read_text()
 
 
 def test_targets_use_each_laws_own_period_and_seed_002_time_only_for_seed_002():

@@ -47,7 +47,7 @@ def test_subset_recomputed_matches_the_file(rows):
 
 
 def test_readme_table_is_generated_from_the_file(rows):
-    assert R.markdown(rows) in (ROOT / "README.md").read_text()
+    assert R.markdown(rows) in (ROOT / "docs" / "results-gtestd.md").read_text()
 
 
 def test_report_table_reads_the_file(rows):

@@ -10,18 +10,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-
-README = Path(__file__).resolve().parents[1] / "README.md"
+import _readme
 
 
 class _Section:
-    """The README text from '## Adding your own plant' up to the next '## ' heading."""
+    """The section "Adding your own plant" (docs/own-plant.md, tests/_readme.py finds it)."""
 
     def read_text(self):
-        text = README.read_text()
-        start = text.index("\n## Adding your own plant\n")
-        end = text.find("\n## ", start + 5)
-        return text[start : end if end > 0 else len(text)]
+        return _readme.section("Adding your own plant")
 
 
 DOC = _Section()

@@ -142,7 +142,7 @@ def test_k1_hat_grows_net_in_every_run(sweep):
 
 
 def test_readme_and_report_carry_the_sweep(sweep):
-    assert markdown_sweep(sweep) in (ROOT / "README.md").read_text()
+    assert markdown_sweep(sweep) in (ROOT / "docs" / "results-pda.md").read_text()
     tabs = {t.key: t for t in CASE.tables({})}
     assert len(tabs["pda_plant_readings"].rows) == len(sweep)
     assert any(SWEEP_COMMAND in n for n in tabs["pda_plant_readings"].notes)

@@ -7,17 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import _readme
 from smcgen.core.tables import fmt
 from test_own_plant import blocks
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-
-
 def section() -> str:
-    text = README.read_text()
-    start = text.index("\n## Tuning gains")
-    end = text.find("\n## ", start + 5)
-    return text[start : end if end > 0 else len(text)]
+    return _readme.section("Tuning gains")
 
 
 def test_tuning_section_verbatim(tmp_path, repo_root):
