@@ -69,3 +69,12 @@ def test_own_scene_with_a_disturbance_runs_verbatim(tmp_path):
     shift = data["e"] - no_load["e"]
     assert np.all(shift[data["t"] < 0.2] == 0.0) and 1e-4 < np.max(np.abs(shift)) < 1e-3  # the load, from 0.2 s
     assert abs(data["e"][-1]) < 1e-3 and abs(shift[-1]) < 0.2 * np.max(np.abs(shift))  # taken up again
+
+
+def test_readme_install_time_is_the_measured_one():
+    import json
+
+    run = json.loads((ROOT / "benchmarks" / "results.json").read_text())["run_wall"]
+    text = " ".join((ROOT / "README.md").read_text().split())
+    assert f"The install `pip install -e .` into a fresh virtual environment took {run['install_s']:.0f} s in the committed bench run" in text
+    assert "the install about 30 s" not in text

@@ -198,3 +198,31 @@ def test_thermal_chain_scenes_start_at_the_operating_point(repo_root):
         assert analyse_decoupling(case.plants()[0]).relative_degrees == [3]
     finally:
         sys.path.remove(str(repo_root / "examples"))
+
+
+def test_wrongly_sized_output_is_one_collection_line(folder):
+    src = (folder / "dc_motor.py").read_text()
+    (folder / "wrong.py").write_text(src + '''
+
+from smcgen.core import Law, Param, ParamSet
+import casadi as _ca
+
+
+class Wrong(Law):
+    name = "wrong_size"
+    inputs = (Signal("theta"), Signal("theta_ref"))
+    outputs = (Signal("V"), Signal("s"))
+    params = ParamSet([Param("k", 1.0)])
+
+    def define(self, b):
+        s = b.inp.theta_ref - b.inp.theta
+        b.output("V", b.p.k * s)
+        b.output("s", _ca.vertcat(s, s))
+
+
+LAWS = [Wrong]
+''')
+    r = pytest_in(folder, "--smcgen-model", "wrong.py", "-q")
+    assert r.returncode != 0 and "Traceback" not in r.stdout and len(r.stdout.splitlines()) < 20, r.stdout
+    assert ("smcgen: model file wrong.py: law wrong_size: output 's' is declared of size 1 (a scalar Signal) "
+            "but is set to an expression of size 2x1") in r.stdout, r.stdout

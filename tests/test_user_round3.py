@@ -156,7 +156,7 @@ SCENARIOS = [{scene}]
 
 
 @pytest.mark.parametrize("horizon, scene, needle", [
-    ("-1.0", 'Scenario("hold", "hold", ["dc_motor_smc"], make)', "HORIZON = -1.0 violates HORIZON > 0 (seconds, finite)"),
+    ("-1.0", 'Scenario("hold", "hold", ["dc_motor_smc"], make)', "HORIZON = -1.0 violates HORIZON > 0 (seconds)"),
     ("float('nan')", 'Scenario("hold", "hold", ["dc_motor_smc"], make)', "HORIZON = nan violates HORIZON > 0"),
     ("0.1", 'Scenario("a b", "hold", ["dc_motor_smc"], make)', "(line 14): Scenario key = 'a b' violates key letters, digits"),
     ("0.1", 'Scenario("hold", "hold", "dc_motor_smc", make)', "Scenario hold: laws = 'dc_motor_smc' violates laws a list of law names"),

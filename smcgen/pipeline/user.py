@@ -152,7 +152,8 @@ def _user_call(fname: str, what: str, fn, *args, **kw):
     try:
         return fn(*args, **kw)
     except SmcgenError as exc:
-        raise type(exc)(f"model file {fname}: {what}: {exc}") from None
+        msg = str(exc)  # a message that already starts with "law NAME:" is not prefixed twice
+        raise type(exc)(f"model file {fname}: {msg if msg.startswith(what + ':') else what + ': ' + msg}") from None
     except Exception as exc:  # noqa: BLE001
         path = Path(fname)
         raise ModelFileError(f"model file {path.name}{_where(_PATHS.get(fname, path), exc)}: {what}: {type(exc).__name__}: {exc}") from None
@@ -178,7 +179,7 @@ class UserCase(CaseStudy):
             raise ModelFileError(f"model file {self.path.name}: N_SUB = {self.n_sub!r} violates N_SUB positive integer (RK4 sub-steps)")
         self.n_sub = int(self.n_sub)
         if not (np.isfinite(self.horizon) and self.horizon > 0):  # also for the file's own SCENARIOS, which may read it
-            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds, finite)")
+            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds)")
         self._scenarios = self._own_scenarios(scenarios) if scenarios is not None else self._generic_scenarios()
 
     def _own_scenarios(self, scenarios):
