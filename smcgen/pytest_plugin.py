@@ -53,7 +53,7 @@ from smcgen.codegen.build import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c
 from smcgen.codegen.compiled import c_law_instance, run_c, run_driver
 from smcgen.core.params import SmcgenError
 from smcgen.pipeline.generate import failure_text, law_source_files
-from smcgen.pipeline.user import case_from_module, expected_failures, load_module
+from smcgen.pipeline.user import case_from_module, expected_failures, law_conditions, load_module
 from smcgen.pipeline.verify import float_envelope, scene_float_bound, verify_one, verify_pairs
 
 FIXTURES = ("smcgen_law", "smcgen_closed_loop", "smcgen_c_step")
@@ -151,7 +151,7 @@ class _Models:
 def _unloaded_conftest_models(config) -> list[Path]:
     """``SMCGEN_MODELS`` of the invocation folder's ``conftest.py`` when pytest did not load it.
 
-    pytest loads the conftest files along its arguments; ``pytest ../maglev.py::law::check`` (a node
+    pytest loads the conftest files along its arguments; ``pytest ../my_plant.py::law::check`` (a node
     id as the plugin prints it, for a model file beside the folder) skips the invocation folder's
     conftest, so its ``SMCGEN_MODELS`` list (a literal list of paths) is read here without running it.
     """
@@ -195,7 +195,7 @@ def pytest_collection_modifyitems(session, config, items):
 
 def _nodeid(config, path: Path) -> str:
     """The node id of a model file outside the collected folders: its path relative to the rootdir
-    (``../maglev.py``), so the ids pytest prints are ids it accepts for selection, never ``::...``."""
+    (``../my_plant.py``), so the ids pytest prints are ids it accepts for selection, never ``::...``."""
     return Path(os.path.relpath(path, config.rootpath)).as_posix()
 
 
@@ -239,7 +239,7 @@ class LawNode(pytest.Collector):
     def collect(self):
         law = self.model.case.with_plant(self.entry.factory())  # builds the step graph: an error in define() is a collection error here
         expected = dict(self.model.expected.get(self.name, {}))
-        checks = [c for c in law.conditions(law.resolve()) if c.required]
+        checks = [c for c in law_conditions(law, law.resolve()) if c.required]
         unknown = sorted(set(expected) - {c.name for c in checks})
         if unknown:
             raise SmcgenError(f"model file {self.model.path.name}: EXPECTED_FAILURES[{self.name!r}] names {unknown[0]!r}, "
@@ -282,7 +282,7 @@ class CheckItem(pytest.Item):
         case, key = self.model.case, self.parent.name
         if kind == "condition":
             law = self.model.case.with_plant(self.parent.entry.factory())
-            c = next(c for c in law.conditions(law.resolve()) if c.name == arg)
+            c = next(c for c in law_conditions(law, law.resolve()) if c.name == arg)
             if not c.passed:
                 raise SmcgenCheckFailed(f"[FAIL] {failure_text(c)}" + (f"\n  {c.detail}" if c.detail else ""))
         elif kind == "compile":

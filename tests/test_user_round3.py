@@ -308,3 +308,15 @@ def test_float_envelope_is_what_the_readme_says(repo_root, tmp_path):
     assert float_envelope(cl)["envelope"] == pytest.approx(expected, rel=1e-12)
     ranges = np.ptp(xd, axis=0)
     assert not np.isclose(expected, np.max(np.max(np.abs(xf - xd), axis=0) / ranges), rtol=1e-3)  # the two readings differ here
+
+
+def test_error_in_a_users_conditions_is_one_line(capsys, tmp_path):
+    body = WRONG_SIZE.replace('b.output("s", ca.vertcat(s, s))', 'b.output("s", s)') + '''
+    def conditions(self, values, assumptions=None):
+        return [1 / 0]
+'''
+    path = model(tmp_path, body)
+    for command in (["inspect", "wrong_size"], ["generate", "wrong_size", "--out", str(tmp_path / "g")]):
+        rc, out, err = run(capsys, "--model", path, *command)
+        assert rc == 2 and one_line_error(err) == ("smcgen: error: law wrong_size: conditions() (m.py, line 25): ZeroDivisionError: "
+                                                  "division by zero"), err

@@ -20,6 +20,7 @@ from smcgen.core.tables import fmt
 
 from .params import Overrides, law_overrides, parse_sets, split_sets  # noqa: F401 - parse_sets, split_sets: API
 from .registry import all_cases, find_law, is_bundled
+from .user import law_conditions
 
 
 def failure_text(c) -> str:
@@ -41,7 +42,7 @@ def law_notes(law: Law, sets: Mapping[str, float] | Overrides | None = None, all
     ov = sets if isinstance(sets, Overrides) else law_overrides(law, None, sets or {})
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = law.conditions(values, asets or None)
+    checks = law_conditions(law, values, asets or None)
     failed = [c for c in checks if c.required and not c.passed and c.applies is not False]
     foreign = [c for c in checks if c.applies is False]
     notes = []

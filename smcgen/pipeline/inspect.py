@@ -7,6 +7,7 @@ from smcgen.core.mathview import items
 
 from .params import law_overrides
 from .registry import find_law
+from .user import law_conditions
 
 
 def inspect_law(name: str, sets: dict, params=None) -> dict:
@@ -20,7 +21,7 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
     ov = law_overrides(law, params, sets)
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = law.conditions(values, asets)
+    checks = law_conditions(law, values, asets)
     anames = set(law.assumptions.names) if len(law.assumptions) else set()
     return {
         "law": law.name, "title": law.title, "case": case.key, "source": law.source, "Ts": law.Ts,

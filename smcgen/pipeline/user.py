@@ -492,6 +492,40 @@ def float_bound(mod, law_key: str, scene: str | None = None, scenes=None) -> flo
     return v
 
 
+_SMCGEN_DIR = Path(__file__).resolve().parents[1]
+
+
+def law_conditions(law: Law, values, assumptions=None) -> list:
+    """``law.conditions(values, assumptions)``; an error inside the conditions of a law of the user's
+    own code (a class defined outside smcgen) is one line naming the law, the file and line (exit 2),
+    not an internal error.
+
+    Parameters
+    ----------
+    law : Law
+        The law (its plant set, :meth:`smcgen.core.case.CaseStudy.with_plant`).
+    values : mapping
+        Every parameter value.
+    assumptions : mapping, optional
+        Assumption overrides.
+
+    Returns
+    -------
+    list of CheckResult
+        What ``law.conditions`` returns.
+    """
+    if type(law).__module__.split(".")[0] == "smcgen":
+        return law.conditions(values, assumptions)
+    try:
+        return law.conditions(values, assumptions)
+    except SmcgenError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - user code: one line
+        frames = [fr for fr in traceback.extract_tb(exc.__traceback__) if not Path(fr.filename).resolve().is_relative_to(_SMCGEN_DIR)]
+        where = f" ({Path(frames[-1].filename).name}, line {frames[-1].lineno})" if frames else ""
+        raise ModelFileError(f"law {law.name}: conditions(){where}: {type(exc).__name__}: {exc}") from None
+
+
 def build_law(law: Law, fname: str) -> Law:
     """``law`` with its step graph built (``define()`` run once); an error in it becomes one line."""
     if "_built" not in vars(law):
