@@ -41,6 +41,8 @@ model files; ``@pytest.mark.smcgen(law=..., scene=...)`` narrows them to one law
 """
 from __future__ import annotations
 
+import ast
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -49,11 +51,10 @@ import pytest
 
 from smcgen.codegen.build import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_check, find_compiler
 from smcgen.codegen.compiled import c_law_instance, run_c, run_driver
-from smcgen.core.analysis import checked_conditions
 from smcgen.core.params import SmcgenError
 from smcgen.pipeline.generate import failure_text, law_source_files
-from smcgen.pipeline.user import case_from_module, expected_failures, float_bound, load_module
-from smcgen.pipeline.verify import FLOAT_ENVELOPE_BOUND, float_envelope, verify_one, verify_pairs
+from smcgen.pipeline.user import case_from_module, expected_failures, law_conditions, load_module
+from smcgen.pipeline.verify import float_envelope, scene_float_bound, verify_one, verify_pairs
 
 FIXTURES = ("smcgen_law", "smcgen_closed_loop", "smcgen_c_step")
 _MODELS = pytest.StashKey["_Models"]()
@@ -90,6 +91,7 @@ def model_paths(config) -> list[Path]:
         if isinstance(models, (str, Path)):
             models = [models]
         out += [Path(origin).parent / p for p in models]
+    out += _unloaded_conftest_models(config)
     out += [Path(p) for p in config.getini("smcgen_models")]
     seen, uniq = set(), []
     for p in out:
@@ -146,6 +148,32 @@ class _Models:
         return out
 
 
+def _unloaded_conftest_models(config) -> list[Path]:
+    """``SMCGEN_MODELS`` of the invocation folder's ``conftest.py`` when pytest did not load it.
+
+    pytest loads the conftest files along its arguments; ``pytest ../my_plant.py::law::check`` (a node
+    id as the plugin prints it, for a model file beside the folder) skips the invocation folder's
+    conftest, so its ``SMCGEN_MODELS`` list (a literal list of paths) is read here without running it.
+    """
+    conf = Path(config.invocation_params.dir, "conftest.py").resolve()
+    loaded = {Path(f).resolve() for f in (getattr(p, "__file__", None) for p in config.pluginmanager.get_plugins()) if f}
+    if not conf.is_file() or conf in loaded:
+        return []
+    try:
+        tree = ast.parse(conf.read_text())
+    except (OSError, SyntaxError, ValueError):
+        return []
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "SMCGEN_MODELS" for t in node.targets):
+            try:
+                models = ast.literal_eval(node.value)
+            except ValueError:
+                return []
+            models = [models] if isinstance(models, str) else models
+            return [conf.parent / str(p) for p in models]
+    return []
+
+
 # --- collection -------------------------------------------------------------------------------------
 def pytest_collect_file(file_path, parent):
     p = Path(file_path).resolve()
@@ -161,8 +189,26 @@ def pytest_collection_modifyitems(session, config, items):
     for p in model_paths(config):
         if p in models.collected:
             continue
-        node = ModelFile.from_parent(session, path=p)
+        node = ModelFile.from_parent(session, path=p, nodeid=_nodeid(config, p))
         items.extend(session.genitems(node))
+
+
+def _nodeid(config, path: Path) -> str:
+    """The node id of a model file outside the collected folders: its path relative to the rootdir
+    (``../my_plant.py``), so the ids pytest prints are ids it accepts for selection, never ``::...``."""
+    return Path(os.path.relpath(path, config.rootpath)).as_posix()
+
+
+def _collection_failure(node, excinfo, fname: str, law: str | None):
+    """A collection error of a model file as one line: smcgen's own message, or the user code's
+    exception (type and message) with the file and law; the traceback with ``SMCGEN_DEBUG=1``."""
+    exc = excinfo.value
+    if isinstance(exc, SmcgenError):
+        return f"smcgen: {exc}"
+    if os.environ.get("SMCGEN_DEBUG"):
+        return pytest.Collector.repr_failure(node, excinfo)
+    where = f"model file {fname}" + (f": law {law}" if law else "")
+    return f"smcgen: {where}: {type(exc).__name__}: {exc} (SMCGEN_DEBUG=1 shows the traceback)"
 
 
 class ModelFile(pytest.File):
@@ -176,9 +222,7 @@ class ModelFile(pytest.File):
             yield LawNode.from_parent(self, name=key, model=model)
 
     def repr_failure(self, excinfo, style=None):
-        if isinstance(excinfo.value, SmcgenError):
-            return f"smcgen: {excinfo.value}"
-        return super().repr_failure(excinfo, style)
+        return _collection_failure(self, excinfo, self.path.name, None)
 
 
 class LawNode(pytest.Collector):
@@ -193,10 +237,9 @@ class LawNode(pytest.Collector):
         return self.model.case.entry(self.name)
 
     def collect(self):
-        # builds the step graph (an error in define() is a collection error here), with the plant attached as inspect does
-        law = self.model.case.with_plant(self.entry.factory())
+        law = self.model.case.with_plant(self.entry.factory())  # builds the step graph: an error in define() is a collection error here
         expected = dict(self.model.expected.get(self.name, {}))
-        checks = [c for c in checked_conditions(law, law.resolve()) if c.required]
+        checks = [c for c in law_conditions(law, law.resolve()) if c.required]
         unknown = sorted(set(expected) - {c.name for c in checks})
         if unknown:
             raise SmcgenError(f"model file {self.model.path.name}: EXPECTED_FAILURES[{self.name!r}] names {unknown[0]!r}, "
@@ -214,9 +257,7 @@ class LawNode(pytest.Collector):
             yield CheckItem.from_parent(self, name=f"float[{sc.key}]", check=("float", sc.key))
 
     def repr_failure(self, excinfo, style=None):
-        if isinstance(excinfo.value, SmcgenError):
-            return f"smcgen: {excinfo.value}"
-        return super().repr_failure(excinfo, style)
+        return _collection_failure(self, excinfo, self.model.path.name, self.name)
 
 
 class CheckItem(pytest.Item):
@@ -241,7 +282,7 @@ class CheckItem(pytest.Item):
         case, key = self.model.case, self.parent.name
         if kind == "condition":
             law = case.with_plant(self.parent.entry.factory())
-            c = next(c for c in checked_conditions(law, law.resolve()) if c.name == arg)
+            c = next(c for c in law_conditions(law, law.resolve()) if c.name == arg)
             if not c.passed or c.applies is False:  # as smcgen inspect: a condition whose analysis does not apply fails
                 why = "" if c.applies is not False else "\n  the analysis does not apply: " + "; ".join(
                     f"{e.what}: {e.differs}" for e in c.evidence if not e.applies)
@@ -262,7 +303,7 @@ class CheckItem(pytest.Item):
                                         f"max rel |dx| {r['max_rel_dx']:.3g}, |du| {r['max_rel_du']:.3g}, C status {r['c_status']}, "
                                         f"compared {r['compared_samples']} of {r['samples']} samples")
         elif kind == "float":
-            bound = float_bound(self.model.module, key) or FLOAT_ENVELOPE_BOUND
+            bound = scene_float_bound(case, key, arg)
             r = float_envelope(self._loop(arg), bound)
             if not r["passed"]:
                 raise SmcgenCheckFailed(f"float build on {case.key}:{arg}: state envelope {r['envelope']:.3g} > bound {bound:g} "

@@ -993,7 +993,8 @@ def _not_finite(x) -> bool:
     return x is not None and isinstance(x, (float, int, np.floating)) and math.isnan(float(x))
 
 
-def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None) -> list[CheckResult]:
+def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mapping[str, float] | None = None,
+                       on_error=None) -> list[CheckResult]:
     """The law's conditions (``law.conditions``) as ``smcgen inspect``, ``generate``, ``tune`` and the pytest plugin read them.
 
     The one path to the conditions (docs/equations.md#sall-analysis-round-two): the caller attaches
@@ -1002,7 +1003,9 @@ def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mappi
     builds (a missing tag, a term SymPy cannot compare, an unbounded quantity) gives one failing
     condition ``analysis`` naming the error, with evidence that does not apply -- never an
     internal error.  A parameter or assumption error (:class:`~smcgen.core.params.ParameterError`)
-    is the user's and propagates.
+    is the user's and propagates.  ``on_error(exc)``, if given, sees any other error first and may
+    raise its own (the model-file loader turns an error in a user's own ``conditions()`` into one
+    line naming the file and line).
     """
     try:
         checks = list(law.conditions(values, assumptions))
@@ -1010,6 +1013,8 @@ def checked_conditions(law: Law, values: Mapping[str, float], assumptions: Mappi
         raise
     except (SmcgenError, ArithmeticError, TypeError, ValueError, KeyError, IndexError, NotImplementedError,
             RecursionError, AttributeError) as exc:
+        if on_error is not None:
+            on_error(exc)
         why = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
         return [CheckResult("analysis", "the law's stability analysis can be formed and evaluated", "analysis", False,
                             detail=f"the analysis of {law.name} could not be evaluated: {why}", origin="derived",

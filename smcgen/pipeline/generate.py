@@ -14,13 +14,13 @@ from pathlib import Path
 from typing import Mapping
 
 from smcgen.codegen.generate import law_sources, write_files
-from smcgen.core.analysis import checked_conditions
 from smcgen.core.law import Law
 from smcgen.core.params import ParameterError
 from smcgen.core.tables import fmt
 
 from .params import Overrides, law_overrides, parse_sets, split_sets  # noqa: F401 - parse_sets, split_sets: API
 from .registry import all_cases, find_law, is_bundled
+from .user import law_conditions
 
 
 def failure_text(c) -> str:
@@ -42,7 +42,7 @@ def law_notes(law: Law, sets: Mapping[str, float] | Overrides | None = None, all
     ov = sets if isinstance(sets, Overrides) else law_overrides(law, None, sets or {})
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = checked_conditions(law, values, asets or None)
+    checks = law_conditions(law, values, asets or None)
     failed = [c for c in checks if c.required and not c.passed and c.applies is not False]
     foreign = [c for c in checks if c.applies is False]
     notes = []

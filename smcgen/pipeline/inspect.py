@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from smcgen.core.analysis import checked_conditions
 from smcgen.core.mathview import MathItem, items
 
 from .params import law_overrides
 from .registry import find_law
+from .user import law_conditions
 
 
 def inspect_law(name: str, sets: dict, params=None) -> dict:
@@ -21,7 +21,7 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
     ov = law_overrides(law, params, sets)
     psets, asets = ov.values, ov.assumptions
     values = law.resolve(psets)
-    checks = checked_conditions(law, values, asets)
+    checks = law_conditions(law, values, asets)
     an = law.analysis()
     try:
         sampled = [sl.as_dict() for sl in an.sampled(values, asets)] if an is not None and hasattr(an, "sampled") else []

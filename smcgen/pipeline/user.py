@@ -21,8 +21,10 @@ a ``Plant`` subclass (required, exactly one, or name the one to use with ``PLANT
 ``SCENARIOS`` (optional)
     a list of :class:`~smcgen.core.case.Scenario`, or a function ``scenario(law) -> ClosedLoop``
     (one scene ``custom``); default: two reference-tracking scenes ``step`` and ``sine`` for a plant
-    with one output ``y`` and laws whose inputs are ``y``, ``y_ref``, ``y_ref_dot`` (and
-    ``y_ref_ddot``); ``STEP = 1.0`` and ``SINE = (amplitude, frequency in Hz)`` set the references;
+    with one output (any name, say ``y``) and laws whose inputs are ``y``, ``y_ref``, ``y_ref_dot``
+    (and ``y_ref_ddot``), centred on the operating point ``y_op`` (``OPERATING_POINT``, default the
+    output at ``x0``): ``y_op + STEP`` and ``y_op + A sin(2 pi f t)``; ``STEP = 1.0`` and
+    ``SINE = (amplitude, frequency in Hz)`` set the references;
 ``DISTURBANCE`` (optional)
     the disturbance of the generic scenes instead of the plant's constant ``d_nominal``: a function
     ``f(t) -> value`` (one value per disturbance), a table ``[(t, value), ...]`` (linear
@@ -32,8 +34,11 @@ a ``Plant`` subclass (required, exactly one, or name the one to use with ``PLANT
     ``{law name: {condition name: reason}}``: conditions the pytest plugin
     (:mod:`smcgen.pytest_plugin`) expects to fail (reported as xfail, an error if they pass);
 ``FLOAT_BOUND`` (optional)
-    the bound the pytest plugin holds the float build's closed loop to (relative state envelope,
-    default :data:`smcgen.pipeline.verify.FLOAT_ENVELOPE_BOUND`), a number or ``{law name: number}``.
+    the bound the pytest plugin (and ``smcgen pil``) holds the float build's closed loop to: the
+    largest float-vs-double difference of each plant state divided by that state's peak ``|x|``
+    (:func:`smcgen.pipeline.verify.float_envelope`; default
+    :data:`smcgen.pipeline.verify.FLOAT_ENVELOPE_BOUND`); a number, ``{law name: number}`` or
+    ``{law name: {scene: number}}`` (see :func:`float_bound`).
 
 Names that reach generated C are checked or sanitised here: law and plant names become C
 identifiers (:func:`smcgen.util.c_identifier`), parameter names must already be C identifiers
@@ -42,14 +47,17 @@ through the generator's comment escaping.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib.util
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from smcgen.core.analysis import checked_conditions
 from smcgen.core.case import CaseStudy, LawEntry, Scenario
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
@@ -61,6 +69,7 @@ from smcgen.pipeline.plots import time_panels
 from smcgen.pipeline.trajectory import trajectory_check
 
 DEFAULT_TS = 1e-3
+DEPRECATION_MESSAGE = r".* is deprecated and will be removed in the next release; use "  # smcgen's deprecated names
 DEFAULT_HORIZON = 2.0
 
 
@@ -96,7 +105,9 @@ def load_module(path: str | Path):
     folder = str(p.parent)
     sys.path.insert(0, folder)  # modules beside the file import as they would for a script
     try:
-        spec.loader.exec_module(mod)
+        with warnings.catch_warnings():  # smcgen's own deprecations reach the user also from a file loaded by path
+            warnings.filterwarnings("default", category=DeprecationWarning, message=DEPRECATION_MESSAGE)
+            spec.loader.exec_module(mod)
     except SyntaxError as exc:
         sys.modules.pop(modname, None)
         raise ModelFileError(f"model file {p.name}: syntax error at line {exc.lineno}: {exc.msg}; fix the Python syntax") from None
@@ -142,7 +153,8 @@ def _user_call(fname: str, what: str, fn, *args, **kw):
     try:
         return fn(*args, **kw)
     except SmcgenError as exc:
-        raise type(exc)(f"model file {fname}: {what}: {exc}") from None
+        msg = str(exc)  # a message that already starts with "law NAME:" is not prefixed twice
+        raise type(exc)(f"model file {fname}: {msg if msg.startswith(what + ':') else what + ': ' + msg}") from None
     except Exception as exc:  # noqa: BLE001
         path = Path(fname)
         raise ModelFileError(f"model file {path.name}{_where(_PATHS.get(fname, path), exc)}: {what}: {type(exc).__name__}: {exc}") from None
@@ -167,7 +179,34 @@ class UserCase(CaseStudy):
         if self.n_sub < 1 or self.n_sub != int(self.n_sub):
             raise ModelFileError(f"model file {self.path.name}: N_SUB = {self.n_sub!r} violates N_SUB positive integer (RK4 sub-steps)")
         self.n_sub = int(self.n_sub)
-        self._scenarios = scenarios if scenarios is not None else self._generic_scenarios()
+        if not (np.isfinite(self.horizon) and self.horizon > 0):  # also for the file's own SCENARIOS, which may read it
+            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds)")
+        self._scenarios = self._own_scenarios(scenarios) if scenarios is not None else self._generic_scenarios()
+
+    def _own_scenarios(self, scenarios):
+        """The file's own scenes, each checked and its ``make`` run as user code (one line on an error)."""
+        fname, out = self.path.name, []
+        for sc in scenarios:
+            if not isinstance(sc, Scenario):
+                raise ModelFileError(f"model file {fname}: SCENARIOS entry {sc!r} is not a smcgen.core.case.Scenario")
+            for k in sc.laws:
+                if k not in self._laws:
+                    raise ModelFileError(f"model file {fname}: scene {sc.key} names law {k!r}{did_you_mean(k, list(self._laws))}; "
+                                         f"laws: {', '.join(self._laws)}")
+
+            def make(law, sc=sc):
+                cl = _user_call(fname, f"scene {sc.key}: make({law.name})", sc.make, law)
+                if not isinstance(cl, ClosedLoop):
+                    raise ModelFileError(f"model file {fname}: scene {sc.key}: make({law.name}) returned {type(cl).__name__}, "
+                                         "not a smcgen.core.simulate.ClosedLoop")
+                return cl
+
+            out.append(dataclasses.replace(sc, make=make))
+        keys = [sc.key for sc in out]
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        if dup:
+            raise ModelFileError(f"model file {fname}: two scenes are keyed {dup[0]!r}; give each scene its own key")
+        return out
 
     # interface ---------------------------------------------------------------------------------
     def plants(self):
@@ -202,27 +241,26 @@ class UserCase(CaseStudy):
                 raise ModelFileError(
                     f"model file {self.path.name}: law {law.name} has inputs {names}; the generic tracking scenes give "
                     f"{sorted(allowed)} (plant output {y!r}): name the law's inputs so, or define SCENARIOS or scenario(law)")
+        y_op = self.operating_point()
         step = _number(self.module, "STEP", 1.0)
         sine = getattr(self.module, "SINE", (1.0, 0.5))
         try:
             amp, freq = (float(v) for v in sine)
         except (TypeError, ValueError):
             raise ModelFileError(f"model file {self.path.name}: SINE = {sine!r} violates SINE = (amplitude, frequency in Hz)") from None
-        for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq), ("HORIZON", self.horizon)):
+        for name, v in (("STEP", step), ("SINE amplitude", amp), ("SINE frequency", freq)):
             if not np.isfinite(v):
                 raise ModelFileError(f"model file {self.path.name}: {name} = {v!r} violates {name} finite")
-        if self.horizon <= 0:
-            raise ModelFileError(f"model file {self.path.name}: HORIZON = {self.horizon!r} violates HORIZON > 0 (seconds)")
 
         def make(kind):
             def build(law):
                 N = max(1, int(round(self.horizon / law.Ts)))
                 t = law.Ts * np.arange(N)
-                if kind == "step":
-                    r, r1, r2 = np.full(N, step), np.zeros(N), np.zeros(N)
-                else:
+                if kind == "step":  # from the operating point (where the plant starts) to STEP above it
+                    r, r1, r2 = np.full(N, y_op + step), np.zeros(N), np.zeros(N)
+                else:  # around the operating point
                     w = 2 * np.pi * freq
-                    r, r1, r2 = amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
+                    r, r1, r2 = y_op + amp * np.sin(w * t), amp * w * np.cos(w * t), -amp * w * w * np.sin(w * t)
                 sig = {f"{y}_ref": r, f"{y}_ref_dot": r1, f"{y}_ref_ddot": r2}
                 exo = {s.name: sig[s.name] for s in law.inputs if s.name != y}
                 dist = None
@@ -238,8 +276,27 @@ class UserCase(CaseStudy):
         if dist_spec is not None:  # checked now (on a short time grid), so a bad profile fails at load
             disturbance_profile(dist_spec, np.linspace(0.0, self.horizon, 3), plant, fname)
         dnote = ", disturbance profile" if dist_spec is not None else ""
-        return [Scenario("step", f"step reference {step:g} {plant.outputs[0].unit}, {self.horizon:g} s{dnote}", laws, make("step")),
-                Scenario("sine", f"sine reference {amp:g} sin(2 pi {freq:g} t), {self.horizon:g} s{dnote}", laws, make("sine"))]
+        unit = plant.outputs[0].unit
+        at = f"{y_op:g} + " if y_op else ""
+        return [Scenario("step", f"step reference {at}{step:g} {unit}, {self.horizon:g} s{dnote}", laws, make("step")),
+                Scenario("sine", f"sine reference {at}{amp:g} sin(2 pi {freq:g} t), {self.horizon:g} s{dnote}", laws, make("sine"))]
+
+    def operating_point(self) -> float:
+        """The output value the generic scenes are centred on: ``OPERATING_POINT`` of the model file, or
+        the plant's output at its initial state, ``h(x0)`` with the nominal parameters.
+
+        The step scene's reference is ``y_op + STEP`` from t = 0 (the plant starts at ``x0``, so it is
+        a step of ``STEP`` from where the plant is); the sine scene's is ``y_op + A sin(2 pi f t)``.
+        """
+        plant, fname = self._plant, self.path.name
+        if getattr(self.module, "OPERATING_POINT", None) is not None:
+            y_op = _number(self.module, "OPERATING_POINT", 0.0)
+        else:
+            y_op = float(np.asarray(plant.h(np.asarray(plant.x0, dtype=float), plant.theta(None))).reshape(-1)[0])
+        if not np.isfinite(y_op):
+            raise ModelFileError(f"model file {fname}: OPERATING_POINT = {y_op!r} violates OPERATING_POINT finite "
+                                 f"(the output {plant.outputs[0].name} the generic scenes are centred on)")
+        return y_op
 
     # results -----------------------------------------------------------------------------------
     def tables(self, runs):
@@ -389,21 +446,93 @@ def expected_failures(mod, laws=None) -> dict[str, dict[str, str]]:
     return out
 
 
-def float_bound(mod, law_key: str) -> float | None:
-    """``FLOAT_BOUND`` of a model module for one law (a number for every law, or ``{law: number}``)."""
+def float_bound(mod, law_key: str, scene: str | None = None, scenes=None) -> float | None:
+    """``FLOAT_BOUND`` of a model module for one law (and scene), or None (the default bound applies).
+
+    ``FLOAT_BOUND`` is a number (every law, every scene), ``{law: number}`` or
+    ``{law: {scene: number}}`` (scenes not named keep the default).  The bound is on the float
+    build's closed-loop state envelope :func:`smcgen.pipeline.verify.float_envelope`: the largest
+    ``|x_float - x_double|`` of each plant state over the run, divided by that state's peak ``|x|``.
+
+    Parameters
+    ----------
+    mod : module
+        The model module.
+    law_key : str
+        The law.
+    scene : str, optional
+        The scene (needed for a per-scene table).
+    scenes : iterable of str, optional
+        The scenes of the law, to refuse a scene name that is not one of them.
+
+    Returns
+    -------
+    float or None
+        The bound, or None when the file sets none for this law and scene.
+    """
     raw = getattr(mod, "FLOAT_BOUND", None)
+    fname = Path(getattr(mod, "__smcgen_path__", "model file")).name
+    what = "FLOAT_BOUND"
     if isinstance(raw, dict):
-        raw = raw.get(law_key)
+        raw, what = raw.get(law_key), f"FLOAT_BOUND[{law_key!r}]"
+        if isinstance(raw, dict):
+            if scenes is not None:
+                extra = sorted(set(map(str, raw)) - set(scenes))
+                if extra:
+                    raise ModelFileError(f"model file {fname}: {what} names scene {extra[0]!r}{did_you_mean(extra[0], list(scenes))}; "
+                                         f"scenes: {', '.join(scenes)}")
+            raw, what = raw.get(scene), f"{what}[{scene!r}]"
     if raw is None:
         return None
-    fname = Path(getattr(mod, "__smcgen_path__", "model file")).name
     try:
         v = float(raw)
     except (TypeError, ValueError):
-        raise ModelFileError(f"model file {fname}: FLOAT_BOUND = {raw!r} is not a number") from None
+        raise ModelFileError(f"model file {fname}: {what} = {raw!r} is not a number") from None
     if not (np.isfinite(v) and v > 0):
-        raise ModelFileError(f"model file {fname}: FLOAT_BOUND = {v!r} violates FLOAT_BOUND > 0 (relative state envelope)")
+        raise ModelFileError(f"model file {fname}: {what} = {v!r} violates FLOAT_BOUND > 0 (relative state envelope)")
     return v
+
+
+_SMCGEN_DIR = Path(__file__).resolve().parents[1]
+
+
+def law_conditions(law: Law, values, assumptions=None) -> list:
+    """``law.conditions(values, assumptions)``; an error inside the conditions of a law of the user's
+    own code (a class defined outside smcgen) is one line naming the law, the file and line (exit 2),
+    not an internal error.
+
+    Parameters
+    ----------
+    law : Law
+        The law (its plant set, :meth:`smcgen.core.case.CaseStudy.with_plant`).
+    values : mapping
+        Every parameter value.
+    assumptions : mapping, optional
+        Assumption overrides.
+
+    Returns
+    -------
+    list of CheckResult
+        What ``law.conditions`` returns.
+    """
+    if type(law).__module__.split(".")[0] == "smcgen":
+        return checked_conditions(law, values, assumptions)
+
+    def user_error(exc: BaseException) -> None:
+        if isinstance(exc, SmcgenError):
+            return
+        frames = [fr for fr in traceback.extract_tb(exc.__traceback__) if not Path(fr.filename).resolve().is_relative_to(_SMCGEN_DIR)]
+        if frames:  # raised in the user's own code: one line naming it
+            raise ModelFileError(f"law {law.name}: conditions() ({Path(frames[-1].filename).name}, line {frames[-1].lineno}): "
+                                 f"{type(exc).__name__}: {exc}") from None
+
+    try:
+        return checked_conditions(law, values, assumptions, on_error=user_error)
+    except (SmcgenError, ModelFileError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - user code: one line
+        user_error(exc)
+        raise
 
 
 def build_law(law: Law, fname: str) -> Law:
@@ -438,6 +567,7 @@ def _validate_law(law: Law, plant: Plant, fname: str) -> None:
         _check_names(f"law {law.name}", law.assumptions, "assumption", fname)
     # the step graph is built when the law is first used (build_law), not here: listing stays fast
     _user_call(fname, f"law {law.name}", law.resolve)
+    _user_call(fname, f"law {law.name}", lambda: law.input_ranges)  # option input_ranges names only the law's inputs
     if law.n_control != plant.nu:
         raise ModelFileError(f"model file {fname}: law {law.name} has {law.n_control} control outputs, plant {plant.name} "
                              f"has {plant.nu} inputs")
@@ -512,7 +642,10 @@ def case_from_module(mod, reserved_keys=(), reserved_laws=()) -> CaseStudy:
             raise ModelFileError(f"model file {fname}: two laws are named {dup[0]!r}; give each law its own name")
         scen = None
         if hasattr(mod, "SCENARIOS"):
-            scen = list(mod.SCENARIOS)
+            try:
+                scen = list(mod.SCENARIOS)
+            except TypeError:
+                raise ModelFileError(f"model file {fname}: SCENARIOS = {mod.SCENARIOS!r} violates SCENARIOS a list of Scenario") from None
         elif callable(getattr(mod, "scenario", None)):
             fn = mod.scenario
             scen = [Scenario("custom", "scenario(law) of the model file", names,
