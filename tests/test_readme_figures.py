@@ -13,10 +13,10 @@ from smcgen.pipeline.registry import get_case
 ROOT = Path(__file__).resolve().parents[1]
 # the fair-comparison tables: (case, marker before the table, law -> row label, cells checked: column -> (scene, error, scale))
 TABLES = {
-    "fomr": ("smcgen tune --comparison fomr", {"fomr_tsmc": "TSMC", "fomr_dtsmc": "DTSMC", "fomr_fst_smc": "**FST-SMC + MFNN**"},
+    "fomr": ("Fair comparison (`smcgen tune --comparison fomr`", {"fomr_tsmc": "TSMC", "fomr_dtsmc": "DTSMC", "fomr_fst_smc": "**FST-SMC + MFNN**"},
              {3: [("fomr:case1", "e_gamma", 1e4), ("fomr:case1", "e_beta", 1e4)],
               4: [("fomr:case2", "e_gamma", 1e4), ("fomr:case2", "e_beta", 1e4)]}),
-    "pda": ("smcgen tune --comparison pda", {"pda_msta_fontsm": "MSTA-FONTSM", "pda_amsta_fontsm": "AMSTA-FONTSM",
+    "pda": ("Fair comparison (`smcgen tune --comparison pda`", {"pda_msta_fontsm": "MSTA-FONTSM", "pda_amsta_fontsm": "AMSTA-FONTSM",
                                              "pda_asta_fontsm": "ASTA-FONTSM", "pda_afsta_fontsm": "**AFSTA-FONTSM**"},
             {2: [None, None, ("pda:cos_T2", "e", 1e3), ("pda:cos_T1", "e", 1e3)]}),  # mm -> um; Tr and the held-out step are not tuning figures
 }
