@@ -255,14 +255,21 @@ class StepGuard:
         Per input, its accepted range (:attr:`~smcgen.core.law.Law.input_ranges`).
     range_test : str
         The C condition "an input is out of range" (``0`` without inputs).
+    finite_test : str
+        The C condition "every input is finite" on the bit patterns (``1`` without inputs).
     result_lines : tuple of str
-        The C lines computing ``finite_res_`` from every output and every stored value of the next
-        state (each once): the step commits nothing unless all of them are finite.
+        The C lines computing ``finite_res_`` (an int, 1 when finite) from every output and every
+        stored value of the next state (each once): the step commits nothing unless all are finite.
+    bits_type, exp_mask : str
+        The unsigned integer type of the real's bit pattern and the C literal of its exponent field.
     """
 
     ranges: tuple[InputRange, ...]
     range_test: str
+    finite_test: str
     result_lines: tuple[str, ...]
+    bits_type: str = "uint64_t"
+    exp_mask: str = "UINT64_C(0x7ff0000000000000)"
 
 
 def _range_text(lo: float, hi: float, unit: str) -> str:
@@ -271,10 +278,11 @@ def _range_text(lo: float, hi: float, unit: str) -> str:
     return f"{num(lo)} .. {num(hi)} {unit if unit not in ('-', '') else ''}".rstrip()
 
 
-def _finite_sum(locs: list[str], real: str, width: int = 4) -> list[str]:
-    """C lines ending in ``finite_res_ = sum of (x - x)`` over ``locs``: NaN iff one of them is NaN
-    or +/-Inf.  Summed as a tree of ``width``-term groups (short dependency chains)."""
-    terms = [f"({x} - {x})" for x in locs] or [f"({real})0"]
+def _finite_all(locs: list[str], width: int = 4) -> list[str]:
+    """C lines ending in ``finite_res_ = finite_bits_(x) & ...`` over ``locs``: 0 iff one of them is
+    NaN or +/-Inf, tested on the bit pattern (:func:`finite_bits_` of law.c.jinja, which survives
+    ``-ffinite-math-only``).  Combined as a tree of ``width``-term groups (short dependency chains)."""
+    terms = [f"finite_bits_({x})" for x in locs] or ["1"]
     lines: list[str] = []
     level = 0
     while len(terms) > width:
@@ -282,10 +290,10 @@ def _finite_sum(locs: list[str], real: str, width: int = 4) -> list[str]:
         terms = []
         for j, g in enumerate(groups):
             name = f"finite_{level}_{j}_"
-            lines.append(f"const {real} {name} = {' + '.join(g)};")
+            lines.append(f"const int {name} = {' & '.join(g)};")
             terms.append(name)
         level += 1
-    lines.append(f"const {real} finite_res_ = {' + '.join(terms)};")
+    lines.append(f"const int finite_res_ = {' & '.join(terms)};")
     return lines
 
 
@@ -309,7 +317,10 @@ def step_guard(law: Law, cfg: CConfig, result_values: list[str]) -> StepGuard:
         ranges.append(InputRange(s.name, cfg.literal(lo), cfg.literal(hi),
                                  comment_safe(f"accepted {_range_text(lo, hi, s.unit)}: {law.input_range_reason(s.name)}")))
     test = "\n        || ".join(f"in->{r.name} < p->in_min.{r.name} || in->{r.name} > p->in_max.{r.name}" for r in ranges)
-    return StepGuard(tuple(ranges), test or "0", tuple(_finite_sum(list(dict.fromkeys(result_values)), cfg.real)))
+    finite = " & ".join(f"finite_bits_(in->{r.name})" for r in ranges)
+    bits, mask = ("uint64_t", "UINT64_C(0x7ff0000000000000)") if cfg.real == "double" else ("uint32_t", "UINT32_C(0x7f800000)")
+    return StepGuard(tuple(ranges), test or "0", finite or "1", tuple(_finite_all(list(dict.fromkeys(result_values)))),
+                     bits, mask)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,37 @@
  */
 #include "fomr_dtsmc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in fomr_dtsmc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "fomr_dtsmc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "fomr_dtsmc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "fomr_dtsmc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char fomr_dtsmc_inputs_layout_check[(sizeof(fomr_dtsmc_inputs_t) == 6 * sizeof(double)) ? 1 : -1];
@@ -64,9 +94,8 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
         const fomr_dtsmc_inputs_t *in, fomr_dtsmc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->beta - in->beta) + (in->gamma - in->gamma) + (in->beta_r - in->beta_r) + (in->gamma_r - in->gamma_r) + (in->beta_r_dot - in->beta_r_dot) + (in->gamma_r_dot - in->gamma_r_dot);
-    if (finite_in_ != finite_in_) {
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
         out->delta_f = st->held[0];
         out->M_z = st->held[1];
         out->e_beta = st->held[2];
@@ -192,10 +221,10 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (U_0 - U_0) + (U_1 - U_1) + (e_0 - e_0) + (e_1 - e_1);
-        const double finite_0_1_ = (s_0 - s_0) + (s_1 - s_1) + (t19 - t19);
-        const double finite_res_ = finite_0_0_ + finite_0_1_;
-        if (finite_res_ != finite_res_) {
+        const int finite_0_0_ = finite_bits_(U_0) & finite_bits_(U_1) & finite_bits_(e_0) & finite_bits_(e_1);
+        const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1) & finite_bits_(t19);
+        const int finite_res_ = finite_0_0_ & finite_0_1_;
+        if (!finite_res_) {
             out->delta_f = st->held[0];
             out->M_z = st->held[1];
             out->e_beta = st->held[2];

@@ -23,7 +23,37 @@
  */
 #include "fomr_fst_smc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in fomr_fst_smc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "fomr_fst_smc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "fomr_fst_smc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "fomr_fst_smc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char fomr_fst_smc_inputs_layout_check[(sizeof(fomr_fst_smc_inputs_t) == 6 * sizeof(double)) ? 1 : -1];
@@ -149,9 +179,8 @@ int fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
         const fomr_fst_smc_inputs_t *in, fomr_fst_smc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->beta - in->beta) + (in->gamma - in->gamma) + (in->beta_r - in->beta_r) + (in->gamma_r - in->gamma_r) + (in->beta_r_dot - in->beta_r_dot) + (in->gamma_r_dot - in->gamma_r_dot);
-    if (finite_in_ != finite_in_) {
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
         out->delta_f = st->held[0];
         out->M_z = st->held[1];
         out->e_beta = st->held[2];
@@ -2729,53 +2758,53 @@ int fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (U_0 - U_0) + (U_1 - U_1) + (e_0 - e_0) + (e_1 - e_1);
-        const double finite_0_1_ = (s_0 - s_0) + (s_1 - s_1) + (st_sigma1_1 - st_sigma1_1) + (st_sigma1_2 - st_sigma1_2);
-        const double finite_0_2_ = (G_hat_0 - G_hat_0) + (G_hat_1 - G_hat_1) + (t1700 - t1700) + (t1710 - t1710);
-        const double finite_0_3_ = (int_Omega2_1 - int_Omega2_1) + (int_Omega2_2 - int_Omega2_2) + (t1716 - t1716) + (t1722 - t1722);
-        const double finite_0_4_ = (t1728 - t1728) + (t1734 - t1734) + (t1740 - t1740) + (t1746 - t1746);
-        const double finite_0_5_ = (t1752 - t1752) + (t1758 - t1758) + (t1764 - t1764) + (t1770 - t1770);
-        const double finite_0_6_ = (t1776 - t1776) + (t1782 - t1782) + (t1788 - t1788) + (t1794 - t1794);
-        const double finite_0_7_ = (t1800 - t1800) + (t1806 - t1806) + (t1812 - t1812) + (t1818 - t1818);
-        const double finite_0_8_ = (t1824 - t1824) + (t1830 - t1830) + (t1836 - t1836) + (t1842 - t1842);
-        const double finite_0_9_ = (t1848 - t1848) + (t1854 - t1854) + (t1860 - t1860) + (t1866 - t1866);
-        const double finite_0_10_ = (t1872 - t1872) + (t1878 - t1878) + (t1884 - t1884) + (t1890 - t1890);
-        const double finite_0_11_ = (t1896 - t1896) + (t1902 - t1902) + (t1908 - t1908) + (t1914 - t1914);
-        const double finite_0_12_ = (t1920 - t1920) + (t1926 - t1926) + (t1932 - t1932) + (t1938 - t1938);
-        const double finite_0_13_ = (t1944 - t1944) + (t1950 - t1950) + (t1956 - t1956) + (t1962 - t1962);
-        const double finite_0_14_ = (t1968 - t1968) + (t1974 - t1974) + (t1980 - t1980) + (t1986 - t1986);
-        const double finite_0_15_ = (t1992 - t1992) + (t1998 - t1998) + (t2004 - t2004) + (t2010 - t2010);
-        const double finite_0_16_ = (t2016 - t2016) + (t2022 - t2022) + (t2028 - t2028) + (t2034 - t2034);
-        const double finite_0_17_ = (t2040 - t2040) + (t2046 - t2046) + (t2052 - t2052) + (t2058 - t2058);
-        const double finite_0_18_ = (t2064 - t2064) + (t2070 - t2070) + (t2076 - t2076) + (t2082 - t2082);
-        const double finite_0_19_ = (t2088 - t2088) + (t2094 - t2094) + (t2100 - t2100) + (t2106 - t2106);
-        const double finite_0_20_ = (t2112 - t2112) + (t2118 - t2118) + (t2124 - t2124) + (t2130 - t2130);
-        const double finite_0_21_ = (t2136 - t2136) + (t2142 - t2142) + (t2148 - t2148) + (t2154 - t2154);
-        const double finite_0_22_ = (t2160 - t2160) + (t2166 - t2166) + (t2172 - t2172) + (t2178 - t2178);
-        const double finite_0_23_ = (t2184 - t2184) + (t2190 - t2190) + (t2196 - t2196) + (t42 - t42);
-        const double finite_0_24_ = (t175 - t175) + (t237 - t237) + (t299 - t299) + (t361 - t361);
-        const double finite_0_25_ = (t57 - t57) + (t76 - t76) + (t97 - t97) + (t120 - t120);
-        const double finite_0_26_ = (t146 - t146) + (mfnn_r_0 - mfnn_r_0) + (mfnn_r_1 - mfnn_r_1) + (mfnn_r_2 - mfnn_r_2);
-        const double finite_0_27_ = (mfnn_r_3 - mfnn_r_3) + (mfnn_r_4 - mfnn_r_4) + (mfnn_r_5 - mfnn_r_5) + (mfnn_r_6 - mfnn_r_6);
-        const double finite_0_28_ = (mfnn_r_7 - mfnn_r_7) + (mfnn_r_8 - mfnn_r_8) + (mfnn_r_9 - mfnn_r_9) + (mfnn_r_10 - mfnn_r_10);
-        const double finite_0_29_ = (mfnn_r_11 - mfnn_r_11) + (mfnn_r_12 - mfnn_r_12) + (mfnn_r_13 - mfnn_r_13) + (mfnn_r_14 - mfnn_r_14);
-        const double finite_0_30_ = (mfnn_r_15 - mfnn_r_15) + (mfnn_r_16 - mfnn_r_16) + (mfnn_r_17 - mfnn_r_17) + (mfnn_r_18 - mfnn_r_18);
-        const double finite_0_31_ = (mfnn_r_19 - mfnn_r_19) + (mfnn_r_20 - mfnn_r_20) + (mfnn_r_21 - mfnn_r_21) + (mfnn_r_22 - mfnn_r_22);
-        const double finite_0_32_ = (mfnn_r_23 - mfnn_r_23) + (mfnn_r_24 - mfnn_r_24);
-        const double finite_1_0_ = finite_0_0_ + finite_0_1_ + finite_0_2_ + finite_0_3_;
-        const double finite_1_1_ = finite_0_4_ + finite_0_5_ + finite_0_6_ + finite_0_7_;
-        const double finite_1_2_ = finite_0_8_ + finite_0_9_ + finite_0_10_ + finite_0_11_;
-        const double finite_1_3_ = finite_0_12_ + finite_0_13_ + finite_0_14_ + finite_0_15_;
-        const double finite_1_4_ = finite_0_16_ + finite_0_17_ + finite_0_18_ + finite_0_19_;
-        const double finite_1_5_ = finite_0_20_ + finite_0_21_ + finite_0_22_ + finite_0_23_;
-        const double finite_1_6_ = finite_0_24_ + finite_0_25_ + finite_0_26_ + finite_0_27_;
-        const double finite_1_7_ = finite_0_28_ + finite_0_29_ + finite_0_30_ + finite_0_31_;
-        const double finite_1_8_ = finite_0_32_;
-        const double finite_2_0_ = finite_1_0_ + finite_1_1_ + finite_1_2_ + finite_1_3_;
-        const double finite_2_1_ = finite_1_4_ + finite_1_5_ + finite_1_6_ + finite_1_7_;
-        const double finite_2_2_ = finite_1_8_;
-        const double finite_res_ = finite_2_0_ + finite_2_1_ + finite_2_2_;
-        if (finite_res_ != finite_res_) {
+        const int finite_0_0_ = finite_bits_(U_0) & finite_bits_(U_1) & finite_bits_(e_0) & finite_bits_(e_1);
+        const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1) & finite_bits_(st_sigma1_1) & finite_bits_(st_sigma1_2);
+        const int finite_0_2_ = finite_bits_(G_hat_0) & finite_bits_(G_hat_1) & finite_bits_(t1700) & finite_bits_(t1710);
+        const int finite_0_3_ = finite_bits_(int_Omega2_1) & finite_bits_(int_Omega2_2) & finite_bits_(t1716) & finite_bits_(t1722);
+        const int finite_0_4_ = finite_bits_(t1728) & finite_bits_(t1734) & finite_bits_(t1740) & finite_bits_(t1746);
+        const int finite_0_5_ = finite_bits_(t1752) & finite_bits_(t1758) & finite_bits_(t1764) & finite_bits_(t1770);
+        const int finite_0_6_ = finite_bits_(t1776) & finite_bits_(t1782) & finite_bits_(t1788) & finite_bits_(t1794);
+        const int finite_0_7_ = finite_bits_(t1800) & finite_bits_(t1806) & finite_bits_(t1812) & finite_bits_(t1818);
+        const int finite_0_8_ = finite_bits_(t1824) & finite_bits_(t1830) & finite_bits_(t1836) & finite_bits_(t1842);
+        const int finite_0_9_ = finite_bits_(t1848) & finite_bits_(t1854) & finite_bits_(t1860) & finite_bits_(t1866);
+        const int finite_0_10_ = finite_bits_(t1872) & finite_bits_(t1878) & finite_bits_(t1884) & finite_bits_(t1890);
+        const int finite_0_11_ = finite_bits_(t1896) & finite_bits_(t1902) & finite_bits_(t1908) & finite_bits_(t1914);
+        const int finite_0_12_ = finite_bits_(t1920) & finite_bits_(t1926) & finite_bits_(t1932) & finite_bits_(t1938);
+        const int finite_0_13_ = finite_bits_(t1944) & finite_bits_(t1950) & finite_bits_(t1956) & finite_bits_(t1962);
+        const int finite_0_14_ = finite_bits_(t1968) & finite_bits_(t1974) & finite_bits_(t1980) & finite_bits_(t1986);
+        const int finite_0_15_ = finite_bits_(t1992) & finite_bits_(t1998) & finite_bits_(t2004) & finite_bits_(t2010);
+        const int finite_0_16_ = finite_bits_(t2016) & finite_bits_(t2022) & finite_bits_(t2028) & finite_bits_(t2034);
+        const int finite_0_17_ = finite_bits_(t2040) & finite_bits_(t2046) & finite_bits_(t2052) & finite_bits_(t2058);
+        const int finite_0_18_ = finite_bits_(t2064) & finite_bits_(t2070) & finite_bits_(t2076) & finite_bits_(t2082);
+        const int finite_0_19_ = finite_bits_(t2088) & finite_bits_(t2094) & finite_bits_(t2100) & finite_bits_(t2106);
+        const int finite_0_20_ = finite_bits_(t2112) & finite_bits_(t2118) & finite_bits_(t2124) & finite_bits_(t2130);
+        const int finite_0_21_ = finite_bits_(t2136) & finite_bits_(t2142) & finite_bits_(t2148) & finite_bits_(t2154);
+        const int finite_0_22_ = finite_bits_(t2160) & finite_bits_(t2166) & finite_bits_(t2172) & finite_bits_(t2178);
+        const int finite_0_23_ = finite_bits_(t2184) & finite_bits_(t2190) & finite_bits_(t2196) & finite_bits_(t42);
+        const int finite_0_24_ = finite_bits_(t175) & finite_bits_(t237) & finite_bits_(t299) & finite_bits_(t361);
+        const int finite_0_25_ = finite_bits_(t57) & finite_bits_(t76) & finite_bits_(t97) & finite_bits_(t120);
+        const int finite_0_26_ = finite_bits_(t146) & finite_bits_(mfnn_r_0) & finite_bits_(mfnn_r_1) & finite_bits_(mfnn_r_2);
+        const int finite_0_27_ = finite_bits_(mfnn_r_3) & finite_bits_(mfnn_r_4) & finite_bits_(mfnn_r_5) & finite_bits_(mfnn_r_6);
+        const int finite_0_28_ = finite_bits_(mfnn_r_7) & finite_bits_(mfnn_r_8) & finite_bits_(mfnn_r_9) & finite_bits_(mfnn_r_10);
+        const int finite_0_29_ = finite_bits_(mfnn_r_11) & finite_bits_(mfnn_r_12) & finite_bits_(mfnn_r_13) & finite_bits_(mfnn_r_14);
+        const int finite_0_30_ = finite_bits_(mfnn_r_15) & finite_bits_(mfnn_r_16) & finite_bits_(mfnn_r_17) & finite_bits_(mfnn_r_18);
+        const int finite_0_31_ = finite_bits_(mfnn_r_19) & finite_bits_(mfnn_r_20) & finite_bits_(mfnn_r_21) & finite_bits_(mfnn_r_22);
+        const int finite_0_32_ = finite_bits_(mfnn_r_23) & finite_bits_(mfnn_r_24);
+        const int finite_1_0_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
+        const int finite_1_1_ = finite_0_4_ & finite_0_5_ & finite_0_6_ & finite_0_7_;
+        const int finite_1_2_ = finite_0_8_ & finite_0_9_ & finite_0_10_ & finite_0_11_;
+        const int finite_1_3_ = finite_0_12_ & finite_0_13_ & finite_0_14_ & finite_0_15_;
+        const int finite_1_4_ = finite_0_16_ & finite_0_17_ & finite_0_18_ & finite_0_19_;
+        const int finite_1_5_ = finite_0_20_ & finite_0_21_ & finite_0_22_ & finite_0_23_;
+        const int finite_1_6_ = finite_0_24_ & finite_0_25_ & finite_0_26_ & finite_0_27_;
+        const int finite_1_7_ = finite_0_28_ & finite_0_29_ & finite_0_30_ & finite_0_31_;
+        const int finite_1_8_ = finite_0_32_;
+        const int finite_2_0_ = finite_1_0_ & finite_1_1_ & finite_1_2_ & finite_1_3_;
+        const int finite_2_1_ = finite_1_4_ & finite_1_5_ & finite_1_6_ & finite_1_7_;
+        const int finite_2_2_ = finite_1_8_;
+        const int finite_res_ = finite_2_0_ & finite_2_1_ & finite_2_2_;
+        if (!finite_res_) {
             out->delta_f = st->held[0];
             out->M_z = st->held[1];
             out->e_beta = st->held[2];

@@ -25,7 +25,37 @@
  */
 #include "gtestd_tde_anngfoftsmc_mfipidc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in gtestd_tde_anngfoftsmc_mfipidc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "gtestd_tde_anngfoftsmc_mfipidc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "gtestd_tde_anngfoftsmc_mfipidc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "gtestd_tde_anngfoftsmc_mfipidc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_tde_anngfoftsmc_mfipidc_inputs_layout_check[(sizeof(gtestd_tde_anngfoftsmc_mfipidc_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
@@ -82,9 +112,8 @@ int gtestd_tde_anngfoftsmc_mfipidc_step(gtestd_tde_anngfoftsmc_mfipidc_state_t *
         const gtestd_tde_anngfoftsmc_mfipidc_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
-    if (finite_in_ != finite_in_) {
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
         out->alpha = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -705,15 +734,15 @@ int gtestd_tde_anngfoftsmc_mfipidc_step(gtestd_tde_anngfoftsmc_mfipidc_state_t *
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (alpha - alpha) + (e - e) + (s - s) + (G_hat - G_hat);
-        const double finite_0_1_ = (g0_hat - g0_hat) + (t4 - t4) + (in_T1 - in_T1) + (gfoftsm_e0 - gfoftsm_e0);
-        const double finite_0_2_ = (gfoftsm_int - gfoftsm_int) + (t251 - t251) + (t253 - t253) + (t255 - t255);
-        const double finite_0_3_ = (t257 - t257) + (t259 - t259) + (t261 - t261) + (t263 - t263);
-        const double finite_0_4_ = (t265 - t265);
-        const double finite_1_0_ = finite_0_0_ + finite_0_1_ + finite_0_2_ + finite_0_3_;
-        const double finite_1_1_ = finite_0_4_;
-        const double finite_res_ = finite_1_0_ + finite_1_1_;
-        if (finite_res_ != finite_res_) {
+        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(s) & finite_bits_(G_hat);
+        const int finite_0_1_ = finite_bits_(g0_hat) & finite_bits_(t4) & finite_bits_(in_T1) & finite_bits_(gfoftsm_e0);
+        const int finite_0_2_ = finite_bits_(gfoftsm_int) & finite_bits_(t251) & finite_bits_(t253) & finite_bits_(t255);
+        const int finite_0_3_ = finite_bits_(t257) & finite_bits_(t259) & finite_bits_(t261) & finite_bits_(t263);
+        const int finite_0_4_ = finite_bits_(t265);
+        const int finite_1_0_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
+        const int finite_1_1_ = finite_0_4_;
+        const int finite_res_ = finite_1_0_ & finite_1_1_;
+        if (!finite_res_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];

@@ -12,7 +12,37 @@
  */
 #include "pda_msta2_reaching.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in pda_msta2_reaching.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "pda_msta2_reaching.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pda_msta2_reaching.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "pda_msta2_reaching.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char pda_msta2_reaching_inputs_layout_check[(sizeof(pda_msta2_reaching_inputs_t) == 2 * sizeof(double)) ? 1 : -1];
@@ -43,9 +73,8 @@ int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reac
         const pda_msta2_reaching_inputs_t *in, pda_msta2_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
-    if (finite_in_ != finite_in_) {
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->s) & finite_bits_(in->s_ref))) {
         out->u = st->held[0];
         out->omega = st->held[1];
         return PDA_MSTA2_REACHING_STATUS_NONFINITE_INPUT;
@@ -81,8 +110,8 @@ int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reac
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_res_ = (sdot - sdot) + (st_omega - st_omega) + (t12 - t12);
-        if (finite_res_ != finite_res_) {
+        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t12);
+        if (!finite_res_) {
             out->u = st->held[0];
             out->omega = st->held[1];
             return PDA_MSTA2_REACHING_STATUS_NONFINITE_RESULT;

@@ -19,7 +19,37 @@
  */
 #include "pda_msta_fontsm.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in pda_msta_fontsm.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "pda_msta_fontsm.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pda_msta_fontsm.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "pda_msta_fontsm.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char pda_msta_fontsm_inputs_layout_check[(sizeof(pda_msta_fontsm_inputs_t) == 4 * sizeof(double)) ? 1 : -1];
@@ -73,9 +103,8 @@ int pda_msta_fontsm_step(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_para
         const pda_msta_fontsm_inputs_t *in, pda_msta_fontsm_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->x - in->x) + (in->xd - in->xd) + (in->xd_dot - in->xd_dot) + (in->xd_ddot - in->xd_ddot);
-    if (finite_in_ != finite_in_) {
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->x) & finite_bits_(in->xd) & finite_bits_(in->xd_dot) & finite_bits_(in->xd_ddot))) {
         out->u = st->held[0];
         out->e = st->held[1];
         out->s = st->held[2];
@@ -464,11 +493,11 @@ int pda_msta_fontsm_step(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_para
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (t58 - t58) + (e - e) + (s - s) + (H_hat - H_hat);
-        const double finite_0_1_ = (st_omega - st_omega) + (t4 - t4) + (in_x - in_x) + (st_tde_y_0 - st_tde_y_0);
-        const double finite_0_2_ = (t73 - t73) + (t6 - t6) + (t14 - t14);
-        const double finite_res_ = finite_0_0_ + finite_0_1_ + finite_0_2_;
-        if (finite_res_ != finite_res_) {
+        const int finite_0_0_ = finite_bits_(t58) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
+        const int finite_0_1_ = finite_bits_(st_omega) & finite_bits_(t4) & finite_bits_(in_x) & finite_bits_(st_tde_y_0);
+        const int finite_0_2_ = finite_bits_(t73) & finite_bits_(t6) & finite_bits_(t14);
+        const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_;
+        if (!finite_res_) {
             out->u = st->held[0];
             out->e = st->held[1];
             out->s = st->held[2];
