@@ -77,6 +77,9 @@ MATH_FUNCTIONS = {
 
 INFIX = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
 COMPARISONS = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
+FLAG_OPS = frozenset(COMPARISONS) | {ca.OP_NOT, ca.OP_AND, ca.OP_OR}
+"""Operations whose value is a truth value: printed as an ``int`` flag (0 or 1), converted to the real
+type only where a real is needed (arithmetic, a store), the same value CasADi's 0.0 / 1.0."""
 
 
 def comment_safe(text: str) -> str:
@@ -351,6 +354,39 @@ class CPrinter:
     def _print_Or(self, a, b):
         return f"(({self.cfg.real})(({a} != {self.zero}) || ({b} != {self.zero})))"
 
+    def flag_expression(self, op: int, a: str, b: str | None = None) -> str:
+        """The C ``int`` expression (0 or 1) of a truth-valued operation (:data:`FLAG_OPS`).
+
+        Parameters
+        ----------
+        op : int
+            CasADi operation code.
+        a, b : str
+            For a comparison the real operand texts; for ``not``, ``and``, ``or`` the condition texts
+            (:meth:`condition`).
+        """
+        if op in COMPARISONS:
+            return f"({a} {COMPARISONS[op]} {b})"
+        if op == ca.OP_NOT:
+            return f"(!{a})"
+        if op == ca.OP_AND:
+            return f"({a} && {b})"
+        if op == ca.OP_OR:
+            return f"({a} || {b})"
+        raise UnsupportedOperation(f"CasADi operation {ir.OP_NAMES.get(op, op)} is not truth-valued")
+
+    def condition(self, text: str, flag: bool) -> str:
+        """``text`` as a C condition: a flag as it is, a real as ``(x != 0)`` (CasADi's truth).
+
+        Parameters
+        ----------
+        text : str
+            An operand text.
+        flag : bool
+            Whether it is an ``int`` flag.
+        """
+        return text if flag else f"({text} != {self.zero})"
+
 
 def _method(op: int) -> str:
     """``_print_<Op>``: the CPrinter method of a CasADi operation (``OP_IF_ELSE_ZERO`` -> ``_print_IfElseZero``)."""
@@ -498,6 +534,7 @@ class _Emitter:
         self.n_loops = 0
         self.taken: set[str] = set(RESERVED) | set(cfg.reserved)
         self.preferred: dict[int, str] = {}
+        self.flags: set[int] = set()  # instructions printed as int flags (FLAG_OPS)
 
     # values ----------------------------------------------------------------------------------
     def ref(self, k: int) -> str:
@@ -511,6 +548,16 @@ class _Emitter:
             i, nz = ins.input
             return self.input_refs[i][nz]
         raise UnsupportedOperation(f"{self.prog.name}: value of instruction {k} used before it is computed")
+
+    def real_ref(self, k: int) -> str:
+        """:meth:`ref` as a real: an ``int`` flag converted (exactly) to the real type."""
+        if k in self.flags:
+            return f"(({self.cfg.real}){self.names[k]})"
+        return self.ref(k)
+
+    def cond_ref(self, k: int) -> str:
+        """:meth:`ref` as a C condition (nonzero is true)."""
+        return self.printer.condition(self.ref(k), k in self.flags)
 
     def new_name(self, preferred: str = "") -> str:
         """``preferred`` when it is a free C identifier (and not a temporary's pattern), else the next ``t<n>``."""
@@ -621,11 +668,21 @@ class _Emitter:
                         done[r] = True
                 return
             ins = prog[key]
-            a = self.ref(ins.args[0]) if len(ins.args) > 0 else None
-            b = self.ref(ins.args[1]) if len(ins.args) > 1 else None
             body.extend(notes.get(key, []))
             name = self.new_name(self.preferred.get(key, ""))
-            body.append(f"const {real} {name} = {self.printer.expression(ins.op, a, b)};")
+            if ins.op in FLAG_OPS:
+                get = self.real_ref if ins.op in COMPARISONS else self.cond_ref
+                ops = [get(j) for j in ins.args]
+                body.append(f"const int {name} = {self.printer.flag_expression(ins.op, *ops)};")
+                self.flags.add(key)
+            else:
+                a = self.real_ref(ins.args[0]) if len(ins.args) > 0 else None
+                b = self.real_ref(ins.args[1]) if len(ins.args) > 1 else None
+                if ins.op == ca.OP_IF_ELSE_ZERO:
+                    text = f"({self.cond_ref(ins.args[0])} ? {b} : {self.printer.zero})"
+                else:
+                    text = self.printer.expression(ins.op, a, b)
+                body.append(f"const {real} {name} = {text};")
             self.names[key] = name
             done[key] = True
             self.n_ops += 1
@@ -668,9 +725,9 @@ class _Emitter:
             if ref is None:
                 continue
             if isinstance(ref, Kept):
-                unstored.setdefault(s.output, {})[s.nonzero] = self.ref(s.source)
+                unstored.setdefault(s.output, {})[s.nonzero] = self.real_ref(s.source)
                 continue
-            stores.setdefault(s.output, []).append((ref, self.ref(s.source)))
+            stores.setdefault(s.output, []).append((ref, self.real_ref(s.source)))
         return PrintedFunction(loads, body, stores, self.n_ops, dict(sorted(self.counts.items())), n_loads, unstored,
                                self.n_statements, sites)
 
@@ -703,7 +760,7 @@ class _Emitter:
             off = c.elems[0] - groups[g].chains[0].elems[0]
             acc = f"{pre}a{n}_{q}"
             accs.append(acc)
-            lines.append(f"{real} {acc} = {self.ref(prog[c.steps[0]].args[0])};")
+            lines.append(f"{real} {acc} = {self.real_ref(prog[c.steps[0]].args[0])};")
             wi = f"{total} * {ii} + {q}" if total > 1 else ii
             xi = (f"{stride} * {ii}" if stride > 1 else ii) + (f" + {off}" if off else "")
             body.append(f"    {acc} = {acc} + {ww}[{wi}] * {xs[g]}[{xi}];")

@@ -68,6 +68,39 @@ def ring_slots(law: Law, ring_min: int = RING_MIN) -> list[str]:
     return [s.name for s in law.slots if s.size >= ring_min and is_shift_register(s)]
 
 
+COUNTER_MAX = 2**32 - 1  # UINT32_MAX: a slot advanced to fmin(k + 1, COUNTER_MAX) is a uint32_t in C
+
+
+def is_counter(slot) -> bool:
+    """``slot.next == fmin(slot + 1, 2^32 - 1)`` from 0, structurally: a saturating sample counter.
+
+    The C stores it as a ``uint32_t`` advanced by ``k < UINT32_MAX ? k + 1 : k``, the same values as
+    the reference's (integers below 2^32 are exact in double).
+
+    Parameters
+    ----------
+    slot : Slot
+        A state slot of a built law.
+    """
+    if slot.size != 1 or slot.next is None or isinstance(slot.init, str) or np.ndim(slot.init) != 0 \
+            or float(slot.init) != 0.0:
+        return False
+    z, cap = slot.sym[0], float(COUNTER_MAX)
+    return any(bool(ca.is_equal(slot.next[0], e, 3)) for e in (ca.fmin(z + 1.0, cap), ca.fmin(cap, z + 1.0),
+                                                                 ca.fmin(1.0 + z, cap), ca.fmin(cap, 1.0 + z)))
+
+
+def counter_slots(law: Law) -> list[str]:
+    """Names of the law's sample-counter slots (:func:`is_counter`), ``uint32_t`` in the C state struct.
+
+    Parameters
+    ----------
+    law : Law
+        The law.
+    """
+    return [s.name for s in law.slots if is_counter(s)]
+
+
 def _head_type(n: int) -> str:
     return "int" if 2 * n <= 32767 else "long"
 
@@ -174,6 +207,8 @@ class SlotField:
         Reals allocated.
     head_type : str
         C type of the ring head.
+    ctype : str
+        C type of the field: the real type, or ``uint32_t`` for a sample counter (:func:`is_counter`).
     """
 
     name: str
@@ -183,6 +218,7 @@ class SlotField:
     ring: bool
     alloc: int
     head_type: str
+    ctype: str = "double"
 
 
 @dataclass(frozen=True)
@@ -482,12 +518,15 @@ class LoopSlot:
         Values and position in ``z``.
     ring : bool
         Stored as a ring buffer.
+    counter : bool
+        A ``uint32_t`` sample counter (:func:`is_counter`).
     """
 
     name: str
     size: int
     offset: int
     ring: bool
+    counter: bool = False
 
 
 @dataclass(frozen=True)
@@ -650,6 +689,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     values = law.resolve(defaults)
     f = law.step_function
     ring_names = set(ring_slots(law)) if ring_buffers else set()
+    counters = set(counter_slots(law))
     ring_locals = tuple(f"{n}_{x}" for n in sorted(ring_names) for x in ("h", "r", "w"))
     cfg = CConfig(precision, loops=loops, cse=cse, reserved=ring_locals)
     z_refs: list[str] = []
@@ -664,6 +704,9 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
             z_refs += [f"{s.name}_r[{i}]" for i in range(s.size)]
             zn_refs += [KEEP] + [None] * (s.size - 1)
             ring_at.append((s.name, s.size, off))
+        elif s.name in counters:  # read as a real (exact below 2^24 in float), advanced in integers
+            z_refs.append(f"(({cfg.real})st->{s.name})")
+            zn_refs.append(None)
         else:
             refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
             z_refs += refs
@@ -693,13 +736,20 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
         else:
             raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
         ring = s.name in ring_names
+        if s.name in counters:
+            slots.append(SlotField(s.name, 1, comment_safe(f"{s.doc}: uint32_t, advanced by 1 per OK step up to "
+                                                           f"UINT32_MAX = {COUNTER_MAX}, then held there ({COUNTER_MAX * law.Ts / 3600:.4g} h "
+                                                           "at Ts); no wrap"), "0u", False, 1, _head_type(1), "uint32_t"))
+            continue
         slots.append(SlotField(s.name, s.size, comment_safe(s.doc), init, ring, 2 * s.size if ring else s.size,
-                               _head_type(s.size)))
+                               _head_type(s.size), cfg.real))
     values_out = printed.locals_of(0)
     step = StepCode(
         loads=tuple(printed.loads), terms=tuple(printed.body), n_terms=printed.n_statements,
         outputs=tuple(printed.store_lines([0])), output_values=tuple(values_out),
-        state_update=tuple(printed.store_lines([1])), n_operations=printed.n_operations,
+        state_update=tuple(printed.store_lines([1]) + [f"st->{n} = (st->{n} < UINT32_MAX) ? (uint32_t)(st->{n} + 1u) : st->{n};"
+                                                        for n in sorted(counters)]),
+        n_operations=printed.n_operations,
         comment_sites=tuple(printed.comment_sites or ()),
     )
     header = FileHeader(
@@ -781,7 +831,7 @@ def loop_spec(law: Law, plant: Plant, exo_names: list[str], ring_buffers: bool =
     rings = set(ring_slots(law)) if ring_buffers else set()
     slots, off = [], 0
     for s in law.slots:
-        slots.append(LoopSlot(s.name, s.size, off, s.name in rings))
+        slots.append(LoopSlot(s.name, s.size, off, s.name in rings, is_counter(s)))
         off += s.size
     stride = max(len(exo_names) + (plant.ny if noise else 0), 1)
     assign = tuple((s.name, f"exo[k * {stride} + {i}]" if kind == "exo" else f"y[{i}]")
@@ -828,11 +878,14 @@ class DriverSlot:
     name : str
         Slot name.
     alloc : int
-        Reals allocated (a ring buffer twice its size).
+        Values allocated (a ring buffer twice its size).
+    counter : bool
+        A ``uint32_t`` sample counter (:func:`is_counter`), not a real.
     """
 
     name: str
     alloc: int
+    counter: bool = False
 
 
 @dataclass(frozen=True)
@@ -915,7 +968,8 @@ def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | 
         header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix, macro=prefix.upper(),
         real=precision, params=tuple(law.params.names), inputs=tuple(s.name for s in law.inputs),
         outputs=tuple(s.name for s in law.outputs), n_control=law.n_control, plant=link, n_calls=int(n_calls),
-        slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size) for s in law.slots), memory=memory,
+        slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size, is_counter(s)) for s in law.slots),
+        memory=memory,
         burst_max=memory + 10,
     )
 

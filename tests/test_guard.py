@@ -93,7 +93,7 @@ def test_every_input_has_a_declared_range_with_a_reason(key):
         assert math.isfinite(lo) and math.isfinite(hi) and lo < hi, (key, s.name)
         assert len(law.input_range_reason(s.name)) > 10, (key, s.name)
     text = dict(fw.law_files(key, "double"))[fw.law_prefix(law) + ".h"]
-    assert "in_min" in text and "STATUS_INPUT_OUT_OF_RANGE 3" in text
+    assert "in_min" in text and "STATUS_INPUT_OUT_OF_RANGE = 3" in text
 
 
 def test_measurement_ranges_come_from_the_plants():

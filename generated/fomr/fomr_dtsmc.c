@@ -8,7 +8,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = exact  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 80 arithmetic operations per step.
+ * 78 arithmetic operations per step.
  */
 #include "fomr_dtsmc.h"
 
@@ -84,13 +84,13 @@ void fomr_dtsmc_init(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     for (i = 0; i < 6; ++i) {
         st->held[i] = 0.0;
     }
 }
 
-int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
+fomr_dtsmc_status_t fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
         const fomr_dtsmc_inputs_t *in, fomr_dtsmc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
@@ -121,10 +121,10 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
     /* --- end of smcgen guard ------------------------------------------------------------------ */
     {
         /* Inputs: in->*, p->* and st->* are read where they are used */
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
         /* D_inv[3] (Eq. 13, 15): p->I_z */
 
-        /* Intermediate terms (80) */
+        /* Intermediate terms (78) */
         /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
         /* e[0]: tracking error X - X_r (docs/equations.md#s002-baselines) */
         const double e_0 = in->beta - in->beta_r;
@@ -152,77 +152,75 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
         const double t15 = s_1 / p->phi_b;
         const double t16 = tanh(t15);
         const double t17 = pow(t11, t8);
-        const double t18 = st->k + 1.0;
-        const double t19 = fmin(t18, 1099511627776.0);
-        const double t20 = p->c_f + p->c_r;
-        const double t21 = (-2.0) * t20;
-        const double t22 = p->m * p->v_x;
-        const double t23 = t21 / t22;
-        const double t24 = t23 * in->beta;
-        const double t25 = p->c_r * p->l_r;
-        const double t26 = p->c_f * p->l_f;
-        const double t27 = t25 - t26;
-        const double t28 = 2.0 * t27;
-        const double t29 = t22 * p->v_x;
-        const double t30 = t28 / t29;
-        const double t31 = t30 - 1.0;
-        const double t32 = t31 * in->gamma;
+        const double t18 = p->c_f + p->c_r;
+        const double t19 = (-2.0) * t18;
+        const double t20 = p->m * p->v_x;
+        const double t21 = t19 / t20;
+        const double t22 = t21 * in->beta;
+        const double t23 = p->c_r * p->l_r;
+        const double t24 = p->c_f * p->l_f;
+        const double t25 = t23 - t24;
+        const double t26 = 2.0 * t25;
+        const double t27 = t20 * p->v_x;
+        const double t28 = t26 / t27;
+        const double t29 = t28 - 1.0;
+        const double t30 = t29 * in->gamma;
         /* b_X[0]: response of the design model at U = 0 (Eq. 15) */
-        const double b_X_0 = t24 + t32;
-        const double t33 = in->beta_r_dot - b_X_0;
-        const double t34 = p->K1_1 * s_0;
-        const double t35 = p->K2_1 * t7;
-        const double t36 = t34 + t35;
-        const double t37 = p->lam1 * t2;
-        const double t38 = t37 * t9;
+        const double b_X_0 = t22 + t30;
+        const double t31 = in->beta_r_dot - b_X_0;
+        const double t32 = p->K1_1 * s_0;
+        const double t33 = p->K2_1 * t7;
+        const double t34 = t32 + t33;
+        const double t35 = p->lam1 * t2;
+        const double t36 = t35 * t9;
         /* Xi[0]: diagonal of Xi (Eq. 19) */
-        const double Xi_0 = 1.0 + t38;
+        const double Xi_0 = 1.0 + t36;
         /* reach[0]: Xi^-1 (K1 s + K2 tanh(s / phi_b)) (docs/equations.md#s002-baselines) */
-        const double reach_0 = t36 / Xi_0;
-        const double t39 = t33 - reach_0;
-        const double t40 = p->k * p->c_r;
-        const double t41 = p->c_f - t40;
-        const double t42 = 2.0 * t41;
-        const double t43 = t42 / t22;
+        const double reach_0 = t34 / Xi_0;
+        const double t37 = t31 - reach_0;
+        const double t38 = p->k * p->c_r;
+        const double t39 = p->c_f - t38;
+        const double t40 = 2.0 * t39;
+        const double t41 = t40 / t20;
         /* U[0]: control (docs/equations.md#s002-baselines) */
-        const double U_0 = t39 / t43;
-        const double t44 = t28 / p->I_z;
-        const double t45 = t44 * in->beta;
-        const double t46 = t25 * p->l_r;
-        const double t47 = t26 * p->l_f;
-        const double t48 = t46 + t47;
-        const double t49 = (-2.0) * t48;
-        const double t50 = p->I_z * p->v_x;
-        const double t51 = t49 / t50;
-        const double t52 = t51 * in->gamma;
+        const double U_0 = t37 / t41;
+        const double t42 = t26 / p->I_z;
+        const double t43 = t42 * in->beta;
+        const double t44 = t23 * p->l_r;
+        const double t45 = t24 * p->l_f;
+        const double t46 = t44 + t45;
+        const double t47 = (-2.0) * t46;
+        const double t48 = p->I_z * p->v_x;
+        const double t49 = t47 / t48;
+        const double t50 = t49 * in->gamma;
         /* b_X[1] (Eq. 15) */
-        const double b_X_1 = t45 + t52;
-        const double t53 = in->gamma_r_dot - b_X_1;
-        const double t54 = p->K1_2 * s_1;
-        const double t55 = p->K2_2 * t16;
-        const double t56 = t54 + t55;
-        const double t57 = p->lam2 * t2;
-        const double t58 = t57 * t17;
+        const double b_X_1 = t43 + t50;
+        const double t51 = in->gamma_r_dot - b_X_1;
+        const double t52 = p->K1_2 * s_1;
+        const double t53 = p->K2_2 * t16;
+        const double t54 = t52 + t53;
+        const double t55 = p->lam2 * t2;
+        const double t56 = t55 * t17;
         /* Xi[1] (Eq. 19) */
-        const double Xi_1 = 1.0 + t58;
+        const double Xi_1 = 1.0 + t56;
         /* reach[1] (docs/equations.md#s002-baselines) */
-        const double reach_1 = t56 / Xi_1;
-        const double t59 = t53 - reach_1;
-        const double t60 = p->I_z * t59;
-        const double t61 = t40 * p->l_r;
-        const double t62 = t61 + t26;
-        const double t63 = 2.0 * t62;
-        const double t64 = t63 / p->I_z;
-        const double t65 = t43 / p->I_z;
-        const double t66 = t64 / t65;
-        const double t67 = t66 * t39;
+        const double reach_1 = t54 / Xi_1;
+        const double t57 = t51 - reach_1;
+        const double t58 = p->I_z * t57;
+        const double t59 = t38 * p->l_r;
+        const double t60 = t59 + t24;
+        const double t61 = 2.0 * t60;
+        const double t62 = t61 / p->I_z;
+        const double t63 = t41 / p->I_z;
+        const double t64 = t62 / t63;
+        const double t65 = t64 * t37;
         /* U[1] (docs/equations.md#s002-baselines) */
-        const double U_1 = t60 - t67;
+        const double U_1 = t58 - t65;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_0_0_ = finite_bits_(U_0) & finite_bits_(U_1) & finite_bits_(e_0) & finite_bits_(e_1);
-        const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1) & finite_bits_(t19);
+        const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
             out->delta_f = st->held[0];
@@ -239,7 +237,7 @@ int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
         out->e_gamma = e_1;
         out->s1 = s_0;
         out->s2 = s_1;
-        st->k = t19;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         st->held[0] = U_0;
         st->held[1] = U_1;
         st->held[2] = e_0;

@@ -8,7 +8,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = exact  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 80 arithmetic operations per step.
+ * 78 arithmetic operations per step.
  */
 #ifndef SMCGEN_FOMR_DTSMC_H
 #define SMCGEN_FOMR_DTSMC_H
@@ -24,6 +24,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -32,17 +34,19 @@ extern "C" {
  * The step updates the state only when it returns FOMR_DTSMC_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a FOMR_DTSMC_STATUS_OK step produced (0 before the first). */
-#define FOMR_DTSMC_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define FOMR_DTSMC_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define FOMR_DTSMC_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define FOMR_DTSMC_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    FOMR_DTSMC_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    FOMR_DTSMC_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    FOMR_DTSMC_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    FOMR_DTSMC_STATUS_INPUT_OUT_OF_RANGE = 3
+} fomr_dtsmc_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define FOMR_DTSMC_TS 0.001 /* sample time [s] the law was generated for */
-#define FOMR_DTSMC_N_STATE 1 /* reals in the law memory (without the held outputs) */
+#define FOMR_DTSMC_N_STATE 1 /* values in the law memory (without the held outputs and ring heads) */
 #define FOMR_DTSMC_N_PARAMS 17
 #define FOMR_DTSMC_N_INPUTS 6
 #define FOMR_DTSMC_N_OUTPUTS 6
@@ -85,7 +89,7 @@ typedef struct {
 /* Law memory, one instance per controller; set it with fomr_dtsmc_init before the first step.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (1193 h at Ts); no wrap */
     double held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
 } fomr_dtsmc_state_t;
 
@@ -106,7 +110,7 @@ void fomr_dtsmc_params_default(fomr_dtsmc_params_t *p);
 void fomr_dtsmc_init(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p);
 
 /* One control step at FOMR_DTSMC_TS.  Returns a FOMR_DTSMC_STATUS_* code. */
-int fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
+fomr_dtsmc_status_t fomr_dtsmc_step(fomr_dtsmc_state_t *st, const fomr_dtsmc_params_t *p,
         const fomr_dtsmc_inputs_t *in, fomr_dtsmc_outputs_t *out);
 
 #ifdef __cplusplus

@@ -35,6 +35,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -43,17 +45,19 @@ extern "C" {
  * The step updates the state only when it returns FOMR_FST_SMC_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a FOMR_FST_SMC_STATUS_OK step produced (0 before the first). */
-#define FOMR_FST_SMC_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define FOMR_FST_SMC_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define FOMR_FST_SMC_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define FOMR_FST_SMC_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    FOMR_FST_SMC_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    FOMR_FST_SMC_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    FOMR_FST_SMC_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    FOMR_FST_SMC_STATUS_INPUT_OUT_OF_RANGE = 3
+} fomr_fst_smc_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define FOMR_FST_SMC_TS 0.001 /* sample time [s] the law was generated for */
-#define FOMR_FST_SMC_N_STATE 138 /* reals in the law memory (without the held outputs) */
+#define FOMR_FST_SMC_N_STATE 138 /* values in the law memory (without the held outputs and ring heads) */
 #define FOMR_FST_SMC_N_PARAMS 34
 #define FOMR_FST_SMC_N_INPUTS 6
 #define FOMR_FST_SMC_N_OUTPUTS 10
@@ -172,7 +176,7 @@ void fomr_fst_smc_params_default(fomr_fst_smc_params_t *p);
 void fomr_fst_smc_init(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p);
 
 /* One control step at FOMR_FST_SMC_TS.  Returns a FOMR_FST_SMC_STATUS_* code. */
-int fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
+fomr_fst_smc_status_t fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
         const fomr_fst_smc_inputs_t *in, fomr_fst_smc_outputs_t *out);
 
 #ifdef __cplusplus

@@ -75,7 +75,7 @@ void gtestd_pid_init(gtestd_pid_state_t *st, const gtestd_pid_params_t *p)
     }
 }
 
-int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
+gtestd_pid_status_t gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         const gtestd_pid_inputs_t *in, gtestd_pid_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------

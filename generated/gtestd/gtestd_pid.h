@@ -27,6 +27,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -35,17 +37,19 @@ extern "C" {
  * The step updates the state only when it returns GTESTD_PID_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a GTESTD_PID_STATUS_OK step produced (0 before the first). */
-#define GTESTD_PID_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define GTESTD_PID_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define GTESTD_PID_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define GTESTD_PID_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    GTESTD_PID_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    GTESTD_PID_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    GTESTD_PID_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    GTESTD_PID_STATUS_INPUT_OUT_OF_RANGE = 3
+} gtestd_pid_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define GTESTD_PID_TS 2.0e-5 /* sample time [s] the law was generated for */
-#define GTESTD_PID_N_STATE 3 /* reals in the law memory (without the held outputs) */
+#define GTESTD_PID_N_STATE 3 /* values in the law memory (without the held outputs and ring heads) */
 #define GTESTD_PID_N_PARAMS 3
 #define GTESTD_PID_N_INPUTS 3
 #define GTESTD_PID_N_OUTPUTS 2
@@ -90,7 +94,7 @@ void gtestd_pid_params_default(gtestd_pid_params_t *p);
 void gtestd_pid_init(gtestd_pid_state_t *st, const gtestd_pid_params_t *p);
 
 /* One control step at GTESTD_PID_TS.  Returns a GTESTD_PID_STATUS_* code. */
-int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
+gtestd_pid_status_t gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         const gtestd_pid_inputs_t *in, gtestd_pid_outputs_t *out);
 
 #ifdef __cplusplus

@@ -9,7 +9,7 @@
  * Structural options (fixed in this code):
  *   alpha_limits = none      firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   derivative = unfiltered  derivative D(e): filtered N s/(s + N) or unfiltered backward difference (docs/equations.md#s000-pid)
- * 15 arithmetic operations per step.
+ * 13 arithmetic operations per step.
  */
 #include "gtestd_pid_retuned.h"
 
@@ -65,7 +65,7 @@ void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_re
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     st->int_e = 0.0;
     for (i = 0; i < 2; ++i) {
@@ -73,7 +73,7 @@ void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_re
     }
 }
 
-int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
+gtestd_pid_retuned_status_t gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
         const gtestd_pid_retuned_inputs_t *in, gtestd_pid_retuned_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
@@ -94,35 +94,31 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
     {
         /* Inputs: in->*, p->* and st->* are read where they are used */
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (15) */
-        const double t0 = st->k + 1.0;
-        const double t1 = fmin(t0, 1099511627776.0);
+        /* Intermediate terms (13) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
-        const double t2 = p->K_tp * e;
-        const double t3 = 2.0e-5 * e;
+        const double t0 = p->K_tp * e;
+        const double t1 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t3;
-        const double t4 = p->K_ti * int_e;
-        const double t5 = t2 + t4;
-        const double t6 = ((double)(1.0 <= st->k));
-        const double t7 = in_T1 - st->T1_prev;
-        const double t8 = t7 / 2.0e-5;
+        const double int_e = st->int_e + t1;
+        const double t2 = p->K_ti * int_e;
+        const double t3 = t0 + t2;
+        const int t4 = (1.0 <= ((double)st->k));
+        const double t5 = in_T1 - st->T1_prev;
+        const double t6 = t5 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t6 != 0.0 ? t8 : 0.0);
+        const double T1_dot = (t4 ? t6 : 0.0);
         /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
         const double edot = in->T1_ref_dot - T1_dot;
-        const double t9 = p->K_td * edot;
+        const double t7 = p->K_td * edot;
         /* alpha: firing angle before the actuator limits (Eq. 63) */
-        const double alpha = t5 + t9;
+        const double alpha = t3 + t7;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(t1) & finite_bits_(in_T1);
-        const int finite_0_1_ = finite_bits_(int_e);
-        const int finite_res_ = finite_0_0_ & finite_0_1_;
+        const int finite_res_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(in_T1) & finite_bits_(int_e);
         if (!finite_res_) {
             out->alpha = st->held[0];
             out->e = st->held[1];
@@ -130,9 +126,9 @@ int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_ret
         }
         out->alpha = alpha;
         out->e = e;
-        st->k = t1;
         st->T1_prev = in_T1;
         st->int_e = int_e;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         st->held[0] = alpha;
         st->held[1] = e;
     }

@@ -9,7 +9,7 @@
  * Structural options (fixed in this code):
  *   alpha_limits = none      firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   derivative = unfiltered  derivative D(e): filtered N s/(s + N) or unfiltered backward difference (docs/equations.md#s000-pid)
- * 15 arithmetic operations per step.
+ * 13 arithmetic operations per step.
  */
 #ifndef SMCGEN_GTESTD_PID_RETUNED_H
 #define SMCGEN_GTESTD_PID_RETUNED_H
@@ -25,6 +25,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -33,17 +35,19 @@ extern "C" {
  * The step updates the state only when it returns GTESTD_PID_RETUNED_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a GTESTD_PID_RETUNED_STATUS_OK step produced (0 before the first). */
-#define GTESTD_PID_RETUNED_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define GTESTD_PID_RETUNED_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define GTESTD_PID_RETUNED_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define GTESTD_PID_RETUNED_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    GTESTD_PID_RETUNED_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    GTESTD_PID_RETUNED_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    GTESTD_PID_RETUNED_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    GTESTD_PID_RETUNED_STATUS_INPUT_OUT_OF_RANGE = 3
+} gtestd_pid_retuned_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define GTESTD_PID_RETUNED_TS 2.0e-5 /* sample time [s] the law was generated for */
-#define GTESTD_PID_RETUNED_N_STATE 3 /* reals in the law memory (without the held outputs) */
+#define GTESTD_PID_RETUNED_N_STATE 3 /* values in the law memory (without the held outputs and ring heads) */
 #define GTESTD_PID_RETUNED_N_PARAMS 3
 #define GTESTD_PID_RETUNED_N_INPUTS 3
 #define GTESTD_PID_RETUNED_N_OUTPUTS 2
@@ -69,7 +73,7 @@ typedef struct {
 /* Law memory, one instance per controller; set it with gtestd_pid_retuned_init before the first step.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (23.86 h at Ts); no wrap */
     double T1_prev; /* previous sample of T1 */
     double int_e; /* integral of int_e */
     double held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
@@ -88,7 +92,7 @@ void gtestd_pid_retuned_params_default(gtestd_pid_retuned_params_t *p);
 void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p);
 
 /* One control step at GTESTD_PID_RETUNED_TS.  Returns a GTESTD_PID_RETUNED_STATUS_* code. */
-int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
+gtestd_pid_retuned_status_t gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
         const gtestd_pid_retuned_inputs_t *in, gtestd_pid_retuned_outputs_t *out);
 
 #ifdef __cplusplus

@@ -20,7 +20,7 @@
  *   adaptation = eta_abs_s  weight law: eta_abs_s = varsigma eta H |s| (Eq. 44), abs_s_over_eta, eta_s
  *   W0 = 0                  initial value of every RBF weight (Eq. 44)
  *   input_scale = [1, 1]    (X_e, X_edot): the network sees [e / X_e, edot / X_edot] (Eq. 46)
- * 2296 arithmetic operations per step.
+ * 2294 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_H
@@ -37,6 +37,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -45,17 +47,19 @@ extern "C" {
  * The step updates the state only when it returns GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_OK step produced (0 before the first). */
-#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_INPUT_OUT_OF_RANGE = 3
+} gtestd_tde_anngfoftsmc_mfipidc_sat_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_TS 2.0e-5 /* sample time [s] the law was generated for */
-#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_N_STATE 2011 /* reals in the law memory (without the held outputs) */
+#define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_N_STATE 2011 /* values in the law memory (without the held outputs and ring heads) */
 #define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_N_PARAMS 10
 #define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_N_INPUTS 3
 #define GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_N_OUTPUTS 5
@@ -91,7 +95,7 @@ typedef struct {
  * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (23.86 h at Ts); no wrap */
     double T1_prev; /* previous sample of T1 */
     double tde_y[1000]; /* delay line: tde_y(k-1) ... tde_y(k-500); ring buffer of 500 (mirrored) */
     double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
@@ -121,7 +125,7 @@ void gtestd_tde_anngfoftsmc_mfipidc_sat_params_default(gtestd_tde_anngfoftsmc_mf
 void gtestd_tde_anngfoftsmc_mfipidc_sat_init(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p);
 
 /* One control step at GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_TS.  Returns a GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_* code. */
-int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p,
+gtestd_tde_anngfoftsmc_mfipidc_sat_status_t gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p,
         const gtestd_tde_anngfoftsmc_mfipidc_sat_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_sat_outputs_t *out);
 
 #ifdef __cplusplus

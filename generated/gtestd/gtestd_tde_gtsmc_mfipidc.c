@@ -10,7 +10,7 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 30 arithmetic operations per step.
+ * 28 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_gtsmc_mfipidc.h"
@@ -69,7 +69,7 @@ void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const g
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     for (i = 0; i < 1000; ++i) {
         st->tde_y[i] = 0.0;
@@ -86,7 +86,7 @@ void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const g
     st->tde_u_head = 0;
 }
 
-int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
+gtestd_tde_gtsmc_mfipidc_status_t gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
         const gtestd_tde_gtsmc_mfipidc_inputs_t *in, gtestd_tde_gtsmc_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
@@ -115,53 +115,51 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         const int tde_u_h = st->tde_u_head;
         const double *const tde_u_r = st->tde_u + tde_u_h;
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (30) */
+        /* Intermediate terms (28) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
         const double t0 = fabs(e);
         const double t1 = p->n / p->m;
         const double t2 = pow(t0, t1);
-        const double t3 = st->k + 1.0;
-        const double t4 = fmin(t3, 1099511627776.0);
-        const double t5 = ((double)(500.0 <= st->k));
-        const double t6 = tde_y_r[498] - tde_y_r[499];
+        const int t3 = (500.0 <= ((double)st->k));
+        const double t4 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t6 / 2.0e-5;
-        const double t7 = p->chi * tde_u_r[499];
-        const double t8 = tde_derivative - t7;
+        const double tde_derivative = t4 / 2.0e-5;
+        const double t5 = p->chi * tde_u_r[499];
+        const double t6 = tde_derivative - t5;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t5 != 0.0 ? t8 : 0.0);
-        const double t9 = in->T1_ref_dot - G_hat;
-        const double t10 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t11 = t10 * t2;
+        const double G_hat = (t3 ? t6 : 0.0);
+        const double t7 = in->T1_ref_dot - G_hat;
+        const double t8 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t9 = t8 * t2;
         /* gtsm_term: integrand mu sig(e)^(n/m) (Eq. 65) */
-        const double gtsm_term = p->mu * t11;
-        const double t12 = 2.0e-5 * gtsm_term;
+        const double gtsm_term = p->mu * t9;
+        const double t10 = 2.0e-5 * gtsm_term;
         /* gtsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gtsm_int = st->gtsm_int + t12;
-        const double t13 = e + gtsm_int;
-        const double t14 = ((double)(st->k < 1.0));
-        const double t15 = (t14 != 0.0 ? e : 0.0);
-        const double t16 = ((double)(!(t14 != 0.0)));
-        const double t17 = (t16 != 0.0 ? st->gtsm_e0 : 0.0);
+        const double gtsm_int = st->gtsm_int + t10;
+        const double t11 = e + gtsm_int;
+        const int t12 = (((double)st->k) < 1.0);
+        const double t13 = (t12 ? e : 0.0);
+        const int t14 = (!t12);
+        const double t15 = (t14 ? st->gtsm_e0 : 0.0);
         /* gtsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gtsm_e0 = t15 + t17;
+        const double gtsm_e0 = t13 + t15;
         /* s: sliding variable e + int mu sig(e)^(n/m) - e(0) (Eq. 65) */
-        const double s = t13 - gtsm_e0;
+        const double s = t11 - gtsm_e0;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t18 = p->kappa * sw;
-        const double t19 = t9 + t18;
-        const double t20 = t19 + gtsm_term;
+        const double t16 = p->kappa * sw;
+        const double t17 = t7 + t16;
+        const double t18 = t17 + gtsm_term;
         /* alpha: firing angle before the actuator limits (Eq. 67) */
-        const double alpha = t20 / p->chi;
+        const double alpha = t18 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(s) & finite_bits_(G_hat);
-        const int finite_0_1_ = finite_bits_(t4) & finite_bits_(in_T1) & finite_bits_(gtsm_e0) & finite_bits_(gtsm_int);
+        const int finite_0_1_ = finite_bits_(in_T1) & finite_bits_(gtsm_e0) & finite_bits_(gtsm_int);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
             out->alpha = st->held[0];
@@ -174,10 +172,10 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         out->e = e;
         out->s = s;
         out->G_hat = G_hat;
-        st->k = t4;
         st->T1_prev = in_T1;
         st->gtsm_e0 = gtsm_e0;
         st->gtsm_int = gtsm_int;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         st->tde_y[tde_y_w] = in_T1;
         st->tde_y[tde_y_w + 500] = in_T1;

@@ -10,7 +10,7 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 24 arithmetic operations per step.
+ * 22 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_mfipidc.h"
@@ -68,7 +68,7 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     for (i = 0; i < 1000; ++i) {
         st->tde_y[i] = 0.0;
@@ -84,7 +84,7 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
     st->tde_u_head = 0;
 }
 
-int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
+gtestd_tde_mfipidc_status_t gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
         const gtestd_tde_mfipidc_inputs_t *in, gtestd_tde_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
@@ -111,46 +111,44 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const int tde_u_h = st->tde_u_head;
         const double *const tde_u_r = st->tde_u + tde_u_h;
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (24) */
-        const double t0 = st->k + 1.0;
-        const double t1 = fmin(t0, 1099511627776.0);
-        const double t2 = ((double)(500.0 <= st->k));
-        const double t3 = tde_y_r[498] - tde_y_r[499];
+        /* Intermediate terms (22) */
+        const int t0 = (500.0 <= ((double)st->k));
+        const double t1 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t3 / 2.0e-5;
-        const double t4 = p->chi * tde_u_r[499];
-        const double t5 = tde_derivative - t4;
+        const double tde_derivative = t1 / 2.0e-5;
+        const double t2 = p->chi * tde_u_r[499];
+        const double t3 = tde_derivative - t2;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t2 != 0.0 ? t5 : 0.0);
-        const double t6 = in->T1_ref_dot - G_hat;
+        const double G_hat = (t0 ? t3 : 0.0);
+        const double t4 = in->T1_ref_dot - G_hat;
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
-        const double t7 = p->K_p * e;
-        const double t8 = 2.0e-5 * e;
+        const double t5 = p->K_p * e;
+        const double t6 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t8;
-        const double t9 = p->K_i * int_e;
-        const double t10 = t7 + t9;
-        const double t11 = ((double)(1.0 <= st->k));
-        const double t12 = in_T1 - st->T1_prev;
-        const double t13 = t12 / 2.0e-5;
+        const double int_e = st->int_e + t6;
+        const double t7 = p->K_i * int_e;
+        const double t8 = t5 + t7;
+        const int t9 = (1.0 <= ((double)st->k));
+        const double t10 = in_T1 - st->T1_prev;
+        const double t11 = t10 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t11 != 0.0 ? t13 : 0.0);
+        const double T1_dot = (t9 ? t11 : 0.0);
         /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
         const double edot = in->T1_ref_dot - T1_dot;
-        const double t14 = p->K_d * edot;
+        const double t12 = p->K_d * edot;
         /* delta: IPID feedback K_p e + K_i int e + K_d edot (Eq. 22) */
-        const double delta = t10 + t14;
-        const double t15 = t6 + delta;
+        const double delta = t8 + t12;
+        const double t13 = t4 + delta;
         /* alpha: firing angle before the actuator limits (Eq. 22) */
-        const double alpha = t15 / p->chi;
+        const double alpha = t13 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(G_hat) & finite_bits_(t1);
-        const int finite_0_1_ = finite_bits_(in_T1) & finite_bits_(int_e);
+        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(G_hat) & finite_bits_(in_T1);
+        const int finite_0_1_ = finite_bits_(int_e);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
             out->alpha = st->held[0];
@@ -161,9 +159,9 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         out->alpha = alpha;
         out->e = e;
         out->G_hat = G_hat;
-        st->k = t1;
         st->T1_prev = in_T1;
         st->int_e = int_e;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         st->tde_y[tde_y_w] = in_T1;
         st->tde_y[tde_y_w + 500] = in_T1;

@@ -15,7 +15,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = msta1        msta1 (the adaptive MSTA1 of Table 1) or literal (the printed Eq. 17), docs/equations.md#s001-amsta
- * 1668 arithmetic operations per step.
+ * 1666 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #include "pda_amsta_fontsm.h"
@@ -82,7 +82,7 @@ void pda_amsta_fontsm_init(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->x_prev = 0.0;
     for (i = 0; i < 398; ++i) {
         st->fontsm_f1_hist[i] = 0.0;
@@ -103,7 +103,7 @@ void pda_amsta_fontsm_init(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_
     st->fontsm_f2_hist_head = 0;
 }
 
-int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
+pda_amsta_fontsm_status_t pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
         const pda_amsta_fontsm_inputs_t *in, pda_amsta_fontsm_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
@@ -140,23 +140,21 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
         const double st_omega = st->omega;
         const double st_tde_y_0 = st->tde_y[0];
         const double st_rho_hat = st->rho_hat;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
         /* rho_hat: adaptive gain rho_hat (Eq. 18): st->rho_hat */
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
-        /* Intermediate terms (116) */
+        /* Intermediate terms (114) */
         /* e: tracking error x_d - x (Eq. 7) */
         const double e = in->xd - in_x;
         const double t0 = fabs(e);
         const double t1 = pow(t0, p->sigma1);
         const double t2 = pow(t0, p->sigma2);
-        const double t3 = st->k + 1.0;
-        const double t4 = fmin(t3, 1099511627776.0);
-        const double t5 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t6 = t5 * t1;
-        const double t7 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
-        const double t8 = 0.005049999999999891 * fontsm_f1_hist_r[1];
-        const double t9 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
+        const double t3 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t4 = t3 * t1;
+        const double t5 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
+        const double t6 = 0.005049999999999891 * fontsm_f1_hist_r[1];
+        const double t7 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[196] = {
             0.0008290837499999824, 0.0004957920824999895, 0.000329701734862493, 0.00023503023670912003,
@@ -210,26 +208,26 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
             2.492291817246148e-7, 2.466862849973738e-7, 2.44182045437552e-7, 2.4171568407408726e-7
         };
         const double *const tx0 = fontsm_f1_hist_r + 3;
-        double ta0_0 = t6;
-        double ta0_1 = t7;
-        double ta0_2 = t8;
-        double ta0_3 = t9;
+        double ta0_0 = t4;
+        double ta0_1 = t5;
+        double ta0_2 = t6;
+        double ta0_3 = t7;
         for (int ti0 = 0; ti0 < 49; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t10 = ta0_0 + ta0_1;
-        const double t11 = ta0_2 + ta0_3;
-        const double t12 = t10 + t11;
+        const double t8 = ta0_0 + ta0_1;
+        const double t9 = ta0_2 + ta0_3;
+        const double t10 = t8 + t9;
         /* fontsm_f1_l1p1: D^1.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1p1 = 10964.78196143185 * t12;
-        const double t13 = p->alpha1 * fontsm_f1_l1p1;
-        const double t14 = t5 * t2;
-        const double t15 = (-0.99) * fontsm_f2_hist_r[0];
-        const double t16 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
-        const double t17 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1p1 = 10964.78196143185 * t10;
+        const double t11 = p->alpha1 * fontsm_f1_l1p1;
+        const double t12 = t3 * t2;
+        const double t13 = (-0.99) * fontsm_f2_hist_r[0];
+        const double t14 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
+        const double t15 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw1[196] = {
             (-0.0008374162500000006), (-0.0005041245825000004), (-0.0003369232626375003), (-0.0002411407922591252),
@@ -283,35 +281,35 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
             (-2.74602883763245e-7), (-2.718289764602559e-7), (-2.690969579594685e-7), (-2.664059883798738e-7)
         };
         const double *const tx1 = fontsm_f2_hist_r + 3;
-        double ta1_0 = t14;
-        double ta1_1 = t15;
-        double ta1_2 = t16;
-        double ta1_3 = t17;
+        double ta1_0 = t12;
+        double ta1_1 = t13;
+        double ta1_2 = t14;
+        double ta1_3 = t15;
         for (int ti1 = 0; ti1 < 49; ++ti1) {
             ta1_0 = ta1_0 + tw1[4 * ti1 + 0] * tx1[4 * ti1];
             ta1_1 = ta1_1 + tw1[4 * ti1 + 1] * tx1[4 * ti1 + 1];
             ta1_2 = ta1_2 + tw1[4 * ti1 + 2] * tx1[4 * ti1 + 2];
             ta1_3 = ta1_3 + tw1[4 * ti1 + 3] * tx1[4 * ti1 + 3];
         }
-        const double t18 = ta1_0 + ta1_1;
-        const double t19 = ta1_2 + ta1_3;
-        const double t20 = t18 + t19;
+        const double t16 = ta1_0 + ta1_1;
+        const double t17 = ta1_2 + ta1_3;
+        const double t18 = t16 + t17;
         /* fontsm_f2_l2: D^0.99[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2 = 9120.108393559096 * t20;
-        const double t21 = p->alpha2 * fontsm_f2_l2;
+        const double fontsm_f2_l2 = 9120.108393559096 * t18;
+        const double t19 = p->alpha2 * fontsm_f2_l2;
         /* fontsm_sdot_terms: alpha1 D^(lambda1+1)[sig(e)^sigma1] + alpha2 D^lambda2[sig(e)^sigma2] (feed-forward of Eqs. 14-19) (Eq. 7) */
-        const double fontsm_sdot_terms = t13 + t21;
-        const double t22 = in->xd_ddot + fontsm_sdot_terms;
-        const double t23 = ((double)(1.0 <= st->k));
-        const double t24 = in_x - st->x_prev;
-        const double t25 = t24 / 0.0001;
+        const double fontsm_sdot_terms = t11 + t19;
+        const double t20 = in->xd_ddot + fontsm_sdot_terms;
+        const int t21 = (1.0 <= ((double)st->k));
+        const double t22 = in_x - st->x_prev;
+        const double t23 = t22 / 0.0001;
         /* x_dot: backward difference (x_k - x_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double x_dot = (t23 != 0.0 ? t25 : 0.0);
+        const double x_dot = (t21 ? t23 : 0.0);
         /* edot: error rate dx_d/dt - (x(k) - x(k-1))/Ts (Eq. 7) */
         const double edot = in->xd_dot - x_dot;
-        const double t26 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
-        const double t27 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
-        const double t28 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
+        const double t24 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
+        const double t25 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
+        const double t26 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw2[196] = {
             (-0.0024544162500000025), (-0.001958624167500002), (-0.0016289224326375017), (-0.0013938921959283763),
@@ -365,25 +363,25 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
             (-4.8116037766815586e-5), (-4.7869351481818204e-5), (-4.762516943638065e-5), (-4.738345375230656e-5)
         };
         const double *const tx2 = fontsm_f1_hist_r + 3;
-        double ta2_0 = t6;
-        double ta2_1 = t26;
-        double ta2_2 = t27;
-        double ta2_3 = t28;
+        double ta2_0 = t4;
+        double ta2_1 = t24;
+        double ta2_2 = t25;
+        double ta2_3 = t26;
         for (int ti2 = 0; ti2 < 49; ++ti2) {
             ta2_0 = ta2_0 + tw2[4 * ti2 + 0] * tx2[4 * ti2];
             ta2_1 = ta2_1 + tw2[4 * ti2 + 1] * tx2[4 * ti2 + 1];
             ta2_2 = ta2_2 + tw2[4 * ti2 + 2] * tx2[4 * ti2 + 2];
             ta2_3 = ta2_3 + tw2[4 * ti2 + 3] * tx2[4 * ti2 + 3];
         }
-        const double t29 = ta2_0 + ta2_1;
-        const double t30 = ta2_2 + ta2_3;
-        const double t31 = t29 + t30;
+        const double t27 = ta2_0 + ta2_1;
+        const double t28 = ta2_2 + ta2_3;
+        const double t29 = t27 + t28;
         /* fontsm_f1_l1: D^0.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1 = 1.096478196143185 * t31;
-        const double t32 = p->alpha1 * fontsm_f1_l1;
-        const double t33 = 0.010000000000000009 * fontsm_f2_hist_r[0];
-        const double t34 = 0.005050000000000004 * fontsm_f2_hist_r[1];
-        const double t35 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1 = 1.096478196143185 * t29;
+        const double t30 = p->alpha1 * fontsm_f1_l1;
+        const double t31 = 0.010000000000000009 * fontsm_f2_hist_r[0];
+        const double t32 = 0.005050000000000004 * fontsm_f2_hist_r[1];
+        const double t33 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw3[196] = {
             0.0025460837500000015, 0.002041959167500001, 0.0017050359048625008, 0.0014638951126033756,
@@ -437,89 +435,88 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
             5.409122056835393e-5, 5.381939159189368e-5, 5.355029463393421e-5, 5.3283888645554337e-5
         };
         const double *const tx3 = fontsm_f2_hist_r + 3;
-        double ta3_0 = t14;
-        double ta3_1 = t33;
-        double ta3_2 = t34;
-        double ta3_3 = t35;
+        double ta3_0 = t12;
+        double ta3_1 = t31;
+        double ta3_2 = t32;
+        double ta3_3 = t33;
         for (int ti3 = 0; ti3 < 49; ++ti3) {
             ta3_0 = ta3_0 + tw3[4 * ti3 + 0] * tx3[4 * ti3];
             ta3_1 = ta3_1 + tw3[4 * ti3 + 1] * tx3[4 * ti3 + 1];
             ta3_2 = ta3_2 + tw3[4 * ti3 + 2] * tx3[4 * ti3 + 2];
             ta3_3 = ta3_3 + tw3[4 * ti3 + 3] * tx3[4 * ti3 + 3];
         }
-        const double t36 = ta3_0 + ta3_1;
-        const double t37 = ta3_2 + ta3_3;
-        const double t38 = t36 + t37;
+        const double t34 = ta3_0 + ta3_1;
+        const double t35 = ta3_2 + ta3_3;
+        const double t36 = t34 + t35;
         /* fontsm_f2_l2m1: D^-0.01[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2m1 = 0.9120108393559097 * t38;
-        const double t39 = p->alpha2 * fontsm_f2_l2m1;
-        const double t40 = t32 + t39;
+        const double fontsm_f2_l2m1 = 0.9120108393559097 * t36;
+        const double t37 = p->alpha2 * fontsm_f2_l2m1;
+        const double t38 = t30 + t37;
         /* s: FONTSM sliding variable e' + alpha1 D^lambda1[.] + alpha2 D^(lambda2-1)[.] (Eq. 7) */
-        const double s = edot + t40;
-        const double t41 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t42 = fabs(s);
-        const double t43 = sqrt(t42);
-        const double t44 = t41 * t43;
-        const double t45 = p->k1 * t44;
-        const double t46 = p->k2 * s;
-        const double t47 = t45 + t46;
+        const double s = edot + t38;
+        const double t39 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
+        const double t40 = fabs(s);
+        const double t41 = sqrt(t40);
+        const double t42 = t39 * t41;
+        const double t43 = p->k1 * t42;
+        const double t44 = p->k2 * s;
+        const double t45 = t43 + t44;
         /* sdot: MSTA1 reaching law ds/dt without the disturbance (Table 1 (ref. [40])) */
-        const double sdot = st_omega - t47;
-        const double t48 = t22 - sdot;
-        const double t49 = p->Mbar * t48;
-        const double t50 = ((double)(2.0 <= st->k));
-        const double t51 = 2.0 * st_tde_y_0;
-        const double t52 = in_x - t51;
-        const double t53 = t52 + st->tde_y[1];
+        const double sdot = st_omega - t45;
+        const double t46 = t20 - sdot;
+        const double t47 = p->Mbar * t46;
+        const int t48 = (2.0 <= ((double)st->k));
+        const double t49 = 2.0 * st_tde_y_0;
+        const double t50 = in_x - t49;
+        const double t51 = t50 + st->tde_y[1];
         /* tde_derivative: y^(2)(t - nu), central difference, nu = 1 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t53 / 1.0e-8;
-        const double t54 = p->Mbar * tde_derivative;
-        const double t55 = (t50 != 0.0 ? t54 : 0.0);
+        const double tde_derivative = t51 / 1.0e-8;
+        const double t52 = p->Mbar * tde_derivative;
+        const double t53 = (t48 ? t52 : 0.0);
         /* H_hat: TDE estimate u(t - Dt) - Mbar x''(t - Dt) (Eq. 5) */
-        const double H_hat = st->tde_u - t55;
+        const double H_hat = st->tde_u - t53;
         /* u: command voltage before the voltage limits (Eqs. 14-19) */
-        const double t56 = t49 + H_hat;
-        const double t57 = fmax(t56, (-20.0));
-        const double t58 = fmin(t57, 150.0);
-        const double t59 = ((double)(150.0 < t56));
-        const double t60 = ((double)(t56 < (-20.0)));
+        const double t54 = t47 + H_hat;
+        const double t55 = fmax(t54, (-20.0));
+        const double t56 = fmin(t55, 150.0);
+        const int t57 = (150.0 < t54);
+        const int t58 = (t54 < (-20.0));
         /* aw_rho_hat: rho_hat held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const double aw_rho_hat = ((double)((t59 != 0.0) || (t60 != 0.0)));
-        const double t61 = (aw_rho_hat != 0.0 ? st_rho_hat : 0.0);
-        const double t62 = ((double)(!(aw_rho_hat != 0.0)));
-        const double t63 = p->theta * t42;
-        const double t64 = p->theta * p->phi;
-        const double t65 = t64 * p->v;
-        const double t66 = t65 * st_rho_hat;
-        const double t67 = t63 - t66;
-        const double t68 = 0.0001 * t67;
-        const double t69 = st_rho_hat + t68;
-        const double t70 = -p->rho_max;
-        const double t71 = fmax(t69, t70);
-        const double t72 = fmin(t71, p->rho_max);
-        const double t73 = (t62 != 0.0 ? t72 : 0.0);
-        const double t74 = t61 + t73;
-        const double t75 = st_rho_hat * t41;
-        const double t76 = ((double)(0.0 < t75));
-        const double t77 = ((double)((t59 != 0.0) && (t76 != 0.0)));
-        const double t78 = ((double)(t75 < 0.0));
-        const double t79 = ((double)((t60 != 0.0) && (t78 != 0.0)));
+        const int aw_rho_hat = (t57 || t58);
+        const double t59 = (aw_rho_hat ? st_rho_hat : 0.0);
+        const int t60 = (!aw_rho_hat);
+        const double t61 = p->theta * t40;
+        const double t62 = p->theta * p->phi;
+        const double t63 = t62 * p->v;
+        const double t64 = t63 * st_rho_hat;
+        const double t65 = t61 - t64;
+        const double t66 = 0.0001 * t65;
+        const double t67 = st_rho_hat + t66;
+        const double t68 = -p->rho_max;
+        const double t69 = fmax(t67, t68);
+        const double t70 = fmin(t69, p->rho_max);
+        const double t71 = (t60 ? t70 : 0.0);
+        const double t72 = t59 + t71;
+        const double t73 = st_rho_hat * t39;
+        const int t74 = (0.0 < t73);
+        const int t75 = (t57 && t74);
+        const int t76 = (t73 < 0.0);
+        const int t77 = (t58 && t76);
         /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const double aw_omega = ((double)((t77 != 0.0) || (t79 != 0.0)));
-        const double t80 = (aw_omega != 0.0 ? st_omega : 0.0);
-        const double t81 = ((double)(!(aw_omega != 0.0)));
-        const double t82 = 0.0001 * t75;
-        const double t83 = st_omega - t82;
-        const double t84 = (t81 != 0.0 ? t83 : 0.0);
-        const double t85 = t80 + t84;
+        const int aw_omega = (t75 || t77);
+        const double t78 = (aw_omega ? st_omega : 0.0);
+        const int t79 = (!aw_omega);
+        const double t80 = 0.0001 * t73;
+        const double t81 = st_omega - t80;
+        const double t82 = (t79 ? t81 : 0.0);
+        const double t83 = t78 + t82;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_0_0_ = finite_bits_(t58) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
-        const int finite_0_1_ = finite_bits_(st_rho_hat) & finite_bits_(st_omega) & finite_bits_(t4) & finite_bits_(in_x);
-        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t74) & finite_bits_(t85) & finite_bits_(t6);
-        const int finite_0_3_ = finite_bits_(t14);
-        const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
+        const int finite_0_0_ = finite_bits_(t56) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
+        const int finite_0_1_ = finite_bits_(st_rho_hat) & finite_bits_(st_omega) & finite_bits_(in_x) & finite_bits_(st_tde_y_0);
+        const int finite_0_2_ = finite_bits_(t72) & finite_bits_(t83) & finite_bits_(t4) & finite_bits_(t12);
+        const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_;
         if (!finite_res_) {
             out->u = st->held[0];
             out->e = st->held[1];
@@ -529,28 +526,28 @@ int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_p
             out->omega = st->held[5];
             return PDA_AMSTA_FONTSM_STATUS_NONFINITE_RESULT;
         }
-        out->u = t58;
+        out->u = t56;
         out->e = e;
         out->s = s;
         out->H_hat = H_hat;
         out->rho_hat = st_rho_hat;
         out->omega = st_omega;
-        st->k = t4;
         st->x_prev = in_x;
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
-        st->tde_u = t58;
-        st->rho_hat = t74;
-        st->omega = t85;
+        st->tde_u = t56;
+        st->rho_hat = t72;
+        st->omega = t83;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
-        st->fontsm_f1_hist[fontsm_f1_hist_w] = t6;
-        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t6;
+        st->fontsm_f1_hist[fontsm_f1_hist_w] = t4;
+        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t4;
         st->fontsm_f1_hist_head = fontsm_f1_hist_w;
         const int fontsm_f2_hist_w = (fontsm_f2_hist_h == 0) ? 198 : (fontsm_f2_hist_h - 1);
-        st->fontsm_f2_hist[fontsm_f2_hist_w] = t14;
-        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t14;
+        st->fontsm_f2_hist[fontsm_f2_hist_w] = t12;
+        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t12;
         st->fontsm_f2_hist_head = fontsm_f2_hist_w;
-        st->held[0] = t58;
+        st->held[0] = t56;
         st->held[1] = e;
         st->held[2] = s;
         st->held[3] = H_hat;

@@ -15,7 +15,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = sta          sta (the adaptive STA of Table 1) or literal (the printed Eq. 19), docs/equations.md#s001-asta
- * 1675 arithmetic operations per step.
+ * 1673 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #ifndef SMCGEN_PDA_ASTA_FONTSM_H
@@ -32,6 +32,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -40,17 +42,19 @@ extern "C" {
  * The step updates the state only when it returns PDA_ASTA_FONTSM_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a PDA_ASTA_FONTSM_STATUS_OK step produced (0 before the first). */
-#define PDA_ASTA_FONTSM_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define PDA_ASTA_FONTSM_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define PDA_ASTA_FONTSM_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define PDA_ASTA_FONTSM_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    PDA_ASTA_FONTSM_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    PDA_ASTA_FONTSM_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    PDA_ASTA_FONTSM_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    PDA_ASTA_FONTSM_STATUS_INPUT_OUT_OF_RANGE = 3
+} pda_asta_fontsm_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define PDA_ASTA_FONTSM_TS 0.0001 /* sample time [s] the law was generated for */
-#define PDA_ASTA_FONTSM_N_STATE 405 /* reals in the law memory (without the held outputs) */
+#define PDA_ASTA_FONTSM_N_STATE 405 /* values in the law memory (without the held outputs and ring heads) */
 #define PDA_ASTA_FONTSM_N_PARAMS 11
 #define PDA_ASTA_FONTSM_N_INPUTS 4
 #define PDA_ASTA_FONTSM_N_OUTPUTS 7
@@ -88,7 +92,7 @@ typedef struct {
  * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (119.3 h at Ts); no wrap */
     double x_prev; /* previous sample of x */
     double fontsm_f1_hist[398]; /* history of sig(e)^sigma1, 199 samples (Eq. 7); ring buffer of 199 (mirrored) */
     double fontsm_f2_hist[398]; /* history of sig(e)^sigma2, 199 samples (Eq. 7); ring buffer of 199 (mirrored) */
@@ -119,7 +123,7 @@ void pda_asta_fontsm_params_default(pda_asta_fontsm_params_t *p);
 void pda_asta_fontsm_init(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_params_t *p);
 
 /* One control step at PDA_ASTA_FONTSM_TS.  Returns a PDA_ASTA_FONTSM_STATUS_* code. */
-int pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_params_t *p,
+pda_asta_fontsm_status_t pda_asta_fontsm_step(pda_asta_fontsm_state_t *st, const pda_asta_fontsm_params_t *p,
         const pda_asta_fontsm_inputs_t *in, pda_asta_fontsm_outputs_t *out);
 
 #ifdef __cplusplus

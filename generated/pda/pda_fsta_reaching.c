@@ -69,7 +69,7 @@ void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reachi
     }
 }
 
-int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
+pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
         const pda_fsta_reaching_inputs_t *in, pda_fsta_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------

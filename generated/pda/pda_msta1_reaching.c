@@ -68,7 +68,7 @@ void pda_msta1_reaching_init(pda_msta1_reaching_state_t *st, const pda_msta1_rea
     }
 }
 
-int pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reaching_params_t *p,
+pda_msta1_reaching_status_t pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reaching_params_t *p,
         const pda_msta1_reaching_inputs_t *in, pda_msta1_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------

@@ -69,7 +69,7 @@ void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_rea
     }
 }
 
-int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
+pda_msta2_reaching_status_t pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
         const pda_msta2_reaching_inputs_t *in, pda_msta2_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------

@@ -24,6 +24,8 @@
  *                       the x87 unit of 32-bit x86, with #error).
  * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -32,17 +34,19 @@ extern "C" {
  * The step updates the state only when it returns PDA_MSTA2_REACHING_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a PDA_MSTA2_REACHING_STATUS_OK step produced (0 before the first). */
-#define PDA_MSTA2_REACHING_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define PDA_MSTA2_REACHING_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define PDA_MSTA2_REACHING_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define PDA_MSTA2_REACHING_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    PDA_MSTA2_REACHING_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    PDA_MSTA2_REACHING_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    PDA_MSTA2_REACHING_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    PDA_MSTA2_REACHING_STATUS_INPUT_OUT_OF_RANGE = 3
+} pda_msta2_reaching_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define PDA_MSTA2_REACHING_TS 0.0001 /* sample time [s] the law was generated for */
-#define PDA_MSTA2_REACHING_N_STATE 1 /* reals in the law memory (without the held outputs) */
+#define PDA_MSTA2_REACHING_N_STATE 1 /* values in the law memory (without the held outputs and ring heads) */
 #define PDA_MSTA2_REACHING_N_PARAMS 4
 #define PDA_MSTA2_REACHING_N_INPUTS 2
 #define PDA_MSTA2_REACHING_N_OUTPUTS 2
@@ -85,7 +89,7 @@ void pda_msta2_reaching_params_default(pda_msta2_reaching_params_t *p);
 void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p);
 
 /* One control step at PDA_MSTA2_REACHING_TS.  Returns a PDA_MSTA2_REACHING_STATUS_* code. */
-int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
+pda_msta2_reaching_status_t pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
         const pda_msta2_reaching_inputs_t *in, pda_msta2_reaching_outputs_t *out);
 
 #ifdef __cplusplus

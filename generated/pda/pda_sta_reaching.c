@@ -67,7 +67,7 @@ void pda_sta_reaching_init(pda_sta_reaching_state_t *st, const pda_sta_reaching_
     }
 }
 
-int pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_params_t *p,
+pda_sta_reaching_status_t pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_params_t *p,
         const pda_sta_reaching_inputs_t *in, pda_sta_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------

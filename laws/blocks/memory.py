@@ -12,12 +12,12 @@ import casadi as ca
 
 from smcgen.core.params import ParameterError
 
-COUNTER_CAP = 2.0**40  # the counter saturates (exact in float64 and far above any horizon)
+COUNTER_CAP = float(2**32 - 1)  # the counter saturates at UINT32_MAX (a uint32_t in C; 23.8 h at 20 us, 497 days at 10 ms)
 DISCRETISATION = "docs/equations.md#sall-discretisation"
 
 
 def _counter(b):
-    k = b.state("k", 1, 0.0, doc="sample counter (saturates at 2^40)")
+    k = b.state("k", 1, 0.0, doc="sample counter (saturates at 2^32 - 1)")
     b.update("k", ca.fmin(k + 1.0, COUNTER_CAP))
     return b.tag("k", k, eq=DISCRETISATION, doc="sample counter, 0 at the first step", role="intermediate")
 
@@ -33,7 +33,8 @@ def sample_index(b):
     Returns
     -------
     casadi.SX
-        ``k`` at this sample; the slot ``k`` is advanced to ``min(k + 1, 2^40)``.
+        ``k`` at this sample; the slot ``k`` is advanced to ``min(k + 1, 2^32 - 1)``
+        (the generated C stores it as a ``uint32_t`` with the same saturation).
     """
     return b.shared("k", _counter)
 
