@@ -38,3 +38,25 @@ def test_example_builds_and_matches_reference(repo_root, tmp_path, case, cc):
     assert "DIFFERENT" not in r.stdout
     n_fig = sum(1 for line in r.stdout.splitlines() if line.rstrip().endswith(" ok"))
     assert n_fig >= 4 * len(laws)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_example_makefile_builds_the_float_laws_for_the_m4f(repo_root, tmp_path, case):
+    """``make m4f``: every committed float32 law of the case compiles for the Cortex-M4F, warning-free,
+    and calls no double-precision helper or libm function (the FPU is single precision)."""
+    if not fw.have(fw.M4F_CC):
+        pytest.skip(f"{fw.M4F_CC} is not installed (CI installs it: .ci/run)")
+    if not fw.have("make"):
+        pytest.skip("make is not installed")
+    src = repo_root / "generated" / case
+    f32 = sorted(p.name for p in src.glob("*_f32.c"))
+    assert len(f32) == len(list(src.glob("*_f32.h"))) == len([k for _, e in fw.generated_laws() for k in [e.key]
+                                                              if k.startswith(case + "_")]), f32
+    work = tmp_path / case
+    shutil.copytree(src, work)
+    r = subprocess.run(["make", "-s", "m4f"], cwd=work, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stderr.strip() == "", r.stdout[-3000:] + r.stderr[-3000:]
+    for name in f32:
+        obj = work / "m4f" / name.replace(".c", ".o")
+        assert obj.exists(), obj
+        assert not fw.double_precision_symbols(fw.undefined_symbols(obj, fw.M4F_CC)), name

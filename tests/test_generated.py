@@ -8,14 +8,22 @@ def _tree(path):
 
 
 def test_generated_is_fresh_and_deterministic(tmp_path, repo_root):
-    a, b = tmp_path / "a", tmp_path / "b"
+    """generated/ holds the double and the float32 build of every law (``smcgen generate all`` and
+    ``smcgen generate all --precision float``), each exactly as the generator writes it now."""
+    a, b, f = tmp_path / "a", tmp_path / "b", tmp_path / "f"
     assert main(["generate", "all", "--out", str(a), "--quiet"]) == 0
     assert main(["generate", "all", "--out", str(b), "--quiet"]) == 0
-    ta, tb = _tree(a), _tree(b)
+    assert main(["generate", "all", "--precision", "float", "--out", str(f), "--quiet"]) == 0
+    ta, tb, tf = _tree(a), _tree(b), _tree(f)
     assert ta == tb, "generating twice must give byte-identical files"
+    assert tf and all(k.endswith(("_f32.c", "_f32.h")) for k in tf) and not set(tf) & set(ta)
+    assert len(tf) == len(ta), "every law has a float32 build beside its double one"
     committed = {k: v for k, v in _tree(repo_root / "generated").items() if k.endswith((".c", ".h"))}
     stale = sorted(k for k in ta if committed.get(k) != ta[k])
     assert not stale, f"generated/ is stale, run 'smcgen generate all': {stale}"
+    stale = sorted(k for k in tf if committed.get(k) != tf[k])
+    assert not stale, f"generated/ float builds are stale, run 'smcgen generate all --precision float': {stale}"
+    ta.update(tf)
     # every committed controller source is produced by the generator (no orphans); examples are separate
     orphans = sorted(k for k in committed if k not in ta and not k.split("/")[-1].startswith("example"))
     assert not orphans, f"generated/ holds files the generator no longer produces: {orphans}"

@@ -2,21 +2,37 @@
 # do not edit by hand: run `python -m smcgen.pipeline.firmware`).
 #   make run            build with $(CC) and run (exit code 0: figures match the Python reference)
 #   make run CC=clang   the same with clang
+#   make float          compile the float32 build of every law of the case (<law>_f32.c; part of run)
+#   make m4f            compile them for a Cortex-M4F (hard float, single-precision FPU) with $(M4F_CC)
 CC ?= cc
 CFLAGS ?= -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror -O2
 # no fused multiply-add: the C performs the reference's operations one by one
 EXACT = -ffp-contract=off -fno-fast-math
 LAWS = gtestd_pid.c gtestd_pid_retuned.c gtestd_tde_mfipidc.c gtestd_tde_gtsmc_mfipidc.c gtestd_tde_gfoftsmc_mfipidc.c gtestd_tde_anngfoftsmc_mfipidc.c
+# float32 builds: no double arithmetic, no implicit conversion between float and double
+LAWS_F32 = gtestd_pid_f32.c gtestd_pid_retuned_f32.c gtestd_tde_mfipidc_f32.c gtestd_tde_gtsmc_mfipidc_f32.c gtestd_tde_gfoftsmc_mfipidc_f32.c gtestd_tde_anngfoftsmc_mfipidc_f32.c gtestd_tde_anngfoftsmc_mfipidc_sat_f32.c
+FLOAT_WARN = -Wdouble-promotion -Wfloat-conversion
+M4F_CC ?= arm-none-eabi-gcc
+M4F_FLAGS = -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os
+
 SRCS = example_main.c example_plant.c $(LAWS)
 HDRS = example_data.h example_plant.h $(LAWS:.c=.h)
 
 example: $(SRCS) $(HDRS)
 	$(CC) $(CFLAGS) $(EXACT) -I. -o $@ $(SRCS) -lm
 
-run: example
+float: $(LAWS_F32) $(LAWS_F32:.c=.h)
+	$(CC) $(CFLAGS) $(FLOAT_WARN) $(EXACT) -I. -c $(LAWS_F32)
+
+m4f: $(LAWS_F32) $(LAWS_F32:.c=.h)
+	mkdir -p m4f
+	cd m4f && $(M4F_CC) -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror $(FLOAT_WARN) $(M4F_FLAGS) $(EXACT) -I.. -c $(LAWS_F32:%=../%)
+
+run: example float
 	./example
 
 clean:
-	rm -f example
+	rm -f example $(LAWS_F32:.c=.o)
+	rm -rf m4f
 
-.PHONY: run clean
+.PHONY: run float m4f clean

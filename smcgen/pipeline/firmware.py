@@ -92,6 +92,9 @@ class ExampleSpec:
         The laws, in registry order.
     signal_names, dist_names : tuple of str
         Names of the recorded columns.
+    float_laws : tuple of str
+        C prefixes of the float32 builds of every generated law of the case (``<law>_f32``), which
+        the Makefile compiles (``make float``, ``make m4f``).
     """
 
     header: FileHeader
@@ -117,6 +120,7 @@ class ExampleSpec:
     laws: tuple[ExampleLaw, ...]
     signal_names: tuple[str, ...]
     dist_names: tuple[str, ...]
+    float_laws: tuple[str, ...] = ()
 
 # --- stand-alone examples ---------------------------------------------------------------------------
 EXAMPLE_SAMPLES = 10_000  # closed-loop samples of an example (the scene's first samples)
@@ -224,7 +228,8 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
         rows=tuple(tuple(_c_num(v) for v in r) for r in rows), Ts=repr(first.law.Ts), n_sub=first.n_sub,
         x0=tuple(_c_num(v) for v in first.x0), theta=tuple(_c_num(v) for v in first.theta), nx=plant.nx, ny=plant.ny,
         nu=plant.nu, ntheta=len(first.theta), plant=pprefix, laws=tuple(laws), signal_names=tuple(first.exo_names),
-        dist_names=tuple(f"d{i}" for i in range(nd)))
+        dist_names=tuple(f"d{i}" for i in range(nd)),
+        float_laws=tuple(law_prefix(case.with_plant(e.factory()), "float") for e in case.law_entries() if e.generate))
     env = environment()
     for name, tpl in (("example_data.h", "example_data.h.jinja"), ("example_main.c", "example_main.c.jinja"),
                       ("Makefile", "Makefile.jinja")):
