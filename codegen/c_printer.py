@@ -237,7 +237,15 @@ class PrintedFunction:
         Statements in :attr:`body` (loops count their accumulators).
     comment_sites : list of (str, str)
         ``(comment, where)`` for every comment given: ``"statement"``, ``"loop"``, ``"input"``,
-        ``"constant"`` or ``"unused"`` (its value reaches no output).
+        ``"constant"``, ``"prepared"`` (a parameter-only value, computed by the prepare function) or
+        ``"unused"`` (its value reaches no output).
+    prepared : list of (int, str)
+        With ``prepare``: the hoisted parameter-only values the statements read, as (instruction,
+        field name), in CasADi's order.
+    prepared_exprs : list of casadi.SX
+        Their expressions (in the function's own input symbols), for the prepare function.
+    emitted : list of int
+        The instructions printed as statements (loop bodies excluded: they read state arrays).
     """
 
     loads: list[str]
@@ -249,6 +257,9 @@ class PrintedFunction:
     unstored: dict[int, dict[int, str]] | None = None
     n_statements: int = 0
     comment_sites: list[tuple[str, str]] | None = None
+    prepared: list[tuple[int, str]] | None = None
+    prepared_exprs: list | None = None
+    emitted: list[int] | None = None
 
     @property
     def lines(self) -> list[str]:
@@ -466,7 +477,8 @@ def _comment_targets(f: ca.Function, comments: Sequence[Comment]):
 
 
 def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: list[list[str | None]], cfg: CConfig,
-                   arrays: Sequence[ArrayView] = (), comments: Sequence[Comment] = ()) -> PrintedFunction:
+                   arrays: Sequence[ArrayView] = (), comments: Sequence[Comment] = (), prepare: int | None = None,
+                   prepared_ref: str = "st->pre.") -> PrintedFunction:
     """C statements computing ``f``; ``input_refs[i][nz]`` / ``output_refs[o][nz]`` are C expressions.
 
     Parameters
@@ -491,6 +503,13 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
         order, so the result is the same, bit for bit.
     comments : sequence of Comment, optional
         Printed before the statement computing each quantity (see :attr:`PrintedFunction.comment_sites`).
+    prepare : int, optional
+        An input (the parameters) whose parameter-only operations are hoisted out
+        (:func:`smcgen.codegen.ir.parameter_only`): every such value a remaining statement or a store
+        needs is read as ``prepared_ref + field`` (:attr:`PrintedFunction.prepared`), and the
+        operations only those values need are not printed.
+    prepared_ref : str, optional
+        C text before the field name of a prepared value.
 
     Returns
     -------
@@ -515,7 +534,15 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
     prog = ir.from_casadi(f)
     if cfg.cse:
         prog = ir.eliminate_common_subexpressions(prog)
-    return _Emitter(prog, input_refs, output_refs, cfg, arrays, _comment_targets(f, comments if cfg.comments else ())).run()
+    em = _Emitter(prog, input_refs, output_refs, cfg, arrays, _comment_targets(f, comments if cfg.comments else ()))
+    if prepare is not None:
+        em.pure = ir.parameter_only(prog, prepare)
+        em.prepared_ref = prepared_ref
+    out = em.run()
+    if prepare is not None:
+        sx = f.instructions_sx()
+        out.prepared_exprs = [sx[k] for k, _ in out.prepared]
+    return out
 
 
 class _Emitter:
@@ -535,6 +562,9 @@ class _Emitter:
         self.taken: set[str] = set(RESERVED) | set(cfg.reserved)
         self.preferred: dict[int, str] = {}
         self.flags: set[int] = set()  # instructions printed as int flags (FLAG_OPS)
+        self.pure: list[bool] | None = None  # parameter-only instructions (hoisted), when preparing
+        self.prepared_ref = ""
+        self.emitted: list[int] = []
 
     # values ----------------------------------------------------------------------------------
     def ref(self, k: int) -> str:
@@ -593,23 +623,50 @@ class _Emitter:
         for members in fused:
             anchor[max(groups[g].anchor for g in members)] = members
         written = [s for s in prog.stores if self.output_refs[s.output][s.nonzero] is not None]
-        alive = [False] * len(prog)
-        glive = [False] * len(groups)
-        stack = [s.source for s in written]
-        while stack:  # liveness on the graph with each loop condensed to its results
-            k = stack.pop()
-            if alive[k]:
-                continue
-            alive[k] = True
-            if k in looped:
-                g = provided.get(k, looped[k])
-                if not glive[g]:
-                    glive[g] = True
-                    stack.extend(groups[g].seeds(prog))
-                continue
-            stack.extend(prog[k].args)
+
+        def liveness(stop):
+            alive = [False] * len(prog)
+            glive = [False] * len(groups)
+            stack = [s.source for s in written]
+            while stack:  # liveness on the graph with each loop condensed to its results
+                k = stack.pop()
+                if alive[k]:
+                    continue
+                alive[k] = True
+                if k in stop:
+                    continue
+                if k in looped:
+                    g = provided.get(k, looped[k])
+                    if not glive[g]:
+                        glive[g] = True
+                        stack.extend(groups[g].seeds(prog))
+                    continue
+                stack.extend(prog[k].args)
+            return alive, glive
+
+        alive, glive = liveness(set())
         leaf = [ins.is_leaf for ins in prog.instructions]
+        prepared: list[tuple[int, str]] = []
+        if self.pure is not None:  # hoist: the parameter-only values a remaining operation or a store reads
+            pure, users = self.pure, prog.users()
+            frontier = [k for k in range(len(prog)) if alive[k] and pure[k]
+                        and any(u == -1 or (not pure[u] and (alive[u] or u in looped)) for u in users[k])]
+            alive, glive = liveness(set(frontier))
+            names = {}
+            for c, kind, key in self.comments:  # a tagged value keeps its tag's name
+                if kind == "op" and key is not None and c.name:
+                    names.setdefault(prog.same.get(key, key), c.name)
+            taken = set(RESERVED)
+            for i, k in enumerate(frontier):
+                name = names.get(k, "")
+                if not name or name in taken or local_name(name) != name:
+                    name = f"c{i}"
+                taken.add(name)
+                prepared.append((k, name))
+                self.names[k] = self.prepared_ref + name
+                leaf[k] = True
         n_loads = sum(1 for k, ins in enumerate(prog.instructions) if alive[k] and ins.op == ca.OP_INPUT and k not in looped)
+        n_loads += len(prepared)
 
         # inputs section: leaves copied into an output are read into locals first (outputs may alias inputs)
         loads: list[str] = []
@@ -627,7 +684,9 @@ class _Emitter:
             text = self.printer.comment(c.text)
             if kind == "op" and key is not None:
                 rep = prog.same.get(key, key)
-                if rep in looped and glive[looped[rep]]:
+                if self.pure is not None and self.pure[rep]:
+                    sites.append((c.text, "prepared"))
+                elif rep in looped and glive[looped[rep]]:
                     loop_notes.setdefault(looped[rep], []).append(text)
                     sites.append((c.text, "loop"))
                 elif alive[rep]:
@@ -684,6 +743,7 @@ class _Emitter:
                     text = self.printer.expression(ins.op, a, b)
                 body.append(f"const {real} {name} = {text};")
             self.names[key] = name
+            self.emitted.append(key)
             done[key] = True
             self.n_ops += 1
             self.n_statements += 1
@@ -729,7 +789,7 @@ class _Emitter:
                 continue
             stores.setdefault(s.output, []).append((ref, self.real_ref(s.source)))
         return PrintedFunction(loads, body, stores, self.n_ops, dict(sorted(self.counts.items())), n_loads, unstored,
-                               self.n_statements, sites)
+                               self.n_statements, sites, prepared if self.pure is not None else None, None, self.emitted)
 
     def loop_lines(self, members, alive) -> list[str]:
         """One loop for fused groups: one interleaved constant table, one accumulator per chain."""

@@ -215,6 +215,34 @@ def live(prog: Program, roots: Iterable[int]) -> list[bool]:
     return out
 
 
+def parameter_only(prog: Program, inp: int) -> list[bool]:
+    """``pure[k]``: operation ``k`` depends on input ``inp`` and constants only, and on ``inp``.
+
+    With ``inp`` the parameters, these are the values a step could compute once per parameter set
+    (the prepared parameters); input reads and constants themselves are never ``pure``.
+
+    Parameters
+    ----------
+    prog : Program
+        The program.
+    inp : int
+        The input index (the parameters).
+    """
+    param = [False] * len(prog)  # depends on inp (and constants) only, leaves included
+    const = [False] * len(prog)
+    pure = [False] * len(prog)
+    for ins in prog.instructions:
+        k = ins.index
+        if ins.op == ca.OP_INPUT:
+            param[k] = ins.input[0] == inp
+        elif ins.op == ca.OP_CONST:
+            const[k] = True
+        elif ins.op != ca.OP_OUTPUT and ins.args and all(param[a] or const[a] for a in ins.args) \
+                and any(param[a] for a in ins.args):
+            param[k] = pure[k] = True
+    return pure
+
+
 # --- multiply-accumulate loops ------------------------------------------------------------------
 
 @dataclass(frozen=True)

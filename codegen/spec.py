@@ -394,6 +394,77 @@ class StepCode:
 
 
 @dataclass(frozen=True)
+class PreparedField:
+    """One field of the prepared-parameter struct: a parameter-only value of the step.
+
+    Attributes
+    ----------
+    name : str
+        Field name (the tag's name when the value is tagged, else ``c<n>``).
+    doc : str
+        Its expression in the parameters (comment-safe, shortened).
+    """
+
+    name: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class PreparedCode:
+    """``<law>_prepare``: the step's parameter-only values, computed once per parameter set.
+
+    Attributes
+    ----------
+    fields : tuple of PreparedField
+        The struct ``<law>_prepared_t`` (empty: the step has no parameter-only operation).
+    lines : tuple of str
+        The body: statements then the stores ``pp->field = value;``.
+    n_operations : int
+        Arithmetic operations of the body (taken out of the step).
+    reads_params : bool
+        The body reads ``p`` (else it is marked unused).
+    """
+
+    fields: tuple[PreparedField, ...]
+    lines: tuple[str, ...]
+    n_operations: int
+    reads_params: bool
+
+
+def _short(text: str, n: int = 110) -> str:
+    t = comment_safe(text)
+    return t if len(t) <= n else t[: n - 4] + " ..."
+
+
+def prepared_code(law: Law, printed, cfg: CConfig) -> PreparedCode:
+    """The :class:`PreparedCode` of a step printed with ``prepare`` (its hoisted values).
+
+    The values are printed from their own CasADi expressions, operation for operation, so the step
+    reads the bits it would have computed itself.
+
+    Parameters
+    ----------
+    law : Law
+        The law (its parameters and tags).
+    printed : PrintedFunction
+        The step printed with ``prepare=2`` (the parameter input).
+    cfg : CConfig
+        The precision.
+    """
+    if not printed.prepared:
+        return PreparedCode((), (), 0, False)
+    f = law.step_function
+    g = ca.Function(f"{law.name}_prepare", [f.sx_in(2)], list(printed.prepared_exprs))
+    p_refs = [f"p->{n}" for n in law.params.names]
+    pre = print_function(g, [p_refs], [[f"pp->{name}"] for _, name in printed.prepared], cfg, comments=law_comments(law))
+    lines = tuple(pre.lines + pre.store_lines())
+    named = ca.vertcat(*[ca.SX.sym(n) for n in law.params.names])  # the expressions in the parameters' names
+    shown = ca.substitute(list(printed.prepared_exprs), [f.sx_in(2)], [named])
+    fields = tuple(PreparedField(name, _short(str(e))) for (_, name), e in zip(printed.prepared, shown))
+    return PreparedCode(fields, lines, pre.n_operations, any("p->" in ln for ln in lines))
+
+
+@dataclass(frozen=True)
 class LawSpec:
     """Everything ``law.h.jinja`` and ``law.c.jinja`` print, for one law in one precision.
 
@@ -427,6 +498,8 @@ class LawSpec:
         The step body.
     guard : StepGuard
         The step's guard (input ranges, finite results).
+    prepared : PreparedCode
+        ``<prefix>_prepare`` and the struct ``<prefix>_prepared_t`` it fills.
     """
 
     header: FileHeader
@@ -447,6 +520,7 @@ class LawSpec:
     defaults_are: str
     step: StepCode
     guard: StepGuard
+    prepared: PreparedCode = PreparedCode((), (), 0, False)
 
 
 @dataclass(frozen=True)
@@ -658,7 +732,7 @@ def law_comments(law: Law) -> list[Comment]:
 
 def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None,
              defaults: Mapping[str, float] | None = None, ring_buffers: bool = True, loops: bool = True,
-             cse: bool = True, defaults_doc: str | None = None):
+             cse: bool = True, defaults_doc: str | None = None, prepare: bool = True):
     """The :class:`LawSpec` of ``law`` and the printer's result (for its figures).
 
     Parameters
@@ -680,6 +754,9 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     defaults_doc : str, optional
         What ``<prefix>_params_default`` fills in; default "the paper's parameter values" for a
         paper's law, "the defaults: the law's parameter values" otherwise.
+    prepare : bool, optional
+        Hoist the parameter-only operations of the step into ``<prefix>_prepare`` (prepared
+        parameters in ``st->pre``, :func:`prepared_code`).
 
     Returns
     -------
@@ -723,7 +800,8 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
     printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays,
-                             comments=law_comments(law))
+                             comments=law_comments(law), prepare=2 if prepare else None, prepared_ref="st->pre.")
+    prep = prepared_code(law, printed, cfg)
     text = "\n".join(printed.lines)
     rings = tuple(RingBuffer(name, n, _head_type(n), printed.unstored[1][off], re.search(rf"\b{name}_r\b", text) is not None)
                   for name, n, off in ring_at)
@@ -755,7 +833,8 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     header = FileHeader(
         "law", comment_safe(law.title), comment_safe(law.source), precision,
         tuple([comment_safe(n) for n in (notes or []) + precision_notes(law, precision)] + option_notes(law)
-              + [f"{printed.n_operations} arithmetic operations per step."]
+              + [f"{printed.n_operations} arithmetic operations per step"
+                 + (f" ({prep.n_operations} more, on the parameters only, in {prefix}_prepare)." if prep.fields else ".")]
               + ([f"Ring buffers (mirrored, no copying of the history): {', '.join(sorted(ring_names))}."] if ring_names else [])),
     )
     spec = LawSpec(
@@ -773,6 +852,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
         index_type="int" if max([sl.alloc for sl in slots] + [1]) <= 32767 else "long",
         defaults_are=comment_safe(defaults_doc) if defaults_doc is not None else _defaults_are(law), step=step,
         guard=step_guard(law, cfg, printed.locals_of(0) + printed.locals_of(1) + [r.value for r in rings]),
+        prepared=prep,
     )
     return spec, printed
 

@@ -44,14 +44,15 @@ def test_strict_compile(builds, key, precision, cc):
         assert not fw.double_precision_symbols(undefined), sorted(undefined)
     prefix = fw.law_prefix(fw._law(key), precision)
     defined = {n for t, n, _ in syms if t == "T"}
-    assert defined == {f"{prefix}_params_default", f"{prefix}_init", f"{prefix}_step"}, defined
+    assert defined == {f"{prefix}_params_default", f"{prefix}_prepare", f"{prefix}_init", f"{prefix}_step"}, defined
     # every stack frame has a static size (no VLA, no alloca)
     for fn, (size, kind) in b.stack_usage().items():
         assert kind == "static", (fn, kind)
-    if cc == "gcc":  # no recursion: gcc's call graph has the law's functions calling only the C library
+    if cc == "gcc":  # no recursion: the law's functions call the C library and init calls prepare, nothing else
         edges = b.call_graph()
         assert edges or not any(n in fw.DOUBLE_LIBM or n[:-1] in fw.DOUBLE_LIBM for n in undefined)
-        assert not [(a, t) for a, t in edges if t in defined], edges
+        internal = {(a, t) for a, t in edges if t in defined}
+        assert internal <= {(f"{prefix}_init", f"{prefix}_prepare")}, edges
 
 
 @pytest.mark.parametrize("key", LAWS)

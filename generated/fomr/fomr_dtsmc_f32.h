@@ -9,7 +9,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = exact  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 78 arithmetic operations per step.
+ * 46 arithmetic operations per step (32 more, on the parameters only, in fomr_dtsmc_f32_prepare).
  */
 #ifndef SMCGEN_FOMR_DTSMC_F32_H
 #define SMCGEN_FOMR_DTSMC_F32_H
@@ -87,10 +87,27 @@ typedef struct {
     fomr_dtsmc_f32_inputs_t in_max;
 } fomr_dtsmc_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by fomr_dtsmc_f32_prepare (32 operations) instead of at every step.
+ * fomr_dtsmc_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float c0; /* ((-2*(c_f+c_r))/(m*v_x)) */
+    float c1; /* (((2.*((c_r*l_r)-(c_f*l_f)))/((m*v_x)*v_x))-1) */
+    float c2; /* (eta1/eta2) */
+    float c3; /* (lam1*(eta1/eta2)) */
+    float c4; /* ((eta1/eta2)-1) */
+    float c5; /* ((2.*(c_f-(k*c_r)))/(m*v_x)) */
+    float c6; /* ((2.*((c_r*l_r)-(c_f*l_f)))/I_z) */
+    float c7; /* ((-2*(((c_r*l_r)*l_r)+((c_f*l_f)*l_f)))/(I_z*v_x)) */
+    float c8; /* (lam2*(eta1/eta2)) */
+    float c9; /* (((2.*(((k*c_r)*l_r)+(c_f*l_f)))/I_z)/(((2.*(c_f-(k*c_r)))/(m*v_x))/I_z)) */
+} fomr_dtsmc_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with fomr_dtsmc_f32_init before the first step.
  */
 typedef struct {
     uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (1193 h at Ts); no wrap */
+    fomr_dtsmc_f32_prepared_t pre; /* prepared parameters (fomr_dtsmc_f32_prepare) */
     float held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
 } fomr_dtsmc_f32_state_t;
 
@@ -107,7 +124,12 @@ typedef struct {
 /* Fill *p with the defaults: the law's parameter values. in_min / in_max: the declared input ranges. */
 void fomr_dtsmc_f32_params_default(fomr_dtsmc_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void fomr_dtsmc_f32_prepare(const fomr_dtsmc_f32_params_t *p, fomr_dtsmc_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call fomr_dtsmc_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void fomr_dtsmc_f32_init(fomr_dtsmc_f32_state_t *st, const fomr_dtsmc_f32_params_t *p);
 
 /* One control step at FOMR_DTSMC_F32_TS.  Returns a FOMR_DTSMC_F32_STATUS_* code. */

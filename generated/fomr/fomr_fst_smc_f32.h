@@ -19,7 +19,7 @@
  *   mf_cutoff = 20          MFNN membership cutoff A: exp(-x) is 0 for x >= A (Eqs. 46-47)
  *   mfnn_box = w = 1, centre = 1, width = 1, varpi = 1  projection box of the learned MFNN quantities: bounds of |w_hat|, |a|, b, |varpi3,4,5| (docs/equations.md#s002-mfnn)
  *   u_limits = none         limits of (delta_f, M_z); none: not limited (docs/equations.md#sall-actuator-limits)
- * 2355 arithmetic operations per step.
+ * 2302 arithmetic operations per step (53 more, on the parameters only, in fomr_fst_smc_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): De_frac1_hist, De_frac2_hist, De_int1_hist, De_int2_hist.
  */
 #ifndef SMCGEN_FOMR_FST_SMC_F32_H
@@ -115,6 +115,37 @@ typedef struct {
     fomr_fst_smc_f32_inputs_t in_max;
 } fomr_fst_smc_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by fomr_fst_smc_f32_prepare (53 operations) instead of at every step.
+ * fomr_fst_smc_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float c0; /* ((-2*(c_f+c_r))/(m*v_x)) */
+    float c1; /* (((2.*((c_r*l_r)-(c_f*l_f)))/((m*v_x)*v_x))-1) */
+    float c2; /* (eta1/eta2) */
+    float c3; /* (lam1*(eta1/eta2)) */
+    float c4; /* ((eta1/eta2)-1) */
+    float c5; /* ((2.*(c_f-(k*c_r)))/(m*v_x)) */
+    float c6; /* (P+sq(Q)) */
+    float c7; /* ((0.5*zeta1)*zeta1) */
+    float c8; /* (((0.5+alpha)*zeta1)*zeta2) */
+    float c9; /* (alpha-0.5) */
+    float c10; /* ((alpha*zeta2)*zeta2) */
+    float c11; /* ((2.*alpha)-1) */
+    float c12; /* (1-psi_r) */
+    float c13; /* (((2.*(((k*c_r)*l_r)+(c_f*l_f)))/I_z)/(((2.*(c_f-(k*c_r)))/(m*v_x))/I_z)) */
+    float c14; /* (lam2*(eta1/eta2)) */
+    float c15; /* ((2.*((c_r*l_r)-(c_f*l_f)))/I_z) */
+    float c16; /* ((-2*(((c_r*l_r)*l_r)+((c_f*l_f)*l_f)))/(I_z*v_x)) */
+    float c17; /* (-mu1_1) */
+    float c18; /* (-mu1_2) */
+    float c19; /* (0.001*tau_w) */
+    float c20; /* (0.001*tau_v1) */
+    float c21; /* (0.001*tau_v2) */
+    float c22; /* (0.001*tau_v3) */
+    float c23; /* (0.001*tau_v4) */
+    float c24; /* (0.001*tau_v5) */
+} fomr_fst_smc_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with fomr_fst_smc_f32_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -149,6 +180,7 @@ typedef struct {
     float mfnn_k2[5]; /* MFNN kappa_2j(N-1) */
     float mfnn_r[25]; /* MFNN rule outputs r_k(N-1) */
     float mfnn_y[2]; /* MFNN outputs y_l(N-1) */
+    fomr_fst_smc_f32_prepared_t pre; /* prepared parameters (fomr_fst_smc_f32_prepare) */
     float held[10]; /* outputs of the last OK step (returned by a step that is not OK) */
     int De_int1_hist_head; /* ring-buffer head of De_int1_hist, 0 <= De_int1_hist_head < 4 */
     int De_int2_hist_head; /* ring-buffer head of De_int2_hist, 0 <= De_int2_hist_head < 4 */
@@ -173,7 +205,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void fomr_fst_smc_f32_params_default(fomr_fst_smc_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void fomr_fst_smc_f32_prepare(const fomr_fst_smc_f32_params_t *p, fomr_fst_smc_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call fomr_fst_smc_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void fomr_fst_smc_f32_init(fomr_fst_smc_f32_state_t *st, const fomr_fst_smc_f32_params_t *p);
 
 /* One control step at FOMR_FST_SMC_F32_TS.  Returns a FOMR_FST_SMC_F32_STATUS_* code. */

@@ -8,7 +8,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = diagonal  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 70 arithmetic operations per step.
+ * 44 arithmetic operations per step (26 more, on the parameters only, in fomr_tsmc_prepare).
  */
 #include "fomr_tsmc.h"
 
@@ -80,6 +80,48 @@ void fomr_tsmc_params_default(fomr_tsmc_params_t *p)
     p->in_max.gamma_r_dot = 10000.0;
 }
 
+void fomr_tsmc_prepare(const fomr_tsmc_params_t *p, fomr_tsmc_prepared_t *pp)
+{
+    /* D_inv[3] (Eq. 13, 15): p->I_z */
+    /* D_inv[1] (Eq. 13, 15): the constant 0.0 */
+    /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
+    const double t0 = p->c_f + p->c_r;
+    const double t1 = (-2.0) * t0;
+    const double t2 = p->m * p->v_x;
+    const double t3 = t1 / t2;
+    const double t4 = p->c_r * p->l_r;
+    const double t5 = p->c_f * p->l_f;
+    const double t6 = t4 - t5;
+    const double t7 = 2.0 * t6;
+    const double t8 = t2 * p->v_x;
+    const double t9 = t7 / t8;
+    const double t10 = t9 - 1.0;
+    const double t11 = p->eta1 / p->eta2;
+    const double t12 = p->lam1 * t11;
+    const double t13 = t11 - 1.0;
+    const double t14 = p->k * p->c_r;
+    const double t15 = p->c_f - t14;
+    const double t16 = 2.0 * t15;
+    const double t17 = t16 / t2;
+    const double t18 = t7 / p->I_z;
+    const double t19 = t4 * p->l_r;
+    const double t20 = t5 * p->l_f;
+    const double t21 = t19 + t20;
+    const double t22 = (-2.0) * t21;
+    const double t23 = p->I_z * p->v_x;
+    const double t24 = t22 / t23;
+    const double t25 = p->lam2 * t11;
+    pp->c0 = t3;
+    pp->c1 = t10;
+    pp->c2 = t11;
+    pp->c3 = t12;
+    pp->c4 = t13;
+    pp->c5 = t17;
+    pp->c6 = t18;
+    pp->c7 = t24;
+    pp->c8 = t25;
+}
+
 void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p)
 {
     int i;
@@ -88,6 +130,7 @@ void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p)
     for (i = 0; i < 6; ++i) {
         st->held[i] = 0.0;
     }
+    fomr_tsmc_prepare(p, &st->pre);
 }
 
 fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
@@ -124,91 +167,65 @@ fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
         /* D_inv[3] (Eq. 13, 15): p->I_z */
 
-        /* Intermediate terms (70) */
+        /* Intermediate terms (44) */
         /* D_inv[1] (Eq. 13, 15): the constant 0.0 */
         /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
         /* e[0]: tracking error X - X_r (docs/equations.md#s002-baselines) */
         const double e_0 = in->beta - in->beta_r;
         const double t0 = (e_0 < 0.0 ? (-1.0) : (e_0 > 0.0 ? 1.0 : e_0));
         const double t1 = fabs(e_0);
-        const double t2 = p->eta1 / p->eta2;
-        const double t3 = pow(t1, t2);
-        const double t4 = t0 * t3;
-        const double t5 = p->lam1 * t4;
+        const double t2 = pow(t1, st->pre.c2);
+        const double t3 = t0 * t2;
+        const double t4 = p->lam1 * t3;
         /* s[0]: sliding variables (Eq. 17) */
-        const double s_0 = e_0 + t5;
-        const double t6 = s_0 / p->phi_b;
-        const double t7 = tanh(t6);
-        const double t8 = t2 - 1.0;
-        const double t9 = pow(t1, t8);
+        const double s_0 = e_0 + t4;
+        const double t5 = s_0 / p->phi_b;
+        const double t6 = tanh(t5);
+        const double t7 = pow(t1, st->pre.c4);
         /* e[1] (docs/equations.md#s002-baselines) */
         const double e_1 = in->gamma - in->gamma_r;
-        const double t10 = (e_1 < 0.0 ? (-1.0) : (e_1 > 0.0 ? 1.0 : e_1));
-        const double t11 = fabs(e_1);
-        const double t12 = pow(t11, t2);
-        const double t13 = t10 * t12;
-        const double t14 = p->lam2 * t13;
+        const double t8 = (e_1 < 0.0 ? (-1.0) : (e_1 > 0.0 ? 1.0 : e_1));
+        const double t9 = fabs(e_1);
+        const double t10 = pow(t9, st->pre.c2);
+        const double t11 = t8 * t10;
+        const double t12 = p->lam2 * t11;
         /* s[1] (Eq. 17) */
-        const double s_1 = e_1 + t14;
-        const double t15 = s_1 / p->phi_b;
-        const double t16 = tanh(t15);
-        const double t17 = pow(t11, t8);
-        const double t18 = p->c_f + p->c_r;
-        const double t19 = (-2.0) * t18;
-        const double t20 = p->m * p->v_x;
-        const double t21 = t19 / t20;
-        const double t22 = t21 * in->beta;
-        const double t23 = p->c_r * p->l_r;
-        const double t24 = p->c_f * p->l_f;
-        const double t25 = t23 - t24;
-        const double t26 = 2.0 * t25;
-        const double t27 = t20 * p->v_x;
-        const double t28 = t26 / t27;
-        const double t29 = t28 - 1.0;
-        const double t30 = t29 * in->gamma;
+        const double s_1 = e_1 + t12;
+        const double t13 = s_1 / p->phi_b;
+        const double t14 = tanh(t13);
+        const double t15 = pow(t9, st->pre.c4);
+        const double t16 = st->pre.c0 * in->beta;
+        const double t17 = st->pre.c1 * in->gamma;
         /* b_X[0]: response of the design model at U = 0 (Eq. 15) */
-        const double b_X_0 = t22 + t30;
-        const double t31 = in->beta_r_dot - b_X_0;
-        const double t32 = p->K1_1 * s_0;
-        const double t33 = p->K2_1 * t7;
-        const double t34 = t32 + t33;
-        const double t35 = p->lam1 * t2;
-        const double t36 = t35 * t9;
+        const double b_X_0 = t16 + t17;
+        const double t18 = in->beta_r_dot - b_X_0;
+        const double t19 = p->K1_1 * s_0;
+        const double t20 = p->K2_1 * t6;
+        const double t21 = t19 + t20;
+        const double t22 = st->pre.c3 * t7;
         /* Xi[0]: diagonal of Xi (Eq. 19) */
-        const double Xi_0 = 1.0 + t36;
+        const double Xi_0 = 1.0 + t22;
         /* reach[0]: Xi^-1 (K1 s + K2 tanh(s / phi_b)) (docs/equations.md#s002-baselines) */
-        const double reach_0 = t34 / Xi_0;
-        const double t37 = t31 - reach_0;
-        const double t38 = p->k * p->c_r;
-        const double t39 = p->c_f - t38;
-        const double t40 = 2.0 * t39;
-        const double t41 = t40 / t20;
+        const double reach_0 = t21 / Xi_0;
+        const double t23 = t18 - reach_0;
         /* U[0]: control (docs/equations.md#s002-baselines) */
-        const double U_0 = t37 / t41;
-        const double t42 = t26 / p->I_z;
-        const double t43 = t42 * in->beta;
-        const double t44 = t23 * p->l_r;
-        const double t45 = t24 * p->l_f;
-        const double t46 = t44 + t45;
-        const double t47 = (-2.0) * t46;
-        const double t48 = p->I_z * p->v_x;
-        const double t49 = t47 / t48;
-        const double t50 = t49 * in->gamma;
+        const double U_0 = t23 / st->pre.c5;
+        const double t24 = st->pre.c6 * in->beta;
+        const double t25 = st->pre.c7 * in->gamma;
         /* b_X[1] (Eq. 15) */
-        const double b_X_1 = t43 + t50;
-        const double t51 = in->gamma_r_dot - b_X_1;
-        const double t52 = p->K1_2 * s_1;
-        const double t53 = p->K2_2 * t16;
-        const double t54 = t52 + t53;
-        const double t55 = p->lam2 * t2;
-        const double t56 = t55 * t17;
+        const double b_X_1 = t24 + t25;
+        const double t26 = in->gamma_r_dot - b_X_1;
+        const double t27 = p->K1_2 * s_1;
+        const double t28 = p->K2_2 * t14;
+        const double t29 = t27 + t28;
+        const double t30 = st->pre.c8 * t15;
         /* Xi[1] (Eq. 19) */
-        const double Xi_1 = 1.0 + t56;
+        const double Xi_1 = 1.0 + t30;
         /* reach[1] (docs/equations.md#s002-baselines) */
-        const double reach_1 = t54 / Xi_1;
-        const double t57 = t51 - reach_1;
+        const double reach_1 = t29 / Xi_1;
+        const double t31 = t26 - reach_1;
         /* U[1] (docs/equations.md#s002-baselines) */
-        const double U_1 = p->I_z * t57;
+        const double U_1 = p->I_z * t31;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

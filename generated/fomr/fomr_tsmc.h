@@ -8,7 +8,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = diagonal  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 70 arithmetic operations per step.
+ * 44 arithmetic operations per step (26 more, on the parameters only, in fomr_tsmc_prepare).
  */
 #ifndef SMCGEN_FOMR_TSMC_H
 #define SMCGEN_FOMR_TSMC_H
@@ -86,10 +86,26 @@ typedef struct {
     fomr_tsmc_inputs_t in_max;
 } fomr_tsmc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by fomr_tsmc_prepare (26 operations) instead of at every step.
+ * fomr_tsmc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* ((-2*(c_f+c_r))/(m*v_x)) */
+    double c1; /* (((2.*((c_r*l_r)-(c_f*l_f)))/((m*v_x)*v_x))-1) */
+    double c2; /* (eta1/eta2) */
+    double c3; /* (lam1*(eta1/eta2)) */
+    double c4; /* ((eta1/eta2)-1) */
+    double c5; /* ((2.*(c_f-(k*c_r)))/(m*v_x)) */
+    double c6; /* ((2.*((c_r*l_r)-(c_f*l_f)))/I_z) */
+    double c7; /* ((-2*(((c_r*l_r)*l_r)+((c_f*l_f)*l_f)))/(I_z*v_x)) */
+    double c8; /* (lam2*(eta1/eta2)) */
+} fomr_tsmc_prepared_t;
+
 /* Law memory, one instance per controller; set it with fomr_tsmc_init before the first step.
  */
 typedef struct {
     uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (1193 h at Ts); no wrap */
+    fomr_tsmc_prepared_t pre; /* prepared parameters (fomr_tsmc_prepare) */
     double held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
 } fomr_tsmc_state_t;
 
@@ -106,7 +122,12 @@ typedef struct {
 /* Fill *p with the defaults: the law's parameter values. in_min / in_max: the declared input ranges. */
 void fomr_tsmc_params_default(fomr_tsmc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void fomr_tsmc_prepare(const fomr_tsmc_params_t *p, fomr_tsmc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call fomr_tsmc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p);
 
 /* One control step at FOMR_TSMC_TS.  Returns a FOMR_TSMC_STATUS_* code. */

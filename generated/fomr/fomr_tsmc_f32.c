@@ -9,7 +9,7 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = diagonal  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 70 arithmetic operations per step.
+ * 44 arithmetic operations per step (26 more, on the parameters only, in fomr_tsmc_f32_prepare).
  */
 #include "fomr_tsmc_f32.h"
 
@@ -81,6 +81,48 @@ void fomr_tsmc_f32_params_default(fomr_tsmc_f32_params_t *p)
     p->in_max.gamma_r_dot = 1.0e4f;
 }
 
+void fomr_tsmc_f32_prepare(const fomr_tsmc_f32_params_t *p, fomr_tsmc_f32_prepared_t *pp)
+{
+    /* D_inv[3] (Eq. 13, 15): p->I_z */
+    /* D_inv[1] (Eq. 13, 15): the constant 0.0f */
+    /* D_inv[2] (Eq. 13, 15): the constant 0.0f */
+    const float t0 = p->c_f + p->c_r;
+    const float t1 = (-2.0e0f) * t0;
+    const float t2 = p->m * p->v_x;
+    const float t3 = t1 / t2;
+    const float t4 = p->c_r * p->l_r;
+    const float t5 = p->c_f * p->l_f;
+    const float t6 = t4 - t5;
+    const float t7 = 2.0e0f * t6;
+    const float t8 = t2 * p->v_x;
+    const float t9 = t7 / t8;
+    const float t10 = t9 - 1.0e0f;
+    const float t11 = p->eta1 / p->eta2;
+    const float t12 = p->lam1 * t11;
+    const float t13 = t11 - 1.0e0f;
+    const float t14 = p->k * p->c_r;
+    const float t15 = p->c_f - t14;
+    const float t16 = 2.0e0f * t15;
+    const float t17 = t16 / t2;
+    const float t18 = t7 / p->I_z;
+    const float t19 = t4 * p->l_r;
+    const float t20 = t5 * p->l_f;
+    const float t21 = t19 + t20;
+    const float t22 = (-2.0e0f) * t21;
+    const float t23 = p->I_z * p->v_x;
+    const float t24 = t22 / t23;
+    const float t25 = p->lam2 * t11;
+    pp->c0 = t3;
+    pp->c1 = t10;
+    pp->c2 = t11;
+    pp->c3 = t12;
+    pp->c4 = t13;
+    pp->c5 = t17;
+    pp->c6 = t18;
+    pp->c7 = t24;
+    pp->c8 = t25;
+}
+
 void fomr_tsmc_f32_init(fomr_tsmc_f32_state_t *st, const fomr_tsmc_f32_params_t *p)
 {
     int i;
@@ -89,6 +131,7 @@ void fomr_tsmc_f32_init(fomr_tsmc_f32_state_t *st, const fomr_tsmc_f32_params_t 
     for (i = 0; i < 6; ++i) {
         st->held[i] = 0.0f;
     }
+    fomr_tsmc_f32_prepare(p, &st->pre);
 }
 
 fomr_tsmc_f32_status_t fomr_tsmc_f32_step(fomr_tsmc_f32_state_t *st, const fomr_tsmc_f32_params_t *p,
@@ -125,91 +168,65 @@ fomr_tsmc_f32_status_t fomr_tsmc_f32_step(fomr_tsmc_f32_state_t *st, const fomr_
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((float)st->k) */
         /* D_inv[3] (Eq. 13, 15): p->I_z */
 
-        /* Intermediate terms (70) */
+        /* Intermediate terms (44) */
         /* D_inv[1] (Eq. 13, 15): the constant 0.0f */
         /* D_inv[2] (Eq. 13, 15): the constant 0.0f */
         /* e[0]: tracking error X - X_r (docs/equations.md#s002-baselines) */
         const float e_0 = in->beta - in->beta_r;
         const float t0 = (e_0 < 0.0f ? (-1.0e0f) : (e_0 > 0.0f ? 1.0e0f : e_0));
         const float t1 = fabsf(e_0);
-        const float t2 = p->eta1 / p->eta2;
-        const float t3 = powf(t1, t2);
-        const float t4 = t0 * t3;
-        const float t5 = p->lam1 * t4;
+        const float t2 = powf(t1, st->pre.c2);
+        const float t3 = t0 * t2;
+        const float t4 = p->lam1 * t3;
         /* s[0]: sliding variables (Eq. 17) */
-        const float s_0 = e_0 + t5;
-        const float t6 = s_0 / p->phi_b;
-        const float t7 = tanhf(t6);
-        const float t8 = t2 - 1.0e0f;
-        const float t9 = powf(t1, t8);
+        const float s_0 = e_0 + t4;
+        const float t5 = s_0 / p->phi_b;
+        const float t6 = tanhf(t5);
+        const float t7 = powf(t1, st->pre.c4);
         /* e[1] (docs/equations.md#s002-baselines) */
         const float e_1 = in->gamma - in->gamma_r;
-        const float t10 = (e_1 < 0.0f ? (-1.0e0f) : (e_1 > 0.0f ? 1.0e0f : e_1));
-        const float t11 = fabsf(e_1);
-        const float t12 = powf(t11, t2);
-        const float t13 = t10 * t12;
-        const float t14 = p->lam2 * t13;
+        const float t8 = (e_1 < 0.0f ? (-1.0e0f) : (e_1 > 0.0f ? 1.0e0f : e_1));
+        const float t9 = fabsf(e_1);
+        const float t10 = powf(t9, st->pre.c2);
+        const float t11 = t8 * t10;
+        const float t12 = p->lam2 * t11;
         /* s[1] (Eq. 17) */
-        const float s_1 = e_1 + t14;
-        const float t15 = s_1 / p->phi_b;
-        const float t16 = tanhf(t15);
-        const float t17 = powf(t11, t8);
-        const float t18 = p->c_f + p->c_r;
-        const float t19 = (-2.0e0f) * t18;
-        const float t20 = p->m * p->v_x;
-        const float t21 = t19 / t20;
-        const float t22 = t21 * in->beta;
-        const float t23 = p->c_r * p->l_r;
-        const float t24 = p->c_f * p->l_f;
-        const float t25 = t23 - t24;
-        const float t26 = 2.0e0f * t25;
-        const float t27 = t20 * p->v_x;
-        const float t28 = t26 / t27;
-        const float t29 = t28 - 1.0e0f;
-        const float t30 = t29 * in->gamma;
+        const float s_1 = e_1 + t12;
+        const float t13 = s_1 / p->phi_b;
+        const float t14 = tanhf(t13);
+        const float t15 = powf(t9, st->pre.c4);
+        const float t16 = st->pre.c0 * in->beta;
+        const float t17 = st->pre.c1 * in->gamma;
         /* b_X[0]: response of the design model at U = 0 (Eq. 15) */
-        const float b_X_0 = t22 + t30;
-        const float t31 = in->beta_r_dot - b_X_0;
-        const float t32 = p->K1_1 * s_0;
-        const float t33 = p->K2_1 * t7;
-        const float t34 = t32 + t33;
-        const float t35 = p->lam1 * t2;
-        const float t36 = t35 * t9;
+        const float b_X_0 = t16 + t17;
+        const float t18 = in->beta_r_dot - b_X_0;
+        const float t19 = p->K1_1 * s_0;
+        const float t20 = p->K2_1 * t6;
+        const float t21 = t19 + t20;
+        const float t22 = st->pre.c3 * t7;
         /* Xi[0]: diagonal of Xi (Eq. 19) */
-        const float Xi_0 = 1.0e0f + t36;
+        const float Xi_0 = 1.0e0f + t22;
         /* reach[0]: Xi^-1 (K1 s + K2 tanh(s / phi_b)) (docs/equations.md#s002-baselines) */
-        const float reach_0 = t34 / Xi_0;
-        const float t37 = t31 - reach_0;
-        const float t38 = p->k * p->c_r;
-        const float t39 = p->c_f - t38;
-        const float t40 = 2.0e0f * t39;
-        const float t41 = t40 / t20;
+        const float reach_0 = t21 / Xi_0;
+        const float t23 = t18 - reach_0;
         /* U[0]: control (docs/equations.md#s002-baselines) */
-        const float U_0 = t37 / t41;
-        const float t42 = t26 / p->I_z;
-        const float t43 = t42 * in->beta;
-        const float t44 = t23 * p->l_r;
-        const float t45 = t24 * p->l_f;
-        const float t46 = t44 + t45;
-        const float t47 = (-2.0e0f) * t46;
-        const float t48 = p->I_z * p->v_x;
-        const float t49 = t47 / t48;
-        const float t50 = t49 * in->gamma;
+        const float U_0 = t23 / st->pre.c5;
+        const float t24 = st->pre.c6 * in->beta;
+        const float t25 = st->pre.c7 * in->gamma;
         /* b_X[1] (Eq. 15) */
-        const float b_X_1 = t43 + t50;
-        const float t51 = in->gamma_r_dot - b_X_1;
-        const float t52 = p->K1_2 * s_1;
-        const float t53 = p->K2_2 * t16;
-        const float t54 = t52 + t53;
-        const float t55 = p->lam2 * t2;
-        const float t56 = t55 * t17;
+        const float b_X_1 = t24 + t25;
+        const float t26 = in->gamma_r_dot - b_X_1;
+        const float t27 = p->K1_2 * s_1;
+        const float t28 = p->K2_2 * t14;
+        const float t29 = t27 + t28;
+        const float t30 = st->pre.c8 * t15;
         /* Xi[1] (Eq. 19) */
-        const float Xi_1 = 1.0e0f + t56;
+        const float Xi_1 = 1.0e0f + t30;
         /* reach[1] (docs/equations.md#s002-baselines) */
-        const float reach_1 = t54 / Xi_1;
-        const float t57 = t51 - reach_1;
+        const float reach_1 = t29 / Xi_1;
+        const float t31 = t26 - reach_1;
         /* U[1] (docs/equations.md#s002-baselines) */
-        const float U_1 = p->I_z * t57;
+        const float U_1 = p->I_z * t31;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

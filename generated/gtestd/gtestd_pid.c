@@ -63,6 +63,12 @@ void gtestd_pid_params_default(gtestd_pid_params_t *p)
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_pid_prepare(const gtestd_pid_params_t *p, gtestd_pid_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void gtestd_pid_init(gtestd_pid_state_t *st, const gtestd_pid_params_t *p)
 {
     int i;
@@ -73,6 +79,7 @@ void gtestd_pid_init(gtestd_pid_state_t *st, const gtestd_pid_params_t *p)
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    gtestd_pid_prepare(p, &st->pre);
 }
 
 gtestd_pid_status_t gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,

@@ -73,12 +73,20 @@ typedef struct {
     gtestd_pid_f32_inputs_t in_max;
 } gtestd_pid_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_pid_f32_prepare (0 operations) instead of at every step.
+ * gtestd_pid_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float none_; /* the step has no parameter-only value */
+} gtestd_pid_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_pid_f32_init before the first step.
  */
 typedef struct {
     float D_e_r; /* filtered derivative of D_e divided by N (e - filter state) */
     float D_e_prev; /* previous sample of D_e */
     float int_e; /* integral of int_e */
+    gtestd_pid_f32_prepared_t pre; /* prepared parameters (gtestd_pid_f32_prepare) */
     float held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } gtestd_pid_f32_state_t;
 
@@ -91,7 +99,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_pid_f32_params_default(gtestd_pid_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_pid_f32_prepare(const gtestd_pid_f32_params_t *p, gtestd_pid_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_pid_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_pid_f32_init(gtestd_pid_f32_state_t *st, const gtestd_pid_f32_params_t *p);
 
 /* One control step at GTESTD_PID_F32_TS.  Returns a GTESTD_PID_F32_STATUS_* code. */

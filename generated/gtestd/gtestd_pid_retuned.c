@@ -61,6 +61,12 @@ void gtestd_pid_retuned_params_default(gtestd_pid_retuned_params_t *p)
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_pid_retuned_prepare(const gtestd_pid_retuned_params_t *p, gtestd_pid_retuned_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p)
 {
     int i;
@@ -71,6 +77,7 @@ void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_re
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    gtestd_pid_retuned_prepare(p, &st->pre);
 }
 
 gtestd_pid_retuned_status_t gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,

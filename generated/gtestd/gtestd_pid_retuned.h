@@ -70,12 +70,20 @@ typedef struct {
     gtestd_pid_retuned_inputs_t in_max;
 } gtestd_pid_retuned_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_pid_retuned_prepare (0 operations) instead of at every step.
+ * gtestd_pid_retuned_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double none_; /* the step has no parameter-only value */
+} gtestd_pid_retuned_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_pid_retuned_init before the first step.
  */
 typedef struct {
     uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (23.86 h at Ts); no wrap */
     double T1_prev; /* previous sample of T1 */
     double int_e; /* integral of int_e */
+    gtestd_pid_retuned_prepared_t pre; /* prepared parameters (gtestd_pid_retuned_prepare) */
     double held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } gtestd_pid_retuned_state_t;
 
@@ -88,7 +96,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_pid_retuned_params_default(gtestd_pid_retuned_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_pid_retuned_prepare(const gtestd_pid_retuned_params_t *p, gtestd_pid_retuned_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_pid_retuned_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p);
 
 /* One control step at GTESTD_PID_RETUNED_TS.  Returns a GTESTD_PID_RETUNED_STATUS_* code. */

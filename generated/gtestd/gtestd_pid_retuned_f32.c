@@ -62,6 +62,12 @@ void gtestd_pid_retuned_f32_params_default(gtestd_pid_retuned_f32_params_t *p)
     p->in_max.T1_ref_dot = 1.0e4f;
 }
 
+void gtestd_pid_retuned_f32_prepare(const gtestd_pid_retuned_f32_params_t *p, gtestd_pid_retuned_f32_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0f;
+}
+
 void gtestd_pid_retuned_f32_init(gtestd_pid_retuned_f32_state_t *st, const gtestd_pid_retuned_f32_params_t *p)
 {
     int i;
@@ -72,6 +78,7 @@ void gtestd_pid_retuned_f32_init(gtestd_pid_retuned_f32_state_t *st, const gtest
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0f;
     }
+    gtestd_pid_retuned_f32_prepare(p, &st->pre);
 }
 
 gtestd_pid_retuned_f32_status_t gtestd_pid_retuned_f32_step(gtestd_pid_retuned_f32_state_t *st, const gtestd_pid_retuned_f32_params_t *p,

@@ -21,7 +21,7 @@
  *   adaptation = eta_abs_s  weight law: eta_abs_s = varsigma eta H |s| (Eq. 44), abs_s_over_eta, eta_s
  *   W0 = 0                  initial value of every RBF weight (Eq. 44)
  *   input_scale = [1, 1]    (X_e, X_edot): the network sees [e / X_e, edot / X_edot] (Eq. 46)
- * 2285 arithmetic operations per step.
+ * 2281 arithmetic operations per step (4 more, on the parameters only, in gtestd_tde_anngfoftsmc_mfipidc_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_F32_H
@@ -90,6 +90,15 @@ typedef struct {
     gtestd_tde_anngfoftsmc_mfipidc_f32_inputs_t in_max;
 } gtestd_tde_anngfoftsmc_mfipidc_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_tde_anngfoftsmc_mfipidc_f32_prepare (4 operations) instead of at every step.
+ * gtestd_tde_anngfoftsmc_mfipidc_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float c0; /* (kappa/eta) */
+    float c1; /* (p/q) */
+    float c2; /* ((2e-05*varsigma)*eta) */
+} gtestd_tde_anngfoftsmc_mfipidc_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_tde_anngfoftsmc_mfipidc_f32_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -104,6 +113,7 @@ typedef struct {
     float gfoftsm_De_hist[1998]; /* GL history of gfoftsm_De: f(t_(k-1)) ... f(t_(k-999)); ring buffer of 999 (mirrored) */
     float gfoftsm_int; /* integral of gfoftsm_int */
     float W_hat[8]; /* RBF weights W_hat (Eq. 44) */
+    gtestd_tde_anngfoftsmc_mfipidc_f32_prepared_t pre; /* prepared parameters (gtestd_tde_anngfoftsmc_mfipidc_f32_prepare) */
     float held[5]; /* outputs of the last OK step (returned by a step that is not OK) */
     int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
     int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
@@ -122,7 +132,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_tde_anngfoftsmc_mfipidc_f32_params_default(gtestd_tde_anngfoftsmc_mfipidc_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_tde_anngfoftsmc_mfipidc_f32_prepare(const gtestd_tde_anngfoftsmc_mfipidc_f32_params_t *p, gtestd_tde_anngfoftsmc_mfipidc_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_tde_anngfoftsmc_mfipidc_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_tde_anngfoftsmc_mfipidc_f32_init(gtestd_tde_anngfoftsmc_mfipidc_f32_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_f32_params_t *p);
 
 /* One control step at GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_F32_TS.  Returns a GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_F32_STATUS_* code. */

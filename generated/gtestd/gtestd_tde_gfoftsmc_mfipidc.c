@@ -14,7 +14,7 @@
  *   L = 1000              Grunwald-Letnikov memory (window) of D^phi [samples] (docs/equations.md#sall-gl)
  *   switching = sign      switching function: sign, sat (Case I) or sat_linear (Eq. 49, docs/equations.md#s000-sat)
  *   fractional = gl       method of D^phi: gl (Grunwald-Letnikov), oustaloup or soe (GL with a sum-of-exponentials tail)
- * 2036 arithmetic operations per step.
+ * 2032 arithmetic operations per step (4 more, on the parameters only, in gtestd_tde_gfoftsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #include "gtestd_tde_gfoftsmc_mfipidc.h"
@@ -74,6 +74,17 @@ void gtestd_tde_gfoftsmc_mfipidc_params_default(gtestd_tde_gfoftsmc_mfipidc_para
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_gfoftsmc_mfipidc_prepare(const gtestd_tde_gfoftsmc_mfipidc_params_t *p, gtestd_tde_gfoftsmc_mfipidc_prepared_t *pp)
+{
+    const double t0 = p->p / p->q;
+    const double t1 = p->chi * p->eta;
+    const double t2 = p->kappa / p->eta;
+    const double t3 = t2 + p->g0;
+    pp->c0 = t0;
+    pp->c1 = t1;
+    pp->c2 = t3;
+}
+
 void gtestd_tde_gfoftsmc_mfipidc_init(gtestd_tde_gfoftsmc_mfipidc_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_params_t *p)
 {
     int i;
@@ -97,6 +108,7 @@ void gtestd_tde_gfoftsmc_mfipidc_init(gtestd_tde_gfoftsmc_mfipidc_state_t *st, c
     st->tde_y_head = 0;
     st->tde_u_head = 0;
     st->gfoftsm_De_hist_head = 0;
+    gtestd_tde_gfoftsmc_mfipidc_prepare(p, &st->pre);
 }
 
 gtestd_tde_gfoftsmc_mfipidc_status_t gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde_gfoftsmc_mfipidc_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_params_t *p,
@@ -132,25 +144,24 @@ gtestd_tde_gfoftsmc_mfipidc_status_t gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde
         const double in_T1 = in->T1;
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (48) */
+        /* Intermediate terms (44) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
         const double t0 = fabs(e);
-        const double t1 = p->p / p->q;
-        const double t2 = pow(t0, t1);
-        const int t3 = (500.0 <= ((double)st->k));
-        const double t4 = tde_y_r[498] - tde_y_r[499];
+        const double t1 = pow(t0, st->pre.c0);
+        const int t2 = (500.0 <= ((double)st->k));
+        const double t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t4 / 2.0e-5;
-        const double t5 = p->chi * tde_u_r[499];
-        const double t6 = tde_derivative - t5;
+        const double tde_derivative = t3 / 2.0e-5;
+        const double t4 = p->chi * tde_u_r[499];
+        const double t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t3 ? t6 : 0.0);
-        const double t7 = in->T1_ref_dot - G_hat;
-        const double t8 = t7 / p->chi;
-        const double t9 = (-0.5) * gfoftsm_De_hist_r[0];
-        const double t10 = (-0.125) * gfoftsm_De_hist_r[1];
-        const double t11 = (-0.0625) * gfoftsm_De_hist_r[2];
+        const double G_hat = (t2 ? t5 : 0.0);
+        const double t6 = in->T1_ref_dot - G_hat;
+        const double t7 = t6 / p->chi;
+        const double t8 = (-0.5) * gfoftsm_De_hist_r[0];
+        const double t9 = (-0.125) * gfoftsm_De_hist_r[1];
+        const double t10 = (-0.0625) * gfoftsm_De_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 249 terms over gfoftsm_De_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[996] = {
             (-0.0390625), (-0.02734375), (-0.0205078125), (-0.01611328125),
@@ -405,51 +416,48 @@ gtestd_tde_gfoftsmc_mfipidc_status_t gtestd_tde_gfoftsmc_mfipidc_step(gtestd_tde
         };
         const double *const tx0 = gfoftsm_De_hist_r + 3;
         double ta0_0 = e;
-        double ta0_1 = t9;
-        double ta0_2 = t10;
-        double ta0_3 = t11;
+        double ta0_1 = t8;
+        double ta0_2 = t9;
+        double ta0_3 = t10;
         for (int ti0 = 0; ti0 < 249; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t12 = ta0_0 + ta0_1;
-        const double t13 = ta0_2 + ta0_3;
-        const double t14 = t12 + t13;
+        const double t11 = ta0_0 + ta0_1;
+        const double t12 = ta0_2 + ta0_3;
+        const double t13 = t11 + t12;
         /* gfoftsm_De: fractional operator D^0.5 by Grunwald-Letnikov, memory L = 1000 (docs/equations.md#sall-gl) */
-        const double gfoftsm_De = 223.60679774997897 * t14;
-        const double t15 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t16 = t15 * t2;
-        const double t17 = t16 / p->iota;
-        const double t18 = gfoftsm_De + t17;
+        const double gfoftsm_De = 223.60679774997897 * t13;
+        const double t14 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t15 = t14 * t1;
+        const double t16 = t15 / p->iota;
+        const double t17 = gfoftsm_De + t16;
         /* gfoftsm_bracket: bracket Upsilon [D^phi e + sig(e)^(p/q) / iota] (Eq. 30) */
-        const double gfoftsm_bracket = p->Upsilon * t18;
-        const double t19 = p->chi * p->eta;
-        const double t20 = gfoftsm_bracket / t19;
-        const double t21 = t8 + t20;
-        const double t22 = p->kappa / p->eta;
-        const double t23 = t22 + p->g0;
-        const double t24 = p->eta * e;
-        const double t25 = 2.0e-5 * gfoftsm_bracket;
+        const double gfoftsm_bracket = p->Upsilon * t17;
+        const double t18 = gfoftsm_bracket / st->pre.c1;
+        const double t19 = t7 + t18;
+        const double t20 = p->eta * e;
+        const double t21 = 2.0e-5 * gfoftsm_bracket;
         /* gfoftsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_int = st->gfoftsm_int + t25;
-        const double t26 = t24 + gfoftsm_int;
-        const int t27 = (((double)st->k) < 1.0);
-        const double t28 = (t27 ? e : 0.0);
-        const int t29 = (!t27);
-        const double t30 = (t29 ? st->gfoftsm_e0 : 0.0);
+        const double gfoftsm_int = st->gfoftsm_int + t21;
+        const double t22 = t20 + gfoftsm_int;
+        const int t23 = (((double)st->k) < 1.0);
+        const double t24 = (t23 ? e : 0.0);
+        const int t25 = (!t23);
+        const double t26 = (t25 ? st->gfoftsm_e0 : 0.0);
         /* gfoftsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_e0 = t28 + t30;
-        const double t31 = p->eta * gfoftsm_e0;
+        const double gfoftsm_e0 = t24 + t26;
+        const double t27 = p->eta * gfoftsm_e0;
         /* s: sliding variable eta e + int bracket - eta e(0) (Eq. 30) */
-        const double s = t26 - t31;
+        const double s = t22 - t27;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t32 = t23 * sw;
-        const double t33 = t32 / p->chi;
+        const double t28 = st->pre.c2 * sw;
+        const double t29 = t28 / p->chi;
         /* alpha: firing angle before the actuator limits (Eq. 41) */
-        const double alpha = t21 + t33;
+        const double alpha = t19 + t29;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

@@ -14,7 +14,7 @@
  *   L = 1000              Grunwald-Letnikov memory (window) of D^phi [samples] (docs/equations.md#sall-gl)
  *   switching = sign      switching function: sign, sat (Case I) or sat_linear (Eq. 49, docs/equations.md#s000-sat)
  *   fractional = gl       method of D^phi: gl (Grunwald-Letnikov), oustaloup or soe (GL with a sum-of-exponentials tail)
- * 2036 arithmetic operations per step.
+ * 2032 arithmetic operations per step (4 more, on the parameters only, in gtestd_tde_gfoftsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_GFOFTSMC_MFIPIDC_H
@@ -83,6 +83,15 @@ typedef struct {
     gtestd_tde_gfoftsmc_mfipidc_inputs_t in_max;
 } gtestd_tde_gfoftsmc_mfipidc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_tde_gfoftsmc_mfipidc_prepare (4 operations) instead of at every step.
+ * gtestd_tde_gfoftsmc_mfipidc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (p/q) */
+    double c1; /* (chi*eta) */
+    double c2; /* ((kappa/eta)+g0) */
+} gtestd_tde_gfoftsmc_mfipidc_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_tde_gfoftsmc_mfipidc_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -96,6 +105,7 @@ typedef struct {
     double gfoftsm_e0; /* gfoftsm_e0: value at the first sample */
     double gfoftsm_De_hist[1998]; /* GL history of gfoftsm_De: f(t_(k-1)) ... f(t_(k-999)); ring buffer of 999 (mirrored) */
     double gfoftsm_int; /* integral of gfoftsm_int */
+    gtestd_tde_gfoftsmc_mfipidc_prepared_t pre; /* prepared parameters (gtestd_tde_gfoftsmc_mfipidc_prepare) */
     double held[4]; /* outputs of the last OK step (returned by a step that is not OK) */
     int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
     int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
@@ -113,7 +123,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_tde_gfoftsmc_mfipidc_params_default(gtestd_tde_gfoftsmc_mfipidc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_tde_gfoftsmc_mfipidc_prepare(const gtestd_tde_gfoftsmc_mfipidc_params_t *p, gtestd_tde_gfoftsmc_mfipidc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_tde_gfoftsmc_mfipidc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_tde_gfoftsmc_mfipidc_init(gtestd_tde_gfoftsmc_mfipidc_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_params_t *p);
 
 /* One control step at GTESTD_TDE_GFOFTSMC_MFIPIDC_TS.  Returns a GTESTD_TDE_GFOFTSMC_MFIPIDC_STATUS_* code. */

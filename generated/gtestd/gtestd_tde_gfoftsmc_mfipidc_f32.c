@@ -15,7 +15,7 @@
  *   L = 1000              Grunwald-Letnikov memory (window) of D^phi [samples] (docs/equations.md#sall-gl)
  *   switching = sign      switching function: sign, sat (Case I) or sat_linear (Eq. 49, docs/equations.md#s000-sat)
  *   fractional = gl       method of D^phi: gl (Grunwald-Letnikov), oustaloup or soe (GL with a sum-of-exponentials tail)
- * 2036 arithmetic operations per step.
+ * 2032 arithmetic operations per step (4 more, on the parameters only, in gtestd_tde_gfoftsmc_mfipidc_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #include "gtestd_tde_gfoftsmc_mfipidc_f32.h"
@@ -75,6 +75,17 @@ void gtestd_tde_gfoftsmc_mfipidc_f32_params_default(gtestd_tde_gfoftsmc_mfipidc_
     p->in_max.T1_ref_dot = 1.0e4f;
 }
 
+void gtestd_tde_gfoftsmc_mfipidc_f32_prepare(const gtestd_tde_gfoftsmc_mfipidc_f32_params_t *p, gtestd_tde_gfoftsmc_mfipidc_f32_prepared_t *pp)
+{
+    const float t0 = p->p / p->q;
+    const float t1 = p->chi * p->eta;
+    const float t2 = p->kappa / p->eta;
+    const float t3 = t2 + p->g0;
+    pp->c0 = t0;
+    pp->c1 = t1;
+    pp->c2 = t3;
+}
+
 void gtestd_tde_gfoftsmc_mfipidc_f32_init(gtestd_tde_gfoftsmc_mfipidc_f32_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_f32_params_t *p)
 {
     int i;
@@ -98,6 +109,7 @@ void gtestd_tde_gfoftsmc_mfipidc_f32_init(gtestd_tde_gfoftsmc_mfipidc_f32_state_
     st->tde_y_head = 0;
     st->tde_u_head = 0;
     st->gfoftsm_De_hist_head = 0;
+    gtestd_tde_gfoftsmc_mfipidc_f32_prepare(p, &st->pre);
 }
 
 gtestd_tde_gfoftsmc_mfipidc_f32_status_t gtestd_tde_gfoftsmc_mfipidc_f32_step(gtestd_tde_gfoftsmc_mfipidc_f32_state_t *st, const gtestd_tde_gfoftsmc_mfipidc_f32_params_t *p,
@@ -133,25 +145,24 @@ gtestd_tde_gfoftsmc_mfipidc_f32_status_t gtestd_tde_gfoftsmc_mfipidc_f32_step(gt
         const float in_T1 = in->T1;
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((float)st->k) */
 
-        /* Intermediate terms (48) */
+        /* Intermediate terms (44) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const float e = in->T1_ref - in_T1;
         const float t0 = fabsf(e);
-        const float t1 = p->p / p->q;
-        const float t2 = powf(t0, t1);
-        const int t3 = (5.0e2f <= ((float)st->k));
-        const float t4 = tde_y_r[498] - tde_y_r[499];
+        const float t1 = powf(t0, st->pre.c0);
+        const int t2 = (5.0e2f <= ((float)st->k));
+        const float t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const float tde_derivative = t4 / 2.0e-5f;
-        const float t5 = p->chi * tde_u_r[499];
-        const float t6 = tde_derivative - t5;
+        const float tde_derivative = t3 / 2.0e-5f;
+        const float t4 = p->chi * tde_u_r[499];
+        const float t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const float G_hat = (t3 ? t6 : 0.0f);
-        const float t7 = in->T1_ref_dot - G_hat;
-        const float t8 = t7 / p->chi;
-        const float t9 = (-5.0e-1f) * gfoftsm_De_hist_r[0];
-        const float t10 = (-1.25e-1f) * gfoftsm_De_hist_r[1];
-        const float t11 = (-6.25e-2f) * gfoftsm_De_hist_r[2];
+        const float G_hat = (t2 ? t5 : 0.0f);
+        const float t6 = in->T1_ref_dot - G_hat;
+        const float t7 = t6 / p->chi;
+        const float t8 = (-5.0e-1f) * gfoftsm_De_hist_r[0];
+        const float t9 = (-1.25e-1f) * gfoftsm_De_hist_r[1];
+        const float t10 = (-6.25e-2f) * gfoftsm_De_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 249 terms over gfoftsm_De_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const float tw0[996] = {
             (-3.90625e-2f), (-2.734375e-2f), (-2.0507812e-2f), (-1.6113281e-2f),
@@ -406,51 +417,48 @@ gtestd_tde_gfoftsmc_mfipidc_f32_status_t gtestd_tde_gfoftsmc_mfipidc_f32_step(gt
         };
         const float *const tx0 = gfoftsm_De_hist_r + 3;
         float ta0_0 = e;
-        float ta0_1 = t9;
-        float ta0_2 = t10;
-        float ta0_3 = t11;
+        float ta0_1 = t8;
+        float ta0_2 = t9;
+        float ta0_3 = t10;
         for (int ti0 = 0; ti0 < 249; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const float t12 = ta0_0 + ta0_1;
-        const float t13 = ta0_2 + ta0_3;
-        const float t14 = t12 + t13;
+        const float t11 = ta0_0 + ta0_1;
+        const float t12 = ta0_2 + ta0_3;
+        const float t13 = t11 + t12;
         /* gfoftsm_De: fractional operator D^0.5 by Grunwald-Letnikov, memory L = 1000 (docs/equations.md#sall-gl) */
-        const float gfoftsm_De = 2.236068e2f * t14;
-        const float t15 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
-        const float t16 = t15 * t2;
-        const float t17 = t16 / p->iota;
-        const float t18 = gfoftsm_De + t17;
+        const float gfoftsm_De = 2.236068e2f * t13;
+        const float t14 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
+        const float t15 = t14 * t1;
+        const float t16 = t15 / p->iota;
+        const float t17 = gfoftsm_De + t16;
         /* gfoftsm_bracket: bracket Upsilon [D^phi e + sig(e)^(p/q) / iota] (Eq. 30) */
-        const float gfoftsm_bracket = p->Upsilon * t18;
-        const float t19 = p->chi * p->eta;
-        const float t20 = gfoftsm_bracket / t19;
-        const float t21 = t8 + t20;
-        const float t22 = p->kappa / p->eta;
-        const float t23 = t22 + p->g0;
-        const float t24 = p->eta * e;
-        const float t25 = 2.0e-5f * gfoftsm_bracket;
+        const float gfoftsm_bracket = p->Upsilon * t17;
+        const float t18 = gfoftsm_bracket / st->pre.c1;
+        const float t19 = t7 + t18;
+        const float t20 = p->eta * e;
+        const float t21 = 2.0e-5f * gfoftsm_bracket;
         /* gfoftsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const float gfoftsm_int = st->gfoftsm_int + t25;
-        const float t26 = t24 + gfoftsm_int;
-        const int t27 = (((float)st->k) < 1.0e0f);
-        const float t28 = (t27 ? e : 0.0f);
-        const int t29 = (!t27);
-        const float t30 = (t29 ? st->gfoftsm_e0 : 0.0f);
+        const float gfoftsm_int = st->gfoftsm_int + t21;
+        const float t22 = t20 + gfoftsm_int;
+        const int t23 = (((float)st->k) < 1.0e0f);
+        const float t24 = (t23 ? e : 0.0f);
+        const int t25 = (!t23);
+        const float t26 = (t25 ? st->gfoftsm_e0 : 0.0f);
         /* gfoftsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const float gfoftsm_e0 = t28 + t30;
-        const float t31 = p->eta * gfoftsm_e0;
+        const float gfoftsm_e0 = t24 + t26;
+        const float t27 = p->eta * gfoftsm_e0;
         /* s: sliding variable eta e + int bracket - eta e(0) (Eq. 30) */
-        const float s = t26 - t31;
+        const float s = t22 - t27;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const float sw = (s < 0.0f ? (-1.0e0f) : (s > 0.0f ? 1.0e0f : s));
-        const float t32 = t23 * sw;
-        const float t33 = t32 / p->chi;
+        const float t28 = st->pre.c2 * sw;
+        const float t29 = t28 / p->chi;
         /* alpha: firing angle before the actuator limits (Eq. 41) */
-        const float alpha = t21 + t33;
+        const float alpha = t19 + t29;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

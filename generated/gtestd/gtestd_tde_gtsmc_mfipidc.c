@@ -10,7 +10,7 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 28 arithmetic operations per step.
+ * 27 arithmetic operations per step (1 more, on the parameters only, in gtestd_tde_gtsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_gtsmc_mfipidc.h"
@@ -65,6 +65,12 @@ void gtestd_tde_gtsmc_mfipidc_params_default(gtestd_tde_gtsmc_mfipidc_params_t *
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_gtsmc_mfipidc_prepare(const gtestd_tde_gtsmc_mfipidc_params_t *p, gtestd_tde_gtsmc_mfipidc_prepared_t *pp)
+{
+    const double t0 = p->n / p->m;
+    pp->c0 = t0;
+}
+
 void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p)
 {
     int i;
@@ -84,6 +90,7 @@ void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const g
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_gtsmc_mfipidc_prepare(p, &st->pre);
 }
 
 gtestd_tde_gtsmc_mfipidc_status_t gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
@@ -117,44 +124,43 @@ gtestd_tde_gtsmc_mfipidc_status_t gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc
         const double in_T1 = in->T1;
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (28) */
+        /* Intermediate terms (27) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
         const double t0 = fabs(e);
-        const double t1 = p->n / p->m;
-        const double t2 = pow(t0, t1);
-        const int t3 = (500.0 <= ((double)st->k));
-        const double t4 = tde_y_r[498] - tde_y_r[499];
+        const double t1 = pow(t0, st->pre.c0);
+        const int t2 = (500.0 <= ((double)st->k));
+        const double t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t4 / 2.0e-5;
-        const double t5 = p->chi * tde_u_r[499];
-        const double t6 = tde_derivative - t5;
+        const double tde_derivative = t3 / 2.0e-5;
+        const double t4 = p->chi * tde_u_r[499];
+        const double t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t3 ? t6 : 0.0);
-        const double t7 = in->T1_ref_dot - G_hat;
-        const double t8 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t9 = t8 * t2;
+        const double G_hat = (t2 ? t5 : 0.0);
+        const double t6 = in->T1_ref_dot - G_hat;
+        const double t7 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t8 = t7 * t1;
         /* gtsm_term: integrand mu sig(e)^(n/m) (Eq. 65) */
-        const double gtsm_term = p->mu * t9;
-        const double t10 = 2.0e-5 * gtsm_term;
+        const double gtsm_term = p->mu * t8;
+        const double t9 = 2.0e-5 * gtsm_term;
         /* gtsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gtsm_int = st->gtsm_int + t10;
-        const double t11 = e + gtsm_int;
-        const int t12 = (((double)st->k) < 1.0);
-        const double t13 = (t12 ? e : 0.0);
-        const int t14 = (!t12);
-        const double t15 = (t14 ? st->gtsm_e0 : 0.0);
+        const double gtsm_int = st->gtsm_int + t9;
+        const double t10 = e + gtsm_int;
+        const int t11 = (((double)st->k) < 1.0);
+        const double t12 = (t11 ? e : 0.0);
+        const int t13 = (!t11);
+        const double t14 = (t13 ? st->gtsm_e0 : 0.0);
         /* gtsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gtsm_e0 = t13 + t15;
+        const double gtsm_e0 = t12 + t14;
         /* s: sliding variable e + int mu sig(e)^(n/m) - e(0) (Eq. 65) */
-        const double s = t11 - gtsm_e0;
+        const double s = t10 - gtsm_e0;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t16 = p->kappa * sw;
-        const double t17 = t7 + t16;
-        const double t18 = t17 + gtsm_term;
+        const double t15 = p->kappa * sw;
+        const double t16 = t6 + t15;
+        const double t17 = t16 + gtsm_term;
         /* alpha: firing angle before the actuator limits (Eq. 67) */
-        const double alpha = t18 / p->chi;
+        const double alpha = t17 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

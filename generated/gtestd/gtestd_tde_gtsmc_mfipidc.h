@@ -10,7 +10,7 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 28 arithmetic operations per step.
+ * 27 arithmetic operations per step (1 more, on the parameters only, in gtestd_tde_gtsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_GTSMC_MFIPIDC_H
@@ -74,6 +74,13 @@ typedef struct {
     gtestd_tde_gtsmc_mfipidc_inputs_t in_max;
 } gtestd_tde_gtsmc_mfipidc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_tde_gtsmc_mfipidc_prepare (1 operations) instead of at every step.
+ * gtestd_tde_gtsmc_mfipidc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (n/m) */
+} gtestd_tde_gtsmc_mfipidc_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_tde_gtsmc_mfipidc_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -86,6 +93,7 @@ typedef struct {
     double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
     double gtsm_e0; /* gtsm_e0: value at the first sample */
     double gtsm_int; /* integral of gtsm_int */
+    gtestd_tde_gtsmc_mfipidc_prepared_t pre; /* prepared parameters (gtestd_tde_gtsmc_mfipidc_prepare) */
     double held[4]; /* outputs of the last OK step (returned by a step that is not OK) */
     int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
     int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
@@ -102,7 +110,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_tde_gtsmc_mfipidc_params_default(gtestd_tde_gtsmc_mfipidc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_tde_gtsmc_mfipidc_prepare(const gtestd_tde_gtsmc_mfipidc_params_t *p, gtestd_tde_gtsmc_mfipidc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_tde_gtsmc_mfipidc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p);
 
 /* One control step at GTESTD_TDE_GTSMC_MFIPIDC_TS.  Returns a GTESTD_TDE_GTSMC_MFIPIDC_STATUS_* code. */

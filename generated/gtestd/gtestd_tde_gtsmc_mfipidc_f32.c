@@ -11,7 +11,7 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 28 arithmetic operations per step.
+ * 27 arithmetic operations per step (1 more, on the parameters only, in gtestd_tde_gtsmc_mfipidc_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_gtsmc_mfipidc_f32.h"
@@ -66,6 +66,12 @@ void gtestd_tde_gtsmc_mfipidc_f32_params_default(gtestd_tde_gtsmc_mfipidc_f32_pa
     p->in_max.T1_ref_dot = 1.0e4f;
 }
 
+void gtestd_tde_gtsmc_mfipidc_f32_prepare(const gtestd_tde_gtsmc_mfipidc_f32_params_t *p, gtestd_tde_gtsmc_mfipidc_f32_prepared_t *pp)
+{
+    const float t0 = p->n / p->m;
+    pp->c0 = t0;
+}
+
 void gtestd_tde_gtsmc_mfipidc_f32_init(gtestd_tde_gtsmc_mfipidc_f32_state_t *st, const gtestd_tde_gtsmc_mfipidc_f32_params_t *p)
 {
     int i;
@@ -85,6 +91,7 @@ void gtestd_tde_gtsmc_mfipidc_f32_init(gtestd_tde_gtsmc_mfipidc_f32_state_t *st,
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_gtsmc_mfipidc_f32_prepare(p, &st->pre);
 }
 
 gtestd_tde_gtsmc_mfipidc_f32_status_t gtestd_tde_gtsmc_mfipidc_f32_step(gtestd_tde_gtsmc_mfipidc_f32_state_t *st, const gtestd_tde_gtsmc_mfipidc_f32_params_t *p,
@@ -118,44 +125,43 @@ gtestd_tde_gtsmc_mfipidc_f32_status_t gtestd_tde_gtsmc_mfipidc_f32_step(gtestd_t
         const float in_T1 = in->T1;
         /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((float)st->k) */
 
-        /* Intermediate terms (28) */
+        /* Intermediate terms (27) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const float e = in->T1_ref - in_T1;
         const float t0 = fabsf(e);
-        const float t1 = p->n / p->m;
-        const float t2 = powf(t0, t1);
-        const int t3 = (5.0e2f <= ((float)st->k));
-        const float t4 = tde_y_r[498] - tde_y_r[499];
+        const float t1 = powf(t0, st->pre.c0);
+        const int t2 = (5.0e2f <= ((float)st->k));
+        const float t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const float tde_derivative = t4 / 2.0e-5f;
-        const float t5 = p->chi * tde_u_r[499];
-        const float t6 = tde_derivative - t5;
+        const float tde_derivative = t3 / 2.0e-5f;
+        const float t4 = p->chi * tde_u_r[499];
+        const float t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const float G_hat = (t3 ? t6 : 0.0f);
-        const float t7 = in->T1_ref_dot - G_hat;
-        const float t8 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
-        const float t9 = t8 * t2;
+        const float G_hat = (t2 ? t5 : 0.0f);
+        const float t6 = in->T1_ref_dot - G_hat;
+        const float t7 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
+        const float t8 = t7 * t1;
         /* gtsm_term: integrand mu sig(e)^(n/m) (Eq. 65) */
-        const float gtsm_term = p->mu * t9;
-        const float t10 = 2.0e-5f * gtsm_term;
+        const float gtsm_term = p->mu * t8;
+        const float t9 = 2.0e-5f * gtsm_term;
         /* gtsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const float gtsm_int = st->gtsm_int + t10;
-        const float t11 = e + gtsm_int;
-        const int t12 = (((float)st->k) < 1.0e0f);
-        const float t13 = (t12 ? e : 0.0f);
-        const int t14 = (!t12);
-        const float t15 = (t14 ? st->gtsm_e0 : 0.0f);
+        const float gtsm_int = st->gtsm_int + t9;
+        const float t10 = e + gtsm_int;
+        const int t11 = (((float)st->k) < 1.0e0f);
+        const float t12 = (t11 ? e : 0.0f);
+        const int t13 = (!t11);
+        const float t14 = (t13 ? st->gtsm_e0 : 0.0f);
         /* gtsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const float gtsm_e0 = t13 + t15;
+        const float gtsm_e0 = t12 + t14;
         /* s: sliding variable e + int mu sig(e)^(n/m) - e(0) (Eq. 65) */
-        const float s = t11 - gtsm_e0;
+        const float s = t10 - gtsm_e0;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const float sw = (s < 0.0f ? (-1.0e0f) : (s > 0.0f ? 1.0e0f : s));
-        const float t16 = p->kappa * sw;
-        const float t17 = t7 + t16;
-        const float t18 = t17 + gtsm_term;
+        const float t15 = p->kappa * sw;
+        const float t16 = t6 + t15;
+        const float t17 = t16 + gtsm_term;
         /* alpha: firing angle before the actuator limits (Eq. 67) */
-        const float alpha = t18 / p->chi;
+        const float alpha = t17 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */

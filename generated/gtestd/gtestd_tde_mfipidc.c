@@ -64,6 +64,12 @@ void gtestd_tde_mfipidc_params_default(gtestd_tde_mfipidc_params_t *p)
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_mfipidc_prepare(const gtestd_tde_mfipidc_params_t *p, gtestd_tde_mfipidc_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p)
 {
     int i;
@@ -82,6 +88,7 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_mfipidc_prepare(p, &st->pre);
 }
 
 gtestd_tde_mfipidc_status_t gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,

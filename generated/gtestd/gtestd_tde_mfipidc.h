@@ -73,6 +73,13 @@ typedef struct {
     gtestd_tde_mfipidc_inputs_t in_max;
 } gtestd_tde_mfipidc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_tde_mfipidc_prepare (0 operations) instead of at every step.
+ * gtestd_tde_mfipidc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double none_; /* the step has no parameter-only value */
+} gtestd_tde_mfipidc_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_tde_mfipidc_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -84,6 +91,7 @@ typedef struct {
     double tde_y[1000]; /* delay line: tde_y(k-1) ... tde_y(k-500); ring buffer of 500 (mirrored) */
     double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
     double int_e; /* integral of int_e */
+    gtestd_tde_mfipidc_prepared_t pre; /* prepared parameters (gtestd_tde_mfipidc_prepare) */
     double held[3]; /* outputs of the last OK step (returned by a step that is not OK) */
     int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
     int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
@@ -99,7 +107,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_tde_mfipidc_params_default(gtestd_tde_mfipidc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_tde_mfipidc_prepare(const gtestd_tde_mfipidc_params_t *p, gtestd_tde_mfipidc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_tde_mfipidc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p);
 
 /* One control step at GTESTD_TDE_MFIPIDC_TS.  Returns a GTESTD_TDE_MFIPIDC_STATUS_* code. */

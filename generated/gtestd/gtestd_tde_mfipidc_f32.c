@@ -65,6 +65,12 @@ void gtestd_tde_mfipidc_f32_params_default(gtestd_tde_mfipidc_f32_params_t *p)
     p->in_max.T1_ref_dot = 1.0e4f;
 }
 
+void gtestd_tde_mfipidc_f32_prepare(const gtestd_tde_mfipidc_f32_params_t *p, gtestd_tde_mfipidc_f32_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0f;
+}
+
 void gtestd_tde_mfipidc_f32_init(gtestd_tde_mfipidc_f32_state_t *st, const gtestd_tde_mfipidc_f32_params_t *p)
 {
     int i;
@@ -83,6 +89,7 @@ void gtestd_tde_mfipidc_f32_init(gtestd_tde_mfipidc_f32_state_t *st, const gtest
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_mfipidc_f32_prepare(p, &st->pre);
 }
 
 gtestd_tde_mfipidc_f32_status_t gtestd_tde_mfipidc_f32_step(gtestd_tde_mfipidc_f32_state_t *st, const gtestd_tde_mfipidc_f32_params_t *p,

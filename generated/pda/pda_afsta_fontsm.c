@@ -15,7 +15,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   k3_placement = inside  k3_hat inside the integral (Eqs. 8, 23) or outside (literal Eq. 15), docs/equations.md#s001-afsta-k3
- * 1676 arithmetic operations per step.
+ * 1670 arithmetic operations per step (6 more, on the parameters only, in pda_afsta_fontsm_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #include "pda_afsta_fontsm.h"
@@ -79,6 +79,19 @@ void pda_afsta_fontsm_params_default(pda_afsta_fontsm_params_t *p)
     p->in_max.xd_ddot = 1000000.0;
 }
 
+void pda_afsta_fontsm_prepare(const pda_afsta_fontsm_params_t *p, pda_afsta_fontsm_prepared_t *pp)
+{
+    const double t0 = p->p - 0.5;
+    const double t1 = pow(p->eps1, t0);
+    const double t2 = 2.0 * p->eps;
+    const double t3 = t2 * p->k2;
+    const double t4 = t3 * t1;
+    const double t5 = p->eta1 / 1.4142135623730951;
+    pp->c0 = t2;
+    pp->c1 = t4;
+    pp->c2 = t5;
+}
+
 void pda_afsta_fontsm_init(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_params_t *p)
 {
     int i;
@@ -102,6 +115,7 @@ void pda_afsta_fontsm_init(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_afsta_fontsm_prepare(p, &st->pre);
 }
 
 pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_params_t *p,
@@ -147,19 +161,17 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
         /* k1_hat: adaptive gain k1_hat (Eq. 9): st->k1_hat */
         /* omega: super-twisting state omega (Eq. 8, 15): st->omega */
 
-        /* Intermediate terms (124) */
+        /* Intermediate terms (118) */
         /* e: tracking error x_d - x (Eq. 7) */
         const double e = in->xd - in_x;
         const double t0 = fabs(e);
         const double t1 = pow(t0, p->sigma1);
         const double t2 = pow(t0, p->sigma2);
-        const double t3 = p->p - 0.5;
-        const double t4 = pow(p->eps1, t3);
-        const double t5 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t6 = t5 * t1;
-        const double t7 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
-        const double t8 = 0.005049999999999891 * fontsm_f1_hist_r[1];
-        const double t9 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
+        const double t3 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t4 = t3 * t1;
+        const double t5 = (-1.0099999999999998) * fontsm_f1_hist_r[0];
+        const double t6 = 0.005049999999999891 * fontsm_f1_hist_r[1];
+        const double t7 = 0.0016664999999999645 * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[196] = {
             0.0008290837499999824, 0.0004957920824999895, 0.000329701734862493, 0.00023503023670912003,
@@ -213,26 +225,26 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
             2.492291817246148e-7, 2.466862849973738e-7, 2.44182045437552e-7, 2.4171568407408726e-7
         };
         const double *const tx0 = fontsm_f1_hist_r + 3;
-        double ta0_0 = t6;
-        double ta0_1 = t7;
-        double ta0_2 = t8;
-        double ta0_3 = t9;
+        double ta0_0 = t4;
+        double ta0_1 = t5;
+        double ta0_2 = t6;
+        double ta0_3 = t7;
         for (int ti0 = 0; ti0 < 49; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t10 = ta0_0 + ta0_1;
-        const double t11 = ta0_2 + ta0_3;
-        const double t12 = t10 + t11;
+        const double t8 = ta0_0 + ta0_1;
+        const double t9 = ta0_2 + ta0_3;
+        const double t10 = t8 + t9;
         /* fontsm_f1_l1p1: D^1.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1p1 = 10964.78196143185 * t12;
-        const double t13 = p->alpha1 * fontsm_f1_l1p1;
-        const double t14 = t5 * t2;
-        const double t15 = (-0.99) * fontsm_f2_hist_r[0];
-        const double t16 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
-        const double t17 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1p1 = 10964.78196143185 * t10;
+        const double t11 = p->alpha1 * fontsm_f1_l1p1;
+        const double t12 = t3 * t2;
+        const double t13 = (-0.99) * fontsm_f2_hist_r[0];
+        const double t14 = (-0.004950000000000005) * fontsm_f2_hist_r[1];
+        const double t15 = (-0.0016665000000000015) * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw1[196] = {
             (-0.0008374162500000006), (-0.0005041245825000004), (-0.0003369232626375003), (-0.0002411407922591252),
@@ -286,35 +298,35 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
             (-2.74602883763245e-7), (-2.718289764602559e-7), (-2.690969579594685e-7), (-2.664059883798738e-7)
         };
         const double *const tx1 = fontsm_f2_hist_r + 3;
-        double ta1_0 = t14;
-        double ta1_1 = t15;
-        double ta1_2 = t16;
-        double ta1_3 = t17;
+        double ta1_0 = t12;
+        double ta1_1 = t13;
+        double ta1_2 = t14;
+        double ta1_3 = t15;
         for (int ti1 = 0; ti1 < 49; ++ti1) {
             ta1_0 = ta1_0 + tw1[4 * ti1 + 0] * tx1[4 * ti1];
             ta1_1 = ta1_1 + tw1[4 * ti1 + 1] * tx1[4 * ti1 + 1];
             ta1_2 = ta1_2 + tw1[4 * ti1 + 2] * tx1[4 * ti1 + 2];
             ta1_3 = ta1_3 + tw1[4 * ti1 + 3] * tx1[4 * ti1 + 3];
         }
-        const double t18 = ta1_0 + ta1_1;
-        const double t19 = ta1_2 + ta1_3;
-        const double t20 = t18 + t19;
+        const double t16 = ta1_0 + ta1_1;
+        const double t17 = ta1_2 + ta1_3;
+        const double t18 = t16 + t17;
         /* fontsm_f2_l2: D^0.99[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2 = 9120.108393559096 * t20;
-        const double t21 = p->alpha2 * fontsm_f2_l2;
+        const double fontsm_f2_l2 = 9120.108393559096 * t18;
+        const double t19 = p->alpha2 * fontsm_f2_l2;
         /* fontsm_sdot_terms: alpha1 D^(lambda1+1)[sig(e)^sigma1] + alpha2 D^lambda2[sig(e)^sigma2] (feed-forward of Eqs. 14-19) (Eq. 7) */
-        const double fontsm_sdot_terms = t13 + t21;
-        const double t22 = in->xd_ddot + fontsm_sdot_terms;
-        const int t23 = (1.0 <= ((double)st->k));
-        const double t24 = in_x - st->x_prev;
-        const double t25 = t24 / 0.0001;
+        const double fontsm_sdot_terms = t11 + t19;
+        const double t20 = in->xd_ddot + fontsm_sdot_terms;
+        const int t21 = (1.0 <= ((double)st->k));
+        const double t22 = in_x - st->x_prev;
+        const double t23 = t22 / 0.0001;
         /* x_dot: backward difference (x_k - x_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double x_dot = (t23 ? t25 : 0.0);
+        const double x_dot = (t21 ? t23 : 0.0);
         /* edot: error rate dx_d/dt - (x(k) - x(k-1))/Ts (Eq. 7) */
         const double edot = in->xd_dot - x_dot;
-        const double t26 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
-        const double t27 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
-        const double t28 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
+        const double t24 = (-0.010000000000000009) * fontsm_f1_hist_r[0];
+        const double t25 = (-0.004950000000000005) * fontsm_f1_hist_r[1];
+        const double t26 = (-0.003283500000000003) * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw2[196] = {
             (-0.0024544162500000025), (-0.001958624167500002), (-0.0016289224326375017), (-0.0013938921959283763),
@@ -368,25 +380,25 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
             (-4.8116037766815586e-5), (-4.7869351481818204e-5), (-4.762516943638065e-5), (-4.738345375230656e-5)
         };
         const double *const tx2 = fontsm_f1_hist_r + 3;
-        double ta2_0 = t6;
-        double ta2_1 = t26;
-        double ta2_2 = t27;
-        double ta2_3 = t28;
+        double ta2_0 = t4;
+        double ta2_1 = t24;
+        double ta2_2 = t25;
+        double ta2_3 = t26;
         for (int ti2 = 0; ti2 < 49; ++ti2) {
             ta2_0 = ta2_0 + tw2[4 * ti2 + 0] * tx2[4 * ti2];
             ta2_1 = ta2_1 + tw2[4 * ti2 + 1] * tx2[4 * ti2 + 1];
             ta2_2 = ta2_2 + tw2[4 * ti2 + 2] * tx2[4 * ti2 + 2];
             ta2_3 = ta2_3 + tw2[4 * ti2 + 3] * tx2[4 * ti2 + 3];
         }
-        const double t29 = ta2_0 + ta2_1;
-        const double t30 = ta2_2 + ta2_3;
-        const double t31 = t29 + t30;
+        const double t27 = ta2_0 + ta2_1;
+        const double t28 = ta2_2 + ta2_3;
+        const double t29 = t27 + t28;
         /* fontsm_f1_l1: D^0.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f1_l1 = 1.096478196143185 * t31;
-        const double t32 = p->alpha1 * fontsm_f1_l1;
-        const double t33 = 0.010000000000000009 * fontsm_f2_hist_r[0];
-        const double t34 = 0.005050000000000004 * fontsm_f2_hist_r[1];
-        const double t35 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
+        const double fontsm_f1_l1 = 1.096478196143185 * t29;
+        const double t30 = p->alpha1 * fontsm_f1_l1;
+        const double t31 = 0.010000000000000009 * fontsm_f2_hist_r[0];
+        const double t32 = 0.005050000000000004 * fontsm_f2_hist_r[1];
+        const double t33 = 0.0033835000000000024 * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw3[196] = {
             0.0025460837500000015, 0.002041959167500001, 0.0017050359048625008, 0.0014638951126033756,
@@ -440,97 +452,93 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
             5.409122056835393e-5, 5.381939159189368e-5, 5.355029463393421e-5, 5.3283888645554337e-5
         };
         const double *const tx3 = fontsm_f2_hist_r + 3;
-        double ta3_0 = t14;
-        double ta3_1 = t33;
-        double ta3_2 = t34;
-        double ta3_3 = t35;
+        double ta3_0 = t12;
+        double ta3_1 = t31;
+        double ta3_2 = t32;
+        double ta3_3 = t33;
         for (int ti3 = 0; ti3 < 49; ++ti3) {
             ta3_0 = ta3_0 + tw3[4 * ti3 + 0] * tx3[4 * ti3];
             ta3_1 = ta3_1 + tw3[4 * ti3 + 1] * tx3[4 * ti3 + 1];
             ta3_2 = ta3_2 + tw3[4 * ti3 + 2] * tx3[4 * ti3 + 2];
             ta3_3 = ta3_3 + tw3[4 * ti3 + 3] * tx3[4 * ti3 + 3];
         }
-        const double t36 = ta3_0 + ta3_1;
-        const double t37 = ta3_2 + ta3_3;
-        const double t38 = t36 + t37;
+        const double t34 = ta3_0 + ta3_1;
+        const double t35 = ta3_2 + ta3_3;
+        const double t36 = t34 + t35;
         /* fontsm_f2_l2m1: D^-0.01[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const double fontsm_f2_l2m1 = 0.9120108393559097 * t38;
-        const double t39 = p->alpha2 * fontsm_f2_l2m1;
-        const double t40 = t32 + t39;
+        const double fontsm_f2_l2m1 = 0.9120108393559097 * t36;
+        const double t37 = p->alpha2 * fontsm_f2_l2m1;
+        const double t38 = t30 + t37;
         /* s: FONTSM sliding variable e' + alpha1 D^lambda1[.] + alpha2 D^(lambda2-1)[.] (Eq. 7) */
-        const double s = edot + t40;
-        const double t41 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t42 = fabs(s);
-        const double t43 = sqrt(t42);
-        const double t44 = t41 * t43;
-        const double t45 = st_k1_hat * t44;
-        const double t46 = pow(t42, p->p);
-        const double t47 = t41 * t46;
-        const double t48 = p->k2 * t47;
-        const double t49 = t45 + t48;
+        const double s = edot + t38;
+        const double t39 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
+        const double t40 = fabs(s);
+        const double t41 = sqrt(t40);
+        const double t42 = t39 * t41;
+        const double t43 = st_k1_hat * t42;
+        const double t44 = pow(t40, p->p);
+        const double t45 = t39 * t44;
+        const double t46 = p->k2 * t45;
+        const double t47 = t43 + t46;
         /* sdot: FSTA reaching law ds/dt without the disturbance (Eq. 8) */
-        const double sdot = st_omega - t49;
-        const double t50 = t22 - sdot;
-        const double t51 = p->Mbar * t50;
-        const int t52 = (2.0 <= ((double)st->k));
-        const double t53 = 2.0 * st_tde_y_0;
-        const double t54 = in_x - t53;
-        const double t55 = t54 + st->tde_y[1];
+        const double sdot = st_omega - t47;
+        const double t48 = t20 - sdot;
+        const double t49 = p->Mbar * t48;
+        const int t50 = (2.0 <= ((double)st->k));
+        const double t51 = 2.0 * st_tde_y_0;
+        const double t52 = in_x - t51;
+        const double t53 = t52 + st->tde_y[1];
         /* tde_derivative: y^(2)(t - nu), central difference, nu = 1 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t55 / 1.0e-8;
-        const double t56 = p->Mbar * tde_derivative;
-        const double t57 = (t52 ? t56 : 0.0);
+        const double tde_derivative = t53 / 1.0e-8;
+        const double t54 = p->Mbar * tde_derivative;
+        const double t55 = (t50 ? t54 : 0.0);
         /* H_hat: TDE estimate u(t - Dt) - Mbar x''(t - Dt) (Eq. 5) */
-        const double H_hat = st->tde_u - t57;
+        const double H_hat = st->tde_u - t55;
         /* u: command voltage before the voltage limits (Eqs. 14-19) */
-        const double t58 = t51 + H_hat;
-        const double t59 = fmax(t58, (-20.0));
-        const double t60 = fmin(t59, 150.0);
-        const double t61 = 2.0 * p->eps;
-        const double t62 = t61 * st_k1_hat;
-        const double t63 = t61 * p->k2;
-        const double t64 = t63 * t4;
+        const double t56 = t49 + H_hat;
+        const double t57 = fmax(t56, (-20.0));
+        const double t58 = fmin(t57, 150.0);
+        const double t59 = st->pre.c0 * st_k1_hat;
         /* k3_hat: adaptive gain k3_hat (Eq. 10) */
-        const double k3_hat = t62 + t64;
-        const int t65 = (150.0 < t58);
-        const int t66 = (t58 < (-20.0));
+        const double k3_hat = t59 + st->pre.c1;
+        const int t60 = (150.0 < t56);
+        const int t61 = (t56 < (-20.0));
         /* aw_k1_hat: k1_hat held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_k1_hat = (t65 || t66);
-        const double t67 = (aw_k1_hat ? st_k1_hat : 0.0);
-        const int t68 = (!aw_k1_hat);
-        const int t69 = (p->k_m < st_k1_hat);
-        const int t70 = (p->mu < t42);
-        const int t71 = (t69 || t70);
-        const double t72 = p->eta1 / 1.4142135623730951;
-        const double t73 = t42 - p->mu;
-        const double t74 = (t73 < 0.0 ? (-1.0) : (t73 > 0.0 ? 1.0 : t73));
-        const double t75 = t72 * t74;
-        const double t76 = 0.0001 * t75;
-        const double t77 = (t71 ? t76 : 0.0);
-        const double t78 = st_k1_hat + t77;
-        const double t79 = (t68 ? t78 : 0.0);
-        const double t80 = t67 + t79;
-        const double t81 = k3_hat / 2.0;
-        const double t82 = t81 * t41;
-        const int t83 = (0.0 < t82);
-        const int t84 = (t65 && t83);
-        const int t85 = (t82 < 0.0);
-        const int t86 = (t66 && t85);
+        const int aw_k1_hat = (t60 || t61);
+        const double t62 = (aw_k1_hat ? st_k1_hat : 0.0);
+        const int t63 = (!aw_k1_hat);
+        const int t64 = (p->k_m < st_k1_hat);
+        const int t65 = (p->mu < t40);
+        const int t66 = (t64 || t65);
+        const double t67 = t40 - p->mu;
+        const double t68 = (t67 < 0.0 ? (-1.0) : (t67 > 0.0 ? 1.0 : t67));
+        const double t69 = st->pre.c2 * t68;
+        const double t70 = 0.0001 * t69;
+        const double t71 = (t66 ? t70 : 0.0);
+        const double t72 = st_k1_hat + t71;
+        const double t73 = (t63 ? t72 : 0.0);
+        const double t74 = t62 + t73;
+        const double t75 = k3_hat / 2.0;
+        const double t76 = t75 * t39;
+        const int t77 = (0.0 < t76);
+        const int t78 = (t60 && t77);
+        const int t79 = (t76 < 0.0);
+        const int t80 = (t61 && t79);
         /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_omega = (t84 || t86);
-        const double t87 = (aw_omega ? st_omega : 0.0);
-        const int t88 = (!aw_omega);
-        const double t89 = 0.0001 * t82;
-        const double t90 = st_omega - t89;
-        const double t91 = (t88 ? t90 : 0.0);
-        const double t92 = t87 + t91;
+        const int aw_omega = (t78 || t80);
+        const double t81 = (aw_omega ? st_omega : 0.0);
+        const int t82 = (!aw_omega);
+        const double t83 = 0.0001 * t76;
+        const double t84 = st_omega - t83;
+        const double t85 = (t82 ? t84 : 0.0);
+        const double t86 = t81 + t85;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_0_0_ = finite_bits_(t60) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
+        const int finite_0_0_ = finite_bits_(t58) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
         const int finite_0_1_ = finite_bits_(st_k1_hat) & finite_bits_(k3_hat) & finite_bits_(st_omega) & finite_bits_(in_x);
-        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t80) & finite_bits_(t92) & finite_bits_(t6);
-        const int finite_0_3_ = finite_bits_(t14);
+        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t74) & finite_bits_(t86) & finite_bits_(t4);
+        const int finite_0_3_ = finite_bits_(t12);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
         if (!finite_res_) {
             out->u = st->held[0];
@@ -542,7 +550,7 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
             out->omega = st->held[6];
             return PDA_AFSTA_FONTSM_STATUS_NONFINITE_RESULT;
         }
-        out->u = t60;
+        out->u = t58;
         out->e = e;
         out->s = s;
         out->H_hat = H_hat;
@@ -552,19 +560,19 @@ pda_afsta_fontsm_status_t pda_afsta_fontsm_step(pda_afsta_fontsm_state_t *st, co
         st->x_prev = in_x;
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
-        st->tde_u = t60;
-        st->k1_hat = t80;
-        st->omega = t92;
+        st->tde_u = t58;
+        st->k1_hat = t74;
+        st->omega = t86;
         st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
-        st->fontsm_f1_hist[fontsm_f1_hist_w] = t6;
-        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t6;
+        st->fontsm_f1_hist[fontsm_f1_hist_w] = t4;
+        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t4;
         st->fontsm_f1_hist_head = fontsm_f1_hist_w;
         const int fontsm_f2_hist_w = (fontsm_f2_hist_h == 0) ? 198 : (fontsm_f2_hist_h - 1);
-        st->fontsm_f2_hist[fontsm_f2_hist_w] = t14;
-        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t14;
+        st->fontsm_f2_hist[fontsm_f2_hist_w] = t12;
+        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t12;
         st->fontsm_f2_hist_head = fontsm_f2_hist_w;
-        st->held[0] = t60;
+        st->held[0] = t58;
         st->held[1] = e;
         st->held[2] = s;
         st->held[3] = H_hat;

@@ -15,7 +15,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   k3_placement = inside  k3_hat inside the integral (Eqs. 8, 23) or outside (literal Eq. 15), docs/equations.md#s001-afsta-k3
- * 1676 arithmetic operations per step.
+ * 1670 arithmetic operations per step (6 more, on the parameters only, in pda_afsta_fontsm_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #ifndef SMCGEN_PDA_AFSTA_FONTSM_H
@@ -87,6 +87,15 @@ typedef struct {
     pda_afsta_fontsm_inputs_t in_max;
 } pda_afsta_fontsm_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_afsta_fontsm_prepare (6 operations) instead of at every step.
+ * pda_afsta_fontsm_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (2.*eps) */
+    double c1; /* (((2.*eps)*k2)*pow(eps1,(p-0.5))) */
+    double c2; /* (eta1/1.41421) */
+} pda_afsta_fontsm_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_afsta_fontsm_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -101,6 +110,7 @@ typedef struct {
     double tde_u; /* delay line: tde_u(k-1) */
     double k1_hat; /* adaptive gain k1_hat (Eq. 9), starts at k_m */
     double omega; /* super-twisting integral state omega (forward Euler) */
+    pda_afsta_fontsm_prepared_t pre; /* prepared parameters (pda_afsta_fontsm_prepare) */
     double held[7]; /* outputs of the last OK step (returned by a step that is not OK) */
     int fontsm_f1_hist_head; /* ring-buffer head of fontsm_f1_hist, 0 <= fontsm_f1_hist_head < 199 */
     int fontsm_f2_hist_head; /* ring-buffer head of fontsm_f2_hist, 0 <= fontsm_f2_hist_head < 199 */
@@ -120,7 +130,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_afsta_fontsm_params_default(pda_afsta_fontsm_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_afsta_fontsm_prepare(const pda_afsta_fontsm_params_t *p, pda_afsta_fontsm_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_afsta_fontsm_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_afsta_fontsm_init(pda_afsta_fontsm_state_t *st, const pda_afsta_fontsm_params_t *p);
 
 /* One control step at PDA_AFSTA_FONTSM_TS.  Returns a PDA_AFSTA_FONTSM_STATUS_* code. */

@@ -16,7 +16,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   k3_placement = inside  k3_hat inside the integral (Eqs. 8, 23) or outside (literal Eq. 15), docs/equations.md#s001-afsta-k3
- * 1676 arithmetic operations per step.
+ * 1670 arithmetic operations per step (6 more, on the parameters only, in pda_afsta_fontsm_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #include "pda_afsta_fontsm_f32.h"
@@ -80,6 +80,19 @@ void pda_afsta_fontsm_f32_params_default(pda_afsta_fontsm_f32_params_t *p)
     p->in_max.xd_ddot = 1.0e6f;
 }
 
+void pda_afsta_fontsm_f32_prepare(const pda_afsta_fontsm_f32_params_t *p, pda_afsta_fontsm_f32_prepared_t *pp)
+{
+    const float t0 = p->p - 5.0e-1f;
+    const float t1 = powf(p->eps1, t0);
+    const float t2 = 2.0e0f * p->eps;
+    const float t3 = t2 * p->k2;
+    const float t4 = t3 * t1;
+    const float t5 = p->eta1 / 1.4142135e0f;
+    pp->c0 = t2;
+    pp->c1 = t4;
+    pp->c2 = t5;
+}
+
 void pda_afsta_fontsm_f32_init(pda_afsta_fontsm_f32_state_t *st, const pda_afsta_fontsm_f32_params_t *p)
 {
     int i;
@@ -103,6 +116,7 @@ void pda_afsta_fontsm_f32_init(pda_afsta_fontsm_f32_state_t *st, const pda_afsta
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_afsta_fontsm_f32_prepare(p, &st->pre);
 }
 
 pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_state_t *st, const pda_afsta_fontsm_f32_params_t *p,
@@ -148,19 +162,17 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
         /* k1_hat: adaptive gain k1_hat (Eq. 9): st->k1_hat */
         /* omega: super-twisting state omega (Eq. 8, 15): st->omega */
 
-        /* Intermediate terms (124) */
+        /* Intermediate terms (118) */
         /* e: tracking error x_d - x (Eq. 7) */
         const float e = in->xd - in_x;
         const float t0 = fabsf(e);
         const float t1 = powf(t0, p->sigma1);
         const float t2 = powf(t0, p->sigma2);
-        const float t3 = p->p - 5.0e-1f;
-        const float t4 = powf(p->eps1, t3);
-        const float t5 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
-        const float t6 = t5 * t1;
-        const float t7 = (-1.01e0f) * fontsm_f1_hist_r[0];
-        const float t8 = 5.05e-3f * fontsm_f1_hist_r[1];
-        const float t9 = 1.6665e-3f * fontsm_f1_hist_r[2];
+        const float t3 = (e < 0.0f ? (-1.0e0f) : (e > 0.0f ? 1.0e0f : e));
+        const float t4 = t3 * t1;
+        const float t5 = (-1.01e0f) * fontsm_f1_hist_r[0];
+        const float t6 = 5.05e-3f * fontsm_f1_hist_r[1];
+        const float t7 = 1.6665e-3f * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const float tw0[196] = {
             8.290837e-4f, 4.957921e-4f, 3.2970172e-4f, 2.3503024e-4f,
@@ -214,26 +226,26 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
             2.4922917e-7f, 2.4668628e-7f, 2.4418205e-7f, 2.417157e-7f
         };
         const float *const tx0 = fontsm_f1_hist_r + 3;
-        float ta0_0 = t6;
-        float ta0_1 = t7;
-        float ta0_2 = t8;
-        float ta0_3 = t9;
+        float ta0_0 = t4;
+        float ta0_1 = t5;
+        float ta0_2 = t6;
+        float ta0_3 = t7;
         for (int ti0 = 0; ti0 < 49; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const float t10 = ta0_0 + ta0_1;
-        const float t11 = ta0_2 + ta0_3;
-        const float t12 = t10 + t11;
+        const float t8 = ta0_0 + ta0_1;
+        const float t9 = ta0_2 + ta0_3;
+        const float t10 = t8 + t9;
         /* fontsm_f1_l1p1: D^1.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const float fontsm_f1_l1p1 = 1.0964782e4f * t12;
-        const float t13 = p->alpha1 * fontsm_f1_l1p1;
-        const float t14 = t5 * t2;
-        const float t15 = (-9.9e-1f) * fontsm_f2_hist_r[0];
-        const float t16 = (-4.95e-3f) * fontsm_f2_hist_r[1];
-        const float t17 = (-1.6665e-3f) * fontsm_f2_hist_r[2];
+        const float fontsm_f1_l1p1 = 1.0964782e4f * t10;
+        const float t11 = p->alpha1 * fontsm_f1_l1p1;
+        const float t12 = t3 * t2;
+        const float t13 = (-9.9e-1f) * fontsm_f2_hist_r[0];
+        const float t14 = (-4.95e-3f) * fontsm_f2_hist_r[1];
+        const float t15 = (-1.6665e-3f) * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const float tw1[196] = {
             (-8.374163e-4f), (-5.0412456e-4f), (-3.3692326e-4f), (-2.4114079e-4f),
@@ -287,35 +299,35 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
             (-2.7460288e-7f), (-2.7182898e-7f), (-2.6909694e-7f), (-2.6640598e-7f)
         };
         const float *const tx1 = fontsm_f2_hist_r + 3;
-        float ta1_0 = t14;
-        float ta1_1 = t15;
-        float ta1_2 = t16;
-        float ta1_3 = t17;
+        float ta1_0 = t12;
+        float ta1_1 = t13;
+        float ta1_2 = t14;
+        float ta1_3 = t15;
         for (int ti1 = 0; ti1 < 49; ++ti1) {
             ta1_0 = ta1_0 + tw1[4 * ti1 + 0] * tx1[4 * ti1];
             ta1_1 = ta1_1 + tw1[4 * ti1 + 1] * tx1[4 * ti1 + 1];
             ta1_2 = ta1_2 + tw1[4 * ti1 + 2] * tx1[4 * ti1 + 2];
             ta1_3 = ta1_3 + tw1[4 * ti1 + 3] * tx1[4 * ti1 + 3];
         }
-        const float t18 = ta1_0 + ta1_1;
-        const float t19 = ta1_2 + ta1_3;
-        const float t20 = t18 + t19;
+        const float t16 = ta1_0 + ta1_1;
+        const float t17 = ta1_2 + ta1_3;
+        const float t18 = t16 + t17;
         /* fontsm_f2_l2: D^0.99[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const float fontsm_f2_l2 = 9.120108e3f * t20;
-        const float t21 = p->alpha2 * fontsm_f2_l2;
+        const float fontsm_f2_l2 = 9.120108e3f * t18;
+        const float t19 = p->alpha2 * fontsm_f2_l2;
         /* fontsm_sdot_terms: alpha1 D^(lambda1+1)[sig(e)^sigma1] + alpha2 D^lambda2[sig(e)^sigma2] (feed-forward of Eqs. 14-19) (Eq. 7) */
-        const float fontsm_sdot_terms = t13 + t21;
-        const float t22 = in->xd_ddot + fontsm_sdot_terms;
-        const int t23 = (1.0e0f <= ((float)st->k));
-        const float t24 = in_x - st->x_prev;
-        const float t25 = t24 / 1.0e-4f;
+        const float fontsm_sdot_terms = t11 + t19;
+        const float t20 = in->xd_ddot + fontsm_sdot_terms;
+        const int t21 = (1.0e0f <= ((float)st->k));
+        const float t22 = in_x - st->x_prev;
+        const float t23 = t22 / 1.0e-4f;
         /* x_dot: backward difference (x_k - x_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const float x_dot = (t23 ? t25 : 0.0f);
+        const float x_dot = (t21 ? t23 : 0.0f);
         /* edot: error rate dx_d/dt - (x(k) - x(k-1))/Ts (Eq. 7) */
         const float edot = in->xd_dot - x_dot;
-        const float t26 = (-1.0e-2f) * fontsm_f1_hist_r[0];
-        const float t27 = (-4.95e-3f) * fontsm_f1_hist_r[1];
-        const float t28 = (-3.2835e-3f) * fontsm_f1_hist_r[2];
+        const float t24 = (-1.0e-2f) * fontsm_f1_hist_r[0];
+        const float t25 = (-4.95e-3f) * fontsm_f1_hist_r[1];
+        const float t26 = (-3.2835e-3f) * fontsm_f1_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f1_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const float tw2[196] = {
             (-2.4544164e-3f), (-1.9586242e-3f), (-1.6289224e-3f), (-1.3938922e-3f),
@@ -369,25 +381,25 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
             (-4.811604e-5f), (-4.786935e-5f), (-4.762517e-5f), (-4.7383455e-5f)
         };
         const float *const tx2 = fontsm_f1_hist_r + 3;
-        float ta2_0 = t6;
-        float ta2_1 = t26;
-        float ta2_2 = t27;
-        float ta2_3 = t28;
+        float ta2_0 = t4;
+        float ta2_1 = t24;
+        float ta2_2 = t25;
+        float ta2_3 = t26;
         for (int ti2 = 0; ti2 < 49; ++ti2) {
             ta2_0 = ta2_0 + tw2[4 * ti2 + 0] * tx2[4 * ti2];
             ta2_1 = ta2_1 + tw2[4 * ti2 + 1] * tx2[4 * ti2 + 1];
             ta2_2 = ta2_2 + tw2[4 * ti2 + 2] * tx2[4 * ti2 + 2];
             ta2_3 = ta2_3 + tw2[4 * ti2 + 3] * tx2[4 * ti2 + 3];
         }
-        const float t29 = ta2_0 + ta2_1;
-        const float t30 = ta2_2 + ta2_3;
-        const float t31 = t29 + t30;
+        const float t27 = ta2_0 + ta2_1;
+        const float t28 = ta2_2 + ta2_3;
+        const float t29 = t27 + t28;
         /* fontsm_f1_l1: D^0.01[sig(e)^sigma1] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const float fontsm_f1_l1 = 1.0964782e0f * t31;
-        const float t32 = p->alpha1 * fontsm_f1_l1;
-        const float t33 = 1.0e-2f * fontsm_f2_hist_r[0];
-        const float t34 = 5.05e-3f * fontsm_f2_hist_r[1];
-        const float t35 = 3.3835e-3f * fontsm_f2_hist_r[2];
+        const float fontsm_f1_l1 = 1.0964782e0f * t29;
+        const float t30 = p->alpha1 * fontsm_f1_l1;
+        const float t31 = 1.0e-2f * fontsm_f2_hist_r[0];
+        const float t32 = 5.05e-3f * fontsm_f2_hist_r[1];
+        const float t33 = 3.3835e-3f * fontsm_f2_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 49 terms over fontsm_f2_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const float tw3[196] = {
             2.5460836e-3f, 2.0419592e-3f, 1.7050359e-3f, 1.4638951e-3f,
@@ -441,97 +453,93 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
             5.409122e-5f, 5.3819393e-5f, 5.3550295e-5f, 5.328389e-5f
         };
         const float *const tx3 = fontsm_f2_hist_r + 3;
-        float ta3_0 = t14;
-        float ta3_1 = t33;
-        float ta3_2 = t34;
-        float ta3_3 = t35;
+        float ta3_0 = t12;
+        float ta3_1 = t31;
+        float ta3_2 = t32;
+        float ta3_3 = t33;
         for (int ti3 = 0; ti3 < 49; ++ti3) {
             ta3_0 = ta3_0 + tw3[4 * ti3 + 0] * tx3[4 * ti3];
             ta3_1 = ta3_1 + tw3[4 * ti3 + 1] * tx3[4 * ti3 + 1];
             ta3_2 = ta3_2 + tw3[4 * ti3 + 2] * tx3[4 * ti3 + 2];
             ta3_3 = ta3_3 + tw3[4 * ti3 + 3] * tx3[4 * ti3 + 3];
         }
-        const float t36 = ta3_0 + ta3_1;
-        const float t37 = ta3_2 + ta3_3;
-        const float t38 = t36 + t37;
+        const float t34 = ta3_0 + ta3_1;
+        const float t35 = ta3_2 + ta3_3;
+        const float t36 = t34 + t35;
         /* fontsm_f2_l2m1: D^-0.01[sig(e)^sigma2] by Grunwald-Letnikov, memory L = 200 (Eq. 7) */
-        const float fontsm_f2_l2m1 = 9.1201085e-1f * t38;
-        const float t39 = p->alpha2 * fontsm_f2_l2m1;
-        const float t40 = t32 + t39;
+        const float fontsm_f2_l2m1 = 9.1201085e-1f * t36;
+        const float t37 = p->alpha2 * fontsm_f2_l2m1;
+        const float t38 = t30 + t37;
         /* s: FONTSM sliding variable e' + alpha1 D^lambda1[.] + alpha2 D^(lambda2-1)[.] (Eq. 7) */
-        const float s = edot + t40;
-        const float t41 = (s < 0.0f ? (-1.0e0f) : (s > 0.0f ? 1.0e0f : s));
-        const float t42 = fabsf(s);
-        const float t43 = sqrtf(t42);
-        const float t44 = t41 * t43;
-        const float t45 = st_k1_hat * t44;
-        const float t46 = powf(t42, p->p);
-        const float t47 = t41 * t46;
-        const float t48 = p->k2 * t47;
-        const float t49 = t45 + t48;
+        const float s = edot + t38;
+        const float t39 = (s < 0.0f ? (-1.0e0f) : (s > 0.0f ? 1.0e0f : s));
+        const float t40 = fabsf(s);
+        const float t41 = sqrtf(t40);
+        const float t42 = t39 * t41;
+        const float t43 = st_k1_hat * t42;
+        const float t44 = powf(t40, p->p);
+        const float t45 = t39 * t44;
+        const float t46 = p->k2 * t45;
+        const float t47 = t43 + t46;
         /* sdot: FSTA reaching law ds/dt without the disturbance (Eq. 8) */
-        const float sdot = st_omega - t49;
-        const float t50 = t22 - sdot;
-        const float t51 = p->Mbar * t50;
-        const int t52 = (2.0e0f <= ((float)st->k));
-        const float t53 = 2.0e0f * st_tde_y_0;
-        const float t54 = in_x - t53;
-        const float t55 = t54 + st->tde_y[1];
+        const float sdot = st_omega - t47;
+        const float t48 = t20 - sdot;
+        const float t49 = p->Mbar * t48;
+        const int t50 = (2.0e0f <= ((float)st->k));
+        const float t51 = 2.0e0f * st_tde_y_0;
+        const float t52 = in_x - t51;
+        const float t53 = t52 + st->tde_y[1];
         /* tde_derivative: y^(2)(t - nu), central difference, nu = 1 Ts (docs/equations.md#sall-tde) */
-        const float tde_derivative = t55 / 1.0e-8f;
-        const float t56 = p->Mbar * tde_derivative;
-        const float t57 = (t52 ? t56 : 0.0f);
+        const float tde_derivative = t53 / 1.0e-8f;
+        const float t54 = p->Mbar * tde_derivative;
+        const float t55 = (t50 ? t54 : 0.0f);
         /* H_hat: TDE estimate u(t - Dt) - Mbar x''(t - Dt) (Eq. 5) */
-        const float H_hat = st->tde_u - t57;
+        const float H_hat = st->tde_u - t55;
         /* u: command voltage before the voltage limits (Eqs. 14-19) */
-        const float t58 = t51 + H_hat;
-        const float t59 = fmaxf(t58, (-2.0e1f));
-        const float t60 = fminf(t59, 1.5e2f);
-        const float t61 = 2.0e0f * p->eps;
-        const float t62 = t61 * st_k1_hat;
-        const float t63 = t61 * p->k2;
-        const float t64 = t63 * t4;
+        const float t56 = t49 + H_hat;
+        const float t57 = fmaxf(t56, (-2.0e1f));
+        const float t58 = fminf(t57, 1.5e2f);
+        const float t59 = st->pre.c0 * st_k1_hat;
         /* k3_hat: adaptive gain k3_hat (Eq. 10) */
-        const float k3_hat = t62 + t64;
-        const int t65 = (1.5e2f < t58);
-        const int t66 = (t58 < (-2.0e1f));
+        const float k3_hat = t59 + st->pre.c1;
+        const int t60 = (1.5e2f < t56);
+        const int t61 = (t56 < (-2.0e1f));
         /* aw_k1_hat: k1_hat held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_k1_hat = (t65 || t66);
-        const float t67 = (aw_k1_hat ? st_k1_hat : 0.0f);
-        const int t68 = (!aw_k1_hat);
-        const int t69 = (p->k_m < st_k1_hat);
-        const int t70 = (p->mu < t42);
-        const int t71 = (t69 || t70);
-        const float t72 = p->eta1 / 1.4142135e0f;
-        const float t73 = t42 - p->mu;
-        const float t74 = (t73 < 0.0f ? (-1.0e0f) : (t73 > 0.0f ? 1.0e0f : t73));
-        const float t75 = t72 * t74;
-        const float t76 = 1.0e-4f * t75;
-        const float t77 = (t71 ? t76 : 0.0f);
-        const float t78 = st_k1_hat + t77;
-        const float t79 = (t68 ? t78 : 0.0f);
-        const float t80 = t67 + t79;
-        const float t81 = k3_hat / 2.0e0f;
-        const float t82 = t81 * t41;
-        const int t83 = (0.0f < t82);
-        const int t84 = (t65 && t83);
-        const int t85 = (t82 < 0.0f);
-        const int t86 = (t66 && t85);
+        const int aw_k1_hat = (t60 || t61);
+        const float t62 = (aw_k1_hat ? st_k1_hat : 0.0f);
+        const int t63 = (!aw_k1_hat);
+        const int t64 = (p->k_m < st_k1_hat);
+        const int t65 = (p->mu < t40);
+        const int t66 = (t64 || t65);
+        const float t67 = t40 - p->mu;
+        const float t68 = (t67 < 0.0f ? (-1.0e0f) : (t67 > 0.0f ? 1.0e0f : t67));
+        const float t69 = st->pre.c2 * t68;
+        const float t70 = 1.0e-4f * t69;
+        const float t71 = (t66 ? t70 : 0.0f);
+        const float t72 = st_k1_hat + t71;
+        const float t73 = (t63 ? t72 : 0.0f);
+        const float t74 = t62 + t73;
+        const float t75 = k3_hat / 2.0e0f;
+        const float t76 = t75 * t39;
+        const int t77 = (0.0f < t76);
+        const int t78 = (t60 && t77);
+        const int t79 = (t76 < 0.0f);
+        const int t80 = (t61 && t79);
         /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_omega = (t84 || t86);
-        const float t87 = (aw_omega ? st_omega : 0.0f);
-        const int t88 = (!aw_omega);
-        const float t89 = 1.0e-4f * t82;
-        const float t90 = st_omega - t89;
-        const float t91 = (t88 ? t90 : 0.0f);
-        const float t92 = t87 + t91;
+        const int aw_omega = (t78 || t80);
+        const float t81 = (aw_omega ? st_omega : 0.0f);
+        const int t82 = (!aw_omega);
+        const float t83 = 1.0e-4f * t76;
+        const float t84 = st_omega - t83;
+        const float t85 = (t82 ? t84 : 0.0f);
+        const float t86 = t81 + t85;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_0_0_ = finite_bits_(t60) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
+        const int finite_0_0_ = finite_bits_(t58) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
         const int finite_0_1_ = finite_bits_(st_k1_hat) & finite_bits_(k3_hat) & finite_bits_(st_omega) & finite_bits_(in_x);
-        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t80) & finite_bits_(t92) & finite_bits_(t6);
-        const int finite_0_3_ = finite_bits_(t14);
+        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t74) & finite_bits_(t86) & finite_bits_(t4);
+        const int finite_0_3_ = finite_bits_(t12);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
         if (!finite_res_) {
             out->u = st->held[0];
@@ -543,7 +551,7 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
             out->omega = st->held[6];
             return PDA_AFSTA_FONTSM_F32_STATUS_NONFINITE_RESULT;
         }
-        out->u = t60;
+        out->u = t58;
         out->e = e;
         out->s = s;
         out->H_hat = H_hat;
@@ -553,19 +561,19 @@ pda_afsta_fontsm_f32_status_t pda_afsta_fontsm_f32_step(pda_afsta_fontsm_f32_sta
         st->x_prev = in_x;
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
-        st->tde_u = t60;
-        st->k1_hat = t80;
-        st->omega = t92;
+        st->tde_u = t58;
+        st->k1_hat = t74;
+        st->omega = t86;
         st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
-        st->fontsm_f1_hist[fontsm_f1_hist_w] = t6;
-        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t6;
+        st->fontsm_f1_hist[fontsm_f1_hist_w] = t4;
+        st->fontsm_f1_hist[fontsm_f1_hist_w + 199] = t4;
         st->fontsm_f1_hist_head = fontsm_f1_hist_w;
         const int fontsm_f2_hist_w = (fontsm_f2_hist_h == 0) ? 198 : (fontsm_f2_hist_h - 1);
-        st->fontsm_f2_hist[fontsm_f2_hist_w] = t14;
-        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t14;
+        st->fontsm_f2_hist[fontsm_f2_hist_w] = t12;
+        st->fontsm_f2_hist[fontsm_f2_hist_w + 199] = t12;
         st->fontsm_f2_hist_head = fontsm_f2_hist_w;
-        st->held[0] = t60;
+        st->held[0] = t58;
         st->held[1] = e;
         st->held[2] = s;
         st->held[3] = H_hat;

@@ -16,7 +16,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = msta1        msta1 (the adaptive MSTA1 of Table 1) or literal (the printed Eq. 17), docs/equations.md#s001-amsta
- * 1666 arithmetic operations per step.
+ * 1663 arithmetic operations per step (3 more, on the parameters only, in pda_amsta_fontsm_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #include "pda_amsta_fontsm_f32.h"
@@ -79,6 +79,15 @@ void pda_amsta_fontsm_f32_params_default(pda_amsta_fontsm_f32_params_t *p)
     p->in_max.xd_ddot = 1.0e6f;
 }
 
+void pda_amsta_fontsm_f32_prepare(const pda_amsta_fontsm_f32_params_t *p, pda_amsta_fontsm_f32_prepared_t *pp)
+{
+    const float t0 = p->theta * p->phi;
+    const float t1 = t0 * p->v;
+    const float t2 = -p->rho_max;
+    pp->c0 = t1;
+    pp->c1 = t2;
+}
+
 void pda_amsta_fontsm_f32_init(pda_amsta_fontsm_f32_state_t *st, const pda_amsta_fontsm_f32_params_t *p)
 {
     int i;
@@ -102,6 +111,7 @@ void pda_amsta_fontsm_f32_init(pda_amsta_fontsm_f32_state_t *st, const pda_amsta
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_amsta_fontsm_f32_prepare(p, &st->pre);
 }
 
 pda_amsta_fontsm_f32_status_t pda_amsta_fontsm_f32_step(pda_amsta_fontsm_f32_state_t *st, const pda_amsta_fontsm_f32_params_t *p,
@@ -145,7 +155,7 @@ pda_amsta_fontsm_f32_status_t pda_amsta_fontsm_f32_step(pda_amsta_fontsm_f32_sta
         /* rho_hat: adaptive gain rho_hat (Eq. 18): st->rho_hat */
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
-        /* Intermediate terms (114) */
+        /* Intermediate terms (111) */
         /* e: tracking error x_d - x (Eq. 7) */
         const float e = in->xd - in_x;
         const float t0 = fabsf(e);
@@ -487,36 +497,33 @@ pda_amsta_fontsm_f32_status_t pda_amsta_fontsm_f32_step(pda_amsta_fontsm_f32_sta
         const float t59 = (aw_rho_hat ? st_rho_hat : 0.0f);
         const int t60 = (!aw_rho_hat);
         const float t61 = p->theta * t40;
-        const float t62 = p->theta * p->phi;
-        const float t63 = t62 * p->v;
-        const float t64 = t63 * st_rho_hat;
-        const float t65 = t61 - t64;
-        const float t66 = 1.0e-4f * t65;
-        const float t67 = st_rho_hat + t66;
-        const float t68 = -p->rho_max;
-        const float t69 = fmaxf(t67, t68);
-        const float t70 = fminf(t69, p->rho_max);
-        const float t71 = (t60 ? t70 : 0.0f);
-        const float t72 = t59 + t71;
-        const float t73 = st_rho_hat * t39;
-        const int t74 = (0.0f < t73);
-        const int t75 = (t57 && t74);
-        const int t76 = (t73 < 0.0f);
-        const int t77 = (t58 && t76);
+        const float t62 = st->pre.c0 * st_rho_hat;
+        const float t63 = t61 - t62;
+        const float t64 = 1.0e-4f * t63;
+        const float t65 = st_rho_hat + t64;
+        const float t66 = fmaxf(t65, st->pre.c1);
+        const float t67 = fminf(t66, p->rho_max);
+        const float t68 = (t60 ? t67 : 0.0f);
+        const float t69 = t59 + t68;
+        const float t70 = st_rho_hat * t39;
+        const int t71 = (0.0f < t70);
+        const int t72 = (t57 && t71);
+        const int t73 = (t70 < 0.0f);
+        const int t74 = (t58 && t73);
         /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_omega = (t75 || t77);
-        const float t78 = (aw_omega ? st_omega : 0.0f);
-        const int t79 = (!aw_omega);
-        const float t80 = 1.0e-4f * t73;
-        const float t81 = st_omega - t80;
-        const float t82 = (t79 ? t81 : 0.0f);
-        const float t83 = t78 + t82;
+        const int aw_omega = (t72 || t74);
+        const float t75 = (aw_omega ? st_omega : 0.0f);
+        const int t76 = (!aw_omega);
+        const float t77 = 1.0e-4f * t70;
+        const float t78 = st_omega - t77;
+        const float t79 = (t76 ? t78 : 0.0f);
+        const float t80 = t75 + t79;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_0_0_ = finite_bits_(t56) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
         const int finite_0_1_ = finite_bits_(st_rho_hat) & finite_bits_(st_omega) & finite_bits_(in_x) & finite_bits_(st_tde_y_0);
-        const int finite_0_2_ = finite_bits_(t72) & finite_bits_(t83) & finite_bits_(t4) & finite_bits_(t12);
+        const int finite_0_2_ = finite_bits_(t69) & finite_bits_(t80) & finite_bits_(t4) & finite_bits_(t12);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_;
         if (!finite_res_) {
             out->u = st->held[0];
@@ -537,8 +544,8 @@ pda_amsta_fontsm_f32_status_t pda_amsta_fontsm_f32_step(pda_amsta_fontsm_f32_sta
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
         st->tde_u = t56;
-        st->rho_hat = t72;
-        st->omega = t83;
+        st->rho_hat = t69;
+        st->omega = t80;
         st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
         st->fontsm_f1_hist[fontsm_f1_hist_w] = t4;

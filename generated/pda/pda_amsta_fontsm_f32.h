@@ -16,7 +16,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = msta1        msta1 (the adaptive MSTA1 of Table 1) or literal (the printed Eq. 17), docs/equations.md#s001-amsta
- * 1666 arithmetic operations per step.
+ * 1663 arithmetic operations per step (3 more, on the parameters only, in pda_amsta_fontsm_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #ifndef SMCGEN_PDA_AMSTA_FONTSM_F32_H
@@ -87,6 +87,14 @@ typedef struct {
     pda_amsta_fontsm_f32_inputs_t in_max;
 } pda_amsta_fontsm_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_amsta_fontsm_f32_prepare (3 operations) instead of at every step.
+ * pda_amsta_fontsm_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float c0; /* ((theta*phi)*v) */
+    float c1; /* (-rho_max) */
+} pda_amsta_fontsm_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_amsta_fontsm_f32_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -101,6 +109,7 @@ typedef struct {
     float tde_u; /* delay line: tde_u(k-1) */
     float rho_hat; /* adaptive gain rho_hat (Eq. 18) */
     float omega; /* super-twisting integral state omega (forward Euler) */
+    pda_amsta_fontsm_f32_prepared_t pre; /* prepared parameters (pda_amsta_fontsm_f32_prepare) */
     float held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
     int fontsm_f1_hist_head; /* ring-buffer head of fontsm_f1_hist, 0 <= fontsm_f1_hist_head < 199 */
     int fontsm_f2_hist_head; /* ring-buffer head of fontsm_f2_hist, 0 <= fontsm_f2_hist_head < 199 */
@@ -119,7 +128,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_amsta_fontsm_f32_params_default(pda_amsta_fontsm_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_amsta_fontsm_f32_prepare(const pda_amsta_fontsm_f32_params_t *p, pda_amsta_fontsm_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_amsta_fontsm_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_amsta_fontsm_f32_init(pda_amsta_fontsm_f32_state_t *st, const pda_amsta_fontsm_f32_params_t *p);
 
 /* One control step at PDA_AMSTA_FONTSM_F32_TS.  Returns a PDA_AMSTA_FONTSM_F32_STATUS_* code. */

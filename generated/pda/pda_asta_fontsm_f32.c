@@ -16,7 +16,7 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = sta          sta (the adaptive STA of Table 1) or literal (the printed Eq. 19), docs/equations.md#s001-asta
- * 1673 arithmetic operations per step.
+ * 1671 arithmetic operations per step (2 more, on the parameters only, in pda_asta_fontsm_f32_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #include "pda_asta_fontsm_f32.h"
@@ -79,6 +79,14 @@ void pda_asta_fontsm_f32_params_default(pda_asta_fontsm_f32_params_t *p)
     p->in_max.xd_ddot = 1.0e6f;
 }
 
+void pda_asta_fontsm_f32_prepare(const pda_asta_fontsm_f32_params_t *p, pda_asta_fontsm_f32_prepared_t *pp)
+{
+    const float t0 = -p->theta1;
+    const float t1 = -p->theta2;
+    pp->c0 = t0;
+    pp->c1 = t1;
+}
+
 void pda_asta_fontsm_f32_init(pda_asta_fontsm_f32_state_t *st, const pda_asta_fontsm_f32_params_t *p)
 {
     int i;
@@ -102,6 +110,7 @@ void pda_asta_fontsm_f32_init(pda_asta_fontsm_f32_state_t *st, const pda_asta_fo
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_asta_fontsm_f32_prepare(p, &st->pre);
 }
 
 pda_asta_fontsm_f32_status_t pda_asta_fontsm_f32_step(pda_asta_fontsm_f32_state_t *st, const pda_asta_fontsm_f32_params_t *p,
@@ -147,7 +156,7 @@ pda_asta_fontsm_f32_status_t pda_asta_fontsm_f32_step(pda_asta_fontsm_f32_state_
         /* k1_hat: adaptive gain k1_hat (Eq. 20): st->k1_hat */
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
-        /* Intermediate terms (121) */
+        /* Intermediate terms (119) */
         /* e: tracking error x_d - x (Eq. 7) */
         const float e = in->xd - in_x;
         const float t0 = fabsf(e);
@@ -489,44 +498,42 @@ pda_asta_fontsm_f32_status_t pda_asta_fontsm_f32_step(pda_asta_fontsm_f32_state_
         const float t57 = (aw_k1_hat ? st_k1_hat : 0.0f);
         const int t58 = (!aw_k1_hat);
         const int t59 = (p->k1_max <= st_k1_hat);
-        const float t60 = -p->theta1;
-        const float t61 = (t59 ? t60 : 0.0f);
-        const int t62 = (!t59);
-        const int t63 = (p->k1_min < st_k1_hat);
-        const int t64 = (st_k1_hat < p->k1_max);
-        const int t65 = (t63 && t64);
-        const int t66 = (t40 < p->Delta);
-        const int t67 = (t65 && t66);
-        const float t68 = -p->theta2;
-        const float t69 = (t67 ? t68 : 0.0f);
-        const int t70 = (!t67);
-        const float t71 = (t70 ? p->theta1 : 0.0f);
-        const float t72 = t69 + t71;
-        const float t73 = (t62 ? t72 : 0.0f);
-        const float t74 = t61 + t73;
-        const float t75 = 1.0e-4f * t74;
-        const float t76 = st_k1_hat + t75;
-        const float t77 = (t58 ? t76 : 0.0f);
-        const float t78 = t57 + t77;
-        const float t79 = k2_hat * t39;
-        const int t80 = (0.0f < t79);
-        const int t81 = (t55 && t80);
-        const int t82 = (t79 < 0.0f);
-        const int t83 = (t56 && t82);
+        const float t60 = (t59 ? st->pre.c0 : 0.0f);
+        const int t61 = (!t59);
+        const int t62 = (p->k1_min < st_k1_hat);
+        const int t63 = (st_k1_hat < p->k1_max);
+        const int t64 = (t62 && t63);
+        const int t65 = (t40 < p->Delta);
+        const int t66 = (t64 && t65);
+        const float t67 = (t66 ? st->pre.c1 : 0.0f);
+        const int t68 = (!t66);
+        const float t69 = (t68 ? p->theta1 : 0.0f);
+        const float t70 = t67 + t69;
+        const float t71 = (t61 ? t70 : 0.0f);
+        const float t72 = t60 + t71;
+        const float t73 = 1.0e-4f * t72;
+        const float t74 = st_k1_hat + t73;
+        const float t75 = (t58 ? t74 : 0.0f);
+        const float t76 = t57 + t75;
+        const float t77 = k2_hat * t39;
+        const int t78 = (0.0f < t77);
+        const int t79 = (t55 && t78);
+        const int t80 = (t77 < 0.0f);
+        const int t81 = (t56 && t80);
         /* aw_omega: omega held while the control is limited (docs/equations.md#sall-actuator-limits) */
-        const int aw_omega = (t81 || t83);
-        const float t84 = (aw_omega ? st_omega : 0.0f);
-        const int t85 = (!aw_omega);
-        const float t86 = 1.0e-4f * t79;
-        const float t87 = st_omega - t86;
-        const float t88 = (t85 ? t87 : 0.0f);
-        const float t89 = t84 + t88;
+        const int aw_omega = (t79 || t81);
+        const float t82 = (aw_omega ? st_omega : 0.0f);
+        const int t83 = (!aw_omega);
+        const float t84 = 1.0e-4f * t77;
+        const float t85 = st_omega - t84;
+        const float t86 = (t83 ? t85 : 0.0f);
+        const float t87 = t82 + t86;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_0_0_ = finite_bits_(t54) & finite_bits_(e) & finite_bits_(s) & finite_bits_(H_hat);
         const int finite_0_1_ = finite_bits_(st_k1_hat) & finite_bits_(k2_hat) & finite_bits_(st_omega) & finite_bits_(in_x);
-        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t78) & finite_bits_(t89) & finite_bits_(t4);
+        const int finite_0_2_ = finite_bits_(st_tde_y_0) & finite_bits_(t76) & finite_bits_(t87) & finite_bits_(t4);
         const int finite_0_3_ = finite_bits_(t12);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
         if (!finite_res_) {
@@ -550,8 +557,8 @@ pda_asta_fontsm_f32_status_t pda_asta_fontsm_f32_step(pda_asta_fontsm_f32_state_
         st->tde_y[0] = in_x;
         st->tde_y[1] = st_tde_y_0;
         st->tde_u = t54;
-        st->k1_hat = t78;
-        st->omega = t89;
+        st->k1_hat = t76;
+        st->omega = t87;
         st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int fontsm_f1_hist_w = (fontsm_f1_hist_h == 0) ? 198 : (fontsm_f1_hist_h - 1);
         st->fontsm_f1_hist[fontsm_f1_hist_w] = t4;

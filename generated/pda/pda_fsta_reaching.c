@@ -8,7 +8,7 @@
  * Sample time Ts = 0.0001 s.
  * Structural options (fixed in this code):
  *   u_limits = none  limits of u; none: not limited (docs/equations.md#sall-actuator-limits)
- * 15 arithmetic operations per step.
+ * 14 arithmetic operations per step (1 more, on the parameters only, in pda_fsta_reaching_prepare).
  */
 #include "pda_fsta_reaching.h"
 
@@ -59,6 +59,12 @@ void pda_fsta_reaching_params_default(pda_fsta_reaching_params_t *p)
     p->in_max.s_ref = 10000.0;
 }
 
+void pda_fsta_reaching_prepare(const pda_fsta_reaching_params_t *p, pda_fsta_reaching_prepared_t *pp)
+{
+    const double t0 = p->k3 / 2.0;
+    pp->c0 = t0;
+}
+
 void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p)
 {
     int i;
@@ -67,6 +73,7 @@ void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reachi
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    pda_fsta_reaching_prepare(p, &st->pre);
 }
 
 pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
@@ -91,7 +98,7 @@ pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st,
         const double st_omega = st->omega;
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
-        /* Intermediate terms (15) */
+        /* Intermediate terms (14) */
         const double t0 = in->s - in->s_ref;
         const double t1 = fabs(t0);
         const double t2 = pow(t1, p->p);
@@ -104,14 +111,13 @@ pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st,
         const double t9 = t6 + t8;
         /* sdot: FSTA reaching law ds/dt without the disturbance (Eq. 8) */
         const double sdot = st_omega - t9;
-        const double t10 = p->k3 / 2.0;
-        const double t11 = t10 * t3;
-        const double t12 = 0.0001 * t11;
-        const double t13 = st_omega - t12;
+        const double t10 = st->pre.c0 * t3;
+        const double t11 = 0.0001 * t10;
+        const double t12 = st_omega - t11;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t13);
+        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t12);
         if (!finite_res_) {
             out->u = st->held[0];
             out->omega = st->held[1];
@@ -119,7 +125,7 @@ pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st,
         }
         out->u = sdot;
         out->omega = st_omega;
-        st->omega = t13;
+        st->omega = t12;
         st->held[0] = sdot;
         st->held[1] = st_omega;
     }

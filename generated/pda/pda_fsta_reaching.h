@@ -8,7 +8,7 @@
  * Sample time Ts = 0.0001 s.
  * Structural options (fixed in this code):
  *   u_limits = none  limits of u; none: not limited (docs/equations.md#sall-actuator-limits)
- * 15 arithmetic operations per step.
+ * 14 arithmetic operations per step (1 more, on the parameters only, in pda_fsta_reaching_prepare).
  */
 #ifndef SMCGEN_PDA_FSTA_REACHING_H
 #define SMCGEN_PDA_FSTA_REACHING_H
@@ -69,10 +69,18 @@ typedef struct {
     pda_fsta_reaching_inputs_t in_max;
 } pda_fsta_reaching_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_fsta_reaching_prepare (1 operations) instead of at every step.
+ * pda_fsta_reaching_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (k3/2) */
+} pda_fsta_reaching_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_fsta_reaching_init before the first step.
  */
 typedef struct {
     double omega; /* super-twisting integral state omega (forward Euler) */
+    pda_fsta_reaching_prepared_t pre; /* prepared parameters (pda_fsta_reaching_prepare) */
     double held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } pda_fsta_reaching_state_t;
 
@@ -85,7 +93,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_fsta_reaching_params_default(pda_fsta_reaching_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_fsta_reaching_prepare(const pda_fsta_reaching_params_t *p, pda_fsta_reaching_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_fsta_reaching_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p);
 
 /* One control step at PDA_FSTA_REACHING_TS.  Returns a PDA_FSTA_REACHING_STATUS_* code. */

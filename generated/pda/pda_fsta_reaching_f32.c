@@ -9,7 +9,7 @@
  * Sample time Ts = 0.0001 s.
  * Structural options (fixed in this code):
  *   u_limits = none  limits of u; none: not limited (docs/equations.md#sall-actuator-limits)
- * 15 arithmetic operations per step.
+ * 14 arithmetic operations per step (1 more, on the parameters only, in pda_fsta_reaching_f32_prepare).
  */
 #include "pda_fsta_reaching_f32.h"
 
@@ -60,6 +60,12 @@ void pda_fsta_reaching_f32_params_default(pda_fsta_reaching_f32_params_t *p)
     p->in_max.s_ref = 1.0e4f;
 }
 
+void pda_fsta_reaching_f32_prepare(const pda_fsta_reaching_f32_params_t *p, pda_fsta_reaching_f32_prepared_t *pp)
+{
+    const float t0 = p->k3 / 2.0e0f;
+    pp->c0 = t0;
+}
+
 void pda_fsta_reaching_f32_init(pda_fsta_reaching_f32_state_t *st, const pda_fsta_reaching_f32_params_t *p)
 {
     int i;
@@ -68,6 +74,7 @@ void pda_fsta_reaching_f32_init(pda_fsta_reaching_f32_state_t *st, const pda_fst
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0f;
     }
+    pda_fsta_reaching_f32_prepare(p, &st->pre);
 }
 
 pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_state_t *st, const pda_fsta_reaching_f32_params_t *p,
@@ -92,7 +99,7 @@ pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_
         const float st_omega = st->omega;
         /* omega: super-twisting state (forward Euler) (docs/equations.md#sall-discretisation): st->omega */
 
-        /* Intermediate terms (15) */
+        /* Intermediate terms (14) */
         const float t0 = in->s - in->s_ref;
         const float t1 = fabsf(t0);
         const float t2 = powf(t1, p->p);
@@ -105,14 +112,13 @@ pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_
         const float t9 = t6 + t8;
         /* sdot: FSTA reaching law ds/dt without the disturbance (Eq. 8) */
         const float sdot = st_omega - t9;
-        const float t10 = p->k3 / 2.0e0f;
-        const float t11 = t10 * t3;
-        const float t12 = 1.0e-4f * t11;
-        const float t13 = st_omega - t12;
+        const float t10 = st->pre.c0 * t3;
+        const float t11 = 1.0e-4f * t10;
+        const float t12 = st_omega - t11;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t13);
+        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t12);
         if (!finite_res_) {
             out->u = st->held[0];
             out->omega = st->held[1];
@@ -120,7 +126,7 @@ pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_
         }
         out->u = sdot;
         out->omega = st_omega;
-        st->omega = t13;
+        st->omega = t12;
         st->held[0] = sdot;
         st->held[1] = st_omega;
     }

@@ -9,7 +9,7 @@
  * Sample time Ts = 0.0001 s.
  * Structural options (fixed in this code):
  *   u_limits = none  limits of u; none: not limited (docs/equations.md#sall-actuator-limits)
- * 15 arithmetic operations per step.
+ * 14 arithmetic operations per step (1 more, on the parameters only, in pda_fsta_reaching_f32_prepare).
  */
 #ifndef SMCGEN_PDA_FSTA_REACHING_F32_H
 #define SMCGEN_PDA_FSTA_REACHING_F32_H
@@ -70,10 +70,18 @@ typedef struct {
     pda_fsta_reaching_f32_inputs_t in_max;
 } pda_fsta_reaching_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_fsta_reaching_f32_prepare (1 operations) instead of at every step.
+ * pda_fsta_reaching_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float c0; /* (k3/2) */
+} pda_fsta_reaching_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_fsta_reaching_f32_init before the first step.
  */
 typedef struct {
     float omega; /* super-twisting integral state omega (forward Euler) */
+    pda_fsta_reaching_f32_prepared_t pre; /* prepared parameters (pda_fsta_reaching_f32_prepare) */
     float held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } pda_fsta_reaching_f32_state_t;
 
@@ -86,7 +94,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_fsta_reaching_f32_params_default(pda_fsta_reaching_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_fsta_reaching_f32_prepare(const pda_fsta_reaching_f32_params_t *p, pda_fsta_reaching_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_fsta_reaching_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_fsta_reaching_f32_init(pda_fsta_reaching_f32_state_t *st, const pda_fsta_reaching_f32_params_t *p);
 
 /* One control step at PDA_FSTA_REACHING_F32_TS.  Returns a PDA_FSTA_REACHING_F32_STATUS_* code. */

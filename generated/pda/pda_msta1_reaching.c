@@ -58,6 +58,12 @@ void pda_msta1_reaching_params_default(pda_msta1_reaching_params_t *p)
     p->in_max.s_ref = 10000.0;
 }
 
+void pda_msta1_reaching_prepare(const pda_msta1_reaching_params_t *p, pda_msta1_reaching_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void pda_msta1_reaching_init(pda_msta1_reaching_state_t *st, const pda_msta1_reaching_params_t *p)
 {
     int i;
@@ -66,6 +72,7 @@ void pda_msta1_reaching_init(pda_msta1_reaching_state_t *st, const pda_msta1_rea
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    pda_msta1_reaching_prepare(p, &st->pre);
 }
 
 pda_msta1_reaching_status_t pda_msta1_reaching_step(pda_msta1_reaching_state_t *st, const pda_msta1_reaching_params_t *p,

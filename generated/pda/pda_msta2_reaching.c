@@ -59,6 +59,12 @@ void pda_msta2_reaching_params_default(pda_msta2_reaching_params_t *p)
     p->in_max.s_ref = 10000.0;
 }
 
+void pda_msta2_reaching_prepare(const pda_msta2_reaching_params_t *p, pda_msta2_reaching_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p)
 {
     int i;
@@ -67,6 +73,7 @@ void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_rea
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    pda_msta2_reaching_prepare(p, &st->pre);
 }
 
 pda_msta2_reaching_status_t pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,

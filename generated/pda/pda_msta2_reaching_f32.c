@@ -60,6 +60,12 @@ void pda_msta2_reaching_f32_params_default(pda_msta2_reaching_f32_params_t *p)
     p->in_max.s_ref = 1.0e4f;
 }
 
+void pda_msta2_reaching_f32_prepare(const pda_msta2_reaching_f32_params_t *p, pda_msta2_reaching_f32_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0f;
+}
+
 void pda_msta2_reaching_f32_init(pda_msta2_reaching_f32_state_t *st, const pda_msta2_reaching_f32_params_t *p)
 {
     int i;
@@ -68,6 +74,7 @@ void pda_msta2_reaching_f32_init(pda_msta2_reaching_f32_state_t *st, const pda_m
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0f;
     }
+    pda_msta2_reaching_f32_prepare(p, &st->pre);
 }
 
 pda_msta2_reaching_f32_status_t pda_msta2_reaching_f32_step(pda_msta2_reaching_f32_state_t *st, const pda_msta2_reaching_f32_params_t *p,

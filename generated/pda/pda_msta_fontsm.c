@@ -75,6 +75,12 @@ void pda_msta_fontsm_params_default(pda_msta_fontsm_params_t *p)
     p->in_max.xd_ddot = 1000000.0;
 }
 
+void pda_msta_fontsm_prepare(const pda_msta_fontsm_params_t *p, pda_msta_fontsm_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void pda_msta_fontsm_init(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_params_t *p)
 {
     int i;
@@ -97,6 +103,7 @@ void pda_msta_fontsm_init(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_par
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_msta_fontsm_prepare(p, &st->pre);
 }
 
 pda_msta_fontsm_status_t pda_msta_fontsm_step(pda_msta_fontsm_state_t *st, const pda_msta_fontsm_params_t *p,

@@ -76,6 +76,12 @@ void pda_msta_fontsm_f32_params_default(pda_msta_fontsm_f32_params_t *p)
     p->in_max.xd_ddot = 1.0e6f;
 }
 
+void pda_msta_fontsm_f32_prepare(const pda_msta_fontsm_f32_params_t *p, pda_msta_fontsm_f32_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0f;
+}
+
 void pda_msta_fontsm_f32_init(pda_msta_fontsm_f32_state_t *st, const pda_msta_fontsm_f32_params_t *p)
 {
     int i;
@@ -98,6 +104,7 @@ void pda_msta_fontsm_f32_init(pda_msta_fontsm_f32_state_t *st, const pda_msta_fo
     }
     st->fontsm_f1_hist_head = 0;
     st->fontsm_f2_hist_head = 0;
+    pda_msta_fontsm_f32_prepare(p, &st->pre);
 }
 
 pda_msta_fontsm_f32_status_t pda_msta_fontsm_f32_step(pda_msta_fontsm_f32_state_t *st, const pda_msta_fontsm_f32_params_t *p,

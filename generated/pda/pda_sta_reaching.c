@@ -57,6 +57,12 @@ void pda_sta_reaching_params_default(pda_sta_reaching_params_t *p)
     p->in_max.s_ref = 10000.0;
 }
 
+void pda_sta_reaching_prepare(const pda_sta_reaching_params_t *p, pda_sta_reaching_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void pda_sta_reaching_init(pda_sta_reaching_state_t *st, const pda_sta_reaching_params_t *p)
 {
     int i;
@@ -65,6 +71,7 @@ void pda_sta_reaching_init(pda_sta_reaching_state_t *st, const pda_sta_reaching_
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    pda_sta_reaching_prepare(p, &st->pre);
 }
 
 pda_sta_reaching_status_t pda_sta_reaching_step(pda_sta_reaching_state_t *st, const pda_sta_reaching_params_t *p,

@@ -58,6 +58,12 @@ void pda_sta_reaching_f32_params_default(pda_sta_reaching_f32_params_t *p)
     p->in_max.s_ref = 1.0e4f;
 }
 
+void pda_sta_reaching_f32_prepare(const pda_sta_reaching_f32_params_t *p, pda_sta_reaching_f32_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0f;
+}
+
 void pda_sta_reaching_f32_init(pda_sta_reaching_f32_state_t *st, const pda_sta_reaching_f32_params_t *p)
 {
     int i;
@@ -66,6 +72,7 @@ void pda_sta_reaching_f32_init(pda_sta_reaching_f32_state_t *st, const pda_sta_r
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0f;
     }
+    pda_sta_reaching_f32_prepare(p, &st->pre);
 }
 
 pda_sta_reaching_f32_status_t pda_sta_reaching_f32_step(pda_sta_reaching_f32_state_t *st, const pda_sta_reaching_f32_params_t *p,

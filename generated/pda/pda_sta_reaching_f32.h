@@ -68,10 +68,18 @@ typedef struct {
     pda_sta_reaching_f32_inputs_t in_max;
 } pda_sta_reaching_f32_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_sta_reaching_f32_prepare (0 operations) instead of at every step.
+ * pda_sta_reaching_f32_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    float none_; /* the step has no parameter-only value */
+} pda_sta_reaching_f32_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_sta_reaching_f32_init before the first step.
  */
 typedef struct {
     float omega; /* super-twisting integral state omega (forward Euler) */
+    pda_sta_reaching_f32_prepared_t pre; /* prepared parameters (pda_sta_reaching_f32_prepare) */
     float held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } pda_sta_reaching_f32_state_t;
 
@@ -84,7 +92,12 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_sta_reaching_f32_params_default(pda_sta_reaching_f32_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_sta_reaching_f32_prepare(const pda_sta_reaching_f32_params_t *p, pda_sta_reaching_f32_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_sta_reaching_f32_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_sta_reaching_f32_init(pda_sta_reaching_f32_state_t *st, const pda_sta_reaching_f32_params_t *p);
 
 /* One control step at PDA_STA_REACHING_F32_TS.  Returns a PDA_STA_REACHING_F32_STATUS_* code. */
