@@ -19,14 +19,18 @@ import time
 import numpy as np
 
 from .codegen import pil as cpil
+from .codegen.build import EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS
+from .codegen.generate import law_prefix, law_sources
 from .core.params import SmcgenError
 from .core.simulate import input_sources
 from .core.tables import dump_json
 from .core.util import did_you_mean
 from .pipeline.registry import find_law, find_scenario
+from .pipeline.resources import struct_sizes
 from .pipeline.verify import law_scene
 
 DEFAULT_SAMPLES = 2000
+CORE_MHZ = 168  # the Cortex-M4F clock the share of the core is given for (e.g. STM32F4: 168 MHz)
 
 
 def law_inputs(case, sc, key: str, samples: int):
@@ -77,6 +81,11 @@ def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES
     rep = cpil.run_pil(prog, W, reference=cpil.law_program(cl.law, cl.values, "double"))
     d = rep.as_dict()
     d["prefix"] = d.pop("law")
+    d["structs"] = struct_sizes(M4F_CC, [*M4F_FLAGS, *EXACT_FLAGS, *FLOAT_FLAGS], law_sources(cl.law, "float").files,
+                                law_prefix(cl.law, "float"))
+    d["core"] = {"mhz": CORE_MHZ, "Ts": cl.law.Ts, "insns_per_sample": CORE_MHZ * 1e6 * cl.law.Ts,
+                 "share_max": d["insns"]["max"] / (CORE_MHZ * 1e6 * cl.law.Ts),
+                 "share_mean": d["insns"]["mean"] / (CORE_MHZ * 1e6 * cl.law.Ts)}
     out = {"law": key, "case": case.key, "scene": f"{case.key}:{sc.key}",
            "inputs": "law inputs of the double-precision Python reference closed loop, rounded to float32",
            "input_names": [s.name for s in cl.law.inputs], **d}
@@ -101,7 +110,11 @@ def _text(r: dict) -> str:
     lines.append(f"  status: {c['status_mismatches']} steps differ, {c['non_ok_steps']} non-OK steps on the target")
     i = r["insns"]
     lines.append(f"  instructions per step (SysTick, -icount shift=10): mean {i['mean']:.0f}, max {i['max']}, min {i['min']}")
+    co = r["core"]
+    lines.append(f"  share of a {co['mhz']} MHz core at Ts = {co['Ts']:g} s ({co['insns_per_sample']:.0f} instructions per "
+                 f"sample at one per cycle): max {100 * co['share_max']:.1f} %, mean {100 * co['share_mean']:.1f} %")
     lines.append(f"  stack high-water of the step calls: {r['stack_bytes']} B (the step's own frame: {r['step_frame']} B)")
+    lines.append(f"  RAM of one instance: state struct {r['structs']['state']} B, parameter struct {r['structs']['params']} B")
     im, lo = r["image"], r["law_object"]
     lines.append(f"  linked image .text {im['text']} B, .data {im['data']} B, .bss {im['bss']} B; "
                  f"law object .text {lo['text']} B, .data {lo['data']} B, .bss {lo['bss']} B")

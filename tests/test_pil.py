@@ -16,7 +16,7 @@ import pytest
 from smcgen.cli import main
 from smcgen.codegen import pil
 from smcgen.pil import law_inputs, pil_check
-from smcgen.pipeline.generate import law_operations
+from smcgen.pipeline.generate import law_of, law_operations
 from smcgen.pipeline.registry import find_law
 from smcgen.pipeline.resources import BUDGETS
 from smcgen.pipeline.verify import law_scene
@@ -66,6 +66,31 @@ def test_pil_figures_are_plausible(reports, key):
     assert r["law_object"]["data"] == 0 and r["law_object"]["bss"] == 0
     assert r["image"]["text"] > r["law_object"]["text"] > 0
     assert r["image"]["bss"] > 0 and r["wall_target_s"] > 0
+    # the share of a 168 MHz core and the instance's RAM (struct sizes of the M4F ABI)
+    co, law = r["core"], law_of(key)
+    assert co["mhz"] == 168 and co["Ts"] > 0
+    assert co["share_max"] == pytest.approx(i["max"] / (168e6 * co["Ts"]), rel=1e-12)
+    assert 0 < r["structs"]["params"] and 4 * law.nz <= r["structs"]["state"] < BUDGETS["m4f_state"]
+
+
+# The proposed laws at their paper's Ts on a 168 MHz Cortex-M4F at one instruction per cycle, with
+# the SOE fractional operator as the firmware option where the law has one:
+# seed 000 within half of the core, seeds 001 and 002 within a tenth (docs/firmware.md).
+FITS = [
+    ("gtestd_tde_anngfoftsmc_mfipidc", "gtestd:case2_soe_inf", 0.5),
+    ("fomr_fst_smc", None, 0.1),
+    pytest.param("pda_afsta_fontsm", "pda:cos_T1_soe_win", 0.1, marks=pytest.mark.xfail(
+        strict=True, reason="does not fit yet: 2119 instructions per step at most with the SOE-GL window operator "
+                            "(12.6 % of the core, budget 1680 at 100 us); its three powf calls take most of them")),
+]
+
+
+@TOOLS
+@pytest.mark.parametrize("key,scene,share", FITS)
+def test_proposed_law_fits_the_core(reports, key, scene, share):
+    r = reports[key] if scene is None else pil_check(key, scene, samples=200)
+    assert r["passed"], r["reasons"]
+    assert r["core"]["share_max"] <= share, (key, r["insns"], r["core"])
 
 
 @pytest.fixture(scope="module")

@@ -69,6 +69,24 @@ def _struct_sizes(cc: str, flags, files: dict, prefix: str) -> dict:
     return {"state": sizes["smcgen_sizeof_state"], "params": sizes["smcgen_sizeof_params"]}
 
 
+def struct_sizes(cc: str, flags, files: dict, prefix: str) -> dict:
+    """``{"state": bytes, "params": bytes}``: ``sizeof`` the law's state and parameter structs as ``cc``
+    with ``flags`` lays them out (read off a compiled probe object, nothing is run).
+
+    Parameters
+    ----------
+    cc : str
+        Compiler command.
+    flags : sequence of str
+        Its flags (the target's ABI decides the layout).
+    files : dict
+        The law's generated ``{file name: text}`` (the headers are used).
+    prefix : str
+        The law's C prefix.
+    """
+    return _struct_sizes(cc, flags, files, prefix)
+
+
 def _object(cc: str, flags, files: dict, prefix: str) -> dict:
     b = compile_c(cc, files, list(flags), "obj", name=f"res_{prefix}")
     sec = section_sizes(b.output, cc)
