@@ -81,7 +81,7 @@ FITS = [
     ("fomr_fst_smc", None, 0.1),
     pytest.param("pda_afsta_fontsm", "pda:cos_T1_soe_win", 0.1, marks=pytest.mark.xfail(
         strict=True, reason="does not fit yet: 2119 instructions per step at most with the SOE-GL window operator "
-                            "(12.6 % of the core, budget 1680 at 100 us); its three powf calls take most of them")),
+                            "(12.6 % of the core, budget 1680 at 100 us); see docs/firmware.md")),
 ]
 
 
