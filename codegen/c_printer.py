@@ -427,7 +427,7 @@ C_KEYWORDS = frozenset("""auto break case char const continue default do double 
 int long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while
 _Bool _Complex _Imaginary""".split())
 RESERVED = C_KEYWORDS | frozenset(MATH_FUNCTIONS.values()) | frozenset(n + "f" for n in MATH_FUNCTIONS.values()) | frozenset(
-    "p st in out i x u d theta x_next y NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit finite_in_ finite_out_ finite_res_ finite_bits_ "
+    "p st in out i x u d theta x_next y NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit finite_in_ finite_out_ finite_res_ finite_bits_ held_outputs_ "
     "memcpy uint32_t uint64_t int32_t int64_t UINT32_C UINT64_C "
     "main exit abort errno log2 log10 exp2 cbrt round trunc j0 j1 jn y0 y1 yn gamma lgamma tgamma remainder nan".split())
 """Names a named local never takes: C keywords, ``<math.h>`` names and the step's own identifiers."""

@@ -140,18 +140,24 @@ void fomr_dtsmc_f32_init(fomr_dtsmc_f32_state_t *st, const fomr_dtsmc_f32_params
     fomr_dtsmc_f32_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const fomr_dtsmc_f32_state_t *st, fomr_dtsmc_f32_outputs_t *out)
+{
+    out->delta_f = st->held[0];
+    out->M_z = st->held[1];
+    out->e_beta = st->held[2];
+    out->e_gamma = st->held[3];
+    out->s1 = st->held[4];
+    out->s2 = st->held[5];
+}
+
 fomr_dtsmc_f32_status_t fomr_dtsmc_f32_step(fomr_dtsmc_f32_state_t *st, const fomr_dtsmc_f32_params_t *p,
         const fomr_dtsmc_f32_inputs_t *in, fomr_dtsmc_f32_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+        held_outputs_(st, out);
         return FOMR_DTSMC_F32_STATUS_NONFINITE_INPUT;
     }
     if (in->beta < p->in_min.beta || in->beta > p->in_max.beta
@@ -160,12 +166,7 @@ fomr_dtsmc_f32_status_t fomr_dtsmc_f32_step(fomr_dtsmc_f32_state_t *st, const fo
         || in->gamma_r < p->in_min.gamma_r || in->gamma_r > p->in_max.gamma_r
         || in->beta_r_dot < p->in_min.beta_r_dot || in->beta_r_dot > p->in_max.beta_r_dot
         || in->gamma_r_dot < p->in_min.gamma_r_dot || in->gamma_r_dot > p->in_max.gamma_r_dot) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+        held_outputs_(st, out);
         return FOMR_DTSMC_F32_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -241,12 +242,7 @@ fomr_dtsmc_f32_status_t fomr_dtsmc_f32_step(fomr_dtsmc_f32_state_t *st, const fo
         const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
-            out->delta_f = st->held[0];
-            out->M_z = st->held[1];
-            out->e_beta = st->held[2];
-            out->e_gamma = st->held[3];
-            out->s1 = st->held[4];
-            out->s2 = st->held[5];
+            held_outputs_(st, out);
             return FOMR_DTSMC_F32_STATUS_NONFINITE_RESULT;
         }
         out->delta_f = U_0;

@@ -260,22 +260,28 @@ void fomr_fst_smc_init(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p)
     fomr_fst_smc_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const fomr_fst_smc_state_t *st, fomr_fst_smc_outputs_t *out)
+{
+    out->delta_f = st->held[0];
+    out->M_z = st->held[1];
+    out->e_beta = st->held[2];
+    out->e_gamma = st->held[3];
+    out->s1 = st->held[4];
+    out->s2 = st->held[5];
+    out->sigma1_1 = st->held[6];
+    out->sigma1_2 = st->held[7];
+    out->G1_hat = st->held[8];
+    out->G2_hat = st->held[9];
+}
+
 fomr_fst_smc_status_t fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
         const fomr_fst_smc_inputs_t *in, fomr_fst_smc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
-        out->sigma1_1 = st->held[6];
-        out->sigma1_2 = st->held[7];
-        out->G1_hat = st->held[8];
-        out->G2_hat = st->held[9];
+        held_outputs_(st, out);
         return FOMR_FST_SMC_STATUS_NONFINITE_INPUT;
     }
     if (in->beta < p->in_min.beta || in->beta > p->in_max.beta
@@ -284,16 +290,7 @@ fomr_fst_smc_status_t fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst
         || in->gamma_r < p->in_min.gamma_r || in->gamma_r > p->in_max.gamma_r
         || in->beta_r_dot < p->in_min.beta_r_dot || in->beta_r_dot > p->in_max.beta_r_dot
         || in->gamma_r_dot < p->in_min.gamma_r_dot || in->gamma_r_dot > p->in_max.gamma_r_dot) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
-        out->sigma1_1 = st->held[6];
-        out->sigma1_2 = st->held[7];
-        out->G1_hat = st->held[8];
-        out->G2_hat = st->held[9];
+        held_outputs_(st, out);
         return FOMR_FST_SMC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -2837,16 +2834,7 @@ fomr_fst_smc_status_t fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst
         const int finite_2_2_ = finite_1_8_;
         const int finite_res_ = finite_2_0_ & finite_2_1_ & finite_2_2_;
         if (!finite_res_) {
-            out->delta_f = st->held[0];
-            out->M_z = st->held[1];
-            out->e_beta = st->held[2];
-            out->e_gamma = st->held[3];
-            out->s1 = st->held[4];
-            out->s2 = st->held[5];
-            out->sigma1_1 = st->held[6];
-            out->sigma1_2 = st->held[7];
-            out->G1_hat = st->held[8];
-            out->G2_hat = st->held[9];
+            held_outputs_(st, out);
             return FOMR_FST_SMC_STATUS_NONFINITE_RESULT;
         }
         out->delta_f = U_0;

@@ -133,18 +133,24 @@ void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p)
     fomr_tsmc_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const fomr_tsmc_state_t *st, fomr_tsmc_outputs_t *out)
+{
+    out->delta_f = st->held[0];
+    out->M_z = st->held[1];
+    out->e_beta = st->held[2];
+    out->e_gamma = st->held[3];
+    out->s1 = st->held[4];
+    out->s2 = st->held[5];
+}
+
 fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
         const fomr_tsmc_inputs_t *in, fomr_tsmc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+        held_outputs_(st, out);
         return FOMR_TSMC_STATUS_NONFINITE_INPUT;
     }
     if (in->beta < p->in_min.beta || in->beta > p->in_max.beta
@@ -153,12 +159,7 @@ fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_
         || in->gamma_r < p->in_min.gamma_r || in->gamma_r > p->in_max.gamma_r
         || in->beta_r_dot < p->in_min.beta_r_dot || in->beta_r_dot > p->in_max.beta_r_dot
         || in->gamma_r_dot < p->in_min.gamma_r_dot || in->gamma_r_dot > p->in_max.gamma_r_dot) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+        held_outputs_(st, out);
         return FOMR_TSMC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -233,12 +234,7 @@ fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_
         const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
-            out->delta_f = st->held[0];
-            out->M_z = st->held[1];
-            out->e_beta = st->held[2];
-            out->e_gamma = st->held[3];
-            out->s1 = st->held[4];
-            out->s2 = st->held[5];
+            held_outputs_(st, out);
             return FOMR_TSMC_STATUS_NONFINITE_RESULT;
         }
         out->delta_f = U_0;

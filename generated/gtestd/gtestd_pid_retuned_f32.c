@@ -81,21 +81,26 @@ void gtestd_pid_retuned_f32_init(gtestd_pid_retuned_f32_state_t *st, const gtest
     gtestd_pid_retuned_f32_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_pid_retuned_f32_state_t *st, gtestd_pid_retuned_f32_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+}
+
 gtestd_pid_retuned_f32_status_t gtestd_pid_retuned_f32_step(gtestd_pid_retuned_f32_state_t *st, const gtestd_pid_retuned_f32_params_t *p,
         const gtestd_pid_retuned_f32_inputs_t *in, gtestd_pid_retuned_f32_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
+        held_outputs_(st, out);
         return GTESTD_PID_RETUNED_F32_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
+        held_outputs_(st, out);
         return GTESTD_PID_RETUNED_F32_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -128,8 +133,7 @@ gtestd_pid_retuned_f32_status_t gtestd_pid_retuned_f32_step(gtestd_pid_retuned_f
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_res_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(in_T1) & finite_bits_(int_e);
         if (!finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
+            held_outputs_(st, out);
             return GTESTD_PID_RETUNED_F32_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;

@@ -121,27 +121,29 @@ void gtestd_tde_anngfoftsmc_mfipidc_sat_f32_init(gtestd_tde_anngfoftsmc_mfipidc_
     gtestd_tde_anngfoftsmc_mfipidc_sat_f32_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_tde_anngfoftsmc_mfipidc_sat_f32_state_t *st, gtestd_tde_anngfoftsmc_mfipidc_sat_f32_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+    out->s = st->held[2];
+    out->G_hat = st->held[3];
+    out->g0_hat = st->held[4];
+}
+
 gtestd_tde_anngfoftsmc_mfipidc_sat_f32_status_t gtestd_tde_anngfoftsmc_mfipidc_sat_f32_step(gtestd_tde_anngfoftsmc_mfipidc_sat_f32_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_f32_params_t *p,
         const gtestd_tde_anngfoftsmc_mfipidc_sat_f32_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_sat_f32_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
-        out->g0_hat = st->held[4];
+        held_outputs_(st, out);
         return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_F32_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
-        out->g0_hat = st->held[4];
+        held_outputs_(st, out);
         return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_F32_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -756,11 +758,7 @@ gtestd_tde_anngfoftsmc_mfipidc_sat_f32_status_t gtestd_tde_anngfoftsmc_mfipidc_s
         const int finite_0_3_ = finite_bits_(t262) & finite_bits_(t264) & finite_bits_(t266) & finite_bits_(t268);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
         if (!finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
-            out->s = st->held[2];
-            out->G_hat = st->held[3];
-            out->g0_hat = st->held[4];
+            held_outputs_(st, out);
             return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_F32_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;

@@ -91,23 +91,27 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
     gtestd_tde_mfipidc_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_tde_mfipidc_state_t *st, gtestd_tde_mfipidc_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+    out->G_hat = st->held[2];
+}
+
 gtestd_tde_mfipidc_status_t gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
         const gtestd_tde_mfipidc_inputs_t *in, gtestd_tde_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->G_hat = st->held[2];
+        held_outputs_(st, out);
         return GTESTD_TDE_MFIPIDC_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->G_hat = st->held[2];
+        held_outputs_(st, out);
         return GTESTD_TDE_MFIPIDC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -158,9 +162,7 @@ gtestd_tde_mfipidc_status_t gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *
         const int finite_0_1_ = finite_bits_(int_e);
         const int finite_res_ = finite_0_0_ & finite_0_1_;
         if (!finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
-            out->G_hat = st->held[2];
+            held_outputs_(st, out);
             return GTESTD_TDE_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;

@@ -113,30 +113,31 @@ void pda_amsta_fontsm_init(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_
     pda_amsta_fontsm_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const pda_amsta_fontsm_state_t *st, pda_amsta_fontsm_outputs_t *out)
+{
+    out->u = st->held[0];
+    out->e = st->held[1];
+    out->s = st->held[2];
+    out->H_hat = st->held[3];
+    out->rho_hat = st->held[4];
+    out->omega = st->held[5];
+}
+
 pda_amsta_fontsm_status_t pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
         const pda_amsta_fontsm_inputs_t *in, pda_amsta_fontsm_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->x) & finite_bits_(in->xd) & finite_bits_(in->xd_dot) & finite_bits_(in->xd_ddot))) {
-        out->u = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->H_hat = st->held[3];
-        out->rho_hat = st->held[4];
-        out->omega = st->held[5];
+        held_outputs_(st, out);
         return PDA_AMSTA_FONTSM_STATUS_NONFINITE_INPUT;
     }
     if (in->x < p->in_min.x || in->x > p->in_max.x
         || in->xd < p->in_min.xd || in->xd > p->in_max.xd
         || in->xd_dot < p->in_min.xd_dot || in->xd_dot > p->in_max.xd_dot
         || in->xd_ddot < p->in_min.xd_ddot || in->xd_ddot > p->in_max.xd_ddot) {
-        out->u = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->H_hat = st->held[3];
-        out->rho_hat = st->held[4];
-        out->omega = st->held[5];
+        held_outputs_(st, out);
         return PDA_AMSTA_FONTSM_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -525,12 +526,7 @@ pda_amsta_fontsm_status_t pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, co
         const int finite_0_2_ = finite_bits_(t69) & finite_bits_(t80) & finite_bits_(t4) & finite_bits_(t12);
         const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_;
         if (!finite_res_) {
-            out->u = st->held[0];
-            out->e = st->held[1];
-            out->s = st->held[2];
-            out->H_hat = st->held[3];
-            out->rho_hat = st->held[4];
-            out->omega = st->held[5];
+            held_outputs_(st, out);
             return PDA_AMSTA_FONTSM_STATUS_NONFINITE_RESULT;
         }
         out->u = t56;

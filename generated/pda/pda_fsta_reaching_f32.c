@@ -77,20 +77,25 @@ void pda_fsta_reaching_f32_init(pda_fsta_reaching_f32_state_t *st, const pda_fst
     pda_fsta_reaching_f32_prepare(p, &st->pre);
 }
 
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const pda_fsta_reaching_f32_state_t *st, pda_fsta_reaching_f32_outputs_t *out)
+{
+    out->u = st->held[0];
+    out->omega = st->held[1];
+}
+
 pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_state_t *st, const pda_fsta_reaching_f32_params_t *p,
         const pda_fsta_reaching_f32_inputs_t *in, pda_fsta_reaching_f32_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
      * every input finite, tested on its bit pattern (finite_bits_) */
     if (!(finite_bits_(in->s) & finite_bits_(in->s_ref))) {
-        out->u = st->held[0];
-        out->omega = st->held[1];
+        held_outputs_(st, out);
         return PDA_FSTA_REACHING_F32_STATUS_NONFINITE_INPUT;
     }
     if (in->s < p->in_min.s || in->s > p->in_max.s
         || in->s_ref < p->in_min.s_ref || in->s_ref > p->in_max.s_ref) {
-        out->u = st->held[0];
-        out->omega = st->held[1];
+        held_outputs_(st, out);
         return PDA_FSTA_REACHING_F32_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -120,8 +125,7 @@ pda_fsta_reaching_f32_status_t pda_fsta_reaching_f32_step(pda_fsta_reaching_f32_
         /* smcgen guard: every output and every stored value of the next state must be finite */
         const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t12);
         if (!finite_res_) {
-            out->u = st->held[0];
-            out->omega = st->held[1];
+            held_outputs_(st, out);
             return PDA_FSTA_REACHING_F32_STATUS_NONFINITE_RESULT;
         }
         out->u = sdot;
