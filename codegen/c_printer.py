@@ -77,6 +77,9 @@ MATH_FUNCTIONS = {
 
 INFIX = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
 COMPARISONS = {ca.OP_LT: "<", ca.OP_LE: "<=", ca.OP_EQ: "==", ca.OP_NE: "!="}
+FLAG_OPS = frozenset(COMPARISONS) | {ca.OP_NOT, ca.OP_AND, ca.OP_OR}
+"""Operations whose value is a truth value: printed as an ``int`` flag (0 or 1), converted to the real
+type only where a real is needed (arithmetic, a store), the same value CasADi's 0.0 / 1.0."""
 
 
 def comment_safe(text: str) -> str:
@@ -234,7 +237,15 @@ class PrintedFunction:
         Statements in :attr:`body` (loops count their accumulators).
     comment_sites : list of (str, str)
         ``(comment, where)`` for every comment given: ``"statement"``, ``"loop"``, ``"input"``,
-        ``"constant"`` or ``"unused"`` (its value reaches no output).
+        ``"constant"``, ``"prepared"`` (a parameter-only value, computed by the prepare function) or
+        ``"unused"`` (its value reaches no output).
+    prepared : list of (int, str)
+        With ``prepare``: the hoisted parameter-only values the statements read, as (instruction,
+        field name), in CasADi's order.
+    prepared_exprs : list of casadi.SX
+        Their expressions (in the function's own input symbols), for the prepare function.
+    emitted : list of int
+        The instructions printed as statements (loop bodies excluded: they read state arrays).
     """
 
     loads: list[str]
@@ -246,6 +257,9 @@ class PrintedFunction:
     unstored: dict[int, dict[int, str]] | None = None
     n_statements: int = 0
     comment_sites: list[tuple[str, str]] | None = None
+    prepared: list[tuple[int, str]] | None = None
+    prepared_exprs: list | None = None
+    emitted: list[int] | None = None
 
     @property
     def lines(self) -> list[str]:
@@ -351,6 +365,39 @@ class CPrinter:
     def _print_Or(self, a, b):
         return f"(({self.cfg.real})(({a} != {self.zero}) || ({b} != {self.zero})))"
 
+    def flag_expression(self, op: int, a: str, b: str | None = None) -> str:
+        """The C ``int`` expression (0 or 1) of a truth-valued operation (:data:`FLAG_OPS`).
+
+        Parameters
+        ----------
+        op : int
+            CasADi operation code.
+        a, b : str
+            For a comparison the real operand texts; for ``not``, ``and``, ``or`` the condition texts
+            (:meth:`condition`).
+        """
+        if op in COMPARISONS:
+            return f"({a} {COMPARISONS[op]} {b})"
+        if op == ca.OP_NOT:
+            return f"(!{a})"
+        if op == ca.OP_AND:
+            return f"({a} && {b})"
+        if op == ca.OP_OR:
+            return f"({a} || {b})"
+        raise UnsupportedOperation(f"CasADi operation {ir.OP_NAMES.get(op, op)} is not truth-valued")
+
+    def condition(self, text: str, flag: bool) -> str:
+        """``text`` as a C condition: a flag as it is, a real as ``(x != 0)`` (CasADi's truth).
+
+        Parameters
+        ----------
+        text : str
+            An operand text.
+        flag : bool
+            Whether it is an ``int`` flag.
+        """
+        return text if flag else f"({text} != {self.zero})"
+
 
 def _method(op: int) -> str:
     """``_print_<Op>``: the CPrinter method of a CasADi operation (``OP_IF_ELSE_ZERO`` -> ``_print_IfElseZero``)."""
@@ -380,7 +427,8 @@ C_KEYWORDS = frozenset("""auto break case char const continue default do double 
 int long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while
 _Bool _Complex _Imaginary""".split())
 RESERVED = C_KEYWORDS | frozenset(MATH_FUNCTIONS.values()) | frozenset(n + "f" for n in MATH_FUNCTIONS.values()) | frozenset(
-    "p st in out i x u d theta x_next y NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit finite_in_ finite_out_ "
+    "p st in out i x u d theta x_next y NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit finite_in_ finite_out_ finite_res_ finite_bits_ held_outputs_ "
+    "memcpy uint32_t uint64_t int32_t int64_t UINT32_C UINT64_C "
     "main exit abort errno log2 log10 exp2 cbrt round trunc j0 j1 jn y0 y1 yn gamma lgamma tgamma remainder nan".split())
 """Names a named local never takes: C keywords, ``<math.h>`` names and the step's own identifiers."""
 
@@ -429,7 +477,8 @@ def _comment_targets(f: ca.Function, comments: Sequence[Comment]):
 
 
 def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: list[list[str | None]], cfg: CConfig,
-                   arrays: Sequence[ArrayView] = (), comments: Sequence[Comment] = ()) -> PrintedFunction:
+                   arrays: Sequence[ArrayView] = (), comments: Sequence[Comment] = (), prepare: int | None = None,
+                   prepared_ref: str = "st->pre.") -> PrintedFunction:
     """C statements computing ``f``; ``input_refs[i][nz]`` / ``output_refs[o][nz]`` are C expressions.
 
     Parameters
@@ -454,6 +503,13 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
         order, so the result is the same, bit for bit.
     comments : sequence of Comment, optional
         Printed before the statement computing each quantity (see :attr:`PrintedFunction.comment_sites`).
+    prepare : int, optional
+        An input (the parameters) whose parameter-only operations are hoisted out
+        (:func:`smcgen.codegen.ir.parameter_only`): every such value a remaining statement or a store
+        needs is read as ``prepared_ref + field`` (:attr:`PrintedFunction.prepared`), and the
+        operations only those values need are not printed.
+    prepared_ref : str, optional
+        C text before the field name of a prepared value.
 
     Returns
     -------
@@ -478,7 +534,15 @@ def print_function(f: ca.Function, input_refs: list[list[str]], output_refs: lis
     prog = ir.from_casadi(f)
     if cfg.cse:
         prog = ir.eliminate_common_subexpressions(prog)
-    return _Emitter(prog, input_refs, output_refs, cfg, arrays, _comment_targets(f, comments if cfg.comments else ())).run()
+    em = _Emitter(prog, input_refs, output_refs, cfg, arrays, _comment_targets(f, comments if cfg.comments else ()))
+    if prepare is not None:
+        em.pure = ir.parameter_only(prog, prepare)
+        em.prepared_ref = prepared_ref
+    out = em.run()
+    if prepare is not None:
+        sx = f.instructions_sx()
+        out.prepared_exprs = [sx[k] for k, _ in out.prepared]
+    return out
 
 
 class _Emitter:
@@ -497,6 +561,10 @@ class _Emitter:
         self.n_loops = 0
         self.taken: set[str] = set(RESERVED) | set(cfg.reserved)
         self.preferred: dict[int, str] = {}
+        self.flags: set[int] = set()  # instructions printed as int flags (FLAG_OPS)
+        self.pure: list[bool] | None = None  # parameter-only instructions (hoisted), when preparing
+        self.prepared_ref = ""
+        self.emitted: list[int] = []
 
     # values ----------------------------------------------------------------------------------
     def ref(self, k: int) -> str:
@@ -510,6 +578,16 @@ class _Emitter:
             i, nz = ins.input
             return self.input_refs[i][nz]
         raise UnsupportedOperation(f"{self.prog.name}: value of instruction {k} used before it is computed")
+
+    def real_ref(self, k: int) -> str:
+        """:meth:`ref` as a real: an ``int`` flag converted (exactly) to the real type."""
+        if k in self.flags:
+            return f"(({self.cfg.real}){self.names[k]})"
+        return self.ref(k)
+
+    def cond_ref(self, k: int) -> str:
+        """:meth:`ref` as a C condition (nonzero is true)."""
+        return self.printer.condition(self.ref(k), k in self.flags)
 
     def new_name(self, preferred: str = "") -> str:
         """``preferred`` when it is a free C identifier (and not a temporary's pattern), else the next ``t<n>``."""
@@ -545,23 +623,50 @@ class _Emitter:
         for members in fused:
             anchor[max(groups[g].anchor for g in members)] = members
         written = [s for s in prog.stores if self.output_refs[s.output][s.nonzero] is not None]
-        alive = [False] * len(prog)
-        glive = [False] * len(groups)
-        stack = [s.source for s in written]
-        while stack:  # liveness on the graph with each loop condensed to its results
-            k = stack.pop()
-            if alive[k]:
-                continue
-            alive[k] = True
-            if k in looped:
-                g = provided.get(k, looped[k])
-                if not glive[g]:
-                    glive[g] = True
-                    stack.extend(groups[g].seeds(prog))
-                continue
-            stack.extend(prog[k].args)
+
+        def liveness(stop):
+            alive = [False] * len(prog)
+            glive = [False] * len(groups)
+            stack = [s.source for s in written]
+            while stack:  # liveness on the graph with each loop condensed to its results
+                k = stack.pop()
+                if alive[k]:
+                    continue
+                alive[k] = True
+                if k in stop:
+                    continue
+                if k in looped:
+                    g = provided.get(k, looped[k])
+                    if not glive[g]:
+                        glive[g] = True
+                        stack.extend(groups[g].seeds(prog))
+                    continue
+                stack.extend(prog[k].args)
+            return alive, glive
+
+        alive, glive = liveness(set())
         leaf = [ins.is_leaf for ins in prog.instructions]
+        prepared: list[tuple[int, str]] = []
+        if self.pure is not None:  # hoist: the parameter-only values a remaining operation or a store reads
+            pure, users = self.pure, prog.users()
+            frontier = [k for k in range(len(prog)) if alive[k] and pure[k]
+                        and any(u == -1 or (not pure[u] and (alive[u] or u in looped)) for u in users[k])]
+            alive, glive = liveness(set(frontier))
+            names = {}
+            for c, kind, key in self.comments:  # a tagged value keeps its tag's name
+                if kind == "op" and key is not None and c.name:
+                    names.setdefault(prog.same.get(key, key), c.name)
+            taken = set(RESERVED)
+            for i, k in enumerate(frontier):
+                name = names.get(k, "")
+                if not name or name in taken or local_name(name) != name:
+                    name = f"c{i}"
+                taken.add(name)
+                prepared.append((k, name))
+                self.names[k] = self.prepared_ref + name
+                leaf[k] = True
         n_loads = sum(1 for k, ins in enumerate(prog.instructions) if alive[k] and ins.op == ca.OP_INPUT and k not in looped)
+        n_loads += len(prepared)
 
         # inputs section: leaves copied into an output are read into locals first (outputs may alias inputs)
         loads: list[str] = []
@@ -579,7 +684,9 @@ class _Emitter:
             text = self.printer.comment(c.text)
             if kind == "op" and key is not None:
                 rep = prog.same.get(key, key)
-                if rep in looped and glive[looped[rep]]:
+                if self.pure is not None and self.pure[rep]:
+                    sites.append((c.text, "prepared"))
+                elif rep in looped and glive[looped[rep]]:
                     loop_notes.setdefault(looped[rep], []).append(text)
                     sites.append((c.text, "loop"))
                 elif alive[rep]:
@@ -620,12 +727,23 @@ class _Emitter:
                         done[r] = True
                 return
             ins = prog[key]
-            a = self.ref(ins.args[0]) if len(ins.args) > 0 else None
-            b = self.ref(ins.args[1]) if len(ins.args) > 1 else None
             body.extend(notes.get(key, []))
             name = self.new_name(self.preferred.get(key, ""))
-            body.append(f"const {real} {name} = {self.printer.expression(ins.op, a, b)};")
+            if ins.op in FLAG_OPS:
+                get = self.real_ref if ins.op in COMPARISONS else self.cond_ref
+                ops = [get(j) for j in ins.args]
+                body.append(f"const int {name} = {self.printer.flag_expression(ins.op, *ops)};")
+                self.flags.add(key)
+            else:
+                a = self.real_ref(ins.args[0]) if len(ins.args) > 0 else None
+                b = self.real_ref(ins.args[1]) if len(ins.args) > 1 else None
+                if ins.op == ca.OP_IF_ELSE_ZERO:
+                    text = f"({self.cond_ref(ins.args[0])} ? {b} : {self.printer.zero})"
+                else:
+                    text = self.printer.expression(ins.op, a, b)
+                body.append(f"const {real} {name} = {text};")
             self.names[key] = name
+            self.emitted.append(key)
             done[key] = True
             self.n_ops += 1
             self.n_statements += 1
@@ -667,11 +785,11 @@ class _Emitter:
             if ref is None:
                 continue
             if isinstance(ref, Kept):
-                unstored.setdefault(s.output, {})[s.nonzero] = self.ref(s.source)
+                unstored.setdefault(s.output, {})[s.nonzero] = self.real_ref(s.source)
                 continue
-            stores.setdefault(s.output, []).append((ref, self.ref(s.source)))
+            stores.setdefault(s.output, []).append((ref, self.real_ref(s.source)))
         return PrintedFunction(loads, body, stores, self.n_ops, dict(sorted(self.counts.items())), n_loads, unstored,
-                               self.n_statements, sites)
+                               self.n_statements, sites, prepared if self.pure is not None else None, None, self.emitted)
 
     def loop_lines(self, members, alive) -> list[str]:
         """One loop for fused groups: one interleaved constant table, one accumulator per chain."""
@@ -702,7 +820,7 @@ class _Emitter:
             off = c.elems[0] - groups[g].chains[0].elems[0]
             acc = f"{pre}a{n}_{q}"
             accs.append(acc)
-            lines.append(f"{real} {acc} = {self.ref(prog[c.steps[0]].args[0])};")
+            lines.append(f"{real} {acc} = {self.real_ref(prog[c.steps[0]].args[0])};")
             wi = f"{total} * {ii} + {q}" if total > 1 else ii
             xi = (f"{stride} * {ii}" if stride > 1 else ii) + (f" + {off}" if off else "")
             body.append(f"    {acc} = {acc} + {ww}[{wi}] * {xs[g]}[{xi}];")

@@ -68,6 +68,39 @@ def ring_slots(law: Law, ring_min: int = RING_MIN) -> list[str]:
     return [s.name for s in law.slots if s.size >= ring_min and is_shift_register(s)]
 
 
+COUNTER_MAX = 2**32 - 1  # UINT32_MAX: a slot advanced to fmin(k + 1, COUNTER_MAX) is a uint32_t in C
+
+
+def is_counter(slot) -> bool:
+    """``slot.next == fmin(slot + 1, 2^32 - 1)`` from 0, structurally: a saturating sample counter.
+
+    The C stores it as a ``uint32_t`` advanced by ``k < UINT32_MAX ? k + 1 : k``, the same values as
+    the reference's (integers below 2^32 are exact in double).
+
+    Parameters
+    ----------
+    slot : Slot
+        A state slot of a built law.
+    """
+    if slot.size != 1 or slot.next is None or isinstance(slot.init, str) or np.ndim(slot.init) != 0 \
+            or float(slot.init) != 0.0:
+        return False
+    z, cap = slot.sym[0], float(COUNTER_MAX)
+    return any(bool(ca.is_equal(slot.next[0], e, 3)) for e in (ca.fmin(z + 1.0, cap), ca.fmin(cap, z + 1.0),
+                                                                 ca.fmin(1.0 + z, cap), ca.fmin(cap, 1.0 + z)))
+
+
+def counter_slots(law: Law) -> list[str]:
+    """Names of the law's sample-counter slots (:func:`is_counter`), ``uint32_t`` in the C state struct.
+
+    Parameters
+    ----------
+    law : Law
+        The law.
+    """
+    return [s.name for s in law.slots if is_counter(s)]
+
+
 def _head_type(n: int) -> str:
     return "int" if 2 * n <= 32767 else "long"
 
@@ -174,6 +207,8 @@ class SlotField:
         Reals allocated.
     head_type : str
         C type of the ring head.
+    ctype : str
+        C type of the field: the real type, or ``uint32_t`` for a sample counter (:func:`is_counter`).
     """
 
     name: str
@@ -183,6 +218,7 @@ class SlotField:
     ring: bool
     alloc: int
     head_type: str
+    ctype: str = "double"
 
 
 @dataclass(frozen=True)
@@ -255,14 +291,21 @@ class StepGuard:
         Per input, its accepted range (:attr:`~smcgen.core.law.Law.input_ranges`).
     range_test : str
         The C condition "an input is out of range" (``0`` without inputs).
+    finite_test : str
+        The C condition "every input is finite" on the bit patterns (``1`` without inputs).
     result_lines : tuple of str
-        The C lines computing ``finite_res_`` from every output and every stored value of the next
-        state (each once): the step commits nothing unless all of them are finite.
+        The C lines computing ``finite_res_`` (an int, 1 when finite) from every output and every
+        stored value of the next state (each once): the step commits nothing unless all are finite.
+    bits_type, exp_mask : str
+        The unsigned integer type of the real's bit pattern and the C literal of its exponent field.
     """
 
     ranges: tuple[InputRange, ...]
     range_test: str
+    finite_test: str
     result_lines: tuple[str, ...]
+    bits_type: str = "uint64_t"
+    exp_mask: str = "UINT64_C(0x7ff0000000000000)"
 
 
 def _range_text(lo: float, hi: float, unit: str) -> str:
@@ -271,10 +314,11 @@ def _range_text(lo: float, hi: float, unit: str) -> str:
     return f"{num(lo)} .. {num(hi)} {unit if unit not in ('-', '') else ''}".rstrip()
 
 
-def _finite_sum(locs: list[str], real: str, width: int = 4) -> list[str]:
-    """C lines ending in ``finite_res_ = sum of (x - x)`` over ``locs``: NaN iff one of them is NaN
-    or +/-Inf.  Summed as a tree of ``width``-term groups (short dependency chains)."""
-    terms = [f"({x} - {x})" for x in locs] or [f"({real})0"]
+def _finite_all(locs: list[str], width: int = 4) -> list[str]:
+    """C lines ending in ``finite_res_ = finite_bits_(x) & ...`` over ``locs``: 0 iff one of them is
+    NaN or +/-Inf, tested on the bit pattern (:func:`finite_bits_` of law.c.jinja, which survives
+    ``-ffinite-math-only``).  Combined as a tree of ``width``-term groups (short dependency chains)."""
+    terms = [f"finite_bits_({x})" for x in locs] or ["1"]
     lines: list[str] = []
     level = 0
     while len(terms) > width:
@@ -282,10 +326,10 @@ def _finite_sum(locs: list[str], real: str, width: int = 4) -> list[str]:
         terms = []
         for j, g in enumerate(groups):
             name = f"finite_{level}_{j}_"
-            lines.append(f"const {real} {name} = {' + '.join(g)};")
+            lines.append(f"const int {name} = {' & '.join(g)};")
             terms.append(name)
         level += 1
-    lines.append(f"const {real} finite_res_ = {' + '.join(terms)};")
+    lines.append(f"const int finite_res_ = {' & '.join(terms)};")
     return lines
 
 
@@ -309,7 +353,10 @@ def step_guard(law: Law, cfg: CConfig, result_values: list[str]) -> StepGuard:
         ranges.append(InputRange(s.name, cfg.literal(lo), cfg.literal(hi),
                                  comment_safe(f"accepted {_range_text(lo, hi, s.unit)}: {law.input_range_reason(s.name)}")))
     test = "\n        || ".join(f"in->{r.name} < p->in_min.{r.name} || in->{r.name} > p->in_max.{r.name}" for r in ranges)
-    return StepGuard(tuple(ranges), test or "0", tuple(_finite_sum(list(dict.fromkeys(result_values)), cfg.real)))
+    finite = " & ".join(f"finite_bits_(in->{r.name})" for r in ranges)
+    bits, mask = ("uint64_t", "UINT64_C(0x7ff0000000000000)") if cfg.real == "double" else ("uint32_t", "UINT32_C(0x7f800000)")
+    return StepGuard(tuple(ranges), test or "0", finite or "1", tuple(_finite_all(list(dict.fromkeys(result_values)))),
+                     bits, mask)
 
 
 @dataclass(frozen=True)
@@ -347,6 +394,77 @@ class StepCode:
 
 
 @dataclass(frozen=True)
+class PreparedField:
+    """One field of the prepared-parameter struct: a parameter-only value of the step.
+
+    Attributes
+    ----------
+    name : str
+        Field name (the tag's name when the value is tagged, else ``c<n>``).
+    doc : str
+        Its expression in the parameters (comment-safe, shortened).
+    """
+
+    name: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class PreparedCode:
+    """``<law>_prepare``: the step's parameter-only values, computed once per parameter set.
+
+    Attributes
+    ----------
+    fields : tuple of PreparedField
+        The struct ``<law>_prepared_t`` (empty: the step has no parameter-only operation).
+    lines : tuple of str
+        The body: statements then the stores ``pp->field = value;``.
+    n_operations : int
+        Arithmetic operations of the body (taken out of the step).
+    reads_params : bool
+        The body reads ``p`` (else it is marked unused).
+    """
+
+    fields: tuple[PreparedField, ...]
+    lines: tuple[str, ...]
+    n_operations: int
+    reads_params: bool
+
+
+def _short(text: str, n: int = 110) -> str:
+    t = comment_safe(text)
+    return t if len(t) <= n else t[: n - 4] + " ..."
+
+
+def prepared_code(law: Law, printed, cfg: CConfig) -> PreparedCode:
+    """The :class:`PreparedCode` of a step printed with ``prepare`` (its hoisted values).
+
+    The values are printed from their own CasADi expressions, operation for operation, so the step
+    reads the bits it would have computed itself.
+
+    Parameters
+    ----------
+    law : Law
+        The law (its parameters and tags).
+    printed : PrintedFunction
+        The step printed with ``prepare=2`` (the parameter input).
+    cfg : CConfig
+        The precision.
+    """
+    if not printed.prepared:
+        return PreparedCode((), (), 0, False)
+    f = law.step_function
+    g = ca.Function(f"{law.name}_prepare", [f.sx_in(2)], list(printed.prepared_exprs))
+    p_refs = [f"p->{n}" for n in law.params.names]
+    pre = print_function(g, [p_refs], [[f"pp->{name}"] for _, name in printed.prepared], cfg, comments=law_comments(law))
+    lines = tuple(pre.lines + pre.store_lines())
+    named = ca.vertcat(*[ca.SX.sym(n) for n in law.params.names])  # the expressions in the parameters' names
+    shown = ca.substitute(list(printed.prepared_exprs), [f.sx_in(2)], [named])
+    fields = tuple(PreparedField(name, _short(str(e))) for (_, name), e in zip(printed.prepared, shown))
+    return PreparedCode(fields, lines, pre.n_operations, any("p->" in ln for ln in lines))
+
+
+@dataclass(frozen=True)
 class LawSpec:
     """Everything ``law.h.jinja`` and ``law.c.jinja`` print, for one law in one precision.
 
@@ -380,6 +498,8 @@ class LawSpec:
         The step body.
     guard : StepGuard
         The step's guard (input ranges, finite results).
+    prepared : PreparedCode
+        ``<prefix>_prepare`` and the struct ``<prefix>_prepared_t`` it fills.
     """
 
     header: FileHeader
@@ -400,6 +520,7 @@ class LawSpec:
     defaults_are: str
     step: StepCode
     guard: StepGuard
+    prepared: PreparedCode = PreparedCode((), (), 0, False)
 
 
 @dataclass(frozen=True)
@@ -471,12 +592,15 @@ class LoopSlot:
         Values and position in ``z``.
     ring : bool
         Stored as a ring buffer.
+    counter : bool
+        A ``uint32_t`` sample counter (:func:`is_counter`).
     """
 
     name: str
     size: int
     offset: int
     ring: bool
+    counter: bool = False
 
 
 @dataclass(frozen=True)
@@ -608,7 +732,7 @@ def law_comments(law: Law) -> list[Comment]:
 
 def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None,
              defaults: Mapping[str, float] | None = None, ring_buffers: bool = True, loops: bool = True,
-             cse: bool = True, defaults_doc: str | None = None):
+             cse: bool = True, defaults_doc: str | None = None, prepare: bool = True):
     """The :class:`LawSpec` of ``law`` and the printer's result (for its figures).
 
     Parameters
@@ -630,6 +754,9 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     defaults_doc : str, optional
         What ``<prefix>_params_default`` fills in; default "the paper's parameter values" for a
         paper's law, "the defaults: the law's parameter values" otherwise.
+    prepare : bool, optional
+        Hoist the parameter-only operations of the step into ``<prefix>_prepare`` (prepared
+        parameters in ``st->pre``, :func:`prepared_code`).
 
     Returns
     -------
@@ -639,6 +766,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     values = law.resolve(defaults)
     f = law.step_function
     ring_names = set(ring_slots(law)) if ring_buffers else set()
+    counters = set(counter_slots(law))
     ring_locals = tuple(f"{n}_{x}" for n in sorted(ring_names) for x in ("h", "r", "w"))
     cfg = CConfig(precision, loops=loops, cse=cse, reserved=ring_locals)
     z_refs: list[str] = []
@@ -653,6 +781,9 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
             z_refs += [f"{s.name}_r[{i}]" for i in range(s.size)]
             zn_refs += [KEEP] + [None] * (s.size - 1)
             ring_at.append((s.name, s.size, off))
+        elif s.name in counters:  # read as a real (exact below 2^24 in float), advanced in integers
+            z_refs.append(f"(({cfg.real})st->{s.name})")
+            zn_refs.append(None)
         else:
             refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
             z_refs += refs
@@ -669,7 +800,8 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
     printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays,
-                             comments=law_comments(law))
+                             comments=law_comments(law), prepare=2 if prepare else None, prepared_ref="st->pre.")
+    prep = prepared_code(law, printed, cfg)
     text = "\n".join(printed.lines)
     rings = tuple(RingBuffer(name, n, _head_type(n), printed.unstored[1][off], re.search(rf"\b{name}_r\b", text) is not None)
                   for name, n, off in ring_at)
@@ -682,19 +814,27 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
         else:
             raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
         ring = s.name in ring_names
+        if s.name in counters:
+            slots.append(SlotField(s.name, 1, comment_safe(f"{s.doc}: uint32_t, advanced by 1 per OK step up to "
+                                                           f"UINT32_MAX = {COUNTER_MAX}, then held there ({COUNTER_MAX * law.Ts / 3600:.4g} h "
+                                                           "at Ts); no wrap"), "0u", False, 1, _head_type(1), "uint32_t"))
+            continue
         slots.append(SlotField(s.name, s.size, comment_safe(s.doc), init, ring, 2 * s.size if ring else s.size,
-                               _head_type(s.size)))
+                               _head_type(s.size), cfg.real))
     values_out = printed.locals_of(0)
     step = StepCode(
         loads=tuple(printed.loads), terms=tuple(printed.body), n_terms=printed.n_statements,
         outputs=tuple(printed.store_lines([0])), output_values=tuple(values_out),
-        state_update=tuple(printed.store_lines([1])), n_operations=printed.n_operations,
+        state_update=tuple(printed.store_lines([1]) + [f"st->{n} = (st->{n} < UINT32_MAX) ? (uint32_t)(st->{n} + 1u) : st->{n};"
+                                                        for n in sorted(counters)]),
+        n_operations=printed.n_operations,
         comment_sites=tuple(printed.comment_sites or ()),
     )
     header = FileHeader(
         "law", comment_safe(law.title), comment_safe(law.source), precision,
         tuple([comment_safe(n) for n in (notes or []) + precision_notes(law, precision)] + option_notes(law)
-              + [f"{printed.n_operations} arithmetic operations per step."]
+              + [f"{printed.n_operations} arithmetic operations per step"
+                 + (f" ({prep.n_operations} more, on the parameters only, in {prefix}_prepare)." if prep.fields else ".")]
               + ([f"Ring buffers (mirrored, no copying of the history): {', '.join(sorted(ring_names))}."] if ring_names else [])),
     )
     spec = LawSpec(
@@ -712,6 +852,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
         index_type="int" if max([sl.alloc for sl in slots] + [1]) <= 32767 else "long",
         defaults_are=comment_safe(defaults_doc) if defaults_doc is not None else _defaults_are(law), step=step,
         guard=step_guard(law, cfg, printed.locals_of(0) + printed.locals_of(1) + [r.value for r in rings]),
+        prepared=prep,
     )
     return spec, printed
 
@@ -770,7 +911,7 @@ def loop_spec(law: Law, plant: Plant, exo_names: list[str], ring_buffers: bool =
     rings = set(ring_slots(law)) if ring_buffers else set()
     slots, off = [], 0
     for s in law.slots:
-        slots.append(LoopSlot(s.name, s.size, off, s.name in rings))
+        slots.append(LoopSlot(s.name, s.size, off, s.name in rings, is_counter(s)))
         off += s.size
     stride = max(len(exo_names) + (plant.ny if noise else 0), 1)
     assign = tuple((s.name, f"exo[k * {stride} + {i}]" if kind == "exo" else f"y[{i}]")
@@ -817,11 +958,14 @@ class DriverSlot:
     name : str
         Slot name.
     alloc : int
-        Reals allocated (a ring buffer twice its size).
+        Values allocated (a ring buffer twice its size).
+    counter : bool
+        A ``uint32_t`` sample counter (:func:`is_counter`), not a real.
     """
 
     name: str
     alloc: int
+    counter: bool = False
 
 
 @dataclass(frozen=True)
@@ -904,7 +1048,8 @@ def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | 
         header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix, macro=prefix.upper(),
         real=precision, params=tuple(law.params.names), inputs=tuple(s.name for s in law.inputs),
         outputs=tuple(s.name for s in law.outputs), n_control=law.n_control, plant=link, n_calls=int(n_calls),
-        slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size) for s in law.slots), memory=memory,
+        slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size, is_counter(s)) for s in law.slots),
+        memory=memory,
         burst_max=memory + 10,
     )
 

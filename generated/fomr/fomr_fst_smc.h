@@ -18,11 +18,24 @@
  *   mf_cutoff = 20          MFNN membership cutoff A: exp(-x) is 0 for x >= A (Eqs. 46-47)
  *   mfnn_box = w = 1, centre = 1, width = 1, varpi = 1  projection box of the learned MFNN quantities: bounds of |w_hat|, |a|, b, |varpi3,4,5| (docs/equations.md#s002-mfnn)
  *   u_limits = none         limits of (delta_f, M_z); none: not limited (docs/equations.md#sall-actuator-limits)
- * 2355 arithmetic operations per step.
+ * 2302 arithmetic operations per step (53 more, on the parameters only, in fomr_fst_smc_prepare).
  * Ring buffers (mirrored, no copying of the history): De_frac1_hist, De_frac2_hist, De_int1_hist, De_int2_hist.
  */
 #ifndef SMCGEN_FOMR_FST_SMC_H
 #define SMCGEN_FOMR_FST_SMC_H
+
+/* --- build requirements --------------------------------------------------------------------
+ * fomr_fst_smc.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -32,17 +45,19 @@ extern "C" {
  * The step updates the state only when it returns FOMR_FST_SMC_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a FOMR_FST_SMC_STATUS_OK step produced (0 before the first). */
-#define FOMR_FST_SMC_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define FOMR_FST_SMC_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define FOMR_FST_SMC_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define FOMR_FST_SMC_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    FOMR_FST_SMC_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    FOMR_FST_SMC_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    FOMR_FST_SMC_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    FOMR_FST_SMC_STATUS_INPUT_OUT_OF_RANGE = 3
+} fomr_fst_smc_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define FOMR_FST_SMC_TS 0.001 /* sample time [s] the law was generated for */
-#define FOMR_FST_SMC_N_STATE 138 /* reals in the law memory (without the held outputs) */
+#define FOMR_FST_SMC_N_STATE 138 /* values in the law memory (without the held outputs and ring heads) */
 #define FOMR_FST_SMC_N_PARAMS 34
 #define FOMR_FST_SMC_N_INPUTS 6
 #define FOMR_FST_SMC_N_OUTPUTS 10
@@ -99,6 +114,37 @@ typedef struct {
     fomr_fst_smc_inputs_t in_max;
 } fomr_fst_smc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by fomr_fst_smc_prepare (53 operations) instead of at every step.
+ * fomr_fst_smc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* ((-2*(c_f+c_r))/(m*v_x)) */
+    double c1; /* (((2.*((c_r*l_r)-(c_f*l_f)))/((m*v_x)*v_x))-1) */
+    double c2; /* (eta1/eta2) */
+    double c3; /* (lam1*(eta1/eta2)) */
+    double c4; /* ((eta1/eta2)-1) */
+    double c5; /* ((2.*(c_f-(k*c_r)))/(m*v_x)) */
+    double c6; /* (P+sq(Q)) */
+    double c7; /* ((0.5*zeta1)*zeta1) */
+    double c8; /* (((0.5+alpha)*zeta1)*zeta2) */
+    double c9; /* (alpha-0.5) */
+    double c10; /* ((alpha*zeta2)*zeta2) */
+    double c11; /* ((2.*alpha)-1) */
+    double c12; /* (1-psi_r) */
+    double c13; /* (((2.*(((k*c_r)*l_r)+(c_f*l_f)))/I_z)/(((2.*(c_f-(k*c_r)))/(m*v_x))/I_z)) */
+    double c14; /* (lam2*(eta1/eta2)) */
+    double c15; /* ((2.*((c_r*l_r)-(c_f*l_f)))/I_z) */
+    double c16; /* ((-2*(((c_r*l_r)*l_r)+((c_f*l_f)*l_f)))/(I_z*v_x)) */
+    double c17; /* (-mu1_1) */
+    double c18; /* (-mu1_2) */
+    double c19; /* (0.001*tau_w) */
+    double c20; /* (0.001*tau_v1) */
+    double c21; /* (0.001*tau_v2) */
+    double c22; /* (0.001*tau_v3) */
+    double c23; /* (0.001*tau_v4) */
+    double c24; /* (0.001*tau_v5) */
+} fomr_fst_smc_prepared_t;
+
 /* Law memory, one instance per controller; set it with fomr_fst_smc_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
@@ -133,6 +179,7 @@ typedef struct {
     double mfnn_k2[5]; /* MFNN kappa_2j(N-1) */
     double mfnn_r[25]; /* MFNN rule outputs r_k(N-1) */
     double mfnn_y[2]; /* MFNN outputs y_l(N-1) */
+    fomr_fst_smc_prepared_t pre; /* prepared parameters (fomr_fst_smc_prepare) */
     double held[10]; /* outputs of the last OK step (returned by a step that is not OK) */
     int De_int1_hist_head; /* ring-buffer head of De_int1_hist, 0 <= De_int1_hist_head < 4 */
     int De_int2_hist_head; /* ring-buffer head of De_int2_hist, 0 <= De_int2_hist_head < 4 */
@@ -157,11 +204,16 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void fomr_fst_smc_params_default(fomr_fst_smc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void fomr_fst_smc_prepare(const fomr_fst_smc_params_t *p, fomr_fst_smc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call fomr_fst_smc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void fomr_fst_smc_init(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p);
 
 /* One control step at FOMR_FST_SMC_TS.  Returns a FOMR_FST_SMC_STATUS_* code. */
-int fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
+fomr_fst_smc_status_t fomr_fst_smc_step(fomr_fst_smc_state_t *st, const fomr_fst_smc_params_t *p,
         const fomr_fst_smc_inputs_t *in, fomr_fst_smc_outputs_t *out);
 
 #ifdef __cplusplus

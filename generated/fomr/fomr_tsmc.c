@@ -8,11 +8,41 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = diagonal  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 72 arithmetic operations per step.
+ * 44 arithmetic operations per step (26 more, on the parameters only, in fomr_tsmc_prepare).
  */
 #include "fomr_tsmc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in fomr_tsmc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "fomr_tsmc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "fomr_tsmc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "fomr_tsmc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char fomr_tsmc_inputs_layout_check[(sizeof(fomr_tsmc_inputs_t) == 6 * sizeof(double)) ? 1 : -1];
@@ -50,29 +80,77 @@ void fomr_tsmc_params_default(fomr_tsmc_params_t *p)
     p->in_max.gamma_r_dot = 10000.0;
 }
 
+void fomr_tsmc_prepare(const fomr_tsmc_params_t *p, fomr_tsmc_prepared_t *pp)
+{
+    /* D_inv[3] (Eq. 13, 15): p->I_z */
+    /* D_inv[1] (Eq. 13, 15): the constant 0.0 */
+    /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
+    const double t0 = p->c_f + p->c_r;
+    const double t1 = (-2.0) * t0;
+    const double t2 = p->m * p->v_x;
+    const double t3 = t1 / t2;
+    const double t4 = p->c_r * p->l_r;
+    const double t5 = p->c_f * p->l_f;
+    const double t6 = t4 - t5;
+    const double t7 = 2.0 * t6;
+    const double t8 = t2 * p->v_x;
+    const double t9 = t7 / t8;
+    const double t10 = t9 - 1.0;
+    const double t11 = p->eta1 / p->eta2;
+    const double t12 = p->lam1 * t11;
+    const double t13 = t11 - 1.0;
+    const double t14 = p->k * p->c_r;
+    const double t15 = p->c_f - t14;
+    const double t16 = 2.0 * t15;
+    const double t17 = t16 / t2;
+    const double t18 = t7 / p->I_z;
+    const double t19 = t4 * p->l_r;
+    const double t20 = t5 * p->l_f;
+    const double t21 = t19 + t20;
+    const double t22 = (-2.0) * t21;
+    const double t23 = p->I_z * p->v_x;
+    const double t24 = t22 / t23;
+    const double t25 = p->lam2 * t11;
+    pp->c0 = t3;
+    pp->c1 = t10;
+    pp->c2 = t11;
+    pp->c3 = t12;
+    pp->c4 = t13;
+    pp->c5 = t17;
+    pp->c6 = t18;
+    pp->c7 = t24;
+    pp->c8 = t25;
+}
+
 void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     for (i = 0; i < 6; ++i) {
         st->held[i] = 0.0;
     }
+    fomr_tsmc_prepare(p, &st->pre);
 }
 
-int fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const fomr_tsmc_state_t *st, fomr_tsmc_outputs_t *out)
+{
+    out->delta_f = st->held[0];
+    out->M_z = st->held[1];
+    out->e_beta = st->held[2];
+    out->e_gamma = st->held[3];
+    out->s1 = st->held[4];
+    out->s2 = st->held[5];
+}
+
+fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
         const fomr_tsmc_inputs_t *in, fomr_tsmc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->beta - in->beta) + (in->gamma - in->gamma) + (in->beta_r - in->beta_r) + (in->gamma_r - in->gamma_r) + (in->beta_r_dot - in->beta_r_dot) + (in->gamma_r_dot - in->gamma_r_dot);
-    if (finite_in_ != finite_in_) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->beta) & finite_bits_(in->gamma) & finite_bits_(in->beta_r) & finite_bits_(in->gamma_r) & finite_bits_(in->beta_r_dot) & finite_bits_(in->gamma_r_dot))) {
+        held_outputs_(st, out);
         return FOMR_TSMC_STATUS_NONFINITE_INPUT;
     }
     if (in->beta < p->in_min.beta || in->beta > p->in_max.beta
@@ -81,120 +159,82 @@ int fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
         || in->gamma_r < p->in_min.gamma_r || in->gamma_r > p->in_max.gamma_r
         || in->beta_r_dot < p->in_min.beta_r_dot || in->beta_r_dot > p->in_max.beta_r_dot
         || in->gamma_r_dot < p->in_min.gamma_r_dot || in->gamma_r_dot > p->in_max.gamma_r_dot) {
-        out->delta_f = st->held[0];
-        out->M_z = st->held[1];
-        out->e_beta = st->held[2];
-        out->e_gamma = st->held[3];
-        out->s1 = st->held[4];
-        out->s2 = st->held[5];
+        held_outputs_(st, out);
         return FOMR_TSMC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
     {
         /* Inputs: in->*, p->* and st->* are read where they are used */
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
         /* D_inv[3] (Eq. 13, 15): p->I_z */
 
-        /* Intermediate terms (72) */
+        /* Intermediate terms (44) */
         /* D_inv[1] (Eq. 13, 15): the constant 0.0 */
         /* D_inv[2] (Eq. 13, 15): the constant 0.0 */
         /* e[0]: tracking error X - X_r (docs/equations.md#s002-baselines) */
         const double e_0 = in->beta - in->beta_r;
         const double t0 = (e_0 < 0.0 ? (-1.0) : (e_0 > 0.0 ? 1.0 : e_0));
         const double t1 = fabs(e_0);
-        const double t2 = p->eta1 / p->eta2;
-        const double t3 = pow(t1, t2);
-        const double t4 = t0 * t3;
-        const double t5 = p->lam1 * t4;
+        const double t2 = pow(t1, st->pre.c2);
+        const double t3 = t0 * t2;
+        const double t4 = p->lam1 * t3;
         /* s[0]: sliding variables (Eq. 17) */
-        const double s_0 = e_0 + t5;
-        const double t6 = s_0 / p->phi_b;
-        const double t7 = tanh(t6);
-        const double t8 = t2 - 1.0;
-        const double t9 = pow(t1, t8);
+        const double s_0 = e_0 + t4;
+        const double t5 = s_0 / p->phi_b;
+        const double t6 = tanh(t5);
+        const double t7 = pow(t1, st->pre.c4);
         /* e[1] (docs/equations.md#s002-baselines) */
         const double e_1 = in->gamma - in->gamma_r;
-        const double t10 = (e_1 < 0.0 ? (-1.0) : (e_1 > 0.0 ? 1.0 : e_1));
-        const double t11 = fabs(e_1);
-        const double t12 = pow(t11, t2);
-        const double t13 = t10 * t12;
-        const double t14 = p->lam2 * t13;
+        const double t8 = (e_1 < 0.0 ? (-1.0) : (e_1 > 0.0 ? 1.0 : e_1));
+        const double t9 = fabs(e_1);
+        const double t10 = pow(t9, st->pre.c2);
+        const double t11 = t8 * t10;
+        const double t12 = p->lam2 * t11;
         /* s[1] (Eq. 17) */
-        const double s_1 = e_1 + t14;
-        const double t15 = s_1 / p->phi_b;
-        const double t16 = tanh(t15);
-        const double t17 = pow(t11, t8);
-        const double t18 = st->k + 1.0;
-        const double t19 = fmin(t18, 1099511627776.0);
-        const double t20 = p->c_f + p->c_r;
-        const double t21 = (-2.0) * t20;
-        const double t22 = p->m * p->v_x;
-        const double t23 = t21 / t22;
-        const double t24 = t23 * in->beta;
-        const double t25 = p->c_r * p->l_r;
-        const double t26 = p->c_f * p->l_f;
-        const double t27 = t25 - t26;
-        const double t28 = 2.0 * t27;
-        const double t29 = t22 * p->v_x;
-        const double t30 = t28 / t29;
-        const double t31 = t30 - 1.0;
-        const double t32 = t31 * in->gamma;
+        const double s_1 = e_1 + t12;
+        const double t13 = s_1 / p->phi_b;
+        const double t14 = tanh(t13);
+        const double t15 = pow(t9, st->pre.c4);
+        const double t16 = st->pre.c0 * in->beta;
+        const double t17 = st->pre.c1 * in->gamma;
         /* b_X[0]: response of the design model at U = 0 (Eq. 15) */
-        const double b_X_0 = t24 + t32;
-        const double t33 = in->beta_r_dot - b_X_0;
-        const double t34 = p->K1_1 * s_0;
-        const double t35 = p->K2_1 * t7;
-        const double t36 = t34 + t35;
-        const double t37 = p->lam1 * t2;
-        const double t38 = t37 * t9;
+        const double b_X_0 = t16 + t17;
+        const double t18 = in->beta_r_dot - b_X_0;
+        const double t19 = p->K1_1 * s_0;
+        const double t20 = p->K2_1 * t6;
+        const double t21 = t19 + t20;
+        const double t22 = st->pre.c3 * t7;
         /* Xi[0]: diagonal of Xi (Eq. 19) */
-        const double Xi_0 = 1.0 + t38;
+        const double Xi_0 = 1.0 + t22;
         /* reach[0]: Xi^-1 (K1 s + K2 tanh(s / phi_b)) (docs/equations.md#s002-baselines) */
-        const double reach_0 = t36 / Xi_0;
-        const double t39 = t33 - reach_0;
-        const double t40 = p->k * p->c_r;
-        const double t41 = p->c_f - t40;
-        const double t42 = 2.0 * t41;
-        const double t43 = t42 / t22;
+        const double reach_0 = t21 / Xi_0;
+        const double t23 = t18 - reach_0;
         /* U[0]: control (docs/equations.md#s002-baselines) */
-        const double U_0 = t39 / t43;
-        const double t44 = t28 / p->I_z;
-        const double t45 = t44 * in->beta;
-        const double t46 = t25 * p->l_r;
-        const double t47 = t26 * p->l_f;
-        const double t48 = t46 + t47;
-        const double t49 = (-2.0) * t48;
-        const double t50 = p->I_z * p->v_x;
-        const double t51 = t49 / t50;
-        const double t52 = t51 * in->gamma;
+        const double U_0 = t23 / st->pre.c5;
+        const double t24 = st->pre.c6 * in->beta;
+        const double t25 = st->pre.c7 * in->gamma;
         /* b_X[1] (Eq. 15) */
-        const double b_X_1 = t45 + t52;
-        const double t53 = in->gamma_r_dot - b_X_1;
-        const double t54 = p->K1_2 * s_1;
-        const double t55 = p->K2_2 * t16;
-        const double t56 = t54 + t55;
-        const double t57 = p->lam2 * t2;
-        const double t58 = t57 * t17;
+        const double b_X_1 = t24 + t25;
+        const double t26 = in->gamma_r_dot - b_X_1;
+        const double t27 = p->K1_2 * s_1;
+        const double t28 = p->K2_2 * t14;
+        const double t29 = t27 + t28;
+        const double t30 = st->pre.c8 * t15;
         /* Xi[1] (Eq. 19) */
-        const double Xi_1 = 1.0 + t58;
+        const double Xi_1 = 1.0 + t30;
         /* reach[1] (docs/equations.md#s002-baselines) */
-        const double reach_1 = t56 / Xi_1;
-        const double t59 = t53 - reach_1;
+        const double reach_1 = t29 / Xi_1;
+        const double t31 = t26 - reach_1;
         /* U[1] (docs/equations.md#s002-baselines) */
-        const double U_1 = p->I_z * t59;
+        const double U_1 = p->I_z * t31;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (U_0 - U_0) + (U_1 - U_1) + (e_0 - e_0) + (e_1 - e_1);
-        const double finite_0_1_ = (s_0 - s_0) + (s_1 - s_1) + (t19 - t19);
-        const double finite_res_ = finite_0_0_ + finite_0_1_;
-        if (finite_res_ != finite_res_) {
-            out->delta_f = st->held[0];
-            out->M_z = st->held[1];
-            out->e_beta = st->held[2];
-            out->e_gamma = st->held[3];
-            out->s1 = st->held[4];
-            out->s2 = st->held[5];
+        const int finite_0_0_ = finite_bits_(U_0) & finite_bits_(U_1) & finite_bits_(e_0) & finite_bits_(e_1);
+        const int finite_0_1_ = finite_bits_(s_0) & finite_bits_(s_1);
+        const int finite_res_ = finite_0_0_ & finite_0_1_;
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return FOMR_TSMC_STATUS_NONFINITE_RESULT;
         }
         out->delta_f = U_0;
@@ -203,7 +243,7 @@ int fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
         out->e_gamma = e_1;
         out->s1 = s_0;
         out->s2 = s_1;
-        st->k = t19;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         st->held[0] = U_0;
         st->held[1] = U_1;
         st->held[2] = e_0;

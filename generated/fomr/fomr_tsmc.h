@@ -8,10 +8,23 @@
  * Sample time Ts = 0.001 s.
  * Structural options (fixed in this code):
  *   inverse = diagonal  inverse system of Eq. (15): exact (D^-1 of the derived decoupling matrix) or diagonal (docs/equations.md#s002-inverse)
- * 72 arithmetic operations per step.
+ * 44 arithmetic operations per step (26 more, on the parameters only, in fomr_tsmc_prepare).
  */
 #ifndef SMCGEN_FOMR_TSMC_H
 #define SMCGEN_FOMR_TSMC_H
+
+/* --- build requirements --------------------------------------------------------------------
+ * fomr_tsmc.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -21,17 +34,19 @@ extern "C" {
  * The step updates the state only when it returns FOMR_TSMC_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a FOMR_TSMC_STATUS_OK step produced (0 before the first). */
-#define FOMR_TSMC_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define FOMR_TSMC_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define FOMR_TSMC_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define FOMR_TSMC_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    FOMR_TSMC_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    FOMR_TSMC_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    FOMR_TSMC_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    FOMR_TSMC_STATUS_INPUT_OUT_OF_RANGE = 3
+} fomr_tsmc_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define FOMR_TSMC_TS 0.001 /* sample time [s] the law was generated for */
-#define FOMR_TSMC_N_STATE 1 /* reals in the law memory (without the held outputs) */
+#define FOMR_TSMC_N_STATE 1 /* values in the law memory (without the held outputs and ring heads) */
 #define FOMR_TSMC_N_PARAMS 17
 #define FOMR_TSMC_N_INPUTS 6
 #define FOMR_TSMC_N_OUTPUTS 6
@@ -71,10 +86,26 @@ typedef struct {
     fomr_tsmc_inputs_t in_max;
 } fomr_tsmc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by fomr_tsmc_prepare (26 operations) instead of at every step.
+ * fomr_tsmc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* ((-2*(c_f+c_r))/(m*v_x)) */
+    double c1; /* (((2.*((c_r*l_r)-(c_f*l_f)))/((m*v_x)*v_x))-1) */
+    double c2; /* (eta1/eta2) */
+    double c3; /* (lam1*(eta1/eta2)) */
+    double c4; /* ((eta1/eta2)-1) */
+    double c5; /* ((2.*(c_f-(k*c_r)))/(m*v_x)) */
+    double c6; /* ((2.*((c_r*l_r)-(c_f*l_f)))/I_z) */
+    double c7; /* ((-2*(((c_r*l_r)*l_r)+((c_f*l_f)*l_f)))/(I_z*v_x)) */
+    double c8; /* (lam2*(eta1/eta2)) */
+} fomr_tsmc_prepared_t;
+
 /* Law memory, one instance per controller; set it with fomr_tsmc_init before the first step.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (1193 h at Ts); no wrap */
+    fomr_tsmc_prepared_t pre; /* prepared parameters (fomr_tsmc_prepare) */
     double held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
 } fomr_tsmc_state_t;
 
@@ -91,11 +122,16 @@ typedef struct {
 /* Fill *p with the defaults: the law's parameter values. in_min / in_max: the declared input ranges. */
 void fomr_tsmc_params_default(fomr_tsmc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void fomr_tsmc_prepare(const fomr_tsmc_params_t *p, fomr_tsmc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call fomr_tsmc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void fomr_tsmc_init(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p);
 
 /* One control step at FOMR_TSMC_TS.  Returns a FOMR_TSMC_STATUS_* code. */
-int fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
+fomr_tsmc_status_t fomr_tsmc_step(fomr_tsmc_state_t *st, const fomr_tsmc_params_t *p,
         const fomr_tsmc_inputs_t *in, fomr_tsmc_outputs_t *out);
 
 #ifdef __cplusplus

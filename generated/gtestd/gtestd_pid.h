@@ -16,6 +16,19 @@
 #ifndef SMCGEN_GTESTD_PID_H
 #define SMCGEN_GTESTD_PID_H
 
+/* --- build requirements --------------------------------------------------------------------
+ * gtestd_pid.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -24,17 +37,19 @@ extern "C" {
  * The step updates the state only when it returns GTESTD_PID_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a GTESTD_PID_STATUS_OK step produced (0 before the first). */
-#define GTESTD_PID_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define GTESTD_PID_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define GTESTD_PID_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define GTESTD_PID_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    GTESTD_PID_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    GTESTD_PID_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    GTESTD_PID_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    GTESTD_PID_STATUS_INPUT_OUT_OF_RANGE = 3
+} gtestd_pid_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define GTESTD_PID_TS 2.0e-5 /* sample time [s] the law was generated for */
-#define GTESTD_PID_N_STATE 3 /* reals in the law memory (without the held outputs) */
+#define GTESTD_PID_N_STATE 3 /* values in the law memory (without the held outputs and ring heads) */
 #define GTESTD_PID_N_PARAMS 3
 #define GTESTD_PID_N_INPUTS 3
 #define GTESTD_PID_N_OUTPUTS 2
@@ -57,12 +72,20 @@ typedef struct {
     gtestd_pid_inputs_t in_max;
 } gtestd_pid_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_pid_prepare (0 operations) instead of at every step.
+ * gtestd_pid_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double none_; /* the step has no parameter-only value */
+} gtestd_pid_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_pid_init before the first step.
  */
 typedef struct {
     double D_e_r; /* filtered derivative of D_e divided by N (e - filter state) */
     double D_e_prev; /* previous sample of D_e */
     double int_e; /* integral of int_e */
+    gtestd_pid_prepared_t pre; /* prepared parameters (gtestd_pid_prepare) */
     double held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } gtestd_pid_state_t;
 
@@ -75,11 +98,16 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_pid_params_default(gtestd_pid_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_pid_prepare(const gtestd_pid_params_t *p, gtestd_pid_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_pid_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_pid_init(gtestd_pid_state_t *st, const gtestd_pid_params_t *p);
 
 /* One control step at GTESTD_PID_TS.  Returns a GTESTD_PID_STATUS_* code. */
-int gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
+gtestd_pid_status_t gtestd_pid_step(gtestd_pid_state_t *st, const gtestd_pid_params_t *p,
         const gtestd_pid_inputs_t *in, gtestd_pid_outputs_t *out);
 
 #ifdef __cplusplus

@@ -9,11 +9,41 @@
  * Structural options (fixed in this code):
  *   alpha_limits = none      firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   derivative = unfiltered  derivative D(e): filtered N s/(s + N) or unfiltered backward difference (docs/equations.md#s000-pid)
- * 15 arithmetic operations per step.
+ * 13 arithmetic operations per step.
  */
 #include "gtestd_pid_retuned.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in gtestd_pid_retuned.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "gtestd_pid_retuned.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "gtestd_pid_retuned.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "gtestd_pid_retuned.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_pid_retuned_inputs_layout_check[(sizeof(gtestd_pid_retuned_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
@@ -31,79 +61,85 @@ void gtestd_pid_retuned_params_default(gtestd_pid_retuned_params_t *p)
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_pid_retuned_prepare(const gtestd_pid_retuned_params_t *p, gtestd_pid_retuned_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void gtestd_pid_retuned_init(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     st->int_e = 0.0;
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    gtestd_pid_retuned_prepare(p, &st->pre);
 }
 
-int gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_pid_retuned_state_t *st, gtestd_pid_retuned_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+}
+
+gtestd_pid_retuned_status_t gtestd_pid_retuned_step(gtestd_pid_retuned_state_t *st, const gtestd_pid_retuned_params_t *p,
         const gtestd_pid_retuned_inputs_t *in, gtestd_pid_retuned_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
-    if (finite_in_ != finite_in_) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
+        held_outputs_(st, out);
         return GTESTD_PID_RETUNED_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
+        held_outputs_(st, out);
         return GTESTD_PID_RETUNED_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
     {
         /* Inputs: in->*, p->* and st->* are read where they are used */
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (15) */
-        const double t0 = st->k + 1.0;
-        const double t1 = fmin(t0, 1099511627776.0);
+        /* Intermediate terms (13) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
-        const double t2 = p->K_tp * e;
-        const double t3 = 2.0e-5 * e;
+        const double t0 = p->K_tp * e;
+        const double t1 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t3;
-        const double t4 = p->K_ti * int_e;
-        const double t5 = t2 + t4;
-        const double t6 = ((double)(1.0 <= st->k));
-        const double t7 = in_T1 - st->T1_prev;
-        const double t8 = t7 / 2.0e-5;
+        const double int_e = st->int_e + t1;
+        const double t2 = p->K_ti * int_e;
+        const double t3 = t0 + t2;
+        const int t4 = (1.0 <= ((double)st->k));
+        const double t5 = in_T1 - st->T1_prev;
+        const double t6 = t5 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t6 != 0.0 ? t8 : 0.0);
+        const double T1_dot = (t4 ? t6 : 0.0);
         /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
         const double edot = in->T1_ref_dot - T1_dot;
-        const double t9 = p->K_td * edot;
+        const double t7 = p->K_td * edot;
         /* alpha: firing angle before the actuator limits (Eq. 63) */
-        const double alpha = t5 + t9;
+        const double alpha = t3 + t7;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (alpha - alpha) + (e - e) + (t1 - t1) + (in_T1 - in_T1);
-        const double finite_0_1_ = (int_e - int_e);
-        const double finite_res_ = finite_0_0_ + finite_0_1_;
-        if (finite_res_ != finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
+        const int finite_res_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(in_T1) & finite_bits_(int_e);
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return GTESTD_PID_RETUNED_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;
         out->e = e;
-        st->k = t1;
         st->T1_prev = in_T1;
         st->int_e = int_e;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         st->held[0] = alpha;
         st->held[1] = e;
     }

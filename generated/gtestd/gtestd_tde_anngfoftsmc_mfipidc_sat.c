@@ -20,12 +20,42 @@
  *   adaptation = eta_abs_s  weight law: eta_abs_s = varsigma eta H |s| (Eq. 44), abs_s_over_eta, eta_s
  *   W0 = 0                  initial value of every RBF weight (Eq. 44)
  *   input_scale = [1, 1]    (X_e, X_edot): the network sees [e / X_e, edot / X_edot] (Eq. 46)
- * 2296 arithmetic operations per step.
+ * 2290 arithmetic operations per step (4 more, on the parameters only, in gtestd_tde_anngfoftsmc_mfipidc_sat_prepare).
  * Ring buffers (mirrored, no copying of the history): gfoftsm_De_hist, tde_u, tde_y.
  */
 #include "gtestd_tde_anngfoftsmc_mfipidc_sat.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in gtestd_tde_anngfoftsmc_mfipidc_sat.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "gtestd_tde_anngfoftsmc_mfipidc_sat.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "gtestd_tde_anngfoftsmc_mfipidc_sat.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "gtestd_tde_anngfoftsmc_mfipidc_sat.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_tde_anngfoftsmc_mfipidc_sat_inputs_layout_check[(sizeof(gtestd_tde_anngfoftsmc_mfipidc_sat_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
@@ -50,11 +80,22 @@ void gtestd_tde_anngfoftsmc_mfipidc_sat_params_default(gtestd_tde_anngfoftsmc_mf
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_anngfoftsmc_mfipidc_sat_prepare(const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p, gtestd_tde_anngfoftsmc_mfipidc_sat_prepared_t *pp)
+{
+    const double t0 = p->kappa / p->eta;
+    const double t1 = p->p / p->q;
+    const double t2 = 2.0e-5 * p->varsigma;
+    const double t3 = t2 * p->eta;
+    pp->c0 = t0;
+    pp->c1 = t1;
+    pp->c2 = t3;
+}
+
 void gtestd_tde_anngfoftsmc_mfipidc_sat_init(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     for (i = 0; i < 1000; ++i) {
         st->tde_y[i] = 0.0;
@@ -76,30 +117,32 @@ void gtestd_tde_anngfoftsmc_mfipidc_sat_init(gtestd_tde_anngfoftsmc_mfipidc_sat_
     st->tde_y_head = 0;
     st->tde_u_head = 0;
     st->gfoftsm_De_hist_head = 0;
+    gtestd_tde_anngfoftsmc_mfipidc_sat_prepare(p, &st->pre);
 }
 
-int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, gtestd_tde_anngfoftsmc_mfipidc_sat_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+    out->s = st->held[2];
+    out->G_hat = st->held[3];
+    out->g0_hat = st->held[4];
+}
+
+gtestd_tde_anngfoftsmc_mfipidc_sat_status_t gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_state_t *st, const gtestd_tde_anngfoftsmc_mfipidc_sat_params_t *p,
         const gtestd_tde_anngfoftsmc_mfipidc_sat_inputs_t *in, gtestd_tde_anngfoftsmc_mfipidc_sat_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
-    if (finite_in_ != finite_in_) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
-        out->g0_hat = st->held[4];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
+        held_outputs_(st, out);
         return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
-        out->g0_hat = st->held[4];
+        held_outputs_(st, out);
         return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -112,266 +155,262 @@ int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_s
         const int gfoftsm_De_hist_h = st->gfoftsm_De_hist_head;
         const double *const gfoftsm_De_hist_r = st->gfoftsm_De_hist + gfoftsm_De_hist_h;
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (308) */
+        /* Intermediate terms (302) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
         const double t0 = fabs(e);
-        const double t1 = p->p / p->q;
-        const double t2 = pow(t0, t1);
-        const double t3 = st->k + 1.0;
-        const double t4 = fmin(t3, 1099511627776.0);
-        const double t5 = ((double)(500.0 <= st->k));
-        const double t6 = tde_y_r[498] - tde_y_r[499];
+        const double t1 = pow(t0, st->pre.c1);
+        const int t2 = (500.0 <= ((double)st->k));
+        const double t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t6 / 2.0e-5;
-        const double t7 = p->chi * tde_u_r[499];
-        const double t8 = tde_derivative - t7;
+        const double tde_derivative = t3 / 2.0e-5;
+        const double t4 = p->chi * tde_u_r[499];
+        const double t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t5 != 0.0 ? t8 : 0.0);
-        const double t9 = in->T1_ref_dot - G_hat;
-        const double t10 = p->kappa / p->eta;
-        const double t11 = e - 1.0;
-        const double t12 = t11 * t11;
-        const double t13 = ((double)(1.0 <= st->k));
-        const double t14 = in_T1 - st->T1_prev;
-        const double t15 = t14 / 2.0e-5;
+        const double G_hat = (t2 ? t5 : 0.0);
+        const double t6 = in->T1_ref_dot - G_hat;
+        const double t7 = e - 1.0;
+        const double t8 = t7 * t7;
+        const int t9 = (1.0 <= ((double)st->k));
+        const double t10 = in_T1 - st->T1_prev;
+        const double t11 = t10 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t13 != 0.0 ? t15 : 0.0);
+        const double T1_dot = (t9 ? t11 : 0.0);
         /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
         const double edot = in->T1_ref_dot - T1_dot;
-        const double t16 = edot - 3.0;
-        const double t17 = t16 * t16;
-        const double t18 = t12 + t17;
-        const double t19 = sqrt(t18);
-        const double t20 = ((double)(t19 <= 1.0));
-        const double t21 = 1.0 - t19;
-        const double t22 = 3.0 * t21;
-        const double t23 = 1.0 + t22;
-        const double t24 = t22 * t21;
-        const double t25 = t23 + t24;
-        const double t26 = t21 * t21;
-        const double t27 = t21 * t26;
-        const double t28 = 3.0 * t27;
-        const double t29 = t25 - t28;
-        const double t30 = t29 / 4.0;
-        const double t31 = (t20 != 0.0 ? t30 : 0.0);
-        const double t32 = ((double)(!(t20 != 0.0)));
-        const double t33 = ((double)(t19 <= 2.0));
-        const double t34 = 2.0 - t19;
-        const double t35 = t34 * t34;
-        const double t36 = t34 * t35;
-        const double t37 = t36 / 4.0;
-        const double t38 = (t33 != 0.0 ? t37 : 0.0);
-        const double t39 = (t32 != 0.0 ? t38 : 0.0);
+        const double t12 = edot - 3.0;
+        const double t13 = t12 * t12;
+        const double t14 = t8 + t13;
+        const double t15 = sqrt(t14);
+        const int t16 = (t15 <= 1.0);
+        const double t17 = 1.0 - t15;
+        const double t18 = 3.0 * t17;
+        const double t19 = 1.0 + t18;
+        const double t20 = t18 * t17;
+        const double t21 = t19 + t20;
+        const double t22 = t17 * t17;
+        const double t23 = t17 * t22;
+        const double t24 = 3.0 * t23;
+        const double t25 = t21 - t24;
+        const double t26 = t25 / 4.0;
+        const double t27 = (t16 ? t26 : 0.0);
+        const int t28 = (!t16);
+        const int t29 = (t15 <= 2.0);
+        const double t30 = 2.0 - t15;
+        const double t31 = t30 * t30;
+        const double t32 = t30 * t31;
+        const double t33 = t32 / 4.0;
+        const double t34 = (t29 ? t33 : 0.0);
+        const double t35 = (t28 ? t34 : 0.0);
         /* H[0]: cubic B-spline activation of the RBF network (Eq. 45) */
-        const double H_0 = t31 + t39;
-        const double t40 = st->W_hat[0] * H_0;
-        const double t41 = edot - 2.0;
-        const double t42 = t41 * t41;
-        const double t43 = t12 + t42;
-        const double t44 = sqrt(t43);
-        const double t45 = ((double)(t44 <= 2.0));
-        const double t46 = 2.0 - t44;
-        const double t47 = 12.0 * t46;
-        const double t48 = 8.0 + t47;
-        const double t49 = 6.0 * t46;
-        const double t50 = t49 * t46;
-        const double t51 = t48 + t50;
-        const double t52 = t46 * t46;
-        const double t53 = t46 * t52;
-        const double t54 = 3.0 * t53;
-        const double t55 = t51 - t54;
-        const double t56 = t55 / 16.0;
-        const double t57 = (t45 != 0.0 ? t56 : 0.0);
-        const double t58 = ((double)(!(t45 != 0.0)));
-        const double t59 = ((double)(t44 <= 4.0));
-        const double t60 = 4.0 - t44;
-        const double t61 = t60 * t60;
-        const double t62 = t60 * t61;
-        const double t63 = t62 / 16.0;
-        const double t64 = (t59 != 0.0 ? t63 : 0.0);
-        const double t65 = (t58 != 0.0 ? t64 : 0.0);
+        const double H_0 = t27 + t35;
+        const double t36 = st->W_hat[0] * H_0;
+        const double t37 = edot - 2.0;
+        const double t38 = t37 * t37;
+        const double t39 = t8 + t38;
+        const double t40 = sqrt(t39);
+        const int t41 = (t40 <= 2.0);
+        const double t42 = 2.0 - t40;
+        const double t43 = 12.0 * t42;
+        const double t44 = 8.0 + t43;
+        const double t45 = 6.0 * t42;
+        const double t46 = t45 * t42;
+        const double t47 = t44 + t46;
+        const double t48 = t42 * t42;
+        const double t49 = t42 * t48;
+        const double t50 = 3.0 * t49;
+        const double t51 = t47 - t50;
+        const double t52 = t51 / 16.0;
+        const double t53 = (t41 ? t52 : 0.0);
+        const int t54 = (!t41);
+        const int t55 = (t40 <= 4.0);
+        const double t56 = 4.0 - t40;
+        const double t57 = t56 * t56;
+        const double t58 = t56 * t57;
+        const double t59 = t58 / 16.0;
+        const double t60 = (t55 ? t59 : 0.0);
+        const double t61 = (t54 ? t60 : 0.0);
         /* H[1] (Eq. 45) */
-        const double H_1 = t57 + t65;
-        const double t66 = st->W_hat[1] * H_1;
-        const double t67 = t40 + t66;
-        const double t68 = e * e;
-        const double t69 = edot - 0.023;
-        const double t70 = t69 * t69;
-        const double t71 = t68 + t70;
-        const double t72 = sqrt(t71);
-        const double t73 = ((double)(t72 <= 5.0));
-        const double t74 = 5.0 - t72;
-        const double t75 = 75.0 * t74;
-        const double t76 = 125.0 + t75;
-        const double t77 = 15.0 * t74;
-        const double t78 = t77 * t74;
-        const double t79 = t76 + t78;
-        const double t80 = t74 * t74;
-        const double t81 = t74 * t80;
-        const double t82 = 3.0 * t81;
-        const double t83 = t79 - t82;
-        const double t84 = t83 / 100.0;
-        const double t85 = (t73 != 0.0 ? t84 : 0.0);
-        const double t86 = ((double)(!(t73 != 0.0)));
-        const double t87 = ((double)(t72 <= 10.0));
-        const double t88 = 10.0 - t72;
-        const double t89 = t88 * t88;
-        const double t90 = t88 * t89;
-        const double t91 = t90 / 100.0;
-        const double t92 = (t87 != 0.0 ? t91 : 0.0);
-        const double t93 = (t86 != 0.0 ? t92 : 0.0);
+        const double H_1 = t53 + t61;
+        const double t62 = st->W_hat[1] * H_1;
+        const double t63 = t36 + t62;
+        const double t64 = e * e;
+        const double t65 = edot - 0.023;
+        const double t66 = t65 * t65;
+        const double t67 = t64 + t66;
+        const double t68 = sqrt(t67);
+        const int t69 = (t68 <= 5.0);
+        const double t70 = 5.0 - t68;
+        const double t71 = 75.0 * t70;
+        const double t72 = 125.0 + t71;
+        const double t73 = 15.0 * t70;
+        const double t74 = t73 * t70;
+        const double t75 = t72 + t74;
+        const double t76 = t70 * t70;
+        const double t77 = t70 * t76;
+        const double t78 = 3.0 * t77;
+        const double t79 = t75 - t78;
+        const double t80 = t79 / 100.0;
+        const double t81 = (t69 ? t80 : 0.0);
+        const int t82 = (!t69);
+        const int t83 = (t68 <= 10.0);
+        const double t84 = 10.0 - t68;
+        const double t85 = t84 * t84;
+        const double t86 = t84 * t85;
+        const double t87 = t86 / 100.0;
+        const double t88 = (t83 ? t87 : 0.0);
+        const double t89 = (t82 ? t88 : 0.0);
         /* H[2] (Eq. 45) */
-        const double H_2 = t85 + t93;
-        const double t94 = st->W_hat[2] * H_2;
-        const double t95 = t67 + t94;
-        const double t96 = e - 0.0153;
-        const double t97 = t96 * t96;
-        const double t98 = edot - 0.1016;
-        const double t99 = t98 * t98;
-        const double t100 = t97 + t99;
-        const double t101 = sqrt(t100);
-        const double t102 = ((double)(t101 <= 8.0));
-        const double t103 = 8.0 - t101;
-        const double t104 = 192.0 * t103;
-        const double t105 = 512.0 + t104;
-        const double t106 = 24.0 * t103;
-        const double t107 = t106 * t103;
-        const double t108 = t105 + t107;
-        const double t109 = t103 * t103;
-        const double t110 = t103 * t109;
-        const double t111 = 3.0 * t110;
-        const double t112 = t108 - t111;
-        const double t113 = t112 / 256.0;
-        const double t114 = (t102 != 0.0 ? t113 : 0.0);
-        const double t115 = ((double)(!(t102 != 0.0)));
-        const double t116 = ((double)(t101 <= 16.0));
-        const double t117 = 16.0 - t101;
-        const double t118 = t117 * t117;
-        const double t119 = t117 * t118;
-        const double t120 = t119 / 256.0;
-        const double t121 = (t116 != 0.0 ? t120 : 0.0);
-        const double t122 = (t115 != 0.0 ? t121 : 0.0);
+        const double H_2 = t81 + t89;
+        const double t90 = st->W_hat[2] * H_2;
+        const double t91 = t63 + t90;
+        const double t92 = e - 0.0153;
+        const double t93 = t92 * t92;
+        const double t94 = edot - 0.1016;
+        const double t95 = t94 * t94;
+        const double t96 = t93 + t95;
+        const double t97 = sqrt(t96);
+        const int t98 = (t97 <= 8.0);
+        const double t99 = 8.0 - t97;
+        const double t100 = 192.0 * t99;
+        const double t101 = 512.0 + t100;
+        const double t102 = 24.0 * t99;
+        const double t103 = t102 * t99;
+        const double t104 = t101 + t103;
+        const double t105 = t99 * t99;
+        const double t106 = t99 * t105;
+        const double t107 = 3.0 * t106;
+        const double t108 = t104 - t107;
+        const double t109 = t108 / 256.0;
+        const double t110 = (t98 ? t109 : 0.0);
+        const int t111 = (!t98);
+        const int t112 = (t97 <= 16.0);
+        const double t113 = 16.0 - t97;
+        const double t114 = t113 * t113;
+        const double t115 = t113 * t114;
+        const double t116 = t115 / 256.0;
+        const double t117 = (t112 ? t116 : 0.0);
+        const double t118 = (t111 ? t117 : 0.0);
         /* H[3] (Eq. 45) */
-        const double H_3 = t114 + t122;
-        const double t123 = st->W_hat[3] * H_3;
-        const double t124 = t95 + t123;
-        const double t125 = e - 0.0214;
-        const double t126 = t125 * t125;
-        const double t127 = edot * edot;
-        const double t128 = t126 + t127;
-        const double t129 = sqrt(t128);
-        const double t130 = ((double)(t129 <= 1.0));
-        const double t131 = 1.0 - t129;
-        const double t132 = 3.0 * t131;
-        const double t133 = 1.0 + t132;
-        const double t134 = t132 * t131;
-        const double t135 = t133 + t134;
-        const double t136 = t131 * t131;
-        const double t137 = t131 * t136;
-        const double t138 = 3.0 * t137;
-        const double t139 = t135 - t138;
-        const double t140 = t139 / 4.0;
-        const double t141 = (t130 != 0.0 ? t140 : 0.0);
-        const double t142 = ((double)(!(t130 != 0.0)));
-        const double t143 = ((double)(t129 <= 2.0));
-        const double t144 = 2.0 - t129;
-        const double t145 = t144 * t144;
-        const double t146 = t144 * t145;
-        const double t147 = t146 / 4.0;
-        const double t148 = (t143 != 0.0 ? t147 : 0.0);
-        const double t149 = (t142 != 0.0 ? t148 : 0.0);
+        const double H_3 = t110 + t118;
+        const double t119 = st->W_hat[3] * H_3;
+        const double t120 = t91 + t119;
+        const double t121 = e - 0.0214;
+        const double t122 = t121 * t121;
+        const double t123 = edot * edot;
+        const double t124 = t122 + t123;
+        const double t125 = sqrt(t124);
+        const int t126 = (t125 <= 1.0);
+        const double t127 = 1.0 - t125;
+        const double t128 = 3.0 * t127;
+        const double t129 = 1.0 + t128;
+        const double t130 = t128 * t127;
+        const double t131 = t129 + t130;
+        const double t132 = t127 * t127;
+        const double t133 = t127 * t132;
+        const double t134 = 3.0 * t133;
+        const double t135 = t131 - t134;
+        const double t136 = t135 / 4.0;
+        const double t137 = (t126 ? t136 : 0.0);
+        const int t138 = (!t126);
+        const int t139 = (t125 <= 2.0);
+        const double t140 = 2.0 - t125;
+        const double t141 = t140 * t140;
+        const double t142 = t140 * t141;
+        const double t143 = t142 / 4.0;
+        const double t144 = (t139 ? t143 : 0.0);
+        const double t145 = (t138 ? t144 : 0.0);
         /* H[4] (Eq. 45) */
-        const double H_4 = t141 + t149;
-        const double t150 = st->W_hat[4] * H_4;
-        const double t151 = t124 + t150;
-        const double t152 = edot - 0.016;
-        const double t153 = t152 * t152;
-        const double t154 = t97 + t153;
-        const double t155 = sqrt(t154);
-        const double t156 = ((double)(t155 <= 3.0));
-        const double t157 = 3.0 - t155;
-        const double t158 = 27.0 * t157;
-        const double t159 = 27.0 + t158;
-        const double t160 = 9.0 * t157;
-        const double t161 = t160 * t157;
-        const double t162 = t159 + t161;
-        const double t163 = t157 * t157;
-        const double t164 = t157 * t163;
-        const double t165 = 3.0 * t164;
-        const double t166 = t162 - t165;
-        const double t167 = t166 / 36.0;
-        const double t168 = (t156 != 0.0 ? t167 : 0.0);
-        const double t169 = ((double)(!(t156 != 0.0)));
-        const double t170 = ((double)(t155 <= 6.0));
-        const double t171 = 6.0 - t155;
-        const double t172 = t171 * t171;
-        const double t173 = t171 * t172;
-        const double t174 = t173 / 36.0;
-        const double t175 = (t170 != 0.0 ? t174 : 0.0);
-        const double t176 = (t169 != 0.0 ? t175 : 0.0);
+        const double H_4 = t137 + t145;
+        const double t146 = st->W_hat[4] * H_4;
+        const double t147 = t120 + t146;
+        const double t148 = edot - 0.016;
+        const double t149 = t148 * t148;
+        const double t150 = t93 + t149;
+        const double t151 = sqrt(t150);
+        const int t152 = (t151 <= 3.0);
+        const double t153 = 3.0 - t151;
+        const double t154 = 27.0 * t153;
+        const double t155 = 27.0 + t154;
+        const double t156 = 9.0 * t153;
+        const double t157 = t156 * t153;
+        const double t158 = t155 + t157;
+        const double t159 = t153 * t153;
+        const double t160 = t153 * t159;
+        const double t161 = 3.0 * t160;
+        const double t162 = t158 - t161;
+        const double t163 = t162 / 36.0;
+        const double t164 = (t152 ? t163 : 0.0);
+        const int t165 = (!t152);
+        const int t166 = (t151 <= 6.0);
+        const double t167 = 6.0 - t151;
+        const double t168 = t167 * t167;
+        const double t169 = t167 * t168;
+        const double t170 = t169 / 36.0;
+        const double t171 = (t166 ? t170 : 0.0);
+        const double t172 = (t165 ? t171 : 0.0);
         /* H[5] (Eq. 45) */
-        const double H_5 = t168 + t176;
-        const double t177 = st->W_hat[5] * H_5;
-        const double t178 = t151 + t177;
-        const double t179 = ((double)(t72 <= 6.0));
-        const double t180 = 6.0 - t72;
-        const double t181 = 108.0 * t180;
-        const double t182 = 216.0 + t181;
-        const double t183 = 18.0 * t180;
-        const double t184 = t183 * t180;
-        const double t185 = t182 + t184;
-        const double t186 = t180 * t180;
-        const double t187 = t180 * t186;
-        const double t188 = 3.0 * t187;
-        const double t189 = t185 - t188;
-        const double t190 = t189 / 144.0;
-        const double t191 = (t179 != 0.0 ? t190 : 0.0);
-        const double t192 = ((double)(!(t179 != 0.0)));
-        const double t193 = ((double)(t72 <= 12.0));
-        const double t194 = 12.0 - t72;
-        const double t195 = t194 * t194;
-        const double t196 = t194 * t195;
-        const double t197 = t196 / 144.0;
-        const double t198 = (t193 != 0.0 ? t197 : 0.0);
-        const double t199 = (t192 != 0.0 ? t198 : 0.0);
+        const double H_5 = t164 + t172;
+        const double t173 = st->W_hat[5] * H_5;
+        const double t174 = t147 + t173;
+        const int t175 = (t68 <= 6.0);
+        const double t176 = 6.0 - t68;
+        const double t177 = 108.0 * t176;
+        const double t178 = 216.0 + t177;
+        const double t179 = 18.0 * t176;
+        const double t180 = t179 * t176;
+        const double t181 = t178 + t180;
+        const double t182 = t176 * t176;
+        const double t183 = t176 * t182;
+        const double t184 = 3.0 * t183;
+        const double t185 = t181 - t184;
+        const double t186 = t185 / 144.0;
+        const double t187 = (t175 ? t186 : 0.0);
+        const int t188 = (!t175);
+        const int t189 = (t68 <= 12.0);
+        const double t190 = 12.0 - t68;
+        const double t191 = t190 * t190;
+        const double t192 = t190 * t191;
+        const double t193 = t192 / 144.0;
+        const double t194 = (t189 ? t193 : 0.0);
+        const double t195 = (t188 ? t194 : 0.0);
         /* H[6] (Eq. 45) */
-        const double H_6 = t191 + t199;
-        const double t200 = st->W_hat[6] * H_6;
-        const double t201 = t178 + t200;
-        const double t202 = ((double)(t155 <= 2.0));
-        const double t203 = 2.0 - t155;
-        const double t204 = 12.0 * t203;
-        const double t205 = 8.0 + t204;
-        const double t206 = 6.0 * t203;
-        const double t207 = t206 * t203;
-        const double t208 = t205 + t207;
-        const double t209 = t203 * t203;
-        const double t210 = t203 * t209;
-        const double t211 = 3.0 * t210;
-        const double t212 = t208 - t211;
-        const double t213 = t212 / 16.0;
-        const double t214 = (t202 != 0.0 ? t213 : 0.0);
-        const double t215 = ((double)(!(t202 != 0.0)));
-        const double t216 = ((double)(t155 <= 4.0));
-        const double t217 = 4.0 - t155;
-        const double t218 = t217 * t217;
-        const double t219 = t217 * t218;
-        const double t220 = t219 / 16.0;
-        const double t221 = (t216 != 0.0 ? t220 : 0.0);
-        const double t222 = (t215 != 0.0 ? t221 : 0.0);
+        const double H_6 = t187 + t195;
+        const double t196 = st->W_hat[6] * H_6;
+        const double t197 = t174 + t196;
+        const int t198 = (t151 <= 2.0);
+        const double t199 = 2.0 - t151;
+        const double t200 = 12.0 * t199;
+        const double t201 = 8.0 + t200;
+        const double t202 = 6.0 * t199;
+        const double t203 = t202 * t199;
+        const double t204 = t201 + t203;
+        const double t205 = t199 * t199;
+        const double t206 = t199 * t205;
+        const double t207 = 3.0 * t206;
+        const double t208 = t204 - t207;
+        const double t209 = t208 / 16.0;
+        const double t210 = (t198 ? t209 : 0.0);
+        const int t211 = (!t198);
+        const int t212 = (t151 <= 4.0);
+        const double t213 = 4.0 - t151;
+        const double t214 = t213 * t213;
+        const double t215 = t213 * t214;
+        const double t216 = t215 / 16.0;
+        const double t217 = (t212 ? t216 : 0.0);
+        const double t218 = (t211 ? t217 : 0.0);
         /* H[7] (Eq. 45) */
-        const double H_7 = t214 + t222;
-        const double t223 = st->W_hat[7] * H_7;
+        const double H_7 = t210 + t218;
+        const double t219 = st->W_hat[7] * H_7;
         /* g0_hat: adaptive switching gain W_hat^T H(x) (Eq. 44) */
-        const double g0_hat = t201 + t223;
-        const double t224 = t10 + g0_hat;
-        const double t225 = p->eta * e;
-        const double t226 = (-0.5) * gfoftsm_De_hist_r[0];
-        const double t227 = (-0.125) * gfoftsm_De_hist_r[1];
-        const double t228 = (-0.0625) * gfoftsm_De_hist_r[2];
+        const double g0_hat = t197 + t219;
+        const double t220 = st->pre.c0 + g0_hat;
+        const double t221 = p->eta * e;
+        const double t222 = (-0.5) * gfoftsm_De_hist_r[0];
+        const double t223 = (-0.125) * gfoftsm_De_hist_r[1];
+        const double t224 = (-0.0625) * gfoftsm_De_hist_r[2];
         /* 4 multiply-accumulate chain(s) of 249 terms over gfoftsm_De_hist_r, stride 4: one loop, each chain in CasADi's order */
         static const double tw0[996] = {
             (-0.0390625), (-0.02734375), (-0.0205078125), (-0.01611328125),
@@ -626,108 +665,99 @@ int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_s
         };
         const double *const tx0 = gfoftsm_De_hist_r + 3;
         double ta0_0 = e;
-        double ta0_1 = t226;
-        double ta0_2 = t227;
-        double ta0_3 = t228;
+        double ta0_1 = t222;
+        double ta0_2 = t223;
+        double ta0_3 = t224;
         for (int ti0 = 0; ti0 < 249; ++ti0) {
             ta0_0 = ta0_0 + tw0[4 * ti0 + 0] * tx0[4 * ti0];
             ta0_1 = ta0_1 + tw0[4 * ti0 + 1] * tx0[4 * ti0 + 1];
             ta0_2 = ta0_2 + tw0[4 * ti0 + 2] * tx0[4 * ti0 + 2];
             ta0_3 = ta0_3 + tw0[4 * ti0 + 3] * tx0[4 * ti0 + 3];
         }
-        const double t229 = ta0_0 + ta0_1;
-        const double t230 = ta0_2 + ta0_3;
-        const double t231 = t229 + t230;
+        const double t225 = ta0_0 + ta0_1;
+        const double t226 = ta0_2 + ta0_3;
+        const double t227 = t225 + t226;
         /* gfoftsm_De: fractional operator D^0.5 by Grunwald-Letnikov, memory L = 1000 (docs/equations.md#sall-gl) */
-        const double gfoftsm_De = 223.60679774997897 * t231;
-        const double t232 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t233 = t232 * t2;
-        const double t234 = t233 / p->iota;
-        const double t235 = gfoftsm_De + t234;
+        const double gfoftsm_De = 223.60679774997897 * t227;
+        const double t228 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t229 = t228 * t1;
+        const double t230 = t229 / p->iota;
+        const double t231 = gfoftsm_De + t230;
         /* gfoftsm_bracket: bracket Upsilon [D^phi e + sig(e)^(p/q) / iota] (Eq. 30) */
-        const double gfoftsm_bracket = p->Upsilon * t235;
-        const double t236 = 2.0e-5 * gfoftsm_bracket;
+        const double gfoftsm_bracket = p->Upsilon * t231;
+        const double t232 = 2.0e-5 * gfoftsm_bracket;
         /* gfoftsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_int = st->gfoftsm_int + t236;
-        const double t237 = t225 + gfoftsm_int;
-        const double t238 = ((double)(st->k < 1.0));
-        const double t239 = (t238 != 0.0 ? e : 0.0);
-        const double t240 = ((double)(!(t238 != 0.0)));
-        const double t241 = (t240 != 0.0 ? st->gfoftsm_e0 : 0.0);
+        const double gfoftsm_int = st->gfoftsm_int + t232;
+        const double t233 = t221 + gfoftsm_int;
+        const int t234 = (((double)st->k) < 1.0);
+        const double t235 = (t234 ? e : 0.0);
+        const int t236 = (!t234);
+        const double t237 = (t236 ? st->gfoftsm_e0 : 0.0);
         /* gfoftsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gfoftsm_e0 = t239 + t241;
-        const double t242 = p->eta * gfoftsm_e0;
+        const double gfoftsm_e0 = t235 + t237;
+        const double t238 = p->eta * gfoftsm_e0;
         /* s: sliding variable eta e + int bracket - eta e(0) (Eq. 30) */
-        const double s = t237 - t242;
-        const double t243 = fabs(s);
-        const double t244 = ((double)(p->Delta < t243));
-        const double t245 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t246 = (t244 != 0.0 ? t245 : 0.0);
-        const double t247 = ((double)(!(t244 != 0.0)));
-        const double t248 = p->varpi * s;
-        const double t249 = p->varpi * t243;
-        const double t250 = t249 + p->Delta;
-        const double t251 = t248 / t250;
-        const double t252 = (t247 != 0.0 ? t251 : 0.0);
+        const double s = t233 - t238;
+        const double t239 = fabs(s);
+        const int t240 = (p->Delta < t239);
+        const double t241 = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
+        const double t242 = (t240 ? t241 : 0.0);
+        const int t243 = (!t240);
+        const double t244 = p->varpi * s;
+        const double t245 = p->varpi * t239;
+        const double t246 = t245 + p->Delta;
+        const double t247 = t244 / t246;
+        const double t248 = (t243 ? t247 : 0.0);
         /* sw: switching function sat(s) (docs/equations.md#s000-sat) */
-        const double sw = t246 + t252;
-        const double t253 = t224 * sw;
-        const double t254 = t9 + t253;
-        const double t255 = gfoftsm_bracket / p->eta;
-        const double t256 = t254 + t255;
+        const double sw = t242 + t248;
+        const double t249 = t220 * sw;
+        const double t250 = t6 + t249;
+        const double t251 = gfoftsm_bracket / p->eta;
+        const double t252 = t250 + t251;
         /* alpha: firing angle before the actuator limits (Eq. 49) */
-        const double alpha = t256 / p->chi;
-        const double t257 = 2.0e-5 * p->varsigma;
-        const double t258 = t257 * p->eta;
-        const double t259 = t258 * H_0;
+        const double alpha = t252 / p->chi;
+        const double t253 = st->pre.c2 * H_0;
         /* W_hat_step[0]: explicit Euler step Ts varsigma eta H(x) |s| of the weights (Eq. 44) */
-        const double W_hat_step_0 = t259 * t243;
-        const double t260 = st->W_hat[0] + W_hat_step_0;
-        const double t261 = t258 * H_1;
+        const double W_hat_step_0 = t253 * t239;
+        const double t254 = st->W_hat[0] + W_hat_step_0;
+        const double t255 = st->pre.c2 * H_1;
         /* W_hat_step[1] (Eq. 44) */
-        const double W_hat_step_1 = t261 * t243;
-        const double t262 = st->W_hat[1] + W_hat_step_1;
-        const double t263 = t258 * H_2;
+        const double W_hat_step_1 = t255 * t239;
+        const double t256 = st->W_hat[1] + W_hat_step_1;
+        const double t257 = st->pre.c2 * H_2;
         /* W_hat_step[2] (Eq. 44) */
-        const double W_hat_step_2 = t263 * t243;
-        const double t264 = st->W_hat[2] + W_hat_step_2;
-        const double t265 = t258 * H_3;
+        const double W_hat_step_2 = t257 * t239;
+        const double t258 = st->W_hat[2] + W_hat_step_2;
+        const double t259 = st->pre.c2 * H_3;
         /* W_hat_step[3] (Eq. 44) */
-        const double W_hat_step_3 = t265 * t243;
-        const double t266 = st->W_hat[3] + W_hat_step_3;
-        const double t267 = t258 * H_4;
+        const double W_hat_step_3 = t259 * t239;
+        const double t260 = st->W_hat[3] + W_hat_step_3;
+        const double t261 = st->pre.c2 * H_4;
         /* W_hat_step[4] (Eq. 44) */
-        const double W_hat_step_4 = t267 * t243;
-        const double t268 = st->W_hat[4] + W_hat_step_4;
-        const double t269 = t258 * H_5;
+        const double W_hat_step_4 = t261 * t239;
+        const double t262 = st->W_hat[4] + W_hat_step_4;
+        const double t263 = st->pre.c2 * H_5;
         /* W_hat_step[5] (Eq. 44) */
-        const double W_hat_step_5 = t269 * t243;
-        const double t270 = st->W_hat[5] + W_hat_step_5;
-        const double t271 = t258 * H_6;
+        const double W_hat_step_5 = t263 * t239;
+        const double t264 = st->W_hat[5] + W_hat_step_5;
+        const double t265 = st->pre.c2 * H_6;
         /* W_hat_step[6] (Eq. 44) */
-        const double W_hat_step_6 = t271 * t243;
-        const double t272 = st->W_hat[6] + W_hat_step_6;
-        const double t273 = t258 * H_7;
+        const double W_hat_step_6 = t265 * t239;
+        const double t266 = st->W_hat[6] + W_hat_step_6;
+        const double t267 = st->pre.c2 * H_7;
         /* W_hat_step[7] (Eq. 44) */
-        const double W_hat_step_7 = t273 * t243;
-        const double t274 = st->W_hat[7] + W_hat_step_7;
+        const double W_hat_step_7 = t267 * t239;
+        const double t268 = st->W_hat[7] + W_hat_step_7;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (alpha - alpha) + (e - e) + (s - s) + (G_hat - G_hat);
-        const double finite_0_1_ = (g0_hat - g0_hat) + (t4 - t4) + (in_T1 - in_T1) + (gfoftsm_e0 - gfoftsm_e0);
-        const double finite_0_2_ = (gfoftsm_int - gfoftsm_int) + (t260 - t260) + (t262 - t262) + (t264 - t264);
-        const double finite_0_3_ = (t266 - t266) + (t268 - t268) + (t270 - t270) + (t272 - t272);
-        const double finite_0_4_ = (t274 - t274);
-        const double finite_1_0_ = finite_0_0_ + finite_0_1_ + finite_0_2_ + finite_0_3_;
-        const double finite_1_1_ = finite_0_4_;
-        const double finite_res_ = finite_1_0_ + finite_1_1_;
-        if (finite_res_ != finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
-            out->s = st->held[2];
-            out->G_hat = st->held[3];
-            out->g0_hat = st->held[4];
+        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(s) & finite_bits_(G_hat);
+        const int finite_0_1_ = finite_bits_(g0_hat) & finite_bits_(in_T1) & finite_bits_(gfoftsm_e0) & finite_bits_(gfoftsm_int);
+        const int finite_0_2_ = finite_bits_(t254) & finite_bits_(t256) & finite_bits_(t258) & finite_bits_(t260);
+        const int finite_0_3_ = finite_bits_(t262) & finite_bits_(t264) & finite_bits_(t266) & finite_bits_(t268);
+        const int finite_res_ = finite_0_0_ & finite_0_1_ & finite_0_2_ & finite_0_3_;
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return GTESTD_TDE_ANNGFOFTSMC_MFIPIDC_SAT_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;
@@ -735,18 +765,18 @@ int gtestd_tde_anngfoftsmc_mfipidc_sat_step(gtestd_tde_anngfoftsmc_mfipidc_sat_s
         out->s = s;
         out->G_hat = G_hat;
         out->g0_hat = g0_hat;
-        st->k = t4;
         st->T1_prev = in_T1;
         st->gfoftsm_e0 = gfoftsm_e0;
         st->gfoftsm_int = gfoftsm_int;
-        st->W_hat[0] = t260;
-        st->W_hat[1] = t262;
-        st->W_hat[2] = t264;
-        st->W_hat[3] = t266;
-        st->W_hat[4] = t268;
-        st->W_hat[5] = t270;
-        st->W_hat[6] = t272;
-        st->W_hat[7] = t274;
+        st->W_hat[0] = t254;
+        st->W_hat[1] = t256;
+        st->W_hat[2] = t258;
+        st->W_hat[3] = t260;
+        st->W_hat[4] = t262;
+        st->W_hat[5] = t264;
+        st->W_hat[6] = t266;
+        st->W_hat[7] = t268;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         st->tde_y[tde_y_w] = in_T1;
         st->tde_y[tde_y_w + 500] = in_T1;

@@ -10,12 +10,42 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 30 arithmetic operations per step.
+ * 27 arithmetic operations per step (1 more, on the parameters only, in gtestd_tde_gtsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_gtsmc_mfipidc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in gtestd_tde_gtsmc_mfipidc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "gtestd_tde_gtsmc_mfipidc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "gtestd_tde_gtsmc_mfipidc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "gtestd_tde_gtsmc_mfipidc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_tde_gtsmc_mfipidc_inputs_layout_check[(sizeof(gtestd_tde_gtsmc_mfipidc_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
@@ -35,11 +65,17 @@ void gtestd_tde_gtsmc_mfipidc_params_default(gtestd_tde_gtsmc_mfipidc_params_t *
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_gtsmc_mfipidc_prepare(const gtestd_tde_gtsmc_mfipidc_params_t *p, gtestd_tde_gtsmc_mfipidc_prepared_t *pp)
+{
+    const double t0 = p->n / p->m;
+    pp->c0 = t0;
+}
+
 void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     for (i = 0; i < 1000; ++i) {
         st->tde_y[i] = 0.0;
@@ -54,28 +90,31 @@ void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const g
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_gtsmc_mfipidc_prepare(p, &st->pre);
 }
 
-int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_tde_gtsmc_mfipidc_state_t *st, gtestd_tde_gtsmc_mfipidc_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+    out->s = st->held[2];
+    out->G_hat = st->held[3];
+}
+
+gtestd_tde_gtsmc_mfipidc_status_t gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
         const gtestd_tde_gtsmc_mfipidc_inputs_t *in, gtestd_tde_gtsmc_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
-    if (finite_in_ != finite_in_) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
+        held_outputs_(st, out);
         return GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->s = st->held[2];
-        out->G_hat = st->held[3];
+        held_outputs_(st, out);
         return GTESTD_TDE_GTSMC_MFIPIDC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -86,69 +125,63 @@ int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gt
         const int tde_u_h = st->tde_u_head;
         const double *const tde_u_r = st->tde_u + tde_u_h;
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (30) */
+        /* Intermediate terms (27) */
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
         const double t0 = fabs(e);
-        const double t1 = p->n / p->m;
-        const double t2 = pow(t0, t1);
-        const double t3 = st->k + 1.0;
-        const double t4 = fmin(t3, 1099511627776.0);
-        const double t5 = ((double)(500.0 <= st->k));
-        const double t6 = tde_y_r[498] - tde_y_r[499];
+        const double t1 = pow(t0, st->pre.c0);
+        const int t2 = (500.0 <= ((double)st->k));
+        const double t3 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t6 / 2.0e-5;
-        const double t7 = p->chi * tde_u_r[499];
-        const double t8 = tde_derivative - t7;
+        const double tde_derivative = t3 / 2.0e-5;
+        const double t4 = p->chi * tde_u_r[499];
+        const double t5 = tde_derivative - t4;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t5 != 0.0 ? t8 : 0.0);
-        const double t9 = in->T1_ref_dot - G_hat;
-        const double t10 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
-        const double t11 = t10 * t2;
+        const double G_hat = (t2 ? t5 : 0.0);
+        const double t6 = in->T1_ref_dot - G_hat;
+        const double t7 = (e < 0.0 ? (-1.0) : (e > 0.0 ? 1.0 : e));
+        const double t8 = t7 * t1;
         /* gtsm_term: integrand mu sig(e)^(n/m) (Eq. 65) */
-        const double gtsm_term = p->mu * t11;
-        const double t12 = 2.0e-5 * gtsm_term;
+        const double gtsm_term = p->mu * t8;
+        const double t9 = 2.0e-5 * gtsm_term;
         /* gtsm_int: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double gtsm_int = st->gtsm_int + t12;
-        const double t13 = e + gtsm_int;
-        const double t14 = ((double)(st->k < 1.0));
-        const double t15 = (t14 != 0.0 ? e : 0.0);
-        const double t16 = ((double)(!(t14 != 0.0)));
-        const double t17 = (t16 != 0.0 ? st->gtsm_e0 : 0.0);
+        const double gtsm_int = st->gtsm_int + t9;
+        const double t10 = e + gtsm_int;
+        const int t11 = (((double)st->k) < 1.0);
+        const double t12 = (t11 ? e : 0.0);
+        const int t13 = (!t11);
+        const double t14 = (t13 ? st->gtsm_e0 : 0.0);
         /* gtsm_e0: value at the first sample, held (docs/equations.md#sall-discretisation) */
-        const double gtsm_e0 = t15 + t17;
+        const double gtsm_e0 = t12 + t14;
         /* s: sliding variable e + int mu sig(e)^(n/m) - e(0) (Eq. 65) */
-        const double s = t13 - gtsm_e0;
+        const double s = t10 - gtsm_e0;
         /* sw: switching function sign(s) (docs/equations.md#sall-conventions) */
         const double sw = (s < 0.0 ? (-1.0) : (s > 0.0 ? 1.0 : s));
-        const double t18 = p->kappa * sw;
-        const double t19 = t9 + t18;
-        const double t20 = t19 + gtsm_term;
+        const double t15 = p->kappa * sw;
+        const double t16 = t6 + t15;
+        const double t17 = t16 + gtsm_term;
         /* alpha: firing angle before the actuator limits (Eq. 67) */
-        const double alpha = t20 / p->chi;
+        const double alpha = t17 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (alpha - alpha) + (e - e) + (s - s) + (G_hat - G_hat);
-        const double finite_0_1_ = (t4 - t4) + (in_T1 - in_T1) + (gtsm_e0 - gtsm_e0) + (gtsm_int - gtsm_int);
-        const double finite_res_ = finite_0_0_ + finite_0_1_;
-        if (finite_res_ != finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
-            out->s = st->held[2];
-            out->G_hat = st->held[3];
+        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(s) & finite_bits_(G_hat);
+        const int finite_0_1_ = finite_bits_(in_T1) & finite_bits_(gtsm_e0) & finite_bits_(gtsm_int);
+        const int finite_res_ = finite_0_0_ & finite_0_1_;
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;
         out->e = e;
         out->s = s;
         out->G_hat = G_hat;
-        st->k = t4;
         st->T1_prev = in_T1;
         st->gtsm_e0 = gtsm_e0;
         st->gtsm_int = gtsm_int;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         st->tde_y[tde_y_w] = in_T1;
         st->tde_y[tde_y_w + 500] = in_T1;

@@ -10,11 +10,24 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 30 arithmetic operations per step.
+ * 27 arithmetic operations per step (1 more, on the parameters only, in gtestd_tde_gtsmc_mfipidc_prepare).
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #ifndef SMCGEN_GTESTD_TDE_GTSMC_MFIPIDC_H
 #define SMCGEN_GTESTD_TDE_GTSMC_MFIPIDC_H
+
+/* --- build requirements --------------------------------------------------------------------
+ * gtestd_tde_gtsmc_mfipidc.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -24,17 +37,19 @@ extern "C" {
  * The step updates the state only when it returns GTESTD_TDE_GTSMC_MFIPIDC_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a GTESTD_TDE_GTSMC_MFIPIDC_STATUS_OK step produced (0 before the first). */
-#define GTESTD_TDE_GTSMC_MFIPIDC_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define GTESTD_TDE_GTSMC_MFIPIDC_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    GTESTD_TDE_GTSMC_MFIPIDC_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    GTESTD_TDE_GTSMC_MFIPIDC_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    GTESTD_TDE_GTSMC_MFIPIDC_STATUS_INPUT_OUT_OF_RANGE = 3
+} gtestd_tde_gtsmc_mfipidc_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define GTESTD_TDE_GTSMC_MFIPIDC_TS 2.0e-5 /* sample time [s] the law was generated for */
-#define GTESTD_TDE_GTSMC_MFIPIDC_N_STATE 1004 /* reals in the law memory (without the held outputs) */
+#define GTESTD_TDE_GTSMC_MFIPIDC_N_STATE 1004 /* values in the law memory (without the held outputs and ring heads) */
 #define GTESTD_TDE_GTSMC_MFIPIDC_N_PARAMS 5
 #define GTESTD_TDE_GTSMC_MFIPIDC_N_INPUTS 3
 #define GTESTD_TDE_GTSMC_MFIPIDC_N_OUTPUTS 4
@@ -59,18 +74,26 @@ typedef struct {
     gtestd_tde_gtsmc_mfipidc_inputs_t in_max;
 } gtestd_tde_gtsmc_mfipidc_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by gtestd_tde_gtsmc_mfipidc_prepare (1 operations) instead of at every step.
+ * gtestd_tde_gtsmc_mfipidc_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (n/m) */
+} gtestd_tde_gtsmc_mfipidc_prepared_t;
+
 /* Law memory, one instance per controller; set it with gtestd_tde_gtsmc_mfipidc_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
  * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (23.86 h at Ts); no wrap */
     double T1_prev; /* previous sample of T1 */
     double tde_y[1000]; /* delay line: tde_y(k-1) ... tde_y(k-500); ring buffer of 500 (mirrored) */
     double tde_u[1000]; /* delay line: tde_u(k-1) ... tde_u(k-500); ring buffer of 500 (mirrored) */
     double gtsm_e0; /* gtsm_e0: value at the first sample */
     double gtsm_int; /* integral of gtsm_int */
+    gtestd_tde_gtsmc_mfipidc_prepared_t pre; /* prepared parameters (gtestd_tde_gtsmc_mfipidc_prepare) */
     double held[4]; /* outputs of the last OK step (returned by a step that is not OK) */
     int tde_y_head; /* ring-buffer head of tde_y, 0 <= tde_y_head < 500 */
     int tde_u_head; /* ring-buffer head of tde_u, 0 <= tde_u_head < 500 */
@@ -87,11 +110,16 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void gtestd_tde_gtsmc_mfipidc_params_default(gtestd_tde_gtsmc_mfipidc_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void gtestd_tde_gtsmc_mfipidc_prepare(const gtestd_tde_gtsmc_mfipidc_params_t *p, gtestd_tde_gtsmc_mfipidc_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call gtestd_tde_gtsmc_mfipidc_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void gtestd_tde_gtsmc_mfipidc_init(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p);
 
 /* One control step at GTESTD_TDE_GTSMC_MFIPIDC_TS.  Returns a GTESTD_TDE_GTSMC_MFIPIDC_STATUS_* code. */
-int gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
+gtestd_tde_gtsmc_mfipidc_status_t gtestd_tde_gtsmc_mfipidc_step(gtestd_tde_gtsmc_mfipidc_state_t *st, const gtestd_tde_gtsmc_mfipidc_params_t *p,
         const gtestd_tde_gtsmc_mfipidc_inputs_t *in, gtestd_tde_gtsmc_mfipidc_outputs_t *out);
 
 #ifdef __cplusplus

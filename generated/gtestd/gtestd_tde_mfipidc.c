@@ -10,12 +10,42 @@
  *   nu = 0.01             TDE delay nu [s] (Eq. 18)
  *   tde_scheme = forward  difference giving dT1/dt(t - nu) (docs/equations.md#sall-tde)
  *   alpha_limits = none   firing-angle limits [rad]; none: not limited (docs/equations.md#sall-actuator-limits)
- * 24 arithmetic operations per step.
+ * 22 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): tde_u, tde_y.
  */
 #include "gtestd_tde_mfipidc.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in gtestd_tde_mfipidc.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "gtestd_tde_mfipidc.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "gtestd_tde_mfipidc.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "gtestd_tde_mfipidc.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char gtestd_tde_mfipidc_inputs_layout_check[(sizeof(gtestd_tde_mfipidc_inputs_t) == 3 * sizeof(double)) ? 1 : -1];
@@ -34,11 +64,17 @@ void gtestd_tde_mfipidc_params_default(gtestd_tde_mfipidc_params_t *p)
     p->in_max.T1_ref_dot = 10000.0;
 }
 
+void gtestd_tde_mfipidc_prepare(const gtestd_tde_mfipidc_params_t *p, gtestd_tde_mfipidc_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p)
 {
     int i;
     (void)p;
-    st->k = 0.0;
+    st->k = 0u;
     st->T1_prev = 0.0;
     for (i = 0; i < 1000; ++i) {
         st->tde_y[i] = 0.0;
@@ -52,26 +88,30 @@ void gtestd_tde_mfipidc_init(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mf
     }
     st->tde_y_head = 0;
     st->tde_u_head = 0;
+    gtestd_tde_mfipidc_prepare(p, &st->pre);
 }
 
-int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const gtestd_tde_mfipidc_state_t *st, gtestd_tde_mfipidc_outputs_t *out)
+{
+    out->alpha = st->held[0];
+    out->e = st->held[1];
+    out->G_hat = st->held[2];
+}
+
+gtestd_tde_mfipidc_status_t gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfipidc_params_t *p,
         const gtestd_tde_mfipidc_inputs_t *in, gtestd_tde_mfipidc_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->T1 - in->T1) + (in->T1_ref - in->T1_ref) + (in->T1_ref_dot - in->T1_ref_dot);
-    if (finite_in_ != finite_in_) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->G_hat = st->held[2];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->T1) & finite_bits_(in->T1_ref) & finite_bits_(in->T1_ref_dot))) {
+        held_outputs_(st, out);
         return GTESTD_TDE_MFIPIDC_STATUS_NONFINITE_INPUT;
     }
     if (in->T1 < p->in_min.T1 || in->T1 > p->in_max.T1
         || in->T1_ref < p->in_min.T1_ref || in->T1_ref > p->in_max.T1_ref
         || in->T1_ref_dot < p->in_min.T1_ref_dot || in->T1_ref_dot > p->in_max.T1_ref_dot) {
-        out->alpha = st->held[0];
-        out->e = st->held[1];
-        out->G_hat = st->held[2];
+        held_outputs_(st, out);
         return GTESTD_TDE_MFIPIDC_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -82,59 +122,55 @@ int gtestd_tde_mfipidc_step(gtestd_tde_mfipidc_state_t *st, const gtestd_tde_mfi
         const int tde_u_h = st->tde_u_head;
         const double *const tde_u_r = st->tde_u + tde_u_h;
         const double in_T1 = in->T1;
-        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): st->k */
+        /* k: sample counter, 0 at the first step (docs/equations.md#sall-discretisation): ((double)st->k) */
 
-        /* Intermediate terms (24) */
-        const double t0 = st->k + 1.0;
-        const double t1 = fmin(t0, 1099511627776.0);
-        const double t2 = ((double)(500.0 <= st->k));
-        const double t3 = tde_y_r[498] - tde_y_r[499];
+        /* Intermediate terms (22) */
+        const int t0 = (500.0 <= ((double)st->k));
+        const double t1 = tde_y_r[498] - tde_y_r[499];
         /* tde_derivative: y^(1)(t - nu), forward difference, nu = 500 Ts (docs/equations.md#sall-tde) */
-        const double tde_derivative = t3 / 2.0e-5;
-        const double t4 = p->chi * tde_u_r[499];
-        const double t5 = tde_derivative - t4;
+        const double tde_derivative = t1 / 2.0e-5;
+        const double t2 = p->chi * tde_u_r[499];
+        const double t3 = tde_derivative - t2;
         /* G_hat: TDE estimate of G, dT1/dt(t - nu) - chi alpha(t - nu) (Eq. 18) */
-        const double G_hat = (t2 != 0.0 ? t5 : 0.0);
-        const double t6 = in->T1_ref_dot - G_hat;
+        const double G_hat = (t0 ? t3 : 0.0);
+        const double t4 = in->T1_ref_dot - G_hat;
         /* e: tracking error T1* - T1 (Eq. 20) */
         const double e = in->T1_ref - in_T1;
-        const double t7 = p->K_p * e;
-        const double t8 = 2.0e-5 * e;
+        const double t5 = p->K_p * e;
+        const double t6 = 2.0e-5 * e;
         /* int_e: running integral I_k = I_(k-1) + Ts g_k (docs/equations.md#sall-discretisation) */
-        const double int_e = st->int_e + t8;
-        const double t9 = p->K_i * int_e;
-        const double t10 = t7 + t9;
-        const double t11 = ((double)(1.0 <= st->k));
-        const double t12 = in_T1 - st->T1_prev;
-        const double t13 = t12 / 2.0e-5;
+        const double int_e = st->int_e + t6;
+        const double t7 = p->K_i * int_e;
+        const double t8 = t5 + t7;
+        const int t9 = (1.0 <= ((double)st->k));
+        const double t10 = in_T1 - st->T1_prev;
+        const double t11 = t10 / 2.0e-5;
         /* T1_dot: backward difference (T1_k - T1_(k-1))/Ts, 0 at k = 0 (docs/equations.md#sall-discretisation) */
-        const double T1_dot = (t11 != 0.0 ? t13 : 0.0);
+        const double T1_dot = (t9 ? t11 : 0.0);
         /* edot: error rate dT1* /dt - (T1(k) - T1(k-1))/Ts (Eq. 21) */
         const double edot = in->T1_ref_dot - T1_dot;
-        const double t14 = p->K_d * edot;
+        const double t12 = p->K_d * edot;
         /* delta: IPID feedback K_p e + K_i int e + K_d edot (Eq. 22) */
-        const double delta = t10 + t14;
-        const double t15 = t6 + delta;
+        const double delta = t8 + t12;
+        const double t13 = t4 + delta;
         /* alpha: firing angle before the actuator limits (Eq. 22) */
-        const double alpha = t15 / p->chi;
+        const double alpha = t13 / p->chi;
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_0_0_ = (alpha - alpha) + (e - e) + (G_hat - G_hat) + (t1 - t1);
-        const double finite_0_1_ = (in_T1 - in_T1) + (int_e - int_e);
-        const double finite_res_ = finite_0_0_ + finite_0_1_;
-        if (finite_res_ != finite_res_) {
-            out->alpha = st->held[0];
-            out->e = st->held[1];
-            out->G_hat = st->held[2];
+        const int finite_0_0_ = finite_bits_(alpha) & finite_bits_(e) & finite_bits_(G_hat) & finite_bits_(in_T1);
+        const int finite_0_1_ = finite_bits_(int_e);
+        const int finite_res_ = finite_0_0_ & finite_0_1_;
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return GTESTD_TDE_MFIPIDC_STATUS_NONFINITE_RESULT;
         }
         out->alpha = alpha;
         out->e = e;
         out->G_hat = G_hat;
-        st->k = t1;
         st->T1_prev = in_T1;
         st->int_e = int_e;
+        st->k = (st->k < UINT32_MAX) ? (uint32_t)(st->k + 1u) : st->k;
         const int tde_y_w = (tde_y_h == 0) ? 499 : (tde_y_h - 1);
         st->tde_y[tde_y_w] = in_T1;
         st->tde_y[tde_y_w + 500] = in_T1;

@@ -15,11 +15,24 @@
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
  *   variant = msta1        msta1 (the adaptive MSTA1 of Table 1) or literal (the printed Eq. 17), docs/equations.md#s001-amsta
- * 1668 arithmetic operations per step.
+ * 1663 arithmetic operations per step (3 more, on the parameters only, in pda_amsta_fontsm_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */
 #ifndef SMCGEN_PDA_AMSTA_FONTSM_H
 #define SMCGEN_PDA_AMSTA_FONTSM_H
+
+/* --- build requirements --------------------------------------------------------------------
+ * pda_amsta_fontsm.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -29,17 +42,19 @@ extern "C" {
  * The step updates the state only when it returns PDA_AMSTA_FONTSM_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a PDA_AMSTA_FONTSM_STATUS_OK step produced (0 before the first). */
-#define PDA_AMSTA_FONTSM_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define PDA_AMSTA_FONTSM_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define PDA_AMSTA_FONTSM_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define PDA_AMSTA_FONTSM_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    PDA_AMSTA_FONTSM_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    PDA_AMSTA_FONTSM_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    PDA_AMSTA_FONTSM_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    PDA_AMSTA_FONTSM_STATUS_INPUT_OUT_OF_RANGE = 3
+} pda_amsta_fontsm_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define PDA_AMSTA_FONTSM_TS 0.0001 /* sample time [s] the law was generated for */
-#define PDA_AMSTA_FONTSM_N_STATE 405 /* reals in the law memory (without the held outputs) */
+#define PDA_AMSTA_FONTSM_N_STATE 405 /* values in the law memory (without the held outputs and ring heads) */
 #define PDA_AMSTA_FONTSM_N_PARAMS 11
 #define PDA_AMSTA_FONTSM_N_INPUTS 4
 #define PDA_AMSTA_FONTSM_N_OUTPUTS 6
@@ -71,13 +86,21 @@ typedef struct {
     pda_amsta_fontsm_inputs_t in_max;
 } pda_amsta_fontsm_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_amsta_fontsm_prepare (3 operations) instead of at every step.
+ * pda_amsta_fontsm_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* ((theta*phi)*v) */
+    double c1; /* (-rho_max) */
+} pda_amsta_fontsm_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_amsta_fontsm_init before the first step.
  * Ring buffers: a history slot h of n values is stored mirrored in h[2n] with the index h_head
  * (0 <= h_head < n); the value j samples older than the newest (j = 0 .. n-1) is h[h_head + j].
  * A step writes the new value at h[w] and h[w + n], w = h_head - 1 (mod n), and sets h_head = w.
  */
 typedef struct {
-    double k; /* sample counter (saturates at 2^40) */
+    uint32_t k; /* sample counter (saturates at 2^32 - 1): uint32_t, advanced by 1 per OK step up to UINT32_MAX = 4294967295, then held there (119.3 h at Ts); no wrap */
     double x_prev; /* previous sample of x */
     double fontsm_f1_hist[398]; /* history of sig(e)^sigma1, 199 samples (Eq. 7); ring buffer of 199 (mirrored) */
     double fontsm_f2_hist[398]; /* history of sig(e)^sigma2, 199 samples (Eq. 7); ring buffer of 199 (mirrored) */
@@ -85,6 +108,7 @@ typedef struct {
     double tde_u; /* delay line: tde_u(k-1) */
     double rho_hat; /* adaptive gain rho_hat (Eq. 18) */
     double omega; /* super-twisting integral state omega (forward Euler) */
+    pda_amsta_fontsm_prepared_t pre; /* prepared parameters (pda_amsta_fontsm_prepare) */
     double held[6]; /* outputs of the last OK step (returned by a step that is not OK) */
     int fontsm_f1_hist_head; /* ring-buffer head of fontsm_f1_hist, 0 <= fontsm_f1_hist_head < 199 */
     int fontsm_f2_hist_head; /* ring-buffer head of fontsm_f2_hist, 0 <= fontsm_f2_hist_head < 199 */
@@ -103,11 +127,16 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_amsta_fontsm_params_default(pda_amsta_fontsm_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_amsta_fontsm_prepare(const pda_amsta_fontsm_params_t *p, pda_amsta_fontsm_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_amsta_fontsm_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_amsta_fontsm_init(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p);
 
 /* One control step at PDA_AMSTA_FONTSM_TS.  Returns a PDA_AMSTA_FONTSM_STATUS_* code. */
-int pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
+pda_amsta_fontsm_status_t pda_amsta_fontsm_step(pda_amsta_fontsm_state_t *st, const pda_amsta_fontsm_params_t *p,
         const pda_amsta_fontsm_inputs_t *in, pda_amsta_fontsm_outputs_t *out);
 
 #ifdef __cplusplus

@@ -8,10 +8,23 @@
  * Sample time Ts = 0.0001 s.
  * Structural options (fixed in this code):
  *   u_limits = none  limits of u; none: not limited (docs/equations.md#sall-actuator-limits)
- * 15 arithmetic operations per step.
+ * 14 arithmetic operations per step (1 more, on the parameters only, in pda_fsta_reaching_prepare).
  */
 #ifndef SMCGEN_PDA_FSTA_REACHING_H
 #define SMCGEN_PDA_FSTA_REACHING_H
+
+/* --- build requirements --------------------------------------------------------------------
+ * pda_fsta_reaching.c performs the reference's floating-point operations one by one, in its order, and
+ * is bit-identical to it only when the compiler does the same:
+ *   -ffp-contract=off   no fused multiply-add (gcc ignores #pragma STDC FP_CONTRACT; gcc's GNU modes
+ *                       default to -ffp-contract=fast, its ISO modes such as -std=c99 to off);
+ *   no -ffast-math, -ffinite-math-only, -funsafe-math-optimizations or -fassociative-math
+ *                       (the file refuses __FAST_MATH__ and __FINITE_MATH_ONLY__ with #error);
+ *   FLT_EVAL_METHOD == 0 every operation rounded to its own type (the file refuses other values, e.g.
+ *                       the x87 unit of 32-bit x86, with #error).
+ * Any -O level gives the same bits under these flags (-O0 .. -O3, -Os). */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -21,17 +34,19 @@ extern "C" {
  * The step updates the state only when it returns PDA_FSTA_REACHING_STATUS_OK, and then every value of the
  * state is finite.  On any other status the state is unchanged and the outputs are the last ones
  * a PDA_FSTA_REACHING_STATUS_OK step produced (0 before the first). */
-#define PDA_FSTA_REACHING_STATUS_OK 0
-/* an input was NaN or +/-Inf */
-#define PDA_FSTA_REACHING_STATUS_NONFINITE_INPUT 1
-/* an output or a value of the next state came out NaN or +/-Inf */
-#define PDA_FSTA_REACHING_STATUS_NONFINITE_RESULT 2
-/* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
-#define PDA_FSTA_REACHING_STATUS_INPUT_OUT_OF_RANGE 3
+typedef enum {
+    PDA_FSTA_REACHING_STATUS_OK = 0,
+    /* an input was NaN or +/-Inf */
+    PDA_FSTA_REACHING_STATUS_NONFINITE_INPUT = 1,
+    /* an output or a value of the next state came out NaN or +/-Inf */
+    PDA_FSTA_REACHING_STATUS_NONFINITE_RESULT = 2,
+    /* an input was outside its accepted range p->in_min .. p->in_max (see the inputs struct) */
+    PDA_FSTA_REACHING_STATUS_INPUT_OUT_OF_RANGE = 3
+} pda_fsta_reaching_status_t;
 /* --- end of smcgen guard --------------------------------------------------------------------- */
 
 #define PDA_FSTA_REACHING_TS 0.0001 /* sample time [s] the law was generated for */
-#define PDA_FSTA_REACHING_N_STATE 1 /* reals in the law memory (without the held outputs) */
+#define PDA_FSTA_REACHING_N_STATE 1 /* values in the law memory (without the held outputs and ring heads) */
 #define PDA_FSTA_REACHING_N_PARAMS 4
 #define PDA_FSTA_REACHING_N_INPUTS 2
 #define PDA_FSTA_REACHING_N_OUTPUTS 2
@@ -54,10 +69,18 @@ typedef struct {
     pda_fsta_reaching_inputs_t in_max;
 } pda_fsta_reaching_params_t;
 
+/* Prepared parameters: every value of the step that depends on the parameters only, computed once
+ * by pda_fsta_reaching_prepare (1 operations) instead of at every step.
+ * pda_fsta_reaching_init calls it; call it again whenever *p changes (the step reads st->pre). */
+typedef struct {
+    double c0; /* (k3/2) */
+} pda_fsta_reaching_prepared_t;
+
 /* Law memory, one instance per controller; set it with pda_fsta_reaching_init before the first step.
  */
 typedef struct {
     double omega; /* super-twisting integral state omega (forward Euler) */
+    pda_fsta_reaching_prepared_t pre; /* prepared parameters (pda_fsta_reaching_prepare) */
     double held[2]; /* outputs of the last OK step (returned by a step that is not OK) */
 } pda_fsta_reaching_state_t;
 
@@ -70,11 +93,16 @@ typedef struct {
 /* Fill *p with the paper's parameter values. in_min / in_max: the declared input ranges. */
 void pda_fsta_reaching_params_default(pda_fsta_reaching_params_t *p);
 
-/* Reset the law memory (call before the first step). */
+/* Compute the prepared parameters of *p into *pp (the step's parameter-only values, operation for
+ * operation as the step would compute them, so the results are unchanged). */
+void pda_fsta_reaching_prepare(const pda_fsta_reaching_params_t *p, pda_fsta_reaching_prepared_t *pp);
+
+/* Reset the law memory and prepare the parameters (call before the first step; after changing *p,
+ * call pda_fsta_reaching_prepare(p, &st->pre) to keep the memory, or this function to reset it). */
 void pda_fsta_reaching_init(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p);
 
 /* One control step at PDA_FSTA_REACHING_TS.  Returns a PDA_FSTA_REACHING_STATUS_* code. */
-int pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
+pda_fsta_reaching_status_t pda_fsta_reaching_step(pda_fsta_reaching_state_t *st, const pda_fsta_reaching_params_t *p,
         const pda_fsta_reaching_inputs_t *in, pda_fsta_reaching_outputs_t *out);
 
 #ifdef __cplusplus

@@ -12,7 +12,37 @@
  */
 #include "pda_msta2_reaching.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* Build checks (see "build requirements" in pda_msta2_reaching.h): the results are bit-identical to the
+ * reference only when every operation is rounded to its type, one by one, and the guard relies on
+ * the compiler keeping NaN and Inf. */
+#if defined(__FAST_MATH__)
+#error "pda_msta2_reaching.c: built with -ffast-math; it reorders and fuses operations and assumes no NaN/Inf, so the results would differ from the reference. Build without -ffast-math (with -ffp-contract=off)."
+#endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "pda_msta2_reaching.c: built with -ffinite-math-only; the compiler may assume no NaN/Inf. Build without it (and without -ffast-math)."
+#endif
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#error "pda_msta2_reaching.c: FLT_EVAL_METHOD is not 0: intermediate results would be kept in a wider type (e.g. the x87 unit), so the results would differ from the reference. Build for an SSE2 / VFP floating-point unit (gcc: -mfpmath=sse)."
+#endif
+#if defined(__clang__)
+/* No contraction of a * b + c into a fused multiply-add (gcc ignores this pragma: build with
+ * -ffp-contract=off). */
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* 1 when x is finite, 0 for +/-Inf or NaN: the exponent field of its bit pattern is all ones.  The
+ * test reads the representation (memcpy), so it holds whatever the compiler assumes about NaN. */
+static int finite_bits_(double x)
+{
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
 
 /* Layout check: the inputs are a plain array of double (no padding). */
 typedef char pda_msta2_reaching_inputs_layout_check[(sizeof(pda_msta2_reaching_inputs_t) == 2 * sizeof(double)) ? 1 : -1];
@@ -29,6 +59,12 @@ void pda_msta2_reaching_params_default(pda_msta2_reaching_params_t *p)
     p->in_max.s_ref = 10000.0;
 }
 
+void pda_msta2_reaching_prepare(const pda_msta2_reaching_params_t *p, pda_msta2_reaching_prepared_t *pp)
+{
+    (void)p;
+    pp->none_ = 0.0;
+}
+
 void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p)
 {
     int i;
@@ -37,23 +73,28 @@ void pda_msta2_reaching_init(pda_msta2_reaching_state_t *st, const pda_msta2_rea
     for (i = 0; i < 2; ++i) {
         st->held[i] = 0.0;
     }
+    pda_msta2_reaching_prepare(p, &st->pre);
 }
 
-int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
+/* The outputs of the last OK step, which a step that is not OK returns. */
+static void held_outputs_(const pda_msta2_reaching_state_t *st, pda_msta2_reaching_outputs_t *out)
+{
+    out->u = st->held[0];
+    out->omega = st->held[1];
+}
+
+pda_msta2_reaching_status_t pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reaching_params_t *p,
         const pda_msta2_reaching_inputs_t *in, pda_msta2_reaching_outputs_t *out)
 {
     /* --- smcgen guard: inputs ------------------------------------------------------------------
-     * x - x is NaN exactly when x is NaN or +/-Inf (-fno-fast-math): one test for every input */
-    const double finite_in_ = (in->s - in->s) + (in->s_ref - in->s_ref);
-    if (finite_in_ != finite_in_) {
-        out->u = st->held[0];
-        out->omega = st->held[1];
+     * every input finite, tested on its bit pattern (finite_bits_) */
+    if (!(finite_bits_(in->s) & finite_bits_(in->s_ref))) {
+        held_outputs_(st, out);
         return PDA_MSTA2_REACHING_STATUS_NONFINITE_INPUT;
     }
     if (in->s < p->in_min.s || in->s > p->in_max.s
         || in->s_ref < p->in_min.s_ref || in->s_ref > p->in_max.s_ref) {
-        out->u = st->held[0];
-        out->omega = st->held[1];
+        held_outputs_(st, out);
         return PDA_MSTA2_REACHING_STATUS_INPUT_OUT_OF_RANGE;
     }
     /* --- end of smcgen guard ------------------------------------------------------------------ */
@@ -81,10 +122,9 @@ int pda_msta2_reaching_step(pda_msta2_reaching_state_t *st, const pda_msta2_reac
 
         /* Outputs and the state update */
         /* smcgen guard: every output and every stored value of the next state must be finite */
-        const double finite_res_ = (sdot - sdot) + (st_omega - st_omega) + (t12 - t12);
-        if (finite_res_ != finite_res_) {
-            out->u = st->held[0];
-            out->omega = st->held[1];
+        const int finite_res_ = finite_bits_(sdot) & finite_bits_(st_omega) & finite_bits_(t12);
+        if (!finite_res_) {
+            held_outputs_(st, out);
             return PDA_MSTA2_REACHING_STATUS_NONFINITE_RESULT;
         }
         out->u = sdot;

@@ -101,6 +101,9 @@ class ExampleSpec:
         Names of the recorded columns.
     reference_note, tolerance_note : str
         Where the reference figures were computed, and where their tolerances come from.
+    float_laws : tuple of str
+        C prefixes of the float32 builds of every generated law of the case (``<law>_f32``), which
+        the Makefile compiles (``make float``, ``make m4f``).
     """
 
     header: FileHeader
@@ -128,6 +131,7 @@ class ExampleSpec:
     dist_names: tuple[str, ...]
     reference_note: str
     tolerance_note: str
+    float_laws: tuple[str, ...] = ()
 
 # --- stand-alone examples ---------------------------------------------------------------------------
 EXAMPLE_SAMPLES = 10_000  # closed-loop samples of an example (the scene's first samples)
@@ -338,7 +342,8 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
         rows=tuple(tuple(_c_num(v) for v in r) for r in rows), Ts=repr(first.law.Ts), n_sub=first.n_sub,
         x0=tuple(_c_num(v) for v in first.x0), theta=tuple(_c_num(v) for v in first.theta), nx=plant.nx, ny=plant.ny,
         nu=plant.nu, ntheta=len(first.theta), plant=pprefix, laws=tuple(laws), signal_names=tuple(first.exo_names),
-        dist_names=tuple(f"d{i}" for i in range(nd)), reference_note=ref_note, tolerance_note=tol_note)
+        dist_names=tuple(f"d{i}" for i in range(nd)), reference_note=ref_note, tolerance_note=tol_note,
+        float_laws=tuple(law_prefix(case.with_plant(e.factory()), "float") for e in case.law_entries() if e.generate))
     env = environment()
     for name, tpl in (("example_data.h", "example_data.h.jinja"), ("example_main.c", "example_main.c.jinja"),
                       ("Makefile", "Makefile.jinja")):
