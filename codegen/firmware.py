@@ -5,7 +5,9 @@
   with the double plant;
 * :func:`fuzz_source` -- the law's sources plus ``fuzz.c`` (template ``fuzz.c.jinja``): random and
   adversarial calls with varied parameter structs, checking the step contract after every call and
-  the recovery after bursts (run under the sanitizers).
+  the recovery after bursts (run under the sanitizers);
+* :func:`prove_source` -- the law's sources plus ``prove.c`` (template ``prove.c.jinja``): the
+  analysis driver Frama-C's EVA runs (every input over its accepted range, any number of steps).
 
 Both take the law and its generated files (``{name: text}``, e.g. ``law_sources(law).files``), so
 they work on any law; which files a case study commits is the pipeline's business
@@ -69,4 +71,33 @@ def fuzz_source(law: Law, law_files: Mapping[str, str], precision: str = "double
     files = dict(law_files)
     drv = driver_spec(law, precision, "test driver", f"{law.title} fuzz", n_calls=n_calls)
     files["fuzz.c"] = environment().get_template("fuzz.c.jinja").render(drv=drv)
+    return files
+
+
+PROVE_STEPS = 2  # steps of the analysis driver analysed one by one before the widened loop
+
+
+def prove_source(law: Law, law_files: Mapping[str, str], precision: str = "double", steps: int = PROVE_STEPS) -> dict[str, str]:
+    """``law_files`` plus ``prove.c``: the analysis driver of Frama-C's EVA for ``law``.
+
+    The driver fills the parameters with ``<prefix>_params_default``, starts from ``<prefix>_init``
+    and calls ``<prefix>_step`` with every input set to its whole accepted range
+    (``Frama_C_double_interval`` / ``Frama_C_float_interval`` over ``p.in_min`` .. ``p.in_max``):
+    ``steps`` steps one by one, then a loop of any number of steps, which EVA widens until the state
+    is stable, so the analysis covers every sequence of in-range inputs.
+
+    Parameters
+    ----------
+    law : Law
+        The law the files were generated from.
+    law_files : mapping
+        Its generated ``.h`` / ``.c`` in ``precision``.
+    precision : {"double", "float"}
+        Real type of the law's C.
+    steps : int, optional
+        Steps analysed one by one before the widened loop.
+    """
+    files = dict(law_files)
+    drv = driver_spec(law, precision, "analysis driver", f"{law.title} EVA driver")
+    files["prove.c"] = environment().get_template("prove.c.jinja").render(drv=drv, steps=int(steps))
     return files

@@ -40,7 +40,7 @@ EXIT_CODES = {
     1: "a condition or a verification failed",
     2: "usage or input error (arguments, unknown names, model files)",
     3: "a parameter breaks a condition (refused)",
-    4: "no C compiler (pil: no cross compiler, newlib or QEMU)",
+    4: "no C compiler (pil: no cross compiler, newlib or QEMU; prove: no Frama-C)",
     5: "C compilation failed",
     70: "internal error (SMCGEN_DEBUG=1 shows the traceback)",
     130: "interrupted",
@@ -48,7 +48,7 @@ EXIT_CODES = {
 
 # Modules that add sub-commands: each defines add_command(add), where add(name, help) returns an
 # argparse sub-parser that already has --json and --quiet; the module sets func= on it.
-PLUGIN_COMMANDS = ("smcgen.bench", "smcgen.sweep", "smcgen.pil", "smcgen.tune")
+PLUGIN_COMMANDS = ("smcgen.bench", "smcgen.sweep", "smcgen.pil", "smcgen.tune", "smcgen.prove")
 
 
 def _say(args, text=""):

@@ -1,0 +1,368 @@
+"""``smcgen prove``: absence of runtime errors in a law's generated step, by Frama-C's EVA.
+
+For each law and precision the law's C exactly as ``smcgen generate`` writes it (default
+parameters) is analysed together with a generated analysis driver
+(:func:`smcgen.codegen.firmware.prove_source`, template ``prove.c.jinja``): the driver calls
+``<law>_params_default`` and ``<law>_init``, then ``<law>_step`` with every input anywhere in its
+accepted range, two steps one by one and then a loop of any number of steps that EVA widens until
+the state is stable.  EVA (abstract interpretation: sound over-approximation, not a test run)
+reports every operation it cannot prove free of a runtime error as an *alarm*.  They are counted
+by kind (:data:`KINDS`): division by zero, non-finite float result (overflow to infinity, NaN),
+float-to-int or integer overflow, invalid argument of a libm function (Frama-C's own
+specifications and builtins of pow, sqrt, log, ...), out-of-bounds index or access,
+uninitialised read, other.
+
+Every alarm that remains must be listed, with the reason it cannot occur (or why it is harmless),
+in the case study's committed table ``prove_alarms.json`` (beside its ``study.py``); an alarm that is
+not listed, and a listed alarm that is no longer raised, fail the check (exit 1).  An analysis in
+which no OK step is reachable fails too (it would prove nothing).
+
+Exit codes: 0 every alarm is explained, 1 an alarm is not (or a table entry is stale, or an
+analysis failed), 2 usage error, 4 Frama-C is missing (Debian package ``frama-c-base``).
+"""
+from __future__ import annotations
+
+import csv
+import inspect
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from .codegen.firmware import PROVE_STEPS, prove_source
+from .codegen.spec import law_prefix
+from .core.params import SmcgenError
+from .core.tables import dump_json
+from .pipeline.generate import generated_laws, law_files, law_of
+from .pipeline.registry import find_law, is_bundled
+
+FRAMA_C = "frama-c"
+DEBIAN_PACKAGE = "frama-c-base"
+TABLE_NAME = "prove_alarms.json"
+PRECISIONS = ("double", "float")
+DEFAULT_TIMEOUT = 900.0  # seconds per analysis
+
+# EVA settings: precision level 1 (loops of up to 16 iterations unrolled, slevel 10), no subdivision
+# of non-linear expressions (the largest law's straight-line step of ~2800 statements stays within a
+# minute), and the init function analysed state by state (its loops over the state arrays, so every
+# element is known initialised); -eva-precision 1 keeps the whole suite of laws within a few minutes.
+EVA_OPTIONS = ("-eva", "-eva-precision", "1", "-eva-subdivide-non-linear", "0", "-eva-no-show-progress")
+
+# Frama-C's alarm names (the "property kind" column of -report-csv) by the kinds reported here
+KINDS = {
+    "division_by_zero": "division by zero",
+    "is_nan_or_infinite": "non-finite float (overflow to infinity, NaN)",
+    "is_nan": "non-finite float (overflow to infinity, NaN)",
+    "float_to_int": "float-to-int or integer overflow",
+    "overflow": "float-to-int or integer overflow",
+    "shift": "float-to-int or integer overflow",
+    "precondition": "invalid argument of a libm function",
+    "index_bound": "out-of-bounds index or access",
+    "mem_access": "out-of-bounds index or access",
+    "pointer_value": "out-of-bounds index or access",
+    "initialization": "uninitialised read",
+}
+# clauses of function contracts in the report (what a called function's specification promises)
+CONTRACT_CLAUSES = ("assigns clause", "from clause", "postcondition", "exits clause", "terminates clause",
+                    "complete behaviors", "disjoint behaviors", "allocates clause")
+KIND_ORDER = ("division by zero", "non-finite float (overflow to infinity, NaN)", "float-to-int or integer overflow",
+              "invalid argument of a libm function", "out-of-bounds index or access", "uninitialised read", "other")
+
+
+class ToolMissing(SmcgenError):
+    """Frama-C is not installed (exit code 4)."""
+
+    exit_code = 4
+
+
+def check_frama_c() -> str:
+    """The path of ``frama-c``; raises :class:`ToolMissing` naming the Debian package when it is missing."""
+    path = shutil.which(FRAMA_C)
+    if path is None:
+        raise ToolMissing(f"Frama-C is not installed ({FRAMA_C} is not on PATH); install the Debian package "
+                          f"{DEBIAN_PACKAGE} (apt-get install {DEBIAN_PACKAGE})")
+    return path
+
+
+def eva_command(c_files: list[Path], init_function: str, init_states: int, report: Path) -> list[str]:
+    """The ``frama-c`` command line analysing ``c_files`` from ``main`` and writing the property report.
+
+    Parameters
+    ----------
+    c_files : list of Path
+        Absolute paths of the C files (Frama-C resolves relative names against ``$PWD``).
+    init_function : str
+        The law's ``<prefix>_init``, analysed with ``init_states`` separate states.
+    init_states : int
+        At least the iterations of its loops (every state array element initialised, strong updates).
+    report : Path
+        Where ``-report-csv`` writes the properties not proved valid.
+    """
+    return [FRAMA_C, *EVA_OPTIONS, f"-eva-slevel-function={init_function}:{init_states}", *map(str, c_files),
+            "-main", "main", "-then", "-report-csv", str(report), "-report-no-proven"]
+
+
+def kind_of(row: dict) -> str:
+    """The reported kind of one row of Frama-C's property report (:data:`KINDS`, else ``"other"``)."""
+    return KINDS.get(row["property kind"], "other")
+
+
+def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOUT, keep: str | Path | None = None) -> dict:
+    """Run EVA on law ``key``'s generated step in ``precision``; the alarms and figures of the run.
+
+    Parameters
+    ----------
+    key : str
+        Law name (``smcgen list``).
+    precision : {"double", "float"}
+        Which build of the law.
+    timeout : float
+        Seconds before the analysis is abandoned (reported as an error).
+    keep : str or Path, optional
+        Folder where the analysed files and Frama-C's log are kept (default: a temporary folder).
+
+    Returns
+    -------
+    dict
+        ``law``, ``precision``, ``alarms`` (list of ``{kind, alarm, function, file, line, property}``),
+        ``counts`` (by kind), ``ok_reachable``, ``statements`` (reached, total), ``seconds``, ``error``.
+    """
+    law = law_of(key)
+    files = prove_source(law, dict(law_files(key, precision)), precision)
+    init_states = 2 * sum(s.size for s in law.slots) + len(law.outputs) + 16
+    out = analyse_files(files, f"{law_prefix(law, precision)}_init", init_states, timeout, Path(keep) / precision / key if keep else None)
+    return {"law": key, "precision": precision, **out}
+
+
+def analyse_files(files: dict[str, str], init_function: str, init_states: int, timeout: float = DEFAULT_TIMEOUT,
+                  keep: str | Path | None = None) -> dict:
+    """Run EVA on ``files`` (a law's C and its analysis driver ``prove.c``, :func:`analyse`).
+
+    Parameters
+    ----------
+    files : dict
+        ``{file name: text}``; the ``.c`` files are analysed together from ``main``.
+    init_function : str
+        The law's ``<prefix>_init`` (analysed state by state).
+    init_states : int
+        States of that analysis (at least the iterations of its loops).
+    timeout : float
+        Seconds before the analysis is abandoned.
+    keep : str or Path, optional
+        Folder to write the files and the log to (default: a temporary folder).
+
+    Returns
+    -------
+    dict
+        As :func:`analyse`, without ``law`` and ``precision``.
+    """
+    out = {"alarms": [], "counts": {}, "ok_reachable": False, "statements": None, "seconds": 0.0, "error": None,
+           "steps": PROVE_STEPS}
+    with tempfile.TemporaryDirectory(prefix="smcgen-prove-") as tmp:
+        d = Path(keep) if keep is not None else Path(tmp)
+        d.mkdir(parents=True, exist_ok=True)
+        for name, text in files.items():
+            (d / name).write_text(text)
+        d = d.resolve()
+        report = d / "report.csv"
+        cmd = eva_command(sorted(d / n for n in files if n.endswith(".c")), init_function, init_states, report)
+        t0 = time.perf_counter()
+        try:
+            r = subprocess.run(cmd, cwd=d, capture_output=True, text=True, timeout=timeout,
+                               env={**os.environ, "PWD": str(d)})
+        except subprocess.TimeoutExpired:
+            out["seconds"] = time.perf_counter() - t0
+            out["error"] = f"the analysis did not finish within {timeout:g} s"
+            return out
+        out["seconds"] = time.perf_counter() - t0
+        log = r.stdout + r.stderr
+        (d / "frama-c.log").write_text(log)
+        if r.returncode != 0 or not report.is_file():
+            last = [ln for ln in log.splitlines() if ln.strip()][-3:]
+            out["error"] = f"frama-c exited with {r.returncode}: " + " / ".join(s.strip() for s in last)
+            return out
+        out["ok_reachable"] = re.search(r"Frama_C_show_each_loop_ok", log) is not None
+        m = re.search(r"(\d+) statements reached \(out of (\d+)\)", log)
+        out["statements"] = [int(m.group(1)), int(m.group(2))] if m else None
+        with report.open(newline="") as fh:
+            for row in csv.DictReader(fh, delimiter="\t"):
+                if row["status"] in ("Valid", "Valid under hyp.", "Considered valid"):
+                    continue
+                if row["property kind"] in CONTRACT_CLAUSES:
+                    continue  # clauses of the library's and the driver's contracts, not alarms of the analysed code
+                out["alarms"].append({"kind": kind_of(row), "alarm": row["property kind"], "function": row["function"],
+                                      "file": row["file"], "line": int(row["line"] or 0), "property": row["property"],
+                                      "status": row["status"]})
+    out["alarms"].sort(key=lambda a: (KIND_ORDER.index(a["kind"]), a["file"], a["line"], a["property"]))
+    for a in out["alarms"]:
+        out["counts"][a["kind"]] = out["counts"].get(a["kind"], 0) + 1
+    return out
+
+
+def table_path(case) -> Path | None:
+    """The committed table of explained alarms of a bundled case study (beside its module), else None."""
+    if not is_bundled(case):
+        return None
+    return Path(inspect.getfile(type(case))).resolve().parent / TABLE_NAME
+
+
+def load_table(case) -> list[dict]:
+    """The entries ``{law, precision, kind, property, reason}`` of a case study's table (empty without one).
+
+    Parameters
+    ----------
+    case : CaseStudy
+        The case study.
+    """
+    path = table_path(case)
+    if path is None or not path.is_file():
+        return []
+    try:
+        doc = json.loads(path.read_text())
+        entries = list(doc["alarms"])
+        for e in entries:
+            missing = [k for k in ("law", "precision", "kind", "property", "reason") if not str(e.get(k, "")).strip()]
+            if missing:
+                raise SmcgenError(f"{path}: entry {e!r} lacks {', '.join(missing)}")
+        return entries
+    except (ValueError, KeyError, TypeError) as exc:
+        raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
+
+
+def _key(law: str, precision: str, kind: str, prop: str) -> tuple:
+    return law, precision, kind, " ".join(prop.split())
+
+
+def explain(results: list[dict], entries: list[dict]) -> tuple[list[dict], list[dict]]:
+    """Attach each alarm's reason from the table; ``(unexplained alarms, stale table entries)``.
+
+    A table entry matches every alarm of its law, precision and kind with the same property text
+    (whitespace-insensitive); an entry matching no alarm of an analysed law and precision is stale.
+
+    Parameters
+    ----------
+    results : list of dict
+        :func:`analyse` results.
+    entries : list of dict
+        Table entries (:func:`load_table`).
+    """
+    reasons = {_key(e["law"], e["precision"], e["kind"], e["property"]): e["reason"] for e in entries}
+    used, unexplained = set(), []
+    for r in results:
+        for a in r["alarms"]:
+            k = _key(r["law"], r["precision"], a["kind"], a["property"])
+            a["reason"] = reasons.get(k)
+            if a["reason"] is None:
+                unexplained.append({"law": r["law"], "precision": r["precision"], **a})
+            else:
+                used.add(k)
+    analysed = {(r["law"], r["precision"]) for r in results if r["error"] is None}
+    stale = [e for e in entries if (e["law"], e["precision"]) in analysed
+             and _key(e["law"], e["precision"], e["kind"], e["property"]) not in used]
+    return unexplained, stale
+
+
+def prove(keys: list[str], precisions: tuple[str, ...] = PRECISIONS, jobs: int = 2, timeout: float = DEFAULT_TIMEOUT,
+          keep: str | Path | None = None, on_result=None) -> dict:
+    """Analyse every law of ``keys`` in every precision and check the alarms against the tables.
+
+    Parameters
+    ----------
+    keys : list of str
+        Law names.
+    precisions : tuple of str
+        ``"double"`` and/or ``"float"``.
+    jobs : int
+        Analyses run at the same time.
+    timeout : float
+        Seconds per analysis.
+    keep : str or Path, optional
+        Keep the analysed files and logs under ``keep/<precision>/<law>/``.
+    on_result : callable, optional
+        Called with each result as it completes.
+
+    Returns
+    -------
+    dict
+        ``results`` (per law and precision, :func:`analyse` with each alarm's ``reason``),
+        ``unexplained``, ``stale``, ``passed``, ``wall_s``.
+    """
+    if isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1:
+        raise SmcgenError(f"--jobs {jobs!r} violates jobs >= 1 (an integer)")
+    if not (timeout > 0 and timeout < float("inf")):
+        raise SmcgenError(f"--timeout {timeout!r} violates 0 < timeout < inf (seconds)")
+    check_frama_c()
+    cases = {}
+    for k in keys:
+        case, _ = find_law(k)
+        cases[case.key] = case
+    t0 = time.perf_counter()
+    tasks = [(k, p) for k in keys for p in precisions]
+    with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
+        futures = [pool.submit(analyse, k, p, timeout, keep) for k, p in tasks]
+        results = []
+        for f in futures:
+            results.append(f.result())
+            if on_result is not None:
+                on_result(results[-1])
+    entries = [e for c in cases.values() for e in load_table(c) if e["law"] in keys and e["precision"] in precisions]
+    unexplained, stale = explain(results, entries)
+    bad = [r for r in results if r["error"] is not None or not r["ok_reachable"]]
+    return {"results": results, "unexplained": unexplained, "stale": stale,
+            "passed": not unexplained and not stale and not bad, "wall_s": time.perf_counter() - t0,
+            "eva_options": list(EVA_OPTIONS), "tables": sorted(str(table_path(c)) for c in cases.values())}
+
+
+def _line(r: dict) -> str:
+    if r["error"] is not None:
+        return f"ERROR {r['law']:<40} {r['precision']:<6} {r['error']}"
+    n = len(r["alarms"])
+    explained = sum(a.get("reason") is not None for a in r["alarms"]) if "reason" in (r["alarms"][0] if n else {}) else None
+    counts = ", ".join(f"{r['counts'][k]} {k}" for k in KIND_ORDER if k in r["counts"]) or "none"
+    st = r["statements"]
+    cov = f"{st[0]}/{st[1]} statements" if st else "coverage unknown"
+    tail = "" if explained is None else f" ({explained} explained)"
+    return (f"{r['law']:<40} {r['precision']:<6} {n:>3} alarms{tail}: {counts}; {cov}; "
+            f"OK step {'reachable' if r['ok_reachable'] else 'NOT reachable'}; {r['seconds']:.1f} s")
+
+
+def cmd_prove(args) -> int:
+    if args.law == "all":
+        keys = [e.key for _, e in generated_laws()]
+    else:
+        find_law(args.law)
+        keys = [args.law]
+    precisions = PRECISIONS if args.precision is None else (args.precision,)
+    quiet = args.quiet or args.json
+    res = prove(keys, precisions, args.jobs, args.timeout, args.keep,
+                on_result=None if quiet else (lambda r: print(_line(r), flush=True)))
+    if args.json:
+        print(dump_json(res))
+        return 0 if res["passed"] else 1
+    for a in res["unexplained"]:
+        print(f"UNEXPLAINED {a['law']} {a['precision']} {a['file']}:{a['line']} {a['kind']}: {a['property']}")
+    for e in res["stale"]:
+        print(f"STALE (listed, no longer raised) {e['law']} {e['precision']} {e['kind']}: {e['property']}")
+    for r in res["results"]:
+        if r["error"] is None and not r["ok_reachable"]:
+            print(f"VACUOUS {r['law']} {r['precision']}: no OK step is reachable in the analysis")
+    n = sum(len(r["alarms"]) for r in res["results"])
+    print(f"{'PASS' if res['passed'] else 'FAIL'}: {len(res['results'])} analyses, {n} alarms, "
+          f"{len(res['unexplained'])} unexplained, {len(res['stale'])} stale table entries; {res['wall_s']:.1f} s")
+    return 0 if res["passed"] else 1
+
+
+def add_command(add) -> None:
+    sp = add("prove", "Frama-C EVA on a law's generated step (or 'all') over the declared input ranges and the default "
+                      "parameters: alarms by kind, each checked against the case study's table of explained alarms")
+    sp.add_argument("law", help="law name or 'all'")
+    sp.add_argument("--precision", choices=PRECISIONS, default=None, help="only this build (default: both)")
+    sp.add_argument("--jobs", type=int, default=2, help="analyses run at the same time (default 2)")
+    sp.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT, help=f"seconds per analysis (default {DEFAULT_TIMEOUT:g})")
+    sp.add_argument("--keep", metavar="DIR", help="keep the analysed C, the driver and Frama-C's log under DIR/<precision>/<law>/")
+    sp.set_defaults(func=cmd_prove)

@@ -1,0 +1,108 @@
+"""``smcgen prove``: Frama-C's EVA on a generated step, alarms by kind, the tables of explained alarms.
+
+Lean: one small law (gtestd_pid, a few seconds per analysis) end to end, the same law's C with an
+injected defect (the analysis must raise the alarm of that kind), the table matching on synthetic
+results, the committed tables' form, and exit 4 without Frama-C.  Every law in both precisions
+is analysed by ``smcgen prove all`` in CI (.ci/run).
+"""
+import json
+import shutil
+
+import pytest
+
+from smcgen import prove
+from smcgen.cli import main
+from smcgen.codegen.firmware import prove_source
+from smcgen.codegen.spec import law_prefix
+from smcgen.pipeline.generate import generated_laws, law_files, law_of
+from smcgen.pipeline.registry import all_cases
+
+FRAMA = pytest.mark.skipif(shutil.which(prove.FRAMA_C) is None,
+                           reason=f"{prove.FRAMA_C} not installed (CI installs {prove.DEBIAN_PACKAGE}: .ci/run)")
+KEY = "gtestd_pid"
+
+
+@FRAMA
+def test_small_law_has_no_alarm_and_is_not_vacuous(capsys):
+    rc = main(["prove", KEY, "--precision", "double", "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert rc == 0, res
+    (r,) = res["results"]
+    assert r["error"] is None and r["alarms"] == [] and r["counts"] == {}
+    assert r["ok_reachable"]
+    reached, total = r["statements"]
+    assert 0 < reached <= total and reached >= 0.8 * total  # the step's body is analysed, not cut off early
+    assert res["passed"] and res["unexplained"] == [] and res["stale"] == []
+
+
+def _mutated(old: str, new: str, precision: str = "double") -> dict:
+    law = law_of(KEY)
+    files = prove_source(law, dict(law_files(KEY, precision)), precision)
+    name = law_prefix(law, precision) + ".c"
+    assert old in files[name]
+    files[name] = files[name].replace(old, new, 1)
+    return prove.analyse_files(files, law_prefix(law, precision) + "_init", 64, timeout=120)
+
+
+@FRAMA
+def test_injected_defects_raise_their_alarm():
+    # a division by an input whose accepted range contains 0: 1/0 is +inf, a non-finite result
+    r = _mutated("const double t7 = t6 / 1.002;", "const double t7 = t6 / in->T1;")
+    assert r["error"] is None
+    kinds = {a["kind"] for a in r["alarms"]}
+    assert kinds & {"division by zero", "non-finite float (overflow to infinity, NaN)"}, r["alarms"]
+    # a history index that runs past the array
+    r = _mutated("st->D_e_prev = t0;", "{ double h_[2]; int j_; for (j_ = 0; j_ < 2; ++j_) { h_[j_] = t0; } "
+                 "st->D_e_prev = h_[(int)(in->T1 > 1.0) + 1]; }")
+    assert "out-of-bounds index or access" in {a["kind"] for a in r["alarms"]}, r["alarms"]
+    # a read of a value never written
+    r = _mutated("st->D_e_prev = t0;", "{ double u_[2]; u_[0] = t0; st->D_e_prev = u_[(int)(in->T1 > 1.0)]; }")
+    assert "uninitialised read" in {a["kind"] for a in r["alarms"]}, r["alarms"]
+    # sqrt of a value that can be negative (Frama-C's libm builtin)
+    r = _mutated("const double t7 = t6 / 1.002;", "const double t7 = sqrt(t6) / 1.002;")
+    assert r["alarms"], "sqrt of a possibly negative argument raised no alarm"
+
+
+def _result(alarms):
+    return [{"law": "a", "precision": "double", "error": None,
+             "alarms": [{"kind": k, "property": p, "file": "a.c", "line": 1} for k, p in alarms]}]
+
+
+def test_table_explains_listed_alarms_and_flags_new_and_stale_ones():
+    entries = [{"law": "a", "precision": "double", "kind": "uninitialised read", "property": "\\initialized(x) &&\n  \\initialized(y)",
+                "reason": "written by init"},
+               {"law": "a", "precision": "double", "kind": "division by zero", "property": "y != 0", "reason": "r"}]
+    res = _result([("uninitialised read", r"\initialized(x) && \initialized(y)"), ("non-finite float (overflow to infinity, NaN)", "z")])
+    unexplained, stale = prove.explain(res, entries)
+    assert res[0]["alarms"][0]["reason"] == "written by init"  # whitespace-insensitive match
+    assert [a["property"] for a in unexplained] == ["z"]  # a new alarm fails
+    assert [e["property"] for e in stale] == ["y != 0"]  # so does an entry no longer raised
+    # the same alarm in the other precision is not explained by a double entry
+    res = _result([("uninitialised read", r"\initialized(x) && \initialized(y)")])
+    res[0]["precision"] = "float"
+    assert len(prove.explain(res, entries)[0]) == 1
+
+
+def test_committed_tables_are_well_formed():
+    laws = {e.key for _, e in generated_laws()}
+    for case in all_cases().values():
+        path = prove.table_path(case)
+        if path is None or not path.is_file():
+            continue
+        for e in prove.load_table(case):
+            assert e["law"] in laws and e["precision"] in prove.PRECISIONS, e
+            assert e["kind"] in prove.KIND_ORDER, e
+            assert len(e["reason"].split()) >= 6, e  # a reason, not a placeholder
+
+
+def test_missing_frama_c_exits_4_naming_the_package(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert main(["prove", KEY]) == 4
+    err = capsys.readouterr().err
+    assert prove.DEBIAN_PACKAGE in err and err.count("\n") == 1
+
+
+def test_bad_arguments_exit_2(capsys):
+    assert main(["prove", "no_such_law"]) == 2
+    assert main(["prove", KEY, "--jobs", "0"]) == 2
+    assert "jobs" in capsys.readouterr().err
