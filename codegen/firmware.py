@@ -77,6 +77,20 @@ def fuzz_source(law: Law, law_files: Mapping[str, str], precision: str = "double
 PROVE_STEPS = 2  # steps of the analysis driver analysed one by one before the widened loop
 
 
+def widening_hints(precision: str = "double") -> list[str]:
+    """The widening thresholds of the analysis driver's loop: +/- every power of ten up to 1e38, and
+    for double every tenth one beyond, up to 1e300 (C literals, ascending).
+
+    Parameters
+    ----------
+    precision : {"double", "float"}
+        Real type of the law's C.
+    """
+    exps = list(range(1, 39)) + (list(range(40, 301, 10)) if precision == "double" else [])
+    mags = [f"1e{k}" for k in exps]
+    return [f"-{m}" for m in reversed(mags)] + mags
+
+
 def prove_source(law: Law, law_files: Mapping[str, str], precision: str = "double", steps: int = PROVE_STEPS) -> dict[str, str]:
     """``law_files`` plus ``prove.c``: the analysis driver of Frama-C's EVA for ``law``.
 
@@ -99,5 +113,6 @@ def prove_source(law: Law, law_files: Mapping[str, str], precision: str = "doubl
     """
     files = dict(law_files)
     drv = driver_spec(law, precision, "analysis driver", f"{law.title} EVA driver")
-    files["prove.c"] = environment().get_template("prove.c.jinja").render(drv=drv, steps=int(steps))
+    files["prove.c"] = environment().get_template("prove.c.jinja").render(drv=drv, steps=int(steps),
+                                                                          hints=widening_hints(precision))
     return files

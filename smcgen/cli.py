@@ -2,7 +2,7 @@
 
 Exit codes: 0 success; 1 a check or verification failed; 2 usage or input error (bad arguments,
 unknown names, malformed model files); 3 a parameter breaks a condition; 4 no C compiler (for
-``smcgen pil``: no cross compiler, newlib or QEMU); 5 C compilation failed; 70 internal error (a
+``smcgen pil``: no cross compiler, newlib or QEMU; for ``smcgen prove``: no Frama-C); 5 C compilation failed; 70 internal error (a
 bug: ``SMCGEN_DEBUG=1`` shows the traceback); 130 interrupted.
 
 ``--model FILE`` (repeatable, before or after the command) loads a user's plant and laws from a

@@ -130,7 +130,7 @@ def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOU
     -------
     dict
         ``law``, ``precision``, ``alarms`` (list of ``{kind, alarm, function, file, line, property}``),
-        ``counts`` (by kind), ``ok_reachable``, ``statements`` (reached, total), ``seconds``, ``error``.
+        ``counts`` (by kind), ``ok_reachable``, ``statements`` (reached, total), ``seconds`` (wall), ``cpu_s`` (Frama-C's CPU time), ``error``.
     """
     law = law_of(key)
     files = prove_source(law, dict(law_files(key, precision)), precision)
@@ -161,8 +161,8 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
     dict
         As :func:`analyse`, without ``law`` and ``precision``.
     """
-    out = {"alarms": [], "counts": {}, "ok_reachable": False, "statements": None, "seconds": 0.0, "error": None,
-           "steps": PROVE_STEPS}
+    out = {"alarms": [], "counts": {}, "ok_reachable": False, "statements": None, "seconds": 0.0, "cpu_s": 0.0,
+           "error": None, "steps": PROVE_STEPS}
     with tempfile.TemporaryDirectory(prefix="smcgen-prove-") as tmp:
         d = Path(keep) if keep is not None else Path(tmp)
         d.mkdir(parents=True, exist_ok=True)
@@ -172,19 +172,16 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
         report = d / "report.csv"
         cmd = eva_command(sorted(d / n for n in files if n.endswith(".c")), init_function, init_states, report)
         t0 = time.perf_counter()
-        try:
-            r = subprocess.run(cmd, cwd=d, capture_output=True, text=True, timeout=timeout,
-                               env={**os.environ, "PWD": str(d)})
-        except subprocess.TimeoutExpired:
-            out["seconds"] = time.perf_counter() - t0
+        code, cpu = _run(cmd, d, d / "frama-c.log", timeout)
+        out["seconds"] = time.perf_counter() - t0
+        out["cpu_s"] = cpu
+        log = (d / "frama-c.log").read_text(errors="replace")
+        if code is None:
             out["error"] = f"the analysis did not finish within {timeout:g} s"
             return out
-        out["seconds"] = time.perf_counter() - t0
-        log = r.stdout + r.stderr
-        (d / "frama-c.log").write_text(log)
-        if r.returncode != 0 or not report.is_file():
+        if code != 0 or not report.is_file():
             last = [ln for ln in log.splitlines() if ln.strip()][-3:]
-            out["error"] = f"frama-c exited with {r.returncode}: " + " / ".join(s.strip() for s in last)
+            out["error"] = f"frama-c exited with {code}: " + " / ".join(s.strip() for s in last)
             return out
         out["ok_reachable"] = re.search(r"Frama_C_show_each_loop_ok", log) is not None
         m = re.search(r"(\d+) statements reached \(out of (\d+)\)", log)
@@ -202,6 +199,24 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
     for a in out["alarms"]:
         out["counts"][a["kind"]] = out["counts"].get(a["kind"], 0) + 1
     return out
+
+
+def _run(cmd: list[str], cwd: Path, log: Path, timeout: float) -> tuple[int | None, float]:
+    """Run ``cmd`` with its output in ``log``; ``(exit code or None on timeout, CPU seconds of the process)``."""
+    t_end = time.perf_counter() + timeout
+    with log.open("w") as fh:
+        proc = subprocess.Popen(cmd, cwd=cwd, stdout=fh, stderr=subprocess.STDOUT, env={**os.environ, "PWD": str(cwd)})
+        while True:
+            pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen must not wait again
+                return proc.returncode, ru.ru_utime + ru.ru_stime
+            if time.perf_counter() > t_end:
+                proc.kill()
+                _, _, ru = os.wait4(proc.pid, 0)
+                proc.returncode = -9
+                return None, ru.ru_utime + ru.ru_stime
+            time.sleep(0.05)
 
 
 def table_path(case) -> Path | None:
@@ -328,7 +343,7 @@ def _line(r: dict) -> str:
     cov = f"{st[0]}/{st[1]} statements" if st else "coverage unknown"
     tail = "" if explained is None else f" ({explained} explained)"
     return (f"{r['law']:<40} {r['precision']:<6} {n:>3} alarms{tail}: {counts}; {cov}; "
-            f"OK step {'reachable' if r['ok_reachable'] else 'NOT reachable'}; {r['seconds']:.1f} s")
+            f"OK step {'reachable' if r['ok_reachable'] else 'NOT reachable'}; {r['seconds']:.1f} s ({r['cpu_s']:.1f} s CPU)")
 
 
 def cmd_prove(args) -> int:
