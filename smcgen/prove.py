@@ -67,6 +67,11 @@ KINDS = {
     "pointer_value": "out-of-bounds index or access",
     "initialization": "uninitialised read",
 }
+# libm functions whose preconditions are argument checks (Frama-C's math.h)
+LIBM = frozenset(f + suffix for f in ("acos", "asin", "atan", "atan2", "cos", "sin", "tan", "cosh", "sinh", "tanh", "exp",
+                                      "exp2", "expm1", "log", "log10", "log1p", "log2", "pow", "sqrt", "cbrt", "fabs",
+                                      "fmod", "fmin", "fmax", "hypot", "floor", "ceil", "round", "trunc")
+                 for suffix in ("", "f", "l"))
 # clauses of function contracts in the report (what a called function's specification promises)
 CONTRACT_CLAUSES = ("assigns clause", "from clause", "postcondition", "exits clause", "terminates clause",
                     "complete behaviors", "disjoint behaviors", "allocates clause")
@@ -108,8 +113,16 @@ def eva_command(c_files: list[Path], init_function: str, init_states: int, repor
 
 
 def kind_of(row: dict) -> str:
-    """The reported kind of one row of Frama-C's property report (:data:`KINDS`, else ``"other"``)."""
-    return KINDS.get(row["property kind"], "other")
+    """The reported kind of one row of Frama-C's property report (:data:`KINDS`, else ``"other"``).
+
+    A precondition of a called function (``"precondition of expf"``) is an invalid argument of a
+    libm function when the function is one (``math.h``), else ``"other"``.
+    """
+    k = row["property kind"]
+    m = re.fullmatch(r"precondition of (\w+)", k)
+    if m:
+        return KINDS["precondition"] if m.group(1) in LIBM else "other"
+    return KINDS.get(k, "other")
 
 
 def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOUT, keep: str | Path | None = None) -> dict:
@@ -249,6 +262,27 @@ def load_table(case) -> list[dict]:
         raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
 
 
+def not_analysed(case) -> dict[str, str]:
+    """``{law: reason}`` of the laws a case study's table lists as not analysed by ``smcgen prove all``.
+
+    ``smcgen prove all`` skips them and says so (``smcgen prove LAW`` still analyses one); the
+    reason says why the analysis is not part of the check (e.g. its run time or its alarms).
+
+    Parameters
+    ----------
+    case : CaseStudy
+        The case study.
+    """
+    path = table_path(case)
+    if path is None or not path.is_file():
+        return {}
+    try:
+        items = json.loads(path.read_text()).get("not_analysed", [])
+        return {str(e["law"]): str(e["reason"]) for e in items}
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
+
+
 def _key(law: str, precision: str, kind: str, prop: str) -> tuple:
     return law, precision, kind, " ".join(prop.split())
 
@@ -347,8 +381,12 @@ def _line(r: dict) -> str:
 
 
 def cmd_prove(args) -> int:
+    skipped = {}
     if args.law == "all":
-        keys = [e.key for _, e in generated_laws()]
+        laws = generated_laws()
+        for case in {c.key: c for c, _ in laws}.values():
+            skipped.update(not_analysed(case))
+        keys = [e.key for _, e in laws if e.key not in skipped]
     else:
         find_law(args.law)
         keys = [args.law]
@@ -356,9 +394,12 @@ def cmd_prove(args) -> int:
     quiet = args.quiet or args.json
     res = prove(keys, precisions, args.jobs, args.timeout, args.keep,
                 on_result=None if quiet else (lambda r: print(_line(r), flush=True)))
+    res["not_analysed"] = skipped
     if args.json:
         print(dump_json(res))
         return 0 if res["passed"] else 1
+    for k, why in skipped.items():
+        print(f"NOT ANALYSED {k}: {why}")
     for a in res["unexplained"]:
         print(f"UNEXPLAINED {a['law']} {a['precision']} {a['file']}:{a['line']} {a['kind']}: {a['property']}")
     for e in res["stale"]:
@@ -368,7 +409,8 @@ def cmd_prove(args) -> int:
             print(f"VACUOUS {r['law']} {r['precision']}: no OK step is reachable in the analysis")
     n = sum(len(r["alarms"]) for r in res["results"])
     print(f"{'PASS' if res['passed'] else 'FAIL'}: {len(res['results'])} analyses, {n} alarms, "
-          f"{len(res['unexplained'])} unexplained, {len(res['stale'])} stale table entries; {res['wall_s']:.1f} s")
+          f"{len(res['unexplained'])} unexplained, {len(res['stale'])} stale table entries"
+          + (f", {len(skipped)} laws not analysed (listed above)" if skipped else "") + f"; {res['wall_s']:.1f} s")
     return 0 if res["passed"] else 1
 
 

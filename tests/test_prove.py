@@ -93,6 +93,8 @@ def test_committed_tables_are_well_formed():
             assert e["law"] in laws and e["precision"] in prove.PRECISIONS, e
             assert e["kind"] in prove.KIND_ORDER, e
             assert len(e["reason"].split()) >= 6, e  # a reason, not a placeholder
+        for law, why in prove.not_analysed(case).items():
+            assert law in laws and len(why.split()) >= 6, (law, why)
 
 
 def test_missing_frama_c_exits_4_naming_the_package(monkeypatch, capsys, tmp_path):
