@@ -15,7 +15,8 @@ uninitialised read, other.
 Every alarm that remains must be listed, with the reason it cannot occur (or why it is harmless),
 in the case study's committed table ``prove_alarms.json`` (beside its ``study.py``); an alarm that is
 not listed, and a listed alarm that is no longer raised, fail the check (exit 1).  An analysis in
-which no OK step is reachable fails too (it would prove nothing).
+which no OK step is reachable fails too (it would prove nothing).  A law the table lists under
+``not_analysed`` (with the reason) is skipped by ``smcgen prove all``, which names it.
 
 Exit codes: 0 every alarm is explained, 1 an alarm is not (or a table entry is stale, or an
 analysis failed), 2 usage error, 4 Frama-C is missing (Debian package ``frama-c-base``).
@@ -333,7 +334,7 @@ def prove(keys: list[str], precisions: tuple[str, ...] = PRECISIONS, jobs: int =
     keep : str or Path, optional
         Keep the analysed files and logs under ``keep/<precision>/<law>/``.
     on_result : callable, optional
-        Called with each result as it completes.
+        Called with each result, in the order of ``keys`` and ``precisions``.
 
     Returns
     -------
