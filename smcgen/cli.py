@@ -48,7 +48,7 @@ EXIT_CODES = {
 
 # Modules that add sub-commands: each defines add_command(add), where add(name, help) returns an
 # argparse sub-parser that already has --json and --quiet; the module sets func= on it.
-PLUGIN_COMMANDS = ("smcgen.bench", "smcgen.sweep", "smcgen.pil", "smcgen.tune")
+PLUGIN_COMMANDS = ("smcgen.bench", "smcgen.sweep", "smcgen.pil", "smcgen.tune", "smcgen.fmu")
 
 
 def _say(args, text=""):
