@@ -15,9 +15,9 @@ from pathlib import Path
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def section(title: str) -> str:
-    """The README text from ``## title`` up to the next ``## `` heading."""
-    text = README.read_text()
+def section(title: str, page: Path = README) -> str:
+    """The text of ``page`` (default the README; a page under docs/ too) from ``## title`` up to the next ``## `` heading."""
+    text = Path(page).read_text()
     start = text.index(f"\n## {title}\n")
     end = text.find("\n## ", start + 5)
     return text[start : end if end > 0 else len(text)]

@@ -15,6 +15,7 @@
 """
 from __future__ import annotations
 
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from smcgen.pipeline.registry import clear_user_modules, find_law, register_user
 from smcgen.pipeline.verify import verify_pairs  # noqa: E402
 
 from test_c_float import BOUNDS  # noqa: E402
+from _readme import run_section, section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MOTOR = ROOT / "examples" / "dc_motor.py"
@@ -197,3 +199,12 @@ def test_writing_twice_gives_the_same_bytes(units, tmp_path):
     assert 'stepSize="0.001"' in md and 'canHandleVariableCommunicationStepSize="false"' in md
     assert '<Option name="order" value="2"' in md and 'unit="N m/A"' not in md  # options recorded; law params only
     assert 'name="lam"' in md and 'start="20.0"' in md and 'min="-100.0" max="100.0"' in md
+
+
+def test_docs_recipe_runs(tmp_path):
+    """docs/fmu.md's recipe, verbatim: write, validate, drive the unit in FMPy, close the loop, rebuild from sources/."""
+    shutil.copy(MOTOR, tmp_path / "dc_motor.py")
+    out = run_section(section("Recipe: the README's motor law, in FMPy", ROOT / "docs" / "fmu.md"), tmp_path)
+    assert len(out) == 5
+    assert "bit-identical to the Python reference" in out["python closed_loop.py"].stdout
+    assert (tmp_path / "dc_motor_smc.so").stat().st_size > 0
