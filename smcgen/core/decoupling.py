@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from smcgen.core import display
 from smcgen.core.interval import prove_sign
 from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_digest
 from smcgen.core.plant import Plant
@@ -94,6 +95,14 @@ class DecouplingResult:
         else:
             L.append(f"  not decouplable: {self.reason}")
         return "\n".join(L)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: the facts in a table and :meth:`text`."""
+        return display.decoupling_html(self)
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown."""
+        return display.decoupling_markdown(self)
 
     def as_dict(self) -> dict:
         return {

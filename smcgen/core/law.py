@@ -40,6 +40,7 @@ from smcgen.core.symbolic import Signal, check_range, param_symbols, symbols
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean
 from smcgen.core.mathview import derived_math
+from smcgen.core import display
 
 
 @dataclass
@@ -325,6 +326,18 @@ class CheckResult:
         if not self.evidence:
             return None
         return all(e.applies for e in self.evidence)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: one table row (status, statement, equation, value, bound, margin, origin, applies)."""
+        return display.condition_html(self)
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown."""
+        return display.condition_markdown(self)
+
+    def _repr_latex_(self) -> str | None:
+        """The condition's LaTeX (None when it has none)."""
+        return f"${self.latex}$" if self.latex else None
 
     def as_dict(self) -> dict:
         """The result as plain JSON-able data (with :attr:`margin`)."""
@@ -875,6 +888,14 @@ class Law:
             Per-instance accepted input ranges ``{name: (lo, hi)}``.
         """
         return LawInstance(self, self.resolve(overrides), input_ranges)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: options, signals, parameters with provenance, equations, conditions (origin, applies)."""
+        return display.law_html(self)
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown (equations in LaTeX)."""
+        return display.law_markdown(self)
 
     def describe(self) -> dict:
         """The law's identity, options, signals and state slots as plain data."""

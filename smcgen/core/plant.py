@@ -17,6 +17,7 @@ from typing import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from smcgen.core import display
 from smcgen.core.params import ParamSet, SmcgenError
 from smcgen.core.symbolic import Signal, Vars, param_symbols, symbols
 
@@ -163,6 +164,20 @@ class Plant:
         """
         vals = self.params.resolve(f"plant {self.name}", overrides)
         return np.array(self.params.vector(vals), dtype=float)
+
+    def decoupling(self):
+        """The plant's inverse-system decoupling analysis (:func:`smcgen.core.decoupling.analyse_decoupling`)."""
+        from smcgen.core.decoupling import analyse_decoupling  # SymPy analysis: loaded when asked for (it imports this module)
+
+        return analyse_decoupling(self)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: signals, parameters and the decoupling analysis (relative degrees, decoupling matrix, inverse map)."""
+        return display.plant_html(self, self.decoupling())
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown (the decoupling analysis)."""
+        return self.decoupling()._repr_markdown_()
 
     def describe(self) -> dict:
         """The plant's identity and signals as plain data."""

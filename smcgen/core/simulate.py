@@ -26,6 +26,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
+from smcgen.core import display
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
@@ -66,6 +67,26 @@ class SimResult:
 
     def diverged(self) -> bool:
         return not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.out)))
+
+    def plot(self, signals=None, ax=None):
+        """Plot signals against time (default: every law output and measurement); returns the matplotlib Figure.
+
+        Parameters
+        ----------
+        signals : list of str, optional
+            Names of law outputs, measurements, states, exogenous signals or disturbances.
+        ax : matplotlib Axes or sequence of Axes, optional
+            One per signal; default: a new figure.
+        """
+        return display.plot_result(self, signals, ax)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: engine, samples, status, and every signal's range and last value."""
+        return display.result_html(self)
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown."""
+        return display.result_markdown(self)
 
 
 def input_sources(law: Law, plant: Plant, exo_names: list[str]) -> list[tuple[str, int]]:

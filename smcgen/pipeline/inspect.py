@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from smcgen.core.display import applies_text, origin_text  # noqa: F401 - part of this module's interface
 from smcgen.core.mathview import items
 
 from .params import law_overrides
@@ -37,36 +38,3 @@ def inspect_law(name: str, sets: dict, params=None) -> dict:
         "all_required_pass": all(c.passed for c in checks if c.required) and all(c.applies is not False for c in checks),
         "analysis_applies": all(c.applies is not False for c in checks),
     }
-
-
-def origin_text(c: dict) -> str:
-    """One line: where a condition comes from (see :class:`smcgen.core.law.CheckResult`)."""
-    o = c.get("origin")
-    if not o:
-        return ""
-    words = {"derived": "derived", "assumption": "assumption", "paper": "as printed in the paper"}[o]
-    extra = c.get("origin_detail") or ""
-    if o == "paper" and c.get("eq"):
-        words += f" ({c['eq']})"
-    if c.get("assumed"):
-        extra += ("; " if extra else "") + "assumed " + ", ".join(f"{k} = {v:g}" for k, v in c["assumed"].items())
-    if c.get("checked_along"):
-        extra += f"; checked along the simulation: {c['checked_along']}"
-    return words + (f": {extra}" if extra else "")
-
-
-def applies_text(c: dict) -> str:
-    """``yes (symbolic)``, ``yes (sampled: N points, max deviation x)`` or ``NO (which term differs)``."""
-    ev = c.get("evidence") or []
-    if not ev:
-        return ""
-    bad = [e for e in ev if not e["applies"]]
-    if bad:
-        e = bad[0]
-        return f"NO ({e['what']}: {e['differs'] or e['detail']})"
-    sampled = [e for e in ev if e["how"] == "sampled"]
-    if sampled:
-        n = max(e["points"] for e in sampled)
-        dev = max(e["max_deviation"] or 0.0 for e in sampled)
-        return f"yes (sampled: {n} points, max deviation {dev:.3g}; {len(ev) - len(sampled)} symbolic/structural)"
-    return "yes (symbolic)" if all(e["how"] == "symbolic" for e in ev) else "yes (symbolic and structural)"
