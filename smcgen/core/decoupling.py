@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import casadi as ca
 import numpy as np
@@ -36,8 +36,10 @@ import sympy as sp
 from smcgen.core import display
 from smcgen.core.interval import prove_sign
 from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_digest
-from smcgen.core.plant import Plant
 from smcgen.core.translate import casadi_to_sympy, sympy_const as _sp_const
+
+if TYPE_CHECKING:  # annotations only: the plant module imports this one (Plant.decoupling)
+    from smcgen.core.plant import Plant
 
 # --- result --------------------------------------------------------------------------------------
 

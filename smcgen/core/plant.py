@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from smcgen.core import display
+from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.params import ParamSet, SmcgenError
 from smcgen.core.symbolic import Signal, Vars, param_symbols, symbols
 
@@ -167,8 +168,6 @@ class Plant:
 
     def decoupling(self):
         """The plant's inverse-system decoupling analysis (:func:`smcgen.core.decoupling.analyse_decoupling`)."""
-        from smcgen.core.decoupling import analyse_decoupling  # SymPy analysis: loaded when asked for (it imports this module)
-
         return analyse_decoupling(self)
 
     def _repr_html_(self) -> str:
