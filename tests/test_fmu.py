@@ -208,3 +208,29 @@ def test_docs_recipe_runs(tmp_path):
     assert len(out) == 5
     assert "bit-identical to the Python reference" in out["python closed_loop.py"].stdout
     assert (tmp_path / "dc_motor_smc.so").stat().st_size > 0
+
+
+def test_params_file_sets_start_values_and_is_recorded(tmp_path):
+    (tmp_path / "tuned.json").write_text('{"law": "dc_motor_smc", "parameters": {"lam": 22.0, "kappa": 190.0}, '
+                                         '"tuning": {"cost": 0.0123, "scenes": ["dc_motor:step"], "seed": 3, "budget": 200}}')
+    b = write_fmu("dc_motor_smc", tmp_path / "out", params=tmp_path / "tuned.json", sets={"kappa": 185.0})
+    inst = FmuInstance(b.path)
+    try:
+        assert inst.get(["lam", "kappa", "chi"]) == [22.0, 185.0, 1500.0]
+    finally:
+        inst.close()
+    with zipfile.ZipFile(b.path) as zf:
+        md = zf.read("modelDescription.xml").decode()
+        header = zf.read("sources/dc_motor_smc.h").decode()
+    assert "tuned.json" in md and "kappa = 185.0" in md  # the header notes, in the model description
+    assert "kappa = 185.0" in header
+
+
+def test_output_folder_errors_are_usage_errors(capsys, tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    rc = main(["--model", str(MOTOR), "fmu", "dc_motor_smc", "--out", str(f)])
+    assert rc == 2 and "is a file, not a folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["--model", str(MOTOR), "fmu", "dc_motor_smc", "--precision", "half"])
+    assert exc.value.code == 2 and "invalid choice 'half'" in capsys.readouterr().err
