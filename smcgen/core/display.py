@@ -17,8 +17,9 @@ import numpy as np
 
 from smcgen.core.mathview import data_uri, items, latex_png
 
+# left-aligned cells also under JupyterLab's and nbconvert's table styles (which right-align them)
 STYLE = ("<style>.smcgen table{border-collapse:collapse;margin:.3em 0}.smcgen td,.smcgen th{border:1px solid #ccc;"
-         "padding:2px 6px;text-align:left;vertical-align:top}.smcgen .pass{color:#060}.smcgen .fail{color:#a00}</style>")
+         "padding:2px 6px;text-align:left!important;vertical-align:top}.smcgen .pass{color:#060}.smcgen .fail{color:#a00}</style>")
 
 
 def _e(x) -> str:
