@@ -103,6 +103,7 @@ def test_closed_loop_bit_identical_to_reference(units, key, tmp_path):
 def test_float_unit_is_the_float_c_within_its_envelope(units, key):
     case, sc, _ = next(scene_loops(key))
     cl = sc.closed_loop(case, key).truncated(FLOAT_SAMPLES)
+    assert validate_fmu(str(units(key, "float"))) == []
     run = run_fmu(units(key, "float"), cl)
     drv = run_driver(cl, "float")
     assert set(run.fmi_status) == {"OK"}, run.log[:3]
@@ -234,3 +235,29 @@ def test_output_folder_errors_are_usage_errors(capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["--model", str(MOTOR), "fmu", "dc_motor_smc", "--precision", "half"])
     assert exc.value.code == 2 and "invalid choice 'half'" in capsys.readouterr().err
+
+
+def test_every_generated_law_has_a_valid_unit(tmp_path):
+    """Every bundled law: the model description of its committed C validates, the FMI wrapper compiles
+    warnings-as-errors against the committed header (the full build of every law: `smcgen fmu LAW`)."""
+    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+    from smcgen.codegen.fmu import fmu_sources
+    from smcgen.pipeline.generate import generated_laws
+
+    n = 0
+    for case, entry in generated_laws():
+        if case.key == "dc_motor":
+            continue
+        law = case.with_plant(entry.factory())
+        committed = {fn: (ROOT / "generated" / case.key / fn).read_text() for fn in (f"{law.name}.h", f"{law.name}.c")}
+        files = fmu_sources(law, committed)
+        unit = tmp_path / law.name
+        for name, text in files.items():
+            (unit / name).parent.mkdir(parents=True, exist_ok=True)
+            (unit / name).write_text(text)
+        assert validate_fmu(str(unit)) == [], law.name
+        wrapper = {f"{law.name}.h": committed[f"{law.name}.h"], f"{law.name}_fmi2.c": files[f"sources/{law.name}_fmi2.c"]}
+        r = compile_check(wrapper, [*STRICT_FLAGS, "-fsyntax-only"])
+        assert r.returncode == 0, (law.name, r.stderr[-2000:])
+        n += 1
+    assert n >= 18
