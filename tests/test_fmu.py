@@ -3,8 +3,9 @@
 * FMPy's validation of the unit (model description schema, variable names, model structure,
   start values, causality/variability, units) finds no problem;
 * the unit stepped by FMPy in a closed loop with the Python plant (CasADi RK4) gives states and
-  outputs bit-identical to the Python reference (double) on the first SAMPLES samples of every
-  verified scene of the README's motor and the three proposed laws (a scene that builds the law with
+  outputs bit-identical to the Python reference (double) on every verified scene of the README's
+  motor (whole) and on the first SAMPLES samples of every verified scene of the three proposed laws
+  (whole with SMCGEN_FMU_FULL=1) (a scene that builds the law with
   other structural options gets the unit of that law); the float unit's loop is bit-identical to the
   float C test driver's and within the law's float envelope (tests/test_c_float.py);
 * a parameter set through FMI changes the outputs exactly as the same ``--set`` baked into the
@@ -15,6 +16,7 @@
 """
 from __future__ import annotations
 
+import os
 import shutil
 import zipfile
 from pathlib import Path
@@ -38,7 +40,9 @@ from _readme import run_section, section  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 MOTOR = ROOT / "examples" / "dc_motor.py"
 LAWS = ("dc_motor_smc", "gtestd_tde_anngfoftsmc_mfipidc", "pda_afsta_fontsm", "fomr_fst_smc")
-SAMPLES = 200  # per scene; the whole horizon of every scene is `smcgen verify`'s (CI)
+SAMPLES = 200  # per scene of the three papers' laws (the motor's scenes run whole: 1000 samples each)
+# SMCGEN_FMU_FULL=1: every scene whole (minutes: 40000 samples per PDA scene, 750000 per GTESTD scene)
+FULL = os.environ.get("SMCGEN_FMU_FULL") == "1"
 FLOAT_SAMPLES = 1000
 
 
@@ -64,10 +68,11 @@ def units(tmp_path_factory):
     return get
 
 
-def scene_loops(key):
+def scene_loops(key, samples=SAMPLES):
     case, entry = find_law(key)
     for sc, k in verify_pairs(case, key):
-        yield case, sc, sc.closed_loop(case, k).truncated(SAMPLES)
+        cl = sc.closed_loop(case, k)
+        yield case, sc, (cl if samples is None else cl.truncated(samples))
 
 
 @pytest.mark.parametrize("key", LAWS)
@@ -84,7 +89,7 @@ def test_model_description_validates(units, key):
 @pytest.mark.parametrize("key", LAWS)
 def test_closed_loop_bit_identical_to_reference(units, key, tmp_path):
     n = 0
-    for case, sc, cl in scene_loops(key):
+    for case, sc, cl in scene_loops(key, None if FULL or key == "dc_motor_smc" else SAMPLES):
         if sc.law_options.get(key):  # another build of the law: its own unit
             path = write_unit(*law_unit_files(case, cl.law), tmp_path / sc.key).path
         else:
