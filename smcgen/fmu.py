@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from .codegen.build import EXACT_FLAGS, FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c, find_compiler
@@ -323,6 +324,10 @@ def run_fmu(path: str | Path, cl) -> FmuRun:
     values.update({f"in_max.{n}": hi for n, hi in zip(in_names, cl.in_max)})
     F = plant.discretize(law.Ts, cl.n_sub)
     h = plant.h
+    # one CasADi call per sample: the RK4 step and the next measurement
+    xs, us, ds, ths = (ca.MX.sym(n, F.size1_in(i)) for i, n in enumerate(("x", "u", "d", "th")))
+    xn = F(xs, us, ds, ths)
+    G = ca.Function("plant_step", [xs, us, ds, ths], [xn, h(xn, ths)])
     in_refs, out_refs = inst.refs(in_names), inst.refs(out_names)
     N = cl.N
     X = np.empty((N + 1, plant.nx))
@@ -334,8 +339,9 @@ def run_fmu(path: str | Path, cl) -> FmuRun:
     t0 = time.perf_counter()
     try:
         inst.start(cl.t0, values)
+        y_next = np.array(h(X[0], cl.theta), dtype=float).ravel()
         for k in range(N):
-            y = np.array(h(X[k], cl.theta), dtype=float).ravel()
+            y = y_next
             if cl.y_noise is not None:
                 y = y + cl.y_noise[k]
             Y[k] = y
@@ -344,7 +350,9 @@ def run_fmu(path: str | Path, cl) -> FmuRun:
             fmi.append(inst.step(float(cl.t[k])))
             ST[k] = inst.status()
             OUT[k] = inst.fmu.getReal(out_refs)
-            X[k + 1] = np.array(F(X[k], OUT[k, : law.n_control], cl.dist[k], cl.theta), dtype=float).ravel()
+            xn, yn = G(X[k], OUT[k, : law.n_control], cl.dist[k], cl.theta)
+            X[k + 1] = np.array(xn, dtype=float).ravel()
+            y_next = np.array(yn, dtype=float).ravel()
     finally:
         inst.close()
     bad = np.flatnonzero(ST != 0)
