@@ -26,14 +26,14 @@ def text() -> str:
     return "\n".join(p.read_text() for p in pages())
 
 
-def section(title: str) -> str:
-    """The text of the section whose heading starts with ``title``, in the README or a docs page.
+def section(title: str, page: Path | None = None) -> str:
+    """The text of the section whose heading starts with ``title``, in ``page`` or else the README or a docs page.
 
     The section runs from its heading (``# title`` or ``## title``) to the next heading of the same
     or a higher level: a page's title (``#``) gives the whole page.
     """
-    for page in pages():
-        lines = page.read_text().split("\n")
+    for doc in ([Path(page)] if page is not None else pages()):
+        lines = doc.read_text().split("\n")
         fence = False
         for i, line in enumerate(lines):
             if line.startswith("```"):

@@ -27,16 +27,19 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
+from smcgen.core import display
 from smcgen.core.interval import prove_sign
 from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_digest
-from smcgen.core.plant import Plant
 from smcgen.core.translate import casadi_to_sympy, sympy_const as _sp_const
+
+if TYPE_CHECKING:  # annotations only: the plant module imports this one (Plant.decoupling)
+    from smcgen.core.plant import Plant
 
 # --- result --------------------------------------------------------------------------------------
 
@@ -94,6 +97,14 @@ class DecouplingResult:
         else:
             L.append(f"  not decouplable: {self.reason}")
         return "\n".join(L)
+
+    def _repr_html_(self) -> str:
+        """Notebook display: the facts in a table and :meth:`text`."""
+        return display.decoupling_html(self)
+
+    def _repr_markdown_(self) -> str:
+        """Notebook display as Markdown."""
+        return display.decoupling_markdown(self)
 
     def as_dict(self) -> dict:
         return {
