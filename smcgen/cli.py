@@ -258,7 +258,7 @@ def cmd_run(args) -> int:
     cases = all_cases() if not args.case else {args.case: get_case(args.case)}
     summary = run_report(cases, Path(args.out), quick=args.quick, verify_horizon=args.verify_horizon,
                          generated_dir=Path(args.generated), say=lambda text="": _say(args, text),
-                         progress=lambda it, desc: _progress(args, it, desc))
+                         progress=lambda it, desc: _progress(args, it, desc), recompute=args.recompute)
     if args.json:
         print(dump_json({k: v for k, v in summary.items() if k != "passed"}))
     else:
@@ -333,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true", help="shorter extra studies")
     sp.add_argument("--verify-horizon", type=float, default=0.5, help="seconds of each law verified in the report (default 0.5)")
     sp.add_argument("--generated", default="generated", help="folder of generated C whose <case>/resources.json the report shows (default: generated)")
+    sp.add_argument("--recompute", action="store_true",
+                    help="compute every section again (by default a section whose content key is in the result cache is reused)")
     sp.set_defaults(func=cmd_run)
     for mod in PLUGIN_COMMANDS:
         m = import_optional(mod)

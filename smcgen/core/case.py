@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
@@ -169,6 +170,20 @@ class CaseStudy:
     def tuning_setup(self) -> TuningSetup | None:
         """The comparison's tuning setup (None: the case declares none)."""
         return None
+
+    def source_files(self) -> list[Path]:
+        """The files the case's tables, plots and extra studies are computed from, beside its laws and the
+        pipeline's code (part of the content key of those results in ``smcgen run``): the package folder
+        of the module that defines the case (its code, committed results and tuned gains), or that
+        module's file alone when it is not in a package."""
+        mod = sys.modules.get(type(self).__module__)
+        path = getattr(mod, "__file__", None)
+        if not path:
+            return []
+        path = Path(path).resolve()
+        if getattr(mod, "__package__", None) and (path.parent / "__init__.py").is_file():
+            return [path.parent]
+        return [path]
 
     # --- committed tuning results -------------------------------------------------------------
     def tuned_document(self, law_key: str) -> dict | None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import mmap
 import os
 import pickle
 import stat
@@ -135,7 +136,8 @@ def _load(folder: Path, key: str):
         return False, None
 
 
-def _write_atomic(path: Path, blob: bytes) -> None:
+def write_atomic(path: Path, blob: bytes) -> None:
+    """Write ``blob`` to ``path`` atomically (a unique temporary file beside it, renamed into place)."""
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -147,6 +149,107 @@ def _write_atomic(path: Path, blob: bytes) -> None:
         except OSError:
             pass
         raise
+
+
+def _folder(kind: str) -> Path:
+    folder = cache_dir() / kind
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+    except OSError as exc:
+        raise CacheError(f"cannot create the analysis cache {folder}: {exc.strerror or exc}") from None
+    private(folder, "analysis cache")
+    return folder
+
+
+_VERIFIED: dict = {}  # {path: (inode, size, mtime_ns, sha256)} of array files checked in this process
+
+
+def _verified(path: Path, digest: str) -> bool:
+    """Whether the file ``path`` has the SHA-256 ``digest`` (checked once per process while the file's
+    inode, size and modification time stay the same)."""
+    private(path, "result cache file")
+    st = os.stat(path)
+    ident = (st.st_ino, st.st_size, st.st_mtime_ns)
+    if _VERIFIED.get(str(path)) == (*ident, digest):
+        return True
+    if sha256_file(path) != digest:
+        return False
+    _VERIFIED[str(path)] = (*ident, digest)
+    return True
+
+
+def _map(path: Path):
+    """A read-only memory map of ``path`` (an empty file: empty bytes)."""
+    if os.path.getsize(path) == 0:
+        return b""
+    with open(path, "rb") as fh:
+        return memoryview(mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ))
+
+
+def lookup(kind: str, key: str) -> tuple[bool, object]:
+    """The value stored under ``<cache>/<kind>/`` by :func:`store` for ``key``: ``(True, value)``, or
+    ``(False, None)`` on a miss (no entry, or a file whose SHA-256 differs from its manifest).
+
+    The large arrays of a value stored with ``arrays=True`` come back as read-only memory maps of
+    their files (a caller touches only the pages it reads)."""
+    folder = _folder(kind)
+    data, man = folder / f"{key}.pickle", folder / f"{key}.json"
+    try:
+        os.lstat(data)
+        os.lstat(man)
+    except FileNotFoundError:
+        return False, None
+    private(data, "result cache file")
+    private(man, "result cache file")
+    try:
+        meta = json.loads(man.read_text())
+        blob = data.read_bytes()
+        if meta.get("key") != key or hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
+            return False, None
+        buffers = []
+        for i, digest in enumerate(meta.get("buffers", [])):
+            path = folder / f"{key}.{i}.buf"
+            if not _verified(path, digest):
+                return False, None
+            buffers.append(_map(path))
+        return True, pickle.loads(blob, buffers=buffers)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError, pickle.UnpicklingError, ImportError):
+        return False, None
+
+
+def contains(kind: str, key: str) -> bool:
+    """Whether ``<cache>/<kind>/`` has an entry for ``key`` (its manifest exists; its content is checked
+    by :func:`lookup`)."""
+    return (_folder(kind) / f"{key}.json").is_file()
+
+
+def store(kind: str, key: str, value, arrays: bool = False) -> None:
+    """Store ``value`` (picklable) under ``<cache>/<kind>/`` for ``key`` (a :func:`key_digest`), every
+    file written atomically and its SHA-256 in the entry's manifest (written last).
+
+    Parameters
+    ----------
+    kind : str
+        Sub-folder of the cache (``"runs"``, ``"sections"``).
+    key : str
+        The SHA-256 of everything the value depends on.
+    value : object
+        The value.
+    arrays : bool
+        Write the buffers of contiguous NumPy arrays in ``value`` as separate files (pickle protocol 5,
+        out of band), so :func:`lookup` maps them instead of reading them.
+    """
+    folder = _folder(kind)
+    bufs: list = []
+    blob = pickle.dumps(value, protocol=5, buffer_callback=bufs.append if arrays else None)
+    digests = []
+    for i, b in enumerate(bufs):
+        raw = b.raw()
+        digests.append(hashlib.sha256(raw).hexdigest())
+        write_atomic(folder / f"{key}.{i}.buf", raw)
+    write_atomic(folder / f"{key}.pickle", blob)
+    write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest(),
+                                                      "buffers": digests}).encode())
 
 
 def cached(kind: str, key: str, compute: Callable[[], T]) -> T:
@@ -178,8 +281,8 @@ def cached(kind: str, key: str, compute: Callable[[], T]) -> T:
         return value
     value = compute()
     blob = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
-    _write_atomic(folder / f"{key}.pickle", blob)
-    _write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest()}).encode())
+    write_atomic(folder / f"{key}.pickle", blob)
+    write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest()}).encode())
     return value
 
 

@@ -144,6 +144,11 @@ def _resources(generated_dir: Path, key: str) -> list[str]:
     return out
 
 
+def law_section(case, entry) -> str:
+    """The HTML of one law of ``case`` (a :class:`~smcgen.core.case.LawEntry`): equations and conditions."""
+    return "\n".join(_law_section(case, entry))
+
+
 def law_sections(case) -> str:
     """The HTML of every law of ``case``: equations and conditions (the costly part of a case's
     section: SymPy and the equation images; rendered in a worker process by ``smcgen run``)."""

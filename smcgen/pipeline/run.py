@@ -1,6 +1,7 @@
 """``smcgen run``: every scene of every case study, the tables beside the papers, plots, a
 verification of the generated C, and the report (``report.md``, ``report.html``, CSV, PNG,
-``summary.json``)."""
+``summary.json``), assembled from sections reused from the result cache when nothing they depend on
+changed (:mod:`smcgen.pipeline.sections`)."""
 from __future__ import annotations
 
 import cProfile
@@ -8,20 +9,22 @@ import ctypes
 import multiprocessing as mp
 import os
 import tempfile
-import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 from smcgen import __version__
+from smcgen.core import diskcache
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, dump_json, write_tables
 
-from .html_report import case_section, law_sections, write_html_report
-from .runstore import RunStore
+from . import sections
+from .html_report import case_section, law_section, write_html_report
+from .runstore import CachedRuns, frozen
 from .scenes import run_scenario
-from .verify import verify_one, verify_pairs
+from .verify import TOLERANCE, verify_one, verify_pairs
 
 
 def _quiet(text: str = "") -> None:
@@ -32,59 +35,137 @@ def _plain(iterable, desc: str = "", total=None):
     return iterable
 
 
-# --- the report's tasks ------------------------------------------------------------------------
-# A case study's report is split into tasks that run in worker processes: each scene (its runs are
-# written into the case's RunStore folder), then the tables and plots from those runs; the extra
-# studies, the verification of each law and the law sections of the HTML report run beside them.
-# Every task returns (result, lines, start, end); the lines are printed per case study, in order.
+# --- the report's sections ---------------------------------------------------------------------
+# The report is assembled from sections, each stored in the result cache (smcgen.core.diskcache,
+# kinds "runs" and "sections") under the SHA-256 of everything it depends on (smcgen.pipeline.sections):
+# the run of each law on each scene, each law's HTML, the case sections of CASE_SECTIONS (tables and
+# plots from the runs, the extra studies) and each law's verification.  A section found in the cache
+# is reused, the others are computed in worker processes.  Every task returns (result, lines, start,
+# end); the lines are printed per case study, in order.  A task's result carries its section records
+# {"section", "status" ("computed" or "reused"), "key", "s"}, which the report lists.
 
-_JOBS: dict = {}  # {case key: {"case", "out", "quick", "verify_horizon", "generated_dir"}} (set before the pool forks)
+_JOBS: dict = {}  # {case key: {"case", "out", "quick", "verify_horizon", "generated_dir", "recompute", "digest"}}
 
 
-def _scene_task(key: str, index: int, folder: str):
+@dataclass(frozen=True)
+class CaseSection:
+    """A part of a case study's report: tables and plots computed by ``compute(case, runs, out_dir, quick)``
+    -> ``(tables, plot paths)``.
+
+    Attributes
+    ----------
+    name : str
+        The section's name in the report (and in its cache key).
+    compute : callable
+        ``compute(case, runs, out_dir, quick)``; ``runs`` is ``{(scene key, law key): SimResult}`` when
+        :attr:`needs_runs`, else None.
+    needs_runs : bool
+        Computed from the runs of every scene (its key holds their keys), or from the case's laws alone
+        (its key holds their definitions; it starts once the case's analyses are cached).
+    """
+
+    name: str
+    compute: Callable
+    needs_runs: bool = True
+
+
+def _tables_and_plots(case, runs, out_dir: Path, quick: bool):
+    return case.tables(runs), case.plots(runs, out_dir)
+
+
+def _extra_studies(case, runs, out_dir: Path, quick: bool):
+    return case.extra(out_dir, quick=quick)
+
+
+# The case sections of every report, in the order their tables appear (append one to add a section).
+CASE_SECTIONS: list[CaseSection] = [
+    CaseSection("tables", _tables_and_plots),
+    CaseSection("extra", _extra_studies, needs_runs=False),
+]
+
+
+def _record(name: str, status: str, key: str, seconds: float) -> dict:
+    return {"section": name, "status": status, "key": key[:16], "s": round(float(seconds), 3)}
+
+
+def _lookup(job: dict, kind: str, key: str):
+    """A section from the result cache, or a miss (always a miss with ``recompute``)."""
+    if job["recompute"]:
+        return False, None
+    return diskcache.lookup(kind, key)
+
+
+def _scene_task(key: str, index: int):
+    """Run the laws of one scene whose runs are not in the cache; store each new run."""
     job = _JOBS[key]
     case = job["case"]
     sc = case.scenarios()[index]
     t0 = time.monotonic()
-    spilled = {}
-    lock = threading.Lock()
+    digests, records, loops = {}, [], {}
+    for law in sc.laws:
+        t = time.monotonic()
+        law_obj = case.law(law, **sc.law_options.get(law, {}))
+        recipe = sections.recipe_digest(case, type(law_obj).__module__, "scene", sc.key, law,
+                                        repr(sorted((k, repr(v)) for k, v in sc.law_options.get(law, {}).items())),
+                                        repr(sorted((k, repr(v)) for k, v in sc.law_params.get(law, {}).items())))
+        hit, dig = _lookup(job, "recipes", recipe)
+        if not hit:
+            cl = loops[law] = sc.closed_loop(case, law)
+            dig = (sections.loop_digest(cl), sections.law_digest(cl.law))
+            diskcache.store("recipes", recipe, dig)
+        run_key = diskcache.key_digest("run", dig[0])
+        digests[law] = (run_key, dig[0], dig[1])
+        if not job["recompute"] and diskcache.contains("runs", run_key):
+            records.append(_record(f"run {sc.key}/{law}", "reused", run_key, time.monotonic() - t))
+            loops.pop(law, None)
+        else:
+            loops.setdefault(law, None)
+    todo = [law for law in sc.laws if law in loops]
+    ends = {}
 
     def keep(k, r):
-        s = RunStore.spill(Path(folder), r)
-        with lock:
-            spilled[k] = s
+        diskcache.store("runs", digests[k[1]][0], frozen(r), arrays=True)
+        ends[k[1]] = time.monotonic()
 
-    run_scenario(case, sc, sink=keep)
+    if todo:
+        run_scenario(case, sc, laws=todo, sink=keep, loops={k: v for k, v in loops.items() if v is not None})
     t1 = time.monotonic()
-    return spilled, [f"   scene {sc.key:<24} {len(sc.laws)} laws  {t1 - t0:6.1f} s"], t0, t1
+    for law in todo:
+        records.append(_record(f"run {sc.key}/{law}", "computed", digests[law][0], ends.get(law, t1) - t0))
+    line = f"   scene {sc.key:<24} {len(sc.laws)} laws  {t1 - t0:6.1f} s" + (f"  ({len(sc.laws) - len(todo)} reused)" if len(todo) < len(sc.laws) else "")
+    return {"scene": sc.key, "digests": digests, "records": records}, [line], t0, t1
 
 
-def _tables_task(key: str, folder: str, spilled: dict):
+def _case_section_task(key: str, index: int, section_key: str, run_keys: dict):
+    """Compute case section ``CASE_SECTIONS[index]`` and store it (tables and the plots' bytes)."""
     job = _JOBS[key]
     case = job["case"]
+    sec = CASE_SECTIONS[index]
     t0 = time.monotonic()
-    runs = RunStore(Path(folder))
-    order = [(sc.key, law) for sc in case.scenarios() for law in sc.laws]  # the order run_scenario returns them
-    for k in sorted(spilled, key=lambda k: order.index(k) if k in order else len(order)):
-        runs.adopt(k, spilled[k])
-    tables = case.tables(runs)
-    pngs = case.plots(runs, job["out"] / key)
-    return (tables, pngs), [], t0, time.monotonic()
+    runs = None
+    if sec.needs_runs:
+        by_scene = {s.key: s for s in case.scenarios()}
+
+        def rerun(k):
+            return run_scenario(case, by_scene[k[0]], laws=[k[1]])[k]
+
+        runs = CachedRuns(run_keys, rerun)
+    out_dir = job["out"] / key
+    tables, pngs = sec.compute(case, runs, out_dir, job["quick"])
+    value = {"tables": tables, "plots": [(Path(p).relative_to(out_dir).as_posix(), Path(p).read_bytes()) for p in pngs]}
+    diskcache.store("sections", section_key, value)
+    t1 = time.monotonic()
+    return (tables, list(pngs), _record(sec.name, "computed", section_key, t1 - t0)), [], t0, t1
 
 
-def _extra_task(key: str):
-    job = _JOBS[key]
-    t0 = time.monotonic()
-    res = job["case"].extra(job["out"] / key, quick=job["quick"])
-    return res, [], t0, time.monotonic()
-
-
-def _verify_task(key: str, scene_index: int, law: str):
+def _verify_task(key: str, scene_index: int, law: str, section_key: str):
     job = _JOBS[key]
     case = job["case"]
     t0 = time.monotonic()
     res = verify_one(case, case.scenarios()[scene_index], law, horizon=job["verify_horizon"])
-    return res, [], t0, time.monotonic()
+    diskcache.store("sections", section_key, res)
+    t1 = time.monotonic()
+    return (res, _record(f"verify {law}", "computed", section_key, t1 - t0)), [], t0, t1
 
 
 def _analysis_task(key: str, index: int):
@@ -95,9 +176,28 @@ def _analysis_task(key: str, index: int):
 
 
 def _laws_task(key: str):
+    """Each law's HTML section (reused or rendered and stored) and each law's digest."""
     job = _JOBS[key]
+    case = job["case"]
     t0 = time.monotonic()
-    return law_sections(job["case"]), [], t0, time.monotonic()
+    html, digests, records = [], {}, []
+    for entry in case.law_entries():
+        t = time.monotonic()
+        law = case.law(entry.key)
+        recipe = sections.recipe_digest(case, type(law).__module__, "law", entry.key)
+        hit, dig = _lookup(job, "recipes", recipe)
+        if not hit:
+            dig = sections.law_digest(law)
+            diskcache.store("recipes", recipe, dig)
+        digests[entry.key] = dig
+        sk = diskcache.key_digest("law section", dig, case.key, entry.key, entry.label, entry.proposed, sections.report_code())
+        hit, text = _lookup(job, "sections", sk)
+        if not hit:
+            text = law_section(case, entry)
+            diskcache.store("sections", sk, text)
+        html.append(text)
+        records.append(_record(f"law {entry.key}", "reused" if hit else "computed", sk, time.monotonic() - t))
+    return {"html": "\n".join(html), "digests": digests, "records": records}, [], t0, time.monotonic()
 
 
 def return_large_blocks() -> None:
@@ -158,42 +258,108 @@ class _Serial:
         return None
 
 
-def _run_tasks(cases: dict, folders: dict, workers: int, progress):
+def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
+    """Look up the case sections of ``CASE_SECTIONS`` with ``needs_runs`` of case ``k``: a reused one goes
+    into ``r["sections"]`` (its plots written into the report folder), a missing one is returned as
+    ``(index, section key, run keys)`` to compute."""
+    job = _JOBS[k]
+    case = job["case"]
+    out_dir = job["out"] / k
+    base = (job["digest"], sections.closure_digest(type(case).__module__))
+    todo = []
+    for i, sec in enumerate(CASE_SECTIONS):
+        if sec.needs_runs != needs_runs:
+            continue
+        t = time.monotonic()
+        if needs_runs:
+            run_keys = {sk: r["runs"][sk][0] for sk in r["order"] if sk in r["runs"]}
+            key = diskcache.key_digest("case section", sec.name, *base, list(run_keys.items()))
+        else:
+            run_keys = {}
+            key = diskcache.key_digest("case section", sec.name, *base, sorted(r["laws"]["digests"].items()), job["quick"])
+        hit, value = _lookup(job, "sections", key)
+        if hit:
+            pngs = []
+            for name, blob in value["plots"]:
+                path = out_dir / name
+                path.parent.mkdir(parents=True, exist_ok=True)
+                diskcache.write_atomic(path, blob)
+                pngs.append(path)
+            r["sections"][i] = (value["tables"], pngs, _record(sec.name, "reused", key, time.monotonic() - t))
+        else:
+            todo.append((i, key, run_keys))
+    return todo
+
+
+def _run_tasks(cases: dict, workers: int, progress):
     """Run every task of every case study; yields ``(case key, results)`` as each case completes,
     in the order of ``cases``.  Ready tasks are started by priority: a case's scenes and then its
-    tables (the longest chain) first, in case order, then the extra studies, law sections and verifications."""
+    tables (the longest chain) first, in case order, then the extra studies, law sections and verifications.
+    A case's run-based sections are looked up once its scenes are done (their keys hold the runs'
+    keys), its other sections once its laws' digests are known."""
     keys = list(cases)
     rank = {k: i for i, k in enumerate(keys)}
     ready = []  # (priority, seq, case key, kind, task)
     seq = iter(range(1 << 30))
-    pending_scenes = {}
-    pending_analyses = {}  # the extra studies start when the case's analyses are cached
-    spilled = {k: {} for k in keys}
-    results = {k: {"verification": {}, "start": None, "end": None, "lines": [], "n_open": 0} for k in keys}
-    for k, case in cases.items():
-        scenes = case.scenarios()
-        pending_scenes[k] = len(scenes)
-        # (with the analysis cache off, the study computes its analyses itself)
-        n_analyses = pending_analyses[k] = len(case.analyses()) if os.environ.get("SMCGEN_ANALYSIS_CACHE", "1") != "0" else 0
-        for i in range(n_analyses):
-            ready.append(((-1, rank[k]), next(seq), k, "analysis", (_analysis_task, (k, i))))
-        for i in range(len(scenes)):
-            ready.append(((0, rank[k]), next(seq), k, "scene", (_scene_task, (k, i, str(folders[k])))))
-        if n_analyses == 0:
-            ready.append(((2, rank[k]), next(seq), k, "extra", (_extra_task, (k,))))
-        ready.append(((2, rank[k]), next(seq), k, "laws", (_laws_task, (k,))))
+    pending_scenes, pending_analyses, after_analyses = {}, {}, {k: [] for k in keys}
+    results = {k: {"verification": {}, "start": None, "end": None, "lines": [], "n_open": 0, "runs": {}, "records": [],
+                   "sections": {}, "laws": None, "order": [(sc.key, law) for sc in case.scenarios() for law in sc.laws]}
+               for k, case in cases.items()}
+
+    def add(prio, k, kind, task):
+        ready.append(((prio, rank[k]), next(seq), k, kind, task))
+        results[k]["n_open"] += 1
+
+    def plan_runs_done(k):
+        r = results[k]
+        for i, key, run_keys in _plan_case_sections(k, True, r):
+            add(1, k, ("section", i), (_case_section_task, (k, i, key, run_keys)))
+        job = _JOBS[k]
+        case = job["case"]
         seen = set()
-        for i, sc in enumerate(scenes):
+        for i, sc in enumerate(case.scenarios()):
             if not sc.verify:
                 continue
             for law in sc.laws:
-                if law not in seen:
-                    seen.add(law)
-                    ready.append(((3, rank[k]), next(seq), k, ("verify", law), (_verify_task, (k, i, law))))
-        results[k]["n_open"] = n_analyses + len(scenes) + 3 + len(seen)  # analyses, scenes, tables, extra, laws, verifications
-        if not scenes:
-            ready.append(((1, rank[k]), next(seq), k, "tables", (_tables_task, (k, str(folders[k]), {}))))
+                if law in seen:
+                    continue
+                seen.add(law)
+                t = time.monotonic()
+                key = diskcache.key_digest("verify", r["runs"][(sc.key, law)][1], repr(job["verify_horizon"]), repr(TOLERANCE),
+                                           sections.report_code())
+                hit, value = _lookup(job, "sections", key)
+                if hit:
+                    r["verification"][law] = value
+                    r["records"].append(_record(f"verify {law}", "reused", key, time.monotonic() - t))
+                else:
+                    add(3, k, ("verify", law), (_verify_task, (k, i, law, key)))
+
+    def plan_laws_done(k):
+        todo = _plan_case_sections(k, False, results[k])
+        if not todo:
+            return
+        case = cases[k]
+        n_analyses = len(case.analyses()) if os.environ.get("SMCGEN_ANALYSIS_CACHE", "1") != "0" else 0
+        pending_analyses[k] = n_analyses
+        for i in range(n_analyses):
+            add(-1, k, "analysis", (_analysis_task, (k, i)))
+        for i, key, run_keys in todo:
+            if n_analyses:
+                after_analyses[k].append((i, key, run_keys))
+                results[k]["n_open"] += 1  # counted now, started when the analyses are cached
+            else:
+                add(2, k, ("section", i), (_case_section_task, (k, i, key, run_keys)))
+
+    for k, case in cases.items():
+        scenes = case.scenarios()
+        pending_scenes[k] = len(scenes)
+        for i in range(len(scenes)):
+            add(0, k, "scene", (_scene_task, (k, i)))
+        add(2, k, "laws", (_laws_task, (k,)))
     total = sum(r["n_open"] for r in results.values())
+    for k in keys:
+        if pending_scenes[k] == 0:
+            plan_runs_done(k)
     pool = _Serial() if workers == 1 else ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
     running = {}
     done_cases = set()
@@ -220,19 +386,28 @@ def _run_tasks(cases: dict, folders: dict, workers: int, progress):
                 r["lines"] += lines
                 r["n_open"] -= 1
                 if kind == "scene":
-                    spilled[k].update(res)
+                    r["runs"].update({(res["scene"], law): d for law, d in res["digests"].items()})
+                    r["records"] += res["records"]
                     pending_scenes[k] -= 1
                     if pending_scenes[k] == 0:
-                        ready.append(((1, rank[k]), next(seq), k, "tables", (_tables_task, (k, str(folders[k]), spilled[k]))))
-                elif isinstance(kind, tuple):
-                    r["verification"][kind[1]] = res
+                        plan_runs_done(k)
+                elif kind == "laws":
+                    r["laws"] = res
+                    r["records"] += res["records"]
+                    plan_laws_done(k)
                 elif kind == "analysis":
                     pending_analyses[k] -= 1
                     if pending_analyses[k] == 0:
-                        ready.append(((2, rank[k]), next(seq), k, "extra", (_extra_task, (k,))))
-                else:
-                    r[kind] = res
-                if r["n_open"] == 0:
+                        for i, key, run_keys in after_analyses[k]:
+                            r["n_open"] -= 1
+                            add(2, k, ("section", i), (_case_section_task, (k, i, key, run_keys)))
+                        after_analyses[k] = []
+                elif kind[0] == "section":
+                    r["sections"][kind[1]] = res
+                elif kind[0] == "verify":
+                    r["verification"][kind[1]] = res[0]
+                    r["records"].append(res[1])
+                if r["n_open"] == 0 and pending_scenes[k] == 0 and r["laws"] is not None:
                     done_cases.add(k)
             while next_out < len(keys) and keys[next_out] in done_cases:
                 yield keys[next_out], results[keys[next_out]]
@@ -243,14 +418,17 @@ def _run_tasks(cases: dict, folders: dict, workers: int, progress):
 
 def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: float = 0.5,
                generated_dir: Path = Path("generated"), say: Callable[[str], None] = _quiet,
-               progress=_plain) -> dict:
+               progress=_plain, recompute: bool = False) -> dict:
     """Run ``cases`` (``{key: CaseStudy}``) and write the report into ``out``; returns the summary.
 
     ``say`` receives progress lines and tables as text, ``progress(iterable, desc)`` may wrap loops
-    in a progress bar.  ``summary["passed"]`` is false when a verification failed.  The work runs in
-    :func:`report_workers` processes (:func:`_run_tasks`); each case's lines and tables are printed
-    when the case is complete, in order.  A case's wall time is from its first task's start to its
-    last task's end (its tasks overlap other cases' tasks).
+    in a progress bar.  ``summary["passed"]`` is false when a verification failed.  The report is
+    assembled from sections (the module's comment above): each is reused from the result cache when
+    its content key is there, else computed in :func:`report_workers` processes (:func:`_run_tasks`)
+    and stored; ``recompute`` computes every section (and stores it).  ``summary["cases"][key]
+    ["sections"]`` lists each section with ``"computed"`` or ``"reused"``.  Each case's lines and
+    tables are printed when the case is complete, in order.  A case's wall time is from its first
+    task's start to its last task's end (its tasks overlap other cases' tasks).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -263,47 +441,56 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
     for key in cases:
         (out / key).mkdir(parents=True, exist_ok=True)
     _JOBS.clear()
-    _JOBS.update({k: {"case": c, "out": out, "quick": quick, "verify_horizon": verify_horizon,
-                      "generated_dir": generated_dir} for k, c in cases.items()})
-    with tempfile.TemporaryDirectory(prefix="smcgen-runs-") as tmp:
-        folders = {k: Path(tmp) / k for k in cases}
-        for f in folders.values():
-            f.mkdir()
-        n_tasks = sum(len(c.scenarios()) + 3 for c in cases.values())
-        try:
-            for key, res in _run_tasks(cases, folders, report_workers(n_tasks), progress):
-                case = cases[key]
-                say(f"== {key}: {case.title}")
-                for line in res["lines"]:
-                    say(line)
-                tables, pngs = res["tables"]
-                xt, xp = res["extra"]
-                tables, pngs = tables + xt, pngs + xp
-                ver = [res["verification"][law] for law in dict.fromkeys(k for _, k in verify_pairs(case))]
-                vt = Table(f"{key}_verification", f"Generated C vs Python reference (first {verify_horizon} s of each law's first scene)",
-                           ["scene", "law", "samples", "max rel |dx|", "max rel |du|", "bit-identical", "passed"])
-                for v in ver:
-                    vt.rows.append([v["scenario"], v["law"], v["samples"], v["max_rel_dx"], v["max_rel_du"], v["bit_identical"], v["passed"]])
-                vt.notes.append("`smcgen verify all` (and the test suite) compares every law on every scene over the full horizon.")
-                tables.append(vt)
-                write_tables(tables, out / key)
-                wall = res["end"] - res["start"]
-                md += [f"## {case.title}", "", f"Paper: {case.paper}", "", f"Wall time: {wall:.1f} s", ""]
-                for t in tables:
-                    md.append(t.markdown())
-                    say(t.text() + "\n")
-                for p in pngs:
-                    md.append(f"![{p.stem}]({p.relative_to(out).as_posix()})")
-                md.append("")
-                summary["cases"][key] = {"tables": [t.as_dict() for t in tables], "plots": [str(p.relative_to(out)) for p in pngs],
-                                         "wall_s": wall, "verification": ver}
-                c = {"case": case, "tables": tables, "plots": pngs, "verification": ver, "wall_s": wall}
-                c["html"] = case_section(c, generated_dir, laws_html=res["laws"])
-                html_cases.append(c)
-        finally:
-            _JOBS.clear()
+    _JOBS.update({k: {"case": c, "out": out, "quick": quick, "verify_horizon": verify_horizon, "generated_dir": generated_dir,
+                      "recompute": bool(recompute), "digest": sections.case_digest(c)} for k, c in cases.items()})
+    n_tasks = sum(len(c.scenarios()) + 3 for c in cases.values())
+    try:
+        for key, res in _run_tasks(cases, report_workers(n_tasks), progress):
+            case = cases[key]
+            say(f"== {key}: {case.title}")
+            for line in res["lines"]:
+                say(line)
+            order = {f"run {sc}/{law}": i for i, (sc, law) in enumerate(res["order"])}
+            order.update({f"law {e.key}": len(order) + i for i, e in enumerate(case.law_entries())})
+            records = sorted(res["records"], key=lambda rec: (order.get(rec["section"], len(order)), rec["section"]))
+            tables, pngs = [], []
+            for i in range(len(CASE_SECTIONS)):
+                if i in res["sections"]:
+                    t, p, rec = res["sections"][i]
+                    tables += t
+                    pngs += p
+                    records.append(rec)
+            ver = [res["verification"][law] for law in dict.fromkeys(k for _, k in verify_pairs(case))]
+            vt = Table(f"{key}_verification", f"Generated C vs Python reference (first {verify_horizon} s of each law's first scene)",
+                       ["scene", "law", "samples", "max rel |dx|", "max rel |du|", "bit-identical", "passed"])
+            for v in ver:
+                vt.rows.append([v["scenario"], v["law"], v["samples"], v["max_rel_dx"], v["max_rel_du"], v["bit_identical"], v["passed"]])
+            vt.notes.append("`smcgen verify all` (and the test suite) compares every law on every scene over the full horizon.")
+            tables.append(vt)
+            write_tables(tables, out / key)
+            wall = res["end"] - res["start"]
+            n_reused = sum(rec["status"] == "reused" for rec in records)
+            say(f"   sections: {len(records) - n_reused} computed, {n_reused} reused")
+            md += [f"## {case.title}", "", f"Paper: {case.paper}", "", f"Wall time: {wall:.1f} s", ""]
+            for t in tables:
+                md.append(t.markdown())
+                say(t.text() + "\n")
+            for p in pngs:
+                md.append(f"![{p.stem}]({p.relative_to(out).as_posix()})")
+            md.append("")
+            md += [f"Sections: {len(records) - n_reused} computed, {n_reused} reused from the result cache "
+                   "(keyed by content: docs/performance.md).", "", "| section | status | key | s |", "|---|---|---|---|"]
+            md += [f"| {rec['section']} | {rec['status']} | `{rec['key']}` | {rec['s']:.2f} |" for rec in records]
+            md.append("")
+            summary["cases"][key] = {"tables": [t.as_dict() for t in tables], "plots": [str(p.relative_to(out)) for p in pngs],
+                                     "wall_s": wall, "verification": ver, "sections": records}
+            c = {"case": case, "tables": tables, "plots": pngs, "verification": ver, "wall_s": wall}
+            c["html"] = case_section(c, generated_dir, laws_html=res["laws"]["html"])
+            html_cases.append(c)
+    finally:
+        _JOBS.clear()
     summary["wall_s"] = time.perf_counter() - t_start
-    (out / "report.md").write_text("\n".join(md) + "\n")
+    diskcache.write_atomic(out / "report.md", ("\n".join(md) + "\n").encode())
     dump_json(summary, out / "summary.json")
     html = write_html_report(out / "report.html", html_cases, generated_dir=generated_dir, wall_s=summary["wall_s"])
     summary["html"] = str(html)

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import MutableMapping
+from collections.abc import Mapping, MutableMapping
 from pathlib import Path
 
 import numpy as np
 
+from smcgen.core import diskcache
 from smcgen.core.simulate import SimResult
 
 MIN_SPILL_BYTES = 1 << 16  # smaller arrays stay in memory
@@ -128,3 +129,52 @@ class RunStore(MutableMapping):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def frozen(r: SimResult) -> StoredRun:
+    """``r`` as a :class:`StoredRun` for the result cache: 2-D arrays in column-major order (one signal
+    is one contiguous block of the mapped file), :meth:`~StoredRun.diverged` computed now."""
+    fields = {k: (np.asfortranarray(v) if isinstance(v, np.ndarray) and v.ndim == 2 else v) for k, v in vars(r).items()}
+    init = {k: v for k, v in fields.items() if k in SimResult.__dataclass_fields__}
+    s = StoredRun(**init)
+    for k, v in fields.items():
+        if k not in init:
+            setattr(s, k, v)
+    s._diverged = bool(r.diverged())
+    return s
+
+
+class CachedRuns(Mapping):
+    """``{(scene key, law key): SimResult}`` read from the result cache (:func:`smcgen.core.diskcache.lookup`,
+    kind ``"runs"``), each run mapped when it is read and released when the caller drops it.
+
+    Parameters
+    ----------
+    keys : dict
+        ``{(scene key, law key): cache key}`` in the order the runs are listed.
+    recompute : callable
+        ``recompute((scene key, law key)) -> SimResult``: a run whose entry is missing or fails its
+        SHA-256 check (it is computed again and stored).
+    """
+
+    def __init__(self, keys: dict, recompute):
+        self._keys = dict(keys)
+        self._recompute = recompute
+
+    def __getitem__(self, k) -> SimResult:
+        key = self._keys[k]
+        hit, r = diskcache.lookup("runs", key)
+        if hit:
+            return r
+        r = frozen(self._recompute(k))
+        diskcache.store("runs", key, r, arrays=True)
+        return r
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __contains__(self, k) -> bool:
+        return k in self._keys

@@ -18,7 +18,7 @@ def with_law_params(cl, overrides=None):
     return cl.replace(law_params={**cl.values, **dict(overrides)})
 
 
-def run_scenario(case, sc, laws=None, engine: str = "c", law_params: dict | None = None, sink=None) -> dict:
+def run_scenario(case, sc, laws=None, engine: str = "c", law_params: dict | None = None, sink=None, loops=None) -> dict:
     """``{(scene key, law key): SimResult}`` for the laws of scene ``sc`` (all, or ``laws``).
 
     ``law_params`` ``{law key: {parameter: value}}`` replaces parameters of those laws (``--params``,
@@ -26,11 +26,13 @@ def run_scenario(case, sc, laws=None, engine: str = "c", law_params: dict | None
     then run on all cores at once: the C loop releases the GIL (ctypes) and keeps no global state,
     so threads run it in parallel.  With ``sink``, each result is handed to ``sink((scene key, law
     key), SimResult)`` as soon as its loop ends and not kept (the returned dict is empty): the
-    memory of a scene is then that of the loops running, not of all its results.
+    memory of a scene is then that of the loops running, not of all its results.  ``loops``
+    ``{law key: ClosedLoop}`` gives loops already built for some of the laws.
     """
     keys = list(laws or sc.laws)
     law_params = law_params or {}
-    loops = {key: with_law_params(sc.closed_loop(case, key), law_params.get(key)) for key in keys}
+    built = loops or {}
+    loops = {key: with_law_params(built[key] if key in built else sc.closed_loop(case, key), law_params.get(key)) for key in keys}
     if engine == "reference":
         if sink is None:
             return {(sc.key, k): cl.run_reference() for k, cl in loops.items()}

@@ -188,6 +188,10 @@ class UserCase(CaseStudy):
     def scenarios(self):
         return self._scenarios
 
+    def source_files(self):
+        """The model file (its tables and plots are the pipeline's generic ones)."""
+        return [Path(self.path).resolve()]
+
     # generic reference tracking ----------------------------------------------------------------
     def _generic_scenarios(self):
         plant = self._plant

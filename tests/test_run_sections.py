@@ -1,0 +1,142 @@
+"""`smcgen run` reuses a report section only while nothing it depends on changed.
+
+A user's model with two laws (the dc_motor example and a second law with other gains) is reported
+with an empty result cache, again with nothing changed (every section reused, the figures identical
+to the cold run's), then after editing one thing a section depends on -- a law's gain default, the
+plant's equations, a scene's signal, the code that simulates, the code that tabulates, a library
+version -- counting the sections computed again.
+"""
+import json
+
+import numpy as np
+import pytest
+
+from smcgen.cli import main
+from smcgen.codegen import compiled
+from smcgen.pipeline import sections
+
+SECOND_LAW = '''
+LAWS.append(TDESlidingMode(
+    TS, name="dc_motor_smc_b", title="DC motor TDE sliding-mode position control (second gains)",
+    output="theta", order=2, control="V", unit="rad", u_limits=(-12.0, 12.0),
+    gains={"chi": 1500.0, "lam": 15.0, "kappa": 150.0, "Delta": 0.5},
+    assume={"chi_plant": 1250.0, "G_tilde_max": 50.0, "s0": 15.0},
+    input_ranges={"theta": THETA_RANGE, "theta_ref": THETA_RANGE, "theta_ref_dot": (-1e3, 1e3),
+                  "theta_ref_ddot": (-1e6, 1e6)},
+))
+'''
+
+
+@pytest.fixture
+def model(tmp_path, repo_root, monkeypatch):
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("SMCGEN_JOBS", "1")  # the sections in this process: the monkeypatched keys apply
+    src = (repo_root / "examples" / "dc_motor.py").read_text()
+    path = tmp_path / "motor.py"
+    path.write_text(src.replace("HORIZON = 1.0", "HORIZON = 0.3") + SECOND_LAW)
+    return path
+
+
+def _run(model, out, *extra):
+    # each `smcgen` command is a new process; here the model file is edited between runs of one process,
+    # so the libraries this process loaded for the old file's loops are forgotten
+    compiled._LIBS.clear()
+    assert main(["--model", str(model), "run", "--case", "dc_motor", "--out", str(out), "--quiet", "--verify-horizon", "0.1",
+                 *extra]) == 0
+    summary = json.loads((out / "summary.json").read_text())["cases"]["dc_motor"]
+    return summary, {r["section"]: r["status"] for r in summary["sections"]}
+
+
+def _computed(status):
+    return sorted(k for k, v in status.items() if v == "computed")
+
+
+def _edit(path, old, new):
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+
+
+ALL = sorted(["run step/dc_motor_smc", "run sine/dc_motor_smc", "run step/dc_motor_smc_b", "run sine/dc_motor_smc_b",
+              "law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc", "verify dc_motor_smc_b", "tables", "extra"])
+
+
+def test_reused_sections_match_the_cold_run(model, tmp_path):
+    cold, status = _run(model, tmp_path / "cold")
+    assert _computed(status) == ALL
+    warm, status = _run(model, tmp_path / "warm")
+    assert _computed(status) == [] and sorted(status) == ALL
+    for k in ("tables", "verification", "plots"):
+        assert warm[k] == cold[k], k
+    for png in cold["plots"]:
+        assert (tmp_path / "warm" / png).read_bytes() == (tmp_path / "cold" / png).read_bytes(), png
+    for csv in sorted((tmp_path / "cold" / "dc_motor").glob("*.csv")):
+        assert (tmp_path / "warm" / "dc_motor" / csv.name).read_text() == csv.read_text(), csv.name
+    # --recompute computes every section again, with the same figures
+    again, status = _run(model, tmp_path / "again", "--recompute")
+    assert _computed(status) == ALL
+    assert again["tables"] == cold["tables"]
+
+
+def test_each_dependency_recomputes_what_depends_on_it(model, tmp_path, monkeypatch):
+    _run(model, tmp_path / "r0")
+    case_level = ["extra", "tables"]
+
+    # a gain default of one law: that law's runs, its section and verification, and the case's tables
+    _edit(model, '"kappa": 150.0', '"kappa": 160.0')
+    _, status = _run(model, tmp_path / "r1")
+    assert _computed(status) == sorted(["run step/dc_motor_smc_b", "run sine/dc_motor_smc_b", "law dc_motor_smc_b",
+                                        "verify dc_motor_smc_b", *case_level])
+
+    # the plant's equations: every run, law (analysed on the plant) and verification
+    _edit(model, "- th.b * x.omega - d.T_load", "- 2 * th.b * x.omega - d.T_load")
+    _, status = _run(model, tmp_path / "r2")
+    assert _computed(status) == ALL
+
+    # one scene's signal (the sine's frequency): the sine runs only; the step runs and verifications stay
+    _edit(model, "SINE = (0.5, 1.0)", "SINE = (0.5, 2.0)")
+    _, status = _run(model, tmp_path / "r3")
+    assert _computed(status) == sorted(["run sine/dc_motor_smc", "run sine/dc_motor_smc_b", *case_level])
+
+    # the code that tabulates (smcgen.pipeline): the case's tables, law sections and verifications, no run
+    report_code = sections.report_code()
+    monkeypatch.setattr(sections, "report_code", lambda: report_code + "edited")
+    _, status = _run(model, tmp_path / "r4")
+    assert _computed(status) == sorted(["law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc",
+                                        "verify dc_motor_smc_b", *case_level])
+
+    # the code that simulates (smcgen.core, smcgen.codegen): every run and what reads it
+    simulation_code = sections.simulation_code()
+    monkeypatch.setattr(sections, "simulation_code", lambda: simulation_code + "edited")
+    _, status = _run(model, tmp_path / "r5")
+    assert [k for k in ALL if k.startswith("run ") and status[k] != "computed"] == []
+
+    # a library version (NumPy's): every section
+    monkeypatch.undo()
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("SMCGEN_JOBS", "1")
+    for f in (sections.versions, sections.simulation_code, sections.report_code):
+        f.cache_clear()
+    monkeypatch.setattr(np, "__version__", np.__version__ + "+edited")
+    try:
+        _, status = _run(model, tmp_path / "r6")
+        assert _computed(status) == ALL
+    finally:
+        monkeypatch.undo()
+        for f in (sections.versions, sections.simulation_code, sections.report_code):
+            f.cache_clear()
+
+
+def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
+    cold, _ = _run(model, tmp_path / "cold")
+    big = max((tmp_path / "cache" / "runs").glob("*.buf"), key=lambda p: p.stat().st_size)
+    data = bytearray(big.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    big.write_bytes(bytes(data))
+    # a comment in the model file: no graph changes, so every run is reused, but the case's tables are
+    # computed again from the runs; the damaged one fails its SHA-256 check and is simulated again
+    model.write_text(model.read_text() + "# a comment\n")
+    warm, status = _run(model, tmp_path / "warm")
+    assert _computed(status) == ["extra", "tables"]
+    assert warm["tables"] == cold["tables"]
+    assert big.read_bytes() != bytes(data)  # stored again, undamaged
