@@ -54,7 +54,7 @@ from smcgen.laws.probes import FractionalProbe
 from smcgen.models.sliding_variable import SlidingVariable
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
-from smcgen.pipeline.registry import all_cases, find_law, get_case
+from smcgen.pipeline.registry import all_cases, command_cases, find_law, get_case, is_bundled
 from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
 
@@ -623,9 +623,9 @@ def profile_text(prof: dict, machine_text: str, load: tuple) -> str:
 
 
 # --- closed loops ------------------------------------------------------------------------------
-def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
-    """Samples per second of every law's first scene: Python reference vs compiled C closed loop,
-    and the generation + compilation time of each compiled loop (cold cache)."""
+def closed_loop_rates(cases, quick: bool = False, laws=None) -> list[dict]:
+    """Samples per second of every law's (or each of ``laws``') first scene: Python reference vs
+    compiled C closed loop, and the generation + compilation time of each compiled loop (cold cache)."""
     rows = []
     with tempfile.TemporaryDirectory() as cold:
         old = os.environ.get("SMCGEN_CACHE")
@@ -634,7 +634,7 @@ def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
             for case in cases.values():
                 for entry in case.law_entries():
                     sc = next((s for s in case.scenarios() if entry.key in s.laws), None)
-                    if sc is None:
+                    if sc is None or (laws and entry.key not in laws):
                         continue
                     cl = sc.closed_loop(case, entry.key)
                     cl = cl.truncated(20000 if quick else 100000)
@@ -672,8 +672,9 @@ def _generation_time(cl) -> float:
     return time.perf_counter() - t0
 
 
-def sweep_rate(quick: bool = False) -> list[dict]:
-    return benchmark_rate(quick=quick)
+def sweep_rate(quick: bool = False, cases: dict | None = None, laws=None) -> list[dict]:
+    """Simulations per second of a sweep (:func:`smcgen.sweep.benchmark_rate`) of ``cases`` (or ``laws``)."""
+    return benchmark_rate(quick=quick, cases=cases, laws=laws)
 
 
 # --- report ------------------------------------------------------------------------------------
@@ -934,8 +935,11 @@ def markdown(res: dict) -> str:
 
 
 def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop", "sweep"), quick: bool = False,
-              python: bool = True, say=print, run_out: str | None = None, law_params: dict | None = None) -> dict:
-    """Every section of ``smcgen bench``; ``law_params`` ``{law key: {parameter: value}}`` for the laws section."""
+              python: bool = True, say=print, run_out: str | None = None, law_params: dict | None = None,
+              generic: bool | None = None) -> dict:
+    """Every section of ``smcgen bench`` on ``cases`` and, when given, only ``laws``; ``law_params``
+    ``{law key: {parameter: value}}`` for the laws section.  ``generic``: also the operator scaling
+    rows (GL, Oustaloup, SOE sizes, no law's; default: only when no ``laws`` are named)."""
     law_params = law_params or {}
     cases = all_cases() if cases is None else cases
     res: dict = {"machine": machine(), "quick": quick, "load_before": os.getloadavg()}
@@ -949,7 +953,9 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
                 say(f"  {e.key:<40} smcgen {r['ns_smcgen_double']:9.0f} ns  float {r['ns_smcgen_float']:9.0f} ns  "
                     f"CasADi {r['ns_casadi']:9.0f} ns  Python {r['ns_python']:9.0f} ns  ratio {r['ratio_smcgen_casadi']:.2f}")
                 res["laws"].append(r)
-    if "scaling" in sections:
+    if generic is None:
+        generic = not laws
+    if "scaling" in sections and generic:
         res["scaling_gl"] = scaling_gl((10, 100, 1000) if quick else (10, 100, 1000, 10000), quick)
         for r in res["scaling_gl"]:
             say(f"  GL L={r['L']:<6} ring {r['ns_smcgen_ring']:9.0f} ns  shift {r['ns_smcgen_shift']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns")
@@ -958,19 +964,24 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
             say(f"  Oustaloup N={r['N']:<3} {r['ns_smcgen']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns  "
                 f"gain err {r['max_gain_err_db']:.3f} dB  phase err {r['max_phase_err_deg']:.3f} deg")
     if "soe" in sections:
-        res["soe"] = scaling_soe((0.3, 0.5, 0.9), (100, 1000, 10000, None), n=20_000 if quick else 100_000, quick=quick)
-        for r in res["soe"]:
-            say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
-                f"state {r['state_bytes']} B")
-        res["soe_laws"] = soe_law_rows(quick)
+        if generic:
+            res["soe"] = scaling_soe((0.3, 0.5, 0.9), (100, 1000, 10000, None), n=20_000 if quick else 100_000, quick=quick)
+            for r in res["soe"]:
+                say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
+                    f"state {r['state_bytes']} B")
+        chosen = [(c, k) for c, k in SOE_LAWS if c in cases
+                  and (not laws or (k or next(e.key for e in cases[c].law_entries() if e.proposed)) in laws)]
+        res["soe_laws"] = soe_law_rows(quick, chosen) if chosen else []
         for r in res["soe_laws"]:
             say(f"  {r['law']:<36} {r['operator']:<13} {r['ns_smcgen_double']:7.1f} ns  ratio {r['ratio_smcgen_casadi']:.2f}  "
                 f"state {r['state_bytes']} B")
     if "closed_loop" in sections:
-        res["closed_loop"] = closed_loop_rates(cases, quick)
+        res["closed_loop"] = closed_loop_rates(cases, quick, laws)
         for r in res["closed_loop"]:
             say(f"  closed loop {r['law']:<40} reference {r['samples_per_s_reference']:10.0f}/s  C {r['samples_per_s_c']:12.0f}/s  "
                 f"build {r['generate_compile_s']:.2f} s")
+    if "run" in sections and run_out and (laws or not all(is_bundled(c) for c in cases.values())):
+        raise SmcgenError("--sections run times the bundled report from a fresh clone; it takes no --law or --model")
     if "run" in sections and run_out:
         res["run_wall"] = run_wall(run_out)
         for label in ("cold_cache", "warm_cache"):
@@ -982,7 +993,7 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
         for label, prof in res["profile"].items():
             say(f"  profile {label}: {prof['run']['wall_s']:.1f} s under cProfile")
     if "sweep" in sections:
-        res["sweep"] = sweep_rate(quick)
+        res["sweep"] = sweep_rate(quick, cases, laws)
         for r in res["sweep"]:
             say(f"  sweep {r['law']:<40} {r['backend']:<8} {r['sims_per_s']:.1f} simulations/s")
     res["load_after"] = os.getloadavg()
@@ -993,7 +1004,14 @@ DEFAULT_SECTIONS = ("laws", "scaling", "soe", "closed_loop", "sweep")
 
 
 def cmd_bench(args) -> int:
-    cases = all_cases() if not args.case else {args.case: get_case(args.case)}
+    cases = command_cases(args.case)  # with --model: the model files' cases
+    if args.law:
+        for name in args.law:
+            case, _ = find_law(name)
+            if case.key not in cases:
+                if args.case:
+                    raise SmcgenError(f"--law {name!r} is a law of case study {case.key!r}, not of --case {args.case!r}")
+                cases[case.key] = case
     sections = tuple(s.strip() for s in args.sections.split(",")) if args.sections else DEFAULT_SECTIONS
     known = {"laws", "scaling", "soe", "closed_loop", "run", "sweep", "profile"}
     bad = set(sections) - known
@@ -1015,7 +1033,7 @@ def cmd_bench(args) -> int:
         args.law = [key]
     with tempfile.TemporaryDirectory() as tmp:
         res = run_bench(cases, args.law, sections, args.quick, not args.no_python, say, run_out=str(Path(tmp) / "report"),
-                        law_params=law_params)
+                        law_params=law_params, generic=not args.law and not args.model_files)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -1036,9 +1054,11 @@ def cmd_bench(args) -> int:
 
 
 def add_command(add) -> None:
-    sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, sweeps")
+    sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, "
+                      "sweeps (with --model: the model files' laws)")
     sp.add_argument("--case", help="only this case study")
-    sp.add_argument("--law", action="append", help="only this law (repeatable)")
+    sp.add_argument("--law", action="append", help="only this law (repeatable): every section is limited to it (the laws, "
+                                                   "SOE-law, closed-loop and sweep rows; no operator scaling rows)")
     sp.add_argument("--sections", help="comma-separated: laws,scaling,soe,closed_loop,run,sweep,profile "
                                        "(default: all but run and profile)")
     sp.add_argument("--quick", action="store_true", help="fewer repetitions and sizes")

@@ -28,7 +28,7 @@ from smcgen.pipeline.generate import generate_law
 from smcgen.pipeline.inspect import applies_text, inspect_law, origin_text
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
-from smcgen.pipeline.registry import (all_cases, clear_user_modules, find_law, find_scenario, get_case,
+from smcgen.pipeline.registry import (all_cases, clear_user_modules, command_cases, find_law, find_scenario, get_case,
                                       register_user_module)
 from smcgen.pipeline.run import run_report
 from smcgen.pipeline.scenes import ENGINES, error_metrics, run_scenario
@@ -224,9 +224,11 @@ def cmd_generate(args) -> int:
 # --- verify ----------------------------------------------------------------------------------
 def cmd_verify(args) -> int:
     if args.law == "all":
-        items = [(c, None) for c in all_cases().values()]
+        items = [(c, None) for c in command_cases(args.case).values()]
     else:
         case, entry = find_law(args.law)
+        if args.case and case.key != args.case:
+            raise SmcgenError(f"--case {args.case!r}: law {args.law!r} is a law of case study {case.key!r}")
         items = [(case, entry.key)]
     results = []
     pairs = [(case, sc, k) for case, key in items for sc, k in verify_pairs(case, key, args.scenario)]
@@ -322,7 +324,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--allow-unverified", action="store_true", help="generate even if a required condition fails (marked in the header)")
     sp.set_defaults(func=cmd_generate)
     sp = add("verify", "compare the generated C closed loop with the Python reference, sample by sample")
-    sp.add_argument("law", help="law name or 'all'")
+    sp.add_argument("law", help="law name or 'all' (every law of the --model files when given, else of the bundled case studies)")
+    sp.add_argument("--case", help="only this case study ('all' with --model and --case gtestd: a bundled case)")
     sp.add_argument("--scenario", help="only this scenario key")
     sp.add_argument("--horizon", type=float, help="only the first HORIZON seconds of each scene")
     add_param_arguments(sp, "verify with this parameter value (repeatable; wins over --params)")

@@ -238,15 +238,28 @@ def plot(res: dict, path: Path) -> Path:
     return path
 
 
-def benchmark_rate(quick: bool = False, n: int | None = None) -> list[dict]:
-    """Simulations per second of each case's proposed law on its first scene, all local cores."""
+def benchmark_rate(quick: bool = False, n: int | None = None, cases: dict | None = None, laws=None) -> list[dict]:
+    """Simulations per second of each case's proposed law (its first law if none is; or each of
+    ``laws``) on its first scene, all local cores; ``cases`` (default: every registered one)."""
 
     rows = []
-    for key, case in all_cases().items():
-        entry = next((e for e in case.law_entries() if e.proposed), None)
-        sc = next((s for s in case.scenarios() if entry and entry.key in s.laws), None)
+    for key, case in (all_cases() if cases is None else cases).items():
+        entries = case.law_entries()
+        if laws:
+            picked = [e for e in entries if e.key in laws]
+        else:
+            picked = [next((e for e in entries if e.proposed), entries[0] if entries else None)]
+        for entry in picked:
+            rows += _rate_row(key, case, entry, quick, n)
+    return rows
+
+
+def _rate_row(key, case, entry, quick, n) -> list[dict]:
+    rows = []
+    if entry is not None:
+        sc = next((s for s in case.scenarios() if entry.key in s.laws), None)
         if sc is None:
-            continue
+            return rows
         spec = SweepSpec(key, sc.key, entry.key, n=n or (8 if quick else 40), seed=0, horizon=1.0 if quick else None)
         res = run_sweep(spec)
         rows.append({"case": key, "law": entry.key, "scene": sc.key, "n": spec.n, "samples": res["samples_per_sim"],

@@ -61,6 +61,20 @@ def all_cases():
     return {**_bundled_cases(), **_USER_CASES}
 
 
+def command_cases(case: str | None = None) -> dict:
+    """The case studies a command's ``all`` means: ``case`` alone when given (a bundled case by name,
+    or a model file's), else the model files' cases when ``--model`` loaded any, else every bundled one.
+
+    Parameters
+    ----------
+    case : str or None
+        A case study key (``--case``).
+    """
+    if case:
+        return {case: get_case(case)}
+    return dict(_USER_CASES) if _USER_CASES else dict(_bundled_cases())
+
+
 def get_case(key: str):
     cases = all_cases()
     if key not in cases:
