@@ -36,7 +36,7 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.tables import dump_json
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
-from smcgen.pipeline.registry import all_cases, find_scenario, get_case
+from smcgen.pipeline.registry import all_cases, call_with_models, find_scenario, get_case, user_model_sources
 from smcgen.pipeline.scenes import with_law_params
 
 METRICS = ("mae", "rmse", "max_abs", "final_mae", "u_rms")
@@ -86,9 +86,9 @@ _BASE: dict = {}  # per process: the nominal closed loop (and its loaded library
 
 
 def _base(spec: SweepSpec):
-    key = (spec.case, spec.scene, spec.law, spec.horizon, spec.law_params)
+    case = get_case(spec.case)
+    key = (spec.case, id(case), spec.scene, spec.law, spec.horizon, spec.law_params)  # a model file loaded again: a new case
     if key not in _BASE:
-        case = get_case(spec.case)
         sc = case.scenario(spec.scene)
         if spec.law not in sc.laws:
             raise SmcgenError(f"sweep: law {spec.law!r} is not part of scene {spec.case}:{spec.scene} ({', '.join(sc.laws)})")
@@ -195,7 +195,10 @@ def _run_dask(spec, samples, scheduler):
         client = Client(scheduler)
     try:
         nw = max(1, len(client.scheduler_info().get("workers", {})))
-        futs = client.map(run_chunk, [spec] * len(_chunks(samples, 4 * nw)), _chunks(samples, 4 * nw), pure=False)
+        chunks = _chunks(samples, 4 * nw)
+        models = user_model_sources()  # the workers load the client's model files from these
+        futs = client.map(call_with_models, [models] * len(chunks), [run_chunk] * len(chunks), [spec] * len(chunks), chunks,
+                          pure=False)
         rows = [r for part in client.gather(futs) for r in part]
     finally:
         client.close()

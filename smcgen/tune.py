@@ -99,7 +99,7 @@ from smcgen.core.tables import dump_json, fmt
 from smcgen.core.util import did_you_mean
 from smcgen.pipeline.generate import failure_text
 from smcgen.pipeline.plots import FINITE_COST, best_so_far, convergence_plot
-from smcgen.pipeline.registry import all_cases, find_law, find_scenario, get_case
+from smcgen.pipeline.registry import all_cases, call_with_models, find_law, find_scenario, get_case, user_model_sources
 from smcgen.sweep import SweepSpec, _perturbed, draw_samples
 
 METRICS = {
@@ -414,7 +414,8 @@ def _loops_of(spec: TuneSpec):
 
 
 def _context(spec: TuneSpec) -> _Context:
-    key = (spec.law, spec.scenes, spec.horizon, spec.robust, spec.seed, spec.spread, spec.dist_spread, spec.x0_spread)
+    cases = tuple(id(find_scenario(name)[0]) for name in spec.scenes)  # a model file loaded again: new cases
+    key = (spec.law, spec.scenes, cases, spec.horizon, spec.robust, spec.seed, spec.spread, spec.dist_spread, spec.x0_spread)
     if key not in _CTX:
         loops = _loops_of(spec)
         for _, cl in loops:
@@ -607,7 +608,9 @@ class _Dask:
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
     def map(self, fn, items):
-        return self.client.gather(self.client.map(fn, items, pure=False))
+        items = list(items)
+        models = user_model_sources()  # the workers load the client's model files from these
+        return self.client.gather(self.client.map(call_with_models, [models] * len(items), [fn] * len(items), items, pure=False))
 
     def close(self):
         self.client.close()

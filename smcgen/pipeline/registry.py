@@ -8,8 +8,11 @@ with ``--model FILE``: its ``CASE``, or one built around its plant and ``LAWS``.
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib
+import tempfile
 from importlib.metadata import entry_points
+from pathlib import Path
 
 from smcgen.core.params import SmcgenError
 from smcgen.core.util import did_you_mean
@@ -34,6 +37,9 @@ def _bundled_cases() -> dict:
     return out
 
 
+_USER_SOURCES: dict = {}  # case key -> (file name, SHA-256, bytes) of the model file it was loaded from
+
+
 def register_user_module(path):
     """Load a user's model file (see :mod:`smcgen.pipeline.user`) and add its case study to :func:`all_cases`."""
     bundled = _bundled_cases()
@@ -41,12 +47,53 @@ def register_user_module(path):
     laws |= {e.key for c in _USER_CASES.values() for e in c.law_entries()}
     case = load_case(path, reserved_keys=set(bundled) | set(_USER_CASES), reserved_laws=laws)
     _USER_CASES[case.key] = case
+    try:
+        blob = Path(path).expanduser().resolve().read_bytes()
+        _USER_SOURCES[case.key] = (Path(path).name, hashlib.sha256(blob).hexdigest(), blob)
+    except OSError:  # pragma: no cover - it was just read
+        pass
     return case
 
 
 def clear_user_modules() -> None:
     """Forget every registered model file (tests; one CLI call registers its own)."""
     _USER_CASES.clear()
+    _USER_SOURCES.clear()
+
+
+def user_model_sources() -> tuple:
+    """``((file name, SHA-256, bytes), ...)`` of the registered model files: what a process that did not
+    load them (a Dask worker) needs to register the same case studies (:func:`ensure_user_models`)."""
+    return tuple(_USER_SOURCES.values())
+
+
+def ensure_user_models(sources) -> None:
+    """Register the model files ``sources`` (:func:`user_model_sources` of the client) in this process,
+    unless the same content is registered already: each is written, under its own name, into a new
+    private folder (0700) and loaded like ``--model FILE``.  A registered case of the same key but other
+    content (the file was edited since) is replaced.  A model file that imports files beside it needs
+    them importable on the worker."""
+    have = {v[1]: k for k, v in _USER_SOURCES.items()}
+    for name, digest, blob in sources:
+        if digest in have:
+            continue
+        if hashlib.sha256(blob).hexdigest() != digest:
+            raise SmcgenError(f"model file {name}: its content does not match its SHA-256 (damaged in transfer)")
+        folder = Path(tempfile.mkdtemp(prefix="smcgen-model-"))
+        path = folder / Path(name).name
+        path.write_bytes(blob)
+        stale = [k for k, v in _USER_SOURCES.items() if v[0] == name]
+        for k in stale:
+            _USER_CASES.pop(k, None)
+            _USER_SOURCES.pop(k, None)
+        register_user_module(path)
+
+
+def call_with_models(sources, fn, *args):
+    """``fn(*args)`` after :func:`ensure_user_models` ``(sources)``: a task sent to a Dask worker that
+    may not have the client's model files."""
+    ensure_user_models(sources)
+    return fn(*args)
 
 
 def is_bundled(case) -> bool:
