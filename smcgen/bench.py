@@ -534,13 +534,22 @@ def repo_root() -> Path | None:
     return root if (root / ".git").exists() and (root / "pyproject.toml").is_file() else None
 
 
+# The edit of "one law edited": the derivative gain default of one bundled law (the seed-000 PID; the
+# re-tuned PID declares its own), applied to the fresh clone between the warm run and the third run.
+LAW_EDIT = ("laws/gtestd/pid.py", 'Param("K_td", -0.05, unit="rad s/K", doc="derivative gain", ',
+            'Param("K_td", -0.06, unit="rad s/K", doc="derivative gain", ')
+RUN_LABELS = ("cold_cache", "warm_cache", "law_edited")
+
+
 def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
     """``smcgen run`` end to end in a new process: cold caches (empty ``SMCGEN_CACHE`` and matplotlib
-    cache), then a rerun with the caches warm.  With ``fresh_clone`` (and a git work tree), in a fresh
+    cache), then a rerun with nothing changed (every section reused from the result cache), then, in a
+    fresh clone, a rerun after editing one law's gain default (:data:`LAW_EDIT`: only that law's
+    sections are computed).  With ``fresh_clone`` (and a git work tree), in a fresh
     ``git clone`` of the committed HEAD with its own virtual environment (``pip install -e`` of the
     clone and its ``smcgen`` script, as the README's quick start; the installation is timed apart), so the run sees exactly what a new user sees; otherwise with this
     interpreter.  Each run: :func:`measured_run` figures and the per-case wall times of the report."""
-    res: dict = {"load_before": os.getloadavg()}
+    res: dict = {"load_before": os.getloadavg(), "machine": machine()}
     with tempfile.TemporaryDirectory(prefix="smcgen-bench-run-") as tmp:
         tmp = Path(tmp)
         root = repo_root()
@@ -562,7 +571,15 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             res["fresh_clone"] = False
         env = dict(os.environ, SMCGEN_CACHE=str(tmp / "cache"), MPLCONFIGDIR=str(tmp / "mpl"))
         env.pop("SMCGEN_PROFILE", None)
-        for label in ("cold_cache", "warm_cache"):
+        for label in RUN_LABELS:
+            if label == "law_edited":
+                if not cwd:  # the edit is made to a clone, never to this working tree
+                    continue
+                path = Path(cwd) / LAW_EDIT[0]
+                text = path.read_text()
+                if LAW_EDIT[1] not in text:
+                    raise SmcgenError(f"bench run: {LAW_EDIT[0]} no longer contains {LAW_EDIT[1]!r}; update smcgen.bench.LAW_EDIT")
+                path.write_text(text.replace(LAW_EDIT[1], LAW_EDIT[2]))
             out = str(tmp / "report") if fresh_clone else out_dir
             cmd = [str(Path(py).parent / "smcgen")] if cwd else [py, "-m", "smcgen"]
             r = measured_run(cmd + ["run", "--out", out, "--quiet"], env, cwd)
@@ -572,6 +589,9 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             try:  # per case study, as the report states them
                 summ = json.loads((Path(out) / "summary.json").read_text())
                 r["cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
+                recs = [rec for v in summ.get("cases", {}).values() for rec in v.get("sections", [])]
+                r["sections_computed"] = sum(rec["status"] == "computed" for rec in recs)
+                r["sections_reused"] = sum(rec["status"] == "reused" for rec in recs)
             except (OSError, ValueError):
                 pass
             res[label] = r
@@ -752,7 +772,7 @@ def perf_targets(res: dict) -> list[dict]:
         out.append({"target": target, "measured": measured, "met": met})
 
     rw = res.get("run_wall") or {}
-    cold, warm = rw.get("cold_cache"), rw.get("warm_cache")
+    cold, warm, edited = rw.get("cold_cache"), rw.get("warm_cache"), rw.get("law_edited")
     where = "fresh clone" if rw.get("fresh_clone") else "this installation"
     if cold:
         add("`smcgen run`, cold caches: wall <= 30 s", f"{cold['wall_s']:.1f} s ({where}, {cold['cpu_s']:.0f} s CPU)",
@@ -763,10 +783,16 @@ def perf_targets(res: dict) -> list[dict]:
     else:
         add("`smcgen run`, cold caches: wall <= 30 s, peak memory <= 600 MB", "not measured (section run)", None)
     if warm:
-        add("`smcgen run`, warm caches: wall <= 15 s", f"{warm['wall_s']:.1f} s ({warm['cpu_s']:.0f} s CPU)",
-            warm["exit"] == 0 and warm["wall_s"] <= 15.0)
+        add("`smcgen run`, nothing changed: wall <= 5 s", f"{warm['wall_s']:.1f} s ({warm['cpu_s']:.0f} s CPU)",
+            warm["exit"] == 0 and warm["wall_s"] <= 5.0)
     else:
-        add("`smcgen run`, warm caches: wall <= 15 s", "not measured (section run)", None)
+        add("`smcgen run`, nothing changed: wall <= 5 s", "not measured (section run)", None)
+    if edited:
+        add("`smcgen run`, one law's gain default edited: wall <= 15 s",
+            f"{edited['wall_s']:.1f} s ({edited['cpu_s']:.0f} s CPU; {edited.get('sections_computed', '?')} sections computed, "
+            f"{edited.get('sections_reused', '?')} reused)", edited["exit"] == 0 and edited["wall_s"] <= 15.0)
+    else:
+        add("`smcgen run`, one law's gain default edited: wall <= 15 s", "not measured (section run in a fresh clone)", None)
     laws = {r["law"]: r for r in res.get("laws") or []}
     pid = [laws[k] for k in PID_LAWS if k in laws]
     add("PID laws <= 1.0 x CasADi's C", ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in pid) or "not measured",
@@ -903,19 +929,26 @@ def markdown(res: dict) -> str:
         rw = res["run_wall"]
         where = (f"a fresh `git clone` (commit {rw['commit'][:10]}) installed into a new virtual environment"
                  if rw.get("fresh_clone") else "this installation")
-        out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; warm: "
-                f"the same caches again. Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
+        if rw.get("machine"):
+            where += f", on {rw['machine']['cpu']} ({rw['machine']['cores']} cores)"
+        out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; "
+                "nothing changed: the same caches again; one law edited: the gain default "
+                f"of `gtestd_pid`'s K_td (-0.05 -> -0.06, `{LAW_EDIT[0]}`) changed in the clone, then run again. "
+                f"Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
                 "Memory: peak of the summed PSS of the process tree (shared pages counted once), peak summed RSS, largest "
-                "single process.", "",
-                "| caches | wall [s] | CPU [s] | peak PSS, tree [MB] | peak RSS, tree [MB] | largest process [MB] | per case [s] | exit |",
-                "|---|---:|---:|---:|---:|---:|---|---:|"]
-        for label in ("cold_cache", "warm_cache"):
+                "single process. Sections: computed / reused from the result cache.", "",
+                "| run | wall [s] | CPU [s] | peak PSS, tree [MB] | peak RSS, tree [MB] | largest process [MB] | sections computed / reused "
+                "| per case [s] | exit |",
+                "|---|---:|---:|---:|---:|---:|---|---|---:|"]
+        names = {"cold_cache": "cold", "warm_cache": "nothing changed", "law_edited": "one law edited"}
+        for label in RUN_LABELS:
             r = rw.get(label)
             if not r:
                 continue
             cases = ", ".join(f"{k} {v:.1f}" for k, v in (r.get("cases_s") or {}).items())
-            out.append(f"| {label.split('_')[0]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_pss_tree_mb']:.0f} | "
-                       f"{r['peak_rss_tree_mb']:.0f} | {r['peak_rss_process_mb']:.0f} | {cases} | {r['exit']} |")
+            secs = f"{r['sections_computed']} / {r['sections_reused']}" if "sections_computed" in r else "-"
+            out.append(f"| {names[label]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_pss_tree_mb']:.0f} | "
+                       f"{r['peak_rss_tree_mb']:.0f} | {r['peak_rss_process_mb']:.0f} | {secs} | {cases} | {r['exit']} |")
         out.append("")
     if res.get("profile"):
         for label, prof in res["profile"].items():
@@ -984,10 +1017,13 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
         raise SmcgenError("--sections run times the bundled report from a fresh clone; it takes no --law or --model")
     if "run" in sections and run_out:
         res["run_wall"] = run_wall(run_out)
-        for label in ("cold_cache", "warm_cache"):
-            r = res["run_wall"][label]
+        for label in RUN_LABELS:
+            r = res["run_wall"].get(label)
+            if r is None:
+                continue
             say(f"  smcgen run, {label.replace('_', ' ')}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU, peak PSS "
-                f"{r['peak_pss_tree_mb']:.0f} MB, exit {r['exit']}")
+                f"{r['peak_pss_tree_mb']:.0f} MB, sections {r.get('sections_computed', '-')} computed / "
+                f"{r.get('sections_reused', '-')} reused, exit {r['exit']}")
     if "profile" in sections:
         res["profile"] = profile_run()
         for label, prof in res["profile"].items():
