@@ -111,10 +111,10 @@ def _scene_task(key: str, index: int):
         hit, dig = _lookup(job, "recipes", recipe)
         if not hit:
             cl = loops[law] = sc.closed_loop(case, law)
-            dig = (sections.loop_digest(cl), sections.law_digest(cl.law))
+            dig = sections.loop_digest(cl)
             diskcache.store("recipes", recipe, dig)
-        run_key = diskcache.key_digest("run", dig[0])
-        digests[law] = (run_key, dig[0], dig[1])
+        run_key = diskcache.key_digest("run", dig)
+        digests[law] = (run_key, dig)
         if not job["recompute"] and diskcache.contains("runs", run_key):
             records.append(_record(f"run {sc.key}/{law}", "reused", run_key, time.monotonic() - t))
             loops.pop(law, None)

@@ -5,7 +5,7 @@ study's tables and plots, its extra studies, the HTML of one law, the verificati
 and stores each in the result cache (:func:`smcgen.core.diskcache.store`) under the SHA-256 of
 everything it depends on.  A section whose key is in the cache is reused, any other is computed:
 
-* a run (:func:`loop_digest`): the law's step graph, structural options, slots and signal names,
+* a run (:func:`loop_digest`): the law's step and tag graphs, structural options, slots and signal names,
   its parameter values and initial memory, the plant's symbolic definition (graph, parameters,
   initial state), the scene's signals (every sample of the exogenous inputs, disturbances and
   measurement noise), the sample count and start time, the RK4 sub-steps, the source of the code
@@ -133,11 +133,12 @@ def _params(pset) -> list:
     return [(p.name, repr(float(p.default)), p.unit, tuple(c.text for c in p.conditions)) for p in pset]
 
 
-def law_digest(law) -> str:
+def law_digest(law, sources: bool = True) -> str:
     """SHA-256 of a law's definition: class, name, title, Ts, options, step and tag graphs (CasADi
     serialization), slots, signals, parameters and assumptions (defaults, units, conditions), the
-    source of the modules of the law's and its analysis's classes, and the plant it is analysed on."""
-    analysis = law.analysis()
+    plant it is analysed on and (``sources``) the source of the modules of the law's and its
+    analysis's classes (what its equations and conditions are derived by; a run needs only the graphs)."""
+    analysis = law.analysis() if sources else None
     plant = getattr(law, "plant", None)
     return key_digest("law", type(law).__module__, type(law).__qualname__, law.name, law.title, repr(law.Ts),
                       repr(sorted((k, repr(v)) for k, v in law.options.items())),
@@ -145,7 +146,7 @@ def law_digest(law) -> str:
                       repr([(s.name, s.size, repr(s.init) if hasattr(s, "init") else "") for s in law.slots]),
                       json.dumps(law.describe(), sort_keys=True, default=str),
                       _params(law.params), _params(law.assumptions),
-                      files_digest(_modules_of(law) + (_modules_of(analysis) if analysis is not None else [])),
+                      files_digest(_modules_of(law) + (_modules_of(analysis) if analysis is not None else [])) if sources else "",
                       plant_fingerprint(plant) if plant is not None else "no plant")
 
 
@@ -160,7 +161,7 @@ def loop_digest(cl) -> str:
     """SHA-256 of what a run of the closed loop ``cl`` depends on (module docstring): the law's
     definition, parameter values, initial memory and accepted input ranges; the plant's definition,
     parameters and initial state; every sample of the scene's signals; the code and versions."""
-    return key_digest("loop", law_digest(cl.law), plant_fingerprint(cl.plant), cl.N, repr(cl.t0), cl.n_sub,
+    return key_digest("loop", law_digest(cl.law, sources=False), plant_fingerprint(cl.plant), cl.N, repr(cl.t0), cl.n_sub,
                       list(cl.exo_names), _array(cl.exo), _array(cl.dist), _array(cl.y_noise), _array(cl.x0),
                       _array(cl.theta), _array(cl.p), _array(cl.z0), _array(cl.in_min), _array(cl.in_max),
                       sorted((k, repr(v)) for k, v in cl.values.items()), simulation_code())
