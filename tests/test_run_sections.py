@@ -140,3 +140,35 @@ def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
     assert _computed(status) == ["extra", "tables"]
     assert warm["tables"] == cold["tables"]
     assert big.read_bytes() != bytes(data)  # stored again, undamaged
+
+
+def test_a_laws_recipe_leaves_out_the_other_laws_modules(tmp_path, monkeypatch):
+    """An edited law file changes the recipe of the laws whose code reaches it, not of the others."""
+    import importlib.util
+    import sys
+
+    def load(name, text):
+        path = tmp_path / f"{name}.py"
+        path.write_text(text)
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        monkeypatch.setitem(sys.modules, name, mod)
+        spec.loader.exec_module(mod)
+        return path
+
+    load("_smcgen_user_t_common", "GAIN = 1.0\n")
+    load("_smcgen_user_t_a", "from _smcgen_user_t_common import GAIN\nclass A:\n    k = GAIN\n")
+    b = load("_smcgen_user_t_b", "class B:\n    k = 2.0\n")
+    load("_smcgen_user_t_case", "from _smcgen_user_t_a import A\nfrom _smcgen_user_t_b import B\n"
+                                "class Case:\n    key = 't'\n    def source_files(self):\n        return []\n")
+    case = sys.modules["_smcgen_user_t_case"].Case()
+    laws = ["_smcgen_user_t_a", "_smcgen_user_t_b"]
+    before = {m: sections.recipe_digest(case, m, laws, "scene") for m in laws}
+    b.write_text("class B:\n    k = 3.0  # edited\n")
+    after = {m: sections.recipe_digest(case, m, laws, "scene") for m in laws}
+    assert after["_smcgen_user_t_a"] == before["_smcgen_user_t_a"]
+    assert after["_smcgen_user_t_b"] != before["_smcgen_user_t_b"]
+    # a module only A's code reaches: editing it changes A's recipe, not B's
+    (tmp_path / "_smcgen_user_t_common.py").write_text("GAIN = 1.25\n")
+    assert sections.recipe_digest(case, "_smcgen_user_t_a", laws, "scene") != after["_smcgen_user_t_a"]
+    assert sections.recipe_digest(case, "_smcgen_user_t_b", laws, "scene") == after["_smcgen_user_t_b"]

@@ -105,7 +105,7 @@ def _scene_task(key: str, index: int):
     for law in sc.laws:
         t = time.monotonic()
         law_obj = case.law(law, **sc.law_options.get(law, {}))
-        recipe = sections.recipe_digest(case, type(law_obj).__module__, "scene", sc.key, law,
+        recipe = sections.recipe_digest(case, type(law_obj).__module__, job["law_modules"], "scene", sc.key, law,
                                         repr(sorted((k, repr(v)) for k, v in sc.law_options.get(law, {}).items())),
                                         repr(sorted((k, repr(v)) for k, v in sc.law_params.get(law, {}).items())))
         hit, dig = _lookup(job, "recipes", recipe)
@@ -184,7 +184,7 @@ def _laws_task(key: str):
     for entry in case.law_entries():
         t = time.monotonic()
         law = case.law(entry.key)
-        recipe = sections.recipe_digest(case, type(law).__module__, "law", entry.key)
+        recipe = sections.recipe_digest(case, type(law).__module__, job["law_modules"], "law", entry.key)
         hit, dig = _lookup(job, "recipes", recipe)
         if not hit:
             dig = sections.law_digest(law)
@@ -442,7 +442,8 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
         (out / key).mkdir(parents=True, exist_ok=True)
     _JOBS.clear()
     _JOBS.update({k: {"case": c, "out": out, "quick": quick, "verify_horizon": verify_horizon, "generated_dir": generated_dir,
-                      "recompute": bool(recompute), "digest": sections.case_digest(c)} for k, c in cases.items()})
+                      "recompute": bool(recompute), "digest": sections.case_digest(c),
+                      "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})} for k, c in cases.items()})
     n_tasks = sum(len(c.scenarios()) + 3 for c in cases.values())
     try:
         for key, res in _run_tasks(cases, report_workers(n_tasks), progress):

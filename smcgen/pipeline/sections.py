@@ -26,6 +26,7 @@ only through that file's effect on the graphs.
 """
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import json
@@ -178,16 +179,44 @@ def _is_ours(name: str) -> bool:
     return name == "smcgen" or name.startswith(("smcgen.", "_smcgen_user_"))
 
 
-def closure_digest(module_name: str) -> str:
+def closure_digest(module_name: str, skip: tuple[str, ...] = ()) -> str:
     """SHA-256 of the source of module ``module_name`` and of every smcgen module it reaches through
-    its globals (imported modules, and the modules of imported functions and classes), transitively:
-    the code that constructs a case's scenes or a law's graph."""
-    return files_digest(_closure(module_name, id(sys.modules.get(module_name))))
+    its globals (imported modules, and the modules of imported functions and classes), transitively,
+    except the modules ``skip`` (not entered): the code that constructs a case's scenes or a law's graph."""
+    return files_digest(_closure(module_name, id(sys.modules.get(module_name)), tuple(sorted(skip))))
+
+
+def closure_files(module_name: str) -> tuple[str, ...]:
+    """The module names :func:`closure_digest` reaches from ``module_name``."""
+    return _closure(module_name, id(sys.modules.get(module_name)), (), names=True)
 
 
 @functools.lru_cache(maxsize=None)
-def _closure(module_name: str, ident: int) -> tuple[str, ...]:
-    seen, stack, files = set(), [module_name], []
+def _imported(path: str, package: str) -> tuple[str, ...]:
+    """The modules the source file ``path`` imports (``import a.b``, ``from a import b``: ``a`` and
+    ``a.b``; relative imports resolved against ``package``), whatever names it binds."""
+    try:
+        tree = ast.parse(Path(path).read_bytes())
+    except (OSError, SyntaxError, ValueError):
+        return ()
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".") if package else []
+                parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
+                base = ".".join(parts + ([node.module] if node.module else []))
+            out.append(base)
+            out += [f"{base}.{a.name}" for a in node.names]
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=None)
+def _closure(module_name: str, ident: int, skip: tuple[str, ...], names: bool = False) -> tuple[str, ...]:
+    seen, stack, files = set(skip), [module_name], []
     while stack:
         name = stack.pop()
         if name in seen:
@@ -197,19 +226,26 @@ def _closure(module_name: str, ident: int) -> tuple[str, ...]:
         path = getattr(mod, "__file__", None)
         if mod is None:
             continue
+        refs = []
         if path:
             files.append(str(Path(path).resolve()))
+            refs += _imported(str(Path(path).resolve()), getattr(mod, "__package__", None) or "")
         for v in list(vars(mod).values()):
-            ref = v.__name__ if isinstance(v, type(sys)) else getattr(v, "__module__", None)
-            if isinstance(ref, str) and _is_ours(ref) and ref not in seen:
+            refs.append(v.__name__ if isinstance(v, type(sys)) else getattr(v, "__module__", None))
+        for ref in refs:
+            if isinstance(ref, str) and _is_ours(ref) and ref not in seen and ref in sys.modules:
                 stack.append(ref)
-    return tuple(files)
+    return tuple(sorted(seen - set(skip))) if names else tuple(files)
 
 
-def recipe_digest(case, *parts) -> str:
-    """SHA-256 of what constructs a case's closed loops and laws -- its files, the code its module and
-    ``parts`` name (:func:`closure_digest`), the pipeline's code and versions (:func:`case_digest`) --
-    and of ``parts`` (a scene, a law, options): the key under which the digests of the constructed
-    graphs are remembered, so an unchanged case builds no graph to find its results."""
-    mods = [type(case).__module__] + [p for p in parts if isinstance(p, str) and p in sys.modules]
-    return key_digest("recipe", case_digest(case), simulation_code(), *[closure_digest(m) for m in mods], *parts)
+def recipe_digest(case, law_module: str, other_law_modules=(), *parts) -> str:
+    """SHA-256 of what constructs one of a case's closed loops or laws -- the case's files, the code
+    its module reaches except the modules of its other laws' classes, the code the law's module
+    reaches (:func:`closure_digest`), the pipeline's code and versions (:func:`case_digest`) -- and of
+    ``parts`` (a scene, a law, options): the key under which the digests of the constructed graphs
+    are remembered, so an unchanged case builds no graph to find its results, and an edited law's
+    file rebuilds only the graphs of the laws whose code reaches it."""
+    own = set(closure_files(law_module))
+    skip = tuple(m for m in other_law_modules if m not in own)
+    return key_digest("recipe", case_digest(case), simulation_code(), closure_digest(type(case).__module__, skip),
+                      closure_digest(law_module), *parts)
