@@ -246,7 +246,10 @@ def store(kind: str, key: str, value, arrays: bool = False) -> None:
     for i, b in enumerate(bufs):
         raw = b.raw()
         digests.append(hashlib.sha256(raw).hexdigest())
-        write_atomic(folder / f"{key}.{i}.buf", raw)
+        path = folder / f"{key}.{i}.buf"
+        write_atomic(path, raw)
+        st = os.stat(path)  # written here: this process need not read it back to check it
+        _VERIFIED[str(path)] = (st.st_ino, st.st_size, st.st_mtime_ns, digests[-1])
     write_atomic(folder / f"{key}.pickle", blob)
     write_atomic(folder / f"{key}.json", json.dumps({"key": key, "sha256": hashlib.sha256(blob).hexdigest(),
                                                       "buffers": digests}).encode())
