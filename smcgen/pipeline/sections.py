@@ -193,8 +193,8 @@ def closure_files(module_name: str) -> tuple[str, ...]:
 
 @functools.lru_cache(maxsize=None)
 def _imported(path: str, package: str) -> tuple[str, ...]:
-    """The modules the source file ``path`` imports (``import a.b``, ``from a import b``: ``a`` and
-    ``a.b``; relative imports resolved against ``package``), whatever names it binds."""
+    """The modules the source file ``path`` imports (``import a.b``; ``from a import b``: ``a.b`` when it
+    is a module, else ``a``; relative imports resolved against ``package``), whatever names it binds."""
     try:
         tree = ast.parse(Path(path).read_bytes())
     except (OSError, SyntaxError, ValueError):
@@ -209,8 +209,10 @@ def _imported(path: str, package: str) -> tuple[str, ...]:
                 parts = package.split(".") if package else []
                 parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
                 base = ".".join(parts + ([node.module] if node.module else []))
-            out.append(base)
-            out += [f"{base}.{a.name}" for a in node.names]
+            subs = [f"{base}.{a.name}" for a in node.names]
+            out += subs
+            if not all(m in sys.modules for m in subs):  # a name the package itself defines: the package's code
+                out.append(base)
     return tuple(out)
 
 
