@@ -55,7 +55,7 @@ from smcgen.laws.probes import FractionalProbe
 from smcgen.models.sliding_variable import SlidingVariable
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
-from smcgen.pipeline.registry import all_cases, find_law, get_case
+from smcgen.pipeline.registry import all_cases, command_cases, find_law, get_case, is_bundled
 from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
 
@@ -535,13 +535,22 @@ def repo_root() -> Path | None:
     return root if (root / ".git").exists() and (root / "pyproject.toml").is_file() else None
 
 
+# The edit of "one law edited": the derivative gain default of one bundled law (the seed-000 PID; the
+# re-tuned PID declares its own), applied to the fresh clone between the warm run and the third run.
+LAW_EDIT = ("laws/gtestd/pid.py", 'Param("K_td", -0.05, unit="rad s/K", doc="derivative gain", ',
+            'Param("K_td", -0.06, unit="rad s/K", doc="derivative gain", ')
+RUN_LABELS = ("cold_cache", "warm_cache", "law_edited")
+
+
 def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
     """``smcgen run`` end to end in a new process: cold caches (empty ``SMCGEN_CACHE`` and matplotlib
-    cache), then a rerun with the caches warm.  With ``fresh_clone`` (and a git work tree), in a fresh
+    cache), then a rerun with nothing changed (every section reused from the result cache), then, in a
+    fresh clone, a rerun after editing one law's gain default (:data:`LAW_EDIT`: only that law's
+    sections are computed).  With ``fresh_clone`` (and a git work tree), in a fresh
     ``git clone`` of the committed HEAD with its own virtual environment (``pip install -e`` of the
     clone and its ``smcgen`` script, as the README's quick start; the installation is timed apart), so the run sees exactly what a new user sees; otherwise with this
     interpreter.  Each run: :func:`measured_run` figures and the per-case wall times of the report."""
-    res: dict = {"load_before": os.getloadavg()}
+    res: dict = {"load_before": os.getloadavg(), "machine": machine()}
     with tempfile.TemporaryDirectory(prefix="smcgen-bench-run-") as tmp:
         tmp = Path(tmp)
         root = repo_root()
@@ -563,7 +572,15 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             res["fresh_clone"] = False
         env = dict(os.environ, SMCGEN_CACHE=str(tmp / "cache"), MPLCONFIGDIR=str(tmp / "mpl"))
         env.pop("SMCGEN_PROFILE", None)
-        for label in ("cold_cache", "warm_cache"):
+        for label in RUN_LABELS:
+            if label == "law_edited":
+                if not cwd:  # the edit is made to a clone, never to this working tree
+                    continue
+                path = Path(cwd) / LAW_EDIT[0]
+                text = path.read_text()
+                if LAW_EDIT[1] not in text:
+                    raise SmcgenError(f"bench run: {LAW_EDIT[0]} no longer contains {LAW_EDIT[1]!r}; update smcgen.bench.LAW_EDIT")
+                path.write_text(text.replace(LAW_EDIT[1], LAW_EDIT[2]))
             out = str(tmp / "report") if fresh_clone else out_dir
             cmd = [str(Path(py).parent / "smcgen")] if cwd else [py, "-m", "smcgen"]
             r = measured_run(cmd + ["run", "--out", out, "--quiet"], env, cwd)
@@ -573,6 +590,9 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             try:  # per case study, as the report states them
                 summ = json.loads((Path(out) / "summary.json").read_text())
                 r["cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
+                recs = [rec for v in summ.get("cases", {}).values() for rec in v.get("sections", [])]
+                r["sections_computed"] = sum(rec["status"] == "computed" for rec in recs)
+                r["sections_reused"] = sum(rec["status"] == "reused" for rec in recs)
             except (OSError, ValueError):
                 pass
             res[label] = r
@@ -624,9 +644,9 @@ def profile_text(prof: dict, machine_text: str, load: tuple) -> str:
 
 
 # --- closed loops ------------------------------------------------------------------------------
-def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
-    """Samples per second of every law's first scene: Python reference vs compiled C closed loop,
-    and the generation + compilation time of each compiled loop (cold cache)."""
+def closed_loop_rates(cases, quick: bool = False, laws=None) -> list[dict]:
+    """Samples per second of every law's (or each of ``laws``') first scene: Python reference vs
+    compiled C closed loop, and the generation + compilation time of each compiled loop (cold cache)."""
     rows = []
     with tempfile.TemporaryDirectory() as cold:
         old = os.environ.get("SMCGEN_CACHE")
@@ -635,7 +655,7 @@ def closed_loop_rates(cases, quick: bool = False) -> list[dict]:
             for case in cases.values():
                 for entry in case.law_entries():
                     sc = next((s for s in case.scenarios() if entry.key in s.laws), None)
-                    if sc is None:
+                    if sc is None or (laws and entry.key not in laws):
                         continue
                     cl = sc.closed_loop(case, entry.key)
                     cl = cl.truncated(20000 if quick else 100000)
@@ -673,8 +693,9 @@ def _generation_time(cl) -> float:
     return time.perf_counter() - t0
 
 
-def sweep_rate(quick: bool = False) -> list[dict]:
-    return benchmark_rate(quick=quick)
+def sweep_rate(quick: bool = False, cases: dict | None = None, laws=None) -> list[dict]:
+    """Simulations per second of a sweep (:func:`smcgen.sweep.benchmark_rate`) of ``cases`` (or ``laws``)."""
+    return benchmark_rate(quick=quick, cases=cases, laws=laws)
 
 
 # --- report ------------------------------------------------------------------------------------
@@ -753,7 +774,7 @@ def perf_targets(res: dict) -> list[dict]:
         out.append({"target": target, "measured": measured, "met": met})
 
     rw = res.get("run_wall") or {}
-    cold, warm = rw.get("cold_cache"), rw.get("warm_cache")
+    cold, warm, edited = rw.get("cold_cache"), rw.get("warm_cache"), rw.get("law_edited")
     where = "fresh clone" if rw.get("fresh_clone") else "this installation"
     if cold:
         add("`smcgen run`, cold caches: wall <= 30 s", f"{cold['wall_s']:.1f} s ({where}, {cold['cpu_s']:.0f} s CPU)",
@@ -764,10 +785,16 @@ def perf_targets(res: dict) -> list[dict]:
     else:
         add("`smcgen run`, cold caches: wall <= 30 s, peak memory <= 600 MB", "not measured (section run)", None)
     if warm:
-        add("`smcgen run`, warm caches: wall <= 15 s", f"{warm['wall_s']:.1f} s ({warm['cpu_s']:.0f} s CPU)",
-            warm["exit"] == 0 and warm["wall_s"] <= 15.0)
+        add("`smcgen run`, nothing changed: wall <= 5 s", f"{warm['wall_s']:.1f} s ({warm['cpu_s']:.0f} s CPU)",
+            warm["exit"] == 0 and warm["wall_s"] <= 5.0)
     else:
-        add("`smcgen run`, warm caches: wall <= 15 s", "not measured (section run)", None)
+        add("`smcgen run`, nothing changed: wall <= 5 s", "not measured (section run)", None)
+    if edited:
+        add("`smcgen run`, one law's gain default edited: wall <= 15 s",
+            f"{edited['wall_s']:.1f} s ({edited['cpu_s']:.0f} s CPU; {edited.get('sections_computed', '?')} sections computed, "
+            f"{edited.get('sections_reused', '?')} reused)", edited["exit"] == 0 and edited["wall_s"] <= 15.0)
+    else:
+        add("`smcgen run`, one law's gain default edited: wall <= 15 s", "not measured (section run in a fresh clone)", None)
     laws = {r["law"]: r for r in res.get("laws") or []}
     pid = [laws[k] for k in PID_LAWS if k in laws]
     add("PID laws <= 1.0 x CasADi's C", ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in pid) or "not measured",
@@ -904,19 +931,26 @@ def markdown(res: dict) -> str:
         rw = res["run_wall"]
         where = (f"a fresh `git clone` (commit {rw['commit'][:10]}) installed into a new virtual environment"
                  if rw.get("fresh_clone") else "this installation")
-        out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; warm: "
-                f"the same caches again. Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
+        if rw.get("machine"):
+            where += f", on {rw['machine']['cpu']} ({rw['machine']['cores']} cores)"
+        out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; "
+                "nothing changed: the same caches again; one law edited: the gain default "
+                f"of `gtestd_pid`'s K_td (-0.05 -> -0.06, `{LAW_EDIT[0]}`) changed in the clone, then run again. "
+                f"Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
                 "Memory: peak of the summed PSS of the process tree (shared pages counted once), peak summed RSS, largest "
-                "single process.", "",
-                "| caches | wall [s] | CPU [s] | peak PSS, tree [MB] | peak RSS, tree [MB] | largest process [MB] | per case [s] | exit |",
-                "|---|---:|---:|---:|---:|---:|---|---:|"]
-        for label in ("cold_cache", "warm_cache"):
+                "single process. Sections: computed / reused from the result cache.", "",
+                "| run | wall [s] | CPU [s] | peak PSS, tree [MB] | peak RSS, tree [MB] | largest process [MB] | sections computed / reused "
+                "| per case [s] | exit |",
+                "|---|---:|---:|---:|---:|---:|---|---|---:|"]
+        names = {"cold_cache": "cold", "warm_cache": "nothing changed", "law_edited": "one law edited"}
+        for label in RUN_LABELS:
             r = rw.get(label)
             if not r:
                 continue
             cases = ", ".join(f"{k} {v:.1f}" for k, v in (r.get("cases_s") or {}).items())
-            out.append(f"| {label.split('_')[0]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_pss_tree_mb']:.0f} | "
-                       f"{r['peak_rss_tree_mb']:.0f} | {r['peak_rss_process_mb']:.0f} | {cases} | {r['exit']} |")
+            secs = f"{r['sections_computed']} / {r['sections_reused']}" if "sections_computed" in r else "-"
+            out.append(f"| {names[label]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['peak_pss_tree_mb']:.0f} | "
+                       f"{r['peak_rss_tree_mb']:.0f} | {r['peak_rss_process_mb']:.0f} | {secs} | {cases} | {r['exit']} |")
         out.append("")
     if res.get("profile"):
         for label, prof in res["profile"].items():
@@ -936,8 +970,11 @@ def markdown(res: dict) -> str:
 
 
 def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop", "sweep"), quick: bool = False,
-              python: bool = True, say=print, run_out: str | None = None, law_params: dict | None = None) -> dict:
-    """Every section of ``smcgen bench``; ``law_params`` ``{law key: {parameter: value}}`` for the laws section."""
+              python: bool = True, say=print, run_out: str | None = None, law_params: dict | None = None,
+              generic: bool | None = None) -> dict:
+    """Every section of ``smcgen bench`` on ``cases`` and, when given, only ``laws``; ``law_params``
+    ``{law key: {parameter: value}}`` for the laws section.  ``generic``: also the operator scaling
+    rows (GL, Oustaloup, SOE sizes, no law's; default: only when no ``laws`` are named)."""
     law_params = law_params or {}
     cases = all_cases() if cases is None else cases
     res: dict = {"machine": machine(), "quick": quick, "load_before": os.getloadavg()}
@@ -951,7 +988,9 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
                 say(f"  {e.key:<40} smcgen {r['ns_smcgen_double']:9.0f} ns  float {r['ns_smcgen_float']:9.0f} ns  "
                     f"CasADi {r['ns_casadi']:9.0f} ns  Python {r['ns_python']:9.0f} ns  ratio {r['ratio_smcgen_casadi']:.2f}")
                 res["laws"].append(r)
-    if "scaling" in sections:
+    if generic is None:
+        generic = not laws
+    if "scaling" in sections and generic:
         res["scaling_gl"] = scaling_gl((10, 100, 1000) if quick else (10, 100, 1000, 10000), quick)
         for r in res["scaling_gl"]:
             say(f"  GL L={r['L']:<6} ring {r['ns_smcgen_ring']:9.0f} ns  shift {r['ns_smcgen_shift']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns")
@@ -960,31 +999,39 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
             say(f"  Oustaloup N={r['N']:<3} {r['ns_smcgen']:9.0f} ns  CasADi {r['ns_casadi']:9.0f} ns  "
                 f"gain err {r['max_gain_err_db']:.3f} dB  phase err {r['max_phase_err_deg']:.3f} deg")
     if "soe" in sections:
-        res["soe"] = scaling_soe((0.3, 0.5, 0.9), (100, 1000, 10000, None), n=20_000 if quick else 100_000, quick=quick)
-        for r in res["soe"]:
-            say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
-                f"state {r['state_bytes']} B")
-        res["soe_laws"] = soe_law_rows(quick)
+        if generic:
+            res["soe"] = scaling_soe((0.3, 0.5, 0.9), (100, 1000, 10000, None), n=20_000 if quick else 100_000, quick=quick)
+            for r in res["soe"]:
+                say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
+                    f"state {r['state_bytes']} B")
+        chosen = [(c, k) for c, k in SOE_LAWS if c in cases
+                  and (not laws or (k or next(e.key for e in cases[c].law_entries() if e.proposed)) in laws)]
+        res["soe_laws"] = soe_law_rows(quick, chosen) if chosen else []
         for r in res["soe_laws"]:
             say(f"  {r['law']:<36} {r['operator']:<13} {r['ns_smcgen_double']:7.1f} ns  ratio {r['ratio_smcgen_casadi']:.2f}  "
                 f"state {r['state_bytes']} B")
     if "closed_loop" in sections:
-        res["closed_loop"] = closed_loop_rates(cases, quick)
+        res["closed_loop"] = closed_loop_rates(cases, quick, laws)
         for r in res["closed_loop"]:
             say(f"  closed loop {r['law']:<40} reference {r['samples_per_s_reference']:10.0f}/s  C {r['samples_per_s_c']:12.0f}/s  "
                 f"build {r['generate_compile_s']:.2f} s")
+    if "run" in sections and run_out and (laws or not all(is_bundled(c) for c in cases.values())):
+        raise SmcgenError("--sections run times the bundled report from a fresh clone; it takes no --law or --model")
     if "run" in sections and run_out:
         res["run_wall"] = run_wall(run_out)
-        for label in ("cold_cache", "warm_cache"):
-            r = res["run_wall"][label]
+        for label in RUN_LABELS:
+            r = res["run_wall"].get(label)
+            if r is None:
+                continue
             say(f"  smcgen run, {label.replace('_', ' ')}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU, peak PSS "
-                f"{r['peak_pss_tree_mb']:.0f} MB, exit {r['exit']}")
+                f"{r['peak_pss_tree_mb']:.0f} MB, sections {r.get('sections_computed', '-')} computed / "
+                f"{r.get('sections_reused', '-')} reused, exit {r['exit']}")
     if "profile" in sections:
         res["profile"] = profile_run()
         for label, prof in res["profile"].items():
             say(f"  profile {label}: {prof['run']['wall_s']:.1f} s under cProfile")
     if "sweep" in sections:
-        res["sweep"] = sweep_rate(quick)
+        res["sweep"] = sweep_rate(quick, cases, laws)
         for r in res["sweep"]:
             say(f"  sweep {r['law']:<40} {r['backend']:<8} {r['sims_per_s']:.1f} simulations/s")
     res["load_after"] = os.getloadavg()
@@ -995,7 +1042,14 @@ DEFAULT_SECTIONS = ("laws", "scaling", "soe", "closed_loop", "sweep")
 
 
 def cmd_bench(args) -> int:
-    cases = all_cases() if not args.case else {args.case: get_case(args.case)}
+    cases = command_cases(args.case)  # with --model: the model files' cases
+    if args.law:
+        for name in args.law:
+            case, _ = find_law(name)
+            if case.key not in cases:
+                if args.case:
+                    raise SmcgenError(f"--law {name!r} is a law of case study {case.key!r}, not of --case {args.case!r}")
+                cases[case.key] = case
     sections = tuple(s.strip() for s in args.sections.split(",")) if args.sections else DEFAULT_SECTIONS
     known = {"laws", "scaling", "soe", "closed_loop", "run", "sweep", "profile"}
     bad = set(sections) - known
@@ -1017,7 +1071,7 @@ def cmd_bench(args) -> int:
         args.law = [key]
     with tempfile.TemporaryDirectory() as tmp:
         res = run_bench(cases, args.law, sections, args.quick, not args.no_python, say, run_out=str(Path(tmp) / "report"),
-                        law_params=law_params)
+                        law_params=law_params, generic=not args.law and not args.model_files)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -1038,9 +1092,11 @@ def cmd_bench(args) -> int:
 
 
 def add_command(add) -> None:
-    sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, sweeps")
+    sp = add("bench", "time the generated C step against CasADi's generated C and the Python reference; scaling, closed loops, "
+                      "sweeps (with --model: the model files' laws)")
     sp.add_argument("--case", help="only this case study")
-    sp.add_argument("--law", action="append", help="only this law (repeatable)")
+    sp.add_argument("--law", action="append", help="only this law (repeatable): every section is limited to it (the laws, "
+                                                   "SOE-law, closed-loop and sweep rows; no operator scaling rows)")
     sp.add_argument("--sections", help="comma-separated: laws,scaling,soe,closed_loop,run,sweep,profile "
                                        "(default: all but run and profile)")
     sp.add_argument("--quick", action="store_true", help="fewer repetitions and sizes")
