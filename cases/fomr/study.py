@@ -329,6 +329,7 @@ int smcgen_timing(const double *W, long N, const double *P, double *ns)
     {pre}_inputs_t in;
     {pre}_outputs_t out;
     struct timespec a, b;
+    {pre}_status_t rc;
     long k;
     int bad = 0;
     {pre}_params_default(&p);
@@ -337,8 +338,9 @@ int smcgen_timing(const double *W, long N, const double *P, double *ns)
     for (k = 0; k < N; ++k) {{
 {fill}
         clock_gettime(CLOCK_MONOTONIC, &a);
-        bad |= {pre}_step(&st, &p, &in, &out);
+        rc = {pre}_step(&st, &p, &in, &out);
         clock_gettime(CLOCK_MONOTONIC, &b);
+        bad |= rc != {pre.upper()}_STATUS_OK;
         ns[k] = (double)(b.tv_sec - a.tv_sec) * 1e9 + (double)(b.tv_nsec - a.tv_nsec);
     }}
     return bad;
