@@ -70,12 +70,18 @@ def test_hostile_names_are_sanitised_and_cannot_inject(tmp_path, capsys):
         text = raw.decode()
         sources[p.name] = text
         code = _code_only(text)
+        # the generator's own build guards (#error with the file's name and a fixed reason, the contraction pragma)
+        guards = [ln for ln in code.splitlines() if ln.startswith("#error ")]
+        assert all(re.fullmatch(rf'#error "{re.escape(p.name)}: (built with -ffast-math|built with -ffinite-math-only|'
+                                rf'FLT_EVAL_METHOD is not 0)[^"]*"', ln) for ln in guards), (p.name, guards)
+        code = "\n".join(ln for ln in code.splitlines() if ln not in guards)
         for bad in ("system(", "rm -rf", "#include <stdio.h>", "EVIL", "int evil", "int a;", "int b;", "int c;", "int d;",
                     "#error", "//"):
             assert bad not in code, (p.name, bad)
         assert '"' not in "".join(ln for ln in code.splitlines() if not ln.startswith(("#include", "extern \"C\""))), p.name
         assert text.count("/*") == text.count("*/")  # every comment closed where it was opened
-        assert all(line.startswith(("#include \"", "#include <math.h>", "#ifndef", "#define", "#endif", "#ifdef", "#if"))
+        assert all(line.startswith(("#include \"", "#include <math.h>", "#include <float.h>", "#include <stdint.h>", "#include <string.h>",
+                                    "#ifndef", "#define", "#endif", "#ifdef", "#if", "#pragma STDC FP_CONTRACT OFF"))
                    for line in code.splitlines() if line.lstrip().startswith("#")), p.name
     r = compile_check(sources, list(STRICT_FLAGS) + ["-O0"])
     assert r.returncode == 0, r.stderr

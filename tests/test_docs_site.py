@@ -76,5 +76,6 @@ def test_readme_install_time_is_the_measured_one():
 
     run = json.loads((ROOT / "benchmarks" / "results.json").read_text())["run_wall"]
     text = " ".join((ROOT / "README.md").read_text().split())
-    assert f"The install `pip install -e .` into a fresh virtual environment took {run['install_s']:.0f} s in the committed bench run" in text
+    assert f"The install `pip install -e .` into a fresh virtual environment took {run['install_s']:.0f} s in that run" in text
+    assert f"it took {run['cold_cache_s']:.0f} s with an empty cache and {run['warm_cache_s']:.1f} s when run again" in text
     assert "the install about 30 s" not in text
