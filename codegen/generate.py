@@ -171,8 +171,9 @@ def _why(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 
 
-def write_files(files: Mapping[str, str], out_dir: str | Path) -> list[Path]:
-    """Write ``{name: text}`` into ``out_dir`` (created if missing); unchanged files are not touched.
+def write_files(files: Mapping[str, str | bytes], out_dir: str | Path) -> list[Path]:
+    """Write ``{name: text}`` (ASCII text, or bytes as given) into ``out_dir`` (created if missing); unchanged
+    files are not touched.
 
     Each file is written to a new temporary name in ``out_dir`` (created exclusively), flushed to
     disk and renamed over its final name, so a file is either its old or its new content, never a
@@ -191,7 +192,7 @@ def write_files(files: Mapping[str, str], out_dir: str | Path) -> list[Path]:
     paths = []
     for name in sorted(files):
         p = out / name
-        data = files[name].encode("ascii")
+        data = files[name] if isinstance(files[name], bytes) else files[name].encode("ascii")
         try:
             if p.is_file() and p.read_bytes() == data:
                 paths.append(p)

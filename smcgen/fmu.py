@@ -11,8 +11,6 @@ step status maps to FMI status: :mod:`smcgen.codegen.fmu`.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +20,7 @@ import numpy as np
 
 from .codegen.build import EXACT_FLAGS, FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c, find_compiler
 from .codegen.fmu import binary_path, fmu_archive, fmu_sources, fmu_spec
-from .codegen.generate import OutputError, law_sources
+from .codegen.generate import law_sources, write_files
 from .core.params import SmcgenError
 from .core.simulate import SimResult
 from .core.tables import dump_json
@@ -149,35 +147,7 @@ def write_unit(files: dict, spec, out_dir: str | Path) -> FmuBuild:
     out_dir : path
         Output folder (created if missing).
     """
-    data = fmu_archive(files)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"output folder {out} is a file, not a folder; choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output folder {out}: {exc.strerror or exc}") from None
-    path = out / f"{spec.prefix}.fmu"
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=out)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-        tmp = None
-    except OSError as exc:
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+    path = write_files({f"{spec.prefix}.fmu": fmu_archive(files)}, out_dir)[0]  # atomic, refuses a folder that is a file
     kinds: dict[str, int] = {}
     for v in spec.variables:
         kinds[v.kind] = kinds.get(v.kind, 0) + 1
