@@ -115,23 +115,30 @@ def key_digest(*parts) -> str:
     return h.hexdigest()
 
 
-def _load(folder: Path, key: str):
-    """The cached value of ``key``, or a miss (``(False, None)``); an entry whose digest does not
-    match its manifest is a miss."""
+def _load(folder: Path, key: str, what: str = "analysis cache file"):
+    """The cached value of ``key``, or a miss (``(False, None)``); an entry whose digest (or one of its
+    buffer files' digests) does not match its manifest is a miss.  ``what`` names the files in the
+    error of :func:`private`."""
     data, man = folder / f"{key}.pickle", folder / f"{key}.json"
     try:
         os.lstat(data)
         os.lstat(man)
     except FileNotFoundError:
         return False, None
-    private(data, "analysis cache file")
-    private(man, "analysis cache file")
+    private(data, what)
+    private(man, what)
     try:
         meta = json.loads(man.read_text())
         blob = data.read_bytes()
         if meta.get("key") != key or hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
             return False, None
-        return True, pickle.loads(blob)
+        buffers = []
+        for i, digest in enumerate(meta.get("buffers", [])):
+            path = folder / f"{key}.{i}.buf"
+            if not _verified(path, digest):
+                return False, None
+            buffers.append(_map(path))
+        return True, pickle.loads(blob, buffers=buffers)
     except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError, pickle.UnpicklingError, ImportError):
         return False, None
 
@@ -202,29 +209,7 @@ def lookup(kind: str, key: str) -> tuple[bool, object]:
 
     The large arrays of a value stored with ``arrays=True`` come back as read-only memory maps of
     their files (a caller touches only the pages it reads)."""
-    folder = _folder(kind)
-    data, man = folder / f"{key}.pickle", folder / f"{key}.json"
-    try:
-        os.lstat(data)
-        os.lstat(man)
-    except FileNotFoundError:
-        return False, None
-    private(data, "result cache file")
-    private(man, "result cache file")
-    try:
-        meta = json.loads(man.read_text())
-        blob = data.read_bytes()
-        if meta.get("key") != key or hashlib.sha256(blob).hexdigest() != meta.get("sha256"):
-            return False, None
-        buffers = []
-        for i, digest in enumerate(meta.get("buffers", [])):
-            path = folder / f"{key}.{i}.buf"
-            if not _verified(path, digest):
-                return False, None
-            buffers.append(_map(path))
-        return True, pickle.loads(blob, buffers=buffers)
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError, pickle.UnpicklingError, ImportError):
-        return False, None
+    return _load(_folder(kind), key, "result cache file")
 
 
 def contains(kind: str, key: str) -> bool:
