@@ -700,17 +700,10 @@ def sweep_rate(quick: bool = False, cases: dict | None = None, laws=None) -> lis
 
 # --- report ------------------------------------------------------------------------------------
 def machine() -> dict:
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "casadi": ca.__version__,
+    host = host_record()
+    return {"cpu": host["cpu"], "cores": os.cpu_count(), "python": platform.python_version(), "casadi": ca.__version__,
             "compiler": tool_version(find_compiler()), "flags": " ".join(OPT_FLAGS + EXACT_FLAGS),
-            **{k: v for k, v in host_record().items() if k not in ("cpu", "cores", "python", "casadi")}}
+            **{k: v for k, v in host.items() if k not in ("cpu", "cores", "python", "casadi")}}
 
 
 def _f(v, nd=0):

@@ -838,16 +838,8 @@ def _breakdown(spec: TuneSpec, sim: dict) -> dict:
 
 
 def machine() -> str:
-    """The host, as the result records it (processor, cores, OS)."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
+    """The host, as the result records it (processor, cores, OS; the full record is ``computed_on``)."""
+    return f"{host_record()['cpu']}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
 
 
 def tuned_document(res: dict) -> dict:
