@@ -70,7 +70,7 @@ def test_report_is_valid_self_contained_html(report):
     text = " ".join(c.text)
     for needle in ("DC motor position loop: tracking", "Verification: generated C vs Python reference", "switching law",
                    "G_tilde_max < kappa", "Resource usage of the generated C", "host.double_text",
-                   "1234", "m4f_text"):
+                   "1234", "m4f_text", "Explicit vs implicit (backward-Euler) switching", "Float32 build, explicit vs implicit"):
         assert needle in text, needle
     assert len(c.imgs) >= 8  # two plots and the rendered equations
     plots = 0
@@ -93,9 +93,12 @@ def test_report_is_deterministic(report, tmp_path, repo_root):
     assert main(["--model", str(repo_root / "examples" / "dc_motor.py"), "run", "--case", "dc_motor", "--out", str(out),
                  "--generated", str(tmp_path), "--quiet"]) == 0
     strip = lambda s: re.sub(r"wall time [0-9.]+ s", "", s)  # noqa: E731 - the only varying figure
-    a = strip(report.read_text()).split("<h3>Resource usage")[0]  # the second run has no resources.json
-    b = strip((out / "report.html").read_text()).split("</body>")[0]
-    assert a.rstrip() == b.rstrip()
+    # the second run has no resources.json: the resource section (up to the next section) is left out of both
+    no_res = lambda s: re.sub(r"<h3>Resource usage.*?(?=<h2 |</body>)", "", s, flags=re.S)  # noqa: E731
+    a = no_res(strip(report.read_text()))
+    b = no_res(strip((out / "report.html").read_text()))
+    assert "Explicit vs implicit (backward-Euler) switching" in b
+    assert a == b
 
 
 def _png_size(path):

@@ -18,6 +18,7 @@ or better tracking error); :func:`chattering_table` notes every row that misses 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -209,8 +210,8 @@ def float_table(rows) -> Table:
     return tab
 
 
-def chattering_report(cases, out, say=None, factors=FACTORS) -> list[str]:
-    """Run :func:`chattering_rows`, write the table into ``out/chattering/`` and return its Markdown lines.
+def chattering_tables(cases, out, say=None, factors=FACTORS) -> list[Table]:
+    """Run :func:`chattering_rows` and :func:`float_rows`, write both tables into ``out/chattering/`` and return them.
 
     Parameters
     ----------
@@ -219,16 +220,33 @@ def chattering_report(cases, out, say=None, factors=FACTORS) -> list[str]:
     out : path
         The report folder.
     say : callable, optional
-        Receives the table as text.
+        Receives each table as text.
     factors : sequence of int, optional
         Multiples of each scene's sample period.
+
+    Returns
+    -------
+    list of Table
+        The switching table and the float32 table; empty when no case has a law with the option.
     """
     rows = chattering_rows(cases, factors)
     if not rows:
         return []
     tabs = [chattering_table(rows), float_table(float_rows(cases))]
-    write_tables(tabs, out / "chattering")
+    write_tables(tabs, Path(out) / "chattering")
     if say is not None:
         for tab in tabs:
             say(tab.text() + "\n")
+    return tabs
+
+
+def chattering_markdown(tabs) -> list[str]:
+    """The report's Markdown lines for the tables of :func:`chattering_tables` (none when there are none)."""
+    if not tabs:
+        return []
     return ["## Explicit vs implicit switching", ""] + [tab.markdown() for tab in tabs] + [""]
+
+
+def chattering_report(cases, out, say=None, factors=FACTORS) -> list[str]:
+    """:func:`chattering_tables` (the same parameters) as the report's Markdown lines (:func:`chattering_markdown`)."""
+    return chattering_markdown(chattering_tables(cases, out, say=say, factors=factors))

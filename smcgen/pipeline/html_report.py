@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 from smcgen import __version__
+from smcgen.core.diskcache import write_atomic
 from smcgen.core.tables import fmt
 from smcgen.core.mathview import latex_png
 from smcgen.core.mathview import items
@@ -165,11 +166,7 @@ def case_section(c: dict, generated_dir: Path = Path("generated"), laws_html: st
     body = [f'<h2 id="{_e(case.key)}">{_e(case.title)}</h2>']
     body.append(f"<p>Paper: {_e(case.paper)}</p>")
     body.append("<h3>Results</h3>")
-    for t in c["tables"]:
-        body.append(f"<h4>{_e(t.title)}</h4>")
-        body.append(_table(t.columns, t.rows))
-        for n in t.notes:
-            body.append(f'<p class="notes">{_e(n)}</p>')
+    body += _tables_html(c["tables"])
     if c["plots"]:
         body.append("<h3>Plots</h3>")
     for p in c["plots"]:
@@ -186,21 +183,44 @@ def case_section(c: dict, generated_dir: Path = Path("generated"), laws_html: st
     return "\n".join(body)
 
 
-def render(cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None) -> str:
+def _tables_html(tables) -> list[str]:
+    body = []
+    for t in tables:
+        body.append(f"<h4>{_e(t.title)}</h4>")
+        body.append(_table(t.columns, t.rows))
+        for n in t.notes:
+            body.append(f'<p class="notes">{_e(n)}</p>')
+    return body
+
+
+def extra_section(anchor: str, title: str, tables) -> str:
+    """The HTML of a report section that belongs to no case study (the explicit-vs-implicit switching
+    tables): a heading with the id ``anchor`` and each :class:`~smcgen.core.tables.Table` with its notes."""
+    return "\n".join([f'<h2 id="{_e(anchor)}">{_e(title)}</h2>'] + _tables_html(tables))
+
+
+def render(cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None, extra=()) -> str:
     """``cases``: [{"case": CaseStudy, "tables": [Table], "plots": [Path], "verification": [dict], "wall_s": float}],
-    each optionally with its ``"html"`` already rendered by :func:`case_section`."""
+    each optionally with its ``"html"`` already rendered by :func:`case_section`; ``extra``: sections after the
+    case studies, as ``(anchor, title, [Table])`` (:func:`extra_section`)."""
+    extra = list(extra)
     body = [f"<h1>smcgen report</h1><p>smcgen {_e(__version__)}"
             + (f"; wall time {wall_s:.1f} s" if wall_s is not None else "") + "</p>"]
-    body.append("<nav>" + "".join(f'<a href="#{_e(c["case"].key)}">{_e(c["case"].key)}</a>' for c in cases) + "</nav>")
+    body.append("<nav>" + "".join(f'<a href="#{_e(c["case"].key)}">{_e(c["case"].key)}</a>' for c in cases)
+                + "".join(f'<a href="#{_e(a)}">{_e(a)}</a>' for a, _, _ in extra) + "</nav>")
     for c in cases:
         body.append(c["html"] if c.get("html") is not None else case_section(c, generated_dir))
+    for anchor, title, tables in extra:
+        body.append(extra_section(anchor, title, tables))
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>smcgen report</title>\n"
             f"<style>{CSS}</style>\n</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n")
 
 
-def write_html_report(path: Path, cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None) -> Path:
+def write_html_report(path: Path, cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None,
+                      extra=()) -> Path:
+    """Write :func:`render` of ``cases`` and ``extra`` into ``path`` (atomically) and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(render(cases, generated_dir, wall_s), encoding="utf-8")
+    write_atomic(path, render(cases, generated_dir, wall_s, extra).encode("utf-8"))
     return path

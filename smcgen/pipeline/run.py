@@ -22,7 +22,7 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, dump_json, write_tables
 
 from . import sections
-from .chattering import chattering_report
+from .chattering import chattering_markdown, chattering_tables
 from .html_report import case_section, law_section, write_html_report
 from .runstore import CachedRuns, frozen
 from .scenes import run_scenario
@@ -418,11 +418,11 @@ def _run_tasks(cases: dict, workers: int, progress):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _chattering(cases: dict, out: Path, say, quick: bool) -> list[str]:
-    """The explicit-vs-implicit switching table (:func:`smcgen.pipeline.chattering.chattering_report`) as a
+def _chattering(cases: dict, out: Path, say, quick: bool) -> list:
+    """The explicit-vs-implicit switching table (:func:`smcgen.pipeline.chattering.chattering_tables`) as a
     content-keyed section: its key holds every loaded smcgen source file and the cases' own files (the table
     runs every law with the discretisation option), the factors and the library versions; a hit
-    rewrites the stored table files and Markdown."""
+    rewrites the stored table files; returns the tables (:func:`smcgen.pipeline.chattering.chattering_tables`)."""
     factors = (1,) if quick else (1, 5, 10)
     ours = sorted({m.__file__ for n, m in list(sys.modules.items())
                    if (n == "smcgen" or n.startswith("smcgen.")) and getattr(m, "__file__", None)})
@@ -430,17 +430,17 @@ def _chattering(cases: dict, out: Path, say, quick: bool) -> list[str]:
                                *[sections.case_digest(c) for c in cases.values()], sections.versions())
     hit, value = diskcache.lookup("report-chattering", key)
     if hit:
-        md, files = value
+        tabs, files = value
         for rel, blob in files.items():
             (out / rel).parent.mkdir(parents=True, exist_ok=True)
             diskcache.write_atomic(out / rel, blob)
         say("== chattering: reused")
-        return md
-    md = chattering_report(cases, out, say=say, factors=factors)
+        return tabs
+    tabs = chattering_tables(cases, out, say=say, factors=factors)
     folder = out / "chattering"
     files = {str(p.relative_to(out)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()} if folder.is_dir() else {}
-    diskcache.store("report-chattering", key, (md, files))
-    return md
+    diskcache.store("report-chattering", key, (tabs, files))
+    return tabs
 
 
 def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: float = 0.5,
@@ -517,11 +517,14 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
             html_cases.append(c)
     finally:
         _JOBS.clear()
-    md += _chattering(cases, out, say, quick)  # explicit vs implicit switching, reused while nothing it reads changed
+    chatter = _chattering(cases, out, say, quick)  # explicit vs implicit switching, reused while nothing it reads changed
+    md += chattering_markdown(chatter)
     summary["wall_s"] = time.perf_counter() - t_start
     diskcache.write_atomic(out / "report.md", ("\n".join(md) + "\n").encode())
     dump_json(summary, out / "summary.json")
-    html = write_html_report(out / "report.html", html_cases, generated_dir=generated_dir, wall_s=summary["wall_s"])
+    summary["chattering"] = [t.as_dict() for t in chatter]
+    html = write_html_report(out / "report.html", html_cases, generated_dir=generated_dir, wall_s=summary["wall_s"],
+                             extra=[("chattering", "Explicit vs implicit switching", chatter)] if chatter else ())
     summary["html"] = str(html)
     summary["passed"] = all(v["passed"] for c in summary["cases"].values() for v in c["verification"])
     return summary
