@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
 
+from smcgen.core.diskcache import write_atomic
+
 
 def fmt(v, digits: int = 4) -> str:
     if v is None:
@@ -87,7 +89,7 @@ def write_tables(tables: list[Table], out_dir: Path) -> list[Path]:
     paths = []
     for t in tables:
         p = out_dir / f"{t.key}.csv"
-        p.write_text(t.csv())
+        write_atomic(p, t.csv())
         paths.append(p)
     return paths
 
@@ -95,7 +97,7 @@ def write_tables(tables: list[Table], out_dir: Path) -> list[Path]:
 def dump_json(obj, path: Path | None = None) -> str:
     s = json.dumps(obj, indent=2, sort_keys=False, default=_default)
     if path is not None:
-        path.write_text(s + "\n")
+        write_atomic(Path(path), s + "\n")
     return s
 
 
