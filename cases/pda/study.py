@@ -696,6 +696,17 @@ class PDACase(CaseStudy):
             # the proposed law with the implicit FSTA step on the paper's scenes (not from paper, docs/implicit.md)
             *[Scenario(f"{key}_implicit", f"{title}, AFSTA-FONTSM with the implicit FSTA step (not from paper)",
                        ["pda_afsta_fontsm_implicit"], pda_scene(kind, per, load)) for key, title, kind, per, load in PAPER_SCENES],
+            # ... and on the explicit law's other scenes: the low-pass filter, the matched Mbar, the 100 Hz stand-in plant
+            Scenario("cos_T1_lpf_implicit", "Scene three with the 1 kHz low-pass filter, AFSTA-FONTSM with the implicit FSTA step "
+                     "(not from paper)", ["pda_afsta_fontsm_implicit"], pda_scene("cos", 1.0),
+                     law_options={"pda_afsta_fontsm_implicit": {"lpf_hz": 1000.0}}),
+            Scenario("cos_T1_Mbar_matched_implicit", f"Scene three with Mbar = {MBAR_MATCHED:g}, AFSTA-FONTSM with the implicit FSTA "
+                     "step (not from paper)", ["pda_afsta_fontsm_implicit"], pda_scene("cos", 1.0),
+                     law_params={"pda_afsta_fontsm_implicit": {"Mbar": MBAR_MATCHED}}),
+            *[Scenario(f"{key}_fn100_implicit", f"{title}; 100 Hz stand-in plant, AFSTA-FONTSM with the implicit FSTA step "
+                       "(not from paper)", ["pda_afsta_fontsm_implicit"],
+                       pda_scene(kind, per, load, plant_params=plant_variant(FN_STANDIN)))
+              for key, title, kind, per, load in PAPER_SCENES],
             Scenario("reach_s0_10_implicit", "Section 3, scene one, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
                      reaching_scene(10.0, 2.0)),
             Scenario("reach_s0_200_implicit", "Section 3, scene two, implicit reaching steps (not from paper)", REACHING_IMPLICIT,
