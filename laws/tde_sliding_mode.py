@@ -57,7 +57,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, expr_text, numeric,
-                                  prove_form, reaching, sampled_sign_law)
+                                  implicit_layer, prove_form, reaching, sampled_sign_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law, Option
@@ -264,21 +264,6 @@ def _layer(options, Delta, kappa, Ts):
     return base + Ts * kappa if options["discretisation"] == "implicit" else base
 
 
-def _implicit_layer(sw_val, s, nominal):
-    """Width of the implicit layer of the graph's ``sw = clip(s / w, -1, 1)``: ``1 / (d sw/ds)`` of its inner
-    branch when that slope is constant, else ``nominal`` (then the proof that sw = sign(s) outside fails)."""
-    def inner(*args):
-        var = [a for a in args if a.free_symbols]
-        return var[0] if len(var) == 1 else sp.Min(*args)
-
-    lin = sw_val.replace(sp.Min, inner)
-    lin = lin.replace(sp.Max, lambda *args: next((a for a in args if a.free_symbols), sp.Max(*args)))
-    slope = sp.simplify(sp.diff(lin, s))
-    if slope == 0 or slope.has(s) or slope.has(sp.Min, sp.Max):
-        return nominal
-    return sp.simplify(1 / slope)
-
-
 class TDESlidingModeAnalysis(Analysis):
     """The derived analysis of :class:`TDESlidingMode` (see the module docstring)."""
 
@@ -322,7 +307,7 @@ class TDESlidingModeAnalysis(Analysis):
         Delta, _kappa = g.sym("Delta"), g.sym("kappa")
         layer = _layer(o, Delta, _kappa, law.Ts)
         if o["discretisation"] == "implicit":  # the layer's width read off the graph: 1 / (slope of sw inside it)
-            layer = _implicit_layer(sw_val, s, layer)
+            layer = implicit_layer(sw_val, s, layer)
         tpos = sp.Symbol("t_s", positive=True)
         ok_out = all(sp.simplify(sw_val.subs(s, side * (layer + tpos)) - side) == 0 for side in (1, -1))
         ev_sw = Evidence(f"sw(s) = sign(s) for |s| > {layer}", ok_out, "symbolic",

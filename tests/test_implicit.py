@@ -345,3 +345,44 @@ def test_implicit_reaching_band_holds_along_the_section3_scene():
     r = run_c(case.scenario("reach_s0_10_implicit").make(law))
     s = r["s"]
     assert np.max(np.abs(s[len(s) // 2:])) <= band
+
+
+# --- the seed-000 proposed law with the implicit sign: its certificate is derived from its graph -----------------
+
+def _proposed_implicit():
+    from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
+
+    return TDEANNGFOFTSMCMFIPIDC(2e-5, name="gtestd_proposed_implicit_probe", discretisation="implicit")
+
+
+def test_proposed_implicit_certificate_is_derived():
+    """Outside the layer Ts (kappa + eta g0_hat) read off the graph the implicit sign is sign(s) (g0_hat >= 0 shown
+    from W0 >= 0, the derived adaptation and H >= 0), so Eq. (55) holds there; inside, one sample maps s to
+    -Ts eta G_tilde (derived slope -1/Ts: -Ts d(ds/dt)/ds = 1)."""
+    law = _proposed_implicit()
+    d = law.analysis().derived
+    imp = d["implicit"]
+    assert imp["ev_sw"].applies and imp["ev_nonneg"].applies
+    assert "kappa" in str(imp["layer"]) and "g0_hat" in str(imp["layer"])
+    c = _checks(law)
+    assert c["negative_definite"].passed and c["lyapunov_derivative"].passed
+    assert c["discrete_boundary_layer"].passed and c["discrete_boundary_layer"].value == pytest.approx(1.0)
+    assert "implicit layer" in c["lyapunov_derivative"].paper_relation
+
+
+def test_proposed_implicit_gain_doubled_in_the_graph(monkeypatch):
+    import smcgen.laws.blocks.switching as switching_mod
+
+    orig = switching_mod.implicit_sign
+    monkeypatch.setattr(switching_mod, "implicit_sign", lambda s, g, D=None: orig(s, 2.0 * g, D))
+    c = _checks(_proposed_implicit())
+    assert c["discrete_boundary_layer"].value == pytest.approx(0.5)  # the layer read off the graph, not the law's claim
+
+
+@pytest.mark.parametrize("mutant", [lambda s, g, D=None: ca.tanh(s / g), lambda s, g, D=None: s / g])
+def test_proposed_implicit_without_the_projection_loses_its_certificate(monkeypatch, mutant):
+    import smcgen.laws.blocks.switching as switching_mod
+
+    monkeypatch.setattr(switching_mod, "implicit_sign", mutant)
+    c = _checks(_proposed_implicit())
+    assert not c["negative_definite"].passed and not c["discrete_boundary_layer"].passed

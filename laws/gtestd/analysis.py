@@ -31,8 +31,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
+from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine,
+                                  implicit_layer, numeric, prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -203,6 +203,88 @@ def _layer(law, graph):
     return graph.sym("Delta") if law.options.get("switching", "sign") != "sign" else sp.Integer(0)
 
 
+# --- the implicit sign (docs/equations.md#sall-implicit) ------------------------------------------------
+
+def _outside(d: dict) -> str:
+    """Where the derived form equals the paper's: everywhere, outside the boundary layer, or outside the implicit layer."""
+    if d.get("implicit") is not None:
+        return f"equal outside the implicit layer |s| > {sp.sstr(d['implicit']['layer'])}"
+    return "equal" if d["layer"] == 0 else "equal outside the boundary layer |s| > Delta"
+
+
+def _implicit_sign(g: StepGraph, law, s, g0) -> dict:
+    """The implicit sign of the graph: its value, the layer read off it, and the proof that it is sign(s) outside.
+
+    The layer is ``1 / (d sw/ds)`` of the inner branch of ``sw`` (:func:`smcgen.core.analysis.implicit_layer`);
+    the law's own one-step model says ``Ts (kappa + eta g0_hat)``.  ``sw = sign(s)`` for ``|s| > layer`` is
+    shown symbolically with ``g0_hat >= 0`` (:func:`_nonnegative_gain` gives the evidence for it).
+    """
+    sw_val = g.sympy("sw", keep=["s", "g0_hat"])
+    nominal = g.Ts * (g.sym("kappa") + g.sym("eta") * g0)
+    layer = implicit_layer(sw_val, s, nominal)
+    g0n, u = sp.Symbol("g0_hat_nonneg", nonnegative=True), sp.Symbol("u_s", positive=True)
+    sw_n, layer_n = sw_val.subs(g0, g0n), layer.subs(g0, g0n)
+    # s = +-layer (1 + u), u > 0: every point outside the layer
+    ok = layer_n.is_positive is True and all(sp.simplify(sw_n.subs(s, side * layer_n * (1 + u)) - side) == 0 for side in (1, -1))
+    ev = Evidence(f"sw(s) = sign(s) for |s| > {sp.sstr(layer)} (g0_hat >= 0)", ok, "symbolic",
+                  differs="" if ok else f"sw(s) = {sp.sstr(sw_val)}, layer {sp.sstr(layer)}")
+    return {"sw_val": sw_val, "layer": layer, "ev_sw": ev, "g0": g0}
+
+
+def _inside_slope(sdot_full, s, layer, g0):
+    """d(ds/dt)/ds of the derived ds/dt inside the implicit layer (0 < s < layer), or None when not linear there."""
+    g0n, q = sp.Symbol("g0_hat_nonneg", nonnegative=True), sp.Symbol("q_s", positive=True)
+    lay = layer.subs(g0, g0n)
+    sd_in = sp.simplify(sdot_full.subs(g0, g0n).subs(s, lay / (1 + q)))
+    sd_in = sp.expand(sd_in.subs(q, lay / s - 1))
+    slope = sp.simplify(sp.diff(sd_in, s))
+    return None if slope.has(s) or slope.has(sp.Min, sp.Max) else slope.subs(g0n, g0)
+
+
+def _nonnegative_gain(g: StepGraph, law, ev_ad: Evidence) -> Evidence:
+    """``g0_hat = W_hat^T H >= 0``: ``W_hat(0) = W0 >= 0``, ``dW_hat/dt = varsigma eta H |s|`` (``ev_ad``) and
+    ``H(x) >= 0`` at 2000 random points of the graph (inputs at two scales), so the weights never decrease."""
+    H = g.tag("H")
+    Z, W, P = g.random_point_values(1000, seed=5)
+    vals = [g.evaluate([H], Z, W * scale, P)[0] for scale in (1.0, 100.0)]
+    h = np.vstack(vals)
+    w0 = float(law.options.get("W0", 0.0))
+    parts = [Evidence(f"W_hat(0) = W0 = {w0:g} >= 0", w0 >= 0, "symbolic", differs="" if w0 >= 0 else f"W0 = {w0:g}"),
+             Evidence("dW_hat/dt = varsigma eta H(x) |s| (Eqs. 44, 46)", ev_ad.applies, "symbolic", differs=ev_ad.differs),
+             Evidence("H(x) >= 0 (the B-spline RBF layer)", bool(np.all(h >= 0)), "sampled", points=h.shape[0],
+                      differs="" if np.all(h >= 0) else f"H < 0 at {int(np.count_nonzero(np.any(h < 0, axis=1)))} points")]
+    return combine("g0_hat >= 0 (the implicit layer Ts (kappa + eta g0_hat) >= Ts kappa)", parts)
+
+
+def _implicit_conditions(imp: dict, values, a, margin: float, Ts: float, red_ev) -> list[CheckResult]:
+    """Finite-step reaching of the layer and the sampled stability inside it (as for TDESlidingMode's implicit sign)."""
+    c = imp["inside_slope"]
+    free = {x.name for x in c.free_symbols} if c is not None else set()
+    linear = c is not None and free <= set(values)
+    cv = numeric(c, values) if linear else math.nan
+    q = -cv * Ts
+    lin_ev = Evidence("ds/dt is linear in s inside the implicit layer", linear, "symbolic",
+                      differs="" if linear else f"d(ds/dt)/ds = {sp.sstr(c) if c is not None else 'not linear'}")
+    width = Ts * values["kappa"]  # the layer at g0_hat = 0, its smallest width
+    steps = math.floor(max(abs(a["s0"]) - width, 0.0) / (Ts * margin)) + 2 if margin > 0 else math.inf
+    return [
+        CheckResult("discrete_boundary_layer", "-Ts d(ds/dt)/ds < 2 inside the implicit layer (sampled implicit switching is stable)",
+                    "sampled boundary layer", 0 < q < 2.0 and imp["ev_sw"].applies, value=q, bound=2.0,
+                    detail=(f"inside |s| < {sp.sstr(imp['layer'])} the derived ds/dt has slope d(ds/dt)/ds = "
+                            f"{sp.sstr(c) if c is not None else '(not linear)'}: s_(k+1) = (1 + Ts ({cv:.6g})) s_k - Ts eta G_tilde, "
+                            f"Ts = {Ts:g} s"),
+                    latex=r"T_s(\kappa+\eta\hat g_0)/(T_s(\kappa+\eta\hat g_0)) < 2", origin="derived",
+                    origin_detail="the derived ds/dt inside the implicit layer of width Ts (kappa + eta g0_hat), read off the graph",
+                    evidence=[imp["ev_sw"], imp["ev_nonneg"], lin_ev]),
+        CheckResult("finite_step_reaching", "k_r <= floor((|s(0)| - Ts kappa) / (Ts margin)) + 2 samples to the implicit layer",
+                    "implicit reaching", margin > 0, value=float(steps),
+                    detail=(f"informational (not required): |s(0)| = {abs(a['s0']):.6g}, smallest layer Ts kappa = {width:.6g}, "
+                            f"Ts margin = {Ts * margin:.6g} per sample (margin of negative_definite)"),
+                    required=False, origin="derived", origin_detail="the derived margin outside the implicit layer and its width",
+                    assumed={"s0": a["s0"], "sigma_a_max": a["sigma_a_max"]}, evidence=list(red_ev)),
+    ]
+
+
 # --- the analyses -------------------------------------------------------------------------------------------
 
 class _GTESTDAnalysis(Analysis):
@@ -237,11 +319,20 @@ class ProposedAnalysis(_GTESTDAnalysis):
 
     def derive(self, g: StepGraph) -> dict:
         law = self.law
-        cm, S = tde_model(g, law, keep=("G_hat", "s", "g0_hat"))
+        implicit = law.options.get("discretisation") == "implicit"
+        cm, S = tde_model(g, law, keep=("G_hat", "s", "g0_hat") + (("sw",) if implicit else ()))
         evs = surface_evidence(g, law, cm)
         s = g.tag_symbol("s")
         s_expr = cm.sympy("s")
         sdot, missing = closed_loop(cm, S, s_expr)
+        g0 = g.tag_symbol("g0_hat")
+        imp = _implicit_sign(g, law, s, g0) if implicit else None
+        sdot_full = sdot
+        if imp is not None:  # outside its layer the implicit sw is sign(s) (proved on the graph): the Lyapunov argument there
+            sw = g.tag_symbol("sw")
+            sdot_full = sp.expand(sdot.subs(sw, imp["sw_val"]))
+            sdot = sp.expand(sdot.subs(sw, sp.sign(s)))
+            imp["inside_slope"] = _inside_slope(sdot_full, s, imp["layer"], g0)
         # adaptation: dW_hat/dt read off the weights' update, g0_hat = W_hat^T H
         W = g.slot_symbols["W_hat"]
         W = W if isinstance(W, list) else [W]
@@ -249,7 +340,6 @@ class ProposedAnalysis(_GTESTDAnalysis):
         H = H if isinstance(H, list) else [H]
         rates = [sp.expand(cm.g.sympy((g.next("W_hat")[i] - g.slots["W_hat"].sym[i]) / g.Ts, ["H", "s"]))
                  for i in range(len(W))]
-        g0 = g.tag_symbol("g0_hat")
         ev_g0 = prove_form(g, "g0_hat = W_hat^T H(x) (Eq. 44)", "g0_hat", sum(w * h for w, h in zip(W, H)), keep=["H"])
         varsigma, eta, kappa = g.sym("varsigma"), g.sym("eta"), g.sym("kappa")
         ev_ad = prove_form(g, "dW_hat/dt = varsigma eta H(x) |s| (Eqs. 44, 46)", (g.next("W_hat") - g.slots["W_hat"].sym) / g.Ts,
@@ -272,10 +362,13 @@ class ProposedAnalysis(_GTESTDAnalysis):
             sol = sp.solve(sp.Eq(red.eta, 0), sigma_a)
             thr = sp.simplify(sol[0]) if sol else None
         sdot_paper = -eta * Gt - (kappa + eta * g0) * sp.sign(s)
-        return {"facts": plant_facts(self.plant), "sdot": sdot, "missing": missing, "evidence": cm.evidence + evs, "ev_g0": ev_g0, "ev_ad": ev_ad,
+        if imp is not None:
+            imp["ev_nonneg"] = _nonnegative_gain(g, law, ev_ad)
+        return {"facts": plant_facts(self.plant), "sdot": sdot_full, "sdot_sign": sdot, "missing": missing,
+                "evidence": cm.evidence + evs, "ev_g0": ev_g0, "ev_ad": ev_ad,
                 "V": V, "Vdot": Vdot, "Vdot_abs": sp.expand(paper53) if eq53 else Vdot, "eq53": eq53, "red": red,
                 "eta_V": red.eta if red.eta is not None else sp.nan, "threshold": thr, "sigma_a": sigma_a,
-                "sdot_paper_ok": _side_check(sdot, sdot_paper, s, layer), "layer": layer}
+                "sdot_paper_ok": _side_check(sdot, sdot_paper, s, layer), "layer": layer, "implicit": imp}
 
     def conditions(self, values, assumptions=None):
         a = self._a(assumptions, ASSUMPTIONS)
@@ -294,21 +387,22 @@ class ProposedAnalysis(_GTESTDAnalysis):
             detail="alpha of the law substituted into ds/dt with dT1/dt = G + chi alpha, G = G_tilde + G_hat",
             origin="derived", origin_detail="law graph (s, B, G_hat, g0_hat, alpha) + ultra-local model of the plant",
             evidence=loop_ev, paper="ds/dt = -eta G_tilde - (kappa + eta W_hat^T H) sign(s) (Eq. 49 in Eq. 31)",
-            paper_relation=("differs" if not d["sdot_paper_ok"] else "equal" if d["layer"] == 0
-                            else "equal outside the boundary layer |s| > Delta")))
+            paper_relation=("differs" if not d["sdot_paper_ok"] else _outside(d))))
         out.append(CheckResult(
             "lyapunov_derivative", "dV/dt (V of Eq. 50 along the derived closed loop) = Eq. (53)", "Eq. 50-53", bool(d["eq53"]),
             detail=f"derived dV/dt = {sp.sstr(d['Vdot'])}", latex=r"\dot V = -\eta\tilde G s-\kappa|s|-\eta W^{*T}H(x)|s|",
             origin="derived", origin_detail="law graph: ds/dt, dW_hat/dt from the weights' update, g0_hat = W_hat^T H",
             evidence=loop_ev + [d["ev_g0"], d["ev_ad"]],
             paper="dV/dt = -eta G_tilde s - kappa |s| - eta W*^T H |s| (Eq. 53)",
-            paper_relation=("differs" if not d["eq53"] else "equal" if d["layer"] == 0
-                            else "equal outside the boundary layer |s| > Delta")))
+            paper_relation=("differs" if not d["eq53"] else _outside(d))))
         red_ev = loop_ev + [d["ev_g0"], d["ev_ad"], red.evidence]
+        imp = d["implicit"]
+        if imp is not None:  # the argument holds outside the implicit layer, where sw = sign(s) with g0_hat >= 0
+            red_ev += [imp["ev_sw"], imp["ev_nonneg"]]
         thr = d["threshold"]
         if thr is not None:
             bound = numeric(thr, values)
-            ok = sa < bound
+            ok = sa < bound and all(e.applies for e in red_ev)
             stmt = f"sigma_a,max < {_pretty(thr)}"
         else:
             bound, ok, stmt = None, False, "sigma_a,max < (no threshold: the Lyapunov bound does not apply)"
@@ -321,7 +415,7 @@ class ProposedAnalysis(_GTESTDAnalysis):
             assumed={"sigma_a_max": sa}, checked_along=TRAJECTORY, evidence=red_ev,
             paper="sigma_a,max < kappa/eta (Eq. 55)",
             paper_relation=threshold_relation(thr, KAPPA / ETA, {**values, "sigma_a_max": sa}, side="upper")))
-        margin = (bound - sa) * eta if thr is not None else -1.0
+        margin = (bound - sa) * eta if thr is not None and ok else -1.0
         V0 = a["s0"] ** 2 / 2 + a["W_star_norm"] ** 2 / (2 * varsigma)
         ts = math.sqrt(2.0) * math.sqrt(V0) / (margin * a["theta0"]) if margin > 0 else math.inf
         out.append(CheckResult(
@@ -340,6 +434,8 @@ class ProposedAnalysis(_GTESTDAnalysis):
             origin_detail="the margin of the derived dV/dt over the TDE error bound; Eq. (62) prints kappa",
             assumed={"s0": a["s0"], "sigma_a_max": sa}, evidence=red_ev, paper="t_r <= |s(0)| / kappa (Eq. 62)",
             paper_relation=threshold_relation(d["eta_V"], KAPPA, {**values, "sigma_a_max": sa}, side="lower")))
+        if imp is not None:
+            out += _implicit_conditions(imp, values, a, margin, self.law.Ts, red_ev)
         p, q = values["p"], values["q"]
         odd = int(p) % 2 == 1 and int(q) % 2 == 1
         out.append(CheckResult(

@@ -404,6 +404,36 @@ def window_shift(graph: StepGraph, slot: str, current) -> Evidence:
                     differs="" if ok else f"the update of {slot} is not the shift [v; {slot}[0:{sl.size - 1}]]")
 
 
+def implicit_layer(sw_val, s, nominal):
+    """Width of the implicit layer of a switching value ``sw = clip(s / w, -1, 1)`` read off the graph.
+
+    Parameters
+    ----------
+    sw_val : sympy.Expr
+        The SymPy value of the law's ``sw`` tag (``Min``/``Max`` of its inner branch).
+    s : sympy.Symbol
+        The sliding variable.
+    nominal : sympy.Expr
+        The width returned when the inner branch's slope is not a constant in ``s`` (then the proof
+        that ``sw = sign(s)`` outside the layer fails on the graph, as it should).
+
+    Returns
+    -------
+    sympy.Expr
+        ``1 / (d sw/ds)`` of the inner branch (docs/equations.md#sall-implicit), or ``nominal``.
+    """
+    def inner(*args):
+        var = [a for a in args if a.free_symbols]
+        return var[0] if len(var) == 1 else sp.Min(*args)
+
+    lin = sw_val.replace(sp.Min, inner)
+    lin = lin.replace(sp.Max, lambda *args: next((a for a in args if a.free_symbols), sp.Max(*args)))
+    slope = sp.simplify(sp.diff(lin, s))
+    if slope == 0 or slope.has(s) or slope.has(sp.Min, sp.Max):
+        return nominal
+    return sp.simplify(1 / slope)
+
+
 def sampled_property(what: str, predicate: Callable[[int], np.ndarray], n: int = SAMPLES) -> Evidence:
     """``predicate(n) -> bool array``: a property checked at ``n`` random points."""
     ok = np.asarray(predicate(n), dtype=bool)
