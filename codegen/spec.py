@@ -1045,7 +1045,7 @@ def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | 
                        for kind_, i in input_sources(law, plant, exo_names))
         link = DriverPlant(c_identifier(plant.name) + "_plant", plant.nx, plant.nu, plant.ny, max(plant.nd, 1), assign)
     return DriverSpec(
-        header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix, macro=prefix.upper(),
+        header=FileHeader(kind, comment_safe(title), "smcgen.cbuild.firmware", precision), law=prefix, macro=prefix.upper(),
         real=precision, params=tuple(law.params.names), inputs=tuple(s.name for s in law.inputs),
         outputs=tuple(s.name for s in law.outputs), n_control=law.n_control, plant=link, n_calls=int(n_calls),
         slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size, is_counter(s)) for s in law.slots),

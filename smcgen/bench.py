@@ -4,7 +4,7 @@ Every timing is measured on this machine in one run and reported, never asserted
 are noisy: compare the ratios measured in the same run).  Method:
 
 * **smcgen C** -- the generated law (``law_sources``, double and float) with a timing harness,
-  compiled by :func:`smcgen.codegen.build.compile_shared` (``-O2 -ffp-contract=off -fno-fast-math``);
+  compiled by :func:`smcgen.cbuild.compiler.compile_shared` (``-O2 -ffp-contract=off -fno-fast-math``);
 * **CasADi C** -- ``casadi.CodeGenerator`` output of the *same* symbolic step function
   (``Law.step_function``), compiled with the same optimisation flags and called through the same
   kind of harness: the state is double-buffered (``z`` in, ``z_next`` out, pointers swapped), so
@@ -40,8 +40,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from smcgen.codegen.build import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_compiler, tool_version
-from smcgen.codegen.compiled import CompiledLoop, compiled, run_c
+from smcgen.cbuild.compiler import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_compiler, tool_version
+from smcgen.cbuild.compiled import CompiledLoop, compiled, run_c
 from smcgen.codegen.generate import closed_loop_source, law_prefix, law_sources, plant_sources, ring_slots
 from smcgen.core.reproduce import host_record
 from smcgen.core.law import Law

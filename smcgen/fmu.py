@@ -4,7 +4,7 @@ The unit holds ``modelDescription.xml`` (the law's inputs, outputs and tunable p
 units, start values, descriptions and ranges; structural options and header notes under
 ``VendorAnnotations``), ``sources/`` (the law's generated C and the FMI wrapper, so another
 platform can rebuild it) and ``binaries/linux64/<law>.so`` built with the host compiler and the
-flags of the verified C (:data:`smcgen.codegen.build.EXACT_FLAGS`).  The C is the C
+flags of the verified C (:data:`smcgen.cbuild.compiler.EXACT_FLAGS`).  The C is the C
 ``smcgen generate LAW`` writes with the same ``--precision``, ``--params`` and ``--set``, under the
 same policy (a law whose required condition fails is refused, exit 3).  Why FMI 2.0 and how the
 step status maps to FMI status: :mod:`smcgen.codegen.fmu`.
@@ -18,7 +18,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .codegen.build import EXACT_FLAGS, FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c, find_compiler
+from .cbuild.compiler import EXACT_FLAGS, FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_c, find_compiler
 from .codegen.fmu import binary_path, fmu_archive, fmu_sources, fmu_spec
 from .codegen.generate import law_sources, write_files
 from .core.params import SmcgenError

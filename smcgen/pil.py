@@ -2,14 +2,14 @@
 
 The law's float C (``law_sources(law, "float")`` with the scene's parameter values as defaults) is
 built for the Cortex-M4F (QEMU ``mps2-an386``) and for the host, both are fed the same input
-sequence and every output of every step is compared (:mod:`smcgen.codegen.pil` does the work).
+sequence and every output of every step is compared (:mod:`smcgen.cbuild.pil` does the work).
 
 Input sequence: the law's inputs (plant measurements and exogenous signals, by name) recorded from
 the double-precision Python reference closed loop of the scene (:meth:`ClosedLoop.run_reference`),
 rounded to float32, the float law's input type.  Recording from the double reference makes the
 sequence independent of the float C under test; the target and the host see the same rows.
 
-Exit codes: 0 the comparison holds within the bound (:data:`smcgen.codegen.pil.BOUND_TEXT`), 1 it
+Exit codes: 0 the comparison holds within the bound (:data:`smcgen.cbuild.pil.BOUND_TEXT`), 1 it
 does not, 4 the cross compiler, newlib or QEMU is missing (the message names the Debian package).
 """
 from __future__ import annotations
@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from .codegen import pil as cpil
-from .codegen.build import EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS
+from .cbuild import pil as cpil
+from .cbuild.compiler import EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS
 from .codegen.generate import law_prefix, law_sources
 from .core.params import SmcgenError
 from .core.simulate import input_sources
@@ -57,7 +57,7 @@ def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES
     Returns
     -------
     dict
-        :meth:`smcgen.codegen.pil.PilReport.as_dict` plus case, scene, input source and wall time.
+        :meth:`smcgen.cbuild.pil.PilReport.as_dict` plus case, scene, input source and wall time.
     """
     t0 = time.perf_counter()
     if isinstance(samples, bool) or int(samples) != samples or samples < 1:

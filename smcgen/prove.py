@@ -2,7 +2,7 @@
 
 For each law and precision the law's C exactly as ``smcgen generate`` writes it (default
 parameters) is analysed together with a generated analysis driver
-(:func:`smcgen.codegen.firmware.prove_source`, template ``prove.c.jinja``): the driver calls
+(:func:`smcgen.cbuild.firmware.prove_source`, template ``prove.c.jinja``): the driver calls
 ``<law>_params_default`` and ``<law>_init``, then ``<law>_step`` with every input anywhere in its
 accepted range, two steps one by one and then a loop of any number of steps that EVA widens until
 the state is stable.  EVA (abstract interpretation: sound over-approximation, not a test run)
@@ -35,7 +35,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .codegen.firmware import PROVE_STEPS, prove_source
+from .cbuild.firmware import PROVE_STEPS, prove_source
 from .codegen.spec import law_prefix
 from .core.params import SmcgenError
 from .core.tables import dump_json

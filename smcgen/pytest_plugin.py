@@ -9,7 +9,7 @@ Installed with smcgen (entry point ``pytest11``), so in any folder ``pytest --sm
     {condition: reason}}`` is expected to fail (``xfail``, strict: an error once it passes);
 ``FILE::LAW::compile[double]``, ``compile[float]``
     the law's C, exactly as ``smcgen generate`` writes it, compiles with the host compiler under
-    :data:`smcgen.codegen.build.STRICT_FLAGS` (float: :data:`~smcgen.codegen.build.FLOAT_FLAGS`)
+    :data:`smcgen.cbuild.compiler.STRICT_FLAGS` (float: :data:`~smcgen.cbuild.compiler.FLOAT_FLAGS`)
     and ``-O2`` (warnings are errors);
 ``FILE::LAW::verify[SCENE]``
     the generated C closed loop (law and plant) equals the Python reference bit for bit in double
@@ -36,7 +36,7 @@ model files; ``@pytest.mark.smcgen(law=..., scene=...)`` narrows them to one law
     a :class:`SceneLoop`: the scene's :class:`~smcgen.core.simulate.ClosedLoop` (``.loop``) with
     ``run_reference()``, ``run_c()`` (generated C, double) and ``run_float()`` (float law);
 ``smcgen_c_step``
-    the generated C law stepped from Python (:class:`smcgen.codegen.compiled.CLawInstance`: the
+    the generated C law stepped from Python (:class:`smcgen.cbuild.compiled.CLawInstance`: the
     interface of :class:`~smcgen.core.law.LawInstance`, ``step(**inputs) -> {output: value}``).
 """
 from __future__ import annotations
@@ -49,8 +49,8 @@ from pathlib import Path
 
 import pytest
 
-from smcgen.codegen.build import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_check, find_compiler
-from smcgen.codegen.compiled import c_law_instance, run_c, run_driver
+from smcgen.cbuild.compiler import FLOAT_FLAGS, OPT_FLAGS, STRICT_FLAGS, compile_check, find_compiler
+from smcgen.cbuild.compiled import c_law_instance, run_c, run_driver
 from smcgen.core.params import SmcgenError
 from smcgen.pipeline.generate import failure_text, law_source_files
 from smcgen.pipeline.user import case_from_module, expected_failures, law_conditions, load_module

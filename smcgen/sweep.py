@@ -9,7 +9,7 @@ simulations does not depend on how they are distributed):
 * every initial plant state scaled by ``U(1 - x0_spread, 1 + x0_spread)``.
 
 The law keeps its parameters (the controller does not know the perturbation).  Every simulation is
-the compiled C closed loop (generated law + generated RK4 plant, :func:`smcgen.codegen.compiled.run_c`); the
+the compiled C closed loop (generated law + generated RK4 plant, :func:`smcgen.cbuild.compiled.run_c`); the
 library is compiled once (cached by content hash) and loaded once per worker.  Metrics per run, on
 the law's error output: MAE, RMSE, max |e|, mean |e| over the last 10 % ("final"), RMS of the first
 control output, divergence.
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from smcgen.codegen.compiled import compiled, run_c
+from smcgen.cbuild.compiled import compiled, run_c
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import dump_json
 from smcgen.pipeline.params import add_arguments as add_param_arguments

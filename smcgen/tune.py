@@ -7,7 +7,7 @@ the law, and writes ``tuned.json`` (the format ``--params FILE`` reads) and a co
 Cost
 ----
 For each scene ``s`` (and, with ``--robust N``, each perturbed plant ``d``) the closed loop runs in
-generated C (:func:`smcgen.codegen.compiled.run_c`) and gives::
+generated C (:func:`smcgen.cbuild.compiled.run_c`) and gives::
 
     J_s = M_s + w_u U_s + w_du R_s
     M_s = (1/|E|) sum_{e in E} metric(e)            E: the law's tracking errors (Law.error_signals)
@@ -92,7 +92,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from smcgen.codegen.compiled import compiled, run_c
+from smcgen.cbuild.compiled import compiled, run_c
 from smcgen.pipeline.user import law_conditions
 from smcgen.core.law import Law
 from smcgen.core.params import Param, ParameterError, SmcgenError

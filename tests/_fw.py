@@ -1,10 +1,10 @@
-"""The firmware-test vocabulary in one namespace: flags and compile tools (smcgen.codegen.build),
-drivers (smcgen.codegen.firmware), the registered laws' committed files (smcgen.pipeline)."""
-from smcgen.codegen import firmware as _drivers
-from smcgen.codegen.build import (DOUBLE_LIBM, EXACT_FLAGS, FLOAT_FLAGS, HOST_CCS, M4F_CC, M4F_FLAGS, OPT_FLAGS,  # noqa: F401
-                                  SANITIZE_FLAGS, STRICT_FLAGS, CompileError, compile_c, double_precision_symbols, have,
-                                  symbols, undefined_symbols)
-from smcgen.codegen.firmware import FUZZ_CALLS, longest_memory  # noqa: F401
+"""The firmware-test vocabulary in one namespace: flags and compile tools (smcgen.cbuild.compiler),
+drivers (smcgen.cbuild.firmware), the registered laws' committed files (smcgen.pipeline)."""
+from smcgen.cbuild import firmware as _drivers
+from smcgen.cbuild.compiler import (DOUBLE_LIBM, EXACT_FLAGS, FLOAT_FLAGS, HOST_CCS, M4F_CC, M4F_FLAGS, OPT_FLAGS,  # noqa: F401
+                                    SANITIZE_FLAGS, STRICT_FLAGS, CompileError, compile_c, double_precision_symbols, have,
+                                    symbols, undefined_symbols)
+from smcgen.cbuild.firmware import FUZZ_CALLS, longest_memory  # noqa: F401
 from smcgen.codegen.generate import law_prefix  # noqa: F401
 from smcgen.pipeline.firmware import example_files, example_scene  # noqa: F401
 from smcgen.pipeline.generate import generated_laws, law_files  # noqa: F401

@@ -212,7 +212,7 @@ def test_generic_law_saturating_step_on_a_thermal_mass():
         Tpi.append(x)
     assert (max(Tpi) - 310.0) / 10.0 < 0.02
     # the C closed loop is the reference, bit for bit
-    from smcgen.codegen.compiled import run_c
+    from smcgen.cbuild.compiled import run_c
 
     c = run_c(cl)
     assert c.status == 0 and np.array_equal(c.out, r.out)

@@ -1,9 +1,10 @@
-"""The layering: core <- models <- laws <- codegen <- pipeline <- cases <- tools <- cli.
+"""The layering: core <- models <- laws and core <- codegen <- cbuild (laws and codegen siblings),
+then cbuild <- pipeline <- cases <- tools <- cli.
 
 * importing the code generator (and using it on a law) loads neither the CLI, the pipeline nor any
   case study;
 * the core loads no code generator, pipeline, law, plant or case study;
-* the core, the code generator and the pipeline name no paper;
+* the core, the code generator, the C builder and the pipeline name no paper;
 * no function-local import of an smcgen module (a cycle hidden in a function body);
 * the import-linter contracts of pyproject.toml hold (on a regular install, where every package
   sits under smcgen/).
@@ -50,7 +51,7 @@ def test_core_loads_nothing_above_it():
 PAPER_WORDS = re.compile(r"(?i:gtestd|\bpda\b|fomr|seed 00\d|quartz|piezo|omnidirectional)|\bEQUATIONS\.md")
 
 
-@pytest.mark.parametrize("folder", ["smcgen/core", "codegen", "smcgen/pipeline"])
+@pytest.mark.parametrize("folder", ["smcgen/core", "codegen", "smcgen/cbuild", "smcgen/pipeline"])
 def test_core_codegen_and_pipeline_name_no_paper(folder):
     hits = []
     for p in sorted((ROOT / folder).rglob("*")):

@@ -1,7 +1,7 @@
 """Compiler discovery gives a clear answer."""
 import pytest
 
-from smcgen.codegen.build import CompilerNotFound, find_compiler
+from smcgen.cbuild.compiler import CompilerNotFound, find_compiler
 
 
 def test_cc_that_does_not_exist(monkeypatch):

@@ -12,7 +12,7 @@ import threading
 import numpy as np
 import pytest
 
-from smcgen.codegen import build
+from smcgen.cbuild import compiler as build
 
 LOAD = "import ctypes, sys; print(ctypes.CDLL(sys.argv[1]).smcgen_value())"
 SRC = ("#ifndef SMCGEN_TEST_VALUE\n#define SMCGEN_TEST_VALUE 1\n#endif\n"
@@ -77,7 +77,7 @@ def test_every_word_of_cc_is_part_of_the_key(cache, monkeypatch):
 
 def test_compiled_loops_follow_the_compiler_command(cache, monkeypatch):
     """The in-process library of a closed-loop structure depends on $CC too."""
-    from smcgen.codegen.compiled import compiled
+    from smcgen.cbuild.compiled import compiled
     from smcgen.core.simulate import ClosedLoop
     from smcgen.models.sliding_variable import SlidingVariable
     from smcgen.pipeline.registry import find_law

@@ -15,7 +15,7 @@ import pytest
 import _fw as fw
 from _c_helpers import LAWS
 
-from smcgen.codegen.compiled import CompiledLoop
+from smcgen.cbuild.compiled import CompiledLoop
 from smcgen.codegen.spec import COUNTER_MAX, counter_slots
 
 

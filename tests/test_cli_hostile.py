@@ -52,7 +52,7 @@ def _code_only(text):
 
 
 def test_hostile_names_are_sanitised_and_cannot_inject(tmp_path, capsys):
-    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+    from smcgen.cbuild.compiler import STRICT_FLAGS, compile_check
 
     f = tmp_path / "evil.py"
     f.write_text(textwrap.dedent(MODEL))
@@ -144,7 +144,7 @@ def test_parameter_names_of_any_law_must_be_c_identifiers():
 
 def test_codegen_comment_escape_handles_trigraphs():
     """'??/' at the end of a comment line would be a line splice under -Wall -Werror (trigraphs)."""
-    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+    from smcgen.cbuild.compiler import STRICT_FLAGS, compile_check
     from smcgen.codegen.generate import law_sources
     from smcgen.laws.tde_sliding_mode import TDESlidingMode
 

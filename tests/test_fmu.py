@@ -29,7 +29,7 @@ pytest.importorskip("fmpy")
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from smcgen.cli import main  # noqa: E402
-from smcgen.codegen.compiled import run_driver  # noqa: E402
+from smcgen.cbuild.compiled import run_driver  # noqa: E402
 from smcgen.fmu import FmuInstance, law_unit_files, run_fmu, write_fmu, write_unit  # noqa: E402
 from smcgen.pipeline.registry import clear_user_modules, find_law, register_user_module  # noqa: E402
 from smcgen.pipeline.verify import verify_pairs  # noqa: E402
@@ -245,7 +245,7 @@ def test_output_folder_errors_are_usage_errors(capsys, tmp_path):
 def test_every_generated_law_has_a_valid_unit(tmp_path):
     """Every bundled law: the model description of its committed C validates, the FMI wrapper compiles
     warnings-as-errors against the committed header (the full build of every law: `smcgen fmu LAW`)."""
-    from smcgen.codegen.build import STRICT_FLAGS, compile_check
+    from smcgen.cbuild.compiler import STRICT_FLAGS, compile_check
     from smcgen.codegen.fmu import fmu_sources
     from smcgen.pipeline.generate import generated_laws
 

@@ -13,7 +13,7 @@ from smcgen.models.fomr import FOMR
 from smcgen.models.fomr_single_track import FOMRSingleTrack
 from smcgen.core.params import Param, ParameterError, ParamSet
 from smcgen.core.simulate import ClosedLoop, compare
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 
 def test_registered():

@@ -9,7 +9,7 @@ from smcgen.pipeline.verify import verify_one, verify_pairs
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
 from smcgen.models.gtestd import GTESTD, resistance_case3, target, target_dot
 from smcgen.core.params import ParameterError
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 # --- model -----------------------------------------------------------------------------------
 

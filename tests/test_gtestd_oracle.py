@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import CENTRES, WIDTHS, TDEANNGFOFTSMCMFIPIDC
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 
 def _H(x, h):

@@ -69,7 +69,7 @@ def test_status_ok_means_a_finite_state():
 
 def test_c_rejects_a_non_finite_next_state():
     """The same in the double C, with the range opened through the parameter struct (in_min/in_max)."""
-    from smcgen.codegen.firmware import driver_sources
+    from smcgen.cbuild.firmware import driver_sources
     from smcgen.codegen.generate import law_sources
 
     law = _msta_unlimited()
@@ -186,7 +186,7 @@ def test_guarded_samples_stop_the_comparison_where_the_guard_rejects():
     k = cl.guarded_samples(ref)
     w = cl.law_inputs(ref)
     assert 0 < k < cl.N and np.isfinite(w[k]).all() and not ((w[k] >= cl.in_min) & (w[k] <= cl.in_max)).all()
-    from smcgen.codegen.compiled import run_c
+    from smcgen.cbuild.compiled import run_c
 
     c = run_c(cl)
     assert c.status == 3 and np.array_equal(c.out[:k], ref.out[:k])

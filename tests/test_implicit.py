@@ -336,7 +336,7 @@ def test_implicit_reaching_mutations_are_caught(monkeypatch, mutant):
 
 
 def test_implicit_reaching_band_holds_along_the_section3_scene():
-    from smcgen.codegen.compiled import run_c
+    from smcgen.cbuild.compiled import run_c
     from smcgen.pipeline.registry import get_case
 
     case = get_case("pda")

@@ -9,7 +9,7 @@ from smcgen.laws.blocks.oustaloup import frequency_response, oustaloup_accuracy,
 from smcgen.models.sliding_variable import SlidingVariable
 from smcgen.core.params import ParameterError
 from smcgen.core.simulate import ClosedLoop, compare
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 BAND, TS = (1e-2, 1e3), 1e-4
 

@@ -12,7 +12,7 @@ from smcgen.models.pda import F_N, PDA, PDACreep
 from smcgen.core.params import SmcgenError
 from smcgen.core.reproduce import CODE_PATHS, flatten
 from smcgen.core.simulate import ClosedLoop, compare
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 
 def test_noise_enters_the_measurement_only_and_c_matches_reference():

@@ -17,7 +17,7 @@ import pytest
 from smcgen.pipeline.registry import get_case
 from smcgen.cases.pda.study import CASE, PAPER_REACH, convergence_time, first_zero_crossing, step_metrics, tracking_metrics
 from smcgen.core.simulate import ClosedLoop, compare
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 from smcgen.pipeline import verify
 
 PAIRS = [(sc.key, k) for sc in CASE.scenarios() for k in sc.laws]

@@ -1,7 +1,7 @@
 """Processor-in-the-loop: the proposed laws' float C on QEMU's mps2-an386 (Cortex-M4F) against the host build.
 
 Each proposed law runs N steps of its first verified scene's reference inputs on both builds; the
-comparison must hold within the bound of smcgen.codegen.pil (bit-identical except where newlib and
+comparison must hold within the bound of smcgen.cbuild.pil (bit-identical except where newlib and
 glibc round a libm result differently, proven by the replay, and then within the float build's
 own rounding envelope or 64 ulps of each output's full scale).  The measured figures (instructions per step, stack high-water, sizes) must
 be positive and within the Cortex-M4F budgets of smcgen.pipeline.resources.
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from smcgen.cli import main
-from smcgen.codegen import pil
+from smcgen.cbuild import pil
 from smcgen.pil import law_inputs, pil_check
 from smcgen.pipeline.generate import law_of, law_operations
 from smcgen.pipeline.registry import find_law

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from smcgen.codegen.build import compile_shared
+from smcgen.cbuild.compiler import compile_shared
 from smcgen.codegen.c_printer import CConfig, UnsupportedOperation, print_function
 
 X = ca.SX.sym("x", 3)

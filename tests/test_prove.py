@@ -12,7 +12,7 @@ import pytest
 
 from smcgen import prove
 from smcgen.cli import main
-from smcgen.codegen.firmware import prove_source
+from smcgen.cbuild.firmware import prove_source
 from smcgen.codegen.spec import law_prefix
 from smcgen.pipeline.generate import generated_laws, law_files, law_of
 from smcgen.pipeline.registry import all_cases

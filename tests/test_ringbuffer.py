@@ -4,12 +4,12 @@ import pytest
 
 from smcgen.laws.probes import FractionalProbe
 from smcgen.bench import probe_inputs
-from smcgen.codegen.build import STRICT_FLAGS, compile_check
+from smcgen.cbuild.compiler import STRICT_FLAGS, compile_check
 from smcgen.codegen.generate import is_shift_register, law_sources, ring_slots
 from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC
 from smcgen.models.sliding_variable import SlidingVariable
 from smcgen.core.simulate import ClosedLoop, compare
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 
 def _probe_loop(L=50, N=400, **options):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from smcgen.cli import main
-from smcgen.codegen import compiled
+from smcgen.cbuild import compiled
 from smcgen.pipeline import sections
 
 SECOND_LAW = '''

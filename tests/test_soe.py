@@ -14,7 +14,7 @@ import pytest
 from smcgen.bench import broadband_inputs, probe_inputs
 from smcgen.cases.gtestd.study import CASE as GTESTD
 from smcgen.cases.pda.study import CASE as PDA
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 from smcgen.core.params import ParameterError
 from smcgen.core.simulate import ClosedLoop, compare
 from smcgen.laws.blocks.fractional import fractional_derivative

@@ -8,7 +8,7 @@ from smcgen.pipeline.registry import all_cases, clear_user_modules, register_use
 from smcgen.cli import main
 from smcgen.laws.tde_sliding_mode import TDESlidingMode
 from smcgen.core.mathview import derived_math, items, latex_png
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 
 @pytest.fixture(autouse=True)

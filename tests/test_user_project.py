@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 from smcgen.cli import main
-from smcgen.codegen.build import STRICT_FLAGS, compile_check
+from smcgen.cbuild.compiler import STRICT_FLAGS, compile_check
 from smcgen.codegen.generate import law_sources
 from smcgen.core import CheckResult, Law, Param, ParamSet, Signal
 from smcgen.core.mathview import derived_math

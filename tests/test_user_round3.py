@@ -294,7 +294,7 @@ def test_float_envelope_is_what_the_readme_says(repo_root, tmp_path):
     import numpy as np
     import _readme
 
-    from smcgen.codegen.compiled import run_driver
+    from smcgen.cbuild.compiled import run_driver
     from smcgen.pipeline.user import load_case
     from smcgen.pipeline.verify import float_envelope
 

@@ -55,8 +55,8 @@ from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_fac
 from smcgen.laws.fomr.common import InverseSystemDemo
 import ctypes
 import time
-from smcgen.codegen.build import compile_shared
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiler import compile_shared
+from smcgen.cbuild.compiled import run_c
 from smcgen.codegen.generate import law_prefix, law_sources
 from smcgen.pipeline.plots import time_panels, tuning_convergence
 from smcgen.pipeline.trajectory import trajectory_check

@@ -33,7 +33,7 @@ from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import CENTRES, CENTRES_COLUMNWI
 
 from smcgen.core.reproduce import Reproduction, host_record, nudge, record_in_file, write_json
 from smcgen.core.tables import Table, fmt
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 from smcgen.pipeline.registry import get_case
 
 RESULT_FILE = Path(__file__).with_name("network_readings.json")

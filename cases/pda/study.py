@@ -83,7 +83,7 @@ from smcgen.pipeline.plots import time_panels, tuning_convergence
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 
 SWEEP_FILE = Path(__file__).with_name("plant_readings.json")
 SWEEP_COMMAND = "python -m smcgen.cases.pda plant-readings"

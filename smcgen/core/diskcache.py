@@ -1,7 +1,7 @@
 """The private on-disk cache (``$SMCGEN_CACHE``, default ``~/.cache/smcgen``) and the cache of
 symbolic analyses in it.
 
-The compiled closed loops (:mod:`smcgen.codegen.build`) and the results of expensive symbolic
+The compiled closed loops (:mod:`smcgen.cbuild.compiler`) and the results of expensive symbolic
 analyses (SymPy work such as the inverse-system decoupling analysis, rendered equation images) are
 kept in one folder.  smcgen loads compiled code and unpickles analysis results from it, so the
 folder, its entries and their files must be owned by the current user and not writable by others

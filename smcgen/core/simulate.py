@@ -10,7 +10,7 @@ Two executions of the same loop:
 
 * :meth:`ClosedLoop.run_reference` -- the Python reference: CasADi's evaluator runs the law's and
   the plant's symbolic functions (chunks of samples through ``mapaccum``);
-* :func:`smcgen.codegen.compiled.run_c` -- the generated C law and the generated C plant, compiled,
+* :func:`smcgen.cbuild.compiled.run_c` -- the generated C law and the generated C plant, compiled,
   the whole loop in C (called through ctypes).
 
 Both start from the same state and see the same exogenous arrays, so their trajectories can be

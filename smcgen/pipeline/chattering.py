@@ -3,7 +3,7 @@
 For every shipped law (in ``generated/``) of the registered case studies that has the structural option ``discretisation``
 (docs/implicit.md), on every verified scene that runs it, at the scene's sample period and at 5x
 and 10x it, the explicit and the implicit form run the same closed loop (the generated C,
-:func:`smcgen.codegen.compiled.run_c`) and are compared over the last half of the run (the part
+:func:`smcgen.cbuild.compiled.run_c`) and are compared over the last half of the run (the part
 after reaching; :data:`WINDOW`; a run is at most :data:`MAX_SAMPLES` samples, the first part of
 its scene):
 
@@ -22,7 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from smcgen.codegen.compiled import compiled, run_c
+from smcgen.cbuild.compiled import compiled, run_c
 from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, write_tables
 

@@ -22,9 +22,9 @@ import json
 
 import numpy as np
 
-from smcgen.codegen.build import (EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS, STRICT_FLAGS, compile_c, have, section_sizes,
-                                  symbols, tool_version)
-from smcgen.codegen.firmware import driver_sources, longest_memory
+from smcgen.cbuild.compiler import (EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS, STRICT_FLAGS, compile_c, have, section_sizes,
+                                    symbols, tool_version)
+from smcgen.cbuild.firmware import driver_sources, longest_memory
 from smcgen.codegen.generate import law_prefix
 from smcgen.core.params import SmcgenError
 

@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from smcgen.codegen.compiled import compiled, run_c
+from smcgen.cbuild.compiled import compiled, run_c
 
 ENGINES = ("c", "reference")
 

@@ -42,7 +42,8 @@ import scipy
 import sympy
 
 from smcgen import __version__
-from smcgen.codegen import build
+from smcgen.cbuild import compiler
+from smcgen.codegen import generate as _generate
 from smcgen.core.diskcache import key_digest, plant_fingerprint
 
 _PKG = Path(__file__).resolve().parent.parent  # smcgen/
@@ -92,7 +93,11 @@ def files_digest(paths) -> str:
 
 
 def _codegen_dir() -> Path:
-    return Path(build.__file__).resolve().parent
+    return Path(_generate.__file__).resolve().parent
+
+
+def _cbuild_dir() -> Path:
+    return Path(compiler.__file__).resolve().parent
 
 
 @functools.lru_cache(maxsize=None)
@@ -100,7 +105,7 @@ def versions() -> tuple:
     """The versions every section depends on: Python, smcgen, NumPy, SciPy, SymPy, CasADi, Matplotlib,
     and the C compiler's identification (command, executable, ``--version``)."""
     try:
-        cc = build.compiler_identity(build.find_compiler())
+        cc = compiler.compiler_identity(compiler.find_compiler())
     except Exception as exc:  # noqa: BLE001 - no compiler: a run then fails on its own, the key says so
         cc = f"no compiler: {exc}"
     return (platform.python_version(), __version__, np.__version__, scipy.__version__, sympy.__version__,
@@ -109,8 +114,9 @@ def versions() -> tuple:
 
 @functools.lru_cache(maxsize=None)
 def simulation_code() -> str:
-    """Digest of the code that simulates a closed loop (``smcgen.core``, ``smcgen.codegen`` and its templates)."""
-    return key_digest(tree_digest(str(CORE)), tree_digest(str(_codegen_dir())), versions())
+    """Digest of the code that simulates a closed loop (``smcgen.core``, ``smcgen.codegen`` and its templates,
+    ``smcgen.cbuild``)."""
+    return key_digest(tree_digest(str(CORE)), tree_digest(str(_codegen_dir())), tree_digest(str(_cbuild_dir())), versions())
 
 
 @functools.lru_cache(maxsize=None)

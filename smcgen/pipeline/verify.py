@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from smcgen.codegen.compiled import run_c, run_driver
+from smcgen.cbuild.compiled import run_c, run_driver
 from smcgen.core.simulate import compare
 
 from .scenes import with_law_params
