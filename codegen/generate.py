@@ -31,9 +31,10 @@ TEMPLATES = Path(__file__).parent / "templates" / "c"
 @functools.lru_cache(maxsize=None)
 def environment() -> jinja2.Environment:
     """The Jinja2 environment of the C templates (strict: an undefined name is an error), made once per
-    process (it keeps the compiled templates)."""
+    process (it keeps the compiled templates).  A bare name is one of ``templates/c/``; a namespaced one
+    (``bench/smcgen.c.jinja``, ``study/timing.c.jinja``) is found under ``templates/``."""
     return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+        loader=jinja2.FileSystemLoader([str(TEMPLATES), str(TEMPLATES.parent)]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,

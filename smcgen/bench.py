@@ -42,7 +42,7 @@ import numpy as np
 
 from smcgen.cbuild.compiler import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_compiler, tool_version
 from smcgen.cbuild.compiled import CompiledLoop, compiled, run_c
-from smcgen.codegen.generate import closed_loop_source, law_prefix, law_sources, plant_sources, ring_slots
+from smcgen.codegen.generate import closed_loop_source, environment, law_prefix, law_sources, plant_sources, ring_slots
 from smcgen.core.reproduce import host_record
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
@@ -60,123 +60,6 @@ from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
 
 PAPER_002_STEP_S = 23.1e-3  # s per control step, seed 002 (FST-SMC) Table 3
-
-_HARNESS_SMCGEN = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdlib.h>
-#include <time.h>
-#include "{prefix}.h"
-
-static double now_ns(void)
-{{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}}
-
-/* W: n x n_in doubles (row-major).  ns[r]: mean time per step of batch r.  Returns 0 or -1. */
-int bench_run(const double *W, long n, long batch, long reps, double *ns, double *checksum)
-{{
-    {prefix}_params_t p;
-    {prefix}_outputs_t out;
-    {prefix}_state_t *st = ({prefix}_state_t *)malloc(sizeof({prefix}_state_t));
-    {prefix}_inputs_t *in = ({prefix}_inputs_t *)malloc((size_t)n * sizeof({prefix}_inputs_t));
-    {real} *flat = ({real} *)in;
-    long i, r, k, idx = 0;
-    double acc = 0.0;
-    if (st == 0 || in == 0) {{
-        return -1;
-    }}
-    for (i = 0; i < n * {nw}; ++i) {{
-        flat[i] = ({real})W[i];
-    }}
-    {prefix}_params_default(&p);
-    {prefix}_init(st, &p);
-    for (r = 0; r < reps; ++r) {{
-        double t0 = now_ns();
-        for (k = 0; k < batch; ++k) {{
-            acc += (double){prefix}_step(st, &p, in + idx, &out);
-            acc += (double)out.{out0};
-            if (++idx == n) {{
-                idx = 0;
-            }}
-        }}
-        ns[r] = (now_ns() - t0) / (double)batch;
-    }}
-    *checksum = acc;
-    free(in);
-    free(st);
-    return 0;
-}}
-
-long bench_state_size(void)
-{{
-    return (long)sizeof({prefix}_state_t);
-}}
-"""
-
-_HARNESS_CASADI = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdlib.h>
-#include <time.h>
-
-#ifndef casadi_int
-#define casadi_int long long int
-#endif
-int {fname}(const double **arg, double **res, casadi_int *iw, double *w, int mem);
-int {fname}_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-
-static double now_ns(void)
-{{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}}
-
-int bench_run(const double *W, long n, long batch, long reps, double *ns, double *checksum,
-              const double *z0, const double *p)
-{{
-    casadi_int sz_arg, sz_res, sz_iw, sz_w;
-    const double **arg;
-    double **res, *w, *za, *zb, *tmp, out[{nout}];
-    casadi_int *iw;
-    long i, r, k, idx = 0;
-    double acc = 0.0;
-    {fname}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    arg = (const double **)malloc((size_t)(sz_arg > 3 ? sz_arg : 3) * sizeof(double *));
-    res = (double **)malloc((size_t)(sz_res > 2 ? sz_res : 2) * sizeof(double *));
-    iw = (casadi_int *)malloc((size_t)(sz_iw > 1 ? sz_iw : 1) * sizeof(casadi_int));
-    w = (double *)malloc((size_t)(sz_w > 1 ? sz_w : 1) * sizeof(double));
-    za = (double *)malloc((size_t)({nz} + 1) * sizeof(double));
-    zb = (double *)malloc((size_t)({nz} + 1) * sizeof(double));
-    if (!arg || !res || !iw || !w || !za || !zb) {{
-        return -1;
-    }}
-    for (i = 0; i < {nz}; ++i) {{
-        za[i] = z0[i];
-    }}
-    arg[2] = p;
-    for (r = 0; r < reps; ++r) {{
-        double t0 = now_ns();
-        for (k = 0; k < batch; ++k) {{
-            arg[0] = za;
-            arg[1] = W + idx * {nw};
-            res[0] = out;
-            res[1] = zb;
-            acc += (double){fname}(arg, res, iw, w, 0);
-            acc += out[0];
-            tmp = za; za = zb; zb = tmp;
-            if (++idx == n) {{
-                idx = 0;
-            }}
-        }}
-        ns[r] = (now_ns() - t0) / (double)batch;
-    }}
-    *checksum = acc;
-    free(arg); free(res); free(iw); free(w); free(za); free(zb);
-    return 0;
-}}
-"""
 
 
 # --- libraries ---------------------------------------------------------------------------------
@@ -220,7 +103,8 @@ def smcgen_lib(law: Law, precision: str = "double", ring_buffers: bool = True, t
     gen = law_sources(law, precision, ring_buffers=ring_buffers, defaults=defaults or None)
     prefix = law_prefix(law, precision)
     files = dict(gen.files)
-    files["bench_harness.c"] = _HARNESS_SMCGEN.format(prefix=prefix, real=precision, nw=law.nw, out0=law.outputs[0].name)
+    files["bench_harness.c"] = environment().get_template("bench/smcgen.c.jinja").render(
+        prefix=prefix, real=precision, nw=law.nw, out0=law.outputs[0].name)
     t0 = time.perf_counter()
     path = compile_shared(files, f"bench_{prefix}{tag}")
     dt = time.perf_counter() - t0
@@ -240,7 +124,8 @@ def casadi_lib(law: Law, values=None) -> StepLib:
     cg.add(f)
     src = cg.dump()
     files = {fname + ".c": src,
-             "bench_harness.c": _HARNESS_CASADI.format(fname=fname, nz=max(law.nz, 1), nw=law.nw, nout=max(law.nout, 1))}
+             "bench_harness.c": environment().get_template("bench/casadi.c.jinja").render(
+                 fname=fname, nz=max(law.nz, 1), nw=law.nw, nout=max(law.nout, 1))}
     t0 = time.perf_counter()
     path = compile_shared(files, f"bench_casadi_{fname}", strict=False)
     dt = time.perf_counter() - t0

@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from smcgen.cases.fomr.study import CASE, criteria, decoupling_demo, make_case
+from smcgen.cases.fomr.study import CASE, criteria, decoupling_demo, make_case, timing
 from smcgen.laws.blocks.estimators import hermite_type, mfnn_forward
 from smcgen.laws.fomr.fst_smc import FSTSMC, FSTSMCRetuned
 from smcgen.laws.fomr.tsmc import TSMC
@@ -350,3 +350,13 @@ def test_mfnn_box_never_acts_on_the_case_study_scenes():
     """The box is a guard, not a change of the law on its scenes: with and without it Case 1 is identical."""
     runs = [make_case("case1")(CASE.law("fomr_fst_smc", **opt)).truncated(4000).run_reference() for opt in ({}, {"mfnn_box": None})]
     assert np.array_equal(runs[0].out, runs[1].out) and np.array_equal(runs[0].x, runs[1].x)
+
+
+def test_table3_timing_harness_times_every_step_of_the_generated_law():
+    law = CASE.law("fomr_tsmc")
+    values = law.resolve()
+    W = np.zeros((40, len(law.inputs)))
+    c_ns, py = timing(law, values, W, repeats=2, py_steps=5)
+    assert c_ns.shape == (80,) and py.shape == (5,)  # one figure per step and repeat: the template's loop ran N times
+    assert np.all(np.isfinite(c_ns)) and np.all(c_ns >= 0) and c_ns.mean() > 0
+    assert np.all(py > 0)

@@ -57,7 +57,7 @@ import ctypes
 import time
 from smcgen.cbuild.compiler import compile_shared
 from smcgen.cbuild.compiled import run_c
-from smcgen.codegen.generate import law_prefix, law_sources
+from smcgen.codegen.generate import environment, law_prefix, law_sources
 from smcgen.pipeline.plots import time_panels, tuning_convergence
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.decoupling import analyse_decoupling, prove_nonsingular
@@ -318,34 +318,8 @@ def hermite_learning_rate_table(runs=None) -> Table:
 def timing(law, values, W: np.ndarray, repeats: int = 20, py_steps: int = 2000):
     """Per-step time of the generated C law (clock_gettime around each step) and the Python reference."""
     pre = law_prefix(law)
-    fill = "\n".join(f"        in.{s.name} = W[k * {len(law.inputs)} + {i}];" for i, s in enumerate(law.inputs))
-    pset = "\n".join(f"    p.{n} = P[{i}];" for i, n in enumerate(law.params.names))
-    harness = f"""#include <time.h>
-#include "{pre}.h"
-int smcgen_timing(const double *W, long N, const double *P, double *ns)
-{{
-    {pre}_params_t p;
-    {pre}_state_t st;
-    {pre}_inputs_t in;
-    {pre}_outputs_t out;
-    struct timespec a, b;
-    {pre}_status_t rc;
-    long k;
-    int bad = 0;
-    {pre}_params_default(&p);
-{pset}
-    {pre}_init(&st, &p);
-    for (k = 0; k < N; ++k) {{
-{fill}
-        clock_gettime(CLOCK_MONOTONIC, &a);
-        rc = {pre}_step(&st, &p, &in, &out);
-        clock_gettime(CLOCK_MONOTONIC, &b);
-        bad |= rc != {pre.upper()}_STATUS_OK;
-        ns[k] = (double)(b.tv_sec - a.tv_sec) * 1e9 + (double)(b.tv_nsec - a.tv_nsec);
-    }}
-    return bad;
-}}
-"""
+    harness = environment().get_template("study/timing.c.jinja").render(
+        pre=pre, inputs=[s.name for s in law.inputs], params=list(law.params.names))
     files = dict(law_sources(law).files)
     files["timing.c"] = harness
     lib = ctypes.CDLL(str(compile_shared(files, f"timing_{law.name}", extra_flags=["-D_POSIX_C_SOURCE=199309L"])))
