@@ -25,7 +25,7 @@ import numpy as np
 from smcgen.cbuild.compiler import (EXACT_FLAGS, FLOAT_FLAGS, M4F_CC, M4F_FLAGS, STRICT_FLAGS, compile_c, have, section_sizes,
                                     symbols, tool_version)
 from smcgen.cbuild.firmware import driver_sources, longest_memory
-from smcgen.codegen.generate import law_prefix
+from smcgen.codegen.generate import environment, law_prefix
 from smcgen.core.params import SmcgenError
 
 from .generate import generated_laws, law_files, law_of, law_operations
@@ -56,9 +56,7 @@ BUDGET_REASONS = {
 
 
 def _probe(prefix: str) -> str:
-    return (f'#include "{prefix}.h"\n'
-            f"const unsigned char smcgen_sizeof_state[sizeof({prefix}_state_t)] = {{0}};\n"
-            f"const unsigned char smcgen_sizeof_params[sizeof({prefix}_params_t)] = {{0}};\n")
+    return environment().get_template("resources/sizeof.c.jinja").render(prefix=prefix)
 
 
 def _struct_sizes(cc: str, flags, files: dict, prefix: str) -> dict:
