@@ -43,6 +43,7 @@ import numpy as np
 from smcgen.codegen.build import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_compiler, tool_version
 from smcgen.codegen.compiled import CompiledLoop, compiled, run_c
 from smcgen.codegen.generate import closed_loop_source, law_prefix, law_sources, plant_sources, ring_slots
+from smcgen.core.benchmark import CaseBenchmark, LawEdit
 from smcgen.core.reproduce import host_record
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
@@ -58,8 +59,6 @@ from smcgen.pipeline.params import command_law, law_overrides, parse_sets
 from smcgen.pipeline.registry import all_cases, command_cases, find_law, get_case, is_bundled
 from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
-
-PAPER_002_STEP_S = 23.1e-3  # s per control step, seed 002 (FST-SMC) Table 3
 
 _HARNESS_SMCGEN = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -434,32 +433,57 @@ def scaling_soe(orders=(0.3, 0.5, 0.9, -0.5), Ls=(100, 1000, 10000, None), n: in
     return rows
 
 
-SOE_LAWS = (("gtestd", None), ("pda", "pda_afsta_fontsm"))  # (case, law key; None: the case's proposed law)
+def case_benchmark(case) -> CaseBenchmark:
+    """What ``case`` declares for the bench (its ``benchmark`` attribute; an empty declaration when it has none)."""
+    bench = getattr(case, "benchmark", None)
+    if bench is None:
+        return CaseBenchmark()
+    if not isinstance(bench, CaseBenchmark):
+        raise SmcgenError(f"case study {case.key}: benchmark = {bench!r} violates benchmark a "
+                          "smcgen.core.benchmark.CaseBenchmark or None")
+    return bench
 
 
-def soe_law_rows(quick: bool = False, laws=SOE_LAWS) -> list[dict]:
-    """Laws whose fractional operators are GL by default, with the SOE-GL operator instead
-    (infinite memory and the law's window ``L``) beside the default: ns per step (double, float,
-    CasADi C), the law's state bytes, and, for a law with one fractional surface (option ``phi``),
-    the operator's own state (``sizeof(state_t)`` of the :class:`FractionalProbe` with the same
-    order and operator: the operator's state plus one held output)."""
+def declared_law(case, key: str | None) -> str:
+    """The law key a declaration of ``case`` names (``None``: the case's proposed law)."""
+    if key is not None:
+        return case.entry(key).key
+    entry = next((e for e in case.law_entries() if e.proposed), None)
+    if entry is None:
+        raise SmcgenError(f"case study {case.key}: its benchmark declaration names the proposed law, but no law is proposed")
+    return entry.key
+
+
+def soe_laws(cases=None) -> list[tuple[str, str]]:
+    """``(case key, law key)`` of every law the case studies (default: the registered ones) declare
+    for the SOE-GL rows (:class:`smcgen.core.benchmark.SOELaw`), in case order."""
+    cases = all_cases() if cases is None else cases
+    return [(c.key, declared_law(c, s.law)) for c in cases.values() for s in case_benchmark(c).soe_laws]
+
+
+def soe_law_rows(quick: bool = False, laws=None) -> list[dict]:
+    """Laws whose fractional operators are GL by default (``laws``: ``(case key, law key)``, default
+    :func:`soe_laws`), with the SOE-GL operator instead (infinite memory and the law's window ``L``)
+    beside the default: ns per step (double, float, CasADi C), the law's state bytes, and, for a law
+    with one fractional operator (its :class:`~smcgen.core.benchmark.SOELaw` gives one order), the
+    operator's own state (``sizeof(state_t)`` of the :class:`FractionalProbe` with the same order and
+    operator: the operator's state plus one held output)."""
     rows = []
-    for case_key, key in laws:
+    for case_key, key in (soe_laws() if laws is None else laws):
         case = get_case(case_key)
-        entry = next(e for e in case.law_entries() if e.proposed) if key is None else case.entry(key)
+        entry = case.entry(key)
+        decl = next(s for s in case_benchmark(case).soe_laws if declared_law(case, s.law) == key)
         for label, spec in (("gl", "gl"), ("soe_infinite", SOE(memory="infinite")), ("soe_window", SOE(memory="window"))):
             e = dc_replace(entry, factory=functools.partial(entry.factory, fractional=spec))
             r = bench_law(case, e, quick, python=False)
             law = e.factory()
             L = int(law.options["L"])
             r.update({"operator": label, "L": L})
-            if "phi" in law.options:
-                order = float(law.options["phi"])
-                probe = FractionalProbe(law.Ts, order=order, L=L, fractional=spec)
-                r.update({"order": order, "operator_state_bytes": smcgen_lib(probe, "double", tag=f"_state_{label}").state_bytes})
+            orders = [float(a) for a in decl.orders(law)]
+            if len(orders) == 1:
+                probe = FractionalProbe(law.Ts, order=orders[0], L=L, fractional=spec)
+                r.update({"order": orders[0], "operator_state_bytes": smcgen_lib(probe, "double", tag=f"_state_{label}").state_bytes})
             if label != "gl":
-                orders = [float(law.options["phi"])] if "phi" in law.options else \
-                    [float(law.options["lambda1"]), float(law.options["lambda2"]) - 1.0]  # D^lambda1, D^(lambda2 - 1) (Eq. 7)
                 fits = [soe_fit(a, spec.J0, L if spec.memory == "window" else None, spec.tol, spec.horizon, spec.M_max) for a in orders]
                 r.update({"M": max(f.M for f in fits), "J0": spec.J0, "tol": spec.tol, "memory": spec.memory})
             rows.append(r)
@@ -535,22 +559,28 @@ def repo_root() -> Path | None:
     return root if (root / ".git").exists() and (root / "pyproject.toml").is_file() else None
 
 
-# The edit of "one law edited": the derivative gain default of one bundled law (the seed-000 PID; the
-# re-tuned PID declares its own), applied to the fresh clone between the warm run and the third run.
-LAW_EDIT = ("laws/gtestd/pid.py", 'Param("K_td", -0.05, unit="rad s/K", doc="derivative gain", ',
-            'Param("K_td", -0.06, unit="rad s/K", doc="derivative gain", ')
+def law_edit(cases=None) -> LawEdit | None:
+    """The edit of "one law edited": the first :class:`~smcgen.core.benchmark.LawEdit` the case studies
+    (default: the registered ones) declare, applied to the fresh clone between the warm run and the third run."""
+    cases = all_cases() if cases is None else cases
+    return next((b.law_edit for c in cases.values() if (b := case_benchmark(c)).law_edit is not None), None)
+
+
 RUN_LABELS = ("cold_cache", "warm_cache", "law_edited")
 
 
 def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
     """``smcgen run`` end to end in a new process: cold caches (empty ``SMCGEN_CACHE`` and matplotlib
     cache), then a rerun with nothing changed (every section reused from the result cache), then, in a
-    fresh clone, a rerun after editing one law's gain default (:data:`LAW_EDIT`: only that law's
-    sections are computed).  With ``fresh_clone`` (and a git work tree), in a fresh
+    fresh clone, a rerun after editing one law's gain default (:func:`law_edit`: only that law's
+    sections are computed; no such run when no case declares an edit).  With ``fresh_clone`` (and a git work tree), in a fresh
     ``git clone`` of the committed HEAD with its own virtual environment (``pip install -e`` of the
     clone and its ``smcgen`` script, as the README's quick start; the installation is timed apart), so the run sees exactly what a new user sees; otherwise with this
     interpreter.  Each run: :func:`measured_run` figures and the per-case wall times of the report."""
     res: dict = {"load_before": os.getloadavg(), "machine": machine()}
+    edit = law_edit()
+    if edit is not None:
+        res["law_edit"] = {"law": edit.law, "path": edit.path, "param": edit.param, "before": edit.before, "after": edit.after}
     with tempfile.TemporaryDirectory(prefix="smcgen-bench-run-") as tmp:
         tmp = Path(tmp)
         root = repo_root()
@@ -574,13 +604,14 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
         env.pop("SMCGEN_PROFILE", None)
         for label in RUN_LABELS:
             if label == "law_edited":
-                if not cwd:  # the edit is made to a clone, never to this working tree
+                if not cwd or edit is None:  # the edit is made to a clone, never to this working tree
                     continue
-                path = Path(cwd) / LAW_EDIT[0]
-                text = path.read_text()
-                if LAW_EDIT[1] not in text:
-                    raise SmcgenError(f"bench run: {LAW_EDIT[0]} no longer contains {LAW_EDIT[1]!r}; update smcgen.bench.LAW_EDIT")
-                path.write_text(text.replace(LAW_EDIT[1], LAW_EDIT[2]))
+                path = Path(cwd) / edit.path
+                text = path.read_text() if path.is_file() else ""
+                if text.count(edit.old) != 1:
+                    raise SmcgenError(f"bench run: {edit.path} contains {edit.old!r} {text.count(edit.old)} times, not once; "
+                                      f"update the LawEdit of law {edit.law}")
+                path.write_text(text.replace(edit.old, edit.new))
             out = str(tmp / "report") if fresh_clone else out_dir
             cmd = [str(Path(py).parent / "smcgen")] if cwd else [py, "-m", "smcgen"]
             r = measured_run(cmd + ["run", "--out", out, "--quiet"], env, cwd)
@@ -724,28 +755,71 @@ def _period(Ts: float) -> str:
     return f"{Ts * 1e3:g} ms" if Ts >= 1e-3 else f"{Ts * 1e6:g} us"
 
 
+def _registered_benchmarks() -> dict[str, tuple]:
+    """``{case key: (case, its CaseBenchmark)}`` of the registered case studies."""
+    return {k: (c, case_benchmark(c)) for k, c in all_cases().items()}
+
+
+def _step_figure(benches: dict, row: dict):
+    """The paper's step time declared for the law of a result ``row`` (None: none)."""
+    case, bench = benches.get(row["case"], (None, CaseBenchmark()))
+    fig = bench.step_time
+    if fig is None or declared_law(case, fig.law) != row["law"]:
+        return None
+    return fig
+
+
+def _and(names: list[str]) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _no_time_sentence(papers: list[str]) -> str:
+    """The papers that report no computation time, in one sentence (``Ref. 1 and Ref. 2`` names sharing
+    their first word are said once: ``Refs. 1 and 2``)."""
+    if len(papers) == 1:
+        return f"{papers[0]} reports no computation time, so its step is set against its own sample period only."
+    heads = {p.split(" ", 1)[0] for p in papers}
+    if len(heads) == 1 and all(" " in p for p in papers):
+        head = heads.pop()
+        head = head[:-1] + "s." if head.endswith(".") else head + "s"
+        names = f"{head} {_and([p.split(' ', 1)[1] for p in papers])}"
+    else:
+        names = _and(papers)
+    return f"{names} report no computation time, so their steps are set against their own sample periods only."
+
+
 def targets(laws: list[dict]) -> list[str]:
     """Markdown lines: each proposed law's step against the 1 us target and against its own sample period.
 
-    Only seed 002 reports a computation time (Table 3, :data:`PAPER_002_STEP_S`), so only its law is
-    also set against that figure.
+    A law whose case study declares the computation time its paper reports
+    (:class:`smcgen.core.benchmark.StepTimeFigure`) is also set against that figure; the papers of the
+    other case studies (as their declarations name them) are said to report none.
     """
     prop = [r for r in laws if r["proposed"]]
     if not prop:
         return []
+    benches = _registered_benchmarks()
     out = ["Proposed laws against the 1 us target and against their own sample periods:", ""]
+    without: list[str] = []
     for r in prop:
         d, f = r["ns_smcgen_double"], r["ns_smcgen_float"]
         line = (f"* {r['label']} (`{r['law']}`, Ts = {_period(r['Ts'])}, memory L = {_f(r['memory_L'])}): {d:.0f} ns per step "
                 f"(double), {f:.0f} ns (float), {'within' if d <= 1000 else 'above'} the 1 us target; "
                 f"{_pct(d * 1e-9 / r['Ts'])} % of its {_period(r['Ts'])} sample period.")
-        if r["case"] == "fomr":
-            line += (f" Seed 002 Table 3 reports an average consuming time of {PAPER_002_STEP_S * 1e3:.1f} ms per control step "
-                     "for this method on the robot's 2.59 GHz PC (100 experiments; what the time covers is not stated); the "
-                     f"generated step is {d * 1e-9 / PAPER_002_STEP_S:.1e} of that.")
+        fig = _step_figure(benches, r)
+        if fig is not None:
+            line += (f" {fig.where} reports {fig.quantity} of {fig.seconds * 1e3:.1f} ms per control step"
+                     + (f" {fig.conditions}" if fig.conditions else "")
+                     + f"; the generated step is {d * 1e-9 / fig.seconds:.1e} of that.")
+        else:
+            paper = benches.get(r["case"], (None, CaseBenchmark()))[1].paper
+            if paper and paper not in without:
+                without.append(paper)
         out.append(line)
     out.append("")
-    out.append("Seeds 000 and 001 report no computation time, so their steps are set against their own sample periods only.")
+    if without:
+        out.append(_no_time_sentence(without))
     slow = [r for r in prop if r["ns_smcgen_float"] > 1000 >= r["ns_smcgen_double"]]
     if slow:
         out.append("In float, " + ", ".join(f"`{r['law']}` ({r['ns_smcgen_float']:.0f} ns)" for r in slow)
@@ -754,13 +828,17 @@ def targets(laws: list[dict]) -> list[str]:
     return out
 
 
-PID_LAWS = ("gtestd_pid", "gtestd_pid_retuned")
-FONTSM_LAWS = ("pda_afsta_fontsm", "pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm")
+def _kib(n: int) -> str:
+    return f"{n // 1024} KB" if n % 1024 == 0 else f"{n} B"
 
 
 def perf_targets(res: dict) -> list[dict]:
     """The performance targets against this run's figures: ``{"target", "measured", "met"}`` with
-    ``met`` None when the run did not measure it (a section left out)."""
+    ``met`` None when the run did not measure it (a section left out).
+
+    The ``smcgen run`` targets are the tool's own; then the goals the registered case studies declare
+    (:class:`smcgen.core.benchmark.CaseBenchmark`): every ratio goal, every operator goal, every
+    float goal, each kind in case order."""
     out = []
 
     def add(target, measured, met):
@@ -789,24 +867,31 @@ def perf_targets(res: dict) -> list[dict]:
     else:
         add("`smcgen run`, one law's gain default edited: wall <= 15 s", "not measured (section run in a fresh clone)", None)
     laws = {r["law"]: r for r in res.get("laws") or []}
-    pid = [laws[k] for k in PID_LAWS if k in laws]
-    add("PID laws <= 1.0 x CasADi's C", ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in pid) or "not measured",
-        all(r["ratio_smcgen_casadi"] <= 1.0 for r in pid) if pid else None)
-    fontsm = [laws[k] for k in FONTSM_LAWS if k in laws]
-    add("PDA FONTSM laws (GL, L = 200) <= 0.3 x CasADi's C",
-        ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in fontsm) or "not measured",
-        all(r["ratio_smcgen_casadi"] <= 0.3 for r in fontsm) if fontsm else None)
+    benches = list(_registered_benchmarks().values())
+    for _, bench in benches:
+        for g in bench.ratio_goals:
+            got = [laws[k] for k in g.laws if k in laws]
+            add(f"{g.title} <= {g.ratio:.1f} x CasADi's C",
+                ", ".join(f"`{r['law']}` {r['ratio_smcgen_casadi']:.2f}" for r in got) or "not measured",
+                all(r["ratio_smcgen_casadi"] <= g.ratio for r in got) if got else None)
     soe = {(r["law"], r["operator"]): r for r in res.get("soe_laws") or []}
-    prop = next((r for (k, op), r in soe.items() if k.startswith("gtestd") and op == "soe_infinite"), None)
-    if prop:
-        add("seed 000 proposed law with the SOE surface: <= 60 ns per step with fractional state <= 1 KB",
-            f"{prop['ns_smcgen_double']:.1f} ns (infinite memory, M = {prop.get('M')}), operator state "
-            f"{prop.get('operator_state_bytes')} B", prop["ns_smcgen_double"] <= 60.0 and (prop.get("operator_state_bytes") or 1e9) <= 1024)
-    else:
-        add("seed 000 proposed law with the SOE surface: <= 60 ns per step with fractional state <= 1 KB", "not measured (section soe)", None)
-    fst = laws.get("fomr_fst_smc")
-    add("`fomr_fst_smc` float step <= double step", f"float {fst['ns_smcgen_float']:.0f} ns, double {fst['ns_smcgen_double']:.0f} ns"
-        if fst else "not measured", fst["ns_smcgen_float"] <= fst["ns_smcgen_double"] if fst else None)
+    for case, bench in benches:
+        for g in bench.operator_goals:
+            target = (f"{g.title} with the SOE surface: <= {g.max_ns:g} ns per step with fractional state "
+                      f"<= {_kib(g.max_state_bytes)}")
+            r = soe.get((declared_law(case, g.law), "soe_infinite"))
+            if r:
+                add(target, f"{r['ns_smcgen_double']:.1f} ns (infinite memory, M = {r.get('M')}), operator state "
+                    f"{r.get('operator_state_bytes')} B",
+                    r["ns_smcgen_double"] <= g.max_ns and (r.get("operator_state_bytes") or 1e9) <= g.max_state_bytes)
+            else:
+                add(target, "not measured (section soe)", None)
+    for _, bench in benches:
+        for key in bench.float_goals:
+            r = laws.get(key)
+            add(f"`{key}` float step <= double step",
+                f"float {r['ns_smcgen_float']:.0f} ns, double {r['ns_smcgen_double']:.0f} ns" if r else "not measured",
+                r["ns_smcgen_float"] <= r["ns_smcgen_double"] if r else None)
     return out
 
 
@@ -926,9 +1011,14 @@ def markdown(res: dict) -> str:
                  if rw.get("fresh_clone") else "this installation")
         if rw.get("machine"):
             where += f", on {rw['machine']['cpu']} ({rw['machine']['cores']} cores)"
+        edit = rw.get("law_edit")
+        if edit is None:  # a run recorded before the edit was part of its record
+            decl = law_edit()
+            edit = decl and {"law": decl.law, "path": decl.path, "param": decl.param, "before": decl.before, "after": decl.after}
+        edited = (f"one law edited: the gain default of `{edit['law']}`'s {edit['param']} ({edit['before']} -> {edit['after']}, "
+                  f"`{edit['path']}`) changed in the clone, then run again" if edit else "no law edited (no case declares an edit)")
         out += [f"`smcgen run` end to end (all case studies) in {where}; cold: empty SMCGEN_CACHE and matplotlib cache; "
-                "nothing changed: the same caches again; one law edited: the gain default "
-                f"of `gtestd_pid`'s K_td (-0.05 -> -0.06, `{LAW_EDIT[0]}`) changed in the clone, then run again. "
+                f"nothing changed: the same caches again; {edited}. "
                 f"Load average before {rw['load_before'][0]:.2f}, after {rw['load_after'][0]:.2f}. "
                 "Memory: peak of the summed PSS of the process tree (shared pages counted once), peak summed RSS, largest "
                 "single process. Sections: computed / reused from the result cache.", "",
@@ -997,8 +1087,7 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
             for r in res["soe"]:
                 say(f"  SOE alpha={r['order']:<4} L={r['L']!s:<6} M={r['M']:<3} err {r['out_err_max']:.1e}  {r['ns_soe']:7.1f} ns  "
                     f"state {r['state_bytes']} B")
-        chosen = [(c, k) for c, k in SOE_LAWS if c in cases
-                  and (not laws or (k or next(e.key for e in cases[c].law_entries() if e.proposed)) in laws)]
+        chosen = [(c, k) for c, k in soe_laws(cases) if not laws or k in laws]
         res["soe_laws"] = soe_law_rows(quick, chosen) if chosen else []
         for r in res["soe_laws"]:
             say(f"  {r['law']:<36} {r['operator']:<13} {r['ns_smcgen_double']:7.1f} ns  ratio {r['ratio_smcgen_casadi']:.2f}  "

@@ -52,6 +52,7 @@ from smcgen.models.fomr_single_track import FOMRSingleTrack
 from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
+from .bench import BENCHMARK
 from smcgen.laws.fomr.common import InverseSystemDemo
 import ctypes
 import time
@@ -161,6 +162,7 @@ class FOMRCase(CaseStudy):
     title = "Four-wheel omnidirectional mobile robot, lateral control (seed 002)"
     tuning_cost = "mae"  # Tables 2 and 4: Max, Average (= mean |e|), ISD; the Average of yaw rate and sideslip
     tuned_dir = Path(__file__).resolve().parent / "tuned"
+    benchmark = BENCHMARK  # the paper's figures and the goals of smcgen bench (bench.py)
     paper = "seed 002: decoupled fractional super-twisting SMC with MFNN disturbance estimator for a FOMR"
 
     def plants(self):

@@ -39,6 +39,7 @@ from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
 
 from . import readings
+from .bench import BENCHMARK
 
 TS = 2e-5  # s, law sample time (paper-faithful mode)
 SOE_VARIANTS = (("_soe_inf", SOE(memory="infinite")), ("_soe_win", SOE(memory="window")))  # (scene suffix, operator)
@@ -126,6 +127,7 @@ class GTESTDCase(CaseStudy):
     title = "Quartz-lamp ground thermal test device (seed 000)"
     tuning_cost = "mae"  # Table 5 reports MSE and MAE; its MSE column is inconsistent (docs/equations.md#s000-table5-mse)
     tuned_dir = Path(__file__).resolve().parent / "tuned"
+    benchmark = BENCHMARK  # the paper's figures and the goals of smcgen bench (bench.py)
     paper = ("Lv et al., Adaptive Neural Network Global Fractional Order Fast Terminal Sliding Mode "
              "Model-Free Intelligent PID Control for Hypersonic Vehicle's Ground Thermal Environment, Aerospace 2023")
 

@@ -83,6 +83,7 @@ from smcgen.pipeline.plots import time_panels, tuning_convergence
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
+from .bench import BENCHMARK
 from smcgen.codegen.compiled import run_c
 
 SWEEP_FILE = Path(__file__).with_name("plant_readings.json")
@@ -634,6 +635,7 @@ class PDACase(CaseStudy):
     title = "Piezoelectric displacement amplifier (seed 001)"
     tuning_cost = "rmse"  # Table 2 and the scene reductions are RMSE (with AAE, MAX)
     tuned_dir = Path(__file__).resolve().parent / "tuned"
+    benchmark = BENCHMARK  # the paper's figures and the goals of smcgen bench (bench.py)
     paper = ("Song et al., Time-delay control scheme with adaptive fixed-time convergent super-twisting "
              "fractional-order nonsingular terminal sliding mode for piezoelectric displacement amplifier")
 

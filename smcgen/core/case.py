@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
+from smcgen.core.benchmark import CaseBenchmark
 from smcgen.core.law import CheckResult, Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
@@ -149,6 +150,9 @@ class CaseStudy:
         Default metric of ``smcgen tune`` on this case's scenes (the metric its paper reports).
     tuned_dir : Path or None
         Folder of the committed tuning results ``<law key>.json`` (:meth:`tuned_parameters`).
+    benchmark : CaseBenchmark or None
+        The paper's figures and the performance goals ``smcgen bench`` sets the case's laws against
+        (:mod:`smcgen.core.benchmark`; None: none).
     """
 
     key: str = ""
@@ -157,6 +161,7 @@ class CaseStudy:
     order: int = 100
     tuning_cost: str = "mae"
     tuned_dir: Path | None = None
+    benchmark: CaseBenchmark | None = None
 
     # --- to be written by a case study --------------------------------------------------------
     def plants(self) -> list[Plant]:

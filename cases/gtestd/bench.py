@@ -1,0 +1,17 @@
+"""What seed 000's case study brings to ``smcgen bench``: its goals and the law the run timing edits.
+
+The paper reports no computation time.
+"""
+from smcgen.core.benchmark import CaseBenchmark, LawEdit, OperatorGoal, RatioGoal, SOELaw
+
+__all__ = ["BENCHMARK"]
+
+BENCHMARK = CaseBenchmark(
+    paper="Seed 000",
+    # the proposed law's surface D^lambda1 and its D^(lambda2 - 1) (Eq. 7)
+    soe_laws=(SOELaw(lambda law: (float(law.options["lambda1"]), float(law.options["lambda2"]) - 1.0)),),
+    ratio_goals=(RatioGoal("PID laws", ("gtestd_pid", "gtestd_pid_retuned"), 1.0),),
+    operator_goals=(OperatorGoal("seed 000 proposed law", 60.0, 1024),),
+    # the seed-000 PID's derivative gain (the re-tuned PID declares its own)
+    law_edit=LawEdit("gtestd_pid", "laws/gtestd/pid.py", "K_td", "-0.05", "-0.06"),
+)

@@ -1,0 +1,14 @@
+"""What seed 001's case study brings to ``smcgen bench``: its goals.
+
+The paper reports no computation time.
+"""
+from smcgen.core.benchmark import CaseBenchmark, RatioGoal, SOELaw
+
+__all__ = ["BENCHMARK"]
+
+BENCHMARK = CaseBenchmark(
+    paper="Seed 001",
+    soe_laws=(SOELaw(lambda law: (float(law.options["phi"]),), "pda_afsta_fontsm"),),  # the FONTSM surface D^phi
+    ratio_goals=(RatioGoal("PDA FONTSM laws (GL, L = 200)",
+                           ("pda_afsta_fontsm", "pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm"), 0.3),),
+)
