@@ -23,9 +23,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +34,8 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.tables import dump_json
 from smcgen.pipeline.params import add_arguments as add_param_arguments
 from smcgen.pipeline.params import command_law, law_overrides, parse_sets
-from smcgen.pipeline.registry import all_cases, call_with_models, find_scenario, get_case, user_model_sources
+from smcgen.pipeline.executors import open_executor
+from smcgen.pipeline.registry import all_cases, find_scenario, get_case
 from smcgen.pipeline.scenes import with_law_params
 
 METRICS = ("mae", "rmse", "max_abs", "final_mae", "u_rms")
@@ -162,17 +161,11 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
     base = _base(spec)  # also validates the names and compiles once before forking
     samples = draw_samples(spec, len(base.plant.params), base.plant.nx)
     t0 = time.perf_counter()
-    if scheduler:
-        rows, backend, nw = _run_dask(spec, samples, scheduler)
-    else:
-        nw = max(1, int(workers or os.cpu_count() or 1))
-        if nw == 1:
-            rows, backend = run_chunk(spec, samples), "serial"
-        else:
-            backend = "processes"
-            with ProcessPoolExecutor(max_workers=nw) as ex:
-                futs = [ex.submit(run_chunk, spec, ch) for ch in _chunks(samples, 4 * nw)]
-                rows = [r for f in futs for r in f.result()]
+    with open_executor(workers, scheduler, "sweep --scheduler") as ex:
+        backend, nw = ex.name, ex.workers
+        chunks = [samples] if nw == 1 else _chunks(samples, 4 * nw)
+        futs = [ex.submit(run_chunk, spec, ch) for ch in chunks]
+        rows = [r for f in futs for r in f.result()]
     wall = time.perf_counter() - t0
     rows.sort(key=lambda r: r["index"])
     for r, s in zip(rows, samples):
@@ -180,31 +173,6 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
         r.update({f"scale_{n}": v for n, v in zip(base.plant.params.names, s["param_scale"])})
     return {"spec": spec.__dict__, "backend": backend, "workers": nw, "wall_s": wall, "samples_per_sim": base.N,
             "sims_per_s": spec.n / wall if wall > 0 else float("inf"), "rows": rows, "summary": summarise(rows)}
-
-
-def _run_dask(spec, samples, scheduler):
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError:
-        raise SmcgenError("sweep --scheduler needs dask.distributed: pip install 'smcgen[dask]'") from None
-    cluster = None
-    if scheduler == "local":
-        cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
-        nw = max(1, len(client.scheduler_info().get("workers", {})))
-        chunks = _chunks(samples, 4 * nw)
-        models = user_model_sources()  # the workers load the client's model files from these
-        futs = client.map(call_with_models, [models] * len(chunks), [run_chunk] * len(chunks), [spec] * len(chunks), chunks,
-                          pure=False)
-        rows = [r for part in client.gather(futs) for r in part]
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    return rows, "dask", nw
 
 
 def summarise(rows: list[dict]) -> dict:

@@ -78,13 +78,11 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
 import platform
 import re
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import version
 from pathlib import Path
@@ -102,7 +100,8 @@ from smcgen.core.tables import dump_json, fmt
 from smcgen.core.util import did_you_mean
 from smcgen.pipeline.generate import failure_text
 from smcgen.pipeline.plots import FINITE_COST, best_so_far, convergence_plot
-from smcgen.pipeline.registry import all_cases, call_with_models, find_law, find_scenario, get_case, user_model_sources
+from smcgen.pipeline.executors import open_executor
+from smcgen.pipeline.registry import all_cases, find_law, find_scenario, get_case
 from smcgen.sweep import SweepSpec, _perturbed, draw_samples
 
 METRICS = {
@@ -568,66 +567,6 @@ def _simulate_task(task) -> dict:
             "draw_costs": draw_costs if len(draw_costs) > 1 else None, "runs": per_draw[j]}
 
 
-# --- backends -----------------------------------------------------------------------------------------
-class _Serial:
-    name, workers = "serial", 1
-
-    def map(self, fn, items):
-        return [fn(it) for it in items]
-
-    def close(self):
-        pass
-
-
-class _Pool:
-    name = "processes"
-
-    def __init__(self, workers: int):
-        self.workers = workers
-        ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
-        self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-
-    def map(self, fn, items):
-        return list(self.ex.map(fn, items))
-
-    def close(self):
-        self.ex.shutdown(wait=True, cancel_futures=True)
-
-
-class _Dask:
-    name = "dask"
-
-    def __init__(self, scheduler: str):
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:
-            raise SmcgenError("tune --scheduler needs dask.distributed: pip install 'smcgen[dask]'") from None
-        self.cluster = None
-        if scheduler == "local":
-            self.cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            self.client = Client(scheduler)
-        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
-
-    def map(self, fn, items):
-        items = list(items)
-        models = user_model_sources()  # the workers load the client's model files from these
-        return self.client.gather(self.client.map(call_with_models, [models] * len(items), [fn] * len(items), items, pure=False))
-
-    def close(self):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
-
-
-def _backend(workers: int | None, scheduler: str | None):
-    if scheduler:
-        return _Dask(scheduler)
-    nw = max(1, int(workers or os.cpu_count() or 1))
-    return _Serial() if nw == 1 else _Pool(nw)
-
-
 class _PrivateRandom:
     """Runs the optimiser on its own copy of numpy's global generator (seeded once), so nothing
     else in the process can change its draws and it changes no one else's."""
@@ -697,101 +636,20 @@ def tune(spec: TuneSpec, workers: int | None = None, scheduler: str | None = Non
     find_law(spec.law)
     loops = _loops_of(spec)
     law, start = loops[0][1].law, dict(loops[0][1].values)
-    unames = [s.name for s in law.outputs[: law.n_control]]
-    for name, _ in spec.cost.peak:
-        if name not in unames:
-            raise SmcgenError(f"tune: --peak {name}: {law.name} has no control output {name!r}{did_you_mean(name, unames)}; "
-                              f"controls: {', '.join(unames)}")
-    if not law.error_signals:
-        raise SmcgenError(f"tune: law {law.name} declares no tracking error output (Law.tracking_errors)")
+    _check_cost_outputs(spec, law)
     dims, skipped = search_space(law, start, spec.tune, spec.bounds)
-    n = len(dims)
-    popsize = int(spec.popsize or 4 + int(3 * math.log(n)))
+    popsize = int(spec.popsize or 4 + int(3 * math.log(len(dims))))
     t_setup = time.perf_counter()
     _context(spec)  # compile in the driver before any worker starts
-    history: list[dict] = []
-    best: dict | None = None
-    evaluations = 0
-    proposals_max = PROPOSALS_PER_BUDGET * int(spec.budget)
     bar = _progress_bar(int(spec.budget), progress)
-    backend = _backend(workers, scheduler)
-    t_eval = 0.0
-    loops_run = 0
-    samples = sum(cl.N for _, cl in loops) * max(1, int(spec.robust))
-    rng = _PrivateRandom(spec.seed)
-
-    def evaluate(batch: list[dict], generation: int) -> list[float | None]:
-        """Check, then simulate the admissible ones within the budget; returns the costs in order
-        (None: admissible but beyond the budget, not simulated)."""
-        nonlocal evaluations, best, t_eval, loops_run
-        t0 = time.perf_counter()
-        reasons = backend.map(_check_task, [(spec, v) for v in batch])
-        room = int(spec.budget) - evaluations
-        sim_idx = [i for i, r in enumerate(reasons) if not r][: max(0, room)]
-        sims = dict(zip(sim_idx, backend.map(_simulate_task, [(spec, batch[i]) for i in sim_idx])))
-        t_eval += time.perf_counter() - t0
-        costs: list[float | None] = []
-        for i, v in enumerate(batch):
-            rec = {"i": len(history), "generation": generation, "params": {k: float(x) for k, x in v.items()}}
-            if reasons[i]:
-                c = PENALTY_REJECTED * (1 + len(reasons[i]))
-                rec.update(status="rejected", cost=c, reason="; ".join(reasons[i]))
-            elif i in sims:
-                s = sims[i]
-                evaluations += 1
-                loops_run += len(loops) * max(1, int(spec.robust))
-                c = s["cost"]
-                rec.update(status=s["status"], cost=c, evaluation=evaluations)
-                if s["status"] == "diverged":
-                    rec["t_div"] = s["t_div"]
-                    errs = [r["error"] for r in s["runs"] if "error" in r]
-                    if errs:
-                        rec["reason"] = errs[0]
-                elif s["status"] == "peak":
-                    rec["reason"] = "; ".join(f"peak |{k}| = {r:.4g} x limit" for k, r in s["over"].items())
-                if best is None or c < best["cost"]:
-                    best = {"cost": c, "values": dict(v), "sim": s, "i": rec["i"]}
-            else:
-                c = None
-                rec.update(status="not_run", cost=None, reason="budget spent")
-            rec["best"] = None if best is None else best["cost"]
-            history.append(rec)
-            costs.append(c)
-        if bar is not None:
-            bar.n = evaluations
-            bar.set_postfix_str(f"best {fmt(best['cost']) if best else '-'}  {_short(best['values']) if best else ''}")
-            bar.refresh()
-        return costs
-
     try:
-        x0 = {d.name: start[d.name] for d in dims}
-        evaluate([x0], 0)
-        initial = dict(history[0])
-        u0 = [min(1.0, max(0.0, d.encode(x0[d.name]) if _inside(d, x0[d.name]) else 0.5)) for d in dims]
-        restarts, generation, pop = 0, 0, popsize
-        with rng:
-            es = _new_es(u0, spec.sigma0, pop)
-        while evaluations < spec.budget and len(history) < proposals_max:
-            generation += 1
-            with rng:
-                U = es.ask()
-            batch = [{d.name: d.decode(u[j]) for j, d in enumerate(dims)} for u in U]
-            costs = evaluate(batch, generation)
-            if any(c is None for c in costs):
-                break
-            with rng:
-                es.tell(U, costs)
-                stop = {k: v for k, v in es.stop().items() if k not in ("maxfevals", "maxiter")}
-            if stop and evaluations < spec.budget:
-                restarts += 1
-                pop *= 2
-                ub = [d.encode(best["values"][d.name]) if best else u0[j] for j, d in enumerate(dims)]
-                with rng:
-                    es = _new_es(ub, spec.sigma0, pop)
+        with open_executor(workers, scheduler, "tune --scheduler") as backend:
+            search = _Search(spec, backend, len(loops), bar)
+            generation, restarts = _cma_search(search, dims, start, popsize, _PrivateRandom(spec.seed))
     finally:
-        backend.close()
         if bar is not None:
             bar.close()
+    best, history = search.best, search.history
     if best is None:
         rej = [h["reason"] for h in history if h["status"] == "rejected"]
         common = max(set(rej), key=rej.count) if rej else "none"
@@ -800,18 +658,123 @@ def tune(spec: TuneSpec, workers: int | None = None, scheduler: str | None = Non
     wall = time.perf_counter() - t_setup
     values = {**start, **best["values"]}
     at_bounds = [d.name for d in dims if min(abs(d.encode(best["values"][d.name])), abs(1.0 - d.encode(best["values"][d.name]))) < 0.01]
+    t_eval, evaluations = search.t_eval, search.evaluations
     return {
         "law": spec.law, "parameters": values, "tuned": [d.name for d in dims], "at_bounds": at_bounds, "cost": best["cost"],
-        "status": best["sim"]["status"], "cost_breakdown": _breakdown(spec, best["sim"]), "initial": initial,
+        "status": best["sim"]["status"], "cost_breakdown": _breakdown(spec, best["sim"]), "initial": search.initial,
         "history": history, "dims": [asdict(d) for d in dims], "not_tuned": skipped, "spec": spec,
         "evaluations": evaluations, "proposals": len(history),
         "rejected": sum(1 for h in history if h["status"] == "rejected"),
         "diverged": sum(1 for h in history if h["status"] == "diverged"),
         "generations": generation, "restarts": restarts, "popsize": popsize,
         "wall_s": wall, "eval_wall_s": t_eval, "evaluations_per_s": evaluations / t_eval if t_eval > 0 else float("inf"),
-        "loops": loops_run, "samples_per_evaluation": samples,
+        "loops": search.loops_run, "samples_per_evaluation": sum(cl.N for _, cl in loops) * max(1, int(spec.robust)),
         "backend": backend.name, "workers": backend.workers,
     }
+
+
+def _check_cost_outputs(spec: TuneSpec, law: Law) -> None:
+    """Every ``--peak`` output is a control output of ``law``, and the law declares a tracking error."""
+    unames = [s.name for s in law.outputs[: law.n_control]]
+    for name, _ in spec.cost.peak:
+        if name not in unames:
+            raise SmcgenError(f"tune: --peak {name}: {law.name} has no control output {name!r}{did_you_mean(name, unames)}; "
+                              f"controls: {', '.join(unames)}")
+    if not law.error_signals:
+        raise SmcgenError(f"tune: law {law.name} declares no tracking error output (Law.tracking_errors)")
+
+
+def _cma_search(search: "_Search", dims: list[Dim], start: dict, popsize: int, rng: _PrivateRandom) -> tuple[int, int]:
+    """CMA-ES with restarts (the population doubled at each) from ``start`` until the budget is spent
+    or :data:`PROPOSALS_PER_BUDGET` proposals per budget unit were made; returns ``(generations, restarts)``."""
+    spec = search.spec
+    x0 = {d.name: start[d.name] for d in dims}
+    search.evaluate([x0], 0)
+    search.initial = dict(search.history[0])
+    u0 = [min(1.0, max(0.0, d.encode(x0[d.name]) if _inside(d, x0[d.name]) else 0.5)) for d in dims]
+    restarts, generation, pop = 0, 0, popsize
+    proposals_max = PROPOSALS_PER_BUDGET * int(spec.budget)
+    with rng:
+        es = _new_es(u0, spec.sigma0, pop)
+    while search.evaluations < spec.budget and len(search.history) < proposals_max:
+        generation += 1
+        with rng:
+            U = es.ask()
+        batch = [{d.name: d.decode(u[j]) for j, d in enumerate(dims)} for u in U]
+        costs = search.evaluate(batch, generation)
+        if any(c is None for c in costs):
+            break
+        with rng:
+            es.tell(U, costs)
+            stop = {k: v for k, v in es.stop().items() if k not in ("maxfevals", "maxiter")}
+        if stop and search.evaluations < spec.budget:
+            restarts += 1
+            pop *= 2
+            best = search.best
+            ub = [d.encode(best["values"][d.name]) if best else u0[j] for j, d in enumerate(dims)]
+            with rng:
+                es = _new_es(ub, spec.sigma0, pop)
+    return generation, restarts
+
+
+class _Search:
+    """The candidates of one tuning run: each batch checked against the law's conditions, the
+    admissible ones simulated within the budget, every proposal recorded in ``history`` and the best
+    kept in ``best``."""
+
+    def __init__(self, spec: TuneSpec, backend, n_loops: int, bar):
+        self.spec, self.backend, self.n_loops, self.bar = spec, backend, n_loops, bar
+        self.history: list[dict] = []
+        self.best: dict | None = None
+        self.initial: dict | None = None
+        self.evaluations = 0
+        self.loops_run = 0
+        self.t_eval = 0.0
+
+    def evaluate(self, batch: list[dict], generation: int) -> list[float | None]:
+        """Check, then simulate the admissible ones within the budget; returns the costs in order
+        (None: admissible but beyond the budget, not simulated)."""
+        spec = self.spec
+        t0 = time.perf_counter()
+        reasons = self.backend.map(_check_task, [(spec, v) for v in batch])
+        room = int(spec.budget) - self.evaluations
+        sim_idx = [i for i, r in enumerate(reasons) if not r][: max(0, room)]
+        sims = dict(zip(sim_idx, self.backend.map(_simulate_task, [(spec, batch[i]) for i in sim_idx])))
+        self.t_eval += time.perf_counter() - t0
+        costs = [self._record(v, generation, reasons[i], sims.get(i)) for i, v in enumerate(batch)]
+        if self.bar is not None:
+            best = self.best
+            self.bar.n = self.evaluations
+            self.bar.set_postfix_str(f"best {fmt(best['cost']) if best else '-'}  {_short(best['values']) if best else ''}")
+            self.bar.refresh()
+        return costs
+
+    def _record(self, v: dict, generation: int, reasons: list[str], sim: dict | None) -> float | None:
+        """One proposal into ``history`` (rejected by ``reasons``, simulated as ``sim``, or not run); its cost."""
+        rec = {"i": len(self.history), "generation": generation, "params": {k: float(x) for k, x in v.items()}}
+        if reasons:
+            c = PENALTY_REJECTED * (1 + len(reasons))
+            rec.update(status="rejected", cost=c, reason="; ".join(reasons))
+        elif sim is not None:
+            self.evaluations += 1
+            self.loops_run += self.n_loops * max(1, int(self.spec.robust))
+            c = sim["cost"]
+            rec.update(status=sim["status"], cost=c, evaluation=self.evaluations)
+            if sim["status"] == "diverged":
+                rec["t_div"] = sim["t_div"]
+                errs = [r["error"] for r in sim["runs"] if "error" in r]
+                if errs:
+                    rec["reason"] = errs[0]
+            elif sim["status"] == "peak":
+                rec["reason"] = "; ".join(f"peak |{k}| = {r:.4g} x limit" for k, r in sim["over"].items())
+            if self.best is None or c < self.best["cost"]:
+                self.best = {"cost": c, "values": dict(v), "sim": sim, "i": rec["i"]}
+        else:
+            c = None
+            rec.update(status="not_run", cost=None, reason="budget spent")
+        rec["best"] = None if self.best is None else self.best["cost"]
+        self.history.append(rec)
+        return c
 
 
 def _inside(d: Dim, v: float) -> bool:

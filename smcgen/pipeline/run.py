@@ -11,7 +11,7 @@ import os
 import sys
 import tempfile
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -23,6 +23,7 @@ from smcgen.core.tables import Table, dump_json, write_tables
 
 from . import sections
 from .chattering import chattering_report
+from .executors import open_executor
 from .html_report import case_section, law_section, write_html_report
 from .runstore import CachedRuns, frozen
 from .scenes import run_scenario
@@ -245,21 +246,6 @@ def report_workers(n_tasks: int) -> int:
     return max(1, min(n, n_tasks))
 
 
-class _Serial:
-    """The executor of one worker: tasks run in this process when they are submitted."""
-
-    def submit(self, fn, *args):
-        fut = Future()
-        try:
-            fut.set_result(fn(*args))
-        except BaseException as exc:  # noqa: BLE001 - re-raised by result()
-            fut.set_exception(exc)
-        return fut
-
-    def shutdown(self, wait=True, cancel_futures=False):
-        return None
-
-
 def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
     """Look up the case sections of ``CASE_SECTIONS`` with ``needs_runs`` of case ``k``: a reused one goes
     into ``r["sections"]`` (its plots written into the report folder), a missing one is returned as
@@ -362,12 +348,11 @@ def _run_tasks(cases: dict, workers: int, progress):
     for k in keys:
         if pending_scenes[k] == 0:
             plan_runs_done(k)
-    pool = _Serial() if workers == 1 else ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
     running = {}
     done_cases = set()
     next_out = 0
     bar = None  # made after the workers are forked (a progress bar may start a thread)
-    try:
+    with open_executor(workers) as pool:  # forked processes, or this process for one worker
         while ready or running:
             ready.sort(key=lambda r: (r[0], r[1]))
             while ready and len(running) < workers:
@@ -414,8 +399,6 @@ def _run_tasks(cases: dict, workers: int, progress):
             while next_out < len(keys) and keys[next_out] in done_cases:
                 yield keys[next_out], results[keys[next_out]]
                 next_out += 1
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _chattering(cases: dict, out: Path, say, quick: bool) -> list[str]:
