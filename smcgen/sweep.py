@@ -38,6 +38,9 @@ from smcgen.pipeline.executors import open_executor
 from smcgen.pipeline.registry import all_cases, find_scenario, get_case
 from smcgen.pipeline.scenes import with_law_params
 
+__all__ = ["METRICS", "SweepSpec", "add_command", "benchmark_rate", "cmd_sweep", "draw_samples", "metrics_of",
+           "plot", "run_chunk", "run_sweep", "summarise"]
+
 METRICS = ("mae", "rmse", "max_abs", "final_mae", "u_rms")
 
 

@@ -104,6 +104,13 @@ from smcgen.pipeline.executors import open_executor
 from smcgen.pipeline.registry import all_cases, find_law, find_scenario, get_case
 from smcgen.sweep import SweepSpec, _perturbed, draw_samples
 
+__all__ = ["COST_FORMULA", "FINITE_CAP", "METRICS", "PENALTY_DIVERGED", "PENALTY_PEAK", "PENALTY_REJECTED",
+           "PROPOSALS_PER_BUDGET", "CostSpec", "Dim", "TuneSpec", "add_command", "check_candidate",
+           "check_comparison", "cmd_tune", "committed_comparison_figures", "comparison_figures",
+           "comparison_reproduction", "comparison_specs", "condition_interval", "dump_document",
+           "evaluate_candidate", "loop_parameters", "machine", "measure_comparison_tolerance", "run_cost",
+           "search_space", "tune", "tune_comparison", "tuned_document", "write_result"]
+
 METRICS = {
     "mae": "mean |e|",
     "rmse": "sqrt(mean e^2)",
