@@ -8,8 +8,7 @@ __all__ = ["BENCHMARK"]
 
 BENCHMARK = CaseBenchmark(
     paper="Seed 000",
-    # the proposed law's surface D^lambda1 and its D^(lambda2 - 1) (Eq. 7)
-    soe_laws=(SOELaw(lambda law: (float(law.options["lambda1"]), float(law.options["lambda2"]) - 1.0)),),
+    soe_laws=(SOELaw(lambda law: (float(law.options["phi"]),)),),  # the proposed law's one fractional surface D^phi
     ratio_goals=(RatioGoal("PID laws", ("gtestd_pid", "gtestd_pid_retuned"), 1.0),),
     operator_goals=(OperatorGoal("seed 000 proposed law", 60.0, 1024),),
     # the seed-000 PID's derivative gain (the re-tuned PID declares its own)

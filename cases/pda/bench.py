@@ -8,7 +8,8 @@ __all__ = ["BENCHMARK"]
 
 BENCHMARK = CaseBenchmark(
     paper="Seed 001",
-    soe_laws=(SOELaw(lambda law: (float(law.options["phi"]),), "pda_afsta_fontsm"),),  # the FONTSM surface D^phi
+    # the FONTSM surface's D^lambda1 and D^(lambda2 - 1) (Eq. 7)
+    soe_laws=(SOELaw(lambda law: (float(law.options["lambda1"]), float(law.options["lambda2"]) - 1.0), "pda_afsta_fontsm"),),
     ratio_goals=(RatioGoal("PDA FONTSM laws (GL, L = 200)",
                            ("pda_afsta_fontsm", "pda_msta_fontsm", "pda_amsta_fontsm", "pda_asta_fontsm"), 0.3),),
 )
