@@ -60,8 +60,8 @@ from smcgen.pipeline.registry import all_cases, command_cases, find_law, get_cas
 from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
 
-__all__ = ["DEFAULT_SECTIONS", "README_BEGIN", "README_END", "RUN_LABELS", "StepLib", "add_command", "bench_law",
-           "broadband_inputs", "case_benchmark", "casadi_lib", "closed_loop_rates", "cmd_bench", "declared_law",
+__all__ = ["DEFAULT_SECTIONS", "README_BEGIN", "README_END", "RUN_LABELS", "StepLib", "add_command", "apply_law_edit",
+           "bench_law", "broadband_inputs", "case_benchmark", "casadi_lib", "closed_loop_rates", "cmd_bench", "declared_law",
            "law_edit", "machine", "markdown", "measure_libs", "measured_run", "perf_targets", "probe_inputs",
            "profile_run", "profile_text", "python_step_ns", "readme_section", "recorded_inputs", "repo_root",
            "run_bench", "run_wall", "scaling_gl", "scaling_oustaloup", "scaling_soe", "smcgen_lib", "soe_law_rows",
@@ -573,6 +573,17 @@ def law_edit(cases=None) -> LawEdit | None:
     return next((b.law_edit for c in cases.values() if (b := case_benchmark(c)).law_edit is not None), None)
 
 
+def apply_law_edit(root: Path, edit: LawEdit) -> None:
+    """Apply ``edit`` to the source file ``root / edit.path`` (a fresh clone's); its text to replace
+    must occur exactly once there."""
+    path = root / edit.path
+    text = path.read_text() if path.is_file() else ""
+    if text.count(edit.old) != 1:
+        raise SmcgenError(f"bench run: {edit.path} contains {edit.old!r} {text.count(edit.old)} times, not once; "
+                          f"update the LawEdit of law {edit.law}")
+    path.write_text(text.replace(edit.old, edit.new))
+
+
 RUN_LABELS = ("cold_cache", "warm_cache", "law_edited")
 
 
@@ -613,12 +624,7 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
             if label == "law_edited":
                 if not cwd or edit is None:  # the edit is made to a clone, never to this working tree
                     continue
-                path = Path(cwd) / edit.path
-                text = path.read_text() if path.is_file() else ""
-                if text.count(edit.old) != 1:
-                    raise SmcgenError(f"bench run: {edit.path} contains {edit.old!r} {text.count(edit.old)} times, not once; "
-                                      f"update the LawEdit of law {edit.law}")
-                path.write_text(text.replace(edit.old, edit.new))
+                apply_law_edit(Path(cwd), edit)
             out = str(tmp / "report") if fresh_clone else out_dir
             cmd = [str(Path(py).parent / "smcgen")] if cwd else [py, "-m", "smcgen"]
             r = measured_run(cmd + ["run", "--out", out, "--quiet"], env, cwd)

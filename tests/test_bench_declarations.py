@@ -39,6 +39,19 @@ def test_the_declared_law_edit_occurs_once_in_its_file():
     assert edit.law in {e.key for c in all_cases().values() for e in c.law_entries()}
 
 
+def test_the_law_edit_is_applied_once_or_refused(tmp_path):
+    edit = LawEdit("motor_pi", "laws/pi.py", "K_p", "1.0", "1.5")
+    f = tmp_path / "laws" / "pi.py"
+    f.parent.mkdir()
+    f.write_text('P = [Param("K_p", 1.0, unit="V"), Param("K_i", 1.0, unit="V/s")]\n')
+    bench.apply_law_edit(tmp_path, edit)
+    assert f.read_text() == 'P = [Param("K_p", 1.5, unit="V"), Param("K_i", 1.0, unit="V/s")]\n'
+    with pytest.raises(SmcgenError) as exc:
+        bench.apply_law_edit(tmp_path, edit)  # applied already
+    assert str(exc.value) == ("bench run: laws/pi.py contains 'Param(\"K_p\", 1.0, ' 0 times, not once; "
+                              "update the LawEdit of law motor_pi")
+
+
 @pytest.mark.parametrize("make, words", [
     (lambda: CaseBenchmark(ratio_goals=[RatioGoal("x", ("a",), 1.0)]), "ratio_goals = [RatioGoal"),
     (lambda: RatioGoal("x", "a_law", 1.0), "laws = 'a_law' violates laws a tuple of law keys"),
