@@ -48,7 +48,7 @@ class SerialExecutor(Executor):
 class Workers:
     """An open executor with its name and number of workers (made by :func:`open_executor`).
 
-    Attributes
+    Parameters
     ----------
     name : str
         ``"serial"``, ``"processes"`` or ``"dask"``.
@@ -56,6 +56,9 @@ class Workers:
         Tasks that run at once.
     executor : concurrent.futures.Executor
         The executor the tasks are submitted to.
+    wrap : callable, optional
+        ``wrap(fn, args) -> (callable, *arguments)``: what is submitted instead of ``fn(*args)``
+        (for Dask: load the client's model files first).
     """
 
     def __init__(self, name: str, workers: int, executor: Executor, wrap: Callable | None = None):
