@@ -85,6 +85,8 @@ from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
 from smcgen.cbuild.compiled import run_c
 
+from .bench import BENCHMARK
+
 SWEEP_FILE = Path(__file__).with_name("plant_readings.json")
 SWEEP_COMMAND = "python -m smcgen.cases.pda plant-readings"
 SWEEP_SUBSET = ("fn50", "fn100", "fn50_noise3nm")  # recomputed by the tests: the default, the 100 Hz stand-in, a noise reading
@@ -634,6 +636,7 @@ class PDACase(CaseStudy):
     title = "Piezoelectric displacement amplifier (seed 001)"
     tuning_cost = "rmse"  # Table 2 and the scene reductions are RMSE (with AAE, MAX)
     tuned_dir = Path(__file__).resolve().parent / "tuned"
+    benchmark = BENCHMARK  # the paper's figures and the goals of smcgen bench (bench.py)
     paper = ("Song et al., Time-delay control scheme with adaptive fixed-time convergent super-twisting "
              "fractional-order nonsingular terminal sliding mode for piezoelectric displacement amplifier")
 
