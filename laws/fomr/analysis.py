@@ -132,7 +132,7 @@ def closed_loop(g: StepGraph, law, keep) -> dict:
     us = ca.SX.sym("U_free", 2)
     Usym = [sp.Symbol("U_0", real=True), sp.Symbol("U_1", real=True)]
     theta = design_theta_sx(g, plant)
-    xs = ca.vertcat(*[g.builder.inp[s_.name] for s_ in plant.states])
+    xs = ca.vertcat(*[g.step.inp[s_.name] for s_ in plant.states])
     f_sx = plant.f(xs, us, ca.DM(list(plant.d_nominal)), theta)
     f_tr = to_sympy(f_sx, g.replacements(extra=[(us, Usym)]))
     for i in range(2):
@@ -180,7 +180,7 @@ def simplify_terms(e, params=()) -> sp.Expr:
 def design_theta_sx(g: StepGraph, plant) -> ca.SX:
     defaults = plant.params.defaults()
     names = set(g.law.params.names)
-    return ca.vertcat(*[g.builder.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])
+    return ca.vertcat(*[g.step.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])
 
 
 def _design_f(law, values):
@@ -203,9 +203,7 @@ def lumped_G(run, law, values) -> np.ndarray:
 
 def tag_along(run, law, values, name: str) -> np.ndarray:
     """A tag that depends on the inputs only (no memory), along a run (N, size)."""
-    b = law._built[0]
-    z = ca.vertcat(*[s_.sym for s_ in b.slots]) if b.slots else ca.SX(0, 1)
-    f = ca.Function("tag", [z, b.w_vec, b.p_vec], [ca.densify(ca.vec(law.tag(name).expr))])
+    f = law.built().function_of([law.tag(name).expr], "tag")
     W = np.column_stack([run[s_.name] for s_ in law.inputs])
     N = W.shape[0]
     Z = np.tile(law.initial_state(values), (N, 1))
@@ -294,7 +292,7 @@ class FSTSMCAnalysis(Analysis):
         sv = ca.SX.sym("s_free")
         nxt = rewrite(g.next(slot), [(g.tag("s")[i], sv)])
         sg = g.slots[slot].sym
-        f = ca.Function("sig_next", [sg, sv, g.builder.p_vec], [nxt])
+        f = ca.Function("sig_next", [sg, sv, g.step.p_vec], [nxt])
         vals = law.resolve()
         P = law.pvec(vals)
         floor = vals[f"sigma_min_{i + 1}"] - vals[f"mu1_{i + 1}"] * law.Ts

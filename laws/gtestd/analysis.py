@@ -587,7 +587,7 @@ class PIDAnalysis(_GTESTDAnalysis):
 
     def derive(self, g: StepGraph) -> dict:
         law = self.law
-        b = g.builder
+        b = g.step
         slots = list(g.slots.values())  # the updates where alpha is within its limits
         z = ca.vertcat(*[sl.sym for sl in slots]) if slots else ca.SX(0, 1)
         znext = ca.vertcat(*[sl.next for sl in slots]) if slots else ca.SX(0, 1)

@@ -463,7 +463,7 @@ class AFSTAAnalysis(FONTSMAnalysis):
         sv = ca.SX.sym("s_free")
         nxt = rewrite(g.next("k1_hat"), [(g.tag("s"), sv)])
         k1 = g.slots["k1_hat"].sym
-        f = ca.Function("k1_next", [k1, sv, g.builder.p_vec], [nxt])
+        f = ca.Function("k1_next", [k1, sv, g.step.p_vec], [nxt])
         vals = law.resolve()
         P = law.pvec(vals)
         floor = vals["k_m"] - law.Ts * vals["eta1"] / math.sqrt(2.0)

@@ -7,7 +7,7 @@ The author API (what a plant or law file needs) is re-exported here::
     from smcgen.core import Law, Param, ParamSet, Plant, Signal, positive
 """
 from .case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
-from .law import CheckResult, Law, LawInstance, Option, Slot, StepBuilder, Tag, option_text
+from .law import BuiltStep, CheckResult, Law, LawInstance, Option, Slot, StepBuilder, Tag, option_text
 from .params import (Condition, Param, ParameterError, ParamSet, Relation, SmcgenError, in_range, negative, nonnegative,
                      nonzero, odd_positive_integer, positive, positive_integer, UnknownNameError)
 from .plant import Plant
@@ -16,7 +16,7 @@ from .symbolic import Signal, Vars, sig
 from .tables import Table
 
 __all__ = [
-    "CaseStudy", "CheckResult", "ClosedLoop", "Condition", "Law", "LawEntry", "LawInstance", "Option", "Param", "ParamSet",
+    "BuiltStep", "CaseStudy", "CheckResult", "ClosedLoop", "Condition", "Law", "LawEntry", "LawInstance", "Option", "Param", "ParamSet",
     "ParameterError", "Plant", "Relation", "Scenario", "SimResult", "Signal", "Slot", "SmcgenError", "StepBuilder",
     "Table", "Tag", "TuningSetup", "UnknownNameError", "Vars", "compare", "in_range", "law_factory", "negative", "nonnegative", "nonzero",
     "odd_positive_integer", "option_text", "positive", "positive_integer", "sig",

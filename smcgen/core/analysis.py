@@ -103,6 +103,8 @@ class StepGraph:
     Attributes
     ----------
     law : Law
+    step : BuiltStep
+        The law's step as built (:meth:`~smcgen.core.law.Law.built`): its symbols of ``(z, w, p)``.
     tags, outputs : dict
         The tagged quantities (:class:`~smcgen.core.law.Tag`) and the outputs (SX) by name.
     slots : dict
@@ -121,8 +123,8 @@ class StepGraph:
     """
 
     def __init__(self, law: Law):
-        b, self.function = law._built
-        self.law, self.Ts, self.builder = law, law.Ts, b
+        b = self.step = law.built()
+        self.law, self.Ts, self.function = law, law.Ts, b.function
         # the analysed region: the control within its limits, every anti-windup hold condition 0
         self.held = [t.name for t in b.tags if t.role in REGION_ROLES]
         within = [(x, ca.SX(0.0)) for t in b.tags if t.role in REGION_ROLES for x in scalars(t.expr)]
@@ -244,10 +246,9 @@ class StepGraph:
 
     def evaluate(self, exprs: Sequence[ca.SX], Z, W, P) -> list[np.ndarray]:
         """Values of the SX ``exprs`` (functions of (z, w, p)) at the rows of ``Z, W, P``."""
-        b = self.builder
-        z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+        b = self.step
         outs = [ca.densify(ca.vec(e if isinstance(e, ca.SX) else ca.SX(e))) for e in exprs]
-        f = ca.Function("probe", [z, b.w_vec, b.p_vec], outs)
+        f = ca.Function("probe", [b.z, b.w_vec, b.p_vec], outs)
         n = Z.shape[0]
         res = f.map(n)(Z.T, W.T, P.T)
         res = res if isinstance(res, (list, tuple)) else [res]
@@ -455,7 +456,7 @@ def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Eviden
     1e-12 relative.  Otherwise the evidence names the output and the deviation
     (docs/equations.md#sall-analysis-round-two).
     """
-    law, b = graph.law, graph.builder
+    law, b = graph.law, graph.step
     what = "the outputs the plant receives equal the analysed control (inside its limits)"
     ctags = [t for t in b.tags if t.role == "control"]
     outs = [s.name for s in list(law.outputs)[: law.n_control]]
@@ -515,7 +516,7 @@ def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evi
     is the same with the tag forced to 0 and to 1 at those points (the roles may only hold or clamp
     states).  A ``projection`` tag acts on the learned states only; (2) is what is proved of it here.
     """
-    law, b = graph.law, graph.builder
+    law, b = graph.law, graph.step
     region = [t for t in b.tags if t.role in REGION_ROLES]
     if not region:
         return []

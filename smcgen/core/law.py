@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from smcgen.core.params import ParamSet, ParameterError, SmcgenError, UnknownNameError
-from smcgen.core.symbolic import Signal, check_range, param_symbols, symbols
+from smcgen.core.symbolic import Signal, Vars, check_range, param_symbols, symbols
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean
 from smcgen.core.mathview import derived_math
@@ -552,6 +552,64 @@ class StepBuilder:
         self.outputs[name] = v
 
 
+@dataclass(frozen=True, eq=False)
+class BuiltStep:
+    """A law's step as its :meth:`Law.define` wrote it: what :meth:`Law.built` returns.
+
+    The analysis (:class:`smcgen.core.analysis.StepGraph`) and anything else that reads the step's
+    graph take its symbols from here, so a function of ``(z, w, p)`` it builds has the same inputs
+    as :attr:`function`.
+
+    Attributes
+    ----------
+    slots : tuple of Slot
+        The state slots, in order, each with its symbols ``sym`` and next value ``next``.
+    tags : tuple of Tag
+        The tagged intermediates, in order.
+    outputs : dict
+        Every output's expression (``casadi.SX``) by name.
+    inp, p : Vars
+        The input signals and the tunable parameters by name (the symbols the law wrote with).
+    z, w_vec, p_vec : casadi.SX
+        The stacked state, input and parameter vectors: the three inputs of :attr:`function`.
+    function : casadi.Function
+        ``(out, z_next) = step(z, w, p)`` (:attr:`Law.step_function`).
+    """
+
+    slots: tuple[Slot, ...]
+    tags: tuple[Tag, ...]
+    outputs: dict[str, ca.SX]
+    inp: Vars
+    p: Vars
+    z: ca.SX
+    w_vec: ca.SX
+    p_vec: ca.SX
+    function: ca.Function
+
+    def function_of(self, exprs: Sequence, name: str = "f", out_names: Sequence[str] | None = None) -> ca.Function:
+        """A CasADi function of ``(z, w, p)`` returning ``exprs`` stacked (each densified, as a column).
+
+        Parameters
+        ----------
+        exprs : sequence of casadi.SX or float
+            Expressions of the step's symbols (tags, outputs, slot updates).
+        name : str, optional
+            The function's name.
+        out_names : sequence of str, optional
+            Name of the one output (``["tags"]``); default CasADi's.
+
+        Returns
+        -------
+        casadi.Function
+            ``f(z, w, p) -> vertcat(exprs)`` (an empty column when ``exprs`` is empty).
+        """
+        cols = [ca.densify(ca.vec(e if isinstance(e, ca.SX) else ca.SX(e))) for e in exprs]
+        out = ca.vertcat(*cols) if cols else ca.SX(0, 1)
+        if out_names is None:
+            return ca.Function(name, [self.z, self.w_vec, self.p_vec], [out])
+        return ca.Function(name, [self.z, self.w_vec, self.p_vec], [out], ["z", "w", "p"], list(out_names))
+
+
 class Law:
     """Base class of every control law (a file in ``laws/``).
 
@@ -713,8 +771,23 @@ class Law:
         return derived_math(self)
 
     # derived -------------------------------------------------------------------------------
+    def built(self) -> "BuiltStep":
+        """The law's step as :meth:`define` wrote it (built once, on the first call).
+
+        Returns
+        -------
+        BuiltStep
+            The state slots, tags, outputs, the symbols of ``(z, w, p)`` and the step function.
+
+        Raises
+        ------
+        SmcgenError
+            A slot that :meth:`define` never updated, or declared outputs it did not set.
+        """
+        return self._built_step
+
     @cached_property
-    def _built(self):
+    def _built_step(self) -> "BuiltStep":
         b = StepBuilder(self)
         self.define(b)
         missing = [s.name for s in b.slots if s.next is None]
@@ -728,22 +801,22 @@ class Law:
         y = ca.densify(ca.vertcat(*[b.outputs[n] for n in names]))
         zn = ca.densify(zn)
         f = ca.Function(self.name + "_step", [z, b.w_vec, b.p_vec], [y, zn], ["z", "w", "p"], ["out", "z_next"])
-        return b, f
+        return BuiltStep(tuple(b.slots), tuple(b.tags), dict(b.outputs), b.inp, b.p, z, b.w_vec, b.p_vec, f)
 
     @property
     def step_function(self) -> ca.Function:
         """``(out, z_next) = step(z, w, p)``: the single definition of the law."""
-        return self._built[1]
+        return self.built().function
 
     @property
     def slots(self) -> list[Slot]:
         """The state slots of ``z`` in order (name, size, initial value, documentation)."""
-        return self._built[0].slots
+        return list(self.built().slots)
 
     @property
     def tags(self) -> list[Tag]:
         """The named intermediate quantities of the step (:meth:`StepBuilder.tag`), in order."""
-        return self._built[0].tags
+        return list(self.built().tags)
 
     def tag(self, name: str) -> Tag:
         """The tag called ``name``; a clear error naming the known tags otherwise.
@@ -762,11 +835,7 @@ class Law:
     @cached_property
     def tag_function(self) -> ca.Function:
         """``tags = f(z, w, p)``: every tagged quantity (densified, stacked in tag order)."""
-        b = self._built[0]
-        z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
-        exprs = [ca.densify(ca.vec(t.expr)) for t in b.tags]
-        return ca.Function(self.name + "_tags", [z, b.w_vec, b.p_vec], [ca.vertcat(*exprs) if exprs else ca.SX(0, 1)],
-                           ["z", "w", "p"], ["tags"])
+        return self.built().function_of([t.expr for t in self.built().tags], self.name + "_tags", ["tags"])
 
     @property
     def error_signals(self) -> tuple[str, ...]:

@@ -541,8 +541,7 @@ def law_conditions(law: Law, values, assumptions=None) -> list:
 
 def build_law(law: Law, fname: str) -> Law:
     """``law`` with its step graph built (``define()`` run once); an error in it becomes one line."""
-    if "_built" not in vars(law):
-        _user_call(fname, f"law {law.name}", lambda: law.step_function)
+    _user_call(fname, f"law {law.name}", law.built)  # built once: a second call returns the same step
     return law
 
 
