@@ -337,7 +337,16 @@ def find_loops(prog: Program, arrays: Sequence[ArrayView], min_loop: int = MIN_L
         Sorted by anchor.
     """
     users = prog.users()
+    step = _accumulate_steps(prog, arrays, users)
+    chains = [c for c in _chains(step, users) if len(c.steps) >= min_loop]
+    groups = _group_chains(chains)
+    groups.sort(key=lambda g: g.anchor)
+    return groups
 
+
+def _accumulate_steps(prog: Program, arrays: Sequence[ArrayView], users) -> dict[int, tuple]:
+    """Every ``acc = prev + c * x[e]`` of ``prog``: ``{index: (prev, term, view, element, constant)}``
+    (the product used once, ``c`` an ``OP_CONST``, ``x[e]`` an element of one of ``arrays``)."""
     def view_of(k):
         ins = prog[k]
         if ins.op != ca.OP_INPUT:
@@ -367,6 +376,12 @@ def find_loops(prog: Program, arrays: Sequence[ArrayView], min_loop: int = MIN_L
         t = term(ins.args[1])
         if t is not None:
             step[ins.index] = (ins.args[0], ins.args[1]) + t
+    return step
+
+
+def _chains(step: dict[int, tuple], users) -> list[Chain]:
+    """The accumulate steps linked into runs (each step the only user of the previous one), each run
+    split where the array or the stride changes."""
     nxt: dict[int, int] = {}
     for k, (prev, *_rest) in step.items():
         if prev in step and users[prev] == [k]:
@@ -396,7 +411,12 @@ def find_loops(prog: Program, arrays: Sequence[ArrayView], min_loop: int = MIN_L
             cur.append(k)
         if cur:
             chains.append(chain(cur))
-    chains = [c for c in chains if len(c.steps) >= min_loop]
+    return chains
+
+
+def _group_chains(chains: list[Chain]) -> list[LoopGroup]:
+    """Chains of one array and stride whose first elements are consecutive (interleaved partial sums),
+    up to ``stride`` of them, grouped into one :class:`LoopGroup` each."""
     by_key: dict[tuple, list[Chain]] = {}
     for c in chains:
         by_key.setdefault((c.view, c.stride), []).append(c)
@@ -418,7 +438,6 @@ def find_loops(prog: Program, arrays: Sequence[ArrayView], min_loop: int = MIN_L
                 members.append(d)
                 used.add(id(d))
             groups.append(LoopGroup(max(x.steps[0] for x in members), members, min(len(x.steps) for x in members)))
-    groups.sort(key=lambda g: g.anchor)
     return groups
 
 

@@ -70,6 +70,7 @@ memories ``<name>_k1``, ``<name>_k2``, ``<name>_r``, ``<name>_y``.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -312,6 +313,34 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     (list of casadi.SX, casadi.SX)
         ``G_hat`` (2 values) and the rule outputs ``r`` (25 x 1).
     """
+    centres, widths = _checked_network(basis, mf_cutoff, centres, widths)
+    box = check_box(box, widths)
+    nr = N_MF * N_MF
+    m = _network_memory(b, name, w0, centres, widths, varpi0)
+    eps1 = e[0] + m.V5 * m.Yp[0]
+    eps2 = e[1] + m.V5 * m.Yp[1]
+    b.tag(f"{name}_eps", ca.vertcat(eps1, eps2), eq="Eq. 42", doc="network inputs e + varpi5 y(N-1)", role="intermediate")
+    k1, k2, theta, r = mfnn_forward(eps1, eps2, m.a1, m.a2, [m.B1[i] for i in range(N_MF)], [m.B2[i] for i in range(N_MF)],
+                                    [m.V3[i] for i in range(N_MF)], [m.V4[i] for i in range(N_MF)],
+                                    [m.K1p[i] for i in range(N_MF)], [m.K2p[i] for i in range(N_MF)],
+                                    [m.Rp[k] for k in range(nr)], c, psi, basis, mf_cutoff)
+    rv = ca.vertcat(*r)
+    b.tag(f"{name}_theta", ca.vertcat(*theta), eq="Eq. 45", doc="rule firing kappa_1i kappa_2j", role="intermediate")
+    b.tag(f"{name}_r", rv, eq="Eq. 43", doc="recurrent rule outputs", role="intermediate")
+    Wm = ca.reshape(m.W, nr, 2)
+    G = [ca.dot(Wm[:, 0], rv), ca.dot(Wm[:, 1], rv)]
+    b.tag("G_hat", ca.vertcat(*G), eq="Eq. 48", doc="MFNN estimate of the disturbance G", role="estimate")
+    _learn(b, name, m, rv, zeta, tau_w, tau, widths, aw, box)
+    b.update(f"{name}_k1", ca.vertcat(*k1))
+    b.update(f"{name}_k2", ca.vertcat(*k2))
+    b.update(f"{name}_r", rv)
+    b.update(f"{name}_y", ca.vertcat(*G))
+    return G, rv
+
+
+def _checked_network(basis, mf_cutoff, centres, widths) -> tuple[np.ndarray, np.ndarray]:
+    """The options of :func:`mfnn_estimator` checked (one-line error naming the one that fails);
+    the centres and widths as 2 x 5 arrays."""
     if basis not in BASES:
         raise ParameterError(f"mfnn_estimator: basis = {basis!r} violates basis in {BASES} (Eqs. 43-44)")
     if mf_cutoff is not None and not (isinstance(mf_cutoff, (int, float)) and math.isfinite(mf_cutoff) and mf_cutoff > 0):
@@ -322,13 +351,35 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         raise ParameterError(f"mfnn_estimator: centres {centres.shape} / widths {widths.shape} violate shape (2, 5) (Eqs. 46-47)")
     if np.any(widths <= 0) or not np.all(np.isfinite(widths)):
         raise ParameterError(f"mfnn_estimator: widths = {widths.tolist()} violate b > 0 (Eqs. 46-47)")
-    box = check_box(box, widths)
+    if np.ptp(widths[0]) != 0 or np.ptp(widths[1]) != 0:
+        raise ParameterError("mfnn_estimator: widths must be equal within one input (one slot per input, Eqs. 46-47)")
+    return centres, widths
+
+
+@dataclass
+class _NetworkMemory:
+    """The state slots of one network (their symbols at this sample): learned quantities and recurrent memories."""
+
+    W: ca.SX  # output weights, channel 1 then channel 2
+    a1: list  # centres of input 1 (one slot each)
+    a2: list  # centres of input 2
+    B1: ca.SX  # widths of input 1
+    B2: ca.SX  # widths of input 2
+    V3: ca.SX  # inner-feedback gains of input 1
+    V4: ca.SX  # inner-feedback gains of input 2
+    V5: ca.SX  # outer-feedback gain
+    K1p: ca.SX  # memberships of the previous sample, input 1
+    K2p: ca.SX  # memberships of the previous sample, input 2
+    Rp: ca.SX  # rule outputs of the previous sample
+    Yp: ca.SX  # network outputs of the previous sample
+
+
+def _network_memory(b, name, w0, centres, widths, varpi0) -> _NetworkMemory:
+    """Allocate the network's slots (in the order of the generated state struct)."""
     nr = N_MF * N_MF
     W = b.state(f"{name}_w", 2 * nr, w0, doc="MFNN output weights w_hat (Eq. 48), channel 1 then channel 2")
     a1 = [b.state(f"{name}_a1_{i + 1}", 1, float(centres[0, i]), doc=f"MFNN centre a_1{i + 1} (varpi1)") for i in range(N_MF)]
     a2 = [b.state(f"{name}_a2_{j + 1}", 1, float(centres[1, j]), doc=f"MFNN centre a_2{j + 1} (varpi1)") for j in range(N_MF)]
-    if np.ptp(widths[0]) != 0 or np.ptp(widths[1]) != 0:
-        raise ParameterError("mfnn_estimator: widths must be equal within one input (one slot per input, Eqs. 46-47)")
     B1 = b.state(f"{name}_b1", N_MF, float(widths[0, 0]), doc="MFNN widths b_1i (varpi2)")
     B2 = b.state(f"{name}_b2", N_MF, float(widths[1, 0]), doc="MFNN widths b_2j (varpi2)")
     V3 = b.state(f"{name}_v3", N_MF, float(varpi0[0]), doc="MFNN inner-feedback gains varpi3")
@@ -338,23 +389,16 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     K2p = b.state(f"{name}_k2", N_MF, 0.0, doc="MFNN kappa_2j(N-1)")
     Rp = b.state(f"{name}_r", nr, 0.0, doc="MFNN rule outputs r_k(N-1)")
     Yp = b.state(f"{name}_y", 2, 0.0, doc="MFNN outputs y_l(N-1)")
-    eps1 = e[0] + V5 * Yp[0]
-    eps2 = e[1] + V5 * Yp[1]
-    b.tag(f"{name}_eps", ca.vertcat(eps1, eps2), eq="Eq. 42", doc="network inputs e + varpi5 y(N-1)", role="intermediate")
-    b1 = [B1[i] for i in range(N_MF)]
-    b2 = [B2[i] for i in range(N_MF)]
-    v3 = [V3[i] for i in range(N_MF)]
-    v4 = [V4[i] for i in range(N_MF)]
-    k1, k2, theta, r = mfnn_forward(eps1, eps2, a1, a2, b1, b2, v3, v4,
-                                    [K1p[i] for i in range(N_MF)], [K2p[i] for i in range(N_MF)],
-                                    [Rp[k] for k in range(nr)], c, psi, basis, mf_cutoff)
-    rv = ca.vertcat(*r)
-    b.tag(f"{name}_theta", ca.vertcat(*theta), eq="Eq. 45", doc="rule firing kappa_1i kappa_2j", role="intermediate")
-    b.tag(f"{name}_r", rv, eq="Eq. 43", doc="recurrent rule outputs", role="intermediate")
-    Wm = ca.reshape(W, nr, 2)
-    G = [ca.dot(Wm[:, 0], rv), ca.dot(Wm[:, 1], rv)]
-    b.tag("G_hat", ca.vertcat(*G), eq="Eq. 48", doc="MFNN estimate of the disturbance G", role="estimate")
+    return _NetworkMemory(W, a1, a2, B1, B2, V3, V4, V5, K1p, K2p, Rp, Yp)
+
+
+def _learn(b, name, m: _NetworkMemory, rv, zeta, tau_w, tau, widths, aw, box) -> None:
+    """The learning laws of Theorem 2 (Eqs. 56): ``w_hat += Ts tau_w r zeta^T``,
+    ``varpi_i += Ts tau_i (dr/dvarpi_i)^T w_hat zeta``, each projected into ``box`` and held by ``aw``."""
+    nr = N_MF * N_MF
+    Wm = ca.reshape(m.W, nr, 2)
     z = ca.vertcat(zeta[0], zeta[1])
+
     def learn(slot, prev, nxt, key=None):
         if box is not None and key is not None:  # the box's bound of this quantity, symmetric
             nxt = project(b, slot, nxt, -box[key], box[key])
@@ -363,11 +407,10 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         else:
             aw.update(slot, prev, nxt)
 
-    # learning (Theorem 2, Eqs. 56): w_hat += Ts tau_w r zeta^T ; varpi_i += Ts tau_i (dr/dvarpi_i)^T w_hat zeta
-    learn(f"{name}_w", W, W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]), "w")
+    learn(f"{name}_w", m.W, m.W + b.Ts * tau_w * ca.vertcat(rv * zeta[0], rv * zeta[1]), "w")
     wz = ca.mtimes(Wm, z)  # (25 x 1) = w_hat zeta
     groups = [
-        (ca.vertcat(*a1, *a2), tau[0]), (ca.vertcat(B1, B2), tau[1]), (V3, tau[2]), (V4, tau[3]), (V5, tau[4]),
+        (ca.vertcat(*m.a1, *m.a2), tau[0]), (ca.vertcat(m.B1, m.B2), tau[1]), (m.V3, tau[2]), (m.V4, tau[3]), (m.V5, tau[4]),
     ]
     # one reverse-mode sweep: (dr/dvarpi)^T (w_hat zeta) for every learned quantity at once
     allv = ca.vertcat(*[v for v, _ in groups])
@@ -379,15 +422,10 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
         o += n
     sa, sb, s3, s4, s5 = steps
     for i in range(N_MF):
-        learn(f"{name}_a1_{i + 1}", a1[i], sa[i], "centre")
-        learn(f"{name}_a2_{i + 1}", a2[i], sa[N_MF + i], "centre")
-    learn(f"{name}_b1", B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])), "width")
-    learn(f"{name}_b2", B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])), "width")
-    learn(f"{name}_v3", V3, s3, "varpi")
-    learn(f"{name}_v4", V4, s4, "varpi")
-    learn(f"{name}_v5", V5, s5, "varpi")
-    b.update(f"{name}_k1", ca.vertcat(*k1))
-    b.update(f"{name}_k2", ca.vertcat(*k2))
-    b.update(f"{name}_r", rv)
-    b.update(f"{name}_y", ca.vertcat(*G))
-    return G, rv
+        learn(f"{name}_a1_{i + 1}", m.a1[i], sa[i], "centre")
+        learn(f"{name}_a2_{i + 1}", m.a2[i], sa[N_MF + i], "centre")
+    learn(f"{name}_b1", m.B1, ca.fmax(sb[0:N_MF], 0.1 * float(widths[0, 0])), "width")
+    learn(f"{name}_b2", m.B2, ca.fmax(sb[N_MF:], 0.1 * float(widths[1, 0])), "width")
+    learn(f"{name}_v3", m.V3, s3, "varpi")
+    learn(f"{name}_v4", m.V4, s4, "varpi")
+    learn(f"{name}_v5", m.V5, s5, "varpi")

@@ -165,49 +165,18 @@ def analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = 
 
 def _analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None = None,
                         symbolic_params: bool = True) -> DecouplingResult:
-    n, nu, ny, nd = plant.nx, plant.nu, plant.ny, plant.nd
-    x = ca.SX.sym("x", n)
-    u = ca.SX.sym("u", nu)
-    d = ca.SX.sym("d", nd)
-    th = ca.SX.sym("theta", len(plant.params))
+    n, nu, ny = plant.nx, plant.nu, plant.ny
+    x, u, d, th = ca.SX.sym("x", n), ca.SX.sym("u", nu), ca.SX.sym("d", plant.nd), ca.SX.sym("theta", len(plant.params))
     # parameter values without the relation checks: a singular parameter choice is an answer here
     vals = plant.params.defaults() | dict(plant_params or {})
     theta_val = np.array([float(vals[nm]) for nm in plant.params.names])
-    xdot = plant.f(x, u, d, th)
-    y = plant.h(x, th)
-    names_x = [s.name if s.size == 1 else f"{s.name}{i}" for s in plant.states for i in range(s.size)]
-    names_u = [s.name if s.size == 1 else f"{s.name}{i}" for s in plant.inputs for i in range(s.size)]
-    names_d = [s.name if s.size == 1 else f"{s.name}{i}" for s in plant.disturbances for i in range(s.size)]
-    names_y = [s.name if s.size == 1 else f"{s.name}{i}" for s in plant.outputs for i in range(s.size)]
-    sx = [sp.Symbol(nm, real=True) for nm in names_x]
-    su = [sp.Symbol(nm, real=True) for nm in names_u]
-    sd = [sp.Symbol(nm, real=True) for nm in names_d]
-    sth = [sp.Symbol(nm, positive=True) if (c := plant.params[nm].conditions) and c[0].text == "> 0" else sp.Symbol(nm, real=True)
-           for nm in plant.params.names]
-    if not symbolic_params:
-        sth = [_sp_const(float(v)) for v in theta_val]
+    names, syms = _plant_symbols(plant, theta_val, symbolic_params)
     args = [x, u, d, th]
-    sargs = [sx, su, sd, sth]
-
-    rng0 = np.random.default_rng(1)
-    probe = [[np.asarray(plant.x0, dtype=float) + 0.05 * rng0.standard_normal(n), 0.1 + 0.3 * rng0.random(nu),
-              np.asarray(plant.d_nominal, dtype=float), theta_val] for _ in range(3)]
-    alphas: list[int | None] = []
-    phis: list[ca.SX] = []
-    for i in range(ny):
-        phi = y[i]
-        a = None
-        for k in range(1, n + 1):
-            phi = ca.mtimes(ca.jacobian(phi, x), xdot)
-            if not _is_zero(ca.jacobian(phi, u), args, sargs, probe):
-                a = k
-                break
-        alphas.append(a)
-        phis.append(phi)
-    res_common = dict(plant=plant.name, n=n, inputs=names_u, outputs=names_y, relative_degrees=alphas,
-                      symbols={"x": sx, "u": su, "d": sd, "theta": sth})
+    sargs = [syms["x"], syms["u"], syms["d"], syms["theta"]]
+    alphas, phis = _relative_degrees(plant, x, u, plant.f(x, u, d, th), plant.h(x, th), args, sargs, theta_val)
+    res_common = dict(plant=plant.name, n=n, inputs=names["u"], outputs=names["y"], relative_degrees=alphas, symbols=syms)
     if any(a is None for a in alphas):
-        bad = [names_y[i] for i, a in enumerate(alphas) if a is None]
+        bad = [names["y"][i] for i, a in enumerate(alphas) if a is None]
         return DecouplingResult(**res_common, decoupling_matrix=None, decoupling_matrix_ca=None, rank=0,
                                 determinant=None, det_factors=[], det_nominal=None, affine=False, decouplable=False,
                                 reason=(f"output(s) {', '.join(bad)} have no relative degree: no derivative up to order "
@@ -218,75 +187,133 @@ def _analyse_decoupling(plant: Plant, plant_params: Mapping[str, float] | None =
     lie_sp = [_simp(e) for e in casadi_to_sympy(ca.Function("phi", args, [Y]), sargs)[0]]
     Dl = casadi_to_sympy(Dfun, sargs)[0]
     Dsp = sp.Matrix(ny, nu, lambda r, c: _simp(Dl[r + c * ny]))
-    affine = all(not Dsp[r, c].has(*su) for r in range(ny) for c in range(nu))
-    theta_subs = dict(zip(sth, [_sp_const(float(v)) for v in theta_val])) if symbolic_params else {}
-    rng = np.random.default_rng(0)
-    points = [(np.asarray(plant.x0, dtype=float), np.zeros(nu))]
-    points += [(np.asarray(plant.x0, dtype=float) + 0.1 * rng.standard_normal(n), 0.1 + 0.5 * rng.random(nu)) for _ in range(3)]
+    affine = all(not Dsp[r, c].has(*syms["u"]) for r in range(ny) for c in range(nu))
+    theta_subs = dict(zip(syms["theta"], [_sp_const(float(v)) for v in theta_val])) if symbolic_params else {}
     sum_a = sum(alphas)
-    det = None
-    factors: list[str] = []
-    det_nom = None
+    found = dict(decoupling_matrix=Dsp, decoupling_matrix_ca=Dfun, affine=affine, lie=lie_sp)
     if ny == nu:
-        det = Dsp.det(method="berkowitz") if ny > 1 else Dsp[0, 0]
-        small = sp.count_ops(det) <= SIMPLIFY_OPS
-        det = (sp.factor(sp.simplify(det)) if _rational(det) else sp.factor(det)) if small else det
-        det_p = (_simp(det.subs(theta_subs)) if small else det.subs(theta_subs)) if det != 0 else det
-        if det == 0 or det_p == 0:
-            rank = int(Dsp.subs(theta_subs).rank(simplify=True))
-            where = "identically" if det == 0 else "identically in (x, u) for these parameter values"
-            num, _ = sp.fraction(sp.together(det))
-            factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols] if det != 0 else []
-            return DecouplingResult(**res_common, decoupling_matrix=Dsp, decoupling_matrix_ca=Dfun, rank=rank,
-                                    determinant=det, det_factors=factors, det_nominal=0.0, affine=affine, decouplable=False,
-                                    reason=(f"the decoupling matrix is singular: det D = 0 {where} "
-                                            f"(rank {rank} < g = {ny}); y^(alpha) cannot be assigned independently"
-                                            + (f" [det D = {sp.sstr(det)}]" if det != 0 else "")),
-                                    lie=lie_sp)
-        factors = []
-        if small:
-            num, den = sp.fraction(sp.together(det))
-            factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols]
-        for xp, up in points:  # one non-zero value proves det D is not identically zero
-            subs = {**dict(zip(sx, [_sp_const(float(v)) for v in xp])), **dict(zip(su, [_sp_const(float(v)) for v in up])),
-                    **dict(zip(sd, [_sp_const(float(v)) for v in plant.d_nominal])), **theta_subs}
-            if small:
-                det_nom = _num(det.subs(subs))
-            else:  # large expression: evaluate D numerically through CasADi
-                det_nom = float(np.linalg.det(np.array(Dfun(xp, up, np.asarray(plant.d_nominal, dtype=float), theta_val))))
-            if det_nom != 0.0 and np.isfinite(det_nom):
-                break
-        rank = ny
+        dm = _determinant(plant, Dsp, Dfun, syms, theta_val, theta_subs)
+        if dm.singular:
+            return DecouplingResult(**res_common, **found, rank=dm.rank, determinant=dm.det, det_factors=dm.factors,
+                                    det_nominal=0.0, decouplable=False, reason=dm.singular)
+        det, factors, det_nom, rank = dm.det, dm.factors, dm.nominal, dm.rank
     else:
-        rank = int(Dsp.subs(theta_subs).rank(simplify=True))
-    params_note = ""
+        det, factors, det_nom, rank = None, [], None, int(Dsp.subs(theta_subs).rank(simplify=True))
+    found.update(rank=rank, determinant=det, det_factors=factors, det_nominal=det_nom)
     if rank < ny:
-        return DecouplingResult(**res_common, decoupling_matrix=Dsp, decoupling_matrix_ca=Dfun, rank=rank,
-                                determinant=det, det_factors=factors, det_nominal=det_nom, affine=affine, decouplable=False,
-                                reason=f"rank D = {rank} < g = {ny} outputs", lie=lie_sp)
+        return DecouplingResult(**res_common, **found, decouplable=False, reason=f"rank D = {rank} < g = {ny} outputs")
     if sum_a > n:
-        return DecouplingResult(**res_common, decoupling_matrix=Dsp, decoupling_matrix_ca=Dfun, rank=rank,
-                                determinant=det, det_factors=factors, det_nominal=det_nom, affine=affine, decouplable=False,
-                                reason=f"sum of relative degrees {sum_a} > n = {n}", lie=lie_sp)
-    if factors:
-        params_note = f"; singular where {' or '.join(f + ' = 0' for f in factors)}"
+        return DecouplingResult(**res_common, **found, decouplable=False, reason=f"sum of relative degrees {sum_a} > n = {n}")
+    params_note = f"; singular where {' or '.join(f + ' = 0' for f in factors)}" if factors else ""
     reason = (f"rank D = {rank} = g, sum alpha = {sum_a} {'=' if sum_a == n else '<'} n = {n}"
               + ("" if sum_a == n else f" (internal dynamics of order {n - sum_a})")
               + (" (single output: trivially decoupled)" if ny == 1 else "") + params_note)
-    psi = None
-    psi_ca = None
+    psi, psi_ca = None, None
     if affine and ny == nu:
-        vsym = ca.SX.sym("v", ny)
-        b0 = ca.substitute(Y, u, ca.DM.zeros(nu))
-        D0 = ca.substitute(Dca, u, ca.DM.zeros(nu))
-        psi_ca = ca.Function("psi", [x, vsym, d, th], [ca.solve(D0, vsym - b0)], ["x", "v", "d", "theta"], ["u"])
-        sv = [sp.Symbol(f"{nm}_d{a}", real=True) for nm, a in zip(names_y, alphas)]
-        bl = [sp.simplify(e) for e in casadi_to_sympy(ca.Function("b0", args, [b0]), sargs)[0]]
-        psi = list(sp.simplify(Dsp.inv() * (sp.Matrix(sv) - sp.Matrix(bl))))
-        res_common["symbols"]["v"] = sv
-    return DecouplingResult(**res_common, decoupling_matrix=Dsp, decoupling_matrix_ca=Dfun, rank=rank,
-                            determinant=det, det_factors=factors, det_nominal=det_nom, affine=affine, decouplable=True,
-                            reason=reason, sum_equals_n=(sum_a == n), psi=psi, psi_ca=psi_ca, lie=lie_sp)
+        psi, psi_ca, syms["v"] = _affine_inverse(Y, Dca, Dsp, args, sargs, names["y"], alphas)
+    return DecouplingResult(**res_common, **found, decouplable=True, reason=reason, sum_equals_n=(sum_a == n),
+                            psi=psi, psi_ca=psi_ca)
+
+
+def _plant_symbols(plant: Plant, theta_val: np.ndarray, symbolic_params: bool) -> tuple[dict, dict]:
+    """Scalar names of the states, inputs, disturbances and outputs (``x``, ``u``, ``d``, ``y``) and
+    SymPy symbols of the first three and of the parameters (``theta``: numbers when not ``symbolic_params``)."""
+    def scalar_names(signals):
+        return [s.name if s.size == 1 else f"{s.name}{i}" for s in signals for i in range(s.size)]
+
+    names = {"x": scalar_names(plant.states), "u": scalar_names(plant.inputs), "d": scalar_names(plant.disturbances),
+             "y": scalar_names(plant.outputs)}
+    syms = {k: [sp.Symbol(nm, real=True) for nm in names[k]] for k in ("x", "u", "d")}
+    syms["theta"] = ([sp.Symbol(nm, positive=True) if (c := plant.params[nm].conditions) and c[0].text == "> 0"
+                      else sp.Symbol(nm, real=True) for nm in plant.params.names] if symbolic_params
+                     else [_sp_const(float(v)) for v in theta_val])
+    return names, syms
+
+
+def _relative_degrees(plant: Plant, x, u, xdot, y, args, sargs, theta_val) -> tuple[list[int | None], list[ca.SX]]:
+    """Each output's relative degree (None: no derivative up to order n depends on ``u``) and its
+    derivative of that order (the Lie derivative ``phi_i``)."""
+    n, nu = plant.nx, plant.nu
+    rng0 = np.random.default_rng(1)
+    probe = [[np.asarray(plant.x0, dtype=float) + 0.05 * rng0.standard_normal(n), 0.1 + 0.3 * rng0.random(nu),
+              np.asarray(plant.d_nominal, dtype=float), theta_val] for _ in range(3)]
+    alphas: list[int | None] = []
+    phis: list[ca.SX] = []
+    for i in range(plant.ny):
+        phi = y[i]
+        a = None
+        for k in range(1, n + 1):
+            phi = ca.mtimes(ca.jacobian(phi, x), xdot)
+            if not _is_zero(ca.jacobian(phi, u), args, sargs, probe):
+                a = k
+                break
+        alphas.append(a)
+        phis.append(phi)
+    return alphas, phis
+
+
+@dataclass
+class _Determinant:
+    """``det D`` of a square decoupling matrix: factored, its parameter factors, a non-zero value
+    at a sampled point, the rank; ``singular`` says why D is singular (empty when it is not)."""
+
+    det: object
+    factors: list
+    nominal: float | None
+    rank: int
+    singular: str = ""
+
+
+def _determinant(plant: Plant, Dsp: sp.Matrix, Dfun: ca.Function, syms: dict, theta_val: np.ndarray,
+                 theta_subs: dict) -> _Determinant:
+    """``det D``, symbolic where small (else evaluated through CasADi), and one point where it is not zero."""
+    ny, nu, n = plant.ny, plant.nu, plant.nx
+    det = Dsp.det(method="berkowitz") if ny > 1 else Dsp[0, 0]
+    small = sp.count_ops(det) <= SIMPLIFY_OPS
+    det = (sp.factor(sp.simplify(det)) if _rational(det) else sp.factor(det)) if small else det
+    det_p = (_simp(det.subs(theta_subs)) if small else det.subs(theta_subs)) if det != 0 else det
+    if det == 0 or det_p == 0:
+        rank = int(Dsp.subs(theta_subs).rank(simplify=True))
+        where = "identically" if det == 0 else "identically in (x, u) for these parameter values"
+        num, _ = sp.fraction(sp.together(det))
+        factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols] if det != 0 else []
+        return _Determinant(det, factors, 0.0, rank,
+                            singular=(f"the decoupling matrix is singular: det D = 0 {where} "
+                                      f"(rank {rank} < g = {ny}); y^(alpha) cannot be assigned independently"
+                                      + (f" [det D = {sp.sstr(det)}]" if det != 0 else "")))
+    factors = []
+    if small:
+        num, den = sp.fraction(sp.together(det))
+        factors = [sp.sstr(fct) for fct, _ in sp.factor_list(num)[1] if fct.free_symbols]
+    rng = np.random.default_rng(0)
+    points = [(np.asarray(plant.x0, dtype=float), np.zeros(nu))]
+    points += [(np.asarray(plant.x0, dtype=float) + 0.1 * rng.standard_normal(n), 0.1 + 0.5 * rng.random(nu)) for _ in range(3)]
+    det_nom = None
+    for xp, up in points:  # one non-zero value proves det D is not identically zero
+        subs = {**dict(zip(syms["x"], [_sp_const(float(v)) for v in xp])), **dict(zip(syms["u"], [_sp_const(float(v)) for v in up])),
+                **dict(zip(syms["d"], [_sp_const(float(v)) for v in plant.d_nominal])), **theta_subs}
+        if small:
+            det_nom = _num(det.subs(subs))
+        else:  # large expression: evaluate D numerically through CasADi
+            det_nom = float(np.linalg.det(np.array(Dfun(xp, up, np.asarray(plant.d_nominal, dtype=float), theta_val))))
+        if det_nom != 0.0 and np.isfinite(det_nom):
+            break
+    return _Determinant(det, factors, det_nom, ny)
+
+
+def _affine_inverse(Y, Dca, Dsp, args, sargs, names_y, alphas):
+    """The inverse map of an input-affine square plant, ``u = psi(x, v) = D^-1 (v - b)`` (Eq. 15):
+    SymPy ``psi``, the CasADi function ``psi(x, v, d, theta)`` and the symbols of ``v``."""
+    x, u, d, th = args
+    ny, nu = Dca.shape
+    vsym = ca.SX.sym("v", ny)
+    b0 = ca.substitute(Y, u, ca.DM.zeros(nu))
+    D0 = ca.substitute(Dca, u, ca.DM.zeros(nu))
+    psi_ca = ca.Function("psi", [x, vsym, d, th], [ca.solve(D0, vsym - b0)], ["x", "v", "d", "theta"], ["u"])
+    sv = [sp.Symbol(f"{nm}_d{a}", real=True) for nm, a in zip(names_y, alphas)]
+    bl = [sp.simplify(e) for e in casadi_to_sympy(ca.Function("b0", args, [b0]), sargs)[0]]
+    psi = list(sp.simplify(Dsp.inv() * (sp.Matrix(sv) - sp.Matrix(bl))))
+    return psi, psi_ca, sv
 
 
 def _num(e) -> float:
@@ -378,20 +405,6 @@ def inverse_terms(plant: Plant, x, d, theta, variant: str = "exact") -> InverseT
     sub_to = ca.vertcat(x, d, theta)
     b, D, Dinv, Y = (ca.substitute(e, sub_from, sub_to) for e in (b, D, Dinv, Y))
     return InverseTerms(b, D, Dinv, affine, alphas, Y, us)
-
-
-def inverse_map(plant: Plant, x, v, d, theta, variant: str = "exact", newton_steps: int = 4) -> ca.SX:
-    """``u = psi(x, v)`` with ``y^(alpha)(x, u) = v`` (Eq. 15) in SX: ``D^-1 (v - b)`` when affine,
-    otherwise ``newton_steps`` Newton iterations from ``u = 0`` (the implicit inverse)."""
-    t = inverse_terms(plant, x, d, theta, variant)
-    if t.affine:
-        return ca.mtimes(t.Dinv, v - t.b)
-    u = ca.DM.zeros(plant.nu)
-    for _ in range(int(newton_steps)):
-        Du = ca.substitute(t.D, t.u, u)
-        Du = matrix_inverse(Du) if variant == "exact" else ca.diag(ca.vertcat(*[1.0 / Du[i, i] for i in range(plant.nu)]))
-        u = u - ca.mtimes(Du, ca.substitute(t.phi, t.u, u) - v)
-    return u
 
 
 # --- det D != 0 over a box of operating points --------------------------------------------------------
