@@ -36,8 +36,8 @@ Harsh terrain (Section IV.A.1, Section V.A), as disturbance inputs given per sam
   (a bump under wheel i with lateral impulse force F gives F_bump = F, M_bump = x_i F).
 
 Parameters the paper does not give are marked ``not from paper`` (docs/equations.md#s002-parameters).  The wheel
-radius R enters only through the slip-ratio definition of Eq. (6) (``wheel_speeds``); the yaw-plane
-dynamics are written in the slip ratio, so R does not appear in them.
+radius R enters only through the slip-ratio definition of Eq. (6); the yaw-plane dynamics are written
+in the slip ratio, so R does not appear in them.
 """
 from __future__ import annotations
 
@@ -116,19 +116,6 @@ class FOMR(Plant):
         beta_dot = (FY + d.F_bump) / (th.m * vx) - x.gamma
         gamma_dot = (MZ + d.M_bump) / th.I_z
         return ca.vertcat(beta_dot, gamma_dot)
-
-
-def wheel_speeds(M_z: float, delta_f: float, values: dict | None = None) -> np.ndarray:
-    """Wheel angular velocities W_i [rad/s] realising the slip ratios of Eq. (6) for a yaw-moment command."""
-    v = FOMR.params.defaults() | dict(values or {})
-    F = M_z / (v["d_f"] * np.cos(delta_f) + v["d_r"] * np.cos(v["k"] * delta_f))
-    out = []
-    for side in (-1.0, 1.0, -1.0, 1.0):
-        rs = side * F / v["c_x"]
-        # r_s = (R W - v_x) / max(R W, v_x): traction (rs > 0) R W = v_x / (1 - rs); braking R W = v_x (1 + rs)
-        RW = v["v_x"] / (1.0 - rs) if rs >= 0 else v["v_x"] * (1.0 + rs)
-        out.append(RW / v["R"])
-    return np.array(out)
 
 
 # oil / bump helpers for the scenarios ------------------------------------------------------------

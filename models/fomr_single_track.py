@@ -72,17 +72,6 @@ def state_matrices(th):
     return A, B
 
 
-def inverse_B(th, variant: str = "exact"):
-    """B^-1 of Eq. (15): exact (lower-triangular inverse) or the diagonal form the print suggests."""
-    _, B = state_matrices(th)
-    b11, b21, b22 = B[0, 0], B[1, 0], B[1, 1]
-    if variant == "exact":
-        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(-b21 / (b11 * b22), 1.0 / b22))
-    if variant == "diagonal":
-        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(0.0, 1.0 / b22))
-    raise ValueError(f"inverse variant {variant!r} not in ('exact', 'diagonal')")
-
-
 class FOMRSingleTrack(Plant):
     name = "fomr_single_track"
     title = "FOMR single-track lateral model (design model)"

@@ -371,10 +371,6 @@ int smcgen_timing(const double *W, long N, const double *P, double *ns)
     return c_ns, py
 
 
-def _methods(self_laws):
-    return [k for k in self_laws]
-
-
 def _tables(case, runs):
     labels = {e.key: e.label for e in case.law_entries()}
     out = []

@@ -105,11 +105,6 @@ MFNN_PARAMS = [
 ]
 
 
-def sigma1_condition(P, Q):
-    """Eq. (31): sigma1 >= eps + (2P)^-1 (2PQ + 2Q^3 + Q)."""
-    return (2 * P * Q + 2 * Q**3 + Q) / (2 * P)
-
-
 class FSTSMC(FOMRLaw):
     """The law with every value as printed in Section V.A (registered as ``fomr_fst_smc_paper``)."""
 

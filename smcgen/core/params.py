@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import KW_ONLY, dataclass, field, replace
-from typing import Callable, Iterable, Mapping
+from typing import Callable, Mapping
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean, warn_deprecated
 
@@ -341,20 +341,3 @@ class ParamSet:
             ``{name: value}`` of every parameter.
         """
         return [float(values[p.name]) for p in self.params]
-
-
-def table(params: Iterable[Param]) -> list[dict]:
-    """Rows for documentation / reports."""
-    return [
-        {
-            "name": p.name,
-            "symbol": p.symbol or p.name,
-            "default": p.default,
-            "unit": p.unit,
-            "conditions": ", ".join(c.text for c in p.conditions) or "-",
-            "eq": p.eq,
-            "source": p.source,
-            "doc": p.doc,
-        }
-        for p in params
-    ]

@@ -254,20 +254,3 @@ def rewrite(expr, replace: Mapping[int, ca.SX] | Sequence) -> ca.SX:
                  keep_unchanged=True)
     out = ca.vertcat(*vals) if vals else ca.SX(0, 1)
     return ca.reshape(out, x.shape[0], x.shape[1]) if vals else out
-
-
-def depends_on_node(expr, nodes) -> bool:
-    """Whether the graph of ``expr`` reaches any of ``nodes`` (SX scalars)."""
-    targets = {n.element_hash() for n in nodes}
-    seen: set[int] = set()
-    stack = scalars(expr)
-    while stack:
-        node = stack.pop()
-        h = node.element_hash()
-        if h in targets:
-            return True
-        if h in seen:
-            continue
-        seen.add(h)
-        stack.extend(node.dep(i) for i in range(node.n_dep()))
-    return False
