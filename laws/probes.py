@@ -11,6 +11,8 @@ from smcgen.core.symbolic import Signal
 
 from .blocks.fractional import fractional_derivative
 
+__all__ = ["FractionalProbe"]
+
 
 class FractionalProbe(Law):
     """``y = D^order u`` alone (GL with memory L, or Oustaloup of order N): the scaling probe.

@@ -69,6 +69,8 @@ from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_lim
 from smcgen.laws.blocks.switching import check_discretisation, switching_function
 from smcgen.laws.blocks.tde import SCHEMES, delay_samples, tde_estimate, tde_terms
 
+__all__ = ["TDESlidingMode", "TDESlidingModeAnalysis"]
+
 REF = "Youcef-Toumi & Ito 1990 (TDE); Slotine & Li 1991 (sliding mode)"
 
 PARAMS = ParamSet(
@@ -90,6 +92,13 @@ ASSUMPTIONS = ParamSet(
 
 
 class TDESlidingMode(Law):
+    """A TDE sliding-mode tracking law for one plant output of relative degree ``order`` (any plant).
+
+    The time-delay estimate of the unknown dynamics, a linear sliding surface of the tracking error and
+    a switching term (sign or boundary-layer saturation); the constructor's ``gains`` and ``assume`` set
+    the parameter defaults and the assumed quantities of its conditions.
+    """
+
     name = "tde_sliding_mode"
     title = "TDE sliding-mode tracking law"
     case = "user"

@@ -50,6 +50,8 @@ from smcgen.core.symbolic import Signal
 
 from smcgen.models.fomr_single_track import BETA, GAMMA, INVERTIBLE, MODEL_PARAMS
 
+__all__ = ["wheel_geometry", "FOMR", "terrain"]
+
 TRUTH_PARAMS = list(MODEL_PARAMS) + [
     Param("d_f", 0.53, unit="m", doc="front track width (Table 1 width 0.53 m)", symbol="d_f", eq="Eq. 3", conditions=(positive(),), source="not from paper"),
     Param("d_r", 0.53, unit="m", doc="rear track width", symbol="d_r", eq="Eq. 3", conditions=(positive(),), source="not from paper"),
@@ -75,6 +77,8 @@ def wheel_geometry(th):
 
 
 class FOMR(Plant):
+    """The four-wheel yaw-plane model of the omnidirectional robot (the truth model), Eqs. (1)-(3), (6)-(7), Table 1."""
+
     name = "fomr"
     title = "Four-wheel omnidirectional mobile robot, four-wheel yaw-plane model (truth)"
     source = "seed 002, Eqs. (1)-(3), (6)-(7), Table 1"

@@ -35,6 +35,8 @@ from smcgen.core.params import Param, ParamSet, Relation, positive
 from smcgen.core.plant import Plant
 from smcgen.core.symbolic import Signal
 
+__all__ = ["BETA", "state_matrices", "FOMRSingleTrack"]
+
 MODEL_PARAMS = [
     Param("m", 1000.0, unit="kg", doc="total mass (Table 1 'Total 1000 kg')", symbol="m", eq="Table 1", conditions=(positive(),)),
     Param("I_z", 130.0, unit="kg m^2", doc="yaw moment of inertia", symbol="I_z", eq="Table 1", conditions=(positive(),)),
@@ -73,6 +75,8 @@ def state_matrices(th):
 
 
 class FOMRSingleTrack(Plant):
+    """The single-track lateral model of the robot (the design model), Eqs. (4)-(8): ``xdot = A x + B u + d``."""
+
     name = "fomr_single_track"
     title = "FOMR single-track lateral model (design model)"
     source = "seed 002, Eqs. (4)-(8)"

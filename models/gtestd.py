@@ -23,6 +23,9 @@ from smcgen.core.params import Param, ParamSet, positive
 from smcgen.core.plant import Plant
 from smcgen.core.symbolic import Signal
 
+__all__ = ["T0", "T1_RANGE", "TARGET_COEFFS", "target", "target_dot", "resistance_case3", "GTESTD",
+           "GTESTDTemperatureResistance"]
+
 T0 = 289.1  # K, initial temperature = T1*(0) (Assumption 4: e(0) = 0); not stated explicitly
 
 # Declared physical range of the measured temperature (not from paper; a law rejects a reading outside it).
@@ -50,6 +53,8 @@ def resistance_case3(t, R0: float = 3.08, c: float = 0.0045):
 
 
 class GTESTD(Plant):
+    """The quartz-lamp ground thermal test device, Eqs. (2)-(3), Section 4.2."""
+
     name = "gtestd"
     title = "Quartz-lamp ground thermal test device (GTESTD)"
     source = "seed 000, Eqs. (2)-(3), Section 4.2"

@@ -47,6 +47,8 @@ from smcgen.core.params import Param, ParamSet, nonnegative, positive
 from smcgen.core.plant import Plant
 from smcgen.core.symbolic import Signal
 
+__all__ = ["F_N", "PDA_TOTAL_MASS", "X_RANGE", "PDA", "PDACreep"]
+
 M_EFF = 0.05
 F_N = 50.0  # Hz: the reading picked by smcgen.cases.pda.study.DEFAULT_RULE (the earlier stand-in: 100 Hz)
 ZETA = 0.15
@@ -64,6 +66,8 @@ X_RANGE_REASON = "6.7 x the model's stroke at the amplifier's 150 V (1 um/V at r
 
 
 class PDA(Plant):
+    """The piezoelectric displacement amplifier with Bouc-Wen hysteresis, Eq. (1) (parameters: docs/equations.md#s001-plant-values)."""
+
     name = "pda"
     title = "Piezoelectric displacement amplifier (PDA) with Bouc-Wen hysteresis"
     source = "seed 001, Eq. (1); parameters docs/equations.md#s001-plant-values (not from paper)"

@@ -15,6 +15,8 @@ from __future__ import annotations
 from smcgen.core.plant import Plant
 from smcgen.core.symbolic import Signal
 
+__all__ = ["S_RANGE", "SlidingVariable"]
+
 
 # Declared range of s (not from paper; a reaching law rejects a value outside it).
 S_RANGE = (-1e4, 1e4)
@@ -22,6 +24,8 @@ S_RANGE_REASON = "50 x the largest initial value of Section 3 (s(0) = 200)"
 
 
 class SlidingVariable(Plant):
+    """The sliding-variable dynamics ds/dt = u + xi the reaching laws of Table 1 are compared on (Section 3)."""
+
     name = "sliding_variable"
     title = "Sliding-variable dynamics ds/dt = u + xi"
     source = "seed 001, Section 3, Table 1"

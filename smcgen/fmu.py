@@ -29,6 +29,9 @@ from .pipeline.params import add_arguments as add_param_arguments
 from .pipeline.params import law_overrides, parse_sets
 from .pipeline.registry import find_law
 
+__all__ = ["FmuBuild", "unit_files", "law_unit_files", "write_fmu", "write_unit", "FmuRun", "FmuInstance", "run_fmu",
+           "cmd_fmu", "add_command"]
+
 
 @dataclass
 class FmuBuild:
@@ -333,6 +336,7 @@ def run_fmu(path: str | Path, cl) -> FmuRun:
 
 
 def cmd_fmu(args) -> int:
+    """``smcgen fmu``: write the law's FMI unit and print what it holds (exit 0)."""
     b = write_fmu(args.law, args.out, args.precision, args.params, parse_sets(args.set), args.allow_unverified)
     if args.json:
         print(dump_json(b.as_dict()))
@@ -345,6 +349,7 @@ def cmd_fmu(args) -> int:
 
 
 def add_command(add) -> None:
+    """Register ``smcgen fmu`` and its arguments with the command-line parser (``add`` makes a subparser)."""
     sp = add("fmu", "write an FMI 2.0 co-simulation unit (.fmu) of a law: model description, the law's C wrapped in the "
                     "FMI API, its sources and a linux64 binary built with the host compiler")
     sp.add_argument("law", help="law name (see 'smcgen list')")

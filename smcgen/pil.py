@@ -29,6 +29,8 @@ from .pipeline.registry import find_law, find_scenario
 from .pipeline.resources import struct_sizes
 from .pipeline.verify import float_envelope, law_scene, scene_float_bound
 
+__all__ = ["CORE_MHZ", "law_inputs", "pil_check", "cmd_pil", "add_command"]
+
 DEFAULT_SAMPLES = 2000
 CORE_MHZ = 168  # the Cortex-M4F clock the share of the core is given for (e.g. STM32F4: 168 MHz)
 
@@ -152,6 +154,7 @@ def _text(r: dict) -> str:
 
 
 def cmd_pil(args) -> int:
+    """``smcgen pil``: the processor-in-the-loop check of one law; exit 0 when it passed, 1 otherwise."""
     r = pil_check(args.law, args.scene, args.samples)
     if args.json:
         print(dump_json(r))
@@ -161,6 +164,7 @@ def cmd_pil(args) -> int:
 
 
 def add_command(add) -> None:
+    """Register ``smcgen pil`` and its arguments with the command-line parser (``add`` makes a subparser)."""
     sp = add("pil", "processor-in-the-loop: run a law's float C on an emulated Cortex-M4F (QEMU mps2-an386) and compare "
                     "every output with the host build")
     sp.add_argument("law", help="law name (see 'smcgen list')")

@@ -42,6 +42,10 @@ from .core.tables import dump_json
 from .pipeline.generate import generated_laws, law_files, law_of
 from .pipeline.registry import find_law, is_bundled
 
+__all__ = ["DEFAULT_TIMEOUT", "EVA_OPTIONS", "KINDS", "LIBM", "CONTRACT_CLAUSES", "ToolMissing", "check_frama_c",
+           "eva_command", "kind_of", "analyse", "analyse_files", "table_path", "load_table", "not_analysed",
+           "explain", "prove", "cmd_prove", "add_command"]
+
 FRAMA_C = "frama-c"
 DEBIAN_PACKAGE = "frama-c-base"
 TABLE_NAME = "prove_alarms.json"
@@ -382,6 +386,7 @@ def _line(r: dict) -> str:
 
 
 def cmd_prove(args) -> int:
+    """``smcgen prove``: Frama-C EVA on one law or all; exit 0 when every alarm is explained, 1 otherwise."""
     skipped = {}
     if args.law == "all":
         laws = generated_laws()
@@ -416,6 +421,7 @@ def cmd_prove(args) -> int:
 
 
 def add_command(add) -> None:
+    """Register ``smcgen prove`` and its arguments with the command-line parser (``add`` makes a subparser)."""
     sp = add("prove", "Frama-C EVA on a law's generated step (or 'all') over the declared input ranges and the default "
                       "parameters: alarms by kind, each checked against the case study's table of explained alarms")
     sp.add_argument("law", help="law name or 'all'")

@@ -56,6 +56,10 @@ from smcgen.pipeline.generate import failure_text, law_source_files
 from smcgen.pipeline.user import case_from_module, expected_failures, law_conditions, load_module
 from smcgen.pipeline.verify import float_envelope, scene_float_bound, verify_one, verify_pairs
 
+__all__ = ["SmcgenCheckFailed", "pytest_addoption", "pytest_configure", "model_paths", "pytest_collect_file",
+           "pytest_collection_modifyitems", "ModelFile", "LawNode", "CheckItem", "SceneLoop",
+           "pytest_generate_tests", "smcgen_law", "smcgen_closed_loop", "smcgen_c_step"]
+
 FIXTURES = ("smcgen_law", "smcgen_closed_loop", "smcgen_c_step")
 _MODELS = pytest.StashKey["_Models"]()
 
@@ -65,6 +69,7 @@ class SmcgenCheckFailed(AssertionError):
 
 
 def pytest_addoption(parser):
+    """Add ``--smcgen-model`` and ``--smcgen-horizon`` and the ini value ``smcgen_models``."""
     group = parser.getgroup("smcgen", "smcgen model files")
     group.addoption("--smcgen-model", action="append", default=[], metavar="FILE",
                     help="collect the checks of this smcgen model file (repeatable): conditions, strict compilation, "
@@ -75,6 +80,7 @@ def pytest_addoption(parser):
 
 
 def pytest_configure(config):
+    """Register the ``smcgen`` marker and load the model files named by the options and ini."""
     config.addinivalue_line("markers", "smcgen(law=None, scene=None): run the smcgen fixtures for this law / scene only")
     config.stash[_MODELS] = _Models(config)
 
@@ -176,6 +182,7 @@ def _unloaded_conftest_models(config) -> list[Path]:
 
 # --- collection -------------------------------------------------------------------------------------
 def pytest_collect_file(file_path, parent):
+    """A model file named by ``--smcgen-model`` (or the ini, or ``SMCGEN_MODELS``) becomes a test collector."""
     p = Path(file_path).resolve()
     if p in model_paths(parent.config):
         return ModelFile.from_parent(parent, path=p)
@@ -361,6 +368,9 @@ class SceneLoop:
 
 
 def pytest_generate_tests(metafunc):
+    """Parametrize a test that uses a smcgen fixture over the laws (and scenes) of the model files,
+    narrowed by its ``@pytest.mark.smcgen(law=..., scene=...)``.
+    """
     used = [f for f in FIXTURES if f in metafunc.fixturenames]
     if not used:
         return

@@ -18,7 +18,7 @@ import smcgen.laws.blocks as blocks
 
 CORE = [core.Plant, core.Law, core.StepBuilder, core.Param, core.ParamSet, core.Relation, core.Condition, core.positive,
         core.nonnegative, core.negative, core.nonzero, core.in_range, core.positive_integer, core.odd_positive_integer,
-        core.Signal, core.Option, core.Tag, core.option_text, core.CheckResult, core.sig]
+        core.Signal, core.Option, core.Tag, core.option_text, core.CheckResult, core.sig, core.BuiltStep]
 
 
 def _block_modules():

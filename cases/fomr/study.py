@@ -63,6 +63,10 @@ from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.decoupling import analyse_decoupling, prove_nonsingular
 import sympy as sp
 
+__all__ = ["PAPER_T2", "GRID_K1", "MFNN_RETUNED", "TUNING", "smooth_step", "case1_refs", "case2_refs", "make_case",
+           "FOMRCase", "CASE", "criteria", "pulse", "decoupling_demo", "retune_table", "HERMITE_TAU_W",
+           "hermite_learning_rate_table", "timing", "tuned_table", "TRUTH_BOX", "det_box_table", "sp_short"]
+
 TS = 1e-3
 N_SUB = 2
 HORIZON = 10.0
@@ -112,6 +116,9 @@ def smooth_step(t, t0, t1):
 
 
 def case1_refs(t, values=None):
+    """Case 1 references at times ``t``: a smooth lane change (steer 0.1 rad from 1-2 s, back from 6-7 s)
+    through the single-track kinematics; ``{beta_r, gamma_r, beta_r_dot, gamma_r_dot}``.
+    """
     v = FOMR.params.defaults() | dict(values or {})
     L = v["l_f"] + v["l_r"]
     a, da = smooth_step(t, 1.0, 2.0)
@@ -128,6 +135,7 @@ def case1_refs(t, values=None):
 
 
 def case2_refs(t):
+    """Case 2 references at times ``t``: sines of 0.2 Hz (sideslip 0.01 rad, yaw rate 0.2 rad/s) and their rates."""
     w = 0.4 * math.pi
     return {"beta_r": 0.01 * np.sin(w * t), "gamma_r": 0.2 * np.sin(w * t),
             "beta_r_dot": 0.01 * w * np.cos(w * t), "gamma_r_dot": 0.2 * w * np.cos(w * t)}
@@ -139,6 +147,7 @@ CASE2_OIL = [(3.0, 6.0, (2, 4), 0.5)]
 
 
 def make_case(which: str, horizon: float = HORIZON):
+    """The closed loop of scene ``which`` (``case1`` bumps, or ``case2`` oil and bumps) for a law, over ``horizon``."""
     def make(law):
         N = int(round(horizon / law.Ts))
         t = law.Ts * np.arange(N)
@@ -156,6 +165,8 @@ def _factory(cls, name=None, title=None, **fixed):
 
 
 class FOMRCase(CaseStudy):
+    """The FOMR case study: its laws, scenes, tables beside Tables 2-4 and plots."""
+
     key = "fomr"
     order = 2  # seed 002
     title = "Four-wheel omnidirectional mobile robot, lateral control (seed 002)"
@@ -201,7 +212,7 @@ class FOMRCase(CaseStudy):
         return TUNING
 
 
-CASE = FOMRCase()
+CASE = FOMRCase()  # the case study (entry point smcgen.cases: fomr)
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -566,6 +577,7 @@ def det_box_table(quick: bool = False) -> Table:
 
 
 def sp_short(e, n=120):
+    """A SymPy expression as text, cut to ``n`` characters."""
     s = sp.sstr(e)
     return s if len(s) <= n else s[:n] + " ..."
 

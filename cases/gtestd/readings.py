@@ -36,6 +36,10 @@ from smcgen.core.tables import Table, fmt
 from smcgen.codegen.compiled import run_c
 from smcgen.pipeline.registry import get_case
 
+__all__ = ["CENTRES_PM", "TARGET_RANGE", "NetworkReading", "SUBSET", "reading", "scene_metrics",
+           "network_reading_rows", "load_rows", "load_reproduction", "subset_figures", "committed_subset",
+           "measure_tolerance", "network_readings_table", "notes", "markdown", "write_rows", "main"]
+
 RESULT_FILE = Path(__file__).with_name("network_readings.json")
 COMMAND = "python -m smcgen.cases.gtestd network-readings"
 PROPOSED = "gtestd_tde_anngfoftsmc_mfipidc"
@@ -119,6 +123,7 @@ SUBSET = ("R0", "R9", "R23")  # recomputed by the test: the default, a normalise
 
 
 def reading(key: str) -> NetworkReading:
+    """The network reading called ``key`` (KeyError naming the known ones otherwise)."""
     for r in NETWORK_READINGS:
         if r.key == key:
             return r

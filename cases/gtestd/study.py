@@ -40,6 +40,10 @@ from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_fac
 
 from . import readings
 
+__all__ = ["TS", "SOE_VARIANTS", "HORIZON", "PAPER_TABLE5", "TUNING_HORIZON", "PAPER_QUALITATIVE",
+           "CONVERGENCE_BANDS", "CHATTER_FROM", "CHATTER_WINDOW", "HF_WINDOW", "convergence_time",
+           "chattering_amplitude", "high_frequency_rms", "GTESTDCase", "CASE"]
+
 TS = 2e-5  # s, law sample time (paper-faithful mode)
 SOE_VARIANTS = (("_soe_inf", SOE(memory="infinite")), ("_soe_win", SOE(memory="window")))  # (scene suffix, operator)
 HORIZON = 15.0  # s
@@ -121,6 +125,8 @@ def _factory(cls, name=None, title=None, **fixed):
 
 
 class GTESTDCase(CaseStudy):
+    """The GTESTD case study: its laws, scenes, tables beside Table 5 and plots."""
+
     key = "gtestd"
     order = 0  # seed 000
     title = "Quartz-lamp ground thermal test device (seed 000)"
@@ -457,4 +463,4 @@ class GTESTDCase(CaseStudy):
         return paths
 
 
-CASE = GTESTDCase()
+CASE = GTESTDCase()  # the case study (entry point smcgen.cases: gtestd)

@@ -85,6 +85,16 @@ from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
 from smcgen.codegen.compiled import run_c
 
+__all__ = ["SWEEP_SUBSET", "TS", "HORIZON", "STEP_MM", "BAND_UM", "LOAD_CONST", "SPONGE_M0", "SPONGE_RATE",
+           "FN_STANDIN", "MBAR_MATCHED", "REACH_TOL", "REACHING_IMPLICIT", "PAPER_REACH", "PAPER_TABLE2",
+           "PAPER_T2_RED", "PAPER_T1_RED", "PAPER_LOAD", "TUNING", "SOE_VARIANTS", "panels", "cosine", "load_mass",
+           "plant_variant", "PAPER_AFSTA_RED", "PLAUSIBLE_K_S", "PLAUSIBLE_NOISE_NM", "PLAUSIBLE_CREEP", "MU_PAPER",
+           "RULE_REFERENCE", "PlantReading", "plant_readings", "reading_sweep", "default_reading", "save_sweep",
+           "sweep_figures", "committed_sweep_figures", "load_sweep_reproduction", "measure_sweep_tolerance",
+           "load_sweep", "sweep_main", "reading_tables", "k1_hat_finding", "markdown_sweep", "pda_scene",
+           "reaching_scene", "convergence_time", "first_zero_crossing", "step_metrics", "tracking_metrics",
+           "reduction", "PAPER_SCENES", "PDACase", "CASE"]
+
 SWEEP_FILE = Path(__file__).with_name("plant_readings.json")
 SWEEP_COMMAND = "python -m smcgen.cases.pda plant-readings"
 SWEEP_SUBSET = ("fn50", "fn100", "fn50_noise3nm")  # recomputed by the tests: the default, the 100 Hz stand-in, a noise reading
@@ -161,6 +171,7 @@ def cosine(t, period):
 
 
 def load_mass(t, kind):
+    """The load mass on the amplifier at times ``t`` for load ``kind`` (none, const, sponge ...)."""
     if kind == "none":
         return np.zeros_like(t)
     if kind == "const":
@@ -577,6 +588,9 @@ def pda_scene(kind: str, period: float | None = None, load: str = "none", horizo
 
 
 def reaching_scene(s0: float, horizon: float):
+    """The closed loop of the reaching-law comparison: the sliding variable from ``s0`` under a 3 sin(t)
+    disturbance, over ``horizon``.
+    """
     def make(law):
         N = int(round(horizon / law.Ts))
         t = law.Ts * np.arange(N)
@@ -591,6 +605,7 @@ def convergence_time(r, tol: float = REACH_TOL) -> float:
 
 
 def first_zero_crossing(r) -> float:
+    """The first time ``s`` changes sign in run ``r`` (NaN when it never does)."""
     s = r["s"]
     idx = np.flatnonzero(np.sign(s) != np.sign(s[0]))
     return float(r.t[idx[0]]) if idx.size else float("nan")
@@ -616,6 +631,7 @@ CASE_MBAR = 0.004
 
 
 def reduction(base, v):
+    """How much smaller ``v`` is than ``base``, in percent (NaN when ``base`` is 0 or either is not finite)."""
     return 100.0 * (base - v) / base if base and math.isfinite(base) and math.isfinite(v) else float("nan")
 
 
@@ -629,6 +645,8 @@ PAPER_SCENES = [  # key, title, kind, period, load
 
 
 class PDACase(CaseStudy):
+    """The PDA case study: its laws, scenes, tables beside the paper's and plots."""
+
     key = "pda"
     order = 1  # seed 001
     title = "Piezoelectric displacement amplifier (seed 001)"
@@ -977,4 +995,4 @@ class PDACase(CaseStudy):
         return self.law(law_key).conditions(values)
 
 
-CASE = PDACase()
+CASE = PDACase()  # the case study (entry point smcgen.cases: pda)

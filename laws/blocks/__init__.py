@@ -46,3 +46,6 @@ A **block** is a function whose first argument is the law's
   sides ``sta``, ``msta1``, ``msta2``, ``fsta`` -- take no builder, allocate nothing and tag
   nothing; the block that uses them tags their results.
 """
+
+__all__ = ["adaptive", "estimators", "fontsm", "fractional", "gl", "memory", "oustaloup", "pid", "reaching", "soe",
+           "super_twisting", "surfaces", "switching", "tde"]

@@ -14,6 +14,8 @@ import numpy as np
 from smcgen.core.params import ParameterError
 from smcgen.laws.blocks.memory import freeze_tag
 
+__all__ = ["bspline_activation", "bspline_rbf", "RBFGain", "bspline_rbf_gain"]
+
 
 def bspline_activation(r, h, norm: str = "h2"):
     """Cubic B-spline of seed 000 Eq. (45) at distance ``r`` with width ``h``::

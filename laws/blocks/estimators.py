@@ -77,6 +77,9 @@ import numpy as np
 
 from smcgen.core.params import ParameterError
 
+__all__ = ["check_box", "project", "hermite_type", "hermite_function", "rule_basis", "membership", "mfnn_forward",
+           "mfnn_estimator"]
+
 N_MF = 5
 BASES = ("printed", "hermite_functions")
 BOX_KEYS = ("w", "centre", "width", "varpi")

@@ -27,6 +27,8 @@ from smcgen.core.symbolic import sig
 from smcgen.laws.blocks.gl import gl_weights, split_dot
 from smcgen.laws.blocks.soe import SOE, soe_apply, soe_history_length, soe_spec
 
+__all__ = ["FONTSM", "fontsm_surface"]
+
 
 @dataclass
 class FONTSM:

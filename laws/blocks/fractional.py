@@ -15,6 +15,8 @@ from smcgen.laws.blocks.gl import gl_derivative
 from smcgen.laws.blocks.oustaloup import oustaloup_derivative
 from smcgen.laws.blocks.soe import SOE, soe_derivative, soe_spec
 
+__all__ = ["fractional_derivative"]
+
 FRACTIONAL_METHODS = ("gl", "oustaloup", "soe")
 
 

@@ -25,6 +25,8 @@ from smcgen.core.analysis import combine, gl_weights_exact, linear_form, window_
 from smcgen.core.params import ParameterError
 from smcgen.core.translate import rewrite
 
+__all__ = ["gl_weights", "split_dot", "gl_derivative", "gl_evidence"]
+
 GL_EQ = "docs/equations.md#sall-gl"
 
 

@@ -13,6 +13,10 @@ import casadi as ca
 from smcgen.core.params import ParameterError
 from smcgen.core.util import warn_deprecated
 
+__all__ = ["COUNTER_CAP", "sample_index", "DelayLine", "delay_line", "backward_difference", "freeze_tag", "Integral",
+           "integral", "integrate", "windup_freeze", "check_limits", "beyond_limits", "AntiWindup", "integrate_aw",
+           "hold_first"]
+
 COUNTER_CAP = float(2**32 - 1)  # the counter saturates at UINT32_MAX (a uint32_t in C; 23.8 h at 20 us, 497 days at 10 ms)
 DISCRETISATION = "docs/equations.md#sall-discretisation"
 

@@ -32,6 +32,9 @@ from smcgen.core.params import ParameterError
 import casadi as ca
 from smcgen.laws.blocks.gl import gl_weights
 
+__all__ = ["oustaloup_zpk", "oustaloup_sections", "oustaloup_derivative", "oustaloup_filter", "frequency_response",
+           "oustaloup_accuracy"]
+
 
 def _check(a: float, N: int, band, Ts: float) -> tuple[float, float]:
     if not (math.isfinite(a) and -1.0 < a < 1.0):

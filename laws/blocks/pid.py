@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from smcgen.core.params import ParameterError
 
+__all__ = ["ipid_term", "filtered_derivative"]
+
 
 def ipid_term(b, name: str, e, int_e, edot, Kp, Ki, Kd):
     """``delta(e) = K_p e + K_i int e + K_d edot`` (seed 000 Eq. 22); tag ``name``.

@@ -39,6 +39,9 @@ import casadi as ca
 from smcgen.core.params import ParameterError
 from smcgen.core.symbolic import sig
 
+__all__ = ["sta", "msta1", "msta2", "fsta", "reaching_law", "TwistingState", "twisting_state", "sta_inclusion",
+           "implicit_coefficients", "implicit_reaching"]
+
 
 def sta(s, omega, k1, k2):
     """STA of Table 1 (ref. [41]): ``(ds/dt, domega/dt)``.

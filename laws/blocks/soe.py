@@ -72,6 +72,9 @@ from smcgen.core.diskcache import cached, key_digest, source_digest
 from smcgen.core.params import ParameterError
 from smcgen.laws.blocks.gl import gl_weights, split_dot
 
+__all__ = ["SOE_M_MAX", "SOE_HORIZON", "SOE", "SOEFit", "soe_fit", "soe_window", "soe_spec", "soe_history_length",
+           "soe_apply", "soe_derivative"]
+
 SOE_M_MAX = 32  # most exponentials a fit may use
 SOE_HORIZON = 2**20  # lags covered by the infinite-memory fit (21 s at 50 kHz, 105 s at 10 kHz)
 MEMORIES = ("window", "infinite")

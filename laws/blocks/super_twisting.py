@@ -20,6 +20,8 @@ import casadi as ca
 from smcgen.core.symbolic import sig
 from smcgen.laws.blocks.reaching import sta_inclusion
 
+__all__ = ["omega1", "omega2", "adaptive_sigma1", "implicit_switching"]
+
 
 def omega1(b, name: str, s, zeta1, zeta2, alpha):
     """``Omega1(s) = zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha`` (seed 002 Eq. 21); tag ``name``.

@@ -11,6 +11,8 @@ from smcgen.core.symbolic import sig
 from smcgen.laws.blocks.fractional import fractional_derivative
 from smcgen.laws.blocks.memory import hold_first, integrate_aw
 
+__all__ = ["gtsm_surface", "gfoftsm_surface"]
+
 
 def gtsm_surface(b, name: str, e, mu, n_over_m, aw=None, push_gain=None):
     """``s = e + int_0^t mu sig(e)^(n/m) dtau - e(0)`` (seed 000 Eq. 65; ``sig`` keeps the sign for even n).

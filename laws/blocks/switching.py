@@ -15,6 +15,8 @@ import casadi as ca
 
 from smcgen.core.params import ParameterError
 
+__all__ = ["check_discretisation", "implicit_sign", "sign", "sat_paper", "sat_linear", "switching_function"]
+
 SWITCHING_FUNCTIONS = ("sign", "sat", "sat_linear")
 DISCRETISATIONS = ("explicit", "implicit")
 IMPLICIT_EQ = "docs/equations.md#sall-implicit"

@@ -27,6 +27,8 @@ from smcgen.core.params import ParameterError
 from smcgen.core.translate import sympy_const
 from smcgen.laws.blocks.memory import DelayLine, delay_line, sample_index
 
+__all__ = ["delay_samples", "TDE", "tde_estimate", "tde_terms"]
+
 SCHEMES = {1: ("forward", "backward"), 2: ("central", "backward")}
 TDE_EQ = "docs/equations.md#sall-tde"
 

@@ -43,6 +43,9 @@ from smcgen.core.params import Param, ParamSet, nonnegative, positive
 from smcgen.core.translate import rewrite, to_sympy
 from smcgen.laws.blocks.gl import gl_evidence
 
+__all__ = ["decoupling_facts", "decoupling_check", "pm_evidence", "closed_loop", "simplify_terms", "design_theta_sx",
+           "lumped_G", "tag_along", "FSTSMCAnalysis", "TSMCAnalysis"]
+
 NFP = "not from paper"
 ASSUMPTIONS = ParamSet(
     [
@@ -65,12 +68,16 @@ def _pretty(e) -> str:
 
 
 def decoupling_facts(plant) -> dict:
+    """The decoupling analysis of ``plant`` (:func:`~smcgen.core.decoupling.analyse_decoupling`) as the facts the conditions use."""
     res = analyse_decoupling(plant)
     return {"determinant": res.determinant, "det_factors": res.det_factors, "decouplable": res.decouplable,
             "reason": res.reason, "relative_degrees": res.relative_degrees, "det_nominal": res.det_nominal}
 
 
 def decoupling_check(law, res: dict, values) -> CheckResult:
+    """The condition that the design model's inverse system exists (det D != 0, sum alpha <= n; Eqs. 12-13)
+    at the law's parameters ``values``.
+    """
     det = res["determinant"]
     sub = {s: values[s.name] for s in (det.free_symbols if det is not None else ()) if s.name in values}
     dv = float(det.subs(sub)) if det is not None and not (det.free_symbols - set(sub)) else res["det_nominal"]
@@ -178,6 +185,9 @@ def simplify_terms(e, params=()) -> sp.Expr:
 
 
 def design_theta_sx(g: StepGraph, plant) -> ca.SX:
+    """The design model's parameter vector as SX: the law's parameter symbols where it has them, the
+    plant's defaults otherwise.
+    """
     defaults = plant.params.defaults()
     names = set(g.law.params.names)
     return ca.vertcat(*[g.step.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])

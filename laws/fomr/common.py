@@ -26,6 +26,9 @@ from smcgen.core.symbolic import Signal, sig
 from smcgen.laws.blocks.memory import sample_index
 from smcgen.models.fomr_single_track import BETA, GAMMA, INVERTIBLE, FOMRSingleTrack
 
+__all__ = ["INPUTS", "nominal_params", "check_inverse", "signals", "terminal_surface", "design_theta", "model",
+           "FOMRLaw", "InverseSystemDemo"]
+
 TS = 1e-3
 
 # Input ranges (not from paper): the measurements' are the plant outputs'; a step outside them is rejected.
@@ -75,6 +78,7 @@ INVERSE = Option("inverse", "inverse system of Eq. (15): exact (D^-1 of the deri
 
 
 def check_inverse(law: Law):
+    """Refuse an ``inverse`` option other than ``exact`` or ``diagonal`` (Eq. 15)."""
     if law.options.get("inverse") not in ("exact", "diagonal"):
         raise ParameterError(f"{law.title}: option inverse = {law.options.get('inverse')!r} violates inverse in ('exact', 'diagonal') (Eq. 15)")
 

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 from smcgen.laws.fomr.tsmc import TSMC
 
+__all__ = ["DTSMC"]
+
 
 class DTSMC(TSMC):
+    """The discrete-time terminal sliding-mode baseline of Sec. V.C (its definition: docs/equations.md#s002-baselines)."""
+
     name = "fomr_dtsmc"
     title = "DTSMC"
     source = "seed 002 Sec. V.C (named only); definition docs/equations.md#s002-baselines, not from paper"

@@ -56,6 +56,8 @@ from smcgen.models.fomr_single_track import INVERTIBLE
 from smcgen.core.symbolic import Signal
 from smcgen.laws.fomr.analysis import ASSUMPTIONS, FSTSMCAnalysis
 
+__all__ = ["CENTRES", "MF_CUTOFF", "MFNN_BOX", "FSTSMC", "FSTSMCRetuned"]
+
 # MFNN layout (docs/equations.md#s002-mfnn-layout, not from paper): error ranges of Tables 2 and 4
 CENTRES = np.array([[-0.01, -0.005, 0.0, 0.005, 0.01], [-0.04, -0.02, 0.0, 0.02, 0.04]])
 WIDTHS = np.array([[0.005] * 5, [0.02] * 5])

@@ -27,6 +27,8 @@ from smcgen.laws.blocks.memory import sample_index
 from smcgen.laws.fomr.analysis import TSMCAnalysis
 from smcgen.laws.fomr.common import CONTROLS, DIAG, ETA_RATIO, SURFACE_PARAMS, FOMRLaw, check_inverse, model, signals, terminal_surface
 
+__all__ = ["TSMC"]
+
 BASE_PARAMS = [
     Param("K1_1", 5.0, unit="1/s", doc="linear reaching gain (channel 1)", symbol="K1", eq="docs/equations.md#s002-baselines", conditions=(positive(),), source="not from paper"),
     Param("K1_2", 5.0, unit="1/s", doc="linear reaching gain (channel 2)", symbol="K1", eq="docs/equations.md#s002-baselines", conditions=(positive(),), source="not from paper"),
@@ -37,6 +39,8 @@ BASE_PARAMS = [
 
 
 class TSMC(FOMRLaw):
+    """The terminal sliding-mode baseline of Sec. V.C (its definition: docs/equations.md#s002-baselines)."""
+
     name = "fomr_tsmc"
     title = "TSMC"
     source = "seed 002 Sec. V.C (named only); definition docs/equations.md#s002-baselines, not from paper"

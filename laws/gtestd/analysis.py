@@ -40,6 +40,10 @@ from smcgen.laws.blocks.gl import gl_evidence
 from smcgen.laws.blocks.tde import tde_terms
 from smcgen.models.gtestd import GTESTD
 
+__all__ = ["plant_facts", "relative_degree_check", "true_gain", "max_slope", "tde_ratio_condition", "tde_model",
+           "closed_loop", "surface_evidence", "tde_error", "ProposedAnalysis", "GTSMCAnalysis", "GFOFTSMCAnalysis",
+           "MFIPIDCAnalysis", "PIDAnalysis"]
+
 NFP = "not from paper"
 R_MIN = Param("R_min", 3.08, unit="Ohm", doc="smallest filament resistance the loop meets (nominal)", symbol="R", eq="Eq. 3", conditions=(positive(),), source=NFP)
 PLANT_ASSUMPTIONS = ParamSet([R_MIN])
@@ -84,6 +88,7 @@ def _plant_subs(facts: dict, plant, R: float) -> dict:
 
 
 def relative_degree_check(law, facts: dict, order: int = 1) -> CheckResult:
+    """The condition that T1 has relative degree ``order`` in alpha (the ultra-local model, Eq. 16)."""
     r = facts["order"]
     ev = Evidence(f"T1 has relative degree {order} in alpha (the TDE estimates dT1/dt)", r == order, "symbolic",
                   differs="" if r == order else f"the plant's relative degree is {r}",

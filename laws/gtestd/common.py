@@ -14,6 +14,8 @@ from smcgen.models.gtestd import GTESTD, T1_RANGE
 from smcgen.laws.blocks.memory import backward_difference
 from smcgen.laws.blocks.tde import delay_samples, tde_estimate
 
+__all__ = ["INPUTS", "check_alpha_limits", "limit", "errors", "tde", "GTESTDTDELaw"]
+
 # Input ranges (not from paper): the measurement's is the plant output's; a step outside them is rejected.
 INPUTS = (
     dataclasses.replace(GTESTD.outputs[0], doc="measured lamp temperature"),
@@ -37,6 +39,7 @@ TDE_OPTION_DOCS = (
 
 
 def check_alpha_limits(title, limits):
+    """The option ``alpha_limits`` checked: None, or ``(lo, hi)`` finite with ``lo < hi``."""
     if limits is None:
         return None
     lo, hi = (float(v) for v in limits)

@@ -9,6 +9,9 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pretty.stringpict import prettyForm
 
+__all__ = ["FracD", "error", "tde_estimate", "integral", "gfoftsm_surface", "lyapunov_s", "switching", "control",
+           "sw_function"]
+
 
 class FracD(sp.Function):
     """Grunwald-Letnikov derivative ``D^phi e`` (printing only)."""
@@ -35,20 +38,24 @@ sw = sp.Function("sw")
 
 
 def error():
+    """The tracking error ``e = T_ref - T_1`` (Eq. 20)."""
     return ("tracking error", sp.Eq(e, T1_ref - T1), "Eq. 20")
 
 
 def tde_estimate():
+    """The time-delay estimate ``Ghat`` of the lumped dynamics (Eq. 18)."""
     T = sp.Function("T_1")
     a = sp.Function("alpha")
     return ("time-delay estimate", sp.Eq(Ghat, sp.Derivative(T(t - nu), t) - chi * a(t - nu)), "Eq. 18")
 
 
 def integral(expr):
+    """``int_0^t expr d tau`` with ``e`` read as ``e(tau)``."""
     return sp.Integral(expr.subs(e, sp.Function("e")(tau)), (tau, 0, t))
 
 
 def gfoftsm_surface():
+    """The global fractional-order terminal sliding surface and its bracket (Eq. 30): ``(eta, bracket, entries)``."""
     eta, Ups, iota, p, q, phi = sp.symbols("eta Upsilon iota p q phi", positive=True)
     bracket = Ups * (FracD(phi, e) + sig(e) ** (p / q) / iota)
     surf = sp.Eq(s, eta * e + sp.Integral(sp.Function("B")(tau), (tau, 0, t)) - eta * e0)
@@ -59,14 +66,17 @@ def gfoftsm_surface():
 
 
 def lyapunov_s():
+    """The Lyapunov function ``V = s^2 / 2``."""
     return ("Lyapunov function", sp.Eq(V, s**2 / 2), "V = s^2/2")
 
 
 def switching(name, gain, fn, eq):
+    """The switching law ``alpha_sw = gain fn / chi`` of equation ``eq``."""
     return ("switching law", sp.Eq(alpha_sw, gain * fn / chi), eq)
 
 
 def control():
+    """The control ``alpha = alpha_eq + alpha_sw``."""
     return ("control", sp.Eq(alpha, alpha_eq + alpha_sw), "alpha = alpha_eq + alpha_sw")
 
 

@@ -33,10 +33,14 @@ from smcgen.laws.gtestd import equations as m
 from smcgen.laws.gtestd.analysis import PIDAnalysis, PLANT_ASSUMPTIONS
 from smcgen.laws.blocks.pid import FILTER_METHODS, filtered_derivative
 
+__all__ = ["PID", "PIDRetuned"]
+
 DERIVATIVES = ("filtered", "unfiltered")
 
 
 class PID(Law):
+    """The PID baseline, Eq. (63), with the gains of Table 4."""
+
     name = "gtestd_pid"
     title = "PID"
     case = "gtestd"

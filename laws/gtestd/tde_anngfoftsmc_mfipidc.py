@@ -50,6 +50,8 @@ from smcgen.laws.gtestd.analysis import ASSUMPTIONS, ProposedAnalysis
 import sympy as sp
 from smcgen.laws.gtestd import equations as m
 
+__all__ = ["TDEANNGFOFTSMCMFIPIDC"]
+
 CENTRES = np.array(
     [
         [1.0, 1.0, 0.0, 0.0153, 0.0214, 0.0153, 0.0, 0.0153],
@@ -61,6 +63,8 @@ WIDTHS = np.array([1.0, 2.0, 5.0, 8.0, 1.0, 3.0, 6.0, 2.0])
 
 
 class TDEANNGFOFTSMCMFIPIDC(GTESTDTDELaw):
+    """TDE-ANNGFOFTSMC-MFIPIDC: the TDE-GFOFTSMC-MFIPIDC with the B-spline RBF network's adaptive switching gain, Eqs. (30), (42)-(49), Table 2."""
+
     name = "gtestd_tde_anngfoftsmc_mfipidc"
     title = "TDE-ANNGFOFTSMC-MFIPIDC"
     source = "seed 000, Eqs. (30), (42)-(49), Table 2"

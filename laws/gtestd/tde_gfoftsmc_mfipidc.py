@@ -26,6 +26,8 @@ import sympy as sp
 from smcgen.laws.gtestd import equations as m
 from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS, GFOFTSMCAnalysis
 
+__all__ = ["surface_options", "validate_surface_options", "switch", "surface", "TDEGFOFTSMCMFIPIDC"]
+
 SURFACE_PARAMS = [
     CHI,
     Param("kappa", 50.0, unit="K/s", doc="reaching gain", symbol="kappa", eq="Eq. 34, Table 2", conditions=(positive(),)),
@@ -45,6 +47,7 @@ SAT_PARAMS = [
 def surface_options():
     # fractional: "gl" (Grunwald-Letnikov, memory L), "oustaloup" (order oustaloup_N on oustaloup_band rad/s),
     # or "soe" / SOE(J0=..., tol=..., memory="window" | "infinite") (GL with a sum-of-exponentials tail)
+    """Default structural options of the laws with the global fractional-order surface (Eq. 30)."""
     return {**TDE_OPTIONS, "phi": 0.5, "L": 1000, "switching": "sign", "fractional": "gl", "oustaloup_N": 4,
             "oustaloup_band": (1e-2, 1e3)}
 
@@ -70,6 +73,7 @@ SURFACE_OPTION_DOCS = TDE_OPTION_DOCS + (
 
 
 def validate_surface_options(law):
+    """Check the surface's structural options of ``law`` (one-line error naming the one that fails)."""
     o = law.options
     o["alpha_limits"] = check_alpha_limits(law.title, o["alpha_limits"])
     if not (isinstance(o["phi"], (int, float)) and 0 < o["phi"] < 1):
@@ -99,6 +103,8 @@ def surface(law, b, e, aw=None, push_gain=None):
 
 
 class TDEGFOFTSMCMFIPIDC(GTESTDTDELaw):
+    """TDE-GFOFTSMC-MFIPIDC: time-delay estimation, global fractional-order terminal sliding surface and model-free iPID, Eqs. (27)-(41)."""
+
     name = "gtestd_tde_gfoftsmc_mfipidc"
     title = "TDE-GFOFTSMC-MFIPIDC"
     source = "seed 000, Eqs. (27)-(41)"

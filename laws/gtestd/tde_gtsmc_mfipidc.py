@@ -21,8 +21,12 @@ import sympy as sp
 from smcgen.laws.gtestd import equations as m
 from smcgen.laws.gtestd.analysis import BOUND_ASSUMPTIONS, GTSMCAnalysis
 
+__all__ = ["TDEGTSMCMFIPIDC"]
+
 
 class TDEGTSMCMFIPIDC(GTESTDTDELaw):
+    """TDE-GTSMC-MFIPIDC: the integer-order global terminal sliding-mode comparison law, Eqs. (18), (65)-(67), Table 3."""
+
     name = "gtestd_tde_gtsmc_mfipidc"
     title = "TDE-GTSMC-MFIPIDC"
     source = "seed 000, Eqs. (18), (65)-(67), Table 3"

@@ -14,8 +14,12 @@ import sympy as sp
 from smcgen.laws.gtestd import equations as m
 from smcgen.laws.gtestd.analysis import MFIPIDCAnalysis, PLANT_ASSUMPTIONS
 
+__all__ = ["TDEMFIPIDC"]
+
 
 class TDEMFIPIDC(GTESTDTDELaw):
+    """TDE-MFIPIDC: time-delay estimation with the model-free iPID only, Eqs. (18), (22), (64), Table 4."""
+
     name = "gtestd_tde_mfipidc"
     title = "TDE-MFIPIDC"
     source = "seed 000, Eqs. (18), (22), (64), Table 4"

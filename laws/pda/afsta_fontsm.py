@@ -37,6 +37,8 @@ from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PA
 from smcgen.laws.pda.analysis import AFSTA_ASSUMPTIONS, AFSTAAnalysis
 from smcgen.laws.pda.common import common_math
 
+__all__ = ["AFSTAFONTSM"]
+
 PARAMS = [
     Param("k_m", 190.0, unit="(mm/s)^(1/2)/s", doc="lower bound of k1_hat (and its initial value)", symbol="k_m", eq="Eq. 9, Sec. 4.1", conditions=(positive(),)),
     Param("k2", 0.1, unit="(mm/s)^(1-p)/s", doc="gain of sig(s)^p", symbol="k2", eq="Eq. 15, Sec. 4.1", conditions=(positive(),)),
@@ -51,6 +53,8 @@ PARAMS = [
 
 
 class AFSTAFONTSM(PDALaw):
+    """AFSTA-FONTSM: the fractional-order nonsingular terminal sliding mode with the adaptive fast super-twisting reaching law, Eqs. (7)-(10), (15)."""
+
     name = "pda_afsta_fontsm"
     title = "AFSTA-FONTSM"
     source = "seed 001, Eqs. (7)-(10), (15), Section 4.1"

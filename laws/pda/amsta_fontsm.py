@@ -30,8 +30,12 @@ from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PA
 from smcgen.laws.pda.analysis import AMSTAAnalysis
 from smcgen.laws.pda.common import common_math
 
+__all__ = ["AMSTAFONTSM"]
+
 
 class AMSTAFONTSM(PDALaw):
+    """AMSTA-FONTSM: the FONTSM surface with the adaptive modified super-twisting reaching law, Eqs. (7), (17), (18)."""
+
     name = "pda_amsta_fontsm"
     analysis_class = AMSTAAnalysis  # paper_form: the law's reaching law
     title = "AMSTA-FONTSM"

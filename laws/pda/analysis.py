@@ -49,6 +49,10 @@ from smcgen.laws.blocks.gl import gl_evidence
 from smcgen.laws.blocks.tde import tde_terms
 from smcgen.models.pda import PDA
 
+__all__ = ["plant_facts", "relative_degree_check", "tde_condition", "gain_evidence", "FRACTIONAL", "fontsm_model",
+           "sliding_dynamics", "FONTSMAnalysis", "MSTAAnalysis", "AMSTAAnalysis", "ASTAAnalysis", "tde_error",
+           "AFSTAAnalysis", "fixed_time_bound"]
+
 NFP = "not from paper"
 AFSTA_ASSUMPTIONS = ParamSet(
     [
@@ -114,6 +118,7 @@ def plant_facts(plant=None) -> dict:
 
 
 def relative_degree_check(facts: dict) -> CheckResult:
+    """The condition that x has relative degree 2 in the amplifier output u_a (the ultra-local model, Eq. 4)."""
     ok = facts["order_ua"] == 2
     ev = Evidence("x has relative degree 2 in the amplifier output u_a (the TDE estimates x'')", ok, "symbolic",
                   differs="" if ok else f"relative degree {facts['order_ua']} in u_a")

@@ -28,8 +28,12 @@ from smcgen.laws.pda.common import COMMON_OPTION_DOCS, COMMON_OPTIONS, COMMON_PA
 from smcgen.laws.pda.analysis import ASTAAnalysis
 from smcgen.laws.pda.common import common_math
 
+__all__ = ["ASTAFONTSM"]
+
 
 class ASTAFONTSM(PDALaw):
+    """ASTA-FONTSM: the FONTSM surface with the adaptive super-twisting reaching law, Eqs. (7), (19)-(21)."""
+
     name = "pda_asta_fontsm"
     analysis_class = ASTAAnalysis  # paper_form: the law's reaching law
     title = "ASTA-FONTSM"

@@ -46,6 +46,8 @@ from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_lim
 from smcgen.laws.blocks.tde import delay_samples, tde_estimate
 from smcgen.laws.pda.analysis import FONTSMAnalysis
 
+__all__ = ["INPUTS", "PDALaw", "common_math"]
+
 # Input ranges (not from paper): the measurement's is the plant output's; a step outside them is rejected.
 INPUTS = (
     dataclasses.replace(PDA.outputs[0], doc="measured displacement"),

@@ -21,6 +21,8 @@ from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative
 from smcgen.laws.blocks.reaching import implicit_coefficients
 
+__all__ = ["solve_inclusion", "one_step_form", "conditions"]
+
 POINTS = 1000
 TOL = 1e-12
 

@@ -16,8 +16,12 @@ from smcgen.laws.pda.common import COMMON_PARAMS, PDALaw
 from smcgen.laws.pda.analysis import MSTAAnalysis
 from smcgen.laws.pda.common import common_math
 
+__all__ = ["MSTAFONTSM"]
+
 
 class MSTAFONTSM(PDALaw):
+    """MSTA-FONTSM: the FONTSM surface with the modified super-twisting reaching law, Eqs. (7), (16)."""
+
     name = "pda_msta_fontsm"
     analysis_class = MSTAAnalysis  # paper_form: the law's reaching law
     title = "MSTA-FONTSM"

@@ -47,6 +47,8 @@ from smcgen.laws.blocks.switching import check_discretisation
 from smcgen.laws.pda.implicit_analysis import ASSUMPTIONS as IMPLICIT_ASSUMPTIONS
 from smcgen.laws.pda.implicit_analysis import conditions as implicit_conditions
 
+__all__ = ["STAReaching", "MSTA1Reaching", "MSTA2Reaching", "FSTAReaching"]
+
 INPUTS = (dataclasses.replace(SlidingVariable.outputs[0]),
           Signal("s_ref", "-", "target of the sliding variable (0 in Section 3)", range=S_RANGE,
                  range_reason="a target within the range of s"))
@@ -120,6 +122,8 @@ class _Reaching(Law):
 
 
 class STAReaching(_Reaching):
+    """The STA reaching law of Table 1 on the sliding variable ds/dt = u + xi (Section 3)."""
+
     name = "pda_sta_reaching"
     title = "STA reaching law"
     source = "seed 001, Table 1 (ref. [41]), Section 3"
@@ -130,6 +134,8 @@ class STAReaching(_Reaching):
 
 
 class MSTA1Reaching(_Reaching):
+    """The MSTA1 reaching law of Table 1 on the sliding variable ds/dt = u + xi (Section 3)."""
+
     name = "pda_msta1_reaching"
     title = "MSTA1 reaching law"
     source = "seed 001, Table 1 (ref. [40]), Section 3"
@@ -141,6 +147,8 @@ class MSTA1Reaching(_Reaching):
 
 
 class MSTA2Reaching(_Reaching):
+    """The MSTA2 reaching law of Table 1 on the sliding variable ds/dt = u + xi (Section 3)."""
+
     name = "pda_msta2_reaching"
     title = "MSTA2 reaching law"
     source = "seed 001, Table 1 (ref. [38]), Section 3"
@@ -153,6 +161,8 @@ class MSTA2Reaching(_Reaching):
 
 
 class FSTAReaching(_Reaching):
+    """The FSTA reaching law, Eq. (8) and Table 1, on the sliding variable ds/dt = u + xi (Section 3)."""
+
     name = "pda_fsta_reaching"
     title = "FSTA reaching law"
     source = "seed 001, Eq. (8), Table 1 (refs. [33, 34]), Section 3"

@@ -54,6 +54,13 @@ from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
+__all__ = ["SAMPLES", "RTOL", "STEADY_K", "SIMPLIFY_OPS", "REGION_ROLES", "AnalysisError", "StepGraph", "expr_text",
+           "is_zero", "difference_text", "prove_form", "linear_form", "gl_weights_exact", "window_shift",
+           "sampled_property", "combine", "control_box", "output_evidence", "role_evidence", "ContinuousModel",
+           "Bounded", "worst_case", "ReachingResult", "reaching", "threshold_relation", "routh_hurwitz", "Reaching",
+           "Bound", "law_key", "Analysis", "numeric", "checked_conditions", "SAMPLED_GRID", "SampledLaw",
+           "sampled_sign_law", "sampled_twisting_law", "measured_band", "reaching_fraction", "trajectory_table"]
+
 SAMPLES = 1000  # random points of a sampled form proof
 RTOL = 1e-12  # relative tolerance of a sampled form proof
 STEADY_K = 1.0e6  # the sample counter after start-up (every delay line full)

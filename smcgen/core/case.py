@@ -21,6 +21,8 @@ from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop, SimResult
 from smcgen.core.util import c_identifier, did_you_mean
 
+__all__ = ["LawEntry", "law_factory", "Scenario", "TuningSetup", "CaseStudy"]
+
 
 @dataclass
 class LawEntry:
@@ -51,7 +53,37 @@ def law_factory(cls, Ts: float, name: str | None = None, title: str | None = Non
 
 @dataclass
 class Scenario:
-    """A simulated scene: horizon, signals, and the laws it compares."""
+    """A simulated scene: horizon, signals, and the laws it compares.
+
+    ``make(law)`` builds the scene's :class:`~smcgen.core.simulate.ClosedLoop` for one law; ``laws``
+    names the case study's laws (:class:`LawEntry` keys) the scene runs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from smcgen.core import ClosedLoop, Law, Plant, Scenario, Signal
+    >>> class Lag(Plant):
+    ...     states, x0, inputs, outputs = (Signal("y"),), (0.0,), (Signal("u"),), (Signal("y"),)
+    ...     def dynamics(self, x, u, d, th):
+    ...         return -x.y + u.u
+    >>> class Gain(Law):
+    ...     inputs, outputs = (Signal("y"), Signal("r")), (Signal("u"),)
+    ...     def define(self, b):
+    ...         b.output("u", 4.0 * (b.inp.r - b.inp.y))
+    >>> def unit_step(law):
+    ...     N = int(round(2.0 / law.Ts))
+    ...     return ClosedLoop(law, Lag(), N, {"r": np.ones(N)})
+    >>> scene = Scenario("step", "unit step, 2 s", laws=["gain"], make=unit_step)
+    >>> scene.make(Gain(Ts=0.01)).N
+    200
+
+    A key names files and ``CASE:SCENE`` on the command line, so it is checked:
+
+    >>> Scenario("unit step", "unit step", laws=["gain"], make=unit_step)
+    Traceback (most recent call last):
+    ...
+    smcgen.core.params.SmcgenError: Scenario key = 'unit step' violates key letters, digits, '_', '.', '+', '-' (it names files and CASE:SCENE on the command line); use 'unit_step'
+    """
 
     key: str
     title: str

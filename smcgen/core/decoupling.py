@@ -38,6 +38,9 @@ from smcgen.core.interval import prove_sign
 from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_digest
 from smcgen.core.translate import casadi_to_sympy, sympy_const as _sp_const
 
+__all__ = ["DecouplingResult", "SIMPLIFY_OPS", "analyse_decoupling", "InverseTerms", "matrix_inverse",
+           "inverse_terms", "BoxProof", "determinant_function", "prove_nonsingular"]
+
 if TYPE_CHECKING:  # annotations only: the plant module imports this one (Plant.decoupling)
     from smcgen.core.plant import Plant
 
@@ -45,6 +48,10 @@ if TYPE_CHECKING:  # annotations only: the plant module imports this one (Plant.
 
 @dataclass
 class DecouplingResult:
+    """Inverse-system decoupling of a plant (:func:`analyse_decoupling`): relative degrees, decoupling
+    matrix and its rank and determinant, whether the plant is decouplable and why, the inverse map ``psi``.
+    """
+
     plant: str
     n: int
     inputs: list[str]

@@ -17,6 +17,11 @@ import numpy as np
 
 from smcgen.core.mathview import data_uri, items, latex_png
 
+__all__ = ["STYLE", "number", "table_html", "table_markdown", "condition_tag", "origin_text", "applies_text",
+           "condition_row", "conditions_html", "condition_html", "condition_markdown", "law_tables", "law_html",
+           "law_markdown", "decoupling_html", "decoupling_markdown", "plant_html", "result_rows", "result_summary",
+           "result_html", "result_markdown", "plot_result"]
+
 # left-aligned cells also under JupyterLab's and nbconvert's table styles (which right-align them)
 STYLE = ("<style>.smcgen table{border-collapse:collapse;margin:.3em 0}.smcgen td,.smcgen th{border:1px solid #ccc;"
          "padding:2px 6px;text-align:left!important;vertical-align:top}.smcgen .pass{color:#060}.smcgen .fail{color:#a00}</style>")

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+__all__ = ["evaluate", "SignProof", "prove_sign"]
+
 _INF = np.inf
 
 

@@ -42,6 +42,9 @@ from smcgen.core.util import did_you_mean
 from smcgen.core.mathview import derived_math
 from smcgen.core import display
 
+__all__ = ["Slot", "TAG_ROLES", "Tag", "option_text", "Option", "Evidence", "CheckResult", "StepBuilder",
+           "BuiltStep", "Law", "LawInstance"]
+
 
 @dataclass
 class Slot:
@@ -394,6 +397,21 @@ class StepBuilder:
         The outputs set so far.
     tags : list of Tag
         The tagged intermediates so far.
+
+    Examples
+    --------
+    A law writes its step on the builder it is handed: a one-sample delay ``y_k = x_(k-1)``.
+
+    >>> from smcgen.core import Law, Signal
+    >>> class Delay(Law):
+    ...     inputs, outputs = (Signal("x"),), (Signal("y"),)
+    ...     def define(self, b):
+    ...         prev = b.state("prev", doc="x of the previous sample")
+    ...         b.update("prev", b.inp.x)
+    ...         b.output("y", prev)
+    >>> ref = Delay(Ts=0.1).instance()
+    >>> [ref.step(x=v)["y"] for v in (3.0, 5.0, 7.0)]
+    [0.0, 3.0, 5.0]
     """
 
     def __init__(self, law: "Law"):
@@ -427,6 +445,20 @@ class StepBuilder:
         -------
         casadi.SX
             ``size x 1`` symbols.
+
+        Examples
+        --------
+        >>> from smcgen.core import Law, Signal, StepBuilder
+        >>> class Filter(Law):
+        ...     inputs, outputs = (Signal("x"),), (Signal("y"),)
+        >>> b = StepBuilder(Filter(Ts=0.1))
+        >>> hist = b.state("hist", size=3, init=[1.0, 2.0, 3.0], doc="the last three samples")
+        >>> hist.shape, b.slots[0].init
+        ((3, 1), [1.0, 2.0, 3.0])
+        >>> b.state("hist")
+        Traceback (most recent call last):
+        ...
+        smcgen.core.params.SmcgenError: law law: state slot 'hist' allocated twice
         """
         if c_identifier(name) != name:
             raise SmcgenError(f"law {self.law.name}: state slot name {name!r} is not a C identifier")
@@ -447,6 +479,19 @@ class StepBuilder:
             A slot allocated by :meth:`state`.
         value : casadi.SX or float
             The next value, of the slot's size.
+
+        Examples
+        --------
+        >>> from smcgen.core import Law, Signal, StepBuilder
+        >>> class Count(Law):
+        ...     inputs, outputs = (Signal("x"),), (Signal("n"),)
+        >>> b = StepBuilder(Count(Ts=0.1))
+        >>> n = b.state("n", doc="samples so far")
+        >>> b.update("n", n + 1)
+        >>> b.update("n", n + 2)
+        Traceback (most recent call last):
+        ...
+        smcgen.core.params.SmcgenError: law law: state slot 'n' updated twice
         """
         for s in self.slots:
             if s.name == name:
@@ -486,6 +531,20 @@ class StepBuilder:
         -------
         casadi.SX
             ``value`` itself.
+
+        Examples
+        --------
+        >>> from smcgen.core import Law, Signal, StepBuilder
+        >>> class Track(Law):
+        ...     inputs, outputs = (Signal("y"), Signal("r")), (Signal("u"),)
+        >>> b = StepBuilder(Track(Ts=0.1))
+        >>> e = b.tag("e", b.inp.r - b.inp.y, eq="Eq. 1", doc="tracking error", role="error")
+        >>> [(t.name, t.role, t.eq) for t in b.tags]
+        [('e', 'error', 'Eq. 1')]
+        >>> b.tag("e", 2 * e)
+        Traceback (most recent call last):
+        ...
+        smcgen.core.params.SmcgenError: law law: tag 'e' defined twice (for two different quantities)
         """
         if c_identifier(name) != name:
             raise SmcgenError(f"law {self.law.name}: tag name {name!r} is not a C identifier")
@@ -535,6 +594,18 @@ class StepBuilder:
             An output signal's name.
         value : casadi.SX or float
             Its value (scalar).
+
+        Examples
+        --------
+        >>> from smcgen.core import Law, Signal, StepBuilder
+        >>> class Gain(Law):
+        ...     inputs, outputs = (Signal("x"),), (Signal("u", "V", "control"),)
+        >>> b = StepBuilder(Gain(Ts=0.1))
+        >>> b.output("u", 3.0 * b.inp.x)
+        >>> b.output("v", b.inp.x)
+        Traceback (most recent call last):
+        ...
+        smcgen.core.params.SmcgenError: law law: output 'v' is not declared; declared outputs: u
         """
         if name in self.outputs:
             raise SmcgenError(f"law {self.law.name}: output {name!r} set twice")
@@ -636,6 +707,38 @@ class Law:
         Quantities only the stability conditions use.
     option_docs : sequence of Option
         Words and applies-when of the structural options (the generated C header).
+
+    Examples
+    --------
+    A discrete PI law: one state slot (the integral), two tagged quantities, two outputs.
+
+    >>> from smcgen.core import Law, Param, ParamSet, Signal, positive
+    >>> class PI(Law):
+    ...     name = "pi"
+    ...     inputs = (Signal("y", "m", "measured position"), Signal("r", "m", "reference"))
+    ...     outputs = (Signal("u", "N", "push"), Signal("e", "m", "tracking error"))
+    ...     params = ParamSet([Param("kp", 2.0, conditions=(positive(),)), Param("ki", 10.0, conditions=(positive(),))])
+    ...     def define(self, b):
+    ...         e = b.tag("e", b.inp.r - b.inp.y, doc="tracking error", role="error")
+    ...         i = b.state("i", doc="integral of e")
+    ...         b.update("i", i + b.Ts * e)
+    ...         b.output("u", b.tag("u", b.p.kp * e + b.p.ki * i, doc="control", role="control"))
+    ...         b.output("e", e)
+    >>> law = PI(Ts=0.01)
+    >>> [s.name for s in law.slots], [t.name for t in law.tags]
+    (['i'], ['e', 'u'])
+    >>> ref = law.instance()
+    >>> ref.step(y=0.0, r=1.0)
+    {'u': 2.0, 'e': 1.0}
+    >>> ref.step(y=0.0, r=1.0)
+    {'u': 2.1, 'e': 1.0}
+
+    A parameter value that breaks its condition is refused, naming the parameter:
+
+    >>> law.instance({"kp": -1.0})
+    Traceback (most recent call last):
+    ...
+    smcgen.core.params.ParameterError: law: parameter kp = -1.0 violates kp > 0 (definition)
     """
 
     name: str = "law"  # C identifier, also the generated file name
@@ -783,6 +886,27 @@ class Law:
         ------
         SmcgenError
             A slot that :meth:`define` never updated, or declared outputs it did not set.
+
+        Examples
+        --------
+        >>> from smcgen.core import Law, Param, ParamSet, Signal
+        >>> class Leaky(Law):
+        ...     inputs, outputs = (Signal("x"),), (Signal("y"),)
+        ...     params = ParamSet([Param("a", 0.5)])
+        ...     def define(self, b):
+        ...         m = b.state("m", doc="filtered x")
+        ...         y = b.tag("y", b.p.a * m + (1 - b.p.a) * b.inp.x, doc="filtered x")
+        ...         b.update("m", y)
+        ...         b.output("y", y)
+        >>> law = Leaky(Ts=0.1)
+        >>> step = law.built()
+        >>> step is law.built(), step.function is law.step_function
+        (True, True)
+        >>> [s.name for s in step.slots], list(step.outputs), step.z.shape, step.w_vec.shape, step.p_vec.shape
+        (['m'], ['y'], (1, 1), (1, 1), (1, 1))
+        >>> f = step.function_of([law.tag("y").expr], "y_of")
+        >>> print(f(2.0, 4.0, 0.5))
+        3
         """
         return self._built_step
 

@@ -29,11 +29,18 @@ from sympy.printing.pretty.stringpict import prettyForm
 from smcgen.core.translate import casadi_to_sympy
 from smcgen.core.diskcache import cached, key_digest, source_digest
 
+__all__ = ["MathItem", "pretty_text", "items", "derived_math", "short_float", "readable_numbers", "docstring_math",
+           "latex_png", "data_uri"]
+
 MAX_DERIVED_INSTRUCTIONS = 300
 
 
 @dataclass
 class MathItem:
+    """One readable equation of a law: its name, a SymPy object or LaTeX (plain text when ``is_text``)
+    and the equation it implements.
+    """
+
     name: str
     expr: object  # SymPy object or LaTeX string (plain text when is_text)
     eq: str = ""
@@ -254,4 +261,5 @@ def _mathtext(latex: str) -> str:
 
 
 def data_uri(png: bytes) -> str:
+    """A PNG image as a ``data:`` URI (an ``<img>`` of a self-contained HTML page)."""
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["mse", "mae", "rmse", "aae", "max_abs", "isd", "rise_time", "settling_time", "chattering"]
+
 
 def mse(e) -> float:
     """Mean squared error (1/n) sum e_i^2 ."""

@@ -16,6 +16,9 @@ from typing import Callable, Mapping
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean, warn_deprecated
 
+__all__ = ["SmcgenError", "ParameterError", "UnknownNameError", "Condition", "positive", "nonnegative", "negative",
+           "nonzero", "in_range", "positive_integer", "odd_positive_integer", "Param", "Relation", "ParamSet"]
+
 
 class SmcgenError(Exception):
     """Base class of every error smcgen reports to a user (one clear line)."""

@@ -22,6 +22,8 @@ from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.params import ParamSet, SmcgenError
 from smcgen.core.symbolic import Signal, Vars, param_symbols, symbols
 
+__all__ = ["Plant"]
+
 
 class Plant:
     """Base class of every plant (a file in ``models/``): ``xdot = f(x, u, d, theta)``, ``y = h(x, theta)``.
@@ -43,6 +45,32 @@ class Plant:
         Nominal disturbance values.
     params : ParamSet
         Physical parameters ``theta``.
+
+    Examples
+    --------
+    A cart on a frictionless track, pushed by a force: ``p' = v``, ``v' = F / m``.
+
+    >>> import casadi as ca
+    >>> from smcgen.core import Param, ParamSet, Plant, Signal, positive
+    >>> class Cart(Plant):
+    ...     name = "cart"
+    ...     states = (Signal("p", "m", "position"), Signal("v", "m/s", "speed"))
+    ...     x0 = (0.0, 0.0)
+    ...     inputs = (Signal("F", "N", "push"),)
+    ...     outputs = (Signal("p", "m", "measured position"),)
+    ...     params = ParamSet([Param("m", 2.0, unit="kg", doc="mass", conditions=(positive(),))])
+    ...     def dynamics(self, x, u, d, th):
+    ...         return ca.vertcat(x.v, u.F / th.m)
+    >>> cart = Cart()
+    >>> cart.nx, cart.nu, cart.ny
+    (2, 1, 1)
+    >>> print(cart.f([0.0, 1.0], [4.0], [], cart.theta()))
+    [1, 2]
+
+    One sample of 0.1 s from rest under F = 4 N (RK4 is exact here): ``p = F Ts^2 / (2 m)``, ``v = F Ts / m``.
+
+    >>> print(cart.discretize(0.1)([0.0, 0.0], [4.0], [], cart.theta()))
+    [0.01, 0.2]
     """
 
     name: str = "plant"

@@ -31,6 +31,8 @@ from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
 
+__all__ = ["SimResult", "input_sources", "ClosedLoop", "compare"]
+
 
 @dataclass
 class SimResult:
@@ -114,6 +116,28 @@ class ClosedLoop:
     ``y_noise`` (optional, N x ny): additive measurement noise, ``y_k = h(x_k) + n_k`` is what the law
     reads and what the result records as the measurement (the plant states stay noise-free).  Both
     executions add it the same way: as extra exogenous columns after the law's own.
+
+    Examples
+    --------
+    A first-order lag ``y' = -y + u`` under a proportional law ``u = 4 (r - y)``: the output settles at
+    4/5 of the reference.  The law's input ``y`` is the plant's output; ``r`` is exogenous.
+
+    >>> import numpy as np
+    >>> from smcgen.core import ClosedLoop, Law, Plant, Signal
+    >>> class Lag(Plant):
+    ...     states, x0, inputs, outputs = (Signal("y"),), (0.0,), (Signal("u"),), (Signal("y"),)
+    ...     def dynamics(self, x, u, d, th):
+    ...         return -x.y + u.u
+    >>> class Gain(Law):
+    ...     inputs, outputs = (Signal("y"), Signal("r")), (Signal("u"),)
+    ...     def define(self, b):
+    ...         b.output("u", 4.0 * (b.inp.r - b.inp.y))
+    >>> loop = ClosedLoop(Gain(Ts=0.01), Lag(), N=500, exo={"r": np.ones(500)})
+    >>> run = loop.run_reference()
+    >>> float(run.t[-1]), round(float(run["y"][-1]), 4)
+    (4.99, 0.8)
+    >>> loop.truncated(100).N
+    100
     """
 
     CHUNK = 500

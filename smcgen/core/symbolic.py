@@ -19,6 +19,8 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.util import c_identifier
 from smcgen.core.util import did_you_mean
 
+__all__ = ["Signal", "check_range", "Vars", "symbols", "param_symbols", "sig"]
+
 
 @dataclass(frozen=True)
 class Signal:
@@ -108,6 +110,7 @@ def symbols(prefix: str, signals: Iterable[Signal]) -> tuple[ca.SX, Vars]:
 
 
 def param_symbols(prefix: str, names: Iterable[str]) -> tuple[ca.SX, Vars]:
+    """A stacked SX vector of one symbol per name and the named views into it (the tunable parameters ``p``)."""
     names = list(names)
     vec = ca.SX.sym(prefix, len(names))
     return vec, Vars({n: vec[i] for i, n in enumerate(names)})

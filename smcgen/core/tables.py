@@ -9,8 +9,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
 
+__all__ = ["fmt", "Table", "write_tables", "dump_json"]
+
 
 def fmt(v, digits: int = 4) -> str:
+    """A table cell as text: ``-`` for None, ``yes``/``no``, integers as they are, other numbers to ``digits`` significant digits."""
     if v is None:
         return "-"
     if isinstance(v, str):
@@ -36,6 +39,8 @@ def fmt(v, digits: int = 4) -> str:
 
 @dataclass
 class Table:
+    """A result table: key (its CSV file name), title, columns, rows and notes; as Markdown, CSV or JSON-able data."""
+
     key: str
     title: str
     columns: list[str]
@@ -83,6 +88,7 @@ class Table:
 
 
 def write_tables(tables: list[Table], out_dir: Path) -> list[Path]:
+    """Every table as ``<key>.csv`` in ``out_dir`` (created); returns the paths written."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for t in tables:
@@ -93,6 +99,7 @@ def write_tables(tables: list[Table], out_dir: Path) -> list[Path]:
 
 
 def dump_json(obj, path: Path | None = None) -> str:
+    """``obj`` as indented JSON (NumPy numbers and arrays as plain JSON), also written to ``path`` when given."""
     s = json.dumps(obj, indent=2, sort_keys=False, default=_default)
     if path is not None:
         path.write_text(s + "\n")

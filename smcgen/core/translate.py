@@ -27,6 +27,9 @@ import sympy as sp
 
 from smcgen.core.params import SmcgenError
 
+__all__ = ["TranslationError", "sympy_const", "sympy_op", "casadi_to_sympy", "scalars", "node_map", "to_sympy",
+           "rewrite"]
+
 _SP_UNARY = {
     ca.OP_EXP: sp.exp, ca.OP_LOG: sp.log, ca.OP_SQRT: sp.sqrt, ca.OP_SIN: sp.sin, ca.OP_COS: sp.cos,
     ca.OP_TAN: sp.tan, ca.OP_ASIN: sp.asin, ca.OP_ACOS: sp.acos, ca.OP_ATAN: sp.atan, ca.OP_FABS: sp.Abs,

@@ -28,6 +28,10 @@ from smcgen.core.tables import Table, write_tables
 
 from .verify import float_envelope
 
+__all__ = ["FACTORS", "WINDOW", "HF_FRACTION", "GOAL", "MAX_SAMPLES", "FLOAT_SAMPLES", "chattering_metrics",
+           "chattering_pairs", "chattering_rows", "chattering_table", "float_rows", "float_table",
+           "chattering_report"]
+
 FACTORS = (1, 5, 10)  # multiples of the scene's sample period
 WINDOW = 0.5  # the metrics use the last half of each run
 HF_FRACTION = 0.1  # "high frequency": above this fraction of the Nyquist frequency

@@ -28,6 +28,10 @@ from .registry import all_cases, get_case
 from .resources import report_files
 import argparse
 
+__all__ = ["ExampleLaw", "ExampleSpec", "EXAMPLE_SAMPLES", "EXAMPLE_POINTS", "EXAMPLE_REFERENCE", "example_scene",
+           "example_figures", "example_reference_path", "example_reference", "measure_example_reference",
+           "example_files", "committed_files", "write_committed", "main"]
+
 
 @dataclass(frozen=True)
 class ExampleLaw:
@@ -375,6 +379,7 @@ def write_committed(out_dir: str | Path = "generated", resources: bool = True) -
 
 
 def main(argv=None) -> int:
+    """``python -m smcgen.pipeline.firmware``: write the firmware examples and resource reports under ``generated/<case>/``."""
     ap = argparse.ArgumentParser(prog="python -m smcgen.pipeline.firmware",
                                  description="write the firmware examples and resource reports under generated/<case>/")
     ap.add_argument("--out", default="generated")

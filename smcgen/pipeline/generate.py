@@ -22,6 +22,9 @@ from .params import Overrides, law_overrides, parse_sets, split_sets  # noqa: F4
 from .registry import all_cases, find_law, is_bundled
 from .user import law_conditions
 
+__all__ = ["failure_text", "law_notes", "defaults_doc", "law_source_files", "generate_law", "generated_laws",
+           "law_of", "law_files", "law_operations"]
+
 
 def failure_text(c) -> str:
     """One failed condition as text: statement, equation, value, bound, margin."""

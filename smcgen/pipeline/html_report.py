@@ -22,6 +22,8 @@ from smcgen.core.mathview import items
 
 from .inspect import applies_text, origin_text
 
+__all__ = ["law_section", "law_sections", "case_section", "render", "write_html_report"]
+
 CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px;
        color: #222; line-height: 1.4; padding: 0 1em; }
@@ -200,6 +202,7 @@ def render(cases: list[dict], generated_dir: Path = Path("generated"), wall_s: f
 
 
 def write_html_report(path: Path, cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None) -> Path:
+    """Write the self-contained HTML report of ``cases`` to ``path`` (its folder created); returns ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(render(cases, generated_dir, wall_s), encoding="utf-8")

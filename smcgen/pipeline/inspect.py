@@ -10,6 +10,8 @@ from .params import law_overrides
 from .registry import find_law
 from .user import law_conditions
 
+__all__ = ["inspect_law", "law_math"]
+
 
 def inspect_law(name: str, sets: dict, params=None) -> dict:
     """A law's parameters, assumptions, options, equations and conditions.

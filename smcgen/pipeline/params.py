@@ -336,6 +336,7 @@ def merged_sets(law: Law, params: str | Path | None, sets: Mapping[str, float] |
 
 
 
+#: help text of --params, shared by every command that reads a parameter file
 PARAMS_HELP = ("parameter values (and assumptions) from a TOML or JSON file: name = value entries, or a 'parameters' "
                "table (see docs/parameter-files.md); --set wins over the file")
 SET_HELP = "override a parameter (or assumption) of the law, checked against its conditions (repeatable; wins over --params)"

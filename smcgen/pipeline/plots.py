@@ -6,6 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = ["decimate", "envelope", "MEAN_BINS", "CHATTER_BAND", "chatters", "zoom_window", "time_panels",
+           "FINITE_COST", "best_so_far", "tuning_convergence", "convergence_plot"]
+
 
 def _plt():
     import matplotlib

@@ -19,6 +19,9 @@ from smcgen.core.util import did_you_mean
 
 from .user import case_from_module, load_case
 
+__all__ = ["register_user_module", "clear_user_modules", "user_model_sources", "ensure_user_models",
+           "call_with_models", "is_bundled", "all_cases", "command_cases", "get_case", "find_law", "find_scenario"]
+
 ENTRY_POINT_GROUP = "smcgen.cases"
 
 _USER_CASES: dict = {}  # key -> CaseStudy of a user's model file (smcgen --model FILE)
@@ -123,6 +126,7 @@ def command_cases(case: str | None = None) -> dict:
 
 
 def get_case(key: str):
+    """The case study ``key`` (bundled or from a loaded model file); one-line error naming the known ones otherwise."""
     cases = all_cases()
     if key not in cases:
         raise SmcgenError(f"unknown case study {key!r}{did_you_mean(key, cases)}; known: {', '.join(cases)}")

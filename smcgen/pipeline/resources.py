@@ -32,6 +32,9 @@ from .generate import generated_laws, law_files, law_of, law_operations
 from .registry import all_cases, find_law
 from .verify import law_scene
 
+__all__ = ["struct_sizes", "BURST_VALUES", "nominal_inputs", "burst_inputs", "burst_recovery", "measure",
+           "toolchain", "budget_violations", "case_report", "report_files"]
+
 HOST_CC = "gcc"
 
 BUDGETS = {
@@ -197,6 +200,9 @@ def _replay(lib, p, W, nout):
 
 @functools.lru_cache(maxsize=None)
 def measure(key: str) -> dict:
+    """Resources of law ``key``'s generated C: operation counts, burst recovery, host and Cortex-M4F
+    section sizes, stack and struct sizes (None for the M4F without its cross compiler); cached per law.
+    """
     law = law_of(key)
     n_ops, counts = law_operations(key)
     out = {"law": key, "title": law.title, "Ts": law.Ts, "n_operations": n_ops, "op_counts": dict(counts),
@@ -223,10 +229,12 @@ def measure(key: str) -> dict:
 
 
 def toolchain() -> dict:
+    """Versions of the host compiler and of the Cortex-M4F cross compiler (None when missing)."""
     return {"host": tool_version(HOST_CC), "m4f": tool_version(M4F_CC) if have(M4F_CC) else None}
 
 
 def budget_violations(m: dict) -> list[str]:
+    """The ways the measured resources ``m`` (:func:`measure`) break the committed budgets, one line each (empty: none)."""
     bad = []
     if m["host"]["double_text"] > BUDGETS["host_double_text"]:
         bad.append(f"host double .text {m['host']['double_text']} > {BUDGETS['host_double_text']}")
@@ -245,6 +253,7 @@ def budget_violations(m: dict) -> list[str]:
 
 
 def case_report(case_key: str) -> dict:
+    """The resource report of every generated law of case ``case_key``: toolchain, budgets and each law's :func:`measure`."""
     laws = [e.key for case, e in generated_laws() if case.key == case_key]
     return {"case": case_key, "toolchain": toolchain(), "budgets": dict(BUDGETS),
             "laws": {k: measure(k) for k in laws}}

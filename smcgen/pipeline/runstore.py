@@ -17,6 +17,8 @@ import numpy as np
 from smcgen.core import diskcache
 from smcgen.core.simulate import SimResult
 
+__all__ = ["StoredRun", "frozen", "CachedRuns"]
+
 
 class StoredRun(SimResult):
     """A run read back from the result cache (:class:`CachedRuns`): its arrays are read-only file mappings,

@@ -8,6 +8,8 @@ import numpy as np
 
 from smcgen.codegen.compiled import compiled, run_c
 
+__all__ = ["with_law_params", "run_scenario", "error_metrics"]
+
 ENGINES = ("c", "reference")
 
 

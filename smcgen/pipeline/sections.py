@@ -45,6 +45,9 @@ from smcgen import __version__
 from smcgen.codegen import build
 from smcgen.core.diskcache import key_digest, plant_fingerprint
 
+__all__ = ["ORCHESTRATION", "tree_digest", "files_digest", "versions", "simulation_code", "report_code",
+           "law_digest", "loop_digest", "case_digest", "closure_digest", "closure_files", "recipe_digest"]
+
 _PKG = Path(__file__).resolve().parent.parent  # smcgen/
 CORE = _PKG / "core"
 PIPELINE = _PKG / "pipeline"

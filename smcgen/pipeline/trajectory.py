@@ -6,6 +6,8 @@ from typing import Iterable
 from smcgen.core.analysis import trajectory_table
 from smcgen.core.tables import Table
 
+__all__ = ["trajectory_check"]
+
 
 def trajectory_check(case, runs: dict, scenes: Iterable[str] | None = None, key: str | None = None) -> Table:
     """:func:`smcgen.core.analysis.trajectory_table` for the runs of ``case`` (``{(scene, law): SimResult}``),

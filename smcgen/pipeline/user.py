@@ -68,6 +68,9 @@ from smcgen.core.util import c_identifier, did_you_mean
 from smcgen.pipeline.plots import time_panels
 from smcgen.pipeline.trajectory import trajectory_check
 
+__all__ = ["DEPRECATION_MESSAGE", "ModelFileError", "load_module", "UserCase", "disturbance_profile",
+           "expected_failures", "float_bound", "law_conditions", "build_law", "load_case", "case_from_module"]
+
 DEFAULT_TS = 1e-3
 DEPRECATION_MESSAGE = r".* is deprecated and will be removed in the next release; use "  # smcgen's deprecated names
 DEFAULT_HORIZON = 2.0

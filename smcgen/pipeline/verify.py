@@ -19,6 +19,9 @@ from smcgen.core.simulate import compare
 from .scenes import with_law_params
 from .user import float_bound
 
+__all__ = ["TOLERANCE", "FLOAT_ENVELOPE_BOUND", "verify_pairs", "law_scene", "verify_loop", "verify_one",
+           "scene_float_bound", "float_envelope"]
+
 TOLERANCE = 1e-9  # max relative difference of states and outputs (the scale is each signal's max |value|)
 # The float build's closed loop: max over plant states of max_k |x_float - x_double| / max_k |x_double|.
 # Stated default for a law without a measured bound (model files set FLOAT_BOUND); the bundled laws'
