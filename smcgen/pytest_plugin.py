@@ -395,14 +395,57 @@ def _smcgen_target(request):
 
 @pytest.fixture
 def smcgen_law(request, _smcgen_target):
-    """The law (built) of this test's parametrization."""
+    """The law (built) of this test's parametrization.
+
+    Examples
+    --------
+    In a test module run with ``pytest --smcgen-model FILE``, a test asks for the fixture by name and
+    runs once per law of the file:
+
+    >>> def test_at_rest_the_control_is_zero(smcgen_law):
+    ...     assert smcgen_law.instance().step(y=0.0, y_ref=0.0, y_ref_dot=0.0)["u"] == 0.0
+
+    What the test sees, for one law (outside pytest):
+
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> test_at_rest_the_control_is_zero(TDESlidingMode(0.01, order=1))
+    """
     path, key, _ = _smcgen_target
     return request.config.stash[_MODELS].get(path).case.law(key)
 
 
 @pytest.fixture
 def smcgen_closed_loop(request, _smcgen_target):
-    """The law on one scene: a :class:`SceneLoop` (``.loop``, ``run_reference()``, ``run_c()``, ``run_float()``)."""
+    """The law on one scene: a :class:`SceneLoop` (``.loop``, ``run_reference()``, ``run_c()``, ``run_float()``).
+
+    Examples
+    --------
+    A test run once per law and scene of the model files (``run_c()`` would compile the law's C):
+
+    >>> def test_the_error_ends_small(smcgen_closed_loop):
+    ...     r = smcgen_closed_loop.run_reference()
+    ...     assert abs(r["e"][-1]) < 1e-3
+
+    What the test sees, for a model file's plant and law on its first scene (outside pytest):
+
+    >>> import types
+    >>> from pathlib import Path
+    >>> from smcgen.core import Plant, Signal
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> from smcgen.pipeline.user import case_from_module
+    >>> class Lag(Plant):
+    ...     name = "lag"
+    ...     states, x0, inputs, outputs = (Signal("y"),), (0.0,), (Signal("u"),), (Signal("y"),)
+    ...     def dynamics(self, x, u, d, th):
+    ...         return -x.y + u.u
+    >>> model = types.ModuleType("lag_model")
+    >>> model.__smcgen_path__ = Path("lag_model.py")
+    >>> model.PLANT, model.LAWS = Lag, [TDESlidingMode(0.01, name="lag_smc", order=1)]
+    >>> case = case_from_module(model)
+    >>> [s.key for s in case.scenarios()]
+    ['step', 'sine']
+    >>> test_the_error_ends_small(SceneLoop(case, case.scenario("step"), "lag_smc"))
+    """
     path, key, scene = _smcgen_target
     case = request.config.stash[_MODELS].get(path).case
     return SceneLoop(case, case.scenario(scene), key)
@@ -410,7 +453,22 @@ def smcgen_closed_loop(request, _smcgen_target):
 
 @pytest.fixture
 def smcgen_c_step(request, _smcgen_target):
-    """The generated C law of this test's parametrization, stepped from Python (default parameters)."""
+    """The generated C law of this test's parametrization, stepped from Python (default parameters).
+
+    Examples
+    --------
+    The C step has the interface of the Python reference (:class:`~smcgen.core.law.LawInstance`):
+    ``step(**inputs)`` returns the outputs by name and ``status`` the step's status code.
+
+    >>> def test_a_nan_input_is_refused(smcgen_c_step):
+    ...     smcgen_c_step.step(y=float("nan"), y_ref=0.0, y_ref_dot=0.0)
+    ...     assert smcgen_c_step.status == 1  # STATUS_NONFINITE_INPUT, state unchanged
+
+    The same test on the reference of one law (outside pytest, without compiling):
+
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> test_a_nan_input_is_refused(TDESlidingMode(0.01, order=1).instance())
+    """
     path, key, scene = _smcgen_target
     case = request.config.stash[_MODELS].get(path).case
     sc = case.scenario(scene) if scene else next(s for s in case.scenarios() if key in s.laws)

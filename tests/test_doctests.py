@@ -58,8 +58,7 @@ def _examples(obj) -> list:
 
 
 # names still without an Examples section (strict: an entry fails once its example exists)
-PENDING = {"smcgen.pytest_plugin:smcgen_law", "smcgen.pytest_plugin:smcgen_closed_loop", "smcgen.pytest_plugin:smcgen_c_step",
-           *_blocks()}
+PENDING = set(_blocks())
 
 
 @pytest.mark.parametrize("spec", [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason="no Examples section yet"))
