@@ -140,6 +140,20 @@ def project(b, slot: str, nxt, lo: float, hi: float):
     -------
     casadi.SX
         The projected update.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.estimators import project
+    >>> class Boxed(Law):
+    ...     inputs, outputs = (Signal("g"),), (Signal("w"),)
+    ...     def define(self, b):
+    ...         w = b.state("w", doc="a learned weight")
+    ...         b.update("w", project(b, "w", w + b.Ts * b.inp.g, -1.0, 1.0))
+    ...         b.output("w", w)
+    >>> ref = Boxed(Ts=0.5).instance()
+    >>> [ref.step(g=2.0)["w"] for _ in range(4)]
+    [0.0, 1.0, 1.0, 1.0]
     """
     out = b.tag(f"proj_{slot}", ca.logic_or(nxt > hi, nxt < lo), eq="docs/equations.md#s002-mfnn",
                 doc=f"{slot} projected into [{lo:g}, {hi:g}]", role="projection")

@@ -49,6 +49,21 @@ def fractional_derivative(b, name: str, f, order: float, L: int = 1000, method="
         Oustaloup band ``[wb, wh]`` [rad/s].
     parts : int, optional
         Interleaved partial sums of the GL dot product.
+
+    Examples
+    --------
+    The half derivative of a constant 1 by Grunwald-Letnikov: ``t^(-1/2) / Gamma(1/2)`` (0.5642 at t = 1 s):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.fractional import fractional_derivative
+    >>> class Half(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         b.output("Df", fractional_derivative(b, "Dhalf", b.inp.f, 0.5, L=2000, method="gl"))
+    >>> ref = Half(Ts=0.001).instance()
+    >>> out = [ref.step(f=1.0)["Df"] for _ in range(1000)]
+    >>> round(out[-1], 3)
+    0.564
     """
     if isinstance(method, SOE) or method == "soe":
         return soe_derivative(b, name, f, order, L, soe_spec(method), parts)

@@ -95,6 +95,20 @@ def gl_derivative(b, name: str, f, order: float, L: int, parts: int = 4):
         Memory length [samples]; ``L = 1`` keeps no history.
     parts : int, optional
         Interleaved partial sums of the dot product (:func:`split_dot`).
+
+    Examples
+    --------
+    The Grunwald-Letnikov derivative of order 1 is the backward difference:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.gl import gl_derivative
+    >>> class D1(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         b.output("Df", gl_derivative(b, "Df", b.inp.f, 1.0, L=8))
+    >>> ref = D1(Ts=0.5).instance()
+    >>> [ref.step(f=v)["Df"] for v in (1.0, 2.0, 4.0)]
+    [2.0, 2.0, 4.0]
     """
     L = int(L)
     w = gl_weights(order, L)

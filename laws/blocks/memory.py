@@ -40,6 +40,21 @@ def sample_index(b):
     casadi.SX
         ``k`` at this sample; the slot ``k`` is advanced to ``min(k + 1, 2^32 - 1)``
         (the generated C stores it as a ``uint32_t`` with the same saturation).
+
+    Examples
+    --------
+    The counter, shared by every block that asks for it, counts the steps from 0:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import sample_index
+    >>> class Count(Law):
+    ...     inputs, outputs = (Signal("x"),), (Signal("k"),)
+    ...     def define(self, b):
+    ...         assert sample_index(b) is sample_index(b)  # one counter per law
+    ...         b.output("k", sample_index(b))
+    >>> ref = Count(Ts=0.1).instance()
+    >>> [ref.step(x=0.0)["k"] for _ in range(3)]
+    [0.0, 1.0, 2.0]
     """
     return b.shared("k", _counter)
 
@@ -117,6 +132,22 @@ def delay_line(b, name: str, length: int, current=None, init: float = 0.0) -> De
     -------
     DelayLine
         ``read(j)`` is the value ``j`` samples ago; :meth:`DelayLine.commit` once per step.
+
+    Examples
+    --------
+    A two-sample delay ``y_k = x_(k-2)``:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import delay_line
+    >>> class Delay2(Law):
+    ...     inputs, outputs = (Signal("x"),), (Signal("y"),)
+    ...     def define(self, b):
+    ...         line = delay_line(b, "x_past", 2, current=b.inp.x)
+    ...         b.output("y", line.read(2))
+    ...         line.commit()
+    >>> ref = Delay2(Ts=0.1).instance()
+    >>> [ref.step(x=v)["y"] for v in (1.0, 2.0, 3.0, 4.0)]
+    [0.0, 0.0, 1.0, 2.0]
     """
     if int(length) < 1:
         raise ValueError(f"delay line {name}: length {length} < 1")
@@ -141,6 +172,18 @@ def backward_difference(b, name: str, y):
     -------
     casadi.SX
         The difference quotient.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import backward_difference
+    >>> class Rate(Law):
+    ...     inputs, outputs = (Signal("y"),), (Signal("ydot"),)
+    ...     def define(self, b):
+    ...         b.output("ydot", backward_difference(b, "y", b.inp.y))
+    >>> ref = Rate(Ts=0.5).instance()
+    >>> [ref.step(y=v)["ydot"] for v in (1.0, 2.0, 4.0)]
+    [0.0, 2.0, 4.0]
     """
     k = sample_index(b)
     prev = b.state(f"{name}_prev", 1, 0.0, doc=f"previous sample of {name}")
@@ -164,6 +207,21 @@ def freeze_tag(b, name: str, freeze):
         The held slot.
     freeze : casadi.SX
         The hold condition (nonzero: the slot keeps its value).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import freeze_tag
+    >>> class Held(Law):
+    ...     inputs, outputs = (Signal("x"), Signal("u")), (Signal("m"),)
+    ...     def define(self, b):
+    ...         m = b.state("m", doc="x while u is within 1")
+    ...         b.update("m", ca.if_else(freeze_tag(b, "m", ca.fabs(b.inp.u) > 1), m, b.inp.x))
+    ...         b.output("m", m)
+    >>> law = Held(Ts=0.1)
+    >>> [(t.name, t.role) for t in law.tags]
+    [('aw_m', 'anti_windup')]
     """
     return b.tag(f"aw_{name}", freeze, eq="docs/equations.md#sall-actuator-limits",
                  doc=f"{name} held while the control is limited", role="anti_windup")
@@ -229,6 +287,22 @@ def integral(b, name: str, g, init: float = 0.0, clamp=None) -> Integral:
     -------
     Integral
         ``value`` is ``I_k``; :meth:`Integral.commit` once (optionally with a freeze condition).
+
+    Examples
+    --------
+    An integral held while a freeze condition holds (conditional integration):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import integral
+    >>> class Hold(Law):
+    ...     inputs, outputs = (Signal("g"), Signal("hold")), (Signal("I"),)
+    ...     def define(self, b):
+    ...         i = integral(b, "I", b.inp.g)
+    ...         b.output("I", i.value)
+    ...         i.commit(freeze=b.inp.hold)
+    >>> ref = Hold(Ts=0.5).instance()
+    >>> [ref.step(g=2.0, hold=h)["I"] for h in (0.0, 0.0, 1.0, 0.0)]
+    [1.0, 2.0, 3.0, 3.0]
     """
     prev = b.state(name, 1, init, doc=f"integral of {name}")
     nxt = prev + b.Ts * g
@@ -255,6 +329,18 @@ def integrate(b, name: str, g, init: float = 0.0, clamp=None):
     clamp : (float, float), optional
         Bounds of the integral (anti-windup by clamping); default unbounded.  For conditional
         integration use :func:`integral` and commit with a freeze condition.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import integrate
+    >>> class Sum(Law):
+    ...     inputs, outputs = (Signal("g"),), (Signal("I"),)
+    ...     def define(self, b):
+    ...         b.output("I", integrate(b, "I", b.inp.g, init=1.0))
+    >>> ref = Sum(Ts=0.5).instance()
+    >>> [ref.step(g=v)["I"] for v in (2.0, 2.0, -4.0)]
+    [2.0, 3.0, 1.0]
     """
     it = integral(b, name, g, init, clamp)
     it.commit()
@@ -412,6 +498,24 @@ def integrate_aw(b, name: str, g, aw: AntiWindup | None = None, push_gain=None, 
         The sign of the integral's effect on the control (e.g. ``1/chi``).
     init : float, optional
         ``I_(-1)``.
+
+    Examples
+    --------
+    An integral frozen while the control it drives is beyond its limits and the integral pushes it further:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import AntiWindup, integrate_aw
+    >>> class PIlimited(Law):
+    ...     inputs, outputs = (Signal("e"),), (Signal("u"),)
+    ...     def define(self, b):
+    ...         aw = AntiWindup(b, (-1.0, 1.0))
+    ...         i = integrate_aw(b, "I", b.inp.e, aw, push_gain=1.0)
+    ...         u = 2.0 * i
+    ...         aw.commit(u)
+    ...         b.output("u", u)
+    >>> ref = PIlimited(Ts=0.5).instance()
+    >>> [ref.step(e=1.0)["u"] for _ in range(4)]
+    [1.0, 2.0, 2.0, 2.0]
     """
     it = integral(b, name, g, init)
     if aw is None:
@@ -432,6 +536,18 @@ def hold_first(b, name: str, v):
         Slot and tag name.
     v : casadi.SX
         The signal.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import hold_first
+    >>> class FromStart(Law):
+    ...     inputs, outputs = (Signal("e"),), (Signal("de"),)
+    ...     def define(self, b):
+    ...         b.output("de", b.inp.e - hold_first(b, "e0", b.inp.e))
+    >>> ref = FromStart(Ts=0.1).instance()
+    >>> [ref.step(e=v)["de"] for v in (5.0, 4.0, 2.0)]
+    [0.0, -1.0, -3.0]
     """
     k = sample_index(b)
     slot = b.state(name, 1, 0.0, doc=f"{name}: value at the first sample")

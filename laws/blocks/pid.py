@@ -19,6 +19,18 @@ def ipid_term(b, name: str, e, int_e, edot, Kp, Ki, Kd):
         The error, its integral and its derivative.
     Kp, Ki, Kd : casadi.SX
         Gains.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.pid import ipid_term
+    >>> class Pid(Law):
+    ...     inputs, outputs = (Signal("e"), Signal("ie"), Signal("de")), (Signal("u"),)
+    ...     def define(self, b):
+    ...         i = b.inp
+    ...         b.output("u", ipid_term(b, "delta", i.e, i.ie, i.de, 2.0, 0.5, 0.1))
+    >>> Pid(Ts=0.1).instance().step(e=1.0, ie=4.0, de=10.0)
+    {'u': 5.0}
     """
     return b.tag(name, Kp * e + Ki * int_e + Kd * edot, eq="Eq. 22", doc="IPID feedback K_p e + K_i int e + K_d edot",
                  role="intermediate")
@@ -58,6 +70,21 @@ def filtered_derivative(b, name: str, e, N: float, method: str = "backward_euler
         Filter coefficient [1/s].
     method : {"backward_euler", "forward_euler", "tustin"}, optional
         Discretisation (above).
+
+    Examples
+    --------
+    The derivative of a ramp of slope 1, through the filter ``N s / (s + N)`` (N = 50 rad/s): it rises to 1.
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.pid import filtered_derivative
+    >>> class Deriv(Law):
+    ...     inputs, outputs = (Signal("e"),), (Signal("de"),)
+    ...     def define(self, b):
+    ...         b.output("de", filtered_derivative(b, "de", b.inp.e, 50.0))
+    >>> ref = Deriv(Ts=0.01).instance()
+    >>> out = [ref.step(e=0.01 * k)["de"] for k in range(200)]
+    >>> round(out[-1], 6)
+    1.0
     """
     if method not in FILTER_METHODS:
         raise ParameterError(f"filtered_derivative {name}: method = {method!r} violates method in {FILTER_METHODS}")

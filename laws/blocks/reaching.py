@@ -114,6 +114,21 @@ def reaching_law(b, kind: str, s, omega, *gains):
         Sliding variable and super-twisting state.
     *gains : casadi.SX
         The law's gains in the order of its right-hand side (e.g. ``k1, k2, k3, p`` for FSTA).
+
+    Examples
+    --------
+    The super-twisting law ``ds/dt = -k1 |s|^(1/2) sign(s) + omega``, ``domega/dt = -k2 sign(s)``:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import reaching_law
+    >>> class Sta(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("omega")), (Signal("sdot"), Signal("wdot"))
+    ...     def define(self, b):
+    ...         sdot, wdot = reaching_law(b, "sta", b.inp.s, b.inp.omega, 2.0, 3.0)
+    ...         b.output("sdot", sdot)
+    ...         b.output("wdot", wdot)
+    >>> Sta(Ts=0.1).instance().step(s=4.0, omega=1.0)
+    {'sdot': -3.0, 'wdot': -3.0}
     """
     if kind not in REACHING_LAWS:
         raise ParameterError(f"reaching_law: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
@@ -173,6 +188,21 @@ def twisting_state(b, name: str = "omega", init: float | str = 0.0) -> TwistingS
         Slot and tag name.
     init : float or str, optional
         ``omega(0)``: a number or the name of a tunable parameter.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import twisting_state
+    >>> class Twist(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("omega"),)
+    ...     def define(self, b):
+    ...         w = twisting_state(b, "omega")
+    ...         b.output("omega", w.omega)
+    ...         w.commit(-2.0 * ca.sign(b.inp.s))
+    >>> ref = Twist(Ts=0.5).instance()
+    >>> [ref.step(s=v)["omega"] for v in (1.0, 1.0, -1.0, -1.0)]
+    [0.0, -1.0, -2.0, -1.0]
     """
     omega = b.state(name, 1, init, doc="super-twisting integral state omega (forward Euler)")
     b.tag(name, omega, eq="docs/equations.md#sall-discretisation", doc="super-twisting state (forward Euler)",

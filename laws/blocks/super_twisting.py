@@ -36,6 +36,18 @@ def omega1(b, name: str, s, zeta1, zeta2, alpha):
         The channel's sliding variable.
     zeta1, zeta2, alpha : casadi.SX
         Gains and fractional power of Eq. (21).
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import omega1
+    >>> class Om(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("Omega1"),)
+    ...     def define(self, b):
+    ...         b.output("Omega1", omega1(b, "Omega1", b.inp.s, 2.0, 1.0, 1.5))
+    >>> ref = Om(Ts=0.1).instance()
+    >>> [ref.step(s=v)["Omega1"] for v in (4.0, -4.0)]
+    [12.0, -12.0]
     """
     return b.tag(name, zeta1 * sig(s, 0.5) + zeta2 * sig(s, alpha), eq="Eq. 21",
                  doc="super-twisting term zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha", role="switching")
@@ -54,6 +66,17 @@ def omega2(b, name: str, s, zeta1, zeta2, alpha):
         The channel's sliding variable.
     zeta1, zeta2, alpha : casadi.SX
         Gains and fractional power of Eq. (21).
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import omega2
+    >>> class Om2(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("Omega2"),)
+    ...     def define(self, b):
+    ...         b.output("Omega2", omega2(b, "Omega2", b.inp.s, 2.0, 1.0, 1.5))
+    >>> Om2(Ts=0.1).instance().step(s=4.0)
+    {'Omega2': 42.0}
     """
     return b.tag(name, 0.5 * zeta1 * zeta1 * ca.sign(s) + (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5)
                  + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0), eq="Eq. 22",

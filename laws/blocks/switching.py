@@ -130,6 +130,18 @@ def switching_function(b, kind: str, s, varpi=None, Delta=None, discretisation: 
         equivalent control cancels the nominal drift).
     gain : casadi.SX, optional
         Implicit only: the gain ``g > 0`` of ``-sw`` in the law's ds/dt.
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.switching import switching_function
+    >>> class Sat(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("sw"),)
+    ...     def define(self, b):
+    ...         b.output("sw", switching_function(b, "sat_linear", b.inp.s, Delta=0.5))
+    >>> ref = Sat(Ts=0.1).instance()
+    >>> [ref.step(s=v)["sw"] for v in (-2.0, 0.25, 3.0)]
+    [-1.0, 0.5, 1.0]
     """
     check_discretisation("switching_function", discretisation)
     if discretisation == "implicit":

@@ -127,6 +127,23 @@ def tde_estimate(b, name: str, y, gain, d: int, order: int = 1, scheme: str | No
     -------
     TDE
         :meth:`TDE.commit` once per step with the applied input.
+
+    Examples
+    --------
+    For ``y' = G + chi u`` with G = 3 and chi = 2 under u = 1, the estimate ``dy/dt - chi u`` from the
+    previous sample is exact from the second sample on (0 at the first, with no history yet):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.tde import tde_estimate
+    >>> class Tde(Law):
+    ...     inputs, outputs = (Signal("y"), Signal("u")), (Signal("G_hat"),)
+    ...     def define(self, b):
+    ...         t = tde_estimate(b, "tde", b.inp.y, 2.0, d=1)
+    ...         b.output("G_hat", t.estimate)
+    ...         t.commit(b.inp.u)
+    >>> ref = Tde(Ts=0.5).instance()
+    >>> [ref.step(y=0.5 * k * (3.0 + 2.0 * 1.0), u=1.0)["G_hat"] for k in range(4)]
+    [0.0, 3.0, 3.0, 3.0]
     """
     if order not in SCHEMES:
         raise ParameterError(f"TDE {name}: order = {order!r} violates order in (1, 2)")
