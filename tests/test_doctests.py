@@ -58,10 +58,7 @@ def _examples(obj) -> list:
 
 
 # names still without an Examples section (strict: an entry fails once its example exists)
-PENDING = {f"{blocks.__name__}.{n}" for n in (
-    "adaptive:bspline_rbf_gain", "estimators:mfnn_estimator", "fontsm:fontsm_surface", "oustaloup:oustaloup_derivative",
-    "reaching:implicit_reaching", "soe:soe_apply", "soe:soe_derivative", "super_twisting:adaptive_sigma1",
-    "super_twisting:implicit_switching", "surfaces:gtsm_surface", "surfaces:gfoftsm_surface")}
+PENDING: set[str] = set()
 
 
 @pytest.mark.parametrize("spec", [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason="no Examples section yet"))

@@ -162,6 +162,23 @@ def bspline_rbf_gain(b, name: str, x, s, varsigma, eta, centres, widths, norm: s
     -------
     RBFGain
         :meth:`RBFGain.commit` once, optionally with a freeze condition (conditional adaptation).
+
+    Examples
+    --------
+    The gain ``W^T H(x)`` grows while ``|s|`` is nonzero and stays once ``s = 0``:
+
+    >>> import numpy as np
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.adaptive import bspline_rbf_gain
+    >>> class Gain(Law):
+    ...     inputs, outputs = (Signal("e"), Signal("s")), (Signal("g0"),)
+    ...     def define(self, b):
+    ...         g = bspline_rbf_gain(b, "W", [b.inp.e], b.inp.s, 1.0, 1.0, np.array([[-1.0, 0.0, 1.0]]), np.array([1.0, 1.0, 1.0]))
+    ...         b.output("g0", g.g0)
+    ...         g.commit()
+    >>> ref = Gain(Ts=0.5).instance()
+    >>> [round(ref.step(e=0.0, s=v)["g0"], 6) for v in (1.0, 1.0, 0.0, 0.0)]
+    [0.0, 0.5625, 1.125, 1.125]
     """
     if rate_form not in RATE_FORMS:
         raise ParameterError(f"bspline_rbf_gain {name}: rate_form = {rate_form!r} violates rate_form in {RATE_FORMS} (Eq. 44)")

@@ -329,6 +329,35 @@ def mfnn_estimator(b, name, e, zeta, tau_w, tau, w0, c, psi, centres, widths, va
     -------
     (list of casadi.SX, casadi.SX)
         ``G_hat`` (2 values) and the rule outputs ``r`` (25 x 1).
+
+    Examples
+    --------
+    The two-input network: its learned quantities and memories are 118 reals of the law's state (50 output
+    weights, 10 centres, 10 widths, 11 feedback gains, 10 memberships, 25 rule outputs, 2 outputs), its
+    estimate ``G_hat`` an estimate-role tag, 0 while the output weights are 0 and learning from then on:
+
+    >>> import numpy as np
+    >>> from smcgen.core import Law, Param, ParamSet, Signal
+    >>> from smcgen.laws.blocks.estimators import mfnn_estimator
+    >>> class Net(Law):
+    ...     inputs = (Signal("e1"), Signal("e2"), Signal("z1"), Signal("z2"))
+    ...     outputs = (Signal("G1"), Signal("G2"))
+    ...     params = ParamSet([Param("w0", 0.0)])
+    ...     def define(self, b):
+    ...         i = b.inp
+    ...         centres = np.tile(np.linspace(-1.0, 1.0, 5), (2, 1))
+    ...         G, r = mfnn_estimator(b, "nn", [i.e1, i.e2], [i.z1, i.z2], 1.0, [0.1] * 5, "w0", 1.0, 0.5,
+    ...                               centres, np.ones((2, 5)), (0.0, 0.0, 0.0))
+    ...         b.output("G1", G[0])
+    ...         b.output("G2", G[1])
+    >>> law = Net(Ts=0.01)
+    >>> law.nz, [t.name for t in law.tags if t.role == "estimate"]
+    (118, ['G_hat'])
+    >>> ref = law.instance()
+    >>> ref.step(e1=0.1, e2=0.2, z1=1.0, z2=1.0)
+    {'G1': 0.0, 'G2': 0.0}
+    >>> ref.step(e1=0.1, e2=0.2, z1=1.0, z2=1.0)["G1"] > 0
+    True
     """
     centres, widths = _checked_network(basis, mf_cutoff, centres, widths)
     box = check_box(box, widths)

@@ -78,6 +78,23 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         Grunwald-Letnikov memory [samples], >= 2 (the window of ``"soe"``).
     fractional : {"gl", "soe"} or SOE, optional
         Method of the four operators (module docstring).
+
+    Examples
+    --------
+    The manifold and its four fractional operators, tagged; at rest it is 0:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.fontsm import fontsm_surface
+    >>> class Surface(Law):
+    ...     inputs, outputs = (Signal("e"), Signal("edot")), (Signal("s"),)
+    ...     def define(self, b):
+    ...         m = fontsm_surface(b, "fo", b.inp.e, b.inp.edot, 1.0, 1.0, 1.5, 1.5, 0.5, 0.5, L=100)
+    ...         b.output("s", m.s)
+    >>> law = Surface(Ts=0.01)
+    >>> [t.name for t in law.tags]
+    ['fo_f1_l1', 'fo_f1_l1p1', 'fo_f2_l2m1', 'fo_f2_l2', 'fo_sdot_terms', 's']
+    >>> law.instance().step(e=0.0, edot=0.0)
+    {'s': 0.0}
     """
     for nm, v in (("lambda1", lambda1), ("lambda2", lambda2)):
         if not (0.0 < float(v) < 1.0):

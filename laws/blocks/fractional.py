@@ -52,18 +52,19 @@ def fractional_derivative(b, name: str, f, order: float, L: int = 1000, method="
 
     Examples
     --------
-    The half derivative of a constant 1 by Grunwald-Letnikov: ``t^(-1/2) / Gamma(1/2)`` (0.5642 at t = 1 s):
+    The half derivative of a constant 1 by Grunwald-Letnikov, against ``t^(-1/2) / Gamma(1/2)`` (0.567 at the
+    100th sample, t = 0.99 s; the operator gives 0.566 at Ts = 0.01 s):
 
     >>> from smcgen.core import Law, Signal
     >>> from smcgen.laws.blocks.fractional import fractional_derivative
     >>> class Half(Law):
     ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
     ...     def define(self, b):
-    ...         b.output("Df", fractional_derivative(b, "Dhalf", b.inp.f, 0.5, L=2000, method="gl"))
-    >>> ref = Half(Ts=0.001).instance()
-    >>> out = [ref.step(f=1.0)["Df"] for _ in range(1000)]
+    ...         b.output("Df", fractional_derivative(b, "Dhalf", b.inp.f, 0.5, L=200, method="gl"))
+    >>> ref = Half(Ts=0.01).instance()
+    >>> out = [ref.step(f=1.0)["Df"] for _ in range(100)]
     >>> round(out[-1], 3)
-    0.564
+    0.566
     """
     if isinstance(method, SOE) or method == "soe":
         return soe_derivative(b, name, f, order, L, soe_spec(method), parts)

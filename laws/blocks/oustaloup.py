@@ -110,6 +110,23 @@ def oustaloup_derivative(b, name: str, f, a: float, N: int = 4, band=(1e-2, 1e3)
         Zero/pole pairs.
     band : (float, float), optional
         ``(wb, wh)`` [rad/s].
+
+    Examples
+    --------
+    Inside its band the filter's gain is ``w^a``: the half derivative of ``sin(10 t)`` has amplitude ``10^0.5 = 3.16`` (3.17 with the
+    approximation's ripple).
+
+    >>> import math
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.oustaloup import oustaloup_derivative
+    >>> class Half(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         b.output("Df", oustaloup_derivative(b, "Dhalf", b.inp.f, 0.5, N=4, band=(0.1, 100.0)))
+    >>> ref = Half(Ts=2e-3).instance()
+    >>> out = [ref.step(f=math.sin(10.0 * 2e-3 * k))["Df"] for k in range(2000)]
+    >>> round(max(out[-350:]), 2)  # the last period, after the filter's transient
+    3.17
     """
     rows, K = oustaloup_sections(float(a), int(N), band, b.Ts)
     x = b.state(f"{name}_oust", int(N), 0.0, doc=f"Oustaloup section states of {name} (N = {int(N)})")

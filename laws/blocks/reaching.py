@@ -288,6 +288,22 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
     -------
     tuple
         ``(ds/dt, domega/dt)``: the reaching term and the rate that advances omega to ``omega_(k+1)``.
+
+    Examples
+    --------
+    The backward-Euler super-twisting step lands on ``s = 0`` exactly once the sliding variable is small
+    enough (no chattering), and only moves towards it from farther away:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import implicit_reaching
+    >>> class Sta(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("omega")), (Signal("s_next"),)
+    ...     def define(self, b):
+    ...         implicit_reaching(b, "sta", b.inp.s, b.inp.omega, 2.0, 3.0)
+    ...         b.output("s_next", next(t.expr for t in b.tags if t.name == "s_next"))
+    >>> ref = Sta(Ts=0.01).instance()
+    >>> ref.step(s=1e-4, omega=0.0)["s_next"], ref.step(s=1.0, omega=0.0)["s_next"] > 0
+    (0.0, True)
     """
     if kind not in REACHING_LAWS:
         raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")

@@ -404,6 +404,26 @@ def soe_apply(b, name: str, values, a: float, L: int, spec: SOE, parts: int = 4)
     -------
     casadi.SX
         ``D^a f`` at the current sample.
+
+    Examples
+    --------
+    The operator on a history the law keeps itself (here a delay line of the length it needs):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.memory import delay_line
+    >>> from smcgen.laws.blocks.soe import soe_apply, soe_history_length, soe_spec
+    >>> class Half(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         spec = soe_spec("soe")
+    ...         n = soe_history_length(spec, 200)
+    ...         line = delay_line(b, "f_hist", n, current=b.inp.f)
+    ...         b.output("Df", soe_apply(b, "Dhalf", [line.read(j) for j in range(n + 1)], 0.5, 200, spec))
+    ...         line.commit()
+    >>> ref = Half(Ts=0.01).instance()
+    >>> out = [ref.step(f=1.0)["Df"] for _ in range(100)]
+    >>> round(out[-1], 3)
+    0.566
     """
     window = spec.memory == "window"
     fit = soe_fit(float(a), spec.J0, L if window else None, spec.tol, spec.horizon, spec.M_max)
@@ -454,6 +474,22 @@ def soe_derivative(b, name: str, f, a: float, L: int, spec: SOE | None = None, p
     -------
     casadi.SX
         ``D^a f`` at the current sample.
+
+    Examples
+    --------
+    The half derivative of a constant 1: the value of the Grunwald-Letnikov operator (0.566 at the 100th
+    sample at Ts = 0.01 s; ``t^(-1/2) / Gamma(1/2)`` = 0.567 at t = 0.99 s):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.soe import soe_derivative
+    >>> class Half(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         b.output("Df", soe_derivative(b, "Dhalf", b.inp.f, 0.5, L=200))
+    >>> ref = Half(Ts=0.01).instance()
+    >>> out = [ref.step(f=1.0)["Df"] for _ in range(100)]
+    >>> round(out[-1], 3)
+    0.566
     """
     spec = SOE() if spec is None else spec
     n = soe_history_length(spec, L)

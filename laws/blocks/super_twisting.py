@@ -109,6 +109,20 @@ def adaptive_sigma1(b, name, s, sigma_min, omega_thr, mu1, aw=None):
     -------
     casadi.SX
         The gain used at this sample (the stored one); its update is scheduled.
+
+    Examples
+    --------
+    The gain grows at ``mu1`` while ``|s|`` is at or above the threshold, and falls back towards its floor below it:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import adaptive_sigma1
+    >>> class Adapt(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("sigma1"),)
+    ...     def define(self, b):
+    ...         b.output("sigma1", adaptive_sigma1(b, "sigma1", b.inp.s, 1.0, 0.5, 2.0))
+    >>> ref = Adapt(Ts=0.5).instance()
+    >>> [ref.step(s=v)["sigma1"] for v in (1.0, 1.0, 1.0, 0.1, 0.1, 0.1)]
+    [1.0, 2.0, 3.0, 4.0, 3.0, 2.0]
     """
     sg = b.state(name, 1, sigma_min if isinstance(sigma_min, str) else float(sigma_min),
                  doc="adaptive super-twisting gain sigma1 (Sec. IV.B.1)")
@@ -157,6 +171,21 @@ def implicit_switching(b, name: str, s, I_prev, zeta1, zeta2, alpha, sigma1, sig
     tuple
         ``(sw, Omega1, Omega2, I_k)``: the switching term, Omega1 with its square-root term at k+1,
         the Omega2 the integral advances by, and the integral.
+
+    Examples
+    --------
+    On the surface with no integral there is nothing to switch:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import implicit_switching
+    >>> class Sw(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("I")), (Signal("sw"), Signal("I_k"))
+    ...     def define(self, b):
+    ...         sw, _, _, I_k = implicit_switching(b, "sw", b.inp.s, b.inp.I, 1.0, 0.5, 1.5, 2.0, 1.0)
+    ...         b.output("sw", sw)
+    ...         b.output("I_k", I_k)
+    >>> Sw(Ts=0.01).instance().step(s=0.0, I=0.0)
+    {'sw': -0.0, 'I_k': 0.0}
     """
     h = b.Ts
     rest = (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5) + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0)

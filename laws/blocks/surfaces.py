@@ -38,6 +38,22 @@ def gtsm_surface(b, name: str, e, mu, n_over_m, aw=None, push_gain=None):
     -------
     (casadi.SX, casadi.SX)
         ``s`` and the integrand ``mu sig(e)^(n/m)``.
+
+    Examples
+    --------
+    With a constant error e = 1 (mu = 2, n/m = 1) the surface is the integral alone, growing by
+    ``Ts mu sig(e)^(n/m) = 1`` each sample (the backward rectangle includes the current sample):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.surfaces import gtsm_surface
+    >>> class Surface(Law):
+    ...     inputs, outputs = (Signal("e"),), (Signal("s"),)
+    ...     def define(self, b):
+    ...         s, _ = gtsm_surface(b, "gtsm", b.inp.e, 2.0, 1.0)
+    ...         b.output("s", s)
+    >>> ref = Surface(Ts=0.5).instance()
+    >>> [ref.step(e=1.0)["s"] for _ in range(3)]
+    [1.0, 2.0, 3.0]
     """
     e0 = hold_first(b, f"{name}_e0", e)
     term = b.tag(f"{name}_term", mu * sig(e, n_over_m), eq="Eq. 65", doc="integrand mu sig(e)^(n/m)", role="surface_term")
@@ -87,6 +103,26 @@ def gfoftsm_surface(b, name: str, e, eta, Upsilon, iota, p_over_q, phi: float, L
     -------
     (casadi.SX, casadi.SX)
         ``s`` and the bracket ``Upsilon [D^phi e + (1/iota) sig(e)^(p/q)]``.
+
+    Examples
+    --------
+    With a constant error e = 1 (eta = Upsilon = iota = p/q = 1, phi = 1/2) the surface is the integral of the
+    bracket, ``Ts (D^phi e + sig(e)^(p/q) / iota)`` per sample; the Grunwald-Letnikov ``D^(1/2)`` of 1 at
+    Ts = 0.01 is 10, 5, 3.75 on the first three samples, so s = 0.11, 0.17, 0.2175:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.surfaces import gfoftsm_surface
+    >>> class Surface(Law):
+    ...     inputs, outputs = (Signal("e"),), (Signal("s"),)
+    ...     def define(self, b):
+    ...         s, _ = gfoftsm_surface(b, "gfo", b.inp.e, 1.0, 1.0, 1.0, 1.0, 0.5, L=100)
+    ...         b.output("s", s)
+    >>> law = Surface(Ts=0.01)
+    >>> [sl.name for sl in law.slots]
+    ['k', 'gfo_e0', 'gfo_De_hist', 'gfo_int']
+    >>> ref = law.instance()
+    >>> [round(ref.step(e=1.0)["s"], 6) for _ in range(3)]
+    [0.11, 0.17, 0.2175]
     """
     e0 = hold_first(b, f"{name}_e0", e)
     frac = fractional_derivative(b, f"{name}_De", e, phi, L, method=fractional, N=N, band=band)
