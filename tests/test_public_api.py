@@ -110,10 +110,8 @@ def test_the_check_finds_what_is_missing(tmp_path, monkeypatch):
                                      'LIMIT = 3  # the limit\nbare = 4\n')
     (pkg / "none.py").write_text('"""No __all__."""\n')
     monkeypatch.syspath_prepend(str(tmp_path))
-    assert problems("allcheck_pkg") == ["allcheck_pkg: __all__ names 'ghost', which does not exist",
-                                        "allcheck_pkg.bare: no comment or string documents it",
-                                        "allcheck_pkg.undocumented: no docstring"] or sorted(problems("allcheck_pkg")) == sorted(
-        ["allcheck_pkg.undocumented: no docstring", "allcheck_pkg.bare: no comment or string documents it",
-         "allcheck_pkg: __all__ names 'ghost', which does not exist"])
+    assert problems("allcheck_pkg") == ["allcheck_pkg.bare: no comment or string documents it",
+                                        "allcheck_pkg.undocumented: no docstring",
+                                        "allcheck_pkg: __all__ names 'ghost', which does not exist"]
     assert problems("allcheck_pkg.none") == ["allcheck_pkg.none: no __all__"]
     assert Path(importlib.import_module("allcheck_pkg").__file__).parent == pkg
