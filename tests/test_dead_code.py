@@ -8,9 +8,7 @@ by the Jinja templates, and some attributes are set for a foreign API (ctypes ca
 """
 from pathlib import Path
 
-import pytest
-
-vulture = pytest.importorskip("vulture")
+import vulture  # the test extra installs it: a missing vulture fails here instead of skipping the check
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ("smcgen", "codegen", "laws", "models", "cases")
