@@ -96,10 +96,11 @@ def test_module_declares_and_documents_its_public_names(modname):
     assert not found, "\n".join(found)
 
 
-def test_pending_modules_still_exist():
-    """The modules allowed without ``__all__`` for now are real modules (a stale entry hides nothing)."""
-    for m in PENDING:
-        assert importlib.import_module(m).__file__
+def test_pending_modules_still_lack_all():
+    """A module allowed without ``__all__`` for now still lacks it: once it declares one, remove it from
+    :data:`PENDING` so that the check above covers it."""
+    declared = [m for m in PENDING if "__all__" in vars(importlib.import_module(m))]
+    assert not declared, f"remove from PENDING (they declare __all__ now): {declared}"
 
 
 def test_the_check_finds_what_is_missing(tmp_path, monkeypatch):
