@@ -35,6 +35,8 @@ from smcgen.core.params import Param, ParamSet, Relation, positive
 from smcgen.core.plant import Plant
 from smcgen.core.symbolic import Signal
 
+__all__ = ["BETA", "state_matrices", "FOMRSingleTrack"]
+
 MODEL_PARAMS = [
     Param("m", 1000.0, unit="kg", doc="total mass (Table 1 'Total 1000 kg')", symbol="m", eq="Table 1", conditions=(positive(),)),
     Param("I_z", 130.0, unit="kg m^2", doc="yaw moment of inertia", symbol="I_z", eq="Table 1", conditions=(positive(),)),
@@ -72,18 +74,9 @@ def state_matrices(th):
     return A, B
 
 
-def inverse_B(th, variant: str = "exact"):
-    """B^-1 of Eq. (15): exact (lower-triangular inverse) or the diagonal form the print suggests."""
-    _, B = state_matrices(th)
-    b11, b21, b22 = B[0, 0], B[1, 0], B[1, 1]
-    if variant == "exact":
-        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(-b21 / (b11 * b22), 1.0 / b22))
-    if variant == "diagonal":
-        return ca.vertcat(ca.horzcat(1.0 / b11, 0.0), ca.horzcat(0.0, 1.0 / b22))
-    raise ValueError(f"inverse variant {variant!r} not in ('exact', 'diagonal')")
-
-
 class FOMRSingleTrack(Plant):
+    """The single-track lateral model of the robot (the design model), Eqs. (4)-(8): ``xdot = A x + B u + d``."""
+
     name = "fomr_single_track"
     title = "FOMR single-track lateral model (design model)"
     source = "seed 002, Eqs. (4)-(8)"

@@ -56,6 +56,10 @@ from smcgen.pipeline.generate import failure_text, law_source_files
 from smcgen.pipeline.user import case_from_module, expected_failures, law_conditions, load_module
 from smcgen.pipeline.verify import float_envelope, scene_float_bound, verify_one, verify_pairs
 
+__all__ = ["SmcgenCheckFailed", "pytest_addoption", "pytest_configure", "model_paths", "pytest_collect_file",
+           "pytest_collection_modifyitems", "ModelFile", "LawNode", "CheckItem", "SceneLoop",
+           "pytest_generate_tests", "smcgen_law", "smcgen_closed_loop", "smcgen_c_step"]
+
 FIXTURES = ("smcgen_law", "smcgen_closed_loop", "smcgen_c_step")
 _MODELS = pytest.StashKey["_Models"]()
 
@@ -65,6 +69,7 @@ class SmcgenCheckFailed(AssertionError):
 
 
 def pytest_addoption(parser):
+    """Add ``--smcgen-model`` and ``--smcgen-horizon`` and the ini value ``smcgen_models``."""
     group = parser.getgroup("smcgen", "smcgen model files")
     group.addoption("--smcgen-model", action="append", default=[], metavar="FILE",
                     help="collect the checks of this smcgen model file (repeatable): conditions, strict compilation, "
@@ -75,6 +80,7 @@ def pytest_addoption(parser):
 
 
 def pytest_configure(config):
+    """Register the ``smcgen`` marker and load the model files named by the options and ini."""
     config.addinivalue_line("markers", "smcgen(law=None, scene=None): run the smcgen fixtures for this law / scene only")
     config.stash[_MODELS] = _Models(config)
 
@@ -176,6 +182,7 @@ def _unloaded_conftest_models(config) -> list[Path]:
 
 # --- collection -------------------------------------------------------------------------------------
 def pytest_collect_file(file_path, parent):
+    """A model file named by ``--smcgen-model`` (or the ini, or ``SMCGEN_MODELS``) becomes a test collector."""
     p = Path(file_path).resolve()
     if p in model_paths(parent.config):
         return ModelFile.from_parent(parent, path=p)
@@ -361,6 +368,9 @@ class SceneLoop:
 
 
 def pytest_generate_tests(metafunc):
+    """Parametrize a test that uses a smcgen fixture over the laws (and scenes) of the model files,
+    narrowed by its ``@pytest.mark.smcgen(law=..., scene=...)``.
+    """
     used = [f for f in FIXTURES if f in metafunc.fixturenames]
     if not used:
         return
@@ -385,14 +395,57 @@ def _smcgen_target(request):
 
 @pytest.fixture
 def smcgen_law(request, _smcgen_target):
-    """The law (built) of this test's parametrization."""
+    """The law (built) of this test's parametrization.
+
+    Examples
+    --------
+    In a test module run with ``pytest --smcgen-model FILE``, a test asks for the fixture by name and
+    runs once per law of the file:
+
+    >>> def test_at_rest_the_control_is_zero(smcgen_law):
+    ...     assert smcgen_law.instance().step(y=0.0, y_ref=0.0, y_ref_dot=0.0)["u"] == 0.0
+
+    What the test sees, for one law (outside pytest):
+
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> test_at_rest_the_control_is_zero(TDESlidingMode(0.01, order=1))
+    """
     path, key, _ = _smcgen_target
     return request.config.stash[_MODELS].get(path).case.law(key)
 
 
 @pytest.fixture
 def smcgen_closed_loop(request, _smcgen_target):
-    """The law on one scene: a :class:`SceneLoop` (``.loop``, ``run_reference()``, ``run_c()``, ``run_float()``)."""
+    """The law on one scene: a :class:`SceneLoop` (``.loop``, ``run_reference()``, ``run_c()``, ``run_float()``).
+
+    Examples
+    --------
+    A test run once per law and scene of the model files (``run_c()`` would compile the law's C):
+
+    >>> def test_the_error_ends_small(smcgen_closed_loop):
+    ...     r = smcgen_closed_loop.run_reference()
+    ...     assert abs(r["e"][-1]) < 1e-3
+
+    What the test sees, for a model file's plant and law on its first scene (outside pytest):
+
+    >>> import types
+    >>> from pathlib import Path
+    >>> from smcgen.core import Plant, Signal
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> from smcgen.pipeline.user import case_from_module
+    >>> class Lag(Plant):
+    ...     name = "lag"
+    ...     states, x0, inputs, outputs = (Signal("y"),), (0.0,), (Signal("u"),), (Signal("y"),)
+    ...     def dynamics(self, x, u, d, th):
+    ...         return -x.y + u.u
+    >>> model = types.ModuleType("lag_model")
+    >>> model.__smcgen_path__ = Path("lag_model.py")
+    >>> model.PLANT, model.LAWS = Lag, [TDESlidingMode(0.01, name="lag_smc", order=1)]
+    >>> case = case_from_module(model)
+    >>> [s.key for s in case.scenarios()]
+    ['step', 'sine']
+    >>> test_the_error_ends_small(SceneLoop(case, case.scenario("step"), "lag_smc"))
+    """
     path, key, scene = _smcgen_target
     case = request.config.stash[_MODELS].get(path).case
     return SceneLoop(case, case.scenario(scene), key)
@@ -400,7 +453,22 @@ def smcgen_closed_loop(request, _smcgen_target):
 
 @pytest.fixture
 def smcgen_c_step(request, _smcgen_target):
-    """The generated C law of this test's parametrization, stepped from Python (default parameters)."""
+    """The generated C law of this test's parametrization, stepped from Python (default parameters).
+
+    Examples
+    --------
+    The C step has the interface of the Python reference (:class:`~smcgen.core.law.LawInstance`):
+    ``step(**inputs)`` returns the outputs by name and ``status`` the step's status code.
+
+    >>> def test_a_nan_input_is_refused(smcgen_c_step):
+    ...     smcgen_c_step.step(y=float("nan"), y_ref=0.0, y_ref_dot=0.0)
+    ...     assert smcgen_c_step.status == 1  # STATUS_NONFINITE_INPUT, state unchanged
+
+    The same test on the reference of one law (outside pytest, without compiling):
+
+    >>> from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    >>> test_a_nan_input_is_refused(TDESlidingMode(0.01, order=1).instance())
+    """
     path, key, scene = _smcgen_target
     case = request.config.stash[_MODELS].get(path).case
     sc = case.scenario(scene) if scene else next(s for s in case.scenarios() if key in s.laws)

@@ -15,6 +15,8 @@ from smcgen.laws.blocks.gl import gl_derivative
 from smcgen.laws.blocks.oustaloup import oustaloup_derivative
 from smcgen.laws.blocks.soe import SOE, soe_derivative, soe_spec
 
+__all__ = ["fractional_derivative"]
+
 FRACTIONAL_METHODS = ("gl", "oustaloup", "soe")
 
 
@@ -47,6 +49,22 @@ def fractional_derivative(b, name: str, f, order: float, L: int = 1000, method="
         Oustaloup band ``[wb, wh]`` [rad/s].
     parts : int, optional
         Interleaved partial sums of the GL dot product.
+
+    Examples
+    --------
+    The half derivative of a constant 1 by Grunwald-Letnikov, against ``t^(-1/2) / Gamma(1/2)`` (0.567 at the
+    100th sample, t = 0.99 s; the operator gives 0.566 at Ts = 0.01 s):
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.fractional import fractional_derivative
+    >>> class Half(Law):
+    ...     inputs, outputs = (Signal("f"),), (Signal("Df"),)
+    ...     def define(self, b):
+    ...         b.output("Df", fractional_derivative(b, "Dhalf", b.inp.f, 0.5, L=200, method="gl"))
+    >>> ref = Half(Ts=0.01).instance()
+    >>> out = [ref.step(f=1.0)["Df"] for _ in range(100)]
+    >>> round(out[-1], 3)
+    0.566
     """
     if isinstance(method, SOE) or method == "soe":
         return soe_derivative(b, name, f, order, L, soe_spec(method), parts)

@@ -39,6 +39,9 @@ import casadi as ca
 from smcgen.core.params import ParameterError
 from smcgen.core.symbolic import sig
 
+__all__ = ["sta", "msta1", "msta2", "fsta", "reaching_law", "TwistingState", "twisting_state", "sta_inclusion",
+           "implicit_coefficients", "implicit_reaching"]
+
 
 def sta(s, omega, k1, k2):
     """STA of Table 1 (ref. [41]): ``(ds/dt, domega/dt)``.
@@ -111,6 +114,21 @@ def reaching_law(b, kind: str, s, omega, *gains):
         Sliding variable and super-twisting state.
     *gains : casadi.SX
         The law's gains in the order of its right-hand side (e.g. ``k1, k2, k3, p`` for FSTA).
+
+    Examples
+    --------
+    The super-twisting law ``ds/dt = -k1 |s|^(1/2) sign(s) + omega``, ``domega/dt = -k2 sign(s)``:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import reaching_law
+    >>> class Sta(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("omega")), (Signal("sdot"), Signal("wdot"))
+    ...     def define(self, b):
+    ...         sdot, wdot = reaching_law(b, "sta", b.inp.s, b.inp.omega, 2.0, 3.0)
+    ...         b.output("sdot", sdot)
+    ...         b.output("wdot", wdot)
+    >>> Sta(Ts=0.1).instance().step(s=4.0, omega=1.0)
+    {'sdot': -3.0, 'wdot': -3.0}
     """
     if kind not in REACHING_LAWS:
         raise ParameterError(f"reaching_law: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
@@ -170,6 +188,21 @@ def twisting_state(b, name: str = "omega", init: float | str = 0.0) -> TwistingS
         Slot and tag name.
     init : float or str, optional
         ``omega(0)``: a number or the name of a tunable parameter.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import twisting_state
+    >>> class Twist(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("omega"),)
+    ...     def define(self, b):
+    ...         w = twisting_state(b, "omega")
+    ...         b.output("omega", w.omega)
+    ...         w.commit(-2.0 * ca.sign(b.inp.s))
+    >>> ref = Twist(Ts=0.5).instance()
+    >>> [ref.step(s=v)["omega"] for v in (1.0, 1.0, -1.0, -1.0)]
+    [0.0, -1.0, -2.0, -1.0]
     """
     omega = b.state(name, 1, init, doc="super-twisting integral state omega (forward Euler)")
     b.tag(name, omega, eq="docs/equations.md#sall-discretisation", doc="super-twisting state (forward Euler)",
@@ -255,6 +288,22 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
     -------
     tuple
         ``(ds/dt, domega/dt)``: the reaching term and the rate that advances omega to ``omega_(k+1)``.
+
+    Examples
+    --------
+    The backward-Euler super-twisting step lands on ``s = 0`` exactly once the sliding variable is small
+    enough (no chattering), and only moves towards it from farther away:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.reaching import implicit_reaching
+    >>> class Sta(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("omega")), (Signal("s_next"),)
+    ...     def define(self, b):
+    ...         implicit_reaching(b, "sta", b.inp.s, b.inp.omega, 2.0, 3.0)
+    ...         b.output("s_next", next(t.expr for t in b.tags if t.name == "s_next"))
+    >>> ref = Sta(Ts=0.01).instance()
+    >>> ref.step(s=1e-4, omega=0.0)["s_next"], ref.step(s=1.0, omega=0.0)["s_next"] > 0
+    (0.0, True)
     """
     if kind not in REACHING_LAWS:
         raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")

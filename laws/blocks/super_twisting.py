@@ -20,6 +20,8 @@ import casadi as ca
 from smcgen.core.symbolic import sig
 from smcgen.laws.blocks.reaching import sta_inclusion
 
+__all__ = ["omega1", "omega2", "adaptive_sigma1", "implicit_switching"]
+
 
 def omega1(b, name: str, s, zeta1, zeta2, alpha):
     """``Omega1(s) = zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha`` (seed 002 Eq. 21); tag ``name``.
@@ -34,6 +36,18 @@ def omega1(b, name: str, s, zeta1, zeta2, alpha):
         The channel's sliding variable.
     zeta1, zeta2, alpha : casadi.SX
         Gains and fractional power of Eq. (21).
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import omega1
+    >>> class Om(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("Omega1"),)
+    ...     def define(self, b):
+    ...         b.output("Omega1", omega1(b, "Omega1", b.inp.s, 2.0, 1.0, 1.5))
+    >>> ref = Om(Ts=0.1).instance()
+    >>> [ref.step(s=v)["Omega1"] for v in (4.0, -4.0)]
+    [12.0, -12.0]
     """
     return b.tag(name, zeta1 * sig(s, 0.5) + zeta2 * sig(s, alpha), eq="Eq. 21",
                  doc="super-twisting term zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha", role="switching")
@@ -52,6 +66,17 @@ def omega2(b, name: str, s, zeta1, zeta2, alpha):
         The channel's sliding variable.
     zeta1, zeta2, alpha : casadi.SX
         Gains and fractional power of Eq. (21).
+
+    Examples
+    --------
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import omega2
+    >>> class Om2(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("Omega2"),)
+    ...     def define(self, b):
+    ...         b.output("Omega2", omega2(b, "Omega2", b.inp.s, 2.0, 1.0, 1.5))
+    >>> Om2(Ts=0.1).instance().step(s=4.0)
+    {'Omega2': 42.0}
     """
     return b.tag(name, 0.5 * zeta1 * zeta1 * ca.sign(s) + (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5)
                  + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0), eq="Eq. 22",
@@ -84,6 +109,20 @@ def adaptive_sigma1(b, name, s, sigma_min, omega_thr, mu1, aw=None):
     -------
     casadi.SX
         The gain used at this sample (the stored one); its update is scheduled.
+
+    Examples
+    --------
+    The gain grows at ``mu1`` while ``|s|`` is at or above the threshold, and falls back towards its floor below it:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import adaptive_sigma1
+    >>> class Adapt(Law):
+    ...     inputs, outputs = (Signal("s"),), (Signal("sigma1"),)
+    ...     def define(self, b):
+    ...         b.output("sigma1", adaptive_sigma1(b, "sigma1", b.inp.s, 1.0, 0.5, 2.0))
+    >>> ref = Adapt(Ts=0.5).instance()
+    >>> [ref.step(s=v)["sigma1"] for v in (1.0, 1.0, 1.0, 0.1, 0.1, 0.1)]
+    [1.0, 2.0, 3.0, 4.0, 3.0, 2.0]
     """
     sg = b.state(name, 1, sigma_min if isinstance(sigma_min, str) else float(sigma_min),
                  doc="adaptive super-twisting gain sigma1 (Sec. IV.B.1)")
@@ -132,6 +171,21 @@ def implicit_switching(b, name: str, s, I_prev, zeta1, zeta2, alpha, sigma1, sig
     tuple
         ``(sw, Omega1, Omega2, I_k)``: the switching term, Omega1 with its square-root term at k+1,
         the Omega2 the integral advances by, and the integral.
+
+    Examples
+    --------
+    On the surface with no integral there is nothing to switch:
+
+    >>> from smcgen.core import Law, Signal
+    >>> from smcgen.laws.blocks.super_twisting import implicit_switching
+    >>> class Sw(Law):
+    ...     inputs, outputs = (Signal("s"), Signal("I")), (Signal("sw"), Signal("I_k"))
+    ...     def define(self, b):
+    ...         sw, _, _, I_k = implicit_switching(b, "sw", b.inp.s, b.inp.I, 1.0, 0.5, 1.5, 2.0, 1.0)
+    ...         b.output("sw", sw)
+    ...         b.output("I_k", I_k)
+    >>> Sw(Ts=0.01).instance().step(s=0.0, I=0.0)
+    {'sw': -0.0, 'I_k': 0.0}
     """
     h = b.Ts
     rest = (0.5 + alpha) * zeta1 * zeta2 * sig(s, alpha - 0.5) + alpha * zeta2 * zeta2 * sig(s, 2.0 * alpha - 1.0)

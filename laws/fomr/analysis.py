@@ -43,6 +43,9 @@ from smcgen.core.params import Param, ParamSet, nonnegative, positive
 from smcgen.core.translate import rewrite, to_sympy
 from smcgen.laws.blocks.gl import gl_evidence
 
+__all__ = ["decoupling_facts", "decoupling_check", "pm_evidence", "closed_loop", "simplify_terms", "design_theta_sx",
+           "lumped_G", "tag_along", "FSTSMCAnalysis", "TSMCAnalysis"]
+
 NFP = "not from paper"
 ASSUMPTIONS = ParamSet(
     [
@@ -65,12 +68,16 @@ def _pretty(e) -> str:
 
 
 def decoupling_facts(plant) -> dict:
+    """The decoupling analysis of ``plant`` (:func:`~smcgen.core.decoupling.analyse_decoupling`) as the facts the conditions use."""
     res = analyse_decoupling(plant)
     return {"determinant": res.determinant, "det_factors": res.det_factors, "decouplable": res.decouplable,
             "reason": res.reason, "relative_degrees": res.relative_degrees, "det_nominal": res.det_nominal}
 
 
 def decoupling_check(law, res: dict, values) -> CheckResult:
+    """The condition that the design model's inverse system exists (det D != 0, sum alpha <= n; Eqs. 12-13)
+    at the law's parameters ``values``.
+    """
     det = res["determinant"]
     sub = {s: values[s.name] for s in (det.free_symbols if det is not None else ()) if s.name in values}
     dv = float(det.subs(sub)) if det is not None and not (det.free_symbols - set(sub)) else res["det_nominal"]
@@ -132,7 +139,7 @@ def closed_loop(g: StepGraph, law, keep) -> dict:
     us = ca.SX.sym("U_free", 2)
     Usym = [sp.Symbol("U_0", real=True), sp.Symbol("U_1", real=True)]
     theta = design_theta_sx(g, plant)
-    xs = ca.vertcat(*[g.builder.inp[s_.name] for s_ in plant.states])
+    xs = ca.vertcat(*[g.step.inp[s_.name] for s_ in plant.states])
     f_sx = plant.f(xs, us, ca.DM(list(plant.d_nominal)), theta)
     f_tr = to_sympy(f_sx, g.replacements(extra=[(us, Usym)]))
     for i in range(2):
@@ -178,9 +185,12 @@ def simplify_terms(e, params=()) -> sp.Expr:
 
 
 def design_theta_sx(g: StepGraph, plant) -> ca.SX:
+    """The design model's parameter vector as SX: the law's parameter symbols where it has them, the
+    plant's defaults otherwise.
+    """
     defaults = plant.params.defaults()
     names = set(g.law.params.names)
-    return ca.vertcat(*[g.builder.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])
+    return ca.vertcat(*[g.step.p[n] if n in names else ca.SX(float(defaults[n])) for n in plant.params.names])
 
 
 def _design_f(law, values):
@@ -203,9 +213,7 @@ def lumped_G(run, law, values) -> np.ndarray:
 
 def tag_along(run, law, values, name: str) -> np.ndarray:
     """A tag that depends on the inputs only (no memory), along a run (N, size)."""
-    b = law._built[0]
-    z = ca.vertcat(*[s_.sym for s_ in b.slots]) if b.slots else ca.SX(0, 1)
-    f = ca.Function("tag", [z, b.w_vec, b.p_vec], [ca.densify(ca.vec(law.tag(name).expr))])
+    f = law.built().function_of([law.tag(name).expr], "tag")
     W = np.column_stack([run[s_.name] for s_ in law.inputs])
     N = W.shape[0]
     Z = np.tile(law.initial_state(values), (N, 1))
@@ -294,7 +302,7 @@ class FSTSMCAnalysis(Analysis):
         sv = ca.SX.sym("s_free")
         nxt = rewrite(g.next(slot), [(g.tag("s")[i], sv)])
         sg = g.slots[slot].sym
-        f = ca.Function("sig_next", [sg, sv, g.builder.p_vec], [nxt])
+        f = ca.Function("sig_next", [sg, sv, g.step.p_vec], [nxt])
         vals = law.resolve()
         P = law.pvec(vals)
         floor = vals[f"sigma_min_{i + 1}"] - vals[f"mu1_{i + 1}"] * law.Ts

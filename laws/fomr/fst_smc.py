@@ -56,6 +56,8 @@ from smcgen.models.fomr_single_track import INVERTIBLE
 from smcgen.core.symbolic import Signal
 from smcgen.laws.fomr.analysis import ASSUMPTIONS, FSTSMCAnalysis
 
+__all__ = ["CENTRES", "MF_CUTOFF", "MFNN_BOX", "FSTSMC", "FSTSMCRetuned"]
+
 # MFNN layout (docs/equations.md#s002-mfnn-layout, not from paper): error ranges of Tables 2 and 4
 CENTRES = np.array([[-0.01, -0.005, 0.0, 0.005, 0.01], [-0.04, -0.02, 0.0, 0.02, 0.04]])
 WIDTHS = np.array([[0.005] * 5, [0.02] * 5])
@@ -103,11 +105,6 @@ MFNN_PARAMS = [
     Param("c_mf", 1.0, unit="-", doc="membership sharpness c", symbol="c", eq="Eqs. 46-47", conditions=(positive(),), source="not from paper"),
     Param("psi_r", 0.5, unit="-", doc="rule recurrence psi_k", symbol="psi_k", eq="Eq. 43", conditions=(in_range(0.0, 1.0, False, True),), source="not from paper"),
 ]
-
-
-def sigma1_condition(P, Q):
-    """Eq. (31): sigma1 >= eps + (2P)^-1 (2PQ + 2Q^3 + Q)."""
-    return (2 * P * Q + 2 * Q**3 + Q) / (2 * P)
 
 
 class FSTSMC(FOMRLaw):

@@ -54,6 +54,13 @@ from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
+__all__ = ["SAMPLES", "RTOL", "STEADY_K", "SIMPLIFY_OPS", "REGION_ROLES", "AnalysisError", "StepGraph", "expr_text",
+           "is_zero", "difference_text", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
+           "sampled_property", "combine", "control_box", "output_evidence", "role_evidence", "ContinuousModel",
+           "Bounded", "worst_case", "ReachingResult", "reaching", "threshold_relation", "routh_hurwitz", "Reaching",
+           "Bound", "law_key", "Analysis", "numeric", "checked_conditions", "SAMPLED_GRID", "SampledLaw",
+           "sampled_sign_law", "sampled_twisting_law", "measured_band", "reaching_fraction", "trajectory_table"]
+
 SAMPLES = 1000  # random points of a sampled form proof
 RTOL = 1e-12  # relative tolerance of a sampled form proof
 STEADY_K = 1.0e6  # the sample counter after start-up (every delay line full)
@@ -103,6 +110,8 @@ class StepGraph:
     Attributes
     ----------
     law : Law
+    step : BuiltStep
+        The law's step as built (:meth:`~smcgen.core.law.Law.built`): its symbols of ``(z, w, p)``.
     tags, outputs : dict
         The tagged quantities (:class:`~smcgen.core.law.Tag`) and the outputs (SX) by name.
     slots : dict
@@ -121,8 +130,8 @@ class StepGraph:
     """
 
     def __init__(self, law: Law):
-        b, self.function = law._built
-        self.law, self.Ts, self.builder = law, law.Ts, b
+        b = self.step = law.built()
+        self.law, self.Ts, self.function = law, law.Ts, b.function
         # the analysed region: the control within its limits, every anti-windup hold condition 0
         self.held = [t.name for t in b.tags if t.role in REGION_ROLES]
         within = [(x, ca.SX(0.0)) for t in b.tags if t.role in REGION_ROLES for x in scalars(t.expr)]
@@ -244,10 +253,9 @@ class StepGraph:
 
     def evaluate(self, exprs: Sequence[ca.SX], Z, W, P) -> list[np.ndarray]:
         """Values of the SX ``exprs`` (functions of (z, w, p)) at the rows of ``Z, W, P``."""
-        b = self.builder
-        z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+        b = self.step
         outs = [ca.densify(ca.vec(e if isinstance(e, ca.SX) else ca.SX(e))) for e in exprs]
-        f = ca.Function("probe", [z, b.w_vec, b.p_vec], outs)
+        f = ca.Function("probe", [b.z, b.w_vec, b.p_vec], outs)
         n = Z.shape[0]
         res = f.map(n)(Z.T, W.T, P.T)
         res = res if isinstance(res, (list, tuple)) else [res]
@@ -485,7 +493,7 @@ def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Eviden
     1e-12 relative.  Otherwise the evidence names the output and the deviation
     (docs/equations.md#sall-analysis-round-two).
     """
-    law, b = graph.law, graph.builder
+    law, b = graph.law, graph.step
     what = "the outputs the plant receives equal the analysed control (inside its limits)"
     ctags = [t for t in b.tags if t.role == "control"]
     outs = [s.name for s in list(law.outputs)[: law.n_control]]
@@ -545,7 +553,7 @@ def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evi
     is the same with the tag forced to 0 and to 1 at those points (the roles may only hold or clamp
     states).  A ``projection`` tag acts on the learned states only; (2) is what is proved of it here.
     """
-    law, b = graph.law, graph.builder
+    law, b = graph.law, graph.step
     region = [t for t in b.tags if t.role in REGION_ROLES]
     if not region:
         return []

@@ -27,6 +27,9 @@ import sympy as sp
 
 from smcgen.core.params import SmcgenError
 
+__all__ = ["TranslationError", "sympy_const", "sympy_op", "casadi_to_sympy", "scalars", "node_map", "to_sympy",
+           "rewrite"]
+
 _SP_UNARY = {
     ca.OP_EXP: sp.exp, ca.OP_LOG: sp.log, ca.OP_SQRT: sp.sqrt, ca.OP_SIN: sp.sin, ca.OP_COS: sp.cos,
     ca.OP_TAN: sp.tan, ca.OP_ASIN: sp.asin, ca.OP_ACOS: sp.acos, ca.OP_ATAN: sp.atan, ca.OP_FABS: sp.Abs,
@@ -254,20 +257,3 @@ def rewrite(expr, replace: Mapping[int, ca.SX] | Sequence) -> ca.SX:
                  keep_unchanged=True)
     out = ca.vertcat(*vals) if vals else ca.SX(0, 1)
     return ca.reshape(out, x.shape[0], x.shape[1]) if vals else out
-
-
-def depends_on_node(expr, nodes) -> bool:
-    """Whether the graph of ``expr`` reaches any of ``nodes`` (SX scalars)."""
-    targets = {n.element_hash() for n in nodes}
-    seen: set[int] = set()
-    stack = scalars(expr)
-    while stack:
-        node = stack.pop()
-        h = node.element_hash()
-        if h in targets:
-            return True
-        if h in seen:
-            continue
-        seen.add(h)
-        stack.extend(node.dep(i) for i in range(node.n_dep()))
-    return False

@@ -23,6 +23,8 @@ from smcgen.core.mathview import items
 
 from .inspect import applies_text, origin_text
 
+__all__ = ["law_section", "law_sections", "case_section", "extra_section", "render", "write_html_report"]
+
 CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px;
        color: #222; line-height: 1.4; padding: 0 1em; }
@@ -219,7 +221,7 @@ def render(cases: list[dict], generated_dir: Path = Path("generated"), wall_s: f
 
 def write_html_report(path: Path, cases: list[dict], generated_dir: Path = Path("generated"), wall_s: float | None = None,
                       extra=()) -> Path:
-    """Write :func:`render` of ``cases`` and ``extra`` into ``path`` (atomically) and return the path."""
+    """Write :func:`render` of ``cases`` and ``extra`` to ``path`` (its folder created, the file atomically); returns ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, render(cases, generated_dir, wall_s, extra).encode("utf-8"))
