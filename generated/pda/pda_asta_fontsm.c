@@ -14,6 +14,7 @@
  *   lpf_hz = off           first-order low-pass filter of x''(t - Dt) [Hz]
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
+ *   chains = 4             interleaved partial sums of each Grunwald-Letnikov dot product (summation order, docs/performance.md)
  *   variant = sta          sta (the adaptive STA of Table 1) or literal (the printed Eq. 19), docs/equations.md#s001-asta
  * 1671 arithmetic operations per step (2 more, on the parameters only, in pda_asta_fontsm_prepare).
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.

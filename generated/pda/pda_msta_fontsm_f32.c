@@ -15,6 +15,7 @@
  *   lpf_hz = off           first-order low-pass filter of x''(t - Dt) [Hz]
  *   u_limits = [-20, 150]  command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)
  *   fractional = gl        method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe (GL with a sum-of-exponentials tail, window L or infinite memory)
+ *   chains = 4             interleaved partial sums of each Grunwald-Letnikov dot product (summation order, docs/performance.md)
  * 1653 arithmetic operations per step.
  * Ring buffers (mirrored, no copying of the history): fontsm_f1_hist, fontsm_f2_hist.
  */

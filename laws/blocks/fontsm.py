@@ -54,7 +54,7 @@ class FONTSM:
 
 
 def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: float, lambda2: float, L: int,
-                   fractional="gl") -> FONTSM:
+                   fractional="gl", chains: int = 4) -> FONTSM:
     """The FONTSM manifold of seed 001 Eq. (7) and the fractional terms of its derivative; tags ``s`` and the operators.
 
     Parameters
@@ -76,6 +76,10 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         Grunwald-Letnikov memory [samples], >= 2 (the window of ``"soe"``).
     fractional : {"gl", "soe"} or SOE, optional
         Method of the four operators (module docstring).
+    chains : int, optional
+        Interleaved partial sums of each Grunwald-Letnikov dot product (:func:`.gl.split_dot`, combined
+        pairwise): the summation order, part of the symbolic step, so reference and C agree bit for bit.
+        More chains shorten the step's latency-bound dependency chain; the sums differ in the last bits.
     """
     for nm, v in (("lambda1", lambda1), ("lambda2", lambda2)):
         if not (0.0 < float(v) < 1.0):
@@ -84,6 +88,8 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         raise ParameterError(f"fontsm_surface: option L = {L!r} violates L integer >= 2 (GL memory length)")
     if not (fractional == "gl" or fractional == "soe" or isinstance(fractional, SOE)):
         raise ParameterError(f"fontsm_surface: option fractional = {fractional!r} violates fractional in ('gl', 'soe') or SOE(...) (Eq. 7)")
+    if isinstance(chains, bool) or not isinstance(chains, int) or not 1 <= chains <= 64:
+        raise ParameterError(f"fontsm_surface: option chains = {chains!r} violates chains integer in [1, 64] (GL summation order)")
     L = int(L)
     Ts = b.Ts
     f1 = sig(e, sigma1)
@@ -98,7 +104,7 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
     def D(order, values, tag, what):
         if spec is not None:
             return soe_apply(b, f"{name}_{tag}", values, order, L, spec)  # tags <name>_<tag> itself
-        d = split_dot(gl_weights(order, L), values) * float(Ts ** (-order))
+        d = split_dot(gl_weights(order, L), values, chains) * float(Ts ** (-order))
         return b.tag(f"{name}_{tag}", d, eq="Eq. 7", doc=f"D^{order:g}[{what}] by Grunwald-Letnikov, memory L = {L}",
                      role="fractional")
 

@@ -74,13 +74,15 @@ COMMON_PARAMS = [
 ]
 
 COMMON_OPTIONS = {"lambda1": 0.01, "lambda2": 0.99, "L": 200, "nu": 1e-4, "lpf_hz": None, "u_limits": (-20.0, 150.0),
-                  "fractional": "gl"}
+                  "fractional": "gl", "chains": 4}
 COMMON_OPTION_DOCS = (
     Option("lambda1", "fractional order lambda1 (Eq. 7)"),
     Option("lambda2", "fractional order lambda2 (Eq. 7)"),
     Option("L", "Grunwald-Letnikov memory [samples] (docs/equations.md#sall-gl)"),
     Option("fractional", "method of the four fractional operators: gl (Grunwald-Letnikov, the paper's) or soe "
                          "(GL with a sum-of-exponentials tail, window L or infinite memory)"),
+    Option("chains", "interleaved partial sums of each Grunwald-Letnikov dot product (summation order, docs/performance.md)",
+           applies=lambda o: o["fractional"] == "gl"),
     Option("nu", "TDE delay Dt [s] (Eqs. 4-6)"),
     Option("lpf_hz", "first-order low-pass filter of x''(t - Dt) [Hz]", none="off"),
     Option("u_limits", "command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)"),
@@ -109,6 +111,9 @@ class PDALaw(Law):
                 raise ParameterError(f"{self.title}: option {nm} = {v!r} violates 0 < {nm} < 1 (Eq. 7)")
         if not (isinstance(o["L"], int) and o["L"] >= 2):
             raise ParameterError(f"{self.title}: option L = {o['L']!r} violates L integer >= 2 (GL memory length)")
+        c = o["chains"]
+        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 64:
+            raise ParameterError(f"{self.title}: option chains = {c!r} violates chains integer in [1, 64] (GL summation order)")
         self.d = delay_samples(o["nu"], self.Ts, self.title, "Eq. 4-6")
         if o["lpf_hz"] is not None and not (isinstance(o["lpf_hz"], (int, float)) and o["lpf_hz"] > 0 and math.isfinite(o["lpf_hz"])):
             raise ParameterError(f"{self.title}: option lpf_hz = {o['lpf_hz']!r} violates lpf_hz > 0 or None (Sec. 2, low-pass filter)")
@@ -133,7 +138,7 @@ class PDALaw(Law):
                      doc="error rate dx_d/dt - (x(k) - x(k-1))/Ts", role="error")
         # fractional: "gl" (the paper's), "soe" or SOE(...) (blocks.fontsm)
         fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, p.sigma1, p.sigma2, o["lambda1"], o["lambda2"], o["L"],
-                            o["fractional"])
+                            o["fractional"], o["chains"])
         s = fo.s
         est = tde_estimate(b, "tde", w.x, 1.0 / p.Mbar, self.d, order=2, scheme="central")
         xdd = ca.if_else(est.valid, est.derivative, 0.0)  # Eq. (6)
