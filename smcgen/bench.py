@@ -964,11 +964,13 @@ def markdown(res: dict) -> str:
 
 def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop", "sweep"), quick: bool = False,
               python: bool = True, say=print, run_out: str | None = None, law_params: dict | None = None,
-              generic: bool | None = None) -> dict:
+              generic: bool | None = None, law_options: dict | None = None) -> dict:
     """Every section of ``smcgen bench`` on ``cases`` and, when given, only ``laws``; ``law_params``
-    ``{law key: {parameter: value}}`` for the laws section.  ``generic``: also the operator scaling
+    ``{law key: {parameter: value}}`` and ``law_options`` ``{law key: {option: value}}`` (structural
+    options, e.g. ``chains``) for the laws section.  ``generic``: also the operator scaling
     rows (GL, Oustaloup, SOE sizes, no law's; default: only when no ``laws`` are named)."""
     law_params = law_params or {}
+    law_options = law_options or {}
     cases = all_cases() if cases is None else cases
     res: dict = {"machine": machine(), "quick": quick, "load_before": os.getloadavg()}
     if "laws" in sections:
@@ -977,7 +979,11 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
             for e in case.law_entries():
                 if (laws and e.key not in laws) or (not laws and not e.generate):  # --law also names variants not in generated/
                     continue
+                opts = law_options.get(e.key)
+                if opts:
+                    e = dc_replace(e, factory=functools.partial(e.factory, **opts))
                 r = bench_law(case, e, quick, python, law_params.get(e.key))
+                r["options"] = dict(opts or {})
                 say(f"  {e.key:<40} smcgen {r['ns_smcgen_double']:9.0f} ns  float {r['ns_smcgen_float']:9.0f} ns  "
                     f"CasADi {r['ns_casadi']:9.0f} ns  Python {r['ns_python']:9.0f} ns  ratio {r['ratio_smcgen_casadi']:.2f}")
                 res["laws"].append(r)
@@ -1034,6 +1040,36 @@ def run_bench(cases=None, laws=None, sections=("laws", "scaling", "closed_loop",
 DEFAULT_SECTIONS = ("laws", "scaling", "soe", "closed_loop", "sweep")
 
 
+def parse_options(items) -> dict:
+    """``["name=value", ...]`` (``--option``) as ``{name: value}``: an integer, else a number, else the word.
+
+    Parameters
+    ----------
+    items : sequence of str
+        ``name=value`` items.
+
+    Returns
+    -------
+    dict
+        The options, for the law's factory.
+    """
+    out: dict = {}
+    for it in items or []:
+        k, sep, v = it.partition("=")
+        if not sep or not k.strip() or not v.strip():
+            raise SmcgenError(f"--option {it!r}: expected name=value")
+        v = v.strip()
+        for conv in (int, float):
+            try:
+                out[k.strip()] = conv(v)
+                break
+            except ValueError:
+                continue
+        else:
+            out[k.strip()] = v
+    return out
+
+
 def cmd_bench(args) -> int:
     cases = command_cases(args.case)  # with --model: the model files' cases
     if args.law:
@@ -1062,9 +1098,18 @@ def cmd_bench(args) -> int:
         case, entry = find_law(key)
         law_params[key] = law_overrides(entry.factory(), args.params, parse_sets(args.set)).values
         args.law = [key]
+    law_options = {}
+    if args.option:
+        if not args.law:
+            raise SmcgenError("--option sets a structural option of the --law laws; name them with --law")
+        opts = parse_options(args.option)
+        for key in args.law:
+            case, entry = find_law(key)
+            entry.factory(**opts)  # an unknown option or a bad value: one-line ParameterError naming it
+            law_options[key] = opts
     with tempfile.TemporaryDirectory() as tmp:
         res = run_bench(cases, args.law, sections, args.quick, not args.no_python, say, run_out=str(Path(tmp) / "report"),
-                        law_params=law_params, generic=not args.law and not args.model_files)
+                        law_params=law_params, generic=not args.law and not args.model_files, law_options=law_options)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -1097,4 +1142,6 @@ def add_command(add) -> None:
     sp.add_argument("--out", help="write results.json, results.md, README_section.md (and profile_cold.txt, profile_warm.txt) into this folder")
     sp.add_argument("--readme", help="replace the generated part of this README (between its smcgen bench markers) by README_section.md")
     add_param_arguments(sp, "time the law with this parameter value (repeatable; wins over --params; one --law)")
+    sp.add_argument("--option", action="append", metavar="NAME=VALUE",
+                    help="build the --law laws with this structural option (repeatable; laws section), e.g. chains=8")
     sp.set_defaults(func=cmd_bench)

@@ -62,3 +62,32 @@ def test_targets_use_each_laws_own_period_and_seed_002_time_only_for_seed_002():
         assert f"{pct:.3g} % of its" in line
         assert ("23.1 ms" in line) == (r["case"] == "fomr")
     assert "times faster" not in markdown(res)
+
+
+def test_cli_bench_option_builds_the_law_with_it(monkeypatch, capsys):
+    """``--option chains=8`` reaches the benchmarked law's factory (and its row); bad options are one-line errors."""
+    import smcgen.bench as bench
+
+    seen = []
+
+    def fake_bench_law(case, entry, quick=False, python=True, law_params=None):
+        seen.append(entry.factory().options["chains"])
+        return {"law": entry.key, "ns_smcgen_double": 1.0, "ns_smcgen_float": 1.0, "ns_casadi": 1.0, "ns_python": 1.0,
+                "ratio_smcgen_casadi": 1.0}
+
+    monkeypatch.setattr(bench, "bench_law", fake_bench_law)
+    assert main(["bench", "--sections", "laws", "--law", "pda_afsta_fontsm", "--option", "chains=8", "--quiet"]) == 0
+    assert main(["bench", "--sections", "laws", "--law", "pda_afsta_fontsm", "--quiet"]) == 0
+    assert seen == [8, 4]
+    res = bench.run_bench({"pda": all_cases()["pda"]}, ["pda_msta_fontsm"], ("laws",), say=lambda t: None,
+                          law_options={"pda_msta_fontsm": {"chains": 16}})
+    assert seen[-1] == 16 and res["laws"][0]["options"] == {"chains": 16}
+    capsys.readouterr()
+    for argv, code, msg in (
+            (["--option", "chains=8"], 2, "--option sets a structural option of the --law laws"),
+            (["--law", "pda_afsta_fontsm", "--option", "chains"], 2, "--option 'chains': expected name=value"),
+            (["--law", "pda_afsta_fontsm", "--option", "chainz=8"], 2, "unknown option 'chainz'"),
+            (["--law", "pda_afsta_fontsm", "--option", "chains=0"], 3, "option chains = 0 violates chains integer in [1, 64]")):
+        assert main(["bench", "--sections", "laws", *argv]) == code, argv
+        err = capsys.readouterr().err.strip()
+        assert msg in err and "\n" not in err, err
