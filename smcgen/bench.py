@@ -62,7 +62,7 @@ from smcgen.sweep import benchmark_rate
 
 __all__ = ["DEFAULT_SECTIONS", "README_BEGIN", "README_END", "RUN_LABELS", "StepLib", "add_command", "apply_law_edit",
            "bench_law", "broadband_inputs", "case_benchmark", "casadi_lib", "closed_loop_rates", "cmd_bench", "declared_law",
-           "law_edit", "machine", "markdown", "measure_libs", "measured_run", "perf_targets", "probe_inputs",
+           "law_edit", "machine", "markdown", "parse_options", "measure_libs", "measured_run", "perf_targets", "probe_inputs",
            "profile_run", "profile_text", "python_step_ns", "readme_section", "recorded_inputs", "repo_root",
            "run_bench", "run_wall", "scaling_gl", "scaling_oustaloup", "scaling_soe", "smcgen_lib", "soe_law_rows",
            "soe_laws", "soe_probe_error", "splice_readme", "sweep_rate", "targets", "targets_markdown"]

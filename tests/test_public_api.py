@@ -18,7 +18,7 @@ import pytest
 
 PACKAGES = ("smcgen.core", "smcgen.laws", "smcgen.models", "smcgen.pipeline", "smcgen.cases")
 TOOLS = ("smcgen.pytest_plugin", "smcgen.prove", "smcgen.pil", "smcgen.fmu")  # the tools' modules that declare __all__
-PENDING: tuple[str, ...] = ("smcgen.core.util", "smcgen.core.diskcache", "smcgen.pipeline.run")  # no __all__ yet
+PENDING: tuple[str, ...] = ("smcgen.core.util", "smcgen.core.diskcache")  # no __all__ yet
 
 
 def _modules() -> list[str]:

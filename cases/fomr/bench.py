@@ -3,6 +3,7 @@ from smcgen.core.benchmark import CaseBenchmark, StepTimeFigure
 
 __all__ = ["BENCHMARK"]
 
+# the case study's benchmark declaration, read by smcgen bench (docs/performance.md)
 BENCHMARK = CaseBenchmark(
     paper="Seed 002",
     step_time=StepTimeFigure(23.1e-3, "Seed 002 Table 3", "an average consuming time",

@@ -6,6 +6,7 @@ from smcgen.core.benchmark import CaseBenchmark, LawEdit, OperatorGoal, RatioGoa
 
 __all__ = ["BENCHMARK"]
 
+# the case study's benchmark declaration, read by smcgen bench (docs/performance.md)
 BENCHMARK = CaseBenchmark(
     paper="Seed 000",
     soe_laws=(SOELaw(lambda law: (float(law.options["phi"]),)),),  # the proposed law's one fractional surface D^phi

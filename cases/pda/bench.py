@@ -6,6 +6,7 @@ from smcgen.core.benchmark import CaseBenchmark, RatioGoal, SOELaw
 
 __all__ = ["BENCHMARK"]
 
+# the case study's benchmark declaration, read by smcgen bench (docs/performance.md)
 BENCHMARK = CaseBenchmark(
     paper="Seed 001",
     # the FONTSM surface's D^lambda1 and D^(lambda2 - 1) (Eq. 7)

@@ -32,6 +32,7 @@ from .verify import TOLERANCE, verify_one, verify_pairs
 
 __all__ = ["CASE_SECTIONS", "CaseSection", "report_workers", "return_large_blocks", "run_report"]
 
+
 def _quiet(text: str = "") -> None:
     return None
 
