@@ -21,15 +21,20 @@ no double arithmetic.  Every printer option lives in :class:`CConfig`.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from typing import Sequence
 
 import casadi as ca
 import numpy as np
 
-from smcgen.codegen import ir
+from smcgen.core.util import C_KEYWORDS
+
+from smcgen.codegen import ir, naming
 from smcgen.codegen.ir import MAX_ACCUMULATORS, MIN_LOOP, ArrayView  # noqa: F401  (re-exported)
+
+__all__ = ["ArrayView", "CConfig", "COMPARISONS", "CPrinter", "C_KEYWORDS", "Comment", "FLAG_OPS", "INFIX", "KEEP", "Kept",
+           "MATH_FUNCTIONS", "MAX_ACCUMULATORS", "MIN_LOOP", "PRECISIONS", "Precision", "PrintedFunction", "RESERVED",
+           "UnsupportedOperation", "C_LIBRARY", "comment_safe", "local_name", "print_function"]
 
 
 class UnsupportedOperation(Exception):
@@ -132,7 +137,7 @@ class CConfig:
     loops: bool = True
     hoist_calls: bool = True
     cse: bool = True
-    prefix: str = "t"
+    prefix: str = naming.TEMPORARY_PREFIX
     comments: bool = True
     named_locals: bool = True
     reserved: tuple[str, ...] = ()
@@ -150,11 +155,6 @@ class CConfig:
     def real(self) -> str:
         """The C type name (``double`` / ``float``)."""
         return self.types.c_type
-
-    @property
-    def fsuffix(self) -> str:
-        """Suffix of the ``<math.h>`` functions of this precision."""
-        return self.types.function_suffix
 
     def fn(self, name: str) -> str:
         """The ``<math.h>`` function ``name`` (double name) in this precision, e.g. ``powf``.
@@ -423,14 +423,16 @@ class Comment:
     name: str = ""
 
 
-C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for goto if inline
-int long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while
-_Bool _Complex _Imaginary""".split())
-RESERVED = C_KEYWORDS | frozenset(MATH_FUNCTIONS.values()) | frozenset(n + "f" for n in MATH_FUNCTIONS.values()) | frozenset(
-    "p st in out i x u d theta x_next y NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit finite_in_ finite_out_ finite_res_ finite_bits_ held_outputs_ "
-    "memcpy uint32_t uint64_t int32_t int64_t UINT32_C UINT64_C "
+C_LIBRARY = frozenset(
+    "NAN INFINITY HUGE_VAL fpclassify isnan isinf isfinite signbit memcpy uint32_t uint64_t int32_t int64_t UINT32_C UINT64_C "
     "main exit abort errno log2 log10 exp2 cbrt round trunc j0 j1 jn y0 y1 yn gamma lgamma tgamma remainder nan".split())
-"""Names a named local never takes: C keywords, ``<math.h>`` names and the step's own identifiers."""
+"""Names of the C library (``<math.h>``, ``<stdint.h>``, ``<string.h>``, ...) a local must not shadow."""
+
+RESERVED = (C_KEYWORDS | frozenset(MATH_FUNCTIONS.values()) | frozenset(n + "f" for n in MATH_FUNCTIONS.values())
+            | C_LIBRARY | naming.STEP_IDENTIFIERS)
+"""Names a named local never takes: C keywords, ``<math.h>`` and C library names and the step's own identifiers
+(:data:`smcgen.codegen.naming.STEP_IDENTIFIERS`; every other name the generator adds ends in ``_``, which
+:func:`local_name` never gives)."""
 
 
 def local_name(text: str) -> str:
@@ -593,11 +595,11 @@ class _Emitter:
         """``preferred`` when it is a free C identifier (and not a temporary's pattern), else the next ``t<n>``."""
         pre = self.cfg.prefix
         if (preferred and self.cfg.named_locals and preferred not in self.taken and local_name(preferred) == preferred
-                and not re.fullmatch(rf"{re.escape(pre)}[a-z]?\d+(_\d+)?", preferred)):
+                and not naming.is_temporary(pre, preferred) and not naming.is_generator_name(preferred)):
             self.taken.add(preferred)
             return preferred
         while True:
-            n = f"{pre}{self.next_name}"
+            n = naming.temporary(pre, self.next_name)
             self.next_name += 1
             if n not in self.taken:
                 self.taken.add(n)
@@ -609,76 +611,102 @@ class _Emitter:
 
     # the run ---------------------------------------------------------------------------------
     def run(self) -> PrintedFunction:
-        prog, groups, real = self.prog, self.groups, self.cfg.real
-        looped: dict[int, int] = {}  # instruction -> group (chain steps and terms inside a loop)
-        provided: dict[int, int] = {}  # loop results (last looped step of a chain) -> group
+        """Print the function: liveness, hoisting, the inputs section, the comments, the statements, the stores."""
+        self._index_loops()
+        alive, glive = self._liveness(set())
+        leaf = [ins.is_leaf for ins in self.prog.instructions]
+        prepared: list[tuple[int, str]] = []
+        if self.pure is not None:
+            prepared, alive, glive = self._hoist(alive, leaf)
+        n_loads = sum(1 for k, ins in enumerate(self.prog.instructions)
+                      if alive[k] and ins.op == ca.OP_INPUT and k not in self.looped)
+        n_loads += len(prepared)
+        loads = self._copied_inputs()
+        body: list[str] = []
+        notes, loop_notes, sites = self._place_comments(loads, body, alive, glive)
+        self._schedule(body, notes, loop_notes, alive, glive, leaf)
+        stores, unstored = self._stores()
+        return PrintedFunction(loads, body, stores, self.n_ops, dict(sorted(self.counts.items())), n_loads, unstored,
+                               self.n_statements, sites, prepared if self.pure is not None else None, None, self.emitted)
+
+    def _index_loops(self) -> None:
+        """Which instructions the loops take over, which loop results they provide, where each fused loop goes."""
+        prog, groups = self.prog, self.groups
+        self.looped: dict[int, int] = {}  # instruction -> group (chain steps and terms inside a loop)
+        self.provided: dict[int, int] = {}  # loop results (last looped step of a chain) -> group
         for g, grp in enumerate(groups):
             for c in grp.chains:
                 for k in c.steps[: grp.trips] + c.terms[: grp.trips]:
-                    looped[k] = g
+                    self.looped[k] = g
             for r in grp.results():
-                provided[r] = g
-        fused = ir.fuse_loops(prog, groups)
-        anchor: dict[int, list[int]] = {}
-        for members in fused:
-            anchor[max(groups[g].anchor for g in members)] = members
-        written = [s for s in prog.stores if self.output_refs[s.output][s.nonzero] is not None]
+                self.provided[r] = g
+        self.anchor: dict[int, list[int]] = {}
+        for members in ir.fuse_loops(prog, groups):
+            self.anchor[max(groups[g].anchor for g in members)] = members
+        self.written = [s for s in prog.stores if self.output_refs[s.output][s.nonzero] is not None]
 
-        def liveness(stop):
-            alive = [False] * len(prog)
-            glive = [False] * len(groups)
-            stack = [s.source for s in written]
-            while stack:  # liveness on the graph with each loop condensed to its results
-                k = stack.pop()
-                if alive[k]:
-                    continue
-                alive[k] = True
-                if k in stop:
-                    continue
-                if k in looped:
-                    g = provided.get(k, looped[k])
-                    if not glive[g]:
-                        glive[g] = True
-                        stack.extend(groups[g].seeds(prog))
-                    continue
-                stack.extend(prog[k].args)
-            return alive, glive
+    def _liveness(self, stop) -> tuple[list[bool], list[bool]]:
+        """Live instructions and live loop groups: liveness on the graph with each loop condensed to its results,
+        not followed past the instructions of ``stop``."""
+        prog, groups = self.prog, self.groups
+        alive = [False] * len(prog)
+        glive = [False] * len(groups)
+        stack = [s.source for s in self.written]
+        while stack:
+            k = stack.pop()
+            if alive[k]:
+                continue
+            alive[k] = True
+            if k in stop:
+                continue
+            if k in self.looped:
+                g = self.provided.get(k, self.looped[k])
+                if not glive[g]:
+                    glive[g] = True
+                    stack.extend(groups[g].seeds(prog))
+                continue
+            stack.extend(prog[k].args)
+        return alive, glive
 
-        alive, glive = liveness(set())
-        leaf = [ins.is_leaf for ins in prog.instructions]
-        prepared: list[tuple[int, str]] = []
-        if self.pure is not None:  # hoist: the parameter-only values a remaining operation or a store reads
-            pure, users = self.pure, prog.users()
-            frontier = [k for k in range(len(prog)) if alive[k] and pure[k]
-                        and any(u == -1 or (not pure[u] and (alive[u] or u in looped)) for u in users[k])]
-            alive, glive = liveness(set(frontier))
-            names = {}
-            for c, kind, key in self.comments:  # a tagged value keeps its tag's name
-                if kind == "op" and key is not None and c.name:
-                    names.setdefault(prog.same.get(key, key), c.name)
-            taken = set(RESERVED)
-            for i, k in enumerate(frontier):
-                name = names.get(k, "")
-                if not name or name in taken or local_name(name) != name:
-                    name = f"c{i}"
-                taken.add(name)
-                prepared.append((k, name))
-                self.names[k] = self.prepared_ref + name
-                leaf[k] = True
-        n_loads = sum(1 for k, ins in enumerate(prog.instructions) if alive[k] and ins.op == ca.OP_INPUT and k not in looped)
-        n_loads += len(prepared)
+    def _hoist(self, alive, leaf) -> tuple[list[tuple[int, str]], list[bool], list[bool]]:
+        """The parameter-only values a remaining operation or a store reads, as ``(instruction, field)``; they become
+        leaves read as ``prepared_ref + field`` (a tagged value keeps its tag's name)."""
+        prog, pure, users = self.prog, self.pure, self.prog.users()
+        frontier = [k for k in range(len(prog)) if alive[k] and pure[k]
+                    and any(u == -1 or (not pure[u] and (alive[u] or u in self.looped)) for u in users[k])]
+        alive, glive = self._liveness(set(frontier))
+        names = {}
+        for c, kind, key in self.comments:
+            if kind == "op" and key is not None and c.name:
+                names.setdefault(prog.same.get(key, key), c.name)
+        taken = set(RESERVED)
+        prepared = []
+        for i, k in enumerate(frontier):
+            name = names.get(k, "")
+            if not name or name in taken or local_name(name) != name:
+                name = naming.prepared_field(i)
+            taken.add(name)
+            prepared.append((k, name))
+            self.names[k] = self.prepared_ref + name
+            leaf[k] = True
+        return prepared, alive, glive
 
-        # inputs section: leaves copied into an output are read into locals first (outputs may alias inputs)
-        loads: list[str] = []
-        copied = sorted({s.source for s in written if prog[s.source].op == ca.OP_INPUT})
-        for k in copied:
+    def _copied_inputs(self) -> list[str]:
+        """The inputs section: inputs copied into an output are read into locals first (outputs may alias inputs)."""
+        prog, loads = self.prog, []
+        for k in sorted({s.source for s in self.written if prog[s.source].op == ca.OP_INPUT}):
             i, nz = prog[k].input
             name = self.new_name(local_name(self.input_refs[i][nz]))
-            loads.append(f"const {real} {name} = {self.ref(k)};")
+            loads.append(f"const {self.cfg.real} {name} = {self.ref(k)};")
             self.names[k] = name
+        return loads
+
+    def _place_comments(self, loads, body, alive, glive):
+        """Where each comment goes: before its statement or loop, in the inputs section, or nowhere (unused);
+        ``(notes by instruction, notes by loop group, comment sites)``."""
+        prog = self.prog
         notes: dict[int, list[str]] = {}
         loop_notes: dict[int, list[str]] = {}
-        body: list[str] = []
         sites = []
         for c, kind, key in self.comments:
             text = self.printer.comment(c.text)
@@ -686,8 +714,8 @@ class _Emitter:
                 rep = prog.same.get(key, key)
                 if self.pure is not None and self.pure[rep]:
                     sites.append((c.text, "prepared"))
-                elif rep in looped and glive[looped[rep]]:
-                    loop_notes.setdefault(looped[rep], []).append(text)
+                elif rep in self.looped and glive[self.looped[rep]]:
+                    loop_notes.setdefault(self.looped[rep], []).append(text)
                     sites.append((c.text, "loop"))
                 elif alive[rep]:
                     notes.setdefault(rep, []).append(text)
@@ -704,7 +732,52 @@ class _Emitter:
                 sites.append((c.text, "constant"))
             else:
                 sites.append((c.text, "unused"))
+        return notes, loop_notes, sites
 
+    def _emit_loop(self, body, members, loop_notes, alive, done) -> None:
+        """The lines of one fused loop, its figures, its results done."""
+        for g in members:
+            body.extend(loop_notes.get(g, []))
+        body.extend(self.loop_lines(members, alive))
+        for g in members:
+            grp = self.groups[g]
+            m, nc = grp.trips, len(grp.chains)
+            self.n_ops += 2 * m * nc
+            self.count(ca.OP_ADD, m * nc)
+            self.count(ca.OP_MUL, m * nc)
+            for r in grp.results():
+                done[r] = True
+
+    def _emit_operation(self, body, key, notes, done) -> None:
+        """One single-assignment statement (an ``int`` flag for a truth-valued operation), its comments first."""
+        ins = self.prog[key]
+        body.extend(notes.get(key, []))
+        name = self.new_name(self.preferred.get(key, ""))
+        if ins.op in FLAG_OPS:
+            get = self.real_ref if ins.op in COMPARISONS else self.cond_ref
+            ops = [get(j) for j in ins.args]
+            body.append(f"const int {name} = {self.printer.flag_expression(ins.op, *ops)};")
+            self.flags.add(key)
+        else:
+            a = self.real_ref(ins.args[0]) if len(ins.args) > 0 else None
+            b = self.real_ref(ins.args[1]) if len(ins.args) > 1 else None
+            if ins.op == ca.OP_IF_ELSE_ZERO:
+                text = f"({self.cond_ref(ins.args[0])} ? {b} : {self.printer.zero})"
+            else:
+                text = self.printer.expression(ins.op, a, b)
+            body.append(f"const {self.cfg.real} {name} = {text};")
+        self.names[key] = name
+        self.emitted.append(key)
+        done[key] = True
+        self.n_ops += 1
+        self.n_statements += 1
+        self.count(ins.op)
+
+    def _schedule(self, body, notes, loop_notes, alive, glive, leaf) -> None:
+        """The statements and loops in a topological order: library calls (pow, fmin, exp, ...) whose operands need
+        no loop result first, with the operations they depend on, in CasADi's relative order (fewer values live
+        across the calls); every other item in CasADi's order once its operands are done."""
+        prog, groups = self.prog, self.groups
         done = [False] * len(prog)
         pending: list[tuple] = []
 
@@ -712,56 +785,22 @@ class _Emitter:
             return all(done[d] or leaf[d] for d in item[2])
 
         def emit(item) -> None:
-            kind, key, _deps = item
-            if kind == "loop":
-                for g in key:
-                    body.extend(loop_notes.get(g, []))
-                body.extend(self.loop_lines(key, alive))
-                for g in key:
-                    grp = groups[g]
-                    m, nc = grp.trips, len(grp.chains)
-                    self.n_ops += 2 * m * nc
-                    self.count(ca.OP_ADD, m * nc)
-                    self.count(ca.OP_MUL, m * nc)
-                    for r in grp.results():
-                        done[r] = True
-                return
-            ins = prog[key]
-            body.extend(notes.get(key, []))
-            name = self.new_name(self.preferred.get(key, ""))
-            if ins.op in FLAG_OPS:
-                get = self.real_ref if ins.op in COMPARISONS else self.cond_ref
-                ops = [get(j) for j in ins.args]
-                body.append(f"const int {name} = {self.printer.flag_expression(ins.op, *ops)};")
-                self.flags.add(key)
+            if item[0] == "loop":
+                self._emit_loop(body, item[1], loop_notes, alive, done)
             else:
-                a = self.real_ref(ins.args[0]) if len(ins.args) > 0 else None
-                b = self.real_ref(ins.args[1]) if len(ins.args) > 1 else None
-                if ins.op == ca.OP_IF_ELSE_ZERO:
-                    text = f"({self.cond_ref(ins.args[0])} ? {b} : {self.printer.zero})"
-                else:
-                    text = self.printer.expression(ins.op, a, b)
-                body.append(f"const {real} {name} = {text};")
-            self.names[key] = name
-            self.emitted.append(key)
-            done[key] = True
-            self.n_ops += 1
-            self.n_statements += 1
-            self.count(ins.op)
+                self._emit_operation(body, item[1], notes, done)
 
-        # Library calls (pow, fmin, exp, ...) whose operands need no loop result go first, with the
-        # operations they depend on, in CasADi's relative order: fewer values live across the calls.
-        early = ir.call_cones(prog, alive, looped, MATH_FUNCTIONS) if self.cfg.hoist_calls else set()
+        early = ir.call_cones(prog, alive, self.looped, MATH_FUNCTIONS) if self.cfg.hoist_calls else set()
         order = sorted(early) + [k for k in range(len(prog)) if k not in early]
         for k in order:
             if leaf[k]:
                 continue
             items = []
-            members = [g for g in anchor.get(k, ()) if glive[g]] if k not in early else []
+            members = [g for g in self.anchor.get(k, ()) if glive[g]] if k not in early else []
             if members:
                 items.append(("loop", tuple(members), tuple(s for g in members for s in groups[g].seeds(prog))))
             ins = prog[k]
-            if ins.op != ca.OP_OUTPUT and alive[k] and k not in looped:
+            if ins.op != ca.OP_OUTPUT and alive[k] and k not in self.looped:
                 items.append(("op", k, ins.args))
             for item in items:
                 if not ready(item):
@@ -778,9 +817,12 @@ class _Emitter:
                             progress = True
         if pending:  # pragma: no cover - a dependency cycle would be a printer bug
             raise UnsupportedOperation(f"{prog.name}: {len(pending)} statements could not be ordered")
+
+    def _stores(self):
+        """``(stores, unstored)``: per output, ``[(lvalue, value)]``, and the values of the outputs kept for the caller."""
         stores: dict[int, list[tuple[str, str]]] = {}
         unstored: dict[int, dict[int, str]] = {}
-        for s in prog.stores:
+        for s in self.prog.stores:
             ref = self.output_refs[s.output][s.nonzero]
             if ref is None:
                 continue
@@ -788,8 +830,7 @@ class _Emitter:
                 unstored.setdefault(s.output, {})[s.nonzero] = self.real_ref(s.source)
                 continue
             stores.setdefault(s.output, []).append((ref, self.real_ref(s.source)))
-        return PrintedFunction(loads, body, stores, self.n_ops, dict(sorted(self.counts.items())), n_loads, unstored,
-                               self.n_statements, sites, prepared if self.pure is not None else None, None, self.emitted)
+        return stores, unstored
 
     def loop_lines(self, members, alive) -> list[str]:
         """One loop for fused groups: one interleaved constant table, one accumulator per chain."""
@@ -800,7 +841,7 @@ class _Emitter:
         stride = groups[members[0]].chains[0].stride
         chains = [(g, j, c) for g in members for j, c in enumerate(groups[g].chains)]
         total = len(chains)
-        ii, ww = f"{pre}i{n}", f"{pre}w{n}"
+        ii, ww = naming.loop_names(pre, n)
         w = [cfg.literal(c.consts[i]) for i in range(m) for _, _, c in chains]
         views = sorted({groups[g].chains[0].view.pointer for g in members})
         lines = [self.printer.comment(f"{total} multiply-accumulate chain(s) of {m} terms over {', '.join(views)}, "
@@ -813,12 +854,12 @@ class _Emitter:
         xs = {}
         for q, g in enumerate(members):
             c0 = groups[g].chains[0]
-            xs[g] = f"{pre}x{n}" + (f"_{q}" if len(members) > 1 else "")
+            xs[g] = naming.loop_pointer(pre, n, q if len(members) > 1 else None)
             lines.append(f"const {real} *const {xs[g]} = {c0.view.pointer} + {c0.elems[0] - c0.view.first};")
         accs = []
         for q, (g, j, c) in enumerate(chains):
             off = c.elems[0] - groups[g].chains[0].elems[0]
-            acc = f"{pre}a{n}_{q}"
+            acc = naming.loop_accumulator(pre, n, q)
             accs.append(acc)
             lines.append(f"{real} {acc} = {self.real_ref(prog[c.steps[0]].args[0])};")
             wi = f"{total} * {ii} + {q}" if total > 1 else ii

@@ -7,15 +7,24 @@ import keyword
 import re
 from typing import Iterable
 
-_C_KEYWORDS = {
-    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
-    "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
-    "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
-    "volatile", "while", "_Bool", "_Complex", "_Imaginary",
-}
+__all__ = ["C_KEYWORDS", "c_identifier", "did_you_mean", "import_optional", "warn_deprecated"]
+
+C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for goto if inline
+int long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while
+_Bool _Complex _Imaginary""".split())
+"""The keywords of C99: no generated identifier is one (:func:`c_identifier`, the C printer's reserved names)."""
 
 
 def did_you_mean(name: str, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` with the closest of ``choices`` to ``name``, or an empty string.
+
+    Parameters
+    ----------
+    name : str
+        The unknown name.
+    choices : iterable of str
+        The known names.
+    """
     m = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.5)
     return f" (did you mean {m[0]!r}?)" if m else ""
 
@@ -31,7 +40,7 @@ def c_identifier(text: str) -> str:
         s = "unnamed"
     if s[0].isdigit():
         s = "n_" + s
-    if s in _C_KEYWORDS or keyword.iskeyword(s):
+    if s in C_KEYWORDS or keyword.iskeyword(s):
         s = s + "_"
     return s
 
