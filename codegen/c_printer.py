@@ -55,17 +55,23 @@ class Precision:
         Appended to a literal (``"f"``: ``0.5f``).
     function_suffix : str
         Appended to a ``<math.h>`` function name (``"f"``: ``powf``).
+    bits_type : str
+        The unsigned integer type of the same width (the bit pattern the finite test reads).
+    exp_mask : str
+        The C literal of the exponent field in that pattern.
     """
 
     name: str
     c_type: str
     literal_suffix: str
     function_suffix: str
+    bits_type: str
+    exp_mask: str
 
 
 PRECISIONS = {
-    "double": Precision("double", "double", "", ""),
-    "float": Precision("float", "float", "f", "f"),
+    "double": Precision("double", "double", "", "", "uint64_t", "UINT64_C(0x7ff0000000000000)"),
+    "float": Precision("float", "float", "f", "f", "uint32_t", "UINT32_C(0x7f800000)"),
 }
 """The precisions the printer supports, by name."""
 

@@ -21,6 +21,7 @@ from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
 
+from smcgen.codegen import naming
 from smcgen.codegen.c_printer import comment_safe  # noqa: F401  (part of this module's interface)
 from smcgen.codegen.spec import (PAPER_DEFAULTS_DOC, RING_MIN, FileHeader, is_shift_register, law_prefix,  # noqa: F401
                                  law_spec, loop_spec, plant_spec, precision_notes, ring_slots)
@@ -31,8 +32,9 @@ TEMPLATES = Path(__file__).parent / "templates" / "c"
 @functools.lru_cache(maxsize=None)
 def environment() -> jinja2.Environment:
     """The Jinja2 environment of the C templates (strict: an undefined name is an error), made once per
-    process (it keeps the compiled templates)."""
-    return jinja2.Environment(
+    process (it keeps the compiled templates); its global ``names`` (:class:`smcgen.codegen.naming.Names`)
+    spells every identifier."""
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES)),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -40,6 +42,8 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.globals["names"] = naming.Names  # every identifier a template writes (smcgen.codegen.naming)
+    return env
 
 
 @dataclass

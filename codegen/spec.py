@@ -22,7 +22,15 @@ from smcgen.core.plant import Plant
 from smcgen.core.simulate import input_sources
 from smcgen.core.util import c_identifier
 
+from smcgen.codegen import naming
 from smcgen.codegen.c_printer import KEEP, ArrayView, CConfig, Comment, comment_safe, print_function
+from smcgen.codegen.naming import LawNames, PlantNames
+
+__all__ = ["COUNTER_MAX", "DriverPlant", "DriverSlot", "DriverSpec", "FileHeader", "InputRange", "LawSpec", "LoopSlot",
+           "LoopSpec", "PAPER_DEFAULTS_DOC", "ParamField", "PlantFunction", "PlantSpec", "PreparedCode", "PreparedField",
+           "RING_MIN", "RingBuffer", "SignalField", "SlotField", "StepCode", "StepGuard", "counter_slots", "driver_spec",
+           "is_counter", "is_shift_register", "law_comments", "law_prefix", "law_spec", "longest_memory", "loop_spec",
+           "option_notes", "plant_spec", "precision_notes", "prepared_code", "ring_slots", "step_guard"]
 
 RING_MIN = 4  # shift registers shorter than this are copied (a ring push costs a head update and 2 writes)
 
@@ -37,8 +45,7 @@ def law_prefix(law: Law, precision: str = "double") -> str:
     precision : {"double", "float"}
         Real type of the generated C.
     """
-    base = c_identifier(law.name)
-    return base if precision == "double" else f"{base}_f32"
+    return naming.law_prefix(law.name, precision)
 
 
 def is_shift_register(slot) -> bool:
@@ -248,17 +255,22 @@ class RingBuffer:
     @property
     def head(self) -> str:
         """Local holding the head at step entry."""
-        return f"{self.slot}_h"
+        return naming.ring_locals(self.slot)[0]
 
     @property
     def window(self) -> str:
         """Local pointer to the newest value: ``window[j]`` is the value ``j`` samples older."""
-        return f"{self.slot}_r"
+        return naming.ring_locals(self.slot)[1]
 
     @property
     def write(self) -> str:
         """Local index where the new value goes."""
-        return f"{self.slot}_w"
+        return naming.ring_locals(self.slot)[2]
+
+    @property
+    def head_field(self) -> str:
+        """The state struct's field holding the head between steps."""
+        return naming.ring_head(self.slot)
 
 
 @dataclass(frozen=True)
@@ -288,22 +300,18 @@ class StepGuard:
     Attributes
     ----------
     ranges : tuple of InputRange
-        Per input, its accepted range (:attr:`~smcgen.core.law.Law.input_ranges`).
-    range_test : str
-        The C condition "an input is out of range" (``0`` without inputs).
-    finite_test : str
-        The C condition "every input is finite" on the bit patterns (``1`` without inputs).
-    result_lines : tuple of str
-        The C lines computing ``finite_res_`` (an int, 1 when finite) from every output and every
-        stored value of the next state (each once): the step commits nothing unless all are finite.
+        Per input, its accepted range (:attr:`~smcgen.core.law.Law.input_ranges`); the step refuses an
+        input that is not finite or out of its range.
+    result_values : tuple of str
+        Every output and every stored value of the next state, each once: the step commits nothing
+        unless all are finite (the tree of :func:`smcgen.codegen.naming.finite_tree`).
     bits_type, exp_mask : str
-        The unsigned integer type of the real's bit pattern and the C literal of its exponent field.
+        The unsigned integer type of the real's bit pattern and the C literal of its exponent field
+        (:class:`~smcgen.codegen.c_printer.Precision`).
     """
 
     ranges: tuple[InputRange, ...]
-    range_test: str
-    finite_test: str
-    result_lines: tuple[str, ...]
+    result_values: tuple[str, ...]
     bits_type: str = "uint64_t"
     exp_mask: str = "UINT64_C(0x7ff0000000000000)"
 
@@ -312,25 +320,6 @@ def _range_text(lo: float, hi: float, unit: str) -> str:
     def num(v):
         return "-inf" if v == -np.inf else "inf" if v == np.inf else f"{v:.10g}"
     return f"{num(lo)} .. {num(hi)} {unit if unit not in ('-', '') else ''}".rstrip()
-
-
-def _finite_all(locs: list[str], width: int = 4) -> list[str]:
-    """C lines ending in ``finite_res_ = finite_bits_(x) & ...`` over ``locs``: 0 iff one of them is
-    NaN or +/-Inf, tested on the bit pattern (:func:`finite_bits_` of law.c.jinja, which survives
-    ``-ffinite-math-only``).  Combined as a tree of ``width``-term groups (short dependency chains)."""
-    terms = [f"finite_bits_({x})" for x in locs] or ["1"]
-    lines: list[str] = []
-    level = 0
-    while len(terms) > width:
-        groups = [terms[i:i + width] for i in range(0, len(terms), width)]
-        terms = []
-        for j, g in enumerate(groups):
-            name = f"finite_{level}_{j}_"
-            lines.append(f"const int {name} = {' & '.join(g)};")
-            terms.append(name)
-        level += 1
-    lines.append(f"const int finite_res_ = {' & '.join(terms)};")
-    return lines
 
 
 def step_guard(law: Law, cfg: CConfig, result_values: list[str]) -> StepGuard:
@@ -352,11 +341,7 @@ def step_guard(law: Law, cfg: CConfig, result_values: list[str]) -> StepGuard:
         lo, hi = law.input_ranges[s.name]
         ranges.append(InputRange(s.name, cfg.literal(lo), cfg.literal(hi),
                                  comment_safe(f"accepted {_range_text(lo, hi, s.unit)}: {law.input_range_reason(s.name)}")))
-    test = "\n        || ".join(f"in->{r.name} < p->in_min.{r.name} || in->{r.name} > p->in_max.{r.name}" for r in ranges)
-    finite = " & ".join(f"finite_bits_(in->{r.name})" for r in ranges)
-    bits, mask = ("uint64_t", "UINT64_C(0x7ff0000000000000)") if cfg.real == "double" else ("uint32_t", "UINT32_C(0x7f800000)")
-    return StepGuard(tuple(ranges), test or "0", finite or "1", tuple(_finite_all(list(dict.fromkeys(result_values)))),
-                     bits, mask)
+    return StepGuard(tuple(ranges), tuple(dict.fromkeys(result_values)), cfg.types.bits_type, cfg.types.exp_mask)
 
 
 @dataclass(frozen=True)
@@ -376,7 +361,9 @@ class StepCode:
     output_values : tuple of str
         The value of each output in order (the non-finite test and the held outputs).
     state_update : tuple of str
-        The stores into the state, ring-buffer pushes last.
+        The stores into the state (the sample counters and the ring-buffer pushes follow).
+    counters : tuple of str
+        The sample-counter slots (:func:`is_counter`), advanced in integers after the stores.
     n_operations : int
         Arithmetic operations per step.
     comment_sites : tuple
@@ -391,6 +378,7 @@ class StepCode:
     state_update: tuple[str, ...]
     n_operations: int
     comment_sites: tuple[tuple[str, str], ...] = ()
+    counters: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -456,7 +444,8 @@ def prepared_code(law: Law, printed, cfg: CConfig) -> PreparedCode:
     f = law.step_function
     g = ca.Function(f"{law.name}_prepare", [f.sx_in(2)], list(printed.prepared_exprs))
     p_refs = [f"p->{n}" for n in law.params.names]
-    pre = print_function(g, [p_refs], [[f"pp->{name}"] for _, name in printed.prepared], cfg, comments=law_comments(law))
+    pre = print_function(g, [p_refs], [[f"{naming.PREPARED_PARAM}->{name}"] for _, name in printed.prepared], cfg,
+                         comments=law_comments(law))
     lines = tuple(pre.lines + pre.store_lines())
     named = ca.vertcat(*[ca.SX.sym(n) for n in law.params.names])  # the expressions in the parameters' names
     shown = ca.substitute(list(printed.prepared_exprs), [f.sx_in(2)], [named])
@@ -473,11 +462,7 @@ class LawSpec:
     header : FileHeader
         The file comment.
     prefix : str
-        C prefix of every symbol (``<prefix>_step``).
-    macro : str
-        Upper-case prefix of the macros (``<MACRO>_STATUS_OK``).
-    include_guard : str
-        The header's include guard.
+        C prefix of every symbol (``<prefix>_step``); :attr:`names` spells them.
     real : str
         ``double`` or ``float``.
     zero : str
@@ -504,8 +489,6 @@ class LawSpec:
 
     header: FileHeader
     prefix: str
-    macro: str
-    include_guard: str
     real: str
     zero: str
     ts: str
@@ -521,6 +504,21 @@ class LawSpec:
     step: StepCode
     guard: StepGuard
     prepared: PreparedCode = PreparedCode((), (), 0, False)
+
+    @property
+    def names(self) -> LawNames:
+        """Every identifier of the law's C API (:class:`~smcgen.codegen.naming.LawNames`)."""
+        return LawNames(self.prefix)
+
+    @property
+    def macro(self) -> str:
+        """Upper-case prefix of the macros (``<MACRO>_STATUS_OK``)."""
+        return self.names.macro
+
+    @property
+    def include_guard(self) -> str:
+        """The header's include guard."""
+        return self.names.include_guard
 
 
 @dataclass(frozen=True)
@@ -552,7 +550,7 @@ class PlantSpec:
     ----------
     header : FileHeader
         The file comment.
-    prefix, macro, include_guard, real : str
+    prefix, real : str
         As in :class:`LawSpec`.
     nx, nu, nd, ny, ntheta : int
         Dimensions.
@@ -562,12 +560,12 @@ class PlantSpec:
         RK4 sub-steps per sample.
     step, output : PlantFunction
         ``x_next = F(x, u, d, theta)`` and ``y = h(x, theta)``.
+    file_prefix : str
+        Base name of the files when it differs from :attr:`prefix` (``example_plant``), else empty.
     """
 
     header: FileHeader
     prefix: str
-    macro: str
-    include_guard: str
     real: str
     nx: int
     nu: int
@@ -578,6 +576,22 @@ class PlantSpec:
     n_sub: int
     step: PlantFunction
     output: PlantFunction
+    file_prefix: str = ""
+
+    @property
+    def names(self) -> PlantNames:
+        """Every identifier and file name of the plant's C (:class:`~smcgen.codegen.naming.PlantNames`)."""
+        return PlantNames(self.prefix, self.file_prefix)
+
+    @property
+    def macro(self) -> str:
+        """Upper-case prefix of the macros (``<MACRO>_NX``)."""
+        return self.names.macro
+
+    @property
+    def include_guard(self) -> str:
+        """The header's include guard."""
+        return self.names.include_guard
 
 
 @dataclass(frozen=True)
@@ -650,6 +664,16 @@ class LoopSpec:
     noise: bool = False
     exo_stride: int = 1
     noise_offset: int = 0
+
+    @property
+    def law_names(self) -> LawNames:
+        """The identifiers of the law's C API."""
+        return LawNames(self.law)
+
+    @property
+    def plant_names(self) -> PlantNames:
+        """The identifiers of the plant's C."""
+        return PlantNames(self.plant)
 
 
 # --- option notes -------------------------------------------------------------------------------
@@ -730,6 +754,89 @@ def law_comments(law: Law) -> list[Comment]:
     return out
 
 
+def _check_names(law: Law) -> None:
+    """Refuse a parameter, slot or signal name that is no C identifier, and an output that is not scalar."""
+    for n in list(law.params.names) + [s.name for s in law.slots] + [s.name for s in law.inputs] + [s.name for s in law.outputs]:
+        if c_identifier(n) != n:  # defence in depth: Param, Signal and slots refuse such names already
+            raise SmcgenError(f"law {law.name}: name {n!r} is not a C identifier; rename it, e.g. {c_identifier(n)!r}")
+    for s in law.outputs:
+        if s.size != 1:
+            raise SmcgenError(f"law {law.name}: output {s.name!r} has size {s.size}; generated C needs scalar outputs")
+
+
+def _state_refs(law: Law, ring_names: set[str], counters: set[str], cfg: CConfig):
+    """How the step reads and writes the law memory: ``(z_refs, zn_refs, ring_at, arrays)``.
+
+    ``z_refs`` / ``zn_refs``: per value of ``z`` / ``z_next``, its C read / lvalue (:data:`KEEP` for a
+    ring push, None for a value a ring buffer or a counter does not store); ``ring_at``: ``(slot, size,
+    offset in z)`` of each ring buffer; ``arrays``: the contiguous history windows the printer may loop over.
+    """
+    z_refs: list[str] = []
+    zn_refs: list = []
+    ring_at: list[tuple[str, int, int]] = []
+    arrays: list[ArrayView] = []
+    for s in law.slots:
+        off = len(z_refs)
+        window = naming.ring_locals(s.name)[1] if s.name in ring_names else None
+        if s.size > 1:
+            arrays.append(ArrayView(0, off, s.size, window or f"st->{s.name}"))
+        if window:
+            z_refs += [f"{window}[{i}]" for i in range(s.size)]
+            zn_refs += [KEEP] + [None] * (s.size - 1)
+            ring_at.append((s.name, s.size, off))
+        elif s.name in counters:  # read as a real (exact below 2^24 in float), advanced in integers
+            z_refs.append(f"(({cfg.real})st->{s.name})")
+            zn_refs.append(None)
+        else:
+            refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
+            z_refs += refs
+            zn_refs += refs
+    return z_refs, zn_refs, ring_at, arrays
+
+
+def _slot_fields(law: Law, ring_names: set[str], counters: set[str], cfg: CConfig) -> tuple[SlotField, ...]:
+    """The fields of the C state struct, one per slot."""
+    slots = []
+    for s in law.slots:
+        if isinstance(s.init, str):
+            init = f"p->{s.init}"
+        elif np.ndim(s.init) == 0:
+            init = cfg.literal(float(s.init))
+        else:
+            raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
+        ring = s.name in ring_names
+        if s.name in counters:
+            slots.append(SlotField(s.name, 1, comment_safe(f"{s.doc}: uint32_t, advanced by 1 per OK step up to "
+                                                           f"UINT32_MAX = {COUNTER_MAX}, then held there ({COUNTER_MAX * law.Ts / 3600:.4g} h "
+                                                           "at Ts); no wrap"), "0u", False, 1, _head_type(1), "uint32_t"))
+            continue
+        slots.append(SlotField(s.name, s.size, comment_safe(s.doc), init, ring, 2 * s.size if ring else s.size,
+                               _head_type(s.size), cfg.real))
+    return tuple(slots)
+
+
+def _law_header(law: Law, precision: str, notes, printed, prep: PreparedCode, ring_names: set[str]) -> FileHeader:
+    """The file comment of a law's C: policy and precision notes, options, operation counts, ring buffers."""
+    prepare = LawNames(law_prefix(law, precision)).prepare
+    return FileHeader(
+        "law", comment_safe(law.title), comment_safe(law.source), precision,
+        tuple([comment_safe(n) for n in (notes or []) + precision_notes(law, precision)] + option_notes(law)
+              + [f"{printed.n_operations} arithmetic operations per step"
+                 + (f" ({prep.n_operations} more, on the parameters only, in {prepare})." if prep.fields else ".")]
+              + ([f"Ring buffers (mirrored, no copying of the history): {', '.join(sorted(ring_names))}."] if ring_names else [])),
+    )
+
+
+def _param_fields(law: Law, values: Mapping[str, float], cfg: CConfig) -> tuple[ParamField, ...]:
+    """The fields of the C parameter struct, with their defaults, conditions and origin."""
+    return tuple(
+        ParamField(p.name, comment_safe(p.doc), comment_safe(p.unit), comment_safe(p.eq), repr(values[p.name]),
+                   cfg.literal(values[p.name]), comment_safe(" and ".join(f"{p.name} {c.text}" for c in p.conditions)),
+                   "" if p.source in ("paper", "user") else comment_safe(p.source))
+        for p in law.params
+    )
+
+
 def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None,
              defaults: Mapping[str, float] | None = None, ring_buffers: bool = True, loops: bool = True,
              cse: bool = True, defaults_doc: str | None = None, prepare: bool = True):
@@ -767,88 +874,36 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     f = law.step_function
     ring_names = set(ring_slots(law)) if ring_buffers else set()
     counters = set(counter_slots(law))
-    ring_locals = tuple(f"{n}_{x}" for n in sorted(ring_names) for x in ("h", "r", "w"))
-    cfg = CConfig(precision, loops=loops, cse=cse, reserved=ring_locals)
-    z_refs: list[str] = []
-    zn_refs: list = []
-    ring_at: list[tuple[str, int, int]] = []  # (slot, size, offset in z)
-    arrays: list[ArrayView] = []
-    for s in law.slots:
-        off = len(z_refs)
-        if s.size > 1:
-            arrays.append(ArrayView(0, off, s.size, f"{s.name}_r" if s.name in ring_names else f"st->{s.name}"))
-        if s.name in ring_names:
-            z_refs += [f"{s.name}_r[{i}]" for i in range(s.size)]
-            zn_refs += [KEEP] + [None] * (s.size - 1)
-            ring_at.append((s.name, s.size, off))
-        elif s.name in counters:  # read as a real (exact below 2^24 in float), advanced in integers
-            z_refs.append(f"(({cfg.real})st->{s.name})")
-            zn_refs.append(None)
-        else:
-            refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
-            z_refs += refs
-            zn_refs += refs
+    cfg = CConfig(precision, loops=loops, cse=cse, reserved=tuple(x for n in sorted(ring_names) for x in naming.ring_locals(n)))
+    z_refs, zn_refs, ring_at, arrays = _state_refs(law, ring_names, counters, cfg)
     w_refs: list[str] = []
     for s in law.inputs:
         w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
-    for n in list(law.params.names) + [s.name for s in law.slots] + [s.name for s in law.inputs] + [s.name for s in law.outputs]:
-        if c_identifier(n) != n:  # defence in depth: Param, Signal and slots refuse such names already
-            raise SmcgenError(f"law {law.name}: name {n!r} is not a C identifier; rename it, e.g. {c_identifier(n)!r}")
-    for s in law.outputs:
-        if s.size != 1:
-            raise SmcgenError(f"law {law.name}: output {s.name!r} has size {s.size}; generated C needs scalar outputs")
+    _check_names(law)
     p_refs = [f"p->{n}" for n in law.params.names]
     out_refs = [f"out->{s.name}" for s in law.outputs]
     printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays,
-                             comments=law_comments(law), prepare=2 if prepare else None, prepared_ref="st->pre.")
+                             comments=law_comments(law), prepare=2 if prepare else None,
+                             prepared_ref=f"st->{naming.PREPARED_FIELD}.")
     prep = prepared_code(law, printed, cfg)
     text = "\n".join(printed.lines)
-    rings = tuple(RingBuffer(name, n, _head_type(n), printed.unstored[1][off], re.search(rf"\b{name}_r\b", text) is not None)
+    rings = tuple(RingBuffer(name, n, _head_type(n), printed.unstored[1][off],
+                             re.search(rf"\b{naming.ring_locals(name)[1]}\b", text) is not None)
                   for name, n, off in ring_at)
-    slots = []
-    for s in law.slots:
-        if isinstance(s.init, str):
-            init = f"p->{s.init}"
-        elif np.ndim(s.init) == 0:
-            init = cfg.literal(float(s.init))
-        else:
-            raise SmcgenError(f"law {law.name}: array initial values are not supported by the C generator ({s.name})")
-        ring = s.name in ring_names
-        if s.name in counters:
-            slots.append(SlotField(s.name, 1, comment_safe(f"{s.doc}: uint32_t, advanced by 1 per OK step up to "
-                                                           f"UINT32_MAX = {COUNTER_MAX}, then held there ({COUNTER_MAX * law.Ts / 3600:.4g} h "
-                                                           "at Ts); no wrap"), "0u", False, 1, _head_type(1), "uint32_t"))
-            continue
-        slots.append(SlotField(s.name, s.size, comment_safe(s.doc), init, ring, 2 * s.size if ring else s.size,
-                               _head_type(s.size), cfg.real))
-    values_out = printed.locals_of(0)
+    slots = _slot_fields(law, ring_names, counters, cfg)
     step = StepCode(
         loads=tuple(printed.loads), terms=tuple(printed.body), n_terms=printed.n_statements,
-        outputs=tuple(printed.store_lines([0])), output_values=tuple(values_out),
-        state_update=tuple(printed.store_lines([1]) + [f"st->{n} = (st->{n} < UINT32_MAX) ? (uint32_t)(st->{n} + 1u) : st->{n};"
-                                                        for n in sorted(counters)]),
-        n_operations=printed.n_operations,
-        comment_sites=tuple(printed.comment_sites or ()),
-    )
-    header = FileHeader(
-        "law", comment_safe(law.title), comment_safe(law.source), precision,
-        tuple([comment_safe(n) for n in (notes or []) + precision_notes(law, precision)] + option_notes(law)
-              + [f"{printed.n_operations} arithmetic operations per step"
-                 + (f" ({prep.n_operations} more, on the parameters only, in {prefix}_prepare)." if prep.fields else ".")]
-              + ([f"Ring buffers (mirrored, no copying of the history): {', '.join(sorted(ring_names))}."] if ring_names else [])),
+        outputs=tuple(printed.store_lines([0])), output_values=tuple(printed.locals_of(0)),
+        state_update=tuple(printed.store_lines([1])), n_operations=printed.n_operations,
+        comment_sites=tuple(printed.comment_sites or ()), counters=tuple(sorted(counters)),
     )
     spec = LawSpec(
-        header=header, prefix=prefix, macro=prefix.upper(), include_guard=f"SMCGEN_{prefix.upper()}_H",
+        header=_law_header(law, precision, notes, printed, prep, ring_names), prefix=prefix,
         real=cfg.real, zero=cfg.literal(0.0), ts=cfg.literal(law.Ts), n_state=law.nz, n_control=law.n_control,
-        params=tuple(
-            ParamField(p.name, comment_safe(p.doc), comment_safe(p.unit), comment_safe(p.eq), repr(values[p.name]),
-                       cfg.literal(values[p.name]), comment_safe(" and ".join(f"{p.name} {c.text}" for c in p.conditions)),
-                       "" if p.source in ("paper", "user") else comment_safe(p.source))
-            for p in law.params
-        ),
+        params=_param_fields(law, values, cfg),
         inputs=tuple(SignalField(s.name, comment_safe(s.doc), comment_safe(s.unit)) for s in law.inputs),
         outputs=tuple(SignalField(s.name, comment_safe(s.doc), comment_safe(s.unit)) for s in law.outputs),
-        slots=tuple(slots), rings=rings,
+        slots=slots, rings=rings,
         index_type="int" if max([sl.alloc for sl in slots] + [1]) <= 32767 else "long",
         defaults_are=comment_safe(defaults_doc) if defaults_doc is not None else _defaults_are(law), step=step,
         guard=step_guard(law, cfg, printed.locals_of(0) + printed.locals_of(1) + [r.value for r in rings]),
@@ -857,7 +912,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     return spec, printed
 
 
-def plant_spec(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -> PlantSpec:
+def plant_spec(plant: Plant, Ts: float, n_sub: int, precision: str = "double", file_prefix: str = "") -> PlantSpec:
     """The :class:`PlantSpec` of ``plant`` discretised at ``Ts`` with ``n_sub`` RK4 sub-steps.
 
     Parameters
@@ -870,9 +925,12 @@ def plant_spec(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -
         RK4 sub-steps per sample.
     precision : {"double", "float"}
         Real type of the C.
+    file_prefix : str, optional
+        Base name of the files (default: the plant's C prefix, :func:`smcgen.codegen.naming.plant_prefix`).
     """
     cfg = CConfig(precision)
-    prefix = c_identifier(plant.name) + "_plant" + ("" if precision == "double" else "_f32")
+    prefix = naming.plant_prefix(plant.name, precision)
+    PlantNames(prefix, file_prefix)  # refuses a file prefix that is no C identifier
 
     def refs(name, n):
         return [f"{name}[{i}]" for i in range(n)]
@@ -885,10 +943,11 @@ def plant_spec(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -
     return PlantSpec(
         header=FileHeader("plant", comment_safe(plant.title), comment_safe(plant.source), precision,
                           (f"Ts = {Ts!r} s, {n_sub} RK4 sub-steps per sample.", f"{step.n_operations} arithmetic operations per sample.")),
-        prefix=prefix, macro=prefix.upper(), include_guard=f"SMCGEN_{prefix.upper()}_H", real=cfg.real,
+        prefix=prefix, real=cfg.real,
         nx=plant.nx, nu=plant.nu, nd=plant.nd, ny=plant.ny, ntheta=ntheta, ts=repr(Ts), n_sub=n_sub,
         step=PlantFunction(tuple(step.loads), tuple(step.body), tuple(step.store_lines()), step.n_operations, step.op_counts),
         output=PlantFunction(tuple(out.loads), tuple(out.body), tuple(out.store_lines()), out.n_operations, out.op_counts),
+        file_prefix=file_prefix if file_prefix != prefix else "",
     )
 
 
@@ -919,7 +978,7 @@ def loop_spec(law: Law, plant: Plant, exo_names: list[str], ring_buffers: bool =
     outs = tuple(s.name for s in law.outputs)
     return LoopSpec(
         header=FileHeader("closed loop", comment_safe(f"{law.title} + {plant.title}"), "simulation driver", "double"),
-        law=law_prefix(law), plant=c_identifier(plant.name) + "_plant", nx=plant.nx, nu=plant.nu, ny=plant.ny,
+        law=law_prefix(law), plant=naming.plant_prefix(plant.name), nx=plant.nx, nu=plant.nu, ny=plant.ny,
         nd_stride=max(plant.nd, 1), assign=assign, law_inputs=tuple(s.name for s in law.inputs), outputs=outs,
         controls=outs[: law.n_control], params=tuple(law.params.names), slots=tuple(slots), n_state=law.nz,
         n_out=len(law.outputs),
@@ -947,6 +1006,11 @@ class DriverPlant:
     ny: int
     nd_stride: int
     assign: tuple[str, ...]
+
+    @property
+    def names(self) -> PlantNames:
+        """The identifiers of the plant's C."""
+        return PlantNames(self.prefix)
 
 
 @dataclass(frozen=True)
@@ -977,9 +1041,7 @@ class DriverSpec:
     header : FileHeader
         The file comment.
     law : str
-        C prefix of the law.
-    macro : str
-        Upper-case prefix of its macros.
+        C prefix of the law (:attr:`names` spells its identifiers).
     real : str
         Real type of the law's C.
     params, inputs, outputs : tuple of str
@@ -1000,7 +1062,6 @@ class DriverSpec:
 
     header: FileHeader
     law: str
-    macro: str
     real: str
     params: tuple[str, ...]
     inputs: tuple[str, ...]
@@ -1011,6 +1072,16 @@ class DriverSpec:
     slots: tuple[DriverSlot, ...] = ()
     memory: int = 1
     burst_max: int = 11
+
+    @property
+    def names(self) -> LawNames:
+        """Every identifier of the law's C API."""
+        return LawNames(self.law)
+
+    @property
+    def macro(self) -> str:
+        """Upper-case prefix of the law's macros."""
+        return self.names.macro
 
 
 def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | None = None,
@@ -1043,9 +1114,9 @@ def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | 
         stride = max(len(exo_names), 1)
         assign = tuple(f"exo[k * {stride} + {i}]" if kind_ == "exo" else f"y[{i}]"
                        for kind_, i in input_sources(law, plant, exo_names))
-        link = DriverPlant(c_identifier(plant.name) + "_plant", plant.nx, plant.nu, plant.ny, max(plant.nd, 1), assign)
+        link = DriverPlant(naming.plant_prefix(plant.name), plant.nx, plant.nu, plant.ny, max(plant.nd, 1), assign)
     return DriverSpec(
-        header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix, macro=prefix.upper(),
+        header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix,
         real=precision, params=tuple(law.params.names), inputs=tuple(s.name for s in law.inputs),
         outputs=tuple(s.name for s in law.outputs), n_control=law.n_control, plant=link, n_calls=int(n_calls),
         slots=tuple(DriverSlot(s.name, 2 * s.size if s.name in rings else s.size, is_counter(s)) for s in law.slots),
