@@ -9,14 +9,13 @@ and ``generated/`` can be checked for staleness.
 from __future__ import annotations
 
 import functools
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
 import jinja2
 
+from smcgen.core.diskcache import umask_mode, write_atomic
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
 from smcgen.core.plant import Plant
@@ -25,6 +24,10 @@ from smcgen.codegen import naming
 from smcgen.codegen.c_printer import comment_safe  # noqa: F401  (part of this module's interface)
 from smcgen.codegen.spec import (PAPER_DEFAULTS_DOC, RING_MIN, FileHeader, is_shift_register, law_prefix,  # noqa: F401
                                  law_spec, loop_spec, plant_spec, precision_notes, ring_slots)
+
+__all__ = ["Generated", "OutputError", "PAPER_DEFAULTS_DOC", "RING_MIN", "TEMPLATES", "FileHeader", "closed_loop_source",
+           "comment_safe", "environment", "is_shift_register", "law_prefix", "law_sources", "plant_sources", "precision_notes",
+           "ring_slots", "write_files"]
 
 TEMPLATES = Path(__file__).parent / "templates" / "c"
 
@@ -108,16 +111,19 @@ def law_sources(law: Law, precision: str = "double", notes: list[str] | None = N
     """
     spec, printed = law_spec(law, precision, notes, defaults, ring_buffers, loops, defaults_doc=defaults_doc)
     env = environment()
-    files = {}
-    for tpl, ext in (("law.h.jinja", ".h"), ("law.c.jinja", ".c")):
-        files[spec.prefix + ext] = env.get_template(tpl).render(law=spec)
+    files = {spec.names.header: env.get_template("law.h.jinja").render(law=spec),
+             spec.names.source: env.get_template("law.c.jinja").render(law=spec)}
     n_stores = sum(len(v) for v in printed.stores.values()) + 2 * len(spec.rings)
     return Generated(files, printed.n_operations, printed.op_counts, tuple(sorted(r.slot for r in spec.rings)),
                      printed.n_loads, n_stores)
 
 
-def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double") -> Generated:
+def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double", file_prefix: str = "") -> Generated:
     """``{prefix}.h`` and ``{prefix}.c`` of the sampled plant (RK4 with ``n_sub`` sub-steps per ``Ts``).
+
+    The functions and macros are prefixed ``<plant>_plant`` (:func:`smcgen.codegen.naming.plant_prefix`);
+    ``file_prefix`` names the files (and the header the source includes) differently, e.g.
+    ``example_plant`` for a stand-alone example.
 
     Parameters
     ----------
@@ -129,12 +135,13 @@ def plant_sources(plant: Plant, Ts: float, n_sub: int, precision: str = "double"
         RK4 sub-steps per sample.
     precision : {"double", "float"}
         Real type of the C.
+    file_prefix : str, optional
+        Base name of the two files (default: the plant's C prefix); a C identifier, else ``ValueError``.
     """
-    spec = plant_spec(plant, Ts, n_sub, precision)
+    spec = plant_spec(plant, Ts, n_sub, precision, file_prefix)
     env = environment()
-    files = {}
-    for tpl, ext in (("plant.h.jinja", ".h"), ("plant.c.jinja", ".c")):
-        files[spec.prefix + ext] = env.get_template(tpl).render(plant=spec)
+    files = {spec.names.header: env.get_template("plant.h.jinja").render(plant=spec),
+             spec.names.source: env.get_template("plant.c.jinja").render(plant=spec)}
     return Generated(files, spec.step.n_operations, spec.step.op_counts)
 
 
@@ -179,10 +186,23 @@ def write_files(files: Mapping[str, str | bytes], out_dir: str | Path) -> list[P
     """Write ``{name: text}`` (ASCII text, or bytes as given) into ``out_dir`` (created if missing); unchanged
     files are not touched.
 
-    Each file is written to a new temporary name in ``out_dir`` (created exclusively), flushed to
-    disk and renamed over its final name, so a file is either its old or its new content, never a
-    truncated one (a full disk, a crash).  A folder that is a file, is read-only or is full raises
+    Each file goes through :func:`smcgen.core.diskcache.write_atomic`: a new temporary name in
+    ``out_dir`` (created exclusively), flushed to disk and renamed over its final name with the mode
+    ``open()`` would give, so a file is either its old or its new content, never a truncated one (a
+    full disk, a crash).  A folder that is a file, is read-only or is full raises
     :class:`OutputError` naming the path.
+
+    Parameters
+    ----------
+    files : mapping
+        ``{file name: content}``, written in sorted order.
+    out_dir : str or Path
+        The folder.
+
+    Returns
+    -------
+    list of Path
+        The paths of every file, written or unchanged.
     """
     out = Path(out_dir)
     try:
@@ -203,39 +223,9 @@ def write_files(files: Mapping[str, str | bytes], out_dir: str | Path) -> list[P
                 continue
         except OSError:
             pass  # unreadable: rewrite it
-        tmp = None
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.chmod(tmp, 0o666 & ~_UMASK)  # what open() would have given (mkstemp creates 0600)
-            os.replace(tmp, p)
-            tmp = None
+            write_atomic(p, data, mode=umask_mode(), durable=True)
         except OSError as exc:
             raise OutputError(f"cannot write {p}: {_why(exc)}") from None
-        finally:
-            if tmp is not None:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
         paths.append(p)
     return paths
-
-
-def _read_umask() -> int:
-    """The process umask, read without changing it (Linux), else by setting and restoring it."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _read_umask()  # read once, at import

@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from smcgen.codegen import generate
+from smcgen.core import diskcache
 
 
 def _smcgen(*args, limit_bytes=None):
@@ -79,7 +80,7 @@ def test_write_files_replaces_atomically(tmp_path, monkeypatch):
     def fail(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(generate.os, "replace", fail)
+    monkeypatch.setattr(os, "replace", fail)
     with pytest.raises(generate.OutputError, match=r"cannot write .*a\.c: No space left on device"):
         generate.write_files({"a.c": "new\n"}, tmp_path)
     assert (tmp_path / "a.c").read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["a.c"]
@@ -87,4 +88,4 @@ def test_write_files_replaces_atomically(tmp_path, monkeypatch):
     generate.write_files({"a.c": "new\n"}, tmp_path)
     assert (tmp_path / "a.c").read_text() == "new\n"
     mode = os.stat(tmp_path / "a.c").st_mode & 0o777
-    assert mode == 0o666 & ~generate._UMASK
+    assert mode == 0o666 & ~diskcache.UMASK

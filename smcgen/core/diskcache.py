@@ -29,6 +29,9 @@ from typing import Callable, TypeVar
 
 from smcgen.core.params import SmcgenError
 
+__all__ = ["CacheError", "UMASK", "cache_dir", "cached", "contains", "key_digest", "lookup", "plant_fingerprint", "private",
+           "sha256_file", "source_digest", "store", "umask_mode", "write_atomic"]
+
 T = TypeVar("T")
 
 
@@ -143,8 +146,11 @@ def _load(folder: Path, key: str, what: str = "analysis cache file"):
         return False, None
 
 
-def write_atomic(path: Path, data: bytes | str) -> None:
+def write_atomic(path: Path, data: bytes | str, mode: int | None = None, durable: bool = False) -> None:
     """Write ``data`` to ``path`` through a unique temporary file renamed into place (never left truncated).
+
+    The temporary file ``.<name>.<random>.tmp`` is created exclusively beside ``path`` and removed
+    if anything fails (the error is raised), so ``path`` is either its old or its new content.
 
     Parameters
     ----------
@@ -152,13 +158,23 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         The target; its folder must exist.
     data : bytes or str
         The content (text is written as UTF-8).
+    mode : int, optional
+        Permission bits of the file (default: private to the user, 0600); :func:`umask_mode` gives
+        what ``open()`` would have given.
+    durable : bool, optional
+        Flush the content to disk before the rename (a crash then leaves the old or the new content).
     """
     blob = data.encode() if isinstance(data, str) else data
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(blob)
+            if durable:
+                fh.flush()
+                os.fsync(fh.fileno())
+        if mode is not None:
+            os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -166,6 +182,34 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         except OSError:
             pass
         raise
+
+
+def _read_umask() -> int:
+    """The process umask, read without changing it (Linux), else by setting and restoring it."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+UMASK = _read_umask()  # read once, at import
+"""The process umask when smcgen was imported."""
+
+
+def umask_mode(mode: int = 0o666) -> int:
+    """``mode`` under the process umask: the permission bits ``open()`` gives a new file.
+
+    Parameters
+    ----------
+    mode : int, optional
+        The requested bits (0666: a regular file).
+    """
+    return mode & ~UMASK
 
 
 def _folder(kind: str) -> Path:

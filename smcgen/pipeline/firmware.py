@@ -330,12 +330,7 @@ def example_files(case_key: str) -> tuple[tuple[str, str], ...]:
             x_final=None if fig["x_final"] is None else tuple(_c_num(v) for v in fig["x_final"]),
             samples_ok=fig["samples_ok"], tol_outputs=tol_out, tol_x_final=tol_x))
     pprefix = c_identifier(plant.name) + "_plant"
-    pf = plant_sources(plant, first.law.Ts, first.n_sub, "double").files
-    files = {
-        "example_plant.h": pf[pprefix + ".h"].replace(f" * {pprefix}.h\n", " * example_plant.h\n", 1),
-        "example_plant.c": pf[pprefix + ".c"].replace(f" * {pprefix}.c\n", " * example_plant.c\n", 1)
-        .replace(f'#include "{pprefix}.h"', '#include "example_plant.h"'),
-    }
+    files = dict(plant_sources(plant, first.law.Ts, first.n_sub, "double", file_prefix="example_plant").files)
     ex = ExampleSpec(
         header=FileHeader("example", comment_safe(f"{case.title}: stand-alone example"), "smcgen.pipeline.firmware", "double"),
         case=case_key, scene=sc.key, scene_title=comment_safe(sc.title), N=N, D=D, M=M, ncol=ne + nd, ne=ne, nd=nd,
