@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from smcgen.core.util import C_KEYWORDS, c_identifier
 
-__all__ = ["FINITE_BITS", "FINITE_RESULT", "FLOAT_SUFFIX", "HELD_OUTPUTS", "HELD_FIELD", "LawNames", "NO_PREPARED",
+__all__ = ["ExampleNames", "FINITE_BITS", "FINITE_RESULT", "FLOAT_SUFFIX", "HELD_OUTPUTS", "HELD_FIELD", "LawNames", "NO_PREPARED",
            "PREPARED_FIELD", "PREPARED_PARAM", "PlantNames", "STATUSES", "STEP_IDENTIFIERS", "TEMPORARY_PREFIX",
            "Names", "finite_group", "finite_tree", "is_generator_name", "is_temporary", "law_prefix", "loop_accumulator",
            "loop_names", "loop_pointer", "plant_prefix", "prepared_field", "ring_head", "ring_locals", "temporary"]
@@ -241,6 +241,30 @@ class PlantNames:
     output = property(lambda self: f"{self.prefix}_output", doc="The measured outputs.")
 
 
+@dataclass(frozen=True)
+class ExampleNames:
+    """The identifiers a stand-alone example gives one law's run and reference figures.
+
+    Parameters
+    ----------
+    prefix : str
+        The law's C prefix; a C identifier, else ``ValueError``.
+    """
+
+    prefix: str
+
+    def __post_init__(self) -> None:
+        _checked(self.prefix, "prefix")
+
+    run = property(lambda self: f"run_{self.prefix}", doc="The function running the law's closed loop.")
+    ref = property(lambda self: f"ex_ref_{self.prefix}", doc="The reference figures per output.")
+    tol = property(lambda self: f"ex_tol_{self.prefix}", doc="Their relative tolerances.")
+    ref_x_final = property(lambda self: f"ex_ref_{self.prefix}_x_final", doc="The reference's final plant state.")
+    tol_x_final = property(lambda self: f"ex_tol_{self.prefix}_x_final", doc="Its relative tolerances.")
+    samples_ok = property(lambda self: f"EX_REF_{self.prefix.upper()}_SAMPLES_OK",
+                          doc="The reference's samples before the first non-OK step.")
+
+
 def ring_locals(slot: str) -> tuple[str, str, str]:
     """The step's locals of a ring-buffer slot: its head at entry, its window pointer, its write index.
 
@@ -434,6 +458,17 @@ class Names:
             The base name of its files.
         """
         return PlantNames(prefix, file_prefix)
+
+    @staticmethod
+    def example(prefix: str) -> ExampleNames:
+        """The :class:`ExampleNames` of a law's ``prefix``.
+
+        Parameters
+        ----------
+        prefix : str
+            A law's C prefix.
+        """
+        return ExampleNames(prefix)
 
     ring_locals = staticmethod(ring_locals)
     ring_head = staticmethod(ring_head)
