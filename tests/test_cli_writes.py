@@ -89,3 +89,21 @@ def test_write_files_replaces_atomically(tmp_path, monkeypatch):
     assert (tmp_path / "a.c").read_text() == "new\n"
     mode = os.stat(tmp_path / "a.c").st_mode & 0o777
     assert mode == 0o666 & ~diskcache.UMASK
+
+
+def test_write_atomic_mode_and_cleanup(tmp_path, monkeypatch):
+    """The one atomic writer: private by default, the mode asked for otherwise, no temporary left on a failure."""
+    p = tmp_path / "x.bin"
+    diskcache.write_atomic(p, b"one")
+    assert p.read_bytes() == b"one" and os.stat(p).st_mode & 0o777 == 0o600
+    diskcache.write_atomic(p, "two", mode=diskcache.umask_mode(0o644), durable=True)
+    assert p.read_text() == "two" and os.stat(p).st_mode & 0o777 == 0o644 & ~diskcache.UMASK
+
+    def fail(src, dst):
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(OSError, match="Input/output error"):
+        diskcache.write_atomic(p, b"three", durable=True)
+    monkeypatch.undo()
+    assert p.read_text() == "two" and [q.name for q in tmp_path.iterdir()] == ["x.bin"]
