@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 from smcgen.core.util import C_KEYWORDS, c_identifier
 
-__all__ = ["ExampleNames", "FINITE_BITS", "FINITE_RESULT", "FLOAT_SUFFIX", "HELD_OUTPUTS", "HELD_FIELD", "LawNames", "NO_PREPARED",
+__all__ = ["ExampleNames", "FINITE_BITS", "INPUTS", "OUTPUTS", "PARAMS", "STATE", "FINITE_RESULT", "FLOAT_SUFFIX", "HELD_OUTPUTS", "HELD_FIELD", "LawNames", "NO_PREPARED",
            "PREPARED_FIELD", "PREPARED_PARAM", "PlantNames", "STATUSES", "STEP_IDENTIFIERS", "TEMPORARY_PREFIX",
            "Names", "finite_group", "finite_tree", "is_generator_name", "is_temporary", "law_prefix", "loop_accumulator",
-           "loop_names", "loop_pointer", "plant_prefix", "prepared_field", "ring_head", "ring_locals", "temporary"]
+           "loop_names", "loop_pointer", "member", "plant_prefix", "prepared_field", "ring_head", "ring_locals", "temporary"]
 
 FLOAT_SUFFIX = "_f32"
 """Appended to the prefix of a single-precision build, so it links beside the double one."""
@@ -55,9 +55,12 @@ TEMPORARY_PREFIX = "t"
 STATUSES = ("OK", "NONFINITE_INPUT", "NONFINITE_RESULT", "INPUT_OUT_OF_RANGE")
 """The step's status codes, in their enum order (``<PREFIX>_STATUS_<code>``)."""
 
+STATE, PARAMS, INPUTS, OUTPUTS = "st", "p", "in", "out"
+"""The pointer parameters of the law's functions: state, parameters, inputs, outputs."""
+
 STEP_IDENTIFIERS = frozenset({
     # the parameters of the law's functions and of the finite test
-    "st", "p", "in", "out", PREPARED_PARAM, "i", "b",
+    STATE, PARAMS, INPUTS, OUTPUTS, PREPARED_PARAM, "i", "b",
     # the parameters of the plant's functions
     "x", "u", "d", "theta", "x_next", "y",
     # the guard
@@ -263,6 +266,22 @@ class ExampleNames:
     tol_x_final = property(lambda self: f"ex_tol_{self.prefix}_x_final", doc="Its relative tolerances.")
     samples_ok = property(lambda self: f"EX_REF_{self.prefix.upper()}_SAMPLES_OK",
                           doc="The reference's samples before the first non-OK step.")
+
+
+def member(pointer: str, field: str, index: int | None = None) -> str:
+    """``pointer->field`` or ``pointer->field[index]``: how a step reads a struct field.
+
+    Parameters
+    ----------
+    pointer : str
+        The pointer parameter (:data:`STATE`, :data:`PARAMS`, :data:`INPUTS`, :data:`OUTPUTS`).
+    field : str
+        The field (a C identifier, else ``ValueError``).
+    index : int, optional
+        The element of an array field.
+    """
+    _checked(field, "field")
+    return f"{pointer}->{field}" + ("" if index is None else f"[{int(index)}]")
 
 
 def ring_locals(slot: str) -> tuple[str, str, str]:

@@ -207,7 +207,7 @@ class SlotField:
     doc : str
         Words (comment-safe).
     init : str
-        C expression of the initial value.
+        C literal of the initial value (empty when :attr:`init_param` is set).
     ring : bool
         Laid out as a mirrored ring buffer of ``2 size`` reals and a head.
     alloc : int
@@ -216,6 +216,8 @@ class SlotField:
         C type of the ring head.
     ctype : str
         C type of the field: the real type, or ``uint32_t`` for a sample counter (:func:`is_counter`).
+    init_param : str
+        The parameter the slot starts from (``p-><init_param>``), else empty.
     """
 
     name: str
@@ -226,6 +228,7 @@ class SlotField:
     alloc: int
     head_type: str
     ctype: str = "double"
+    init_param: str = ""
 
 
 @dataclass(frozen=True)
@@ -443,14 +446,14 @@ def prepared_code(law: Law, printed, cfg: CConfig) -> PreparedCode:
         return PreparedCode((), (), 0, False)
     f = law.step_function
     g = ca.Function(f"{law.name}_prepare", [f.sx_in(2)], list(printed.prepared_exprs))
-    p_refs = [f"p->{n}" for n in law.params.names]
-    pre = print_function(g, [p_refs], [[f"{naming.PREPARED_PARAM}->{name}"] for _, name in printed.prepared], cfg,
+    p_refs = [naming.member(naming.PARAMS, n) for n in law.params.names]
+    pre = print_function(g, [p_refs], [[naming.member(naming.PREPARED_PARAM, name)] for _, name in printed.prepared], cfg,
                          comments=law_comments(law))
     lines = tuple(pre.lines + pre.store_lines())
     named = ca.vertcat(*[ca.SX.sym(n) for n in law.params.names])  # the expressions in the parameters' names
     shown = ca.substitute(list(printed.prepared_exprs), [f.sx_in(2)], [named])
     fields = tuple(PreparedField(name, _short(str(e))) for (_, name), e in zip(printed.prepared, shown))
-    return PreparedCode(fields, lines, pre.n_operations, any("p->" in ln for ln in lines))
+    return PreparedCode(fields, lines, pre.n_operations, any(f"{naming.PARAMS}->" in ln for ln in lines))
 
 
 @dataclass(frozen=True)
@@ -629,8 +632,9 @@ class LoopSpec:
         C prefixes of the law and of the plant.
     nx, nu, ny, nd_stride : int
         Plant dimensions (``nd_stride`` >= 1: row length of the disturbance array).
-    assign : tuple of (str, str)
-        ``(law input, C expression)``: where each law input comes from (an exogenous column or ``y``).
+    assign : tuple of (str, (str, int))
+        ``(law input, (kind, index))``: where each law input comes from, exogenous column ``index``
+        (``"exo"``) or plant output ``index`` (``"y"``).
     law_inputs, outputs, controls : tuple of str
         Law input and output names; the controls are the first ``n_control`` outputs.
     params : tuple of str
@@ -653,7 +657,7 @@ class LoopSpec:
     nu: int
     ny: int
     nd_stride: int
-    assign: tuple[tuple[str, str], ...]
+    assign: tuple[tuple[str, tuple[str, int]], ...]
     law_inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     controls: tuple[str, ...]
@@ -779,16 +783,17 @@ def _state_refs(law: Law, ring_names: set[str], counters: set[str], cfg: CConfig
         off = len(z_refs)
         window = naming.ring_locals(s.name)[1] if s.name in ring_names else None
         if s.size > 1:
-            arrays.append(ArrayView(0, off, s.size, window or f"st->{s.name}"))
+            arrays.append(ArrayView(0, off, s.size, window or naming.member(naming.STATE, s.name)))
         if window:
             z_refs += [f"{window}[{i}]" for i in range(s.size)]
             zn_refs += [KEEP] + [None] * (s.size - 1)
             ring_at.append((s.name, s.size, off))
         elif s.name in counters:  # read as a real (exact below 2^24 in float), advanced in integers
-            z_refs.append(f"(({cfg.real})st->{s.name})")
+            z_refs.append(f"(({cfg.real}){naming.member(naming.STATE, s.name)})")
             zn_refs.append(None)
         else:
-            refs = [f"st->{s.name}"] if s.size == 1 else [f"st->{s.name}[{i}]" for i in range(s.size)]
+            refs = ([naming.member(naming.STATE, s.name)] if s.size == 1
+                    else [naming.member(naming.STATE, s.name, i) for i in range(s.size)])
             z_refs += refs
             zn_refs += refs
     return z_refs, zn_refs, ring_at, arrays
@@ -799,7 +804,7 @@ def _slot_fields(law: Law, ring_names: set[str], counters: set[str], cfg: CConfi
     slots = []
     for s in law.slots:
         if isinstance(s.init, str):
-            init = f"p->{s.init}"
+            init = ""
         elif np.ndim(s.init) == 0:
             init = cfg.literal(float(s.init))
         else:
@@ -811,7 +816,7 @@ def _slot_fields(law: Law, ring_names: set[str], counters: set[str], cfg: CConfi
                                                            "at Ts); no wrap"), "0u", False, 1, _head_type(1), "uint32_t"))
             continue
         slots.append(SlotField(s.name, s.size, comment_safe(s.doc), init, ring, 2 * s.size if ring else s.size,
-                               _head_type(s.size), cfg.real))
+                               _head_type(s.size), cfg.real, s.init if isinstance(s.init, str) else ""))
     return tuple(slots)
 
 
@@ -869,6 +874,7 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     -------
     (LawSpec, PrintedFunction)
     """
+    _check_names(law)
     prefix = law_prefix(law, precision)
     values = law.resolve(defaults)
     f = law.step_function
@@ -878,13 +884,13 @@ def law_spec(law: Law, precision: str = "double", notes: list[str] | None = None
     z_refs, zn_refs, ring_at, arrays = _state_refs(law, ring_names, counters, cfg)
     w_refs: list[str] = []
     for s in law.inputs:
-        w_refs += [f"in->{s.name}"] if s.size == 1 else [f"in->{s.name}[{i}]" for i in range(s.size)]
-    _check_names(law)
-    p_refs = [f"p->{n}" for n in law.params.names]
-    out_refs = [f"out->{s.name}" for s in law.outputs]
+        w_refs += ([naming.member(naming.INPUTS, s.name)] if s.size == 1
+                   else [naming.member(naming.INPUTS, s.name, i) for i in range(s.size)])
+    p_refs = [naming.member(naming.PARAMS, n) for n in law.params.names]
+    out_refs = [naming.member(naming.OUTPUTS, s.name) for s in law.outputs]
     printed = print_function(f, [z_refs, w_refs, p_refs], [out_refs, zn_refs], cfg, arrays=arrays,
                              comments=law_comments(law), prepare=2 if prepare else None,
-                             prepared_ref=f"st->{naming.PREPARED_FIELD}.")
+                             prepared_ref=naming.member(naming.STATE, naming.PREPARED_FIELD) + ".")
     prep = prepared_code(law, printed, cfg)
     text = "\n".join(printed.lines)
     rings = tuple(RingBuffer(name, n, _head_type(n), printed.unstored[1][off],
@@ -973,8 +979,7 @@ def loop_spec(law: Law, plant: Plant, exo_names: list[str], ring_buffers: bool =
         slots.append(LoopSlot(s.name, s.size, off, s.name in rings, is_counter(s)))
         off += s.size
     stride = max(len(exo_names) + (plant.ny if noise else 0), 1)
-    assign = tuple((s.name, f"exo[k * {stride} + {i}]" if kind == "exo" else f"y[{i}]")
-                   for s, (kind, i) in zip(law.inputs, input_sources(law, plant, exo_names)))
+    assign = tuple((s.name, (kind, i)) for s, (kind, i) in zip(law.inputs, input_sources(law, plant, exo_names)))
     outs = tuple(s.name for s in law.outputs)
     return LoopSpec(
         header=FileHeader("closed loop", comment_safe(f"{law.title} + {plant.title}"), "simulation driver", "double"),
@@ -996,8 +1001,10 @@ class DriverPlant:
         C prefix of the plant.
     nx, nu, ny, nd_stride : int
         Dimensions (``nd_stride`` >= 1: row length of the disturbance array).
-    assign : tuple of str
-        Per law input, its C source (an exogenous column or ``y[i]``).
+    assign : tuple of (str, int)
+        Per law input, its source: ``("exo", column)`` or ``("y", plant output)``.
+    exo_stride : int
+        Row length of the exogenous array.
     """
 
     prefix: str
@@ -1005,7 +1012,8 @@ class DriverPlant:
     nu: int
     ny: int
     nd_stride: int
-    assign: tuple[str, ...]
+    assign: tuple[tuple[str, int], ...]
+    exo_stride: int = 1
 
     @property
     def names(self) -> PlantNames:
@@ -1112,9 +1120,8 @@ def driver_spec(law: Law, precision: str, kind: str, title: str, plant: Plant | 
     if plant is not None:
         exo_names = list(exo_names or [])
         stride = max(len(exo_names), 1)
-        assign = tuple(f"exo[k * {stride} + {i}]" if kind_ == "exo" else f"y[{i}]"
-                       for kind_, i in input_sources(law, plant, exo_names))
-        link = DriverPlant(naming.plant_prefix(plant.name), plant.nx, plant.nu, plant.ny, max(plant.nd, 1), assign)
+        assign = tuple(input_sources(law, plant, exo_names))
+        link = DriverPlant(naming.plant_prefix(plant.name), plant.nx, plant.nu, plant.ny, max(plant.nd, 1), assign, stride)
     return DriverSpec(
         header=FileHeader(kind, comment_safe(title), "smcgen.codegen.firmware", precision), law=prefix,
         real=precision, params=tuple(law.params.names), inputs=tuple(s.name for s in law.inputs),

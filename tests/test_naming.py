@@ -64,6 +64,12 @@ def test_a_tag_named_like_a_generator_name_gets_a_temporary(tag):
     assert "v_tag" in re.findall(r"const double (\w+) =", "\n".join(ok.body))  # a free name is taken
 
 
+def test_member_spells_a_field_read_and_refuses_an_injected_one():
+    assert naming.member(naming.STATE, "W_hat", 3) == "st->W_hat[3]" and naming.member(naming.INPUTS, "T1") == "in->T1"
+    with pytest.raises(ValueError, match=r"field = 'x; abort\(\)' violates field is a C identifier"):
+        naming.member(naming.PARAMS, "x; abort()")
+
+
 def test_finite_tree_is_a_tree_of_short_groups_ending_in_the_result():
     assert naming.finite_tree([]) == [(naming.FINITE_RESULT, ("1",))]
     values = [f"v{i}" for i in range(9)]
