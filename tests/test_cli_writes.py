@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from smcgen.codegen import generate
+from smcgen.core import diskcache
 
 
 def _smcgen(*args, limit_bytes=None):
@@ -79,7 +80,7 @@ def test_write_files_replaces_atomically(tmp_path, monkeypatch):
     def fail(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(generate.os, "replace", fail)
+    monkeypatch.setattr(os, "replace", fail)
     with pytest.raises(generate.OutputError, match=r"cannot write .*a\.c: No space left on device"):
         generate.write_files({"a.c": "new\n"}, tmp_path)
     assert (tmp_path / "a.c").read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["a.c"]
@@ -87,4 +88,22 @@ def test_write_files_replaces_atomically(tmp_path, monkeypatch):
     generate.write_files({"a.c": "new\n"}, tmp_path)
     assert (tmp_path / "a.c").read_text() == "new\n"
     mode = os.stat(tmp_path / "a.c").st_mode & 0o777
-    assert mode == 0o666 & ~generate._UMASK
+    assert mode == 0o666 & ~diskcache.UMASK
+
+
+def test_write_atomic_mode_and_cleanup(tmp_path, monkeypatch):
+    """The one atomic writer: private by default, the mode asked for otherwise, no temporary left on a failure."""
+    p = tmp_path / "x.bin"
+    diskcache.write_atomic(p, b"one")
+    assert p.read_bytes() == b"one" and os.stat(p).st_mode & 0o777 == 0o600
+    diskcache.write_atomic(p, "two", mode=diskcache.umask_mode(0o644), durable=True)
+    assert p.read_text() == "two" and os.stat(p).st_mode & 0o777 == 0o644 & ~diskcache.UMASK
+
+    def fail(src, dst):
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(OSError, match="Input/output error"):
+        diskcache.write_atomic(p, b"three", durable=True)
+    monkeypatch.undo()
+    assert p.read_text() == "two" and [q.name for q in tmp_path.iterdir()] == ["x.bin"]

@@ -22,7 +22,6 @@ _.isd  # smcgen/core/metrics.py: the integral of squared error (docs/equations.m
 _.run_float  # smcgen/pytest_plugin.py: SceneLoop.run_float of the smcgen_closed_loop fixture (docs/pytest.md)
 
 # not called by the package or its tests: to be removed from codegen/ together with its other dead names
-_.fsuffix  # codegen/c_printer.py: CConfig.fsuffix
 _._c_real  # codegen/fmu.py
 _.live  # codegen/ir.py (liveness pass, listed in the module docstring)
 _.for_file  # codegen/spec.py: FileHeader.for_file
