@@ -186,12 +186,6 @@ def _xml_real(v: float) -> str:
     return repr(float(v))
 
 
-def _c_real(v: float) -> str:
-    if math.isinf(v):
-        return "HUGE_VAL" if v > 0 else "-HUGE_VAL"
-    return repr(float(v))
-
-
 def condition_c(text: str) -> tuple[str, str, str] | None:
     """``(C test of v, min attribute, max attribute)`` of a parameter condition's text, or None.
 

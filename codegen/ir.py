@@ -8,7 +8,6 @@ per output nonzero.  The passes are plain functions of a program:
 * :func:`eliminate_common_subexpressions` -- an operation on the same operands as an earlier one
   is the earlier one (IEEE arithmetic is deterministic: equal operation on equal operands gives
   equal bits, so the printed C stays bit-identical to CasADi's evaluator);
-* :func:`live` -- the instructions whose value reaches a store (liveness);
 * :func:`find_loops` -- multiply-accumulate chains over a contiguous array (the Grunwald-Letnikov
   dot products) grouped into loops (:class:`LoopGroup`), and :func:`fuse_loops`;
 * :func:`call_cones` -- library calls and their operand cones, scheduled first.
@@ -193,26 +192,6 @@ def eliminate_common_subexpressions(prog: Program) -> Program:
     stores = [replace(s, source=rep.get(s.source, s.source)) for s in prog.stores]
     return Program(prog.name, out, stores, prog.n_in, prog.n_out, {**prog.same, **rep})
 
-
-def live(prog: Program, roots: Iterable[int]) -> list[bool]:
-    """``live[k]``: instruction ``k`` contributes to one of ``roots`` (liveness by reverse reachability).
-
-    Parameters
-    ----------
-    prog : Program
-        The program.
-    roots : iterable of int
-        The instructions whose values are needed (e.g. the sources of the written stores).
-    """
-    out = [False] * len(prog)
-    stack = list(roots)
-    while stack:
-        k = stack.pop()
-        if out[k]:
-            continue
-        out[k] = True
-        stack.extend(prog[k].args)
-    return out
 
 
 def parameter_only(prog: Program, inp: int) -> list[bool]:

@@ -9,7 +9,7 @@ outputs (:class:`StepCode`).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Mapping
 
 import casadi as ca
@@ -127,7 +127,7 @@ class FileHeader:
     notes : tuple of str
         One line each (already comment-safe).
     file_name : str
-        Set per file when rendering (:meth:`for_file`).
+        Set per file when rendering.
     version : str
         smcgen's version.
     """
@@ -139,16 +139,6 @@ class FileHeader:
     notes: tuple[str, ...] = ()
     file_name: str = ""
     version: str = __version__
-
-    def for_file(self, file_name: str) -> "FileHeader":
-        """The same header naming ``file_name``.
-
-        Parameters
-        ----------
-        file_name : str
-            The generated file's name.
-        """
-        return replace(self, file_name=file_name)
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 vulture (``min_confidence`` 60, the level of unused functions) reads the package's sources (smcgen/, codegen/,
 laws/, models/, cases/) and, as users of their names, the tests and examples (a public function a test or an
 example calls is used) and ``tests/vulture_whitelist.py`` (names used from outside Python code, each with its
-reason).  Unused variables and attributes are not checked: the typed template contexts' fields are read only
+reason).  The Jinja templates count as users too: every ``.name`` they read becomes a use (a method or a
+property the templates call is used).  Unused variables and attributes are not checked: the typed template contexts' fields are read only
 by the Jinja templates, and some attributes are set for a foreign API (ctypes callbacks, zip entries).
 """
 from pathlib import Path
@@ -20,6 +21,23 @@ IGNORE_NAMES = ["_print_*", "_repr_*_", "pytest_*"]
 IGNORE_DECORATORS = ["@pytest.fixture"]
 
 
+TEMPLATES = ROOT / "codegen" / "templates"
+
+
+def template_uses(out: Path) -> Path:
+    """A Python file under ``out`` that reads, as ``_.name``, every attribute the Jinja templates read."""
+    import re
+
+    names = set()
+    for t in sorted(TEMPLATES.rglob("*")):
+        if t.is_file():
+            for block in re.findall(r"\{[{%](.*?)[%}]\}", t.read_text(), flags=re.S):
+                names.update(re.findall(r"\.([A-Za-z_]\w*)", block))
+    f = out / "template_uses.py"
+    f.write_text("_ = object()\n" + "".join(f"_.{n}\n" for n in sorted(names)))
+    return f
+
+
 def unused(sources: list[Path], users: list[Path]) -> list[str]:
     """``file:line: kind name`` of every unused definition in ``sources`` (``users`` only count as uses)."""
     v = vulture.Vulture(ignore_names=IGNORE_NAMES, ignore_decorators=IGNORE_DECORATORS)
@@ -34,8 +52,8 @@ def unused(sources: list[Path], users: list[Path]) -> list[str]:
     return sorted(out)
 
 
-def test_the_package_has_no_dead_code():
-    found = unused([ROOT / p for p in PACKAGE], [ROOT / p for p in USERS])
+def test_the_package_has_no_dead_code(tmp_path):
+    found = unused([ROOT / p for p in PACKAGE], [ROOT / p for p in USERS] + [template_uses(tmp_path)])
     assert not found, ("dead code (remove it, or list it in tests/vulture_whitelist.py with the reason it is used):\n"
                        + "\n".join(found))
 
@@ -46,6 +64,13 @@ def test_the_check_finds_a_new_unused_function(tmp_path):
     (pkg / "mod.py").write_text("def used():\n    return 1\n\n\ndef forgotten():\n    return 2\n\n\nVALUE = used()\n")
     found = unused([pkg], [ROOT / "tests" / "vulture_whitelist.py"])
     assert len(found) == 1 and found[0].endswith("unused function 'forgotten'"), found
+
+
+def test_template_uses_are_read_from_the_templates(tmp_path):
+    """The templates' reads are found (a property only a template reads is not reported), and a name no template
+    reads is not among them."""
+    text = template_uses(tmp_path).read_text()
+    assert "_.head_field\n" in text and "_.example\n" in text and "_.forgotten_name_\n" not in text
 
 
 def test_the_whitelist_names_only_defined_names():

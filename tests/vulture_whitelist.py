@@ -21,7 +21,3 @@ _.integrate  # laws/blocks/memory.py: a running integral in one call (docs/equat
 _.isd  # smcgen/core/metrics.py: the integral of squared error (docs/equations.md names it beside the tables' ISD)
 _.run_float  # smcgen/pytest_plugin.py: SceneLoop.run_float of the smcgen_closed_loop fixture (docs/pytest.md)
 
-# not called by the package or its tests: to be removed from codegen/ together with its other dead names
-_._c_real  # codegen/fmu.py
-_.live  # codegen/ir.py (liveness pass, listed in the module docstring)
-_.for_file  # codegen/spec.py: FileHeader.for_file
