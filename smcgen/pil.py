@@ -14,6 +14,7 @@ does not, 4 the cross compiler, newlib or QEMU is missing (the message names the
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -44,7 +45,7 @@ def law_inputs(case, sc, key: str, samples: int):
     return cl, np.column_stack(cols)
 
 
-def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES) -> dict:
+def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES, options: dict | None = None) -> dict:
     """Run the PIL check of law ``key`` on ``scene`` (``CASE:SCENE``; default the law's first verified scene).
 
     Parameters
@@ -55,6 +56,8 @@ def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES
         ``CASE:SCENE`` or a unique scene key that runs the law.
     samples : int
         Steps fed to the law (at most the scene's horizon).
+    options : dict, optional
+        Structural options of the law on top of the scene's (``--option``, e.g. ``{"powers": "exp_log"}``).
 
     Returns
     -------
@@ -74,6 +77,8 @@ def pil_check(key: str, scene: str | None = None, samples: int = DEFAULT_SAMPLES
         if scase.key != case.key or key not in sc.laws:
             raise SmcgenError(f"--scene {scene!r}: law {key!r} is not part of it{did_you_mean(key, sc.laws)}; "
                               f"laws: {', '.join(sc.laws)}")
+    if options:
+        sc = dataclasses.replace(sc, law_options={**sc.law_options, key: {**sc.law_options.get(key, {}), **options}})
     cpil.check_tools(True)
     cl, W = law_inputs(case, sc, key, int(samples))
     if not np.array_equal(cl.z0, cl.law.initial_state(cl.values)):
@@ -155,7 +160,14 @@ def _text(r: dict) -> str:
 
 def cmd_pil(args) -> int:
     """``smcgen pil``: the processor-in-the-loop check of one law; exit 0 when it passed, 1 otherwise."""
-    r = pil_check(args.law, args.scene, args.samples)
+    opts = {}
+    for it in args.option or []:
+        k, sep, v = it.partition("=")
+        if not sep or not k.strip() or not v.strip():
+            raise SmcgenError(f"--option {it!r}: expected name=value")
+        v = v.strip()
+        opts[k.strip()] = int(v) if v.lstrip("-").isdigit() else v
+    r = pil_check(args.law, args.scene, args.samples, opts)
     if args.json:
         print(dump_json(r))
     else:
@@ -170,4 +182,6 @@ def add_command(add) -> None:
     sp.add_argument("law", help="law name (see 'smcgen list')")
     sp.add_argument("--scene", help="CASE:SCENE whose reference closed loop gives the inputs (default: the law's first verified scene)")
     sp.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, help=f"steps (default {DEFAULT_SAMPLES})")
+    sp.add_argument("--option", action="append", metavar="NAME=VALUE",
+                    help="build the law with this structural option on top of the scene's (repeatable), e.g. powers=exp_log")
     sp.set_defaults(func=cmd_pil)

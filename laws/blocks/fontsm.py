@@ -25,6 +25,7 @@ import casadi as ca
 from smcgen.core.params import ParameterError
 from smcgen.core.symbolic import sig
 from smcgen.laws.blocks.gl import gl_weights, split_dot
+from smcgen.laws.blocks.powers import check_powers, sig_powers
 from smcgen.laws.blocks.soe import SOE, soe_apply, soe_history_length, soe_spec
 
 __all__ = ["FONTSM", "fontsm_surface"]
@@ -56,7 +57,7 @@ class FONTSM:
 
 
 def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: float, lambda2: float, L: int,
-                   fractional="gl", chains: int = 4) -> FONTSM:
+                   fractional="gl", chains: int = 4, powers: str = "pow") -> FONTSM:
     """The FONTSM manifold of seed 001 Eq. (7) and the fractional terms of its derivative; tags ``s`` and the operators.
 
     Parameters
@@ -82,6 +83,9 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         Interleaved partial sums of each Grunwald-Letnikov dot product (:func:`.gl.split_dot`, combined
         pairwise): the summation order, part of the symbolic step, so reference and C agree bit for bit.
         More chains shorten the step's latency-bound dependency chain; the sums differ in the last bits.
+    powers : {"pow", "exp_log"}, optional
+        Reading of ``sig(e)^sigma1``, ``sig(e)^sigma2`` (:mod:`.powers`): ``"exp_log"`` computes both from one
+        ``log|e|``.
 
     Examples
     --------
@@ -111,8 +115,10 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         raise ParameterError(f"fontsm_surface: option chains = {chains!r} violates chains integer in [1, 64] (GL summation order)")
     L = int(L)
     Ts = b.Ts
-    f1 = sig(e, sigma1)
-    f2 = sig(e, sigma2)
+    if check_powers("fontsm_surface", powers) == "pow":
+        f1, f2 = sig(e, sigma1), sig(e, sigma2)
+    else:
+        f1, f2 = sig_powers(e, (sigma1, sigma2), powers)
     spec = None if fractional == "gl" else soe_spec(fractional)
     n = L - 1 if spec is None else soe_history_length(spec, L)
     h1 = b.state(f"{name}_f1_hist", n, 0.0, doc=f"history of sig(e)^sigma1, {n} samples (Eq. 7)")

@@ -38,6 +38,7 @@ import casadi as ca
 
 from smcgen.core.params import ParameterError
 from smcgen.core.symbolic import sig
+from smcgen.laws.blocks.powers import check_powers, sig_powers
 
 __all__ = ["sta", "msta1", "msta2", "fsta", "reaching_law", "TwistingState", "twisting_state", "sta_inclusion",
            "implicit_coefficients", "implicit_reaching"]
@@ -82,7 +83,7 @@ def msta2(s, omega, k1, k2, k3, k4):
     return -k1 * sig(s, 0.5) - k2 * s + omega, -k3 * ca.sign(s) - k4 * s
 
 
-def fsta(s, omega, k1, k2, k3, p):
+def fsta(s, omega, k1, k2, k3, p, powers: str = "pow"):
     """FSTA of Table 1 / Eq. (8): ``(ds/dt, domega/dt)``.
 
     Parameters
@@ -93,15 +94,20 @@ def fsta(s, omega, k1, k2, k3, p):
         Gains (the omega channel's sign gain is k3/2).
     p : casadi.SX or float
         Power of the fixed-time term, p > 1.
+    powers : {"pow", "exp_log"}, optional
+        Reading of ``sig(s)^p`` (:mod:`.powers`); ``sig(s)^(1/2)`` is ``sqrt`` in both.
     """
-    return -k1 * sig(s, 0.5) - k2 * sig(s, p) + omega, -(k3 / 2.0) * ca.sign(s)
+    if powers == "pow":
+        return -k1 * sig(s, 0.5) - k2 * sig(s, p) + omega, -(k3 / 2.0) * ca.sign(s)
+    half, sp_ = sig_powers(s, (0.5, p), powers)
+    return -k1 * half - k2 * sp_ + omega, -(k3 / 2.0) * ca.sign(s)
 
 
 REACHING_LAWS = {"sta": sta, "msta1": msta1, "msta2": msta2, "fsta": fsta}
 REACHING_EQ = {"sta": "Table 1 (ref. [41])", "msta1": "Table 1 (ref. [40])", "msta2": "Table 1 (ref. [38])", "fsta": "Eq. 8"}
 
 
-def reaching_law(b, kind: str, s, omega, *gains):
+def reaching_law(b, kind: str, s, omega, *gains, powers: str = "pow"):
     """The reaching law ``kind`` of Table 1 at ``(s, omega)``: ``(ds/dt, domega/dt)``; tags ``sdot``, ``omega_dot``.
 
     Parameters
@@ -114,6 +120,8 @@ def reaching_law(b, kind: str, s, omega, *gains):
         Sliding variable and super-twisting state.
     *gains : casadi.SX
         The law's gains in the order of its right-hand side (e.g. ``k1, k2, k3, p`` for FSTA).
+    powers : {"pow", "exp_log"}, optional
+        Reading of FSTA's ``sig(s)^p`` (:mod:`.powers`); the other laws have no such power.
 
     Examples
     --------
@@ -132,7 +140,8 @@ def reaching_law(b, kind: str, s, omega, *gains):
     """
     if kind not in REACHING_LAWS:
         raise ParameterError(f"reaching_law: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
-    sdot, wdot = REACHING_LAWS[kind](s, omega, *gains)
+    check_powers("reaching_law", powers)
+    sdot, wdot = REACHING_LAWS[kind](s, omega, *gains, **({"powers": powers} if kind == "fsta" else {}))
     eq = REACHING_EQ[kind]
     b.tag("sdot", sdot, eq=eq, doc=f"{kind.upper()} reaching law ds/dt without the disturbance", role="switching")
     b.tag("omega_dot", wdot, eq=eq, doc=f"{kind.upper()} rate of the super-twisting state", role="adaptation")
@@ -235,7 +244,7 @@ def sta_inclusion(z, a, c, d):
     return sz * r * r, sz * r, ca.fmin(ca.fmax(z / d, -1.0), 1.0)
 
 
-def implicit_coefficients(kind, s, gains):
+def implicit_coefficients(kind, s, gains, powers: str = "pow"):
     """``(k1, ks, kw, k4, f)`` of the implicit step of the Table-1 law ``kind`` (module docstring).
 
     ``k1`` multiplies ``sig(s)^(1/2)`` and ``ks`` s in ds/dt, ``kw`` the sign and ``k4`` s in domega/dt;
@@ -249,6 +258,8 @@ def implicit_coefficients(kind, s, gains):
         ``s_k`` (for ``f``).
     gains : sequence
         The law's gains in the order of its right-hand side.
+    powers : {"pow", "exp_log"}, optional
+        Reading of FSTA's ``sig(s)^p`` (:mod:`.powers`).
     """
     if kind == "sta":
         k1, k2 = gains
@@ -260,10 +271,11 @@ def implicit_coefficients(kind, s, gains):
         k1, k2, k3, k4 = gains
         return k1, k2, k3, k4, 0.0
     k1, k2, k3, p = gains  # fsta: the fixed-time term -k2 sig(s)^p has no closed form: explicit at k
-    return k1, 0.0, k3 / 2.0, 0.0, -k2 * sig(s, p)
+    return k1, 0.0, k3 / 2.0, 0.0, -k2 * (sig(s, p) if check_powers("implicit_coefficients", powers) == "pow"
+                                          else sig_powers(s, (p,), powers)[0])
 
 
-def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
+def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0, powers: str = "pow"):
     """Backward-Euler step of the reaching law ``kind``: ``(ds/dt, domega/dt)``; tags ``z_step``, ``v_step``, ``s_next``, ``sdot``, ``omega_dot``.
 
     ``ds/dt`` is the right-hand side at ``(s_(k+1), omega_(k+1))`` of the inclusion solved by
@@ -283,6 +295,8 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
         The law's gains in the order of its right-hand side (as :func:`reaching_law`).
     drift : casadi.SX or float, optional
         The rest of the one-step model's ds/dt at k (0 when the law's equivalent control cancels it).
+    powers : {"pow", "exp_log"}, optional
+        Reading of FSTA's explicit ``sig(s)^p`` (:mod:`.powers`).
 
     Returns
     -------
@@ -308,7 +322,7 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0):
     if kind not in REACHING_LAWS:
         raise ParameterError(f"implicit_reaching: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
     h = b.Ts
-    k1, ks, kw, k4, f = implicit_coefficients(kind, s, gains)
+    k1, ks, kw, k4, f = implicit_coefficients(kind, s, gains, powers)
     z = b.tag("z_step", s + h * (omega + f + drift), eq="docs/equations.md#sall-implicit",
               doc="implicit step: right-hand side z = s_k + Ts (omega_k + f_k + drift) of the inclusion", role="intermediate")
     s1, sq1, v = sta_inclusion(z, 1.0 + h * ks + h * h * k4, h * k1, h * h * kw)

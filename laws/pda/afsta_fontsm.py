@@ -101,7 +101,7 @@ class AFSTAFONTSM(PDALaw):
         if self.options["k3_placement"] == "inside":
             st = twisting_state(b, "omega")
             step = implicit_reaching if self.options["discretisation"] == "implicit" else reaching_law
-            sdot, wdot = step(b, "fsta", s, st.omega, k1, p.k2, k3, p.p)
+            sdot, wdot = step(b, "fsta", s, st.omega, k1, p.k2, k3, p.p, powers=self.options["powers"])
             st.commit(wdot, aw, -1.0)  # R = -ds/dt contains -omega
             omega = st.omega
         else:
@@ -109,7 +109,7 @@ class AFSTAFONTSM(PDALaw):
             # omega = -(k3/2) int_sign: R contains +(k3/2) int_sign, k3 > 0
             aw.update("int_sign_s", int_sign, int_sign + b.Ts * sign(s), sign(s))
             omega = -(k3 / 2.0) * int_sign
-            sdot, _ = reaching_law(b, "fsta", s, omega, k1, p.k2, k3, p.p)
+            sdot, _ = reaching_law(b, "fsta", s, omega, k1, p.k2, k3, p.p, powers=self.options["powers"])
         b.tag("omega", omega, eq="Eq. 8, 15", doc="super-twisting state omega", role="intermediate")
         return -sdot, {"k1_hat": k1, "k3_hat": k3, "omega": omega}
 

@@ -43,6 +43,7 @@ from smcgen.models.pda import PDA, X_RANGE
 
 from smcgen.laws.blocks.fontsm import fontsm_surface
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits
+from smcgen.laws.blocks.powers import check_powers
 from smcgen.laws.blocks.tde import delay_samples, tde_estimate
 from smcgen.laws.pda.analysis import FONTSMAnalysis
 
@@ -76,7 +77,7 @@ COMMON_PARAMS = [
 ]
 
 COMMON_OPTIONS = {"lambda1": 0.01, "lambda2": 0.99, "L": 200, "nu": 1e-4, "lpf_hz": None, "u_limits": (-20.0, 150.0),
-                  "fractional": "gl", "chains": 4}
+                  "fractional": "gl", "chains": 4, "powers": "pow"}
 COMMON_OPTION_DOCS = (
     Option("lambda1", "fractional order lambda1 (Eq. 7)"),
     Option("lambda2", "fractional order lambda2 (Eq. 7)"),
@@ -85,6 +86,8 @@ COMMON_OPTION_DOCS = (
                          "(GL with a sum-of-exponentials tail, window L or infinite memory)"),
     Option("chains", "interleaved partial sums of each Grunwald-Letnikov dot product (summation order, docs/performance.md)",
            applies=lambda o: o["fractional"] == "gl"),
+    Option("powers", "reading of the powers sig(e)^sigma_i (and FSTA's sig(s)^p): pow (the paper's) or exp_log "
+                     "(exp(c log|x|), one log per base; docs/equations.md#sall-powers)", applies=lambda o: o["powers"] != "pow"),
     Option("nu", "TDE delay Dt [s] (Eqs. 4-6)"),
     Option("lpf_hz", "first-order low-pass filter of x''(t - Dt) [Hz]", none="off"),
     Option("u_limits", "command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)"),
@@ -116,6 +119,7 @@ class PDALaw(Law):
         c = o["chains"]
         if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 64:
             raise ParameterError(f"{self.title}: option chains = {c!r} violates chains integer in [1, 64] (GL summation order)")
+        check_powers(self.title, o["powers"])
         self.d = delay_samples(o["nu"], self.Ts, self.title, "Eq. 4-6")
         if o["lpf_hz"] is not None and not (isinstance(o["lpf_hz"], (int, float)) and o["lpf_hz"] > 0 and math.isfinite(o["lpf_hz"])):
             raise ParameterError(f"{self.title}: option lpf_hz = {o['lpf_hz']!r} violates lpf_hz > 0 or None (Sec. 2, low-pass filter)")
@@ -140,7 +144,7 @@ class PDALaw(Law):
                      doc="error rate dx_d/dt - (x(k) - x(k-1))/Ts", role="error")
         # fractional: "gl" (the paper's), "soe" or SOE(...) (blocks.fontsm)
         fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, p.sigma1, p.sigma2, o["lambda1"], o["lambda2"], o["L"],
-                            o["fractional"], o["chains"])
+                            o["fractional"], o["chains"], o["powers"])
         s = fo.s
         est = tde_estimate(b, "tde", w.x, 1.0 / p.Mbar, self.d, order=2, scheme="central")
         xdd = ca.if_else(est.valid, est.derivative, 0.0)  # Eq. (6)

@@ -74,6 +74,15 @@ def _as_relation(c):
     return sp.Ne(c, 0)
 
 
+def _exp(a):
+    """``exp(a)``; ``exp(c log|x|)`` is read as the power ``|x|^c`` it equals (for ``x != 0``, and at 0 when c > 0)."""
+    terms = sp.Mul.make_args(a)
+    logs = [t for t in terms if isinstance(t, sp.log) and isinstance(t.args[0], sp.Abs)]
+    if len(logs) == 1:
+        return logs[0].args[0] ** sp.Mul(*[t for t in terms if t is not logs[0]])
+    return sp.exp(a)
+
+
 def sympy_op(op: int, a, b=None):
     """SymPy value of one CasADi operation on translated operands."""
     if op == ca.OP_ADD:
@@ -102,6 +111,8 @@ def sympy_op(op: int, a, b=None):
         return sp.Min(a, b)
     if op == ca.OP_FMAX:
         return sp.Max(a, b)
+    if op == ca.OP_EXP:
+        return _exp(a)
     if op in _SP_UNARY:
         return _SP_UNARY[op](a)
     if op == ca.OP_IF_ELSE_ZERO:
