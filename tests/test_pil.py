@@ -74,23 +74,37 @@ def test_pil_figures_are_plausible(reports, key):
 
 
 # The proposed laws at their paper's Ts on a 168 MHz Cortex-M4F at one instruction per cycle, with
-# the SOE fractional operator as the firmware option where the law has one:
+# the SOE fractional operator as the firmware option where the law has one (seed 001 also with its
+# powers read as exp(c log|x|), one log per base: option powers):
 # seed 000 within half of the core, seeds 001 and 002 within a tenth (docs/firmware.md).
+FIRMWARE_PDA = {"powers": "exp_log"}
 FITS = [
-    ("gtestd_tde_anngfoftsmc_mfipidc", "gtestd:case2_soe_inf", 0.5),
-    ("fomr_fst_smc", None, 0.1),
-    pytest.param("pda_afsta_fontsm", "pda:cos_T1_soe_win", 0.1, marks=pytest.mark.xfail(
-        strict=True, reason="does not fit yet: 2119 instructions per step at most with the SOE-GL window operator "
-                            "(12.6 % of the core, budget 1680 at 100 us); see docs/firmware.md")),
+    ("gtestd_tde_anngfoftsmc_mfipidc", "gtestd:case2_soe_inf", None, 0.5),
+    ("fomr_fst_smc", None, None, 0.1),
+    pytest.param("pda_afsta_fontsm", "pda:cos_T1_soe_win", FIRMWARE_PDA, 0.1, marks=pytest.mark.xfail(
+        strict=True, reason="does not fit yet: 1741 instructions per step at most with the SOE-GL window operator and "
+                            "powers = exp_log (10.4 % of the core, budget 1680 at 100 us); see docs/firmware.md")),
 ]
 
 
 @TOOLS
-@pytest.mark.parametrize("key,scene,share", FITS)
-def test_proposed_law_fits_the_core(reports, key, scene, share):
-    r = reports[key] if scene is None else pil_check(key, scene, samples=200)
+@pytest.mark.parametrize("key,scene,options,share", FITS)
+def test_proposed_law_fits_the_core(reports, key, scene, options, share):
+    r = reports[key] if scene is None else pil_check(key, scene, samples=200, options=options)
     assert r["passed"], r["reasons"]
     assert r["core"]["share_max"] <= share, (key, r["insns"], r["core"])
+
+
+@TOOLS
+def test_exp_log_powers_save_the_powf_calls_on_the_core():
+    """The firmware reading of seed 001's three powers (one logf per base, expf per power) against
+    newlib's powf on the same scene: at least 300 instructions per step fewer (measured: 2119 -> 1741
+    at most, 2000 steps), and the target still matches the host."""
+    pw = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200)
+    el = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200, options=FIRMWARE_PDA)
+    assert pw["passed"] and el["passed"], (pw["reasons"], el["reasons"])
+    assert el["insns"]["max"] <= pw["insns"]["max"] - 300, (pw["insns"], el["insns"])
+    assert el["insns"]["mean"] <= pw["insns"]["mean"] - 300, (pw["insns"], el["insns"])
 
 
 @pytest.fixture(scope="module")
