@@ -170,6 +170,8 @@ def test_bad_arguments_are_one_line_errors(capsys):
     assert "--samples 0 violates samples >= 1" in capsys.readouterr().err
     assert main(["pil", "pda_afsta_fontsm", "--scene", "fomr:case1"]) == 2
     assert "is not part of it" in capsys.readouterr().err
+    assert main(["pil", "pda_afsta_fontsm", "--option", "powers"]) == 2
+    assert "--option 'powers': expected name=value" in capsys.readouterr().err
 
 
 @TOOLS
