@@ -8,6 +8,7 @@
 * :mod:`.tde` -- time-delay estimation of the lumped unknown dynamics (``tde_estimate``)
 * :mod:`.surfaces`, :mod:`.fontsm` -- sliding surfaces (GTSMS, GFOFTSMS, FONTSM)
 * :mod:`.switching` -- sign and boundary-layer saturations (``switching_function``)
+* :mod:`.powers` -- powers ``sig(x)^c`` read as ``pow`` or as ``exp(c log|x|)`` with one log per base
 * :mod:`.reaching`, :mod:`.super_twisting` -- super-twisting reaching laws and their states
 * :mod:`.adaptive`, :mod:`.estimators` -- adaptive gains and approximating networks
 * :mod:`.pid` -- (intelligent) PID terms
@@ -47,5 +48,5 @@ A **block** is a function whose first argument is the law's
   nothing; the block that uses them tags their results.
 """
 
-__all__ = ["adaptive", "estimators", "fontsm", "fractional", "gl", "memory", "oustaloup", "pid", "reaching", "soe",
+__all__ = ["adaptive", "estimators", "fontsm", "fractional", "gl", "memory", "oustaloup", "pid", "powers", "reaching", "soe",
            "super_twisting", "surfaces", "switching", "tde"]
