@@ -32,7 +32,7 @@ from smcgen.core.params import ParameterError
 
 __all__ = ["POWERS", "check_powers", "abs_powers", "sig_powers", "exp_log_bound"]
 
-POWERS = ("pow", "exp_log")
+POWERS = ("pow", "exp_log")  # the readings of a power: one pow call each, or exp(c log|x|) with one log per base
 
 
 def check_powers(owner: str, powers) -> str:
