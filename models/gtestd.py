@@ -31,6 +31,10 @@ T0 = 289.1  # K, initial temperature = T1*(0) (Assumption 4: e(0) = 0); not stat
 # Declared physical range of the measured temperature (not from paper; a law rejects a reading outside it).
 T1_RANGE = (0.0, 4000.0)
 T1_RANGE_REASON = "absolute zero to above the melting point of tungsten (3695 K): a filament reading outside it is a sensor fault"
+# Declared state range of the temperature-dependent resistance variant (not from paper): the device heats from T0.
+T1_TCR_RANGE = (200.0, 4000.0)
+T1_TCR_RANGE_REASON = ("the linear law R0 (1 + c_R (T1 - T0)) from below the ambient start T0 = 289 K (the device only heats) "
+                       "to the output's upper bound; below T0 - 1/c_R = 67 K it gives R <= 0")
 
 # Target temperature, seed 000 Section 4.1, lost minus signs restored (docs/equations.md#s000-target, confidence high):
 # coefficients of t^8 ... t^0.
@@ -99,6 +103,8 @@ class GTESTDTemperatureResistance(GTESTD):
 
     name = "gtestd_tcr"
     title = "GTESTD with temperature-dependent filament resistance"
+    # the range the linear resistance law is a model for (not from paper): R <= 0 below T0 - 1/c_R = 67 K
+    states = (Signal("T1", "K", "quartz-lamp (filament) temperature", range=T1_TCR_RANGE, range_reason=T1_TCR_RANGE_REASON),)
     params = ParamSet(
         list(GTESTD.params)
         + [

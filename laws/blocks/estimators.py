@@ -156,7 +156,7 @@ def project(b, slot: str, nxt, lo: float, hi: float):
     [0.0, 1.0, 1.0, 1.0]
     """
     out = b.tag(f"proj_{slot}", ca.logic_or(nxt > hi, nxt < lo), eq="docs/equations.md#s002-mfnn",
-                doc=f"{slot} projected into [{lo:g}, {hi:g}]", role="projection")
+                doc=f"{slot} projected into [{lo:g}, {hi:g}]", role="projection", box=(nxt, float(lo), float(hi)))
     return ca.if_else(out, ca.fmin(ca.fmax(nxt, lo), hi), nxt)
 
 

@@ -37,13 +37,13 @@ import sympy as sp
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
                                   prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
                                   threshold_relation)
-from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.decoupling import analyse_decoupling, declared_box, prove_nonsingular
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, nonnegative, positive
 from smcgen.core.translate import rewrite, to_sympy
 from smcgen.laws.blocks.gl import gl_evidence
 
-__all__ = ["decoupling_facts", "decoupling_check", "pm_evidence", "closed_loop", "simplify_terms", "design_theta_sx",
+__all__ = ["decoupling_facts", "decoupling_range", "decoupling_check", "pm_evidence", "closed_loop", "simplify_terms", "design_theta_sx",
            "lumped_G", "tag_along", "FSTSMCAnalysis", "TSMCAnalysis"]
 
 NFP = "not from paper"
@@ -74,20 +74,48 @@ def decoupling_facts(plant) -> dict:
             "reason": res.reason, "relative_degrees": res.relative_degrees, "det_nominal": res.det_nominal}
 
 
+def decoupling_range(plant, values) -> tuple[object, str]:
+    """det D of ``plant`` over its declared ranges (:func:`smcgen.core.decoupling.declared_box`), the
+    parameters at the law's ``values`` where the names agree, else at the plant's defaults
+    (docs/equations.md#sall-analysis-round-two).  Returns ``(BoxProof or None, where the box comes from)``;
+    None when the plant declares no range (the condition is then a local one)."""
+    declared = declared_box(plant)
+    if not declared:
+        return None, ""
+    box = {n: r for n, (r, _) in declared.items()}
+    defaults = plant.params.defaults()
+    box.update({n: (float(values[n]), float(values[n])) for n in plant.params.names if n in values and values[n] != defaults[n]})
+    proof = prove_nonsingular(plant, box, max_boxes=20000, samples=2000)
+    return proof, "; ".join(f"{n} in [{r[0]:g}, {r[1]:g}] ({src})" for n, (r, src) in declared.items())
+
+
 def decoupling_check(law, res: dict, values) -> CheckResult:
     """The condition that the design model's inverse system exists (det D != 0, sum alpha <= n; Eqs. 12-13)
-    at the law's parameters ``values``.
+    at the law's parameters ``values``, det D bounded away from 0 over the model's declared ranges
+    (:func:`decoupling_range`; at the nominal point only, and then local, where none is declared).
     """
     det = res["determinant"]
     sub = {s: values[s.name] for s in (det.free_symbols if det is not None else ()) if s.name in values}
     dv = float(det.subs(sub)) if det is not None and not (det.free_symbols - set(sub)) else res["det_nominal"]
     ok = bool(res["decouplable"] and dv is not None and dv != 0.0 and math.isfinite(dv))
+    proof, where = decoupling_range(law.plant, values) if ok else (None, "")
+    worst = dv
+    if proof is not None:  # the value: the det nearest 0 on the box (proved), or a witness of the opposite sign
+        ok = ok and proof.proved
+        if not proof.proved and proof.witness:
+            worst = proof.witness["det"]
+        elif proof.proved and math.isfinite(proof.min_abs_det):
+            worst = proof.sign * proof.min_abs_det
+        where = f"; over {where}: {proof.text()}"
+    elif ok:
+        where = "; at the nominal point only (the design model declares no range): a local condition"
     return CheckResult(
-        "decoupling", "det D != 0 and sum alpha <= n (inverse system exists, Eq. 13)", "Eq. 12-13", ok, value=dv,
+        "decoupling", "det D != 0 and sum alpha <= n (inverse system exists, Eq. 13)", "Eq. 12-13", ok, value=worst,
         detail=(f"design model {law.plant.name}: alpha = {res['relative_degrees']}, det D = {sp.sstr(det)}; "
                 + (f"singular where {' or '.join(f + ' = 0' for f in res['det_factors'])}; " if res["det_factors"] else "")
-                + f"at the law's nominal parameters det D = {dv:.6g}"),
-        origin="derived", origin_detail=f"design model {law.plant.name} (smcgen.core.decoupling.analyse_decoupling)",
+                + f"at the law's nominal parameters det D = {dv:.6g}" + where),
+        origin="derived", origin_detail=f"design model {law.plant.name} (smcgen.core.decoupling.analyse_decoupling"
+                                        + (", prove_nonsingular over the declared ranges)" if proof is not None else "; local)"),
         evidence=[Evidence("decoupling matrix of the design model", res["decouplable"], "symbolic",
                            differs="" if res["decouplable"] else res["reason"])])
 

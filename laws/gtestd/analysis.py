@@ -33,22 +33,24 @@ import sympy as sp
 
 from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine,
                                   implicit_layer, numeric, prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
-from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.decoupling import analyse_decoupling, declared_box
 from smcgen.core.law import CheckResult, Evidence
-from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
+from smcgen.core.params import Param, ParameterError, ParamSet, in_range, nonnegative, positive
 from smcgen.laws.blocks.gl import gl_evidence
 from smcgen.laws.blocks.tde import tde_terms
 from smcgen.models.gtestd import GTESTD
 
-__all__ = ["plant_facts", "relative_degree_check", "true_gain", "max_slope", "tde_ratio_condition", "tde_model",
+__all__ = ["plant_facts", "relative_degree_check", "true_gain", "max_slope", "ratio_box", "tde_ratio_range", "tde_ratio_condition", "tde_model",
            "closed_loop", "surface_evidence", "tde_error", "ProposedAnalysis", "GTSMCAnalysis", "GFOFTSMCAnalysis",
            "MFIPIDCAnalysis", "PIDAnalysis"]
 
 NFP = "not from paper"
 R_MIN = Param("R_min", 3.08, unit="Ohm", doc="smallest filament resistance the loop meets (nominal)", symbol="R", eq="Eq. 3", conditions=(positive(),), source=NFP)
-PLANT_ASSUMPTIONS = ParamSet([R_MIN])
+R_MAX = Param("R_max", 6.5, unit="Ohm", doc="largest filament resistance the loop meets (Case III peaks at 6.45 Ohm; used where the plant declares no range of R)",
+              symbol="R", eq="Eq. 3", conditions=(positive(),), source=NFP)
+PLANT_ASSUMPTIONS = ParamSet([R_MIN, R_MAX])
 BOUND_ASSUMPTIONS = ParamSet(
-    [Param("G_tilde_max", 100.0, unit="K/s", doc="bound on the TDE error |G_tilde| (Assumption 5, assumed)", symbol="g0", eq="Eq. 38", conditions=(nonnegative(),), source=NFP), R_MIN]
+    [Param("G_tilde_max", 100.0, unit="K/s", doc="bound on the TDE error |G_tilde| (Assumption 5, assumed)", symbol="g0", eq="Eq. 38", conditions=(nonnegative(),), source=NFP), R_MIN, R_MAX]
 )
 ASSUMPTIONS = ParamSet(
     [
@@ -57,6 +59,7 @@ ASSUMPTIONS = ParamSet(
         Param("theta0", 0.5, unit="-", doc="Lemma 2 constant", symbol="theta0", eq="Eq. 12, 59", conditions=(in_range(0.0, 1.0),), source=NFP),
         Param("s0", 0.0, unit="K", doc="initial sliding variable (0 by construction of Eq. 30)", symbol="s(0)", eq="Eq. 30, 62", conditions=(), source=NFP),
         R_MIN,
+        R_MAX,
     ]
 )
 TRAJECTORY = "smcgen run: table gtestd_trajectory"
@@ -123,22 +126,102 @@ def max_slope(facts: dict, plant, R: float) -> tuple[float, str]:
     return max(vals), how
 
 
-def tde_ratio_condition(chi: float, R: float, facts: dict | None = None, plant=None) -> CheckResult:
+def ratio_box(plant, R_min: float, R_max: float) -> list[tuple[str, float, float, str]]:
+    """The box the TDE ratio is bounded over: ``(name, lo, hi, where from)`` of every state, disturbance
+    and parameter of ``plant`` (docs/equations.md#sall-analysis-round-two).
+
+    A state over its declared ``range``, else over the declared range of an output that is that
+    state (``h`` the state itself), else at x0; a disturbance over its declared range, else over the
+    assumed ``[R_min, R_max]``; the parameters at their defaults.
+    """
+    declared = declared_box(plant)
+    out = []
+    for sg, x0 in zip(plant.states, plant.x0):
+        (a, b), src = declared.get(sg.name, ((float(x0), float(x0)), "x0 (no range declared)"))
+        out.append((sg.name, a, b, src))
+    for sg in plant.disturbances:
+        (a, b), src = declared.get(sg.name, ((float(R_min), float(R_max)), "assumed [R_min, R_max] (no range declared)"))
+        out.append((sg.name, a, b, src))
+    defaults = plant.params.defaults()
+    out += [(nm, float(defaults[nm]), float(defaults[nm]), "default") for nm in plant.params.names]
+    return out
+
+
+def tde_ratio_range(chi: float, plant, R_min: float, R_max: float, facts: dict | None = None, samples: int = 1000) -> dict:
+    """chi_true / chi over :func:`ratio_box`, chi_true = (T1dot(alpha = pi) - T1dot(alpha = 0)) / pi from the plant's graph.
+
+    ``0 < ratio`` and ``ratio < 2`` are each proved on the box by interval arithmetic with bisection
+    (:func:`smcgen.core.interval.prove_sign`); ``samples`` random points and the box's corners give
+    the worst point (the smallest margin ``min(ratio, 2 - ratio)``).  Returns ``proved``, ``local``
+    (the box is one point), ``worst`` ``{name: value}``, ``worst_ratio``, ``lo``/``hi`` (sampled
+    extremes), ``box`` (the ranged entries) and ``boxes`` (sub-boxes evaluated).
+    """
+    from smcgen.core.interval import prove_sign
+
+    order = (facts or {}).get("order") or 1
+    x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", plant.nu)
+    dd, th = ca.SX.sym("d", plant.nd), ca.SX.sym("th", len(plant.params))
+    phi = plant.h(x, th)[0]
+    for _ in range(int(order)):
+        phi = ca.mtimes(ca.jacobian(phi, x), plant.f(x, u, dd, th))
+    at = [ca.DM([a] + [0.0] * (plant.nu - 1)) for a in (math.pi, 0.0)]
+    mean = (ca.substitute(phi, u, at[0]) - ca.substitute(phi, u, at[1])) / math.pi
+    v = ca.vertcat(x, dd, th)
+    r = ca.Function("ratio", [v], [mean / chi])
+    m2 = ca.Function("margin2", [v], [2.0 - mean / chi])
+    box = ratio_box(plant, R_min, R_max)
+    lo = np.array([b[1] for b in box])
+    hi = np.array([b[2] for b in box])
+    p_lo, p_hi = prove_sign(r, lo, hi, max_boxes=20000), prove_sign(m2, lo, hi, max_boxes=20000)
+    proved = p_lo.proved and p_lo.sign > 0 and p_hi.proved and p_hi.sign > 0
+    rng = np.random.default_rng(4)
+    ranged = [i for i, b in enumerate(box) if b[2] > b[1]]
+    corners = np.array(np.meshgrid(*[[0.0, 1.0] if i in ranged else [0.0] for i in range(len(box))], indexing="ij")).reshape(len(box), -1).T
+    pts = lo + (hi - lo) * np.vstack([rng.uniform(size=(samples, len(box))), corners])
+    vals = np.array(r.map(pts.shape[0])(pts.T), dtype=float).ravel()
+    margin = np.where(np.isfinite(vals), np.minimum(vals, 2.0 - vals), -np.inf)
+    j = int(np.argmin(margin))
+    return {"proved": bool(proved), "local": not ranged, "worst": {box[i][0]: float(pts[j, i]) for i in ranged},
+            "worst_ratio": float(vals[j]), "lo": float(np.nanmin(vals)), "hi": float(np.nanmax(vals)),
+            "box": [b for b in box if b[2] > b[1]], "boxes": p_lo.boxes + p_hi.boxes,
+            "sign_change": bool(p_lo.sign_change or p_hi.sign_change)}
+
+
+def tde_ratio_condition(chi: float, R: float, facts: dict | None = None, plant=None, R_max: float | None = None) -> CheckResult:
     """0 < chi_true / chi < 2 with chi_true the plant's mean input gain (docs/equations.md#sall-tde-condition).
 
     ``facts`` are :func:`plant_facts` of ``plant`` (the default GTESTD plant when both are omitted).
+    The ratio is bounded over the plant's declared ranges and ``R in [R, R_max]``
+    (:func:`tde_ratio_range`, docs/equations.md#sall-analysis-round-two); the value reported is the
+    ratio at the worst point.  With no range to bound over (a one-point box) it is the ratio at that
+    point and the condition says that it is local.
     """
     plant = plant or GTESTD()
     facts = facts or plant_facts(plant)
+    R_max = R_MAX.default if R_max is None else R_max
+    if not R_max >= R:
+        raise ParameterError(f"assumption R_max = {R_max!r} violates R_max >= R_min = {R!r}")
     g = true_gain(facts, plant, R)
-    ratio = g / chi
+    rr = tde_ratio_range(chi, plant, R, R_max, facts)
+    if rr["local"]:
+        ratio, ok = g / chi, 0 < g / chi < 2
+        where = "; at one point only (the plant declares no range and has no disturbance): a local condition"
+    else:
+        ratio, ok = rr["worst_ratio"], rr["proved"]
+        rngs = ", ".join(f"{n} in [{a_:g}, {b_:g}] ({src})" for n, a_, b_, src in rr["box"])
+        pt = ", ".join(f"{n} = {v:.6g}" for n, v in rr["worst"].items())
+        where = (f"; over {rngs}: " + ("0 < ratio < 2 proved on the whole box by interval arithmetic" if ok
+                                      else "0 < ratio < 2 NOT proved on the box" + (" (the ratio changes sign inside)" if rr["sign_change"] else ""))
+                 + f" ({rr['boxes']} sub-boxes); sampled ratio in [{rr['lo']:.6g}, {rr['hi']:.6g}], worst point {pt}: ratio = {ratio:.6g}")
     return CheckResult(
         "tde_gain_ratio", "0 < chi_true / chi < 2 (chi_true = mean dT1dot/dalpha of the plant over 0 < alpha < pi)", "Eq. 16-18",
-        0 < ratio < 2, value=ratio, bound=2.0, lower=0.0,
-        detail=f"chi_true = {g:.5g} K/(s rad) (derived from the plant at R = {R:g} Ohm), chi = {chi:g}",
+        ok, value=ratio, bound=2.0, lower=0.0,
+        detail=f"chi_true = {g:.5g} K/(s rad) at x0 and R = {R:g} Ohm, chi = {chi:g}{where}",
         latex=r"0<\chi_{true}/\chi<2", origin="derived",
-        origin_detail=f"plant model {facts['plant']}: chi_true = (T1dot(alpha = pi) - T1dot(alpha = 0)) / pi; assumption R_min",
-        assumed={"R_min": R}, checked_along=TRAJECTORY,
+        origin_detail=(f"plant model {facts['plant']}: chi_true = (T1dot(alpha = pi) - T1dot(alpha = 0)) / pi"
+                       + ("; a local condition" if rr["local"] else "; bounded over the plant's declared ranges (smcgen.core.interval)")
+                       + "; assumptions R_min, R_max"),
+        assumed={"R_min": R, "R_max": R_max}, checked_along=TRAJECTORY,
         evidence=[Evidence("chi_true from the plant's dT1/dt", facts["f"] is not None, "symbolic",
                            detail=f"dT1dot/dalpha = {sp.sstr(facts['slope'])}")],
     )
@@ -306,7 +389,8 @@ class _GTESTDAnalysis(Analysis):
         chi, Ts = values["chi"], self.law.Ts
         a = self._a(assumptions, self.law.assumptions)
         out = [Bound("R (filament resistance, min)", a["R_min"], "Ohm", lambda run, law, v: run["R"], kind="min",
-                     used_by="tde_gain_ratio (R_min)")]
+                     used_by="tde_gain_ratio (R_min)"),
+               Bound("R (filament resistance, max)", a["R_max"], "Ohm", lambda run, law, v: run["R"], used_by="tde_gain_ratio (R_max)")]
         if "G_tilde_max" in a:
             out.append(Bound("G_tilde = G - G_hat", a["G_tilde_max"], "K/s", lambda run, law, v: tde_error(run, chi, Ts),
                              used_by="reaching (G_tilde_max)"))
@@ -386,7 +470,7 @@ class ProposedAnalysis(_GTESTDAnalysis):
         eta, varsigma = values["eta"], values["varsigma"]
         sa = a["sigma_a_max"]
         red = d["red"]
-        out = [relative_degree_check(self.law, facts), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
+        out = [relative_degree_check(self.law, facts), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant, R_max=a["R_max"])]
         out.append(CheckResult(
             "closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])}", "Eq. 31, 49", not d["missing"],
             detail="alpha of the law substituted into ds/dt with dT1/dt = G + chi alpha, G = G_tilde + G_hat",
@@ -585,7 +669,7 @@ class GTSMCAnalysis(_ReachingTDEAnalysis):
         a = self._a(assumptions, BOUND_ASSUMPTIONS)
         facts = self.facts()
         return [relative_degree_check(self.law, facts), self.loop_check("Eq. 66", "ds/dt = -G_tilde - kappa sign(s) (Eq. 66)"),
-                self.reaching_check(values, a), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
+                self.reaching_check(values, a), tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant, R_max=a["R_max"])]
 
 
 class GFOFTSMCAnalysis(_ReachingTDEAnalysis):
@@ -615,7 +699,7 @@ class GFOFTSMCAnalysis(_ReachingTDEAnalysis):
                 assumed={"G_tilde_max": a["G_tilde_max"]}, checked_along=TRAJECTORY, evidence=loop_ev,
                 paper="g0 >= |G_tilde|max (Eq. 37-40)",
                 paper_relation=self.printed_relation(values, sp.Symbol("g0", positive=True))),
-            tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant),
+            tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant, R_max=a["R_max"]),
         ]
 
 
@@ -670,7 +754,7 @@ class MFIPIDCAnalysis(_GTESTDAnalysis):
                 paper_relation="equal" if sp.simplify(d["poly"].as_expr() - ((1 + sp.Symbol("K_d", positive=True)) * sp.Symbol("lambda") ** 2
                                                                             + sp.Symbol("K_p", positive=True) * sp.Symbol("lambda")
                                                                             + sp.Symbol("K_i", positive=True))) == 0 else "differs")
-        return [relative_degree_check(self.law, facts), hur, tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant)]
+        return [relative_degree_check(self.law, facts), hur, tde_ratio_condition(values["chi"], a["R_min"], facts, self.plant, R_max=a["R_max"])]
 
 
 class PIDAnalysis(_GTESTDAnalysis):

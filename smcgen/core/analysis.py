@@ -543,6 +543,52 @@ def _inside(law: Law, k: int, n: int, rng) -> np.ndarray:
     return V
 
 
+def _projection_evidence(graph: StepGraph, t, z, points, n: int, rng) -> Evidence:
+    """That the ``projection`` tag ``t`` is 0 whenever its learned quantity is inside its declared box.
+
+    The quantity's nodes (``t.box[0]``) are replaced in the tag by free values inside ``[lo, hi]``:
+    interval arithmetic over the whole box when the tag then depends on nothing else, and ``n``
+    random points of (state, inputs, parameters) with the quantity uniform in the box plus ``n // 5``
+    on its faces and corners (each element at ``lo`` or ``hi``).
+    """
+    from smcgen.core.interval import evaluate as interval_evaluate
+
+    b = graph.step
+    what = f"{t.name} (projection) is 0 while the learned quantity is inside its declared box"
+    if t.box is None:
+        return Evidence(what, False, "structural", differs=f"{t.name} declares no box (tag it with box=(quantity, lo, hi))")
+    q, lo, hi = t.box
+    lo, hi = float(lo), float(hi)
+    els = scalars(q)
+    m = len(els)
+    y = ca.SX.sym("y_box", m)
+    expr = rewrite(ca.densify(ca.vec(t.expr)), list(zip(els, scalars(y))))
+    if not ca.depends_on(expr, y):
+        return Evidence(what, False, "structural", differs=f"{t.name} does not read its declared quantity: it cannot tell "
+                                                          "whether the quantity is inside the box")
+    Z, W, P = points
+    nf = max(n // 5, 1)
+    Y = np.vstack([lo + (hi - lo) * rng.uniform(size=(n, m)), np.where(rng.uniform(size=(nf, m)) < 0.5, lo, hi)])
+    k = Y.shape[0]
+    idx = rng.integers(0, n, k)
+    f = ca.Function("proj", [z, b.w_vec, b.p_vec, y], [expr])
+    A = np.array(f.map(k)(Z[idx].T, W[idx].T, P[idx].T, Y.T), dtype=float).T.reshape(k, -1)
+    active = np.flatnonzero(np.any(A != 0.0, axis=1))
+    box = f"[{lo:g}, {hi:g}]"
+    if active.size:
+        j = int(active[0])
+        e = int(np.flatnonzero(A[j] != 0.0)[0])
+        return Evidence(what, False, "sampled", k, 1.0,
+                        differs=(f"{t.name} is active at {active.size} of {k} points with the learned quantity inside its "
+                                 f"box {box} (e.g. element {e} = {Y[j, e]:.6g}): it clamps inside the box the analysis "
+                                 "reads as unclamped"))
+    if not (ca.depends_on(expr, z) or ca.depends_on(expr, b.w_vec) or ca.depends_on(expr, b.p_vec)):
+        flo, fhi = interval_evaluate(ca.Function("proj_box", [y], [expr]), np.full((1, m), lo), np.full((1, m), hi))
+        if np.all(flo == 0.0) and np.all(fhi == 0.0):
+            return Evidence(what, True, "interval", k, 0.0, detail=f"{t.name} = 0 on the whole box {box} (interval arithmetic)")
+    return Evidence(what, True, "sampled", k, 0.0, detail=f"{t.name} = 0 at {k} points with the quantity in {box}")
+
+
 def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evidence]:
     """That the region roles do what the analysis reads them as (docs/equations.md#sall-analysis-round-two).
 
@@ -551,7 +597,8 @@ def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evi
     a free value inside the declared limits) is inside its limits, at ``n`` random points of
     (state, inputs, parameters); and (2) no tag of either role changes an output: every output
     is the same with the tag forced to 0 and to 1 at those points (the roles may only hold or clamp
-    states).  A ``projection`` tag acts on the learned states only; (2) is what is proved of it here.
+    states); (3) a ``projection`` tag is 0 whenever its learned quantity is inside its declared box
+    (:attr:`~smcgen.core.law.Tag.box`; interval arithmetic over the box, or ``n`` sampled points).
     """
     law, b = graph.law, graph.step
     region = [t for t in b.tags if t.role in REGION_ROLES]
@@ -588,6 +635,7 @@ def role_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> list[Evi
                                 differs="" if ok else (f"{t.name} is active at {active.size} of {n} points with the control inside "
                                                        f"its limits (e.g. control = {V[active[0]].tolist()}): it acts on more "
                                                        "than a limited control")))
+    out += [_projection_evidence(graph, t, z, (Z, W, P), n, rng) for t in region if t.role == "projection"]
     # no region tag changes an output: all 0, all 1 and random 0/1 patterns give the same outputs
     els = [x for t in region for x in scalars(t.expr)]
     sizes = [t.expr.numel() for t in region]
@@ -949,6 +997,7 @@ def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
     h.update(repr([(s.name, s.size) for s in law.slots]).encode())
     h.update(repr([(s.name, s.size) for s in law.inputs] + list(law.params.names)).encode())
     h.update(repr([(t.name, t.expr.numel(), t.role) for t in law.tags]).encode())  # roles decide the analysed region
+    h.update(repr([(t.name, t.box[1:]) for t in law.tags if t.box is not None]).encode())  # the declared boxes
     h.update(repr(law.Ts).encode())
     if plant is not None:
         x, u, d, th = (ca.SX.sym(n, k) for n, k in (("x", plant.nx), ("u", plant.nu), ("d", plant.nd), ("th", len(plant.params))))

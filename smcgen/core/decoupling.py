@@ -39,7 +39,7 @@ from smcgen.core.diskcache import cached, key_digest, plant_fingerprint, source_
 from smcgen.core.translate import casadi_to_sympy, sympy_const as _sp_const
 
 __all__ = ["DecouplingResult", "SIMPLIFY_OPS", "analyse_decoupling", "InverseTerms", "matrix_inverse",
-           "inverse_terms", "BoxProof", "determinant_function", "prove_nonsingular"]
+           "inverse_terms", "BoxProof", "determinant_function", "prove_nonsingular", "declared_box"]
 
 if TYPE_CHECKING:  # annotations only: the plant module imports this one (Plant.decoupling)
     from smcgen.core.plant import Plant
@@ -458,6 +458,31 @@ def determinant_function(plant: Plant) -> tuple[ca.Function, list[str]]:
     names = ([s.name for s in plant.states] + [s.name for s in plant.inputs] + [s.name for s in plant.disturbances]
              + list(plant.params.names))
     return ca.Function("detD", [v], [ca.det(D)]), names
+
+
+def declared_box(plant: Plant) -> dict[str, tuple[tuple[float, float], str]]:
+    """The plant's declared ranges by name: ``{name: ((lo, hi), where from)}`` (docs/equations.md#sall-analysis-round-two).
+
+    A state over its own declared ``range``, else over the declared range of an output that is
+    that state (``h`` the state itself); an input or a disturbance over its declared range.
+    Quantities without a range are left out (a caller fixes them at the nominal point).
+    """
+    x, th = ca.SX.sym("x", plant.nx), ca.SX.sym("th", len(plant.params))
+    h = plant.h(x, th)
+    out = {}
+    for j, sg in enumerate(plant.states):
+        if getattr(sg, "range", None) is not None:
+            out[sg.name] = ((float(sg.range[0]), float(sg.range[1])), f"declared range of the state {sg.name}")
+            continue
+        for i, og in enumerate(plant.outputs):
+            if getattr(og, "range", None) is not None and ca.is_equal(ca.simplify(h[i] - x[j]), ca.SX(0.0)):
+                out[sg.name] = ((float(og.range[0]), float(og.range[1])), f"declared range of the output {og.name} (= the state {sg.name})")
+                break
+    for kind, signals in (("input", plant.inputs), ("disturbance", plant.disturbances)):
+        for sg in signals:
+            if getattr(sg, "range", None) is not None and sg.size == 1:
+                out[sg.name] = ((float(sg.range[0]), float(sg.range[1])), f"declared range of the {kind} {sg.name}")
+    return out
 
 
 def prove_nonsingular(plant: Plant, box: Mapping[str, tuple[float, float]], max_boxes: int = 200000,

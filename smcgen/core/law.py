@@ -94,6 +94,10 @@ class Tag:
         What it is, in words (``"sliding variable"``).
     role : str
         One of :data:`TAG_ROLES`: how the analysis of the law uses it.
+    box : tuple or None
+        For a ``projection`` tag: ``(quantity, lo, hi)``, the learned quantity (SX, before the
+        clamp) and its declared box; the analysis proves the tag 0 whenever the quantity is inside
+        (:func:`smcgen.core.analysis.role_evidence`).  None for every other tag.
     """
 
     name: str
@@ -101,6 +105,7 @@ class Tag:
     eq: str = ""
     doc: str = ""
     role: str = "intermediate"
+    box: tuple | None = None
 
 
 RELATIONS = ("<", "<=", ">", ">=")
@@ -505,7 +510,7 @@ class StepBuilder:
                 return
         raise SmcgenError(f"law {self.law.name}: update of unknown state slot {name!r}")
 
-    def tag(self, name: str, value, eq: str = "", doc: str = "", role: str = "intermediate"):
+    def tag(self, name: str, value, eq: str = "", doc: str = "", role: str = "intermediate", box=None):
         """Name an intermediate quantity of the step and return it unchanged.
 
         The generated C shows ``/* name: doc (eq) */`` where the quantity is computed, and the
@@ -526,6 +531,9 @@ class StepBuilder:
             What it is, in words.
         role : str, optional
             One of :data:`TAG_ROLES`.
+        box : tuple, optional
+            ``(quantity, lo, hi)`` of a ``projection`` tag: the learned quantity before the clamp
+            (SX) and the box it is declared to stay in (:attr:`Tag.box`).
 
         Returns
         -------
@@ -557,9 +565,10 @@ class StepBuilder:
             if not _same_nodes(t.expr, v):
                 raise SmcgenError(f"law {self.law.name}: tag {name!r} defined twice (for two different quantities)")
             # the same quantity tagged again (a law refining a block's tag): the later words win
-            self.tags[i] = Tag(name, t.expr, eq or t.eq, doc or t.doc, role if role != "intermediate" else t.role)
+            self.tags[i] = Tag(name, t.expr, eq or t.eq, doc or t.doc, role if role != "intermediate" else t.role,
+                               box if box is not None else t.box)
             return value
-        self.tags.append(Tag(name, v, eq, doc, role))
+        self.tags.append(Tag(name, v, eq, doc, role, box))
         return value
 
     def shared(self, key: str, factory):
