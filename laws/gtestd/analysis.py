@@ -34,6 +34,7 @@ import sympy as sp
 from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine,
                                   implicit_layer, numeric, prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling, declared_box
+from smcgen.core.interval import prove_sign
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParameterError, ParamSet, in_range, nonnegative, positive
 from smcgen.laws.blocks.gl import gl_evidence
@@ -156,8 +157,6 @@ def tde_ratio_range(chi: float, plant, R_min: float, R_max: float, facts: dict |
     (the box is one point), ``worst`` ``{name: value}``, ``worst_ratio``, ``lo``/``hi`` (sampled
     extremes), ``box`` (the ranged entries) and ``boxes`` (sub-boxes evaluated).
     """
-    from smcgen.core.interval import prove_sign
-
     order = (facts or {}).get("order") or 1
     x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", plant.nu)
     dd, th = ca.SX.sym("d", plant.nd), ca.SX.sym("th", len(plant.params))

@@ -49,6 +49,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.diskcache import cached, key_digest
+from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law
 from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
@@ -551,8 +552,6 @@ def _projection_evidence(graph: StepGraph, t, z, points, n: int, rng) -> Evidenc
     random points of (state, inputs, parameters) with the quantity uniform in the box plus ``n // 5``
     on its faces and corners (each element at ``lo`` or ``hi``).
     """
-    from smcgen.core.interval import evaluate as interval_evaluate
-
     b = graph.step
     what = f"{t.name} (projection) is 0 while the learned quantity is inside its declared box"
     if t.box is None:
