@@ -58,7 +58,7 @@ import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, expr_text, numeric,
                                   implicit_layer, prove_form, reaching, sampled_sign_law)
-from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.decoupling import analyse_decoupling, declared_box
 from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law, Option
 from smcgen.core.params import Param, ParamSet, ParameterError, nonnegative, nonzero, positive
@@ -370,7 +370,9 @@ class TDESlidingModeAnalysis(Analysis):
     def _gain_range(self, plant, iy: int, iu: int, order):
         """The plant's input gain d y^(order)/d u over its declared ranges (docs/equations.md#sall-analysis-round-two).
 
-        The box: each state, input and disturbance over its declared ``range`` (a signal without one
+        The box: each state, input and disturbance over its declared ``range`` (a state without one
+        over the declared range of an output that is that state,
+        :func:`smcgen.core.decoupling.declared_box`; a signal without one
         at x0, the nominal disturbance, and the control within the law's ``u_limits`` or at 0), the
         parameters at their defaults.  The gain is enclosed by interval arithmetic on its CasADi
         graph (:func:`smcgen.core.interval.evaluate`); 1000 random points and the box's corners give
@@ -386,12 +388,15 @@ class TDESlidingModeAnalysis(Analysis):
             phi = ca.mtimes(ca.jacobian(phi, x), xdot)
         gain = ca.jacobian(phi, u)[iu]
         names, lo, hi = [], [], []
+        declared = declared_box(plant)  # a state without a range of its own: the declared range of its output
 
         def add(signals, point, prefix):
             k = 0
             for sg in signals:
                 for j in range(sg.size):
                     rng = getattr(sg, "range", None)
+                    if rng is None and prefix == "x" and sg.size == 1 and sg.name in declared:
+                        rng = declared[sg.name][0]
                     a, b = (float(rng[0]), float(rng[1])) if rng is not None else (float(point[k]), float(point[k]))
                     names.append(sg.name if sg.size == 1 else f"{sg.name}[{j}]")
                     lo.append(a)

@@ -214,3 +214,70 @@ def test_determinant_vanishing_inside_the_declared_range_fails_with_the_point():
     assert not c.passed and "NOT proved nonzero" in c.detail and "changes sign" in c.detail, c.detail
     beta = float(c.detail.split("at beta = ")[1].split(",")[0])
     assert abs(beta) > math.pi / 2 and c.value < 0.0  # the witness: past the singular line, det D of the other sign
+
+
+def test_model_file_plant_with_a_gain_sign_change_fails_inspect(tmp_path, capsys):
+    """Through the user-file API: the proposed seed-000 law on a plant file whose gain flips at 1000 K (exit 1, not 70)."""
+    from smcgen.cli import main
+
+    f = tmp_path / "flipping_lamp.py"
+    f.write_text(
+        "import math\n"
+        "import casadi as ca\n"
+        "from smcgen.models.gtestd import GTESTD\n"
+        "from smcgen.laws.gtestd.tde_anngfoftsmc_mfipidc import TDEANNGFOFTSMCMFIPIDC\n\n"
+        "class FlippingLamp(GTESTD):\n"
+        "    name = 'flipping_lamp'\n\n"
+        "    def dynamics(self, x, u, d, th):\n"
+        "        P = (th.U_I**2 / d.R) * (ca.sin(2.0 * u.alpha) / (2.0 * math.pi) + (math.pi - u.alpha) / math.pi)\n"
+        "        P = P * (1.0 - x.T1 / 1000.0)\n"
+        "        return (P - th.A * th.eps * th.sigma * th.F * x.T1**4) / (th.c * th.m + th.A * th.beta + th.lam)\n\n"
+        "PLANT = FlippingLamp\n"
+        "LAWS = [TDEANNGFOFTSMCMFIPIDC(Ts=2e-5, L=100, name='lamp_law')]\n")
+    rc = main(["inspect", "lamp_law", "--model", str(f), "--json"])
+    out = capsys.readouterr().out
+    assert rc == 1, out[-2000:]
+    import json
+    checks = {c["name"]: c for c in json.loads(out)["conditions"]}
+    c = checks["tde_gain_ratio"]
+    assert not c["passed"] and "changes sign" in c["detail"] and "worst point T1 = " in c["detail"], c
+
+
+def test_tdesm_input_gain_over_the_outputs_declared_range():
+    """x'' = (1 + x^2/2) u, the range declared on the output x only: the gain is bounded over it (up to 3 at |x| = 2)."""
+    from smcgen.core import Param, ParamSet, Plant, Signal, positive
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+
+    class Varying(Plant):
+        name = "varying_gain_output_range"
+        title = "varying gain"
+        states = (Signal("x", "m", "position"), Signal("v", "m/s", "speed"))
+        x0 = (0.0, 0.0)
+        inputs = (Signal("u", "N", "force"),)
+        outputs = (Signal("x", "m", "position", range=(-2.0, 2.0)),)
+        params = ParamSet([Param("c", 0.5, unit="1/m^2", doc="gain variation", conditions=(positive(),))])
+
+        def dynamics(self, x, u, d, th):
+            return ca.vertcat(x.v, (1 + th.c * x.x ** 2) * u.u)
+
+    lw = TDESlidingMode(1e-3, output="x", order=2, control="u", gains={"chi": 1.2, "lam": 5.0, "kappa": 2.0, "Delta": 0.5},
+                        assume={"chi_plant": 1.0, "G_tilde_max": 0.5})
+    lw.plant = Varying()
+    c = {c.name: c for c in checked_conditions(lw, lw.resolve())}["tde_contraction"]
+    assert not c.passed and c.value == pytest.approx(abs(1 - 3.0 / 1.2), rel=1e-9), c.detail
+    assert "x in [-2, 2]" in c.detail and "worst sampled point x = " in c.detail
+
+
+def test_cache_key_covers_the_declared_ranges_and_the_projection_box():
+    from smcgen.core import Signal
+    from smcgen.core.analysis import law_key
+    from smcgen.laws.tde_sliding_mode import TDESlidingMode
+    from smcgen.models.gtestd import GTESTD, GTESTDTemperatureResistance
+
+    wider = GTESTDTemperatureResistance()  # the same class, equations and parameters; another state range
+    wider.states = (Signal("T1", "K", "quartz-lamp (filament) temperature", range=(0.0, 4000.0)),)
+    law = TDESlidingMode(**_tdesm())
+    assert law_key(law, GTESTDTemperatureResistance()) != law_key(law, wider)
+    assert law_key(law, GTESTD()) == law_key(law, GTESTD())
+    cls, kw, slot, (lo, hi) = _law_of("tdesm")
+    assert law_key(_projected(cls, slot, lo, hi, 1.0, **kw)) != law_key(_projected(cls, slot, 2 * lo, 2 * hi, 1.0, **kw))

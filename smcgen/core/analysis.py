@@ -980,9 +980,10 @@ def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
     The law's definition (its step and tag graphs, slot, input, parameter and tag names and roles),
     its class (the classes of its MRO and the source of their modules: a law or analysis picks
     forms by its class, e.g. ``analysis_class``), its structural options and parameter defaults
-    (an analysis may sample the law's update at its defaults), the plant model's equations and
-    parameters, and the source of the analysis code (so a changed derivation is never read from
-    the cache).  The title is not part of it.
+    (an analysis may sample the law's update at its defaults), the plant model's equations,
+    parameters and declared signal ranges, the declared boxes of projection tags, and the source
+    of the analysis code (so a changed derivation is never read from the cache).  The title is not
+    part of it.
     """
     h = hashlib.sha256()
     law_mods = [c.__module__ for c in type(law).__mro__ if c.__module__ not in ("builtins",)]
@@ -1003,6 +1004,8 @@ def law_key(law: Law, plant=None, analysis_modules: Sequence[str] = ()) -> str:
         h.update(type(plant).__qualname__.encode())
         h.update(repr([p.name for p in plant.params] + [p.default for p in plant.params] + list(plant.x0)
                       + list(plant.d_nominal)).encode())
+        h.update(repr([(sg.name, getattr(sg, "range", None)) for sigs in (plant.states, plant.inputs, plant.disturbances, plant.outputs)
+                       for sg in sigs]).encode())  # the declared ranges a plant quantity is bounded over
         _graph_hash(h, ca.Function("f", [x, u, d, th], [plant.f(x, u, d, th), plant.h(x, th)]))
     return h.hexdigest()
 
