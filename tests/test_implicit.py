@@ -386,3 +386,51 @@ def test_proposed_implicit_without_the_projection_loses_its_certificate(monkeypa
     monkeypatch.setattr(switching_mod, "implicit_sign", mutant)
     c = _checks(_proposed_implicit())
     assert not c["negative_definite"].passed and not c["discrete_boundary_layer"].passed
+
+
+# --- AFSTA-FONTSM with the implicit FSTA step: its certificate is derived from its graph -------------------------
+
+def _afsta_implicit():
+    from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+
+    return AFSTAFONTSM(1e-4, name="pda_afsta_implicit_probe", discretisation="implicit")
+
+
+AFSTA_IMPLICIT = ("one_step_reaching", "implicit_dead_zone_holds", "residual_band", "finite_step_reaching")
+
+
+def test_afsta_implicit_certificate_is_derived():
+    """The derived ds/dt is the backward-Euler FSTA step (1000 sampled states against a bisection of the inclusion),
+    Eq. (8) at (s_(k+1), omega_(k+1)) outside the dead zone, which the step maps onto s = 0; iterated with the plant
+    ds/dt = R + xi it reaches the band Ts xi_max and stays there."""
+    law = _afsta_implicit()
+    c = _checks(law)
+    for n in AFSTA_IMPLICIT:
+        assert c[n].passed and c[n].origin == "derived", n
+    assert c["implicit_dead_zone_holds"].required and not c["residual_band"].required
+    assert 0.5 < c["one_step_reaching"].value <= 1.0  # the dead zone is read off the step, not assumed
+    assert c["residual_band"].value <= 1e-4 * law.assumptions.defaults()["xi_max"]
+    ev = c["one_step_reaching"].evidence
+    assert any(e.how == "sampled" and e.points >= 1000 and e.applies for e in ev)
+
+
+def test_afsta_explicit_has_no_implicit_conditions():
+    from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+
+    law = AFSTAFONTSM(1e-4, name="pda_afsta_explicit_probe")
+    assert not set(AFSTA_IMPLICIT) & set(_checks(law))
+
+
+@pytest.mark.parametrize("mutant", [
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, 2.0 * d)),  # a doubled sign gain inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, 1.5 * c, d)),  # a scaled k1_hat inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (ca.tanh(z / d),)),  # tanh in place of the projection
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (z / d,)),  # the projection removed
+    lambda orig: (lambda z, a, c, d: orig(z, 2.0 * a, c, d)),  # a wrong one-step model
+], ids=["sign_gain", "k1_gain", "tanh", "unclipped", "one_step_model"])
+def test_afsta_implicit_mutants_lose_the_certificate(monkeypatch, mutant):
+    import smcgen.laws.blocks.reaching as reaching_mod
+
+    monkeypatch.setattr(reaching_mod, "sta_inclusion", mutant(reaching_mod.sta_inclusion))
+    c = _checks(_afsta_implicit())
+    assert not c["one_step_reaching"].passed and not c["implicit_dead_zone_holds"].passed

@@ -61,6 +61,7 @@ AFSTA_ASSUMPTIONS = ParamSet(
         Param("delta", 0.1, unit="-", doc="delta of Eq. (11)", symbol="delta", eq="Eq. 11, 13", conditions=(in_range(0.0, 1.0),), source=NFP),
         Param("k1_hat0", 190.0, unit="(mm/s)^(1/2)/s", doc="k1_hat(0) (= k_m in the simulations)", symbol="k1_hat(0)", eq="Eq. 13", conditions=(positive(),), source=NFP),
         Param("omega_bar_max", 30.0, unit="mm/s^2", doc="bound of |omega + xi| while |s| > eps1 (Step 1, assumed)", symbol="|omega_bar|", eq="Eq. 23-26", conditions=(nonnegative(),), source=NFP),
+        Param("xi_max", 30.0, unit="mm/s^2", doc="bound of |xi| (the implicit form's residual band Ts xi_max, assumed)", symbol="xi_max", eq="docs/implicit.md", conditions=(nonnegative(),), source=NFP),
     ]
 )
 TRAJECTORY = "smcgen run: table pda_trajectory"
@@ -365,6 +366,7 @@ class AFSTAAnalysis(FONTSMAnalysis):
 
     def derive(self, g: StepGraph) -> dict:
         d = super().derive(g)
+        d["implicit"] = _afsta_implicit(g, self.law, d) if self.law.options.get("discretisation") == "implicit" else None
         S = d["S"]
         s, xi, psi = S["s"], S["xi"], S["psi"]
         k1h, k3h = g.tag_symbol("k1_hat"), g.tag_symbol("k3_hat")
@@ -603,6 +605,8 @@ class AFSTAAnalysis(FONTSMAnalysis):
             "eps_eta_relation_eq47", "eta2 = 2 eps eta1 (the choice of Eq. 47 that cancels zeta in Case 1)", "Eq. 46-48", True,
             value=2 * eps * values["eta1"], detail=f"implied eta2 = {2 * eps * values['eta1']:.6g}", required=False, origin="paper",
             origin_detail="Eq. (47) as printed", evidence=[d["ev_k3"]]))
+        if d.get("implicit") is not None:
+            out += implicit_afsta_conditions(self, values, a)
         return out
 
     def _step1(self, values, a) -> CheckResult:
@@ -701,3 +705,183 @@ def fixed_time_bound(values: dict, a: dict, corrected: bool = False) -> dict:
     V0 = (lam + 4 * eps**2) * eps1 + (M * T1) ** 2 + (cross if corrected else -cross)
     Tf = T1 + (2.0 / beta) * math.sqrt(V0) if V0 >= 0 else math.nan
     return {"T1": T1, "M": M, "beta": beta, "V0": V0, "Tf": Tf}
+
+
+# --- AFSTA-FONTSM with the implicit FSTA step (docs/implicit.md) ---------------------------------------------------
+#
+# The derived closed loop of the implicit variant is ds/dt = R_impl(s_k, omega_k, k1_hat, k3_hat) + xi: R_impl is
+# the law's backward-Euler FSTA step read off the graph (the TDE and the FONTSM manifold cancel the rest, as for
+# the explicit form).  With the one-step model s_(k+1) = s_k + Ts R_impl (xi = 0) it must be the solution of
+#
+#     s_(k+1) + Ts k1_hat sig(s_(k+1))^(1/2) + Ts^2 (k3_hat / 2) Sgn(s_(k+1))  contains  z = s_k + Ts (omega_k - k2 sig(s_k)^p)
+#
+# and omega_(k+1) = omega_k - Ts (k3_hat / 2) v with v = clip(z / d, -1, 1), d = Ts^2 k3_hat / 2 (Eq. 8 at k+1).  That
+# form is checked at sampled states against a bisection of the inclusion (independent of the graph); outside the
+# dead zone |z| > d the step is Eq. (8)'s right-hand side at (s_(k+1), omega_(k+1)), sig(s)^p at k; inside it the
+# model's s_(k+1) is 0 (deadbeat), so the plant ds/dt = R + xi leaves s_(k+1) = Ts xi_k, and the next z is
+# Ts (xi_k - xi_(k-1)) + Ts (f_(k+1) - f_k) with f = -k2 sig(s)^p, |f_(k+1) - f_k| <= k2 p (Ts xi_max)^(p-1) Ts^2 L
+# (p > 1, |s| <= Ts xi_max): the dead zone holds while L (1 + Ts k2 p (Ts xi_max)^(p-1)) < k3_hat / 2.
+
+IMPLICIT_POINTS = 1000
+
+
+def _afsta_implicit(g: StepGraph, law, d: dict) -> dict:
+    """The implicit step's derived ds/dt (xi = 0) and domega/dt with the symbols they are functions of."""
+    S = d["S"]
+    k1h, k3h = g.tag_symbol("k1_hat"), g.tag_symbol("k3_hat")
+    w = d["omega_expr"]
+    sdot = d["sdot"].subs(S["xi"], 0)
+    wdot = d["wdot"] if d["wdot"] is not None else sp.nan
+    args = (S["s"], w, k1h, k3h)
+    stray = sorted(x.name for x in (sdot.free_symbols | sp.sympify(wdot).free_symbols) - set(args)
+                   - {g.sym(n) for n in law.params.names})
+    return {"sdot": sdot, "wdot": wdot, "args": args, "stray": stray, "xi_coeff": sp.expand(sp.diff(d["sdot"], S["xi"])),
+            "k3_law": g.sympy("k3_hat", keep=["k1_hat"]), "k1h": k1h}
+
+
+def _sigf(x: float, a: float) -> float:
+    return math.copysign(abs(x) ** a, x) if x != 0.0 else 0.0
+
+
+def implicit_one_step(an, values: dict, points: int = IMPLICIT_POINTS, seed: int = 3) -> tuple[list, dict]:
+    """Evidence that the derived step is the backward-Euler FSTA step (module comment above), and the dead zone read off it.
+
+    Returns ``([ev_form, ev_outside, ev_xi], facts)`` with facts ``zone`` (largest ``|z| / (Ts^2 k3_hat/2)`` mapped to ``s_(k+1) = 0``),
+    ``inside`` / ``outside`` (points in each branch).
+    """
+    from smcgen.laws.pda.implicit_analysis import solve_inclusion
+
+    imp = an.derived["implicit"]
+    h = an.law.Ts
+    k2, p = float(values["k2"]), float(values["p"])
+    sub = {x: values[x.name] for x in (imp["sdot"].free_symbols | sp.sympify(imp["wdot"]).free_symbols) if x.name in values}
+    if imp["stray"] or not sp.sympify(imp["wdot"]).free_symbols:
+        ev = Evidence("ds/dt of the implicit step is a function of (s, omega, k1_hat, k3_hat)", False, "symbolic",
+                      differs=f"free symbols {', '.join(imp['stray']) or '(no domega/dt)'}")
+        return [ev, ev, ev], {"zone": math.nan, "inside": 0, "outside": 0}
+    f_s = sp.lambdify(imp["args"], imp["sdot"].subs(sub), "math")
+    f_w = sp.lambdify(imp["args"], sp.sympify(imp["wdot"]).subs(sub), "math")
+    k3_of = sp.lambdify([imp["k1h"]], imp["k3_law"].subs({x: values[x.name] for x in imp["k3_law"].free_symbols if x.name in values}), "math")
+    rng = np.random.default_rng(seed)
+    floor = an.floor(values)
+    worst_form, worst_out, zone, n_in, n_out = 0.0, 0.0, 0.0, 0, 0
+    for j in range(points):
+        k1 = floor * (1.0 + rng.exponential(0.5))
+        k3 = float(k3_of(k1))
+        if j % 3 == 0:  # near the surface: the dead zone
+            s, w = rng.normal() * 10.0 ** rng.uniform(-12, -7), rng.normal() * 10.0 ** rng.uniform(-8, -3)
+        else:
+            s, w = rng.normal() * 10.0 ** rng.uniform(-8, 1), rng.normal() * 10.0 ** rng.uniform(-4, 2)
+        sd, wd = float(f_s(s, w, k1, k3)), float(f_w(s, w, k1, k3))
+        c, dz = h * k1, h * h * k3 / 2.0
+        z = s + h * (w - k2 * _sigf(s, p))
+        s1 = s + h * sd
+        scale = max(abs(s), h * abs(w), h * k2 * abs(s) ** p, dz)
+        ref = solve_inclusion(1.0, c, dz, z)
+        v = -2.0 * wd / k3
+        bad_v = abs(v - min(max(z / dz, -1.0), 1.0)) > 1e-9  # the selected sign: Sgn(s+) as the inclusion fixes it
+        worst_form = max(worst_form, abs(s1 - ref) / scale, 1.0 if bad_v else 0.0)
+        if abs(s1) <= 1e-12 * scale:  # mapped onto the surface: |z| / (Ts^2 k3_hat/2) read off the step
+            zone = max(zone, abs(z) / dz)
+        if abs(z) <= dz:
+            n_in += 1
+        else:
+            n_out += 1
+            w1 = w + h * wd
+            rhs = -k1 * _sigf(ref, 0.5) - k2 * _sigf(s, p) + w1  # Eq. (8) at (s_(k+1), omega_(k+1)), sig(s)^p at k
+            mag = k1 * abs(ref) ** 0.5 + k2 * abs(s) ** p + abs(w1) + abs(s) / h
+            ok_w = wd == -(k3 / 2.0) * math.copysign(1.0, ref) if ref != 0.0 else False
+            worst_out = max(worst_out, abs(sd - rhs) / mag, 0.0 if ok_w else 1.0)
+    tol = 1e-11
+    ev_form = Evidence("the derived ds/dt (xi = 0) and domega/dt are the backward-Euler FSTA step: s_k + Ts ds/dt solves "
+                       "s+ + Ts k1_hat sig(s+)^(1/2) + Ts^2 (k3_hat/2) Sgn(s+) contains z = s_k + Ts (omega_k - k2 sig(s_k)^p), "
+                       "domega/dt = -(k3_hat/2) clip(z / (Ts^2 k3_hat/2))", worst_form <= tol and n_in > 0 and n_out > 0, "sampled",
+                       points=points, max_deviation=worst_form,
+                       differs="" if worst_form <= tol else f"largest residual {worst_form:.3g} against the bisection of the inclusion")
+    ev_out = Evidence("outside the dead zone |z| > Ts^2 k3_hat/2 the step is Eq. (8) at (s_(k+1), omega_(k+1)) with sig(s)^p at k",
+                      worst_out <= tol and n_out > 0, "sampled", points=n_out, max_deviation=worst_out,
+                      differs="" if worst_out <= tol else f"largest deviation {worst_out:.3g} from Eq. (8) at k+1")
+    xc = imp["xi_coeff"]
+    ev_xi = Evidence("the TDE error enters ds/dt additively (d(ds/dt)/d xi = 1)", sp.simplify(xc - 1) == 0, "symbolic",
+                     differs="" if sp.simplify(xc - 1) == 0 else f"d(ds/dt)/d xi = {sp.sstr(xc)}")
+    return [ev_form, ev_out, ev_xi], {"zone": zone, "inside": n_in, "outside": n_out}
+
+
+def implicit_reaching_run(an, values: dict, a: dict, steps: int = 20000) -> dict:
+    """The derived implicit step iterated with the plant ds/dt = R + xi, |xi| <= xi_max, |d xi/dt| <= L (a triangle
+    wave of slope L from xi = xi_max, its worst rate), k1_hat at its floor, from s = 10 eps1 and omega + xi = 0 (as the
+    sampled super-twisting map starts): samples to the band Ts xi_max."""
+    imp = an.derived["implicit"]
+    h = an.law.Ts
+    sub = {x: values[x.name] for x in (imp["sdot"].free_symbols | sp.sympify(imp["wdot"]).free_symbols) if x.name in values}
+    f_s = sp.lambdify(imp["args"], imp["sdot"].subs(sub), "math")
+    f_w = sp.lambdify(imp["args"], sp.sympify(imp["wdot"]).subs(sub), "math")
+    k1 = an.floor(values)
+    k3 = float(imp["k3_law"].subs({imp["k1h"]: k1, **{x: values[x.name] for x in imp["k3_law"].free_symbols if x.name in values}}))
+    band = h * a["xi_max"]
+    s, w, xi, slope = 10.0 * values["eps1"], -a["xi_max"], a["xi_max"], -a["L"]
+    last_out = -1
+    tail = 0.0
+    for k in range(steps):
+        sd, wd = f_s(s, w, k1, k3), f_w(s, w, k1, k3)
+        s, w = s + h * (sd + xi), w + h * wd
+        if not math.isfinite(s):
+            return {"steps": math.inf, "band": math.inf, "bound": band, "k1": k1, "k3": k3}
+        if abs(s) > band * (1.0 + 1e-9):
+            last_out = k
+        if k >= steps // 2:
+            tail = max(tail, abs(s))
+        xi += h * slope
+        if abs(xi) >= a["xi_max"]:
+            xi, slope = math.copysign(a["xi_max"], xi), -slope
+    return {"steps": last_out + 2 if last_out < steps - 1 else math.inf, "band": tail, "bound": band, "k1": k1, "k3": k3}
+
+
+def implicit_afsta_conditions(an, values: dict, a: dict) -> list[CheckResult]:
+    """The derived conditions of AFSTA-FONTSM with the implicit FSTA step (module comment above)."""
+    d = an.derived
+    h = an.law.Ts
+    evs, facts = implicit_one_step(an, values)
+    base = an.loop_check().evidence[:1] + evs
+    fl = an.floor(values)
+    k3f = float(d["implicit"]["k3_law"].subs({d["implicit"]["k1h"]: fl, **{x: values[x.name] for x in d["implicit"]["k3_law"].free_symbols
+                                                                         if x.name in values}}))
+    dz = h * h * k3f / 2.0
+    out = [CheckResult(
+        "one_step_reaching", "s_(k+1) = 0 of the one-step model wherever |z| <= Ts^2 k3_hat/2 (dead zone read off the step)",
+        "docs/equations.md#sall-implicit", all(e.applies for e in evs) and facts["zone"] <= 1.0 + 1e-9,
+        value=facts["zone"], bound=1.0, relation="<=",
+        detail=(f"largest |z| / (Ts^2 k3_hat/2) the step maps to s_(k+1) = 0 at the sampled points: {facts['zone']:.6g} "
+                f"({facts['inside']} points in the dead zone, {facts['outside']} outside); Ts^2 k3_hat/2 = {dz:.6g} at the "
+                f"k1_hat floor {fl:.6g}"),
+        required=False, origin="derived", origin_detail="the derived closed loop of the law's graph at sampled states",
+        evidence=base)]
+    xi_max, L = a["xi_max"], a["L"]
+    push = L * (1.0 + h * values["k2"] * values["p"] * (h * xi_max) ** (values["p"] - 1.0))
+    out.append(CheckResult(
+        "implicit_dead_zone_holds", "L (1 + Ts k2 p (Ts xi_max)^(p-1)) < k3_hat/2 (the sampled loop stays in the dead zone)",
+        "docs/implicit.md", all(e.applies for e in evs) and push < k3f / 2.0, value=push, bound=k3f / 2.0,
+        detail=(f"in the dead zone s_(k+1) = Ts xi_k and the next z = Ts (xi_k - xi_(k-1)) + Ts (f_(k+1) - f_k), "
+                f"|z| <= Ts^2 L + Ts k2 p (Ts xi_max)^(p-1) Ts^2 L = Ts^2 ({push:.6g}); dead zone Ts^2 k3_hat/2 with k3_hat >= "
+                f"{k3f:.6g} (Eq. 10 at the k1_hat floor {fl:.6g})"),
+        origin="derived", origin_detail="the one-step form proved on the derived closed loop; assumptions xi_max, L",
+        assumed={"xi_max": xi_max, "L": L}, checked_along=TRAJECTORY, evidence=base + [d["ev_k3"], d["ev_floor"]]))
+    run = implicit_reaching_run(an, values, a)
+    reached = math.isfinite(run["steps"]) and run["band"] <= run["bound"] * (1 + 1e-9)
+    out.append(CheckResult(
+        "residual_band", "|s| <= Ts xi_max once in the dead zone (xi = 0 in the one-step model)", "docs/equations.md#sall-implicit",
+        all(e.applies for e in evs) and reached, value=run["band"], bound=run["bound"], relation="<=",
+        detail=(f"Ts = {h:g} s: band Ts xi_max = {run['bound']:.6g}; the derived step iterated 20000 samples from s = 10 eps1 "
+                f"with |xi| <= xi_max, |d xi/dt| = L: largest |s| over the last half {run['band']:.6g}"),
+        required=False, origin="derived", origin_detail="the one-step form proved on the step; the derived step iterated",
+        assumed={"xi_max": xi_max, "L": L}, evidence=base))
+    out.append(CheckResult(
+        "finite_step_reaching", "k_r samples from s = 10 eps1 to the band |s| <= Ts xi_max (the derived step iterated)",
+        "docs/implicit.md", all(e.applies for e in evs) and reached, value=float(run["steps"]),
+        detail=(f"informational: k1_hat at its floor {run['k1']:.6g}, k3_hat = {run['k3']:.6g}, xi a triangle wave of slope "
+                f"L = {L:g} from xi = xi_max = {xi_max:g}, omega + xi = 0 at the start: |s| <= Ts xi_max from sample "
+                f"{run['steps']} on (a gap omega + xi != 0 closes at k3_hat/2 - L = {run['k3'] / 2 - L:.6g} per second "
+                "outside the dead zone, where |v| = 1)"),
+        required=False, origin="derived", origin_detail="the derived closed loop of the law's graph, iterated",
+        assumed={"xi_max": xi_max, "L": L}, evidence=base))
+    return out
