@@ -434,3 +434,47 @@ def test_afsta_implicit_mutants_lose_the_certificate(monkeypatch, mutant):
     monkeypatch.setattr(reaching_mod, "sta_inclusion", mutant(reaching_mod.sta_inclusion))
     c = _checks(_afsta_implicit())
     assert not c["one_step_reaching"].passed and not c["implicit_dead_zone_holds"].passed
+
+
+# --- FST-SMC with the implicit super-twisting core: the one-step form and its band, read off its graph -----------
+
+def _fst_implicit_facts(values=None):
+    """The derived switching terms of the implicit FST-SMC (its graph's Omega1, int Omega2, sigma2) and the checks on them
+    (laws/fomr/analysis.py), without the full closed-loop analysis of the MFNN law."""
+    import types
+
+    from smcgen.core.analysis import StepGraph
+    from smcgen.laws.fomr import analysis as fa
+    from smcgen.laws.fomr.fst_smc import FSTSMCRetuned
+
+    law = FSTSMCRetuned(1e-3, name="fomr_fst_implicit_probe", discretisation="implicit")
+    an = types.SimpleNamespace(law=law, derived={"implicit": fa._fst_implicit(StepGraph(law), law)})
+    v = law.resolve() if values is None else values
+    return fa, an, v
+
+
+def test_fst_implicit_one_step_form_and_band_are_derived():
+    """Per channel the graph's sw is the backward-Euler step of Eqs. (20)-(22) (1000 sampled states against a bisection
+    of the inclusion), with a dead zone read off the step; iterated with ds/dt = sw + g it stays within Ts g_max."""
+    fa, an, v = _fst_implicit_facts()
+    a = fa.ASSUMPTIONS.resolve("FST-SMC assumptions")
+    for i in range(2):
+        evs, facts = fa.implicit_fst_one_step(an, v, i)
+        assert all(e.applies for e in evs) and evs[0].points >= 1000
+        assert facts["inside"] > 100 and facts["outside"] > 100 and 0.5 < facts["zone"] <= 1.0
+        run = fa.implicit_fst_run(an, v, a, i)
+        assert run["steps"] < 20000 and run["band"] <= run["bound"] == pytest.approx(1e-3 * a[f"g_max_{i + 1}"])
+
+
+@pytest.mark.parametrize("mutant", [
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, 2.0 * d)),  # a doubled sign gain inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (ca.tanh(z / d),)),  # tanh in place of the projection
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (z / d,)),  # the projection removed
+    lambda orig: (lambda z, a, c, d: orig(1.5 * z, a, c, d)),  # a wrong one-step model
+], ids=["sign_gain", "tanh", "unclipped", "one_step_model"])
+def test_fst_implicit_mutants_lose_the_one_step_form(monkeypatch, mutant):
+    import smcgen.laws.blocks.super_twisting as st_mod
+
+    monkeypatch.setattr(st_mod, "sta_inclusion", mutant(st_mod.sta_inclusion))
+    fa, an, v = _fst_implicit_facts()
+    assert not any(fa.implicit_fst_one_step(an, v, i, points=300)[0][0].applies for i in range(2))

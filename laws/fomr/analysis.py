@@ -52,6 +52,10 @@ ASSUMPTIONS = ParamSet(
         Param("s0_1", 0.01, unit="rad", doc="initial sliding variable, channel 1 (for the Eq. 35 bound)", symbol="s(0)", eq="Eq. 35", conditions=(nonnegative(),), source=NFP),
         Param("s0_2", 0.05, unit="rad/s", doc="initial sliding variable, channel 2", symbol="s(0)", eq="Eq. 35", conditions=(nonnegative(),), source=NFP),
         Param("varsigma", 1.0, unit="-", doc="weights varsigma_i of the gain errors in V2", symbol="varsigma_i", eq="Eq. 49", conditions=(positive(),), source=NFP),
+        Param("g_max_1", 0.2, unit="rad/s", doc="bound on |Xi_1 (G_1 - G_hat_1)| (the implicit form's residual band Ts g_max_1)", symbol="g_max", eq="docs/implicit.md", conditions=(nonnegative(),), source=NFP),
+        Param("g_max_2", 0.2, unit="rad/s^2", doc="bound on |Xi_2 (G_2 - G_hat_2)|", symbol="g_max", eq="docs/implicit.md", conditions=(nonnegative(),), source=NFP),
+        Param("g_rate_1", 0.2, unit="rad/s^2", doc="bound on |d/dt Xi_1 (G_1 - G_hat_1)| (the implicit form's dead zone)", symbol="g_rate", eq="docs/implicit.md", conditions=(nonnegative(),), source=NFP),
+        Param("g_rate_2", 0.2, unit="rad/s^3", doc="bound on |d/dt Xi_2 (G_2 - G_hat_2)|", symbol="g_rate", eq="docs/implicit.md", conditions=(nonnegative(),), source=NFP),
     ]
 )
 BASE_ASSUMPTIONS = ParamSet(
@@ -293,6 +297,7 @@ class FSTSMCAnalysis(Analysis):
         d.update({"ev25": ev25, "ev_forms": ev, "ev_s2": ev_s2, "ev_J": ev_J, "J": J, "Pm": Pm, "Qm": Qm, "resid29": resid29,
                   "Q30": Q30, "entry11": entry, "sigma1_bound": bound, "symbols": (s1, s2, P, Q), "detPm": sp.simplify(Pm.det()),
                   "ev_floor": [self._floor_evidence(g, i) for i in range(2)], "ev_learn": self._learning_evidence(g)})
+        d["implicit"] = _fst_implicit(g, law) if law.options.get("discretisation") == "implicit" else None
         return d
 
     def _floor_evidence(self, g: StepGraph, i: int) -> Evidence:
@@ -430,6 +435,8 @@ class FSTSMCAnalysis(Analysis):
                                    detail=(f"||r||^2 = {r2:.6g}: the law's rule outputs at e = 0 (its step iterated 300 samples "
                                            f"with learning off), Ts = {Ts:g} s"), required=False, origin="derived",
                                    origin_detail="law graph (the learning law and the rule outputs r)", evidence=[d["ev_learn"]]))
+        if d.get("implicit") is not None:
+            out += implicit_fst_conditions(self, values, a)
         return out
 
     def sampled(self, values, assumptions=None):
@@ -575,3 +582,206 @@ class TSMCAnalysis(Analysis):
 
         return [Bound(f"l_{i + 1} = ds{i + 1}/dt + K1 s + K2 tanh(s/phi_b)", a[f"d_max_{i + 1}"], "rad/s" if i == 0 else "rad/s^2",
                       lumped(i), used_by=f"reaching_channel{i + 1} (d_max_{i + 1})") for i in range(2)]
+
+
+# --- FST-SMC with the implicit super-twisting core (docs/implicit.md) -----------------------------------------------
+#
+# Per channel the derived ds/dt is sw + Xi (G - G_hat) (Eq. 25) with sw = -sigma1 Omega1 - sigma2 int Omega2 read off
+# the graph.  With the one-step model s_(k+1) = s_k + Ts sw (G = G_hat) and I_k = I_(k-1) + Ts Omega2, the backward-Euler
+# step of Eqs. (20)-(22) with the square-root term and the sign at k+1, the fractional powers and the gains at k, is
+#
+#     s+ + Ts sigma1 zeta1 sig(s+)^(1/2) + Ts^2 sigma2 (zeta1^2/2) Sgn(s+)  contains
+#     z = s_k + Ts (-sigma2 I_(k-1) - sigma1 zeta2 sig(s_k)^alpha - Ts sigma2 rest(s_k)),
+#     rest = (0.5 + alpha) zeta1 zeta2 sig(s)^(alpha - 0.5) + alpha zeta2^2 sig(s)^(2 alpha - 1)
+#
+# checked at sampled states against a bisection of the inclusion (independent of the graph).  In the dead zone
+# |z| <= d = Ts^2 sigma2 zeta1^2/2 the model's s_(k+1) is 0 (deadbeat): the plant leaves s_(k+1) = Ts g_k,
+# g = Xi (G - G_hat), -sigma2 I_k = -s_k/Ts - f_k (f = -sigma1 zeta2 sig(s)^alpha), and the next
+# z = Ts (g_k - g_(k-1)) + Ts (f_(k+1) - f_k) - Ts^2 sigma2 rest(s_(k+1)) (+ the change of sigma2 over one sample),
+# |f_(k+1) - f_k| <= sigma1 zeta2 2^(1-alpha) (Ts^2 g_rate)^alpha + mu1 Ts zeta2 (Ts g_max)^alpha (Hoelder, 0 < alpha <= 1;
+# sigma1 at its floor: |s| <= Ts g_max < omega1 there): the dead zone holds while
+# g_rate + sigma1 zeta2 2^(1-alpha) (Ts^2 g_rate)^alpha / Ts + mu1 zeta2 (Ts g_max)^alpha + sigma2 rest(Ts g_max)
+# + Q mu1 g_max / sigma2 < sigma2 zeta1^2 / 2.
+
+IMPLICIT_POINTS = 1000
+
+
+def _fst_implicit(g: StepGraph, law) -> list[dict]:
+    """Per channel: the graph's switching term sw and the integral I_k as functions of (s_k, I_(k-1), sigma1)."""
+    out = []
+    s = g.tag_symbol("s")
+    sg1 = g.tag_symbol("sigma1")
+    keep = ["s", "sigma1"]
+    om1, I2, sig2 = g.sympy("Omega1", keep=keep), g.sympy("I_Omega2", keep=keep), g.sympy("sigma2", keep=["sigma1"])
+    for i in range(2):
+        I_prev = g.slot_symbols[f"int_Omega2_{i + 1}"]
+        I_prev = I_prev[0] if isinstance(I_prev, list) else I_prev
+        sw = sp.expand(-sg1[i] * om1[i] - sig2[i] * I2[i])
+        args = (s[i], I_prev, sg1[i])
+        params = {g.sym(n) for n in law.params.names}
+        stray = sorted(x.name for x in (sw.free_symbols | I2[i].free_symbols) - set(args) - params)
+        out.append({"sw": sw, "I": I2[i], "sigma2": sig2[i], "args": args, "stray": stray})
+    return out
+
+
+def _inclusion(c: float, d: float, z: float) -> float:
+    """The s with ``z in s + c sig(s)^(1/2) + d Sgn(s)`` (c, d > 0), by bisection of that monotone map."""
+    if -d <= z <= d:
+        return 0.0
+    lo, hi = (0.0, abs(z)) if z > 0 else (-abs(z), 0.0)
+    for _ in range(400):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if mid + c * math.copysign(math.sqrt(abs(mid)), mid) + d * math.copysign(1.0, mid) < z:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _sg(x: float, a: float) -> float:
+    return math.copysign(abs(x) ** a, x) if x != 0.0 else 0.0
+
+
+def _fst_functions(ch: dict, values: dict):
+    sub = {x: values[x.name] for x in (ch["sw"].free_symbols | ch["I"].free_symbols | ch["sigma2"].free_symbols) if x.name in values}
+    return (sp.lambdify(ch["args"], ch["sw"].subs(sub), "math"), sp.lambdify(ch["args"], ch["I"].subs(sub), "math"),
+            sp.lambdify([ch["args"][2]], ch["sigma2"].subs(sub), "math"))
+
+
+def implicit_fst_one_step(an, values: dict, i: int, points: int = IMPLICIT_POINTS, seed: int = 4) -> tuple[list, dict]:
+    """Evidence that channel ``i``'s switching term is the backward-Euler step (module comment above), and its dead zone."""
+    ch = an.derived["implicit"][i]
+    if ch["stray"]:
+        ev = Evidence(f"sw_{i + 1} is a function of (s, I, sigma1)", False, "symbolic", differs=f"free symbols {', '.join(ch['stray'])}")
+        return [ev, ev], {"zone": math.nan, "inside": 0, "outside": 0}
+    f_sw, f_I, f_s2 = _fst_functions(ch, values)
+    h = an.law.Ts
+    z1, z2, al = float(values["zeta1"]), float(values["zeta2"]), float(values["alpha"])
+    floor = values[f"sigma_min_{i + 1}"] - values[f"mu1_{i + 1}"] * h
+    rng = np.random.default_rng(seed + i)
+    worst, worst_out, zone, n_in, n_out = 0.0, 0.0, 0.0, 0, 0
+    for j in range(points):
+        sg1 = floor * (1.0 + rng.exponential(0.5))
+        sg2 = float(f_s2(sg1))
+        if j % 3 == 0:
+            s, Ip = rng.normal() * 10.0 ** rng.uniform(-12, -7), rng.normal() * 10.0 ** rng.uniform(-8, -3)
+        else:
+            s, Ip = rng.normal() * 10.0 ** rng.uniform(-8, 0), rng.normal() * 10.0 ** rng.uniform(-4, 1)
+        sw, Ik = float(f_sw(s, Ip, sg1)), float(f_I(s, Ip, sg1))
+        rest = (0.5 + al) * z1 * z2 * _sg(s, al - 0.5) + al * z2 * z2 * _sg(s, 2.0 * al - 1.0)
+        fk = -sg1 * z2 * _sg(s, al)
+        c, dz = h * sg1 * z1, h * h * sg2 * 0.5 * z1 * z1
+        z = s + h * (-sg2 * Ip + fk - h * sg2 * rest)
+        ref = _inclusion(c, dz, z)
+        s1 = s + h * sw
+        scale = max(abs(s), h * sg2 * abs(Ip), h * abs(fk), h * h * sg2 * abs(rest), dz)
+        v = ((Ik - Ip) / h - rest) / (0.5 * z1 * z1)
+        vs = 1.0 + abs(rest) / (0.5 * z1 * z1) + abs(Ip) / h  # rounding of (I_k - I_(k-1)) / Ts
+        bad_v = abs(v - min(max(z / dz, -1.0), 1.0)) > 1e-9 * vs
+        worst = max(worst, abs(s1 - ref) / scale, 1.0 if bad_v else 0.0)
+        if abs(s1) <= 1e-12 * scale:
+            zone = max(zone, abs(z) / dz)
+        if abs(z) <= dz:
+            n_in += 1
+        else:
+            n_out += 1
+            rhs = -sg1 * (z1 * _sg(ref, 0.5) + z2 * _sg(s, al)) - sg2 * (Ip + h * (0.5 * z1 * z1 * math.copysign(1.0, z) + rest))
+            mag = sg1 * (z1 * abs(ref) ** 0.5 + z2 * abs(s) ** al) + sg2 * (abs(Ip) + h * (z1 * z1 + abs(rest))) + abs(s) / h
+            worst_out = max(worst_out, abs(sw - rhs) / mag)
+    tol = 1e-11
+    ok = worst <= tol and n_in > 0 and n_out > 0
+    ev = Evidence(f"channel {i + 1}: s_k + Ts sw solves s+ + Ts sigma1 zeta1 sig(s+)^(1/2) + Ts^2 sigma2 (zeta1^2/2) Sgn(s+) contains "
+                  "z (the backward-Euler step of Eqs. 20-22), I_k = I_(k-1) + Ts ((zeta1^2/2) clip(z/d) + rest)", ok, "sampled",
+                  points=points, max_deviation=worst,
+                  differs="" if ok else f"largest residual {worst:.3g} against the bisection of the inclusion")
+    ev_out = Evidence(f"channel {i + 1}: outside the dead zone sw is Eqs. (20)-(22) with sig(s)^(1/2) and sign(s) at k+1",
+                      worst_out <= tol and n_out > 0, "sampled", points=n_out, max_deviation=worst_out,
+                      differs="" if worst_out <= tol else f"largest deviation {worst_out:.3g} from Eqs. (20)-(22) at k+1")
+    return [ev, ev_out], {"zone": zone, "inside": n_in, "outside": n_out}
+
+
+def implicit_fst_run(an, values: dict, a: dict, i: int, steps: int = 20000) -> dict:
+    """Channel ``i``'s derived step iterated with ds/dt = sw + g, |g| <= g_max, |dg/dt| = g_rate (a triangle wave from
+    g = g_max), sigma1 at its floor, from s = s0_i with -sigma2 I + g = 0: samples to the band Ts g_max."""
+    f_sw, f_I, f_s2 = _fst_functions(an.derived["implicit"][i], values)
+    h = an.law.Ts
+    sg1 = values[f"sigma_min_{i + 1}"] - values[f"mu1_{i + 1}"] * h
+    gm, rate = a[f"g_max_{i + 1}"], a[f"g_rate_{i + 1}"]
+    band = h * gm
+    s, gk, slope = a[f"s0_{i + 1}"], gm, -rate
+    Ip = gk / float(f_s2(sg1))
+    last_out, tail = -1, 0.0
+    for k in range(steps):
+        sw, Ik = f_sw(s, Ip, sg1), f_I(s, Ip, sg1)
+        s, Ip = s + h * (sw + gk), Ik
+        if not math.isfinite(s):
+            return {"steps": math.inf, "band": math.inf, "bound": band, "sigma1": sg1}
+        if abs(s) > band * (1.0 + 1e-9):
+            last_out = k
+        if k >= steps // 2:
+            tail = max(tail, abs(s))
+        gk += h * slope
+        if abs(gk) >= gm:
+            gk, slope = math.copysign(gm, gk), -slope
+    return {"steps": last_out + 2 if last_out < steps - 1 else math.inf, "band": tail, "bound": band, "sigma1": sg1}
+
+
+def implicit_fst_conditions(an, values: dict, a: dict) -> list[CheckResult]:
+    """The derived conditions of FST-SMC with the implicit super-twisting core (module comment above), per channel."""
+    d = an.derived
+    h = an.law.Ts
+    loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["ev25"]]
+    z1, z2, al, Q = values["zeta1"], values["zeta2"], values["alpha"], values["Q"]
+    out = []
+    for i in range(2):
+        evs, facts = implicit_fst_one_step(an, values, i)
+        base = loop_ev + evs
+        ok = all(e.applies for e in base)
+        sg1 = values[f"sigma_min_{i + 1}"] - values[f"mu1_{i + 1}"] * h
+        sg2 = values["P"] + Q * Q + sg1 * Q
+        dz = h * h * sg2 * 0.5 * z1 * z1
+        out.append(CheckResult(
+            f"one_step_reaching_channel{i + 1}", f"s{i + 1}_(k+1) = 0 of the one-step model wherever |z| <= Ts^2 sigma2 zeta1^2/2 "
+            "(dead zone read off the step)", "docs/equations.md#sall-implicit", ok and facts["zone"] <= 1.0 + 1e-9,
+            value=facts["zone"], bound=1.0, relation="<=",
+            detail=(f"largest |z| / (Ts^2 sigma2 zeta1^2/2) the step maps to s_(k+1) = 0 at the sampled points: {facts['zone']:.6g} "
+                    f"({facts['inside']} in the dead zone, {facts['outside']} outside); {dz:.6g} at the sigma1 floor {sg1:.6g}"),
+            required=False, origin="derived", origin_detail="the derived switching term of the law's graph at sampled states",
+            evidence=base))
+        gm, rate = a[f"g_max_{i + 1}"], a[f"g_rate_{i + 1}"]
+        y = h * gm
+        rest = (0.5 + al) * z1 * z2 * y ** (al - 0.5) + al * z2 * z2 * y ** (2 * al - 1)
+        mu1 = values[f"mu1_{i + 1}"]
+        push = (rate + sg1 * z2 * 2.0 ** (1.0 - al) * (h * h * rate) ** al / h + mu1 * z2 * y ** al + sg2 * rest
+                + Q * mu1 * gm / sg2)
+        below = y < values[f"omega1_{i + 1}"] and 0.5 <= al <= 1.0
+        out.append(CheckResult(
+            f"implicit_dead_zone_holds_channel{i + 1}", "g_rate + sigma1 zeta2 2^(1-alpha) (Ts^2 g_rate)^alpha / Ts + mu1 zeta2 "
+            f"(Ts g_max)^alpha + sigma2 rest(Ts g_max) + Q mu1 g_max / sigma2 < sigma2 zeta1^2 / 2 and Ts g_max < omega1, "
+            f"channel {i + 1} (the sampled loop stays in the dead zone)",
+            "docs/implicit.md", ok and below and push < sg2 * 0.5 * z1 * z1, value=push, bound=sg2 * 0.5 * z1 * z1,
+            detail=(f"in the dead zone s_(k+1) = Ts g_k and the next |z| <= Ts^2 ({push:.6g}) with sigma1 at its floor {sg1:.6g}, "
+                    f"sigma2 = {sg2:.6g} (Eq. 30); g_max = {gm:g}, g_rate = {rate:g} (assumed); Ts g_max = {y:.6g} "
+                    f"{'<' if y < values[f'omega1_{i + 1}'] else '>='} omega1 = {values[f'omega1_{i + 1}']:g}"),
+            origin="derived", origin_detail="the one-step form proved on the derived switching term; assumptions g_max, g_rate",
+            assumed={f"g_max_{i + 1}": gm, f"g_rate_{i + 1}": rate}, checked_along=TRAJECTORY,
+            evidence=base + [d["ev_s2"], d["ev_floor"][i]]))
+        run = implicit_fst_run(an, values, a, i)
+        reached = math.isfinite(run["steps"]) and run["band"] <= run["bound"] * (1 + 1e-9)
+        out.append(CheckResult(
+            f"residual_band_channel{i + 1}", f"|s{i + 1}| <= Ts g_max once in the dead zone (G = G_hat in the one-step model)",
+            "docs/equations.md#sall-implicit", ok and reached, value=run["band"], bound=run["bound"], relation="<=",
+            detail=(f"Ts = {h:g} s: band Ts g_max = {run['bound']:.6g}; the derived step iterated 20000 samples from s = s0 with "
+                    f"|g| <= g_max, |dg/dt| = g_rate: largest |s| over the last half {run['band']:.6g}"),
+            required=False, origin="derived", origin_detail="the one-step form proved on the step; the derived step iterated",
+            assumed={f"g_max_{i + 1}": gm, f"g_rate_{i + 1}": rate}, evidence=base))
+        out.append(CheckResult(
+            f"finite_step_reaching_channel{i + 1}", f"k_r samples from s = s0_{i + 1} to the band |s| <= Ts g_max (the derived step "
+            "iterated)", "docs/implicit.md", ok and reached, value=float(run["steps"]),
+            detail=(f"informational: sigma1 at its floor {run['sigma1']:.6g}, g a triangle wave of slope g_rate from g = g_max, "
+                    f"-sigma2 I + g = 0 at the start: |s| <= Ts g_max from sample {run['steps']} on"),
+            required=False, origin="derived", origin_detail="the derived switching term of the law's graph, iterated",
+            assumed={f"s0_{i + 1}": a[f"s0_{i + 1}"], f"g_max_{i + 1}": gm, f"g_rate_{i + 1}": rate}, evidence=base))
+    return out
