@@ -412,6 +412,9 @@ def test_afsta_implicit_certificate_is_derived():
     assert c["residual_band"].value <= 1e-4 * law.assumptions.defaults()["xi_max"]
     ev = c["one_step_reaching"].evidence
     assert any(e.how == "sampled" and e.points >= 1000 and e.applies for e in ev)
+    k3_half = c["implicit_dead_zone_holds"].bound  # a disturbance rate above k3_hat/2 breaks the dead zone
+    worse = {x.name: x for x in law.conditions(law.resolve(), {"L": 1.5 * k3_half})}
+    assert not worse["implicit_dead_zone_holds"].passed and worse["one_step_reaching"].passed
 
 
 def test_afsta_explicit_has_no_implicit_conditions():
@@ -464,6 +467,12 @@ def test_fst_implicit_one_step_form_and_band_are_derived():
         assert facts["inside"] > 100 and facts["outside"] > 100 and 0.5 < facts["zone"] <= 1.0
         run = fa.implicit_fst_run(an, v, a, i)
         assert run["steps"] < 20000 and run["band"] <= run["bound"] == pytest.approx(1e-3 * a[f"g_max_{i + 1}"])
+        sg2 = v["P"] + v["Q"] ** 2 + (v[f"sigma_min_{i + 1}"] - 1e-3 * v[f"mu1_{i + 1}"]) * v["Q"]
+        push, below = fa.fst_dead_zone_push(v, a, i, 1e-3)
+        assert below and push < sg2 * v["zeta1"] ** 2 / 2  # the dead zone holds at the assumed bounds
+        push, _ = fa.fst_dead_zone_push(v, {**a, f"g_rate_{i + 1}": 1.0}, i, 1e-3)
+        assert push > sg2 * v["zeta1"] ** 2 / 2  # and not at a disturbance rate above sigma2 zeta1^2 / 2
+        assert not fa.fst_dead_zone_push(v, {**a, f"g_max_{i + 1}": 10.0}, i, 1e-3)[1]  # Ts g_max above omega1
 
 
 @pytest.mark.parametrize("mutant", [

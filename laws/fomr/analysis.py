@@ -728,12 +728,26 @@ def implicit_fst_run(an, values: dict, a: dict, i: int, steps: int = 20000) -> d
     return {"steps": last_out + 2 if last_out < steps - 1 else math.inf, "band": tail, "bound": band, "sigma1": sg1}
 
 
+def fst_dead_zone_push(values: dict, a: dict, i: int, Ts: float) -> tuple[float, bool]:
+    """``|z| / Ts^2`` bound of channel ``i`` in the dead zone (module comment above) and whether ``Ts g_max < omega1``
+    with ``0.5 <= alpha <= 1`` (sigma1 at its floor there, the Hoelder bound valid)."""
+    z1, z2, al, Q = values["zeta1"], values["zeta2"], values["alpha"], values["Q"]
+    mu1 = values[f"mu1_{i + 1}"]
+    sg1 = values[f"sigma_min_{i + 1}"] - mu1 * Ts
+    sg2 = values["P"] + Q * Q + sg1 * Q
+    gm, rate = a[f"g_max_{i + 1}"], a[f"g_rate_{i + 1}"]
+    y = Ts * gm
+    rest = (0.5 + al) * z1 * z2 * y ** (al - 0.5) + al * z2 * z2 * y ** (2 * al - 1)
+    push = rate + sg1 * z2 * 2.0 ** (1.0 - al) * (Ts * Ts * rate) ** al / Ts + mu1 * z2 * y ** al + sg2 * rest + Q * mu1 * gm / sg2
+    return push, bool(y < values[f"omega1_{i + 1}"] and 0.5 <= al <= 1.0)
+
+
 def implicit_fst_conditions(an, values: dict, a: dict) -> list[CheckResult]:
     """The derived conditions of FST-SMC with the implicit super-twisting core (module comment above), per channel."""
     d = an.derived
     h = an.law.Ts
     loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["ev25"]]
-    z1, z2, al, Q = values["zeta1"], values["zeta2"], values["alpha"], values["Q"]
+    z1, Q = values["zeta1"], values["Q"]
     out = []
     for i in range(2):
         evs, facts = implicit_fst_one_step(an, values, i)
@@ -752,11 +766,7 @@ def implicit_fst_conditions(an, values: dict, a: dict) -> list[CheckResult]:
             evidence=base))
         gm, rate = a[f"g_max_{i + 1}"], a[f"g_rate_{i + 1}"]
         y = h * gm
-        rest = (0.5 + al) * z1 * z2 * y ** (al - 0.5) + al * z2 * z2 * y ** (2 * al - 1)
-        mu1 = values[f"mu1_{i + 1}"]
-        push = (rate + sg1 * z2 * 2.0 ** (1.0 - al) * (h * h * rate) ** al / h + mu1 * z2 * y ** al + sg2 * rest
-                + Q * mu1 * gm / sg2)
-        below = y < values[f"omega1_{i + 1}"] and 0.5 <= al <= 1.0
+        push, below = fst_dead_zone_push(values, a, i, h)
         out.append(CheckResult(
             f"implicit_dead_zone_holds_channel{i + 1}", "g_rate + sigma1 zeta2 2^(1-alpha) (Ts^2 g_rate)^alpha / Ts + mu1 zeta2 "
             f"(Ts g_max)^alpha + sigma2 rest(Ts g_max) + Q mu1 g_max / sigma2 < sigma2 zeta1^2 / 2 and Ts g_max < omega1, "
