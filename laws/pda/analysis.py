@@ -47,6 +47,7 @@ from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
 from smcgen.core.translate import rewrite, to_sympy
 from smcgen.laws.blocks.gl import gl_evidence
 from smcgen.laws.blocks.tde import tde_terms
+from smcgen.laws.pda.implicit_analysis import solve_inclusion
 from smcgen.models.pda import PDA
 
 __all__ = ["plant_facts", "relative_degree_check", "tde_condition", "gain_evidence", "FRACTIONAL", "fontsm_model",
@@ -749,8 +750,6 @@ def implicit_one_step(an, values: dict, points: int = IMPLICIT_POINTS, seed: int
     Returns ``([ev_form, ev_outside, ev_xi], facts)`` with facts ``zone`` (largest ``|z| / (Ts^2 k3_hat/2)`` mapped to ``s_(k+1) = 0``),
     ``inside`` / ``outside`` (points in each branch).
     """
-    from smcgen.laws.pda.implicit_analysis import solve_inclusion
-
     imp = an.derived["implicit"]
     h = an.law.Ts
     k2, p = float(values["k2"]), float(values["p"])
