@@ -412,6 +412,8 @@ def test_afsta_implicit_certificate_is_derived():
     assert c["residual_band"].value <= 1e-4 * law.assumptions.defaults()["xi_max"]
     ev = c["one_step_reaching"].evidence
     assert any(e.how == "sampled" and e.points >= 1000 and e.applies for e in ev)
+    xi_bounds = [b for b in law.analysis().bounds(law.resolve()) if "implicit_dead_zone_holds" in b.used_by]
+    assert [b.value for b in xi_bounds] == [law.assumptions.defaults()["xi_max"]]  # measured along the runs
     k3_half = c["implicit_dead_zone_holds"].bound  # a disturbance rate above k3_hat/2 breaks the dead zone
     worse = {x.name: x for x in law.conditions(law.resolve(), {"L": 1.5 * k3_half})}
     assert not worse["implicit_dead_zone_holds"].passed and worse["one_step_reaching"].passed
@@ -422,6 +424,7 @@ def test_afsta_explicit_has_no_implicit_conditions():
 
     law = AFSTAFONTSM(1e-4, name="pda_afsta_explicit_probe")
     assert not set(AFSTA_IMPLICIT) & set(_checks(law))
+    assert not [b for b in law.analysis().bounds(law.resolve()) if "implicit" in b.used_by]
 
 
 @pytest.mark.parametrize("mutant", [

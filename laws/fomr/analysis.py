@@ -478,8 +478,18 @@ class FSTSMCAnalysis(Analysis):
                 return Xi[:, i] * (G[:, i] - Gh[:, i])
             return m
 
-        return [Bound(f"Xi_{i + 1} (G_{i + 1} - G_hat_{i + 1})", 0.0, "rad/s" if i == 0 else "rad/s^2", gt(i),
-                      used_by=f"eq29 / eq31 (Theorem 1: G = G_hat), channel {i + 1}") for i in range(2)] if law.plant.nd else []
+        out = [Bound(f"Xi_{i + 1} (G_{i + 1} - G_hat_{i + 1})", 0.0, "rad/s" if i == 0 else "rad/s^2", gt(i),
+                     used_by=f"eq29 / eq31 (Theorem 1: G = G_hat), channel {i + 1}") for i in range(2)] if law.plant.nd else []
+        if out and self.derived.get("implicit") is not None:  # the implicit form's dead zone and band (g_max_i)
+            a = ASSUMPTIONS.resolve("FST-SMC assumptions", assumptions)
+            out += [Bound(f"Xi_{i + 1} (G_{i + 1} - G_hat_{i + 1}) (implicit dead zone)", a[f"g_max_{i + 1}"],
+                          "rad/s" if i == 0 else "rad/s^2", gt(i),
+                          used_by=f"implicit_dead_zone_holds_channel{i + 1}, residual_band_channel{i + 1} (g_max_{i + 1})")
+                    for i in range(2)]
+            out += [Bound(f"d/dt Xi_{i + 1} (G_{i + 1} - G_hat_{i + 1})", a[f"g_rate_{i + 1}"], "rad/s^2" if i == 0 else "rad/s^3",
+                          (lambda m: lambda run, lw, v: np.diff(m(run, lw, v)) / lw.Ts)(gt(i)),
+                          used_by=f"implicit_dead_zone_holds_channel{i + 1} (g_rate_{i + 1})") for i in range(2)]
+        return out
 
 
 # --- TSMC / DTSMC ------------------------------------------------------------------------------------------------

@@ -692,7 +692,8 @@ class AFSTAAnalysis(FONTSMAnalysis):
         return super().bounds(values, assumptions) + [
             Bound("d xi/dt (TDE error rate)", a["L"], "mm/s^3", dxi, used_by="Q_min_eig_ge_2eps (L)"),
             Bound("omega + xi while |s| > eps1", a["omega_bar_max"], "mm/s^2", wbar, used_by="reaching_step1 (omega_bar_max)"),
-        ]
+        ] + ([Bound("xi (TDE error)", a["xi_max"], "mm/s^2", lambda run, law, v: tde_error(run, Mbar),
+                    used_by="implicit_dead_zone_holds, residual_band (xi_max)")] if self.derived.get("implicit") is not None else [])
 
 
 def fixed_time_bound(values: dict, a: dict, corrected: bool = False) -> dict:
