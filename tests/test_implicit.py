@@ -386,3 +386,107 @@ def test_proposed_implicit_without_the_projection_loses_its_certificate(monkeypa
     monkeypatch.setattr(switching_mod, "implicit_sign", mutant)
     c = _checks(_proposed_implicit())
     assert not c["negative_definite"].passed and not c["discrete_boundary_layer"].passed
+
+
+# --- AFSTA-FONTSM with the implicit FSTA step: its certificate is derived from its graph -------------------------
+
+def _afsta_implicit():
+    from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+
+    return AFSTAFONTSM(1e-4, name="pda_afsta_implicit_probe", discretisation="implicit")
+
+
+AFSTA_IMPLICIT = ("one_step_reaching", "implicit_dead_zone_holds", "residual_band", "finite_step_reaching")
+
+
+def test_afsta_implicit_certificate_is_derived():
+    """The derived ds/dt is the backward-Euler FSTA step (1000 sampled states against a bisection of the inclusion),
+    Eq. (8) at (s_(k+1), omega_(k+1)) outside the dead zone, which the step maps onto s = 0; iterated with the plant
+    ds/dt = R + xi it reaches the band Ts xi_max and stays there."""
+    law = _afsta_implicit()
+    c = _checks(law)
+    for n in AFSTA_IMPLICIT:
+        assert c[n].passed and c[n].origin == "derived", n
+    assert c["implicit_dead_zone_holds"].required and not c["residual_band"].required
+    assert 0.5 < c["one_step_reaching"].value <= 1.0  # the dead zone is read off the step, not assumed
+    assert c["residual_band"].value <= 1e-4 * law.assumptions.defaults()["xi_max"]
+    ev = c["one_step_reaching"].evidence
+    assert any(e.how == "sampled" and e.points >= 1000 and e.applies for e in ev)
+    xi_bounds = [b for b in law.analysis().bounds(law.resolve()) if "implicit_dead_zone_holds" in b.used_by]
+    assert [b.value for b in xi_bounds] == [law.assumptions.defaults()["xi_max"]]  # measured along the runs
+    k3_half = c["implicit_dead_zone_holds"].bound  # a disturbance rate above k3_hat/2 breaks the dead zone
+    worse = {x.name: x for x in law.conditions(law.resolve(), {"L": 1.5 * k3_half})}
+    assert not worse["implicit_dead_zone_holds"].passed and worse["one_step_reaching"].passed
+
+
+def test_afsta_explicit_has_no_implicit_conditions():
+    from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
+
+    law = AFSTAFONTSM(1e-4, name="pda_afsta_explicit_probe")
+    assert not set(AFSTA_IMPLICIT) & set(_checks(law))
+    assert not [b for b in law.analysis().bounds(law.resolve()) if "implicit" in b.used_by]
+
+
+@pytest.mark.parametrize("mutant", [
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, 2.0 * d)),  # a doubled sign gain inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, 1.5 * c, d)),  # a scaled k1_hat inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (ca.tanh(z / d),)),  # tanh in place of the projection
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (z / d,)),  # the projection removed
+    lambda orig: (lambda z, a, c, d: orig(z, 2.0 * a, c, d)),  # a wrong one-step model
+], ids=["sign_gain", "k1_gain", "tanh", "unclipped", "one_step_model"])
+def test_afsta_implicit_mutants_lose_the_certificate(monkeypatch, mutant):
+    import smcgen.laws.blocks.reaching as reaching_mod
+
+    monkeypatch.setattr(reaching_mod, "sta_inclusion", mutant(reaching_mod.sta_inclusion))
+    c = _checks(_afsta_implicit())
+    assert not c["one_step_reaching"].passed and not c["implicit_dead_zone_holds"].passed
+
+
+# --- FST-SMC with the implicit super-twisting core: the one-step form and its band, read off its graph -----------
+
+def _fst_implicit_facts(values=None):
+    """The derived switching terms of the implicit FST-SMC (its graph's Omega1, int Omega2, sigma2) and the checks on them
+    (laws/fomr/analysis.py), without the full closed-loop analysis of the MFNN law."""
+    import types
+
+    from smcgen.core.analysis import StepGraph
+    from smcgen.laws.fomr import analysis as fa
+    from smcgen.laws.fomr.fst_smc import FSTSMCRetuned
+
+    law = FSTSMCRetuned(1e-3, name="fomr_fst_implicit_probe", discretisation="implicit")
+    an = types.SimpleNamespace(law=law, derived={"implicit": fa._fst_implicit(StepGraph(law), law)})
+    v = law.resolve() if values is None else values
+    return fa, an, v
+
+
+def test_fst_implicit_one_step_form_and_band_are_derived():
+    """Per channel the graph's sw is the backward-Euler step of Eqs. (20)-(22) (1000 sampled states against a bisection
+    of the inclusion), with a dead zone read off the step; iterated with ds/dt = sw + g it stays within Ts g_max."""
+    fa, an, v = _fst_implicit_facts()
+    a = fa.ASSUMPTIONS.resolve("FST-SMC assumptions")
+    for i in range(2):
+        evs, facts = fa.implicit_fst_one_step(an, v, i)
+        assert all(e.applies for e in evs) and evs[0].points >= 1000
+        assert facts["inside"] > 100 and facts["outside"] > 100 and 0.5 < facts["zone"] <= 1.0
+        run = fa.implicit_fst_run(an, v, a, i)
+        assert run["steps"] < 20000 and run["band"] <= run["bound"] == pytest.approx(1e-3 * a[f"g_max_{i + 1}"])
+        sg2 = v["P"] + v["Q"] ** 2 + (v[f"sigma_min_{i + 1}"] - 1e-3 * v[f"mu1_{i + 1}"]) * v["Q"]
+        push, below = fa.fst_dead_zone_push(v, a, i, 1e-3)
+        assert below and push < sg2 * v["zeta1"] ** 2 / 2  # the dead zone holds at the assumed bounds
+        push, _ = fa.fst_dead_zone_push(v, {**a, f"g_rate_{i + 1}": 1.0}, i, 1e-3)
+        assert push > sg2 * v["zeta1"] ** 2 / 2  # and not at a disturbance rate above sigma2 zeta1^2 / 2
+        assert not fa.fst_dead_zone_push(v, {**a, f"g_max_{i + 1}": 10.0}, i, 1e-3)[1]  # Ts g_max above omega1
+
+
+@pytest.mark.parametrize("mutant", [
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, 2.0 * d)),  # a doubled sign gain inside the implicit step
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (ca.tanh(z / d),)),  # tanh in place of the projection
+    lambda orig: (lambda z, a, c, d: orig(z, a, c, d)[:2] + (z / d,)),  # the projection removed
+    lambda orig: (lambda z, a, c, d: orig(1.5 * z, a, c, d)),  # a wrong one-step model
+], ids=["sign_gain", "tanh", "unclipped", "one_step_model"])
+def test_fst_implicit_mutants_lose_the_one_step_form(monkeypatch, mutant):
+    import smcgen.laws.blocks.super_twisting as st_mod
+
+    monkeypatch.setattr(st_mod, "sta_inclusion", mutant(st_mod.sta_inclusion))
+    fa, an, v = _fst_implicit_facts()
+    assert not any(fa.implicit_fst_one_step(an, v, i, points=300)[0][0].applies for i in range(2))
