@@ -40,7 +40,7 @@ import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph, combine,
                                   expr_text, numeric, prove_form, reaching, sampled_property,
-                                  sampled_twisting_law)
+                                  SampledLaw, sampled_twisting_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -303,6 +303,63 @@ class FONTSMAnalysis(Analysis):
         facts = self.facts()
         return [relative_degree_check(facts), self.loop_check(), tde_condition(values, facts)]
 
+    # the sampled law of the baselines (docs/equations.md#sall-sampled-law) ------------------------------------
+    SAMPLED_S0 = 1.0  # mm/s: where the iterated map starts (far above the Ts^2 band)
+
+    def gain_range(self, values) -> dict:
+        """``{adaptive gain tag: (low, high)}`` over which the sampled map is taken (none: fixed gains)."""
+        return {}
+
+    def gain_laws(self) -> dict:
+        """``{tag: SymPy expression in the other gains}`` for the gains the law computes from an adaptive one."""
+        return {}
+
+    def sampled(self, values, assumptions=None):
+        """The sampled super-twisting map of ``(s, z = omega + xi)`` of a baseline (docs/equations.md#sall-sampled-law).
+
+        ``ds/dt`` and ``domega/dt`` are the derived closed loop; the map is taken with each adaptive gain at
+        both ends of its range (:meth:`gain_range`), the larger band and the smaller ``Ts_max`` reported;
+        ``xi`` constant over the sample (``|d xi/dt| = 0``: the baselines state no bound of it).  Empty
+        when the law has no super-twisting state (the printed variants).
+        """
+        d = self.derived
+        w = d.get("omega_expr")
+        if w is None or d["wdot"] is None or not w.is_Symbol:
+            return []
+        S = d["S"]
+        z = sp.Symbol("z_omega", real=True)
+        sd0 = sp.expand(d["sdot"].subs(w, z - S["xi"]))
+        rng = self.gain_range(values)
+        laws = self.gain_laws()
+        names = sorted(rng)
+        ends = [dict(zip(names, c)) for c in ([[rng[n][0] for n in names], [rng[n][1] for n in names]] if names else [[]])]
+        span = ", ".join(f"{n} in [{rng[n][0]:g}, {rng[n][1]:g}]" for n in names)
+        res = []
+        for end in ends:
+            sub = {}
+            for sym in sd0.free_symbols | d["wdot"].free_symbols:
+                if sym.name in end:
+                    sub[sym] = end[sym.name]
+            for tag, ex in laws.items():
+                v = ex.subs({x: end[x.name] for x in ex.free_symbols if x.name in end})
+                v = v.subs({x: values[x.name] for x in v.free_symbols if x.name in values})
+                sub.update({x: v for x in sd0.free_symbols | d["wdot"].free_symbols if x.name == tag})
+            sd, wd = sd0.subs(sub), d["wdot"].subs(sub)
+            at = ", ".join(f"{n} = {end[n]:g}" for n in names)
+            res.append((at, sampled_twisting_law(
+                "s", sd, wd, S["s"], z, values, self.law.Ts, self.SAMPLED_S0, 0.0,
+                "explicit Euler of the ultra-local model Mbar x'' + H = u with u held over Ts (the derived ds/dt and "
+                "domega/dt), xi constant over the sample (|d xi/dt| = 0), from s = "
+                f"{self.SAMPLED_S0:g} mm/s" + (f", the adaptive gains at both ends of their range ({span})" if names else ""),
+                steps=20000)))
+        if len(res) == 1:
+            return [res[0][1]]
+        worst = max(res, key=lambda r: r[1].band if math.isfinite(r[1].band) else math.inf)[1]
+        tmax = min(r[1].Ts_max for r in res)
+        detail = "; ".join(f"at {a}: band {r.band:.6g}, Ts_max {r.Ts_max:.6g} s" for a, r in res) + f". {worst.detail}"
+        return [SampledLaw(worst.signal, worst.discretisation, worst.band, worst.Ts, tmax, all(r.holds for _, r in res),
+                           worst.order, detail)]
+
     def bounds(self, values, assumptions=None):
         facts = self.facts()
         Mbar = values["Mbar"]
@@ -332,6 +389,10 @@ class AMSTAAnalysis(FONTSMAnalysis):
             return -k["k1"] * _sig(s, sp.Rational(1, 2)) - rho * sp.sign(s), None, "Eq. (17) as printed"
         return -k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -rho * sp.sign(s), "adaptive MSTA1 of Table 1 (Eqs. 17-18)"
 
+    def gain_range(self, values) -> dict:
+        """rho_hat in [0, rho_max]: Eq. (18) from rho_hat(0) = 0 with the input theta |s| >= 0, clipped at rho_max."""
+        return {"rho_hat": (0.0, values["rho_max"])}
+
 
 class ASTAAnalysis(FONTSMAnalysis):
     """ASTA-FONTSM: adaptive STA of Table 1 (Eqs. 19-21), or Eq. (19) as printed (option variant)."""
@@ -342,6 +403,20 @@ class ASTAAnalysis(FONTSMAnalysis):
         if self.law.options.get("variant", "") == "literal":
             return -k1 * _sig(s, sp.Rational(1, 2)) - k2 * sp.sign(s), None, "Eq. (19) as printed"
         return -k1 * _sig(s, sp.Rational(1, 2)) + w, -k2 * sp.sign(s), "adaptive STA of Table 1 (Eqs. 19-21)"
+
+    def derive(self, g: StepGraph) -> dict:
+        d = super().derive(g)
+        if g.has_tag("k2_hat") and g.has_tag("k1_hat"):  # Eq. (21) as the law computes it, for the sampled map
+            d["gain_laws"] = {"k2_hat": g.sympy("k2_hat", keep=["k1_hat"])}
+        return d
+
+    def gain_range(self, values) -> dict:
+        """k1_hat in [k1_min, k1_max] (Eq. 20: it starts at k1_min and is driven back inside)."""
+        return {"k1_hat": (values["k1_min"], values["k1_max"])}
+
+    def gain_laws(self) -> dict:
+        """k2_hat as the law computes it from k1_hat (Eq. 21), read off the graph."""
+        return dict(self.derived.get("gain_laws", {}))
 
 
 def tde_error(r, Mbar: float) -> np.ndarray:
