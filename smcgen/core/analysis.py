@@ -1340,7 +1340,8 @@ def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
         try:
             r = an.reaching(values)
             bounds = an.bounds(values)
-            bands = {sl.signal: sl.band for sl in an.sampled(values)}
+            sampled = an.sampled(values)
+            bands = {sl.signal: sl.band for sl in sampled}
         except SmcgenError as exc:
             tab.rows.append([scene, label, f"not evaluated: {exc}", None, None, None, None, None, None, None, None, None])
             continue
@@ -1351,6 +1352,11 @@ def trajectory_table(key: str, title: str, entries: Iterable[tuple]) -> Table:
                 tab.rows.append([scene, label, f"{r.statement} ({sig}, |{sig}| > {layer:.4g})", eta, n, frac,
                                  None, None, None, None, band if band is not None and math.isfinite(band) else None,
                                  measured_band(run[sig], layer)])
+        for sl in sampled:  # a sampled law without a reaching condition: its band beside the measured one
+            if r is None or sl.signal not in r.signals:
+                tab.rows.append([scene, label, f"sampled law ({sl.signal}, Ts = {sl.Ts:g} s, Ts_max = {sl.Ts_max:.4g} s)",
+                                 None, None, None, None, None, None, None,
+                                 sl.band if math.isfinite(sl.band) else None, measured_band(run[sl.signal])])
         for bd in bounds:
             q = np.asarray(bd.measure(run, law, values), dtype=float)
             q = q[np.isfinite(q)]
