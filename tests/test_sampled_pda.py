@@ -111,3 +111,62 @@ def test_trajectory_table_sets_the_measured_band_beside_the_predicted_one():
     tab = trajectory_table("t", "t", [("cos_T1", "MSTA-FONTSM", cl.law, run, cl.values)])
     (row,) = [r for r in tab.rows if str(r[2]).startswith("sampled law (s")]
     assert row[-2] == pytest.approx(_sampled(cl.law).band) and row[-1] == pytest.approx(measured_band(run["s"]))
+
+
+# --- the Section 3 reaching laws on ds/dt = u + xi ----------------------------------------------------------
+
+REACHING = ["pda_sta_reaching", "pda_msta1_reaching", "pda_msta2_reaching", "pda_fsta_reaching"]
+
+
+def _reach_run(key, law=None):
+    from smcgen.core.simulate import ClosedLoop
+    from smcgen.laws.pda.analysis import REACH_S0
+    law = law or CASE.law(key)
+    N = RUN
+    t = law.Ts * np.arange(N)
+    return ClosedLoop(law, law.plant, N, {"s_ref": np.zeros(N)}, dist=3.0 * np.sin(t)[:, None], x0=(REACH_S0,)).run_reference()
+
+
+@pytest.mark.parametrize("key", REACHING)
+def test_reaching_law_sampled_band_contains_the_measured_one(key):
+    law = CASE.law(key)
+    sl = _sampled(law)
+    assert sl.order == "Ts^2" and sl.holds and "ds/dt = u + xi" in sl.discretisation
+    assert math.isfinite(sl.band) and 0.0 < sl.band < 1e-4 and math.isfinite(sl.Ts_max) and sl.Ts_max > law.Ts
+    run = _reach_run(key, law)
+    s = np.abs(run["s"])
+    tail = float(np.max(s[s.size // 2:]))  # as the map's band: the largest |s| over the second half
+    assert math.isfinite(measured_band(run["s"]))
+    # the loop settles about 15 % above the band (both about 30 Ts^2): the band is that of one orbit of the
+    # map with d xi/dt = L sign(z), which is not monotone in L (test below), so it is the order, not a bound
+    assert sl.band < tail < 1.3 * sl.band
+
+
+def test_reaching_law_band_is_an_orbit_not_monotone_in_the_rate_bound():
+    """Why the measured STA band exceeds the prediction: at L = 2.9 (xi = 3 sin t moves at 3 cos t <= 3) the map's
+    orbit settles wider than at L = 3 and contains the measured band."""
+    import sympy as sp
+    from smcgen.core.analysis import sampled_twisting_law
+    law = CASE.law("pda_sta_reaching")
+    v = law.resolve()
+    s, z = sp.symbols("s z", real=True)
+    sdot, wdot = -v["k1"] * sp.sqrt(sp.Abs(s)) * sp.sign(s) + z, -v["k2"] * sp.sign(s)
+    from smcgen.laws.pda.analysis import REACH_S0
+    b3 = sampled_twisting_law("s", sdot, wdot, s, z, {}, law.Ts, REACH_S0, 3.0, "Euler").band
+    b29 = sampled_twisting_law("s", sdot, wdot, s, z, {}, law.Ts, REACH_S0, 2.9, "Euler").band
+    assert b3 == pytest.approx(_sampled(law).band, rel=1e-9)  # the law's map is this one (read off its graph)
+    run = _reach_run("pda_sta_reaching", law)
+    tail = float(np.max(np.abs(run["s"])[RUN // 2:]))
+    assert b29 > b3 and b29 >= 0.99 * tail
+
+
+def test_reaching_law_doubled_k1_in_the_graph_about_quadruples_the_band():
+    """STA: k1 doubled where the graph reads it; the band ~ (Ts k1 / 2)^2 (here 2.5e-7 of 3.0e-7), so about x 4."""
+    law = CASE.law("pda_sta_reaching")
+    b1, b2 = _sampled(law), _sampled(_mutated(law, "k1"))
+    assert b1.band == pytest.approx((law.Ts * law.resolve()["k1"] / 2.0) ** 2, rel=0.3)
+    assert 3.0 < b2.band / b1.band < 5.0
+
+
+def test_implicit_reaching_steps_have_no_explicit_map():
+    assert CASE.law("pda_sta_reaching", discretisation="implicit").analysis() is None

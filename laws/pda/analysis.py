@@ -51,7 +51,7 @@ from smcgen.models.pda import PDA
 
 __all__ = ["plant_facts", "relative_degree_check", "tde_condition", "gain_evidence", "FRACTIONAL", "fontsm_model",
            "sliding_dynamics", "FONTSMAnalysis", "MSTAAnalysis", "AMSTAAnalysis", "ASTAAnalysis", "tde_error",
-           "AFSTAAnalysis", "fixed_time_bound"]
+           "AFSTAAnalysis", "fixed_time_bound", "ReachingLawAnalysis"]
 
 NFP = "not from paper"
 AFSTA_ASSUMPTIONS = ParamSet(
@@ -417,6 +417,54 @@ class ASTAAnalysis(FONTSMAnalysis):
     def gain_laws(self) -> dict:
         """k2_hat as the law computes it from k1_hat (Eq. 21), read off the graph."""
         return dict(self.derived.get("gain_laws", {}))
+
+
+# --- the Section 3 reaching laws: the sampled map on ds/dt = u + xi ---------------------------------------------
+
+REACH_XI_RATE = 3.0  # |d xi/dt| <= 3: Section 3 drives ds/dt = u + xi with xi = 3 sin t
+REACH_S0 = 0.01  # where the map starts: near the band (from Section 3's s(0) = 10 it needs far more samples to settle)
+
+
+class ReachingLawAnalysis(Analysis):
+    """A Section 3 reaching law on ``ds/dt = u + xi`` (Table 1): its sampled super-twisting map.
+
+    ``ds/dt`` is the plant's own (:class:`~smcgen.models.sliding_variable.SlidingVariable`, checked on its
+    graph: ``ds/dt = u + xi``) with the law's output ``u`` (``s_ref = 0``, as in Section 3) and
+    ``domega/dt = (omega_(k+1) - omega_k)/Ts`` read off the law's update.  No stability condition is
+    stated here (the paper gives none for these laws); :meth:`sampled` gives the band and largest Ts.
+    """
+
+    def derive(self, g: StepGraph) -> dict:
+        plant = self.plant
+        x = ca.SX.sym("x", plant.nx)
+        u = ca.SX.sym("u", plant.nu)
+        dd = ca.SX.sym("d", plant.nd)
+        th = ca.SX.sym("th", len(plant.params))
+        f = plant.f(x, u, dd, th)
+        form = plant.nx == 1 and plant.nu == 1 and plant.nd == 1 and ca.is_equal(ca.simplify(f - u - dd), ca.SX(0.0), 4)
+        s, xi = g.sym("s"), sp.Symbol("xi", real=True)
+        sub = {g.sym("s_ref"): 0} if "s_ref" in g.symbols else {}
+        uo = g.sympy(g.outputs["u"]).subs(sub)
+        w = g.slot_symbols.get("omega")
+        wdot = sp.expand(g.sympy((g.next("omega") - g.slots["omega"].sym) / g.Ts).subs(sub)) if w is not None else None
+        ev = Evidence(f"plant {plant.name}: ds/dt = u + xi (its graph)", bool(form), "symbolic",
+                      differs="" if form else f"ds/dt = {f}")
+        return {"sdot": sp.expand(uo + xi), "wdot": wdot, "s": s, "xi": xi, "omega": w, "ev_plant": ev}
+
+    def conditions(self, values, assumptions=None):
+        return []
+
+    def sampled(self, values, assumptions=None):
+        """The sampled map of ``(s, z = omega + xi)`` (docs/equations.md#sall-sampled-law), ``|d xi/dt|`` at 3 (Section 3)."""
+        d = self.derived
+        if d["omega"] is None or d["wdot"] is None or not d["ev_plant"].applies:
+            return []
+        z = sp.Symbol("z_omega", real=True)
+        sd = sp.expand(d["sdot"].subs(d["omega"], z - d["xi"]))
+        return [sampled_twisting_law("s", sd, d["wdot"], d["s"], z, values, self.law.Ts, REACH_S0, REACH_XI_RATE,
+                                     "the plant's own ds/dt = u + xi with u held over Ts (exact under the zero-order hold "
+                                     f"for xi held), |d xi/dt| <= {REACH_XI_RATE:g} at its worst (xi = 3 sin t, Section 3), "
+                                     f"from s = {REACH_S0:g}", steps=20000)]
 
 
 def tde_error(r, Mbar: float) -> np.ndarray:

@@ -44,6 +44,7 @@ from smcgen.models.sliding_variable import S_RANGE, SlidingVariable
 from smcgen.laws.blocks.memory import AntiWindup, backward_difference, check_limits, sample_index
 from smcgen.laws.blocks.reaching import implicit_reaching, reaching_law, twisting_state
 from smcgen.laws.blocks.switching import check_discretisation
+from smcgen.laws.pda.analysis import ReachingLawAnalysis
 from smcgen.laws.pda.implicit_analysis import ASSUMPTIONS as IMPLICIT_ASSUMPTIONS
 from smcgen.laws.pda.implicit_analysis import conditions as implicit_conditions
 
@@ -82,6 +83,12 @@ class _Reaching(Law):
     @property
     def assumptions(self):
         return IMPLICIT_ASSUMPTIONS if self.options["discretisation"] == "implicit" else ParamSet([])
+
+    def analysis(self):
+        """The sampled map of the explicit step (:class:`smcgen.laws.pda.analysis.ReachingLawAnalysis`); None for the implicit one."""
+        if self.options["discretisation"] == "implicit":
+            return None
+        return ReachingLawAnalysis(self, self.plant or SlidingVariable())
 
     def conditions(self, values, assumptions=None):
         if self.options["discretisation"] != "implicit":
