@@ -5,8 +5,8 @@ copies of TDESlidingMode, each with one random structural change inside its step
 scaled where the graph reads it, the control output scaled, shifted or sign-flipped after its tag,
 a tagged quantity scaled); ``smcgen --model FILE inspect LAW --json`` runs on a cold cache (a new
 cache folder, nothing in memory) and again on a warm one.  The exit status and every condition's
-verdict must be the same, and no run may end in the internal-error status 70.  The bundled laws
-are compared the same way in-process (their derivations are the expensive part: each is derived
+verdict must be the same, and no run may end in the internal-error status 70.  Every bundled law
+(the registry's list) is compared the same way in-process (their derivations are the expensive part: each is derived
 once, cold, then read back from the disk cache).
 """
 import contextlib
@@ -15,6 +15,7 @@ import json
 import random
 import textwrap
 
+import pytest
 
 import smcgen.core.analysis as analysis
 from smcgen.cli import main
@@ -133,20 +134,38 @@ def test_mutations_same_verdict_on_cold_and_warm_cache(tmp_path, monkeypatch):
     assert 0 in codes and 1 in codes  # some mutations are harmless (a factor 1 + 1e-6 on a gain), some are caught
 
 
-# one bundled law of every analysis class (the cheaper instance where a class has several): cold, then warm
-BUNDLED = ["gtestd_pid_retuned", "gtestd_tde_mfipidc", "gtestd_tde_gtsmc_mfipidc", "gtestd_tde_gfoftsmc_mfipidc",
+# every bundled law (from the registry), each cold then warm; these passed as bundled before and must still
+PASSING = ["gtestd_pid_retuned", "gtestd_tde_mfipidc", "gtestd_tde_gtsmc_mfipidc", "gtestd_tde_gfoftsmc_mfipidc",
            "gtestd_tde_anngfoftsmc_mfipidc", "pda_msta_fontsm", "pda_amsta_fontsm_literal", "pda_asta_fontsm_literal",
            "pda_sta_reaching", "pda_fsta_reaching", "fomr_tsmc_retuned", "fomr_fst_smc_nomfnn"]
 
 
-def test_bundled_laws_same_verdict_on_cold_and_warm_cache(tmp_path, monkeypatch):
+def bundled_laws() -> list:
+    """Every law of every bundled case study, as the registry lists them."""
+    from smcgen.pipeline.registry import all_cases, is_bundled
+    return [e.key for c in all_cases().values() if is_bundled(c) for e in c.law_entries()]
+
+
+def test_every_bundled_law_is_covered():
+    laws = bundled_laws()
+    assert set(PASSING) <= set(laws) and len(laws) == len(set(laws)) >= 26
+
+
+@pytest.fixture(scope="module")
+def bundled_cache(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("bundled_cache")
+    cache.chmod(0o700)
+    return cache
+
+
+@pytest.mark.parametrize("name", bundled_laws())
+def test_bundled_law_same_verdict_on_cold_and_warm_cache(name, bundled_cache, monkeypatch):
     from smcgen.pipeline.inspect import inspect_law
-    cache = tmp_path / "cache"
-    cache.mkdir(mode=0o700)
-    monkeypatch.setenv("SMCGEN_CACHE", str(cache))
+    monkeypatch.setenv("SMCGEN_CACHE", str(bundled_cache))
     analysis._CACHE.clear()
-    cold = {k: verdict(inspect_law(k, {})) for k in BUNDLED}
-    analysis._CACHE.clear()
-    warm = {k: verdict(inspect_law(k, {})) for k in BUNDLED}
-    assert cold == warm
-    assert all(v[0] for v in cold.values())  # every one of them passes as bundled
+    cold = inspect_law(name, {})
+    analysis._CACHE.clear()  # nothing in memory: the derivation is read back from the disk cache
+    warm = inspect_law(name, {})
+    assert "conditions" in cold and verdict(cold) == verdict(warm)
+    if name in PASSING:
+        assert cold["all_required_pass"], [c["name"] for c in cold["conditions"] if c["required"] and not c["passed"]]
