@@ -305,6 +305,7 @@ class FONTSMAnalysis(Analysis):
 
     # the sampled law of the baselines (docs/equations.md#sall-sampled-law) ------------------------------------
     SAMPLED_S0 = 1.0  # mm/s: where the iterated map starts (far above the Ts^2 band)
+    SAMPLED_STEPS = 4000  # samples of the map: with k1 ~ 200 its band settles within them (as with 20000 to 1e-5)
 
     def gain_range(self, values) -> dict:
         """``{adaptive gain tag: (low, high)}`` over which the sampled map is taken (none: fixed gains)."""
@@ -351,7 +352,7 @@ class FONTSMAnalysis(Analysis):
                 "explicit Euler of the ultra-local model Mbar x'' + H = u with u held over Ts (the derived ds/dt and "
                 "domega/dt), xi constant over the sample (|d xi/dt| = 0), from s = "
                 f"{self.SAMPLED_S0:g} mm/s" + (f", the adaptive gains at both ends of their range ({span})" if names else ""),
-                steps=20000)))
+                steps=self.SAMPLED_STEPS)))
         if len(res) == 1:
             return [res[0][1]]
         worst = max(res, key=lambda r: r[1].band if math.isfinite(r[1].band) else math.inf)[1]
