@@ -40,7 +40,7 @@ import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph, combine,
                                   expr_text, numeric, prove_form, reaching, sampled_property,
-                                  sampled_twisting_law)
+                                  SampledLaw, sampled_twisting_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -52,7 +52,7 @@ from smcgen.models.pda import PDA
 
 __all__ = ["plant_facts", "relative_degree_check", "tde_condition", "gain_evidence", "FRACTIONAL", "fontsm_model",
            "sliding_dynamics", "FONTSMAnalysis", "MSTAAnalysis", "AMSTAAnalysis", "ASTAAnalysis", "tde_error",
-           "AFSTAAnalysis", "fixed_time_bound"]
+           "AFSTAAnalysis", "fixed_time_bound", "ReachingLawAnalysis"]
 
 NFP = "not from paper"
 AFSTA_ASSUMPTIONS = ParamSet(
@@ -305,6 +305,64 @@ class FONTSMAnalysis(Analysis):
         facts = self.facts()
         return [relative_degree_check(facts), self.loop_check(), tde_condition(values, facts)]
 
+    # the sampled law of the baselines (docs/equations.md#sall-sampled-law) ------------------------------------
+    SAMPLED_S0 = 1.0  # mm/s: where the iterated map starts (far above the Ts^2 band)
+    SAMPLED_STEPS = 4000  # samples of the map: with k1 ~ 200 its band settles within them (as with 20000 to 1e-5)
+
+    def gain_range(self, values) -> dict:
+        """``{adaptive gain tag: (low, high)}`` over which the sampled map is taken (none: fixed gains)."""
+        return {}
+
+    def gain_laws(self) -> dict:
+        """``{tag: SymPy expression in the other gains}`` for the gains the law computes from an adaptive one."""
+        return {}
+
+    def sampled(self, values, assumptions=None):
+        """The sampled super-twisting map of ``(s, z = omega + xi)`` of a baseline (docs/equations.md#sall-sampled-law).
+
+        ``ds/dt`` and ``domega/dt`` are the derived closed loop; the map is taken with each adaptive gain at
+        both ends of its range (:meth:`gain_range`), the larger band and the smaller ``Ts_max`` reported;
+        ``xi`` constant over the sample (``|d xi/dt| = 0``: the baselines state no bound of it).  Empty
+        when the law has no super-twisting state (the printed variants).
+        """
+        d = self.derived
+        w = d.get("omega_expr")
+        if w is None or d["wdot"] is None or not w.is_Symbol:
+            return []
+        S = d["S"]
+        z = sp.Symbol("z_omega", real=True)
+        sd0 = sp.expand(d["sdot"].subs(w, z - S["xi"]))
+        rng = self.gain_range(values)
+        laws = self.gain_laws()
+        names = sorted(rng)
+        ends = [dict(zip(names, c)) for c in ([[rng[n][0] for n in names], [rng[n][1] for n in names]] if names else [[]])]
+        span = ", ".join(f"{n} in [{rng[n][0]:g}, {rng[n][1]:g}]" for n in names)
+        res = []
+        for end in ends:
+            sub = {}
+            for sym in sd0.free_symbols | d["wdot"].free_symbols:
+                if sym.name in end:
+                    sub[sym] = end[sym.name]
+            for tag, ex in laws.items():
+                v = ex.subs({x: end[x.name] for x in ex.free_symbols if x.name in end})
+                v = v.subs({x: values[x.name] for x in v.free_symbols if x.name in values})
+                sub.update({x: v for x in sd0.free_symbols | d["wdot"].free_symbols if x.name == tag})
+            sd, wd = sd0.subs(sub), d["wdot"].subs(sub)
+            at = ", ".join(f"{n} = {end[n]:g}" for n in names)
+            res.append((at, sampled_twisting_law(
+                "s", sd, wd, S["s"], z, values, self.law.Ts, self.SAMPLED_S0, 0.0,
+                "explicit Euler of the ultra-local model Mbar x'' + H = u with u held over Ts (the derived ds/dt and "
+                "domega/dt), xi constant over the sample (|d xi/dt| = 0), from s = "
+                f"{self.SAMPLED_S0:g} mm/s" + (f", the adaptive gains at both ends of their range ({span})" if names else ""),
+                steps=self.SAMPLED_STEPS)))
+        if len(res) == 1:
+            return [res[0][1]]
+        worst = max(res, key=lambda r: r[1].band if math.isfinite(r[1].band) else math.inf)[1]
+        tmax = min(r[1].Ts_max for r in res)
+        detail = "; ".join(f"at {a}: band {r.band:.6g}, Ts_max {r.Ts_max:.6g} s" for a, r in res) + f". {worst.detail}"
+        return [SampledLaw(worst.signal, worst.discretisation, worst.band, worst.Ts, tmax, all(r.holds for _, r in res),
+                           worst.order, detail)]
+
     def bounds(self, values, assumptions=None):
         facts = self.facts()
         Mbar = values["Mbar"]
@@ -334,6 +392,10 @@ class AMSTAAnalysis(FONTSMAnalysis):
             return -k["k1"] * _sig(s, sp.Rational(1, 2)) - rho * sp.sign(s), None, "Eq. (17) as printed"
         return -k["k1"] * _sig(s, sp.Rational(1, 2)) - k["k2"] * s + w, -rho * sp.sign(s), "adaptive MSTA1 of Table 1 (Eqs. 17-18)"
 
+    def gain_range(self, values) -> dict:
+        """rho_hat in [0, rho_max]: Eq. (18) from rho_hat(0) = 0 with the input theta |s| >= 0, clipped at rho_max."""
+        return {"rho_hat": (0.0, values["rho_max"])}
+
 
 class ASTAAnalysis(FONTSMAnalysis):
     """ASTA-FONTSM: adaptive STA of Table 1 (Eqs. 19-21), or Eq. (19) as printed (option variant)."""
@@ -344,6 +406,68 @@ class ASTAAnalysis(FONTSMAnalysis):
         if self.law.options.get("variant", "") == "literal":
             return -k1 * _sig(s, sp.Rational(1, 2)) - k2 * sp.sign(s), None, "Eq. (19) as printed"
         return -k1 * _sig(s, sp.Rational(1, 2)) + w, -k2 * sp.sign(s), "adaptive STA of Table 1 (Eqs. 19-21)"
+
+    def derive(self, g: StepGraph) -> dict:
+        d = super().derive(g)
+        if g.has_tag("k2_hat") and g.has_tag("k1_hat"):  # Eq. (21) as the law computes it, for the sampled map
+            d["gain_laws"] = {"k2_hat": g.sympy("k2_hat", keep=["k1_hat"])}
+        return d
+
+    def gain_range(self, values) -> dict:
+        """k1_hat in [k1_min, k1_max] (Eq. 20: it starts at k1_min and is driven back inside)."""
+        return {"k1_hat": (values["k1_min"], values["k1_max"])}
+
+    def gain_laws(self) -> dict:
+        """k2_hat as the law computes it from k1_hat (Eq. 21), read off the graph."""
+        return dict(self.derived.get("gain_laws", {}))
+
+
+# --- the Section 3 reaching laws: the sampled map on ds/dt = u + xi ---------------------------------------------
+
+REACH_XI_RATE = 3.0  # |d xi/dt| <= 3: Section 3 drives ds/dt = u + xi with xi = 3 sin t
+REACH_S0 = 0.01  # where the map starts: near the band (from Section 3's s(0) = 10 it needs far more samples to settle)
+
+
+class ReachingLawAnalysis(Analysis):
+    """A Section 3 reaching law on ``ds/dt = u + xi`` (Table 1): its sampled super-twisting map.
+
+    ``ds/dt`` is the plant's own (:class:`~smcgen.models.sliding_variable.SlidingVariable`, checked on its
+    graph: ``ds/dt = u + xi``) with the law's output ``u`` (``s_ref = 0``, as in Section 3) and
+    ``domega/dt = (omega_(k+1) - omega_k)/Ts`` read off the law's update.  No stability condition is
+    stated here (the paper gives none for these laws); :meth:`sampled` gives the band and largest Ts.
+    """
+
+    def derive(self, g: StepGraph) -> dict:
+        plant = self.plant
+        x = ca.SX.sym("x", plant.nx)
+        u = ca.SX.sym("u", plant.nu)
+        dd = ca.SX.sym("d", plant.nd)
+        th = ca.SX.sym("th", len(plant.params))
+        f = plant.f(x, u, dd, th)
+        form = plant.nx == 1 and plant.nu == 1 and plant.nd == 1 and ca.is_equal(ca.simplify(f - u - dd), ca.SX(0.0), 4)
+        s, xi = g.sym("s"), sp.Symbol("xi", real=True)
+        sub = {g.sym("s_ref"): 0} if "s_ref" in g.symbols else {}
+        uo = g.sympy(g.outputs["u"]).subs(sub)
+        w = g.slot_symbols.get("omega")
+        wdot = sp.expand(g.sympy((g.next("omega") - g.slots["omega"].sym) / g.Ts).subs(sub)) if w is not None else None
+        ev = Evidence(f"plant {plant.name}: ds/dt = u + xi (its graph)", bool(form), "symbolic",
+                      differs="" if form else f"ds/dt = {f}")
+        return {"sdot": sp.expand(uo + xi), "wdot": wdot, "s": s, "xi": xi, "omega": w, "ev_plant": ev}
+
+    def conditions(self, values, assumptions=None):
+        return []
+
+    def sampled(self, values, assumptions=None):
+        """The sampled map of ``(s, z = omega + xi)`` (docs/equations.md#sall-sampled-law), ``|d xi/dt|`` at 3 (Section 3)."""
+        d = self.derived
+        if d["omega"] is None or d["wdot"] is None or not d["ev_plant"].applies:
+            return []
+        z = sp.Symbol("z_omega", real=True)
+        sd = sp.expand(d["sdot"].subs(d["omega"], z - d["xi"]))
+        return [sampled_twisting_law("s", sd, d["wdot"], d["s"], z, values, self.law.Ts, REACH_S0, REACH_XI_RATE,
+                                     "the plant's own ds/dt = u + xi with u held over Ts (exact under the zero-order hold "
+                                     f"for xi held), |d xi/dt| <= {REACH_XI_RATE:g} at its worst (xi = 3 sin t, Section 3), "
+                                     f"from s = {REACH_S0:g}", steps=20000)]
 
 
 def tde_error(r, Mbar: float) -> np.ndarray:
