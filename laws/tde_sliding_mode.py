@@ -56,8 +56,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, expr_text, numeric,
-                                  implicit_layer, prove_form, reaching, sampled_sign_law)
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, cancel_by_value, combine,
+                                  expr_text, implicit_layer, lumped_split, numeric, prove_form, reaching, remainder_assumption,
+                                  sampled_sign_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law, Option
@@ -310,6 +311,7 @@ class TDESlidingModeAnalysis(Analysis):
         sdot, missing = cm.derivative(s_expr)
         u = cm.sympy("u")
         sdot = sp.expand(sdot.subs(top, Gt + Gh + chi * u))
+        sdot = cancel_by_value(cm, sdot, ["G_hat"])  # G_hat used in an equal, rebuilt form cancels by value
         s = g.tag_symbol("s")
         sw = g.tag_symbol("sw")
         sw_val = g.sympy("sw", keep=["s"])
@@ -339,7 +341,8 @@ class TDESlidingModeAnalysis(Analysis):
             rate = sp.simplify(sp.diff(s_expr, r) / sp.diff(s_expr, r1))
         else:
             rate = sp.simplify(sp.diff(s_expr, cm.extra[-1][1]) / sp.diff(s_expr, r))
-        return {"sdot": sdot_full, "sdot_out": sdot_out, "surface_rate": rate, "Vdot_out": sp.expand(s * sdot_out).subs(s * sp.sign(s), sp.Abs(s)),
+        split = lumped_split(sdot_out, s, {"G_hat": Gh}, [Bounded(Gt, Gmax)], params + [Gmax])
+        return {"split": split, "sdot": sdot_full, "sdot_out": sdot_out, "surface_rate": rate, "Vdot_out": sp.expand(s * sdot_out).subs(s * sp.sign(s), sp.Abs(s)),
                 "missing": missing, "evidence": cm.evidence, "ev_sw": ev_sw, "red": red, "Gmax": Gmax, "Gt": Gt, "s": s,
                 "inside_slope": inside, "plant": self._plant_facts(), "layer": layer}
 
@@ -487,10 +490,12 @@ class TDESlidingModeAnalysis(Analysis):
             bound, stmt = None, "G_tilde_max < (does not apply)"
         out.append(CheckResult("reaching", stmt, "Lyapunov", bound is not None and gmax < bound, value=gmax, bound=bound,
                                detail=f"V = s^2/2, dV/dt = {sp.sstr(d['Vdot_out'])} outside the boundary layer"
-                               + ("" if red.eta is not None else f"; {red.evidence.differs}"),
+                               + ("" if red.eta is not None else f"; {red.evidence.differs}") + "; lumped term G = G_hat + G_tilde: "
+                               + d["split"]["text"],
                                latex=r"\tilde G_{\max} < \kappa", origin="derived",
                                origin_detail="worst case of the derived s ds/dt over |G_tilde| <= G_tilde_max",
-                               assumed={"G_tilde_max": gmax}, checked_along="smcgen run: the trajectory table of the case study", evidence=rev))
+                               assumed={"G_tilde_max": gmax, **remainder_assumption(d["split"])},
+                               checked_along="smcgen run: the trajectory table of the case study", evidence=rev))
         eta = numeric(red.eta, {**values, "G_tilde_max": gmax}) if red.eta is not None else -1.0
         tr = a["s0"] / eta if eta > 0 else math.inf
         out.append(CheckResult("reaching_time", "t_r <= |s(0)| / eta (eta the derived margin)", "reaching time", eta > 0, value=tr,

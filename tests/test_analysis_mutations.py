@@ -331,3 +331,128 @@ def test_mutations_leave_the_registered_laws_alone():
     """The analysis cache is keyed by the step graph: an unmutated law after the mutations still applies."""
     c = checks(ann())
     assert c["negative_definite"].applies and np.isclose(c["negative_definite"].bound, 2500.0)
+
+
+# --- the matrix of classes 1 and 4: what the plant receives, what the law cancels ----------------------------------
+#
+# Class 1: the control the plant receives is changed after the tag the analysis reads (sign flipped, scaled, a term
+# added); class 4: a term the law cancels is dropped from the law itself (control and output alike), so the lumped
+# term would absorb it.  Harmless refactors of the same quantities ((v + 1) - 1, 0.5 (v + v), v * 1 commuted) change
+# the graph but not its value and must leave every condition as the unmutated law has it.
+
+_PROPOSED = {
+    "gtestd": (TDEANNGFOFTSMCMFIPIDC, dict(Ts=2e-5, L=100), "alpha"),
+    "pda": (AFSTAFONTSM, dict(Ts=1e-4, L=20), "u"),
+    "fomr": (FSTSMCRetuned, dict(Ts=1e-3), "delta_f"),
+    "tdesm": (TDESlidingMode, dict(Ts=1e-3, **DC), "V"),
+}
+_CAUGHT = {"flipped": lambda u: -u, "scaled": lambda u: 1.5 * u, "term added": lambda u: u + 0.25}
+_HARMLESS = {"(v + 1) - 1": lambda v: (v + 1.0) - 1.0, "0.5 (v + v)": lambda v: 0.5 * (v + v), "1 * v": lambda v: 1.0 * v + 0.0 * v}
+
+
+def _verdicts(law):
+    from smcgen.core.analysis import checked_conditions
+    return {c.name: (c.applies, c.passed) for c in checked_conditions(law, law.resolve())}
+
+
+def _failing_evidence(law):
+    from smcgen.core.analysis import checked_conditions
+    return [e for c in checked_conditions(law, law.resolve()) for e in c.evidence if not e.applies]
+
+
+def _output_changed(cls, out_name, fn, **kw):
+    class Mutated(cls):
+        def define(self, b):
+            out0 = b.output
+            b.output = lambda name, value: out0(name, fn(value) if name == out_name else value)
+            try:
+                super().define(b)
+            finally:
+                b.output = out0
+
+    return Mutated(**kw)
+
+
+@pytest.fixture(scope="module")
+def unmutated():
+    return {k: _verdicts(cls(**kw)) for k, (cls, kw, _) in _PROPOSED.items()}
+
+
+@pytest.mark.parametrize("which", list(_PROPOSED))
+@pytest.mark.parametrize("how", list(_CAUGHT))
+def test_class1_output_changed_after_the_tag_is_caught(which, how):
+    cls, kw, out = _PROPOSED[which]
+    bad = _failing_evidence(_output_changed(cls, out, _CAUGHT[how], **kw))
+    assert any(f"output {out}" in e.differs and "does not receive the analysed control" in e.differs for e in bad), bad
+
+
+@pytest.mark.parametrize("which", list(_PROPOSED))
+@pytest.mark.parametrize("how", list(_HARMLESS))
+def test_class1_harmless_refactor_of_the_output_is_not_flagged(which, how, unmutated):
+    cls, kw, out = _PROPOSED[which]
+    law = _output_changed(cls, out, _HARMLESS[how], **kw)
+    assert not [e for e in _failing_evidence(law) if f"output {out}" in e.differs]
+    assert _verdicts(law) == unmutated[which]
+
+
+class _Estimate:
+    """An estimator's result whose ``estimate`` reads ``fn(estimate)`` from the ``after``-th read on (a test mutant)."""
+
+    def __init__(self, est, fn, after):
+        self._est, self._fn, self._after, self._reads = est, fn, after, 0
+
+    def __getattr__(self, k):
+        return getattr(self._est, k)
+
+    @property
+    def estimate(self):
+        self._reads += 1
+        return self._est.estimate if self._reads <= self._after else self._fn(self._est.estimate)
+
+
+def _compensation_changed(which, fn, monkeypatch):
+    """The law ``which`` whose compensation term (the TDE estimate, b(X) = A X) enters the control as ``fn(term)``."""
+    cls, kw, _ = _PROPOSED[which]
+    if which == "tdesm":  # tde_estimate's estimate: read 1 tags G_hat, read 2 enters u_eq
+        orig = tdesm_mod.tde_estimate
+        monkeypatch.setattr(tdesm_mod, "tde_estimate", lambda *a, **k: _Estimate(orig(*a, **k), fn, 1))
+    elif which == "gtestd":  # tde() has tagged G_hat; every later read is the control's
+        orig = ann_mod.tde
+        monkeypatch.setattr(ann_mod, "tde", lambda *a, **k: _Estimate(orig(*a, **k), fn, 0))
+    elif which == "fomr":  # the design model's b(X) = A X in U_eq
+        orig = fst_mod.model
+        monkeypatch.setattr(fst_mod, "model", lambda b, law, inverse: (lambda r: (fn(r[0]), r[1]))(orig(b, law, inverse)))
+    else:  # H_hat is tagged, then the returned value enters u
+        class Changed(cls):
+            def define(self, b):
+                tag0 = b.tag
+                b.tag = lambda name, value, *a, **k: fn(tag0(name, value, *a, **k)) if name == "H_hat" else tag0(name, value, *a, **k)
+                try:
+                    super().define(b)
+                finally:
+                    b.tag = tag0
+
+        return Changed(**kw)
+    return cls(**kw)
+
+
+_REACHING = {"tdesm": "reaching", "gtestd": "negative_definite", "pda": "reaching_step1", "fomr": "eq29"}
+
+
+@pytest.mark.parametrize("which", list(_PROPOSED))
+def test_class4_dropped_compensation_is_caught(which, monkeypatch):
+    law = _compensation_changed(which, lambda v: 0.0 * v, monkeypatch)
+    v = _verdicts(law)
+    name = _REACHING[which]
+    assert v[name] != (True, True), v  # the reaching / Lyapunov condition no longer holds on a state-independent bound
+    bad = _failing_evidence(law)
+    # the plant still receives the analysed control: the catch is the uncancelled term, not the output check
+    assert not [e for e in bad if "does not receive the analysed control" in e.differs], bad
+    assert bad
+
+
+@pytest.mark.parametrize("which", list(_PROPOSED))
+@pytest.mark.parametrize("how", list(_HARMLESS))
+def test_class4_harmless_refactor_of_the_compensation_is_not_flagged(which, how, monkeypatch, unmutated):
+    law = _compensation_changed(which, _HARMLESS[how], monkeypatch)
+    assert _verdicts(law) == unmutated[which]

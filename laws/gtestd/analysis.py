@@ -31,8 +31,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine,
-                                  implicit_layer, numeric, prove_form, reaching, routh_hurwitz, sampled_sign_law, threshold_relation)
+from smcgen.core.analysis import (STEADY_K, Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, cancel_by_value,
+                                  combine, implicit_layer, lumped_split, numeric, prove_form, reaching, remainder_assumption,
+                                  routh_hurwitz, sampled_sign_law, threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -330,6 +331,9 @@ class ProposedAnalysis(_GTESTDAnalysis):
         s = g.tag_symbol("s")
         s_expr = cm.sympy("s")
         sdot, missing = closed_loop(cm, S, s_expr)
+        by_value = cancel_by_value(cm, sdot, ["G_hat"])  # G_hat used in an equal, rebuilt form cancels by value
+        if by_value is not sdot:
+            sdot = sp.collect(by_value, [sp.sign(x) for x in by_value.free_symbols])
         g0 = g.tag_symbol("g0_hat")
         imp = _implicit_sign(g, law, s, g0) if implicit else None
         sdot_full = sdot
@@ -369,7 +373,8 @@ class ProposedAnalysis(_GTESTDAnalysis):
         sdot_paper = -eta * Gt - (kappa + eta * g0) * sp.sign(s)
         if imp is not None:
             imp["ev_nonneg"] = _nonnegative_gain(g, law, ev_ad)
-        return {"facts": plant_facts(self.plant), "sdot": sdot_full, "sdot_sign": sdot, "missing": missing,
+        split = lumped_split(sdot, s, {"G_hat": S["Gh"]}, [Bounded(Gt, WH + sigma_a)], params + [sigma_a, g0])
+        return {"split": split, "facts": plant_facts(self.plant), "sdot": sdot_full, "sdot_sign": sdot, "missing": missing,
                 "evidence": cm.evidence + evs, "ev_g0": ev_g0, "ev_ad": ev_ad,
                 "V": V, "Vdot": Vdot, "Vdot_abs": sp.expand(paper53) if eq53 else Vdot, "eq53": eq53, "red": red,
                 "eta_V": red.eta if red.eta is not None else sp.nan, "threshold": thr, "sigma_a": sigma_a,
@@ -414,10 +419,10 @@ class ProposedAnalysis(_GTESTDAnalysis):
         out.append(CheckResult(
             "negative_definite", stmt, "Eq. 55", ok, value=sa, bound=bound,
             detail=(f"derived: dV/dt <= -({sp.sstr(d['eta_V'])}) |s| for |G_tilde| <= W*^T H + sigma_a" if thr is not None
-                    else red.evidence.differs),
+                    else red.evidence.differs) + "; lumped term G = G_hat + G_tilde: " + d["split"]["text"],
             latex=r"\sigma_{a,\max} < \kappa/\eta", origin="derived",
             origin_detail="worst case of the derived dV/dt over the TDE error bound of Eq. (44)",
-            assumed={"sigma_a_max": sa}, checked_along=TRAJECTORY, evidence=red_ev,
+            assumed={"sigma_a_max": sa, **remainder_assumption(d["split"])}, checked_along=TRAJECTORY, evidence=red_ev,
             paper="sigma_a,max < kappa/eta (Eq. 55)",
             paper_relation=threshold_relation(thr, KAPPA / ETA, {**values, "sigma_a_max": sa}, side="upper")))
         margin = (bound - sa) * eta if thr is not None and ok else -1.0

@@ -49,13 +49,14 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.diskcache import cached, key_digest
+from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence, Law
 from smcgen.core.params import ParameterError, SmcgenError
 from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
 __all__ = ["SAMPLES", "RTOL", "STEADY_K", "SIMPLIFY_OPS", "REGION_ROLES", "AnalysisError", "StepGraph", "expr_text",
-           "is_zero", "difference_text", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
+           "is_zero", "difference_text", "cancel_by_value", "lumped_split", "remainder_assumption", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
            "sampled_property", "combine", "control_box", "output_evidence", "role_evidence", "ContinuousModel",
            "Bounded", "worst_case", "ReachingResult", "reaching", "threshold_relation", "routh_hurwitz", "Reaching",
            "Bound", "law_key", "Analysis", "numeric", "checked_conditions", "SAMPLED_GRID", "SampledLaw",
@@ -517,6 +518,10 @@ def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Eviden
     Z, W, P = graph.random_point_values(n, seed)
     V = _inside(law, k, n, np.random.default_rng(seed + 1))
     z = ca.vertcat(*[s.sym for s in b.slots]) if b.slots else ca.SX(0, 1)
+    if not all(ca.depends_on(ri, vi) for ri, vi in zip(scalars(r), scalars(v))):
+        # CasADi rebuilt the output around the tag's node (e.g. (u + 1) - 1 folded into u's own sum), so the tag
+        # is not a sub-expression to replace: compare output and tag as functions of (state, inputs, parameters)
+        return _output_by_value(graph, tag, outs, names, rewrite(out_sx, within), rewrite(tag.expr, within), z, Z, W, P, what)
     f = ca.Function("outputs", [z, b.w_vec, b.p_vec, v], [r])
     R = np.array(f.map(n)(Z.T, W.T, P.T, V.T), dtype=float).T.reshape(n, k)
     dev = np.abs(R - V) / np.maximum(np.abs(V), 1.0)
@@ -527,6 +532,33 @@ def output_evidence(graph: StepGraph, n: int = SAMPLES, seed: int = 0) -> Eviden
     j, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
     return Evidence(what, False, "sampled", n, worst,
                     differs=(f"output {names[i]} = {R[j, i]:.6g} where the analysed control {tag.name} = {V[j, i]:.6g} "
+                             f"(relative deviation {worst:.3g} > {RTOL:g}): the plant does not receive the analysed control"))
+
+
+def _output_by_value(graph: StepGraph, tag, outs, names, out_sx, tag_sx, z, Z, W, P, what) -> Evidence:
+    """Outputs against the control tag, both evaluated at the random points where the tag lies inside the limits."""
+    b = graph.step
+    k = tag.expr.numel()
+    f = ca.Function("outputs_tag", [z, b.w_vec, b.p_vec], [ca.densify(ca.vec(out_sx)), ca.densify(ca.vec(tag_sx))])
+    n = Z.shape[0]
+    R, T = (np.array(x, dtype=float).T.reshape(n, k) for x in f.map(n)(Z.T, W.T, P.T))
+    lo, hi = control_box(graph.law, k)
+    inside = np.all((T > lo) & (T < hi) & np.isfinite(T), axis=1)
+    if int(inside.sum()) < n // 10:
+        return Evidence(what, False, "sampled", int(inside.sum()),
+                        differs=f"the control tag {tag.name} is not a sub-expression of the outputs and only {int(inside.sum())} "
+                                f"of {n} random points put it inside its limits: the outputs cannot be compared with it")
+    R, T = R[inside], T[inside]
+    dev = np.abs(R - T) / np.maximum(np.abs(T), 1.0)
+    dev = np.where(np.isfinite(dev), dev, np.inf)
+    worst = float(np.max(dev))
+    m = R.shape[0]
+    if worst <= RTOL:
+        return Evidence(what, True, "sampled", m, worst,
+                        detail=f"{', '.join(outs)} = {tag.name} within the limits (compared by value at {m} points)")
+    j, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    return Evidence(what, False, "sampled", m, worst,
+                    differs=(f"output {names[i]} = {R[j, i]:.6g} where the analysed control {tag.name} = {T[j, i]:.6g} "
                              f"(relative deviation {worst:.3g} > {RTOL:g}): the plant does not receive the analysed control"))
 
 
@@ -723,6 +755,99 @@ class ContinuousModel:
                 continue
             out += d * self.rates[s]
         return out, missing
+
+
+def cancel_by_value(cm: "ContinuousModel", expr, names: Iterable[str]):
+    """``expr`` with the kept tags ``names`` expanded where the law uses them in an equal, rebuilt form.
+
+    A quantity kept as a symbol (e.g. an estimate ``G_hat``) that the law also uses in a form CasADi
+    rebuilt (``0.5 (G_hat + G_hat)`` folded into its own sum) appears in ``expr`` as the symbol and
+    as its expansion, which cancel by value but not by name.  Expanding the tag through the model's
+    readings (:meth:`ContinuousModel.sympy`) is kept only when it removes symbols and introduces
+    none, i.e. when the two forms cancel; otherwise ``expr`` is returned unchanged, the tag named.
+    """
+    out = sp.sympify(expr)
+    for name in names:
+        sym = cm.g.tag_symbol(name)
+        for x in (sym if isinstance(sym, list) else [sym]):
+            if not out.has(x):
+                continue
+            val = cm.sympy(name)
+            val = val[sym.index(x)] if isinstance(sym, list) else val
+            new = sp.expand(out.subs(x, val))
+            if new.free_symbols < out.free_symbols:
+                out = new
+    return out
+
+
+_SX_FUNCS = {"Abs": ca.fabs, "sign": ca.sign, "sqrt": ca.sqrt, "exp": ca.exp, "log": ca.log, "tanh": ca.tanh, "sin": ca.sin,
+             "cos": ca.cos, "Min": ca.fmin, "Max": ca.fmax}
+
+
+def _interval_bound(expr, ranges) -> tuple[float, float] | None:
+    """``(lo, hi)`` of the SymPy ``expr`` over the box ``ranges`` by :func:`smcgen.core.interval.evaluate`, or None."""
+    syms = sorted(expr.free_symbols, key=lambda x: x.name)
+    xs = ca.SX.sym("x", len(syms))
+    try:
+        f = ca.Function("remainder", [xs], [sp.lambdify(syms, expr, modules=[_SX_FUNCS])(*[xs[i] for i in range(len(syms))])])
+        lo, hi = interval_evaluate(f, np.array([ranges[x][0] for x in syms], dtype=float), np.array([ranges[x][1] for x in syms], dtype=float))
+    except (TypeError, ValueError, NotImplementedError, RuntimeError, KeyError, NameError):
+        return None
+    lo, hi = float(np.min(lo)), float(np.max(hi))
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else None
+
+
+def lumped_split(sdot, s: sp.Symbol, cancelled: Mapping[str, sp.Expr], assumed: Sequence["Bounded"],
+                 allowed: Iterable[sp.Symbol] = (), ranges: Mapping[sp.Symbol, tuple[float, float]] | None = None) -> dict:
+    """What the law cancels of the lumped term and what remains in ``ds/dt`` (docs/equations.md#sall-analysis-round-two).
+
+    ``cancelled`` names each part of the plant's lumped term the law is meant to cancel (e.g.
+    ``{"G_hat": G_hat}``); its coefficient in ``sdot`` must be 0.  ``assumed`` are the remaining
+    parts with a stated bound (the user's assumption).  Every other term of ``sdot`` that is not a
+    function of ``s`` and of the ``allowed`` symbols (parameters, bounds) is a remainder: bounded by
+    interval arithmetic over ``ranges`` (:mod:`smcgen.core.interval`) when every symbol it contains
+    has a declared range, else an assumption the user must supply.  Returns ``cancelled`` and
+    ``uncancelled`` (names), ``remainder`` (SymPy), ``remainder_bound`` (``(lo, hi)`` or None) and
+    ``text`` (one sentence for a condition's detail).
+    """
+    e = sp.expand(sp.sympify(sdot))
+    allowed = (set(allowed) | {s} | {b.bound for b in assumed if b.bound is not None}) - {b.symbol for b in assumed}
+    done, left = [], []
+    for name, x in cancelled.items():
+        (left if e.has(x) and sp.expand(sp.diff(e, x)) != 0 else done).append(name)
+    own = [t for t in sp.Add.make_args(e) if t.free_symbols <= allowed]
+    rest = sp.expand(e - sp.Add(*own) - sum((sp.diff(e, b.symbol) * b.symbol for b in assumed), sp.Integer(0)))
+    rest_bound = None
+    if rest != 0 and ranges and rest.free_symbols <= set(ranges):
+        rest_bound = _interval_bound(rest, ranges)
+    parts = []
+    if done:
+        parts.append(f"the law cancels {', '.join(done)}")
+    if assumed:
+        parts.append("what remains of the lumped term, " + ", ".join(
+            f"|{b.symbol}| <= {_short(b.bound, 80)}" if b.bound is not None else f"{b.lo} <= {b.symbol} <= {b.hi}" for b in assumed)
+            + ", is the assumption the user supplies")
+    if rest != 0:
+        names = ", ".join(sorted(map(str, rest.free_symbols - allowed)))
+        parts.append(f"the law leaves {_short(rest)} uncancelled" + (f" ({', '.join(left)} not cancelled)" if left else "")
+                     + (f", bounded in [{rest_bound[0]:.6g}, {rest_bound[1]:.6g}] over the declared ranges (interval arithmetic)"
+                        if rest_bound is not None else
+                        f": a state-dependent term in {names}; the condition rests on a bound on it over the operating range, "
+                        "an assumption the user must supply (no range is declared for it)"))
+    return {"cancelled": done, "uncancelled": left, "remainder": rest, "remainder_bound": rest_bound,
+            "text": "; ".join(parts)}
+
+
+def remainder_assumption(split: dict) -> dict:
+    """The assumption an uncancelled remainder of :func:`lumped_split` needs, for a condition's ``assumed``.
+
+    ``{}`` when nothing remains or the remainder is bounded over declared ranges; else one entry
+    naming the bound the user must supply, valued ``inf`` (no bound is known).
+    """
+    rem = split["remainder"]
+    if rem == 0 or split["remainder_bound"] is not None:
+        return {}
+    return {f"bound on |{sp.sstr(rem)}| (uncancelled, the user must supply)": math.inf}
 
 
 # --- reaching conditions -------------------------------------------------------------------------------
