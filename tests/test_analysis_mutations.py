@@ -449,6 +449,44 @@ def test_class4_dropped_compensation_is_caught(which, monkeypatch):
     # the plant still receives the analysed control: the catch is the uncancelled term, not the output check
     assert not [e for e in bad if "does not receive the analysed control" in e.differs], bad
     assert bad
+    c = checks(law)
+    where = {"tdesm": "reaching", "gtestd": "negative_definite", "pda": "closed_loop_surface", "fomr": "closed_loop_surface"}[which]
+    text = c[where].detail
+    assert "uncancelled" in text and "the law cancels" not in text, text
+    if which == "fomr":  # b(X) = A X: linear in (beta, gamma), bounded over the model's declared output ranges
+        assert "Eq. (25) does not hold" in text and "beta in [-3.142, 3.142], gamma in [-20, 20]" in text, text
+        assert "bounded in [-192.496, 192.496]" in text  # channel 1: 60 pi + 0.2 * 20 at the default parameters
+    else:  # the estimate is left in ds/dt: no range is declared for it, so the bound is the user's to supply
+        est = "H_hat" if which == "pda" else "G_hat"
+        assert f"{est} not cancelled" in text and "an assumption the user must supply" in text, text
+        (key,) = [k for k in c[where].assumed if "uncancelled" in k]
+        assert est in key and c[where].assumed[key] == float("inf")
+
+
+@pytest.mark.parametrize("which", list(_PROPOSED))
+def test_class4_unmutated_law_says_what_it_cancels(which):
+    cls, kw, _ = _PROPOSED[which]
+    c = checks(cls(**kw))
+    where = {"tdesm": "reaching", "gtestd": "negative_definite", "pda": "closed_loop_surface", "fomr": "closed_loop_surface"}[which]
+    text = c[where].detail
+    assert "uncancelled" not in text and not [k for k in c[where].assumed if "uncancelled" in k], text
+    want = {"tdesm": "the law cancels G_hat", "gtestd": "the law cancels G_hat", "pda": "the law cancels H_hat",
+            "fomr": "the law cancels every term of the design model"}[which]
+    assert want in text and "assumption the user supplies" in text, text
+
+
+def test_lumped_split_bounds_a_remainder_over_declared_ranges_or_names_the_assumption():
+    import sympy as sp
+    from smcgen.core.analysis import Bounded, lumped_split, remainder_assumption
+    s, G, Gt, Gm, x, y, k = sp.symbols("s G_hat G_tilde G_tilde_max x y kappa", real=True)
+    ok = lumped_split(-Gt - k * sp.sign(s), s, {"G_hat": G}, [Bounded(Gt, Gm)], [k, Gm])
+    assert ok["cancelled"] == ["G_hat"] and ok["remainder"] == 0 and remainder_assumption(ok) == {}
+    left = lumped_split(-Gt - k * sp.sign(s) + 3 * x ** 2 - y, s, {"G_hat": G}, [Bounded(Gt, Gm)], [k, Gm], {x: (-2.0, 1.0), y: (0.0, 1.0)})
+    assert left["remainder_bound"] == pytest.approx((-1.0, 12.0), abs=1e-9)  # 3 x^2 in [0, 12], -y in [-1, 0]
+    assert remainder_assumption(left) == {}
+    open_ = lumped_split(-Gt - k * sp.sign(s) + 3 * x ** 2 - y, s, {"G_hat": G}, [Bounded(Gt, Gm)], [k, Gm], {x: (-2.0, 1.0)})
+    assert open_["remainder_bound"] is None and "user must supply" in open_["text"]
+    assert list(remainder_assumption(open_).values()) == [float("inf")]
 
 
 @pytest.mark.parametrize("which", list(_PROPOSED))

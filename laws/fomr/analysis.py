@@ -34,8 +34,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, numeric,
-                                  prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, lumped_split,
+                                  numeric, prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
                                   threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
@@ -290,10 +290,39 @@ class FSTSMCAnalysis(Analysis):
         entry = sp.expand(Q30[0, 0])
         sol = sp.solve(sp.Eq(entry, 0), s1)
         bound = sp.simplify(sol[0]) if sol else None
+        d["uncancelled"] = [sp.expand(sdot[i] - exp25[i]) for i in range(2)]  # what Eq. (25) does not have: 0 when it holds
+        d["param_syms"] = {n: g.sym(n) for n in law.params.names}
         d.update({"ev25": ev25, "ev_forms": ev, "ev_s2": ev_s2, "ev_J": ev_J, "J": J, "Pm": Pm, "Qm": Qm, "resid29": resid29,
                   "Q30": Q30, "entry11": entry, "sigma1_bound": bound, "symbols": (s1, s2, P, Q), "detPm": sp.simplify(Pm.det()),
                   "ev_floor": [self._floor_evidence(g, i) for i in range(2)], "ev_learn": self._learning_evidence(g)})
         return d
+
+    def lumped_split(self, values) -> str:
+        """What the law cancels of the design model and what remains beside ``Xi (G - G_hat)`` (one sentence).
+
+        The law's inverse system is meant to cancel every term of ``f(X, U, 0)``; a term left
+        (e.g. the ``b(X) = A X`` compensation removed) is divided by ``Xi_i`` (it enters like ``G``)
+        and bounded by interval arithmetic over the ranges the design model declares for its states or
+        measured outputs at the
+        parameter values, or named as a bound the user must supply when a symbol has no range.
+        """
+        d = self.derived
+        plant = self.law.plant
+        declared = {sg.name: sg.range for sg in (*plant.outputs, *plant.states) if getattr(sg, "range", None) is not None}
+        ranges = {x: declared[x.name] for x in d["X"] if x.name in declared}
+        at = {sym: values[n] for n, sym in d["param_syms"].items() if n in values}
+        parts = []
+        for i, rem in enumerate(d["uncancelled"]):
+            if rem == 0:
+                continue
+            per = sp.simplify(rem / d["Xi"][i]).subs(at)
+            sp_i = lumped_split(per, d["s"][i], {}, [], [], ranges)
+            parts.append(f"channel {i + 1}: Eq. (25) does not hold, {sp_i['text']} (divided by Xi_{i + 1}: it enters ds/dt like "
+                         f"G_{i + 1}, which Theorem 1's G = G_hat does not cover)")
+        if not parts:
+            return ("the law cancels every term of the design model f(X, U, 0) (Eq. 25): what remains is Xi (G - G_hat), the "
+                    "MFNN's estimation error, with G = G_hat the theorem's setting (an assumption the user supplies)")
+        return "; ".join(parts)
 
     def _floor_evidence(self, g: StepGraph, i: int) -> Evidence:
         """sigma1_i(k) >= sigma_min - mu1 Ts for every k: the rule keeps the set (sampled at random s, sigma1)."""
@@ -360,15 +389,17 @@ class FSTSMCAnalysis(Analysis):
         P, Q = values["P"], values["Q"]
         loop_ev = [combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["ev25"]]
         th1 = loop_ev + d["ev_forms"] + [d["ev_J"]]
+        split = self.lumped_split(values)
         out = [decoupling_check(law, d["decoupling"], values), CheckResult(
             "closed_loop_surface", "ds/dt = " + "; ".join(sp.sstr(x) for x in d["sdot"]), "Eq. 25", d["ev25"].applies,
-            detail=f"U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G of {law.plant.name}",
+            detail=f"U of the law substituted into ds/dt with dX/dt = f(X, U, 0) + G of {law.plant.name}; " + split,
             origin="derived", origin_detail=f"law graph + design model {law.plant.name}", evidence=loop_ev,
             paper="ds/dt = -sigma1 Omega1 - sigma2 int Omega2 + Xi (G - G_hat) (Eq. 25)",
             paper_relation="equal" if d["ev25"].applies else "differs")]
         out.append(CheckResult("eq29", "Qm = -(J^T Pm + Pm J), J derived from the law, equals Eq. (29)", "Eqs. 27-29",
                                d["resid29"] == sp.zeros(2, 2) and d["ev_J"].applies,
-                               detail=f"J = {sp.sstr(d['J'])}; residual {sp.sstr(d['resid29'].tolist())}", latex=sp.latex(d["Qm"]),
+                               detail=f"J = {sp.sstr(d['J'])}; residual {sp.sstr(d['resid29'].tolist())}; {split}",
+                               latex=sp.latex(d["Qm"]),
                                origin="derived", origin_detail="J from the derived closed loop (G = G_hat); Pm the paper's (Eq. 27)",
                                assumed={"G_tilde": 0.0}, checked_along=TRAJECTORY, evidence=th1,
                                paper="Qm of Eq. (29)", paper_relation="equal" if d["resid29"] == sp.zeros(2, 2) else "differs"))

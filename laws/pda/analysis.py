@@ -38,9 +38,9 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph, combine,
-                                  expr_text, numeric, prove_form, reaching, sampled_property,
-                                  sampled_twisting_law)
+from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, ReachingResult, StepGraph,
+                                  cancel_by_value, combine, expr_text, lumped_split, numeric, prove_form, reaching, remainder_assumption,
+                                  sampled_property, sampled_twisting_law)
 from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
@@ -275,6 +275,7 @@ class FONTSMAnalysis(Analysis):
     def derive(self, g: StepGraph) -> dict:
         cm, S = fontsm_model(g, self.law)
         sdot, wdot, missing = sliding_dynamics(cm, S)
+        sdot = cancel_by_value(cm, sdot, ["H_hat"])  # H_hat used in an equal, rebuilt form cancels by value
         form = self.paper_form(g, S)
         if form is None:
             text = "no printed reaching law declared for this analysis"
@@ -286,15 +287,19 @@ class FONTSMAnalysis(Analysis):
             ok_w = exp_w is None or (wdot is not None and _sides_equal(wdot, exp_w, S["s"]))
             ev = Evidence(f"ds/dt = reaching law + xi: {text}", ok_s and ok_w and not missing, "symbolic",
                           differs="" if ok_s and ok_w else ("ds/dt: " + sp.sstr(sdot) if not ok_s else "domega/dt: " + sp.sstr(wdot)))
-        return {"facts": plant_facts(self.plant), "sdot": sdot, "wdot": wdot, "missing": missing, "evidence": cm.evidence,
-                "form": ev, "text": text, "S": S, "omega_expr": cm.sympy("omega") if g.has_tag("omega") else None}
+        own = {g.sym(n) for n in self.law.params.names} | (set(exp_s.free_symbols) if form is not None else set())
+        split = lumped_split(sdot, S["s"], {"H_hat": S["Hh"]}, [Bounded(S["xi"], sp.Symbol("L"))], own,
+                             stated={S["xi"]: "xi = (H - H_hat)/Mbar with |d xi/dt| <= L (absorbed by omega)"})
+        return {"split": split, "facts": plant_facts(self.plant), "sdot": sdot, "wdot": wdot, "missing": missing,
+                "evidence": cm.evidence, "form": ev, "text": text, "S": S, "omega_expr": cm.sympy("omega") if g.has_tag("omega") else None}
 
     def loop_check(self) -> CheckResult:
         d = self.derived
         w = f", domega/dt = {sp.sstr(d['wdot'])}" if d["wdot"] is not None else ""
         return CheckResult(
             "closed_loop_surface", f"ds/dt = {sp.sstr(d['sdot'])}{w}", "Eq. 23 / Table 1", d["form"].applies,
-            detail="u of the law (before the voltage limits) substituted into ds/dt with Mbar x'' + H = u, H = H_hat + Mbar xi",
+            detail="u of the law (before the voltage limits) substituted into ds/dt with Mbar x'' + H = u, H = H_hat + Mbar xi; "
+            + d["split"]["text"], assumed=remainder_assumption(d["split"]),
             origin="derived", origin_detail="law graph (s, D^a operators, H_hat, R, omega) + ultra-local model of the plant",
             evidence=[combine("closed-loop sliding dynamics from the law graph", d["evidence"]), d["form"]],
             paper=d["text"], paper_relation="equal (plus the TDE error xi)" if d["form"].applies else "differs")

@@ -798,7 +798,8 @@ def _interval_bound(expr, ranges) -> tuple[float, float] | None:
 
 
 def lumped_split(sdot, s: sp.Symbol, cancelled: Mapping[str, sp.Expr], assumed: Sequence["Bounded"],
-                 allowed: Iterable[sp.Symbol] = (), ranges: Mapping[sp.Symbol, tuple[float, float]] | None = None) -> dict:
+                 allowed: Iterable[sp.Symbol] = (), ranges: Mapping[sp.Symbol, tuple[float, float]] | None = None,
+                 stated: Mapping[sp.Symbol, str] | None = None) -> dict:
     """What the law cancels of the lumped term and what remains in ``ds/dt`` (docs/equations.md#sall-analysis-round-two).
 
     ``cancelled`` names each part of the plant's lumped term the law is meant to cancel (e.g.
@@ -806,7 +807,8 @@ def lumped_split(sdot, s: sp.Symbol, cancelled: Mapping[str, sp.Expr], assumed: 
     parts with a stated bound (the user's assumption).  Every other term of ``sdot`` that is not a
     function of ``s`` and of the ``allowed`` symbols (parameters, bounds) is a remainder: bounded by
     interval arithmetic over ``ranges`` (:mod:`smcgen.core.interval`) when every symbol it contains
-    has a declared range, else an assumption the user must supply.  Returns ``cancelled`` and
+    has a declared range, else an assumption the user must supply.  ``stated`` gives the text of an
+    assumed part's assumption where it is not ``|part| <= bound`` (e.g. a bound on its rate).  Returns ``cancelled`` and
     ``uncancelled`` (names), ``remainder`` (SymPy), ``remainder_bound`` (``(lo, hi)`` or None) and
     ``text`` (one sentence for a condition's detail).
     """
@@ -824,13 +826,17 @@ def lumped_split(sdot, s: sp.Symbol, cancelled: Mapping[str, sp.Expr], assumed: 
     if done:
         parts.append(f"the law cancels {', '.join(done)}")
     if assumed:
+        stated = stated or {}
         parts.append("what remains of the lumped term, " + ", ".join(
-            f"|{b.symbol}| <= {_short(b.bound, 80)}" if b.bound is not None else f"{b.lo} <= {b.symbol} <= {b.hi}" for b in assumed)
+            stated[b.symbol] if b.symbol in stated else f"|{b.symbol}| <= {_short(b.bound, 80)}" if b.bound is not None
+            else f"{b.lo} <= {b.symbol} <= {b.hi}" for b in assumed)
             + ", is the assumption the user supplies")
     if rest != 0:
         names = ", ".join(sorted(map(str, rest.free_symbols - allowed)))
         parts.append(f"the law leaves {_short(rest)} uncancelled" + (f" ({', '.join(left)} not cancelled)" if left else "")
-                     + (f", bounded in [{rest_bound[0]:.6g}, {rest_bound[1]:.6g}] over the declared ranges (interval arithmetic)"
+                     + (f", bounded in [{rest_bound[0]:.6g}, {rest_bound[1]:.6g}] over the declared ranges ("
+                        + ", ".join(f"{x} in [{ranges[x][0]:.4g}, {ranges[x][1]:.4g}]" for x in sorted(rest.free_symbols, key=str))
+                        + ", interval arithmetic)"
                         if rest_bound is not None else
                         f": a state-dependent term in {names}; the condition rests on a bound on it over the operating range, "
                         "an assumption the user must supply (no range is declared for it)"))
