@@ -127,6 +127,22 @@ def test_each_dependency_recomputes_what_depends_on_it(model, tmp_path, monkeypa
             f.cache_clear()
 
 
+def test_an_edited_law_recomputes_only_its_runs_summaries(model, tmp_path, monkeypatch):
+    """The case's tables, computed again after one law's gain edit, read the other law's per-run
+    summaries (the trajectory rows) from the cache and equal the tables of a cold run of the edited file."""
+    _run(model, tmp_path / "r0")
+    _edit(model, '"kappa": 150.0', '"kappa": 160.0')
+    edited, status = _run(model, tmp_path / "r1")
+    rec = next(r for r in edited["sections"] if r["section"] == "tables")
+    assert rec["status"] == "computed"
+    assert rec["parts"] == {"computed": 2, "reused": 2}  # dc_motor_smc_b's two runs computed, dc_motor_smc's reused
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cold-cache"))
+    cold, status = _run(model, tmp_path / "cold")
+    assert next(r for r in cold["sections"] if r["section"] == "tables")["parts"] == {"computed": 4, "reused": 0}
+    assert edited["tables"] == cold["tables"]
+    assert edited["tables"][1]["rows"], "the trajectory table has rows"
+
+
 def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
     cold, _ = _run(model, tmp_path / "cold")
     big = max((tmp_path / "cache" / "runs").glob("*.buf"), key=lambda p: p.stat().st_size)

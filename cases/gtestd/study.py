@@ -33,6 +33,7 @@ from smcgen.models.gtestd import GTESTD, GTESTDTemperatureResistance, resistance
 
 from smcgen.core import metrics
 from smcgen.pipeline.plots import time_panels, tuning_convergence
+from smcgen.pipeline.runstore import scene_files, summarize
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.tables import Table
 from smcgen.core.simulate import ClosedLoop
@@ -123,6 +124,35 @@ def high_frequency_rms(t, e, t0: float = CHATTER_FROM, window: float = HF_WINDOW
 
 def _factory(cls, name=None, title=None, **fixed):
     return law_factory(cls, TS, name, title, **fixed)
+
+
+def _tde_error_size(r, chi: float, Ts: float) -> tuple[float, float]:
+    """max |G_tilde| and its 99th percentile along run ``r`` (:func:`readings.tde_error`)."""
+    Gt = np.abs(readings.tde_error(r, chi, Ts))
+    return float(np.max(Gt)), float(np.percentile(Gt, 99))
+
+
+def _time_at_limits(r) -> tuple[float, float]:
+    """The shares [%] of run ``r``'s samples at alpha = 0 and at alpha = pi."""
+    a = r["alpha"]
+    return 100 * float(np.mean(a <= 1e-12)), 100 * float(np.mean(a >= math.pi - 1e-12))
+
+
+def _peak_alpha(r) -> float:
+    """max |alpha| along run ``r``."""
+    return float(np.max(np.abs(r["alpha"])))
+
+
+def _convergence_and_chattering(r):
+    """Run ``r``'s convergence times (:data:`CONVERGENCE_BANDS`), chattering amplitude (median, max) and
+    high-frequency RMS of e; False when it diverged."""
+    if r.diverged():
+        return False
+    e = r["e"]
+    if not np.all(np.abs(e) < 1e4):
+        return False
+    med, mx = chattering_amplitude(r.t, e)
+    return [convergence_time(r.t, e, b) for b in CONVERGENCE_BANDS], med, mx, high_frequency_rms(r.t, e)
 
 
 class GTESTDCase(CaseStudy):
@@ -218,16 +248,14 @@ class GTESTDCase(CaseStudy):
         key = "gtestd_tde_anngfoftsmc_mfipidc"
         tab = Table("gtestd_soe", "Case II, proposed law: D^phi e by GL (paper, L = 1000) vs the SOE-GL operator",
                     ["operator", "memory", "MAE no dist [K]", "MAE - MAE(GL) [K]", "relative [%]", "max|e| [K]"])
-        base = runs.get(("case2", key))
-        if base is None:
+        sb = summarize(runs, ("case2", key), self._stats)
+        if sb is None:
             return tab
-        sb = self._stats(base)
         tab.rows.append(["GL (paper)", "window L = 1000", sb.get("mae", "diverged"), 0.0, 0.0, sb.get("max", "diverged")])
         for sfx, spec in SOE_VARIANTS:
-            r = runs.get((f"case2{sfx}", key))
-            if r is None:
+            st = summarize(runs, (f"case2{sfx}", key), self._stats)
+            if st is None:
                 continue
-            st = self._stats(r)
             if st["diverged"] or sb["diverged"]:
                 tab.rows.append([f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})", spec.memory, "diverged", "-", "-", "-"])
                 continue
@@ -263,11 +291,9 @@ class GTESTDCase(CaseStudy):
                     "alpha range no dist [rad]", "paper MSE no dist", "paper MAE no dist", "paper MSE dist", "paper MAE dist"])
         ranking = []
         for key in self.scenario("case2").laws:
-            a = runs.get(("case2", key))
-            b = runs.get(("case3", key))
-            if a is None or b is None:
+            sa, sb = summarize(runs, ("case2", key), self._stats), summarize(runs, ("case3", key), self._stats)
+            if sa is None or sb is None:
                 continue
-            sa, sb = self._stats(a), self._stats(b)
             paper = PAPER_TABLE5.get(key, (None,) * 4)
 
             def cell(s, k):
@@ -286,10 +312,9 @@ class GTESTDCase(CaseStudy):
         tt = Table("gtestd_case3_tcr", "Case III variants: printed R(dT1*/dt) vs temperature-driven R(T1)",
                    ["law", "MAE printed R [K]", "max|e| printed R [K]", "MAE R(T1) [K]", "max|e| R(T1) [K]"])
         for key in self.scenario("case2").laws:
-            a, b = runs.get(("case3", key)), runs.get(("case3_tcr", key))
-            if a is None or b is None:
+            sa, sb = summarize(runs, ("case3", key), self._stats), summarize(runs, ("case3_tcr", key), self._stats)
+            if sa is None or sb is None:
                 continue
-            sa, sb = self._stats(a), self._stats(b)
             tt.rows.append([labels[key], sa.get("mae", "diverged"), sa.get("max", "diverged"),
                             sb.get("mae", "diverged"), sb.get("max", "diverged")])
         tabs.append(tt)
@@ -297,10 +322,9 @@ class GTESTDCase(CaseStudy):
         t1 = Table("gtestd_case1", "Case I: sign(s) vs saturation function (no disturbance)",
                    ["law", "MSE", "MAE [K]", "max|e| [K]", "mean |d alpha| per sample [rad]"])
         for key in self.scenario("case1").laws:
-            r = runs.get(("case1", key))
-            if r is None:
+            s = summarize(runs, ("case1", key), self._stats)
+            if s is None:
                 continue
-            s = self._stats(r)
             t1.rows.append([labels[key], s.get("mse"), s.get("mae"), s.get("max"), s.get("chatter")])
         t1.notes.append("Paper: the saturation function gives no significant improvement over sign.")
         tabs.append(t1)
@@ -310,14 +334,13 @@ class GTESTDCase(CaseStudy):
                   "gtestd_tde_gfoftsmc_mfipidc": ("g0 (Eq. 38)", lambda v: v["g0"]),
                   "gtestd_tde_anngfoftsmc_mfipidc": ("sigma_a < kappa/eta (Eq. 55), |G_tilde| <= W*^T H + sigma_a", lambda v: v["kappa"] / v["eta"])}
         for key, (text, fn) in bounds.items():
-            r = runs.get(("case2", key))
-            if r is None or self._stats(r)["diverged"]:
+            s = summarize(runs, ("case2", key), self._stats)
+            if s is None or s["diverged"]:
                 continue
             law = self.law(key)
             v = law.resolve()
-            Gt = self.tde_error(r, v["chi"], law.Ts)
-            ta.rows.append([labels[key], float(np.max(np.abs(Gt))), float(np.percentile(np.abs(Gt), 99)), text, fn(v),
-                            bool(np.max(np.abs(Gt)) < fn(v))])
+            g_max, g_99 = summarize(runs, ("case2", key), _tde_error_size, float(v["chi"]), float(law.Ts))
+            ta.rows.append([labels[key], g_max, g_99, text, fn(v), bool(g_max < fn(v))])
         ta.notes.append("G_tilde = G - G_hat with G = (T1(k+1) - T1(k))/Ts - chi alpha(k), the lumped term the sample actually had. "
                         "With chi = -2000 every switch of sign(s) moves chi alpha by thousands of K/s, so G is not the slowly "
                         "varying term Assumption 2 takes it to be; the proofs' bounds do not hold along the simulated loop, "
@@ -327,13 +350,11 @@ class GTESTDCase(CaseStudy):
         tl = Table("gtestd_limited", "Physically limited mode, 0 <= alpha <= pi (Case II)",
                    ["law", "MAE [K]", "max|e| [K]", "time at alpha = 0 [%]", "time at alpha = pi [%]"])
         for key in self.scenario("case2_limited").laws:
-            r = runs.get(("case2_limited", key))
-            if r is None:
+            s = summarize(runs, ("case2_limited", key), self._stats)
+            if s is None:
                 continue
-            s = self._stats(r)
-            a = r["alpha"]
-            tl.rows.append([labels[key], s.get("mae", "diverged"), s.get("max", "diverged"),
-                            100 * float(np.mean(a <= 1e-12)), 100 * float(np.mean(a >= math.pi - 1e-12))])
+            lo, hi = summarize(runs, ("case2_limited", key), _time_at_limits)
+            tl.rows.append([labels[key], s.get("mae", "diverged"), s.get("max", "diverged"), lo, hi])
         tl.notes.append("Full power heats at most ~89 K/s but the target rises at up to 243 K/s, and it cools faster than the "
                         "lamp can: no controller can track this target with alpha in [0, pi] (docs/equations.md#s000-feasibility).")
         tabs.append(tl)
@@ -341,15 +362,13 @@ class GTESTDCase(CaseStudy):
                    ["scene", "law", "result"])
         for sc in ("case2", "hazard_backward_tde", "hazard_ts_1e-4"):
             for key in ["gtestd_tde_mfipidc", "gtestd_tde_gtsmc_mfipidc", "gtestd_tde_anngfoftsmc_mfipidc"]:
-                r = runs.get((sc, key))
-                if r is None:
+                s = summarize(runs, (sc, key), self._stats)
+                if s is None:
                     continue
-                s = self._stats(r)
                 th.rows.append([sc, labels[key], f"diverged at t = {s['t_div']:.4g} s" if s["diverged"] else f"MAE = {s['mae']:.4g} K"])
         for sc in ("case2", "hazard_pid_unfiltered"):
-            r = runs.get((sc, "gtestd_pid"))
-            if r is not None:
-                s = self._stats(r)
+            s = summarize(runs, (sc, "gtestd_pid"), self._stats)
+            if s is not None:
                 th.rows.append([sc, labels["gtestd_pid"] if sc == "case2" else "PID (paper gains, unfiltered derivative)",
                                 f"diverged at t = {s['t_div']:.4g} s" if s["diverged"] else f"MAE = {s['mae']:.4g} K"])
         th.notes.append("case2: forward TDE derivative (T(k-d+1) - T(k-d))/Ts paired with alpha(k-d), Ts = 2e-5 s; "
@@ -376,12 +395,12 @@ class GTESTDCase(CaseStudy):
 
         def cells(key, sfx):
             out = []
+            peaks = []
             for sc in ("case2", "case3"):
-                r = runs.get((sc + sfx, key))
-                s = self._stats(r) if r is not None else None
+                s = summarize(runs, (sc + sfx, key), self._stats)
                 out.append("-" if s is None else (f"diverged at {s['t_div']:.4g} s" if s["diverged"] else s["mae"]))
-            r = runs.get(("case2" + sfx, key)), runs.get(("case3" + sfx, key))
-            peaks = [float(np.max(np.abs(x["alpha"]))) for x in r if x is not None and not self._stats(x)["diverged"]]
+                if s is not None and not s["diverged"]:
+                    peaks.append(summarize(runs, (sc + sfx, key), _peak_alpha))
             return out + [max(peaks) if len(peaks) == 2 else "-"]
 
         for key in TUNING.laws:
@@ -411,23 +430,22 @@ class GTESTDCase(CaseStudy):
                     f"pk-pk e after {CHATTER_FROM:g} s, median (max) over {CHATTER_WINDOW:g} s windows [K]",
                     f"high-frequency RMS of e after {CHATTER_FROM:g} s [K]", "paper: chattering amplitude"])
         for key in self.scenario("case2").laws:
-            r = runs.get(("case2", key))
-            if r is None or r.diverged():
+            q = summarize(runs, ("case2", key), _convergence_and_chattering)
+            if q is None or q is False:
                 continue
-            e = r["e"]
-            if not np.all(np.abs(e) < 1e4):
-                continue
-            tc = [convergence_time(r.t, e, b) for b in CONVERGENCE_BANDS]
-            med, mx = chattering_amplitude(r.t, e)
+            tc, med, mx, hf = q
             words = PAPER_QUALITATIVE.get(key, ("-", "-"))
             tq.rows.append([labels[key], " / ".join("never" if not math.isfinite(v) else f"{v:.3g}" for v in tc), words[0],
-                            f"{med:.3g} ({mx:.3g})", high_frequency_rms(r.t, e), words[1]])
+                            f"{med:.3g} ({mx:.3g})", hf, words[1]])
         tq.notes.append(f"Convergence time: the first time after which |e| <= band until 15 s ('never': |e| > band at 15 s; 0: "
                         f"from the first sample on). Chattering amplitude: max(e) - min(e) in each {CHATTER_WINDOW:g} s window from "
                         f"{CHATTER_FROM:g} s to 15 s, median and maximum over the windows; high-frequency RMS: e minus its centred "
                         f"{1000 * HF_WINDOW:g} ms moving average (separates chattering from slow drift). Definitions not from paper; the paper "
                         "reads both off its Figs. 7-8 (Simulink ode45, variable step), this is the fixed-step mode.")
         return tq
+
+    def _plot_scene(self, runs, out_dir: Path, sc, labels) -> list[Path]:
+        return self._scene_plots(sc, runs, labels, out_dir)
 
     def _scene_plots(self, sc, runs, labels, out_dir: Path) -> list[Path]:
         """The response and adaptive-gain figures of scene ``sc``."""
@@ -457,7 +475,9 @@ class GTESTDCase(CaseStudy):
         paths = []
         for sc in self.scenarios():
             if not sc.key.endswith("_tuned") and "_soe" not in sc.key:  # tuned copies and SOE variants: tables only
-                paths += self._scene_plots(sc, runs, labels, out_dir)  # one scene's runs alive at a time
+                # one scene's runs alive at a time; kept per scene, keyed by its runs
+                paths += scene_files(runs, [(sc.key, k) for k in sc.laws], self._plot_scene, out_dir, sc, labels,
+                                     key=(sc.key, sc.title, list(sc.laws), sorted(labels.items())))
         docs = {self.law(k).title: d for k in TUNING.laws if (d := self.tuned_document(k)) is not None}
         if docs:
             paths.append(tuning_convergence(out_dir / "gtestd_tuning_convergence.png",

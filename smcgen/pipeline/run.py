@@ -155,13 +155,20 @@ def _case_section_task(key: str, index: int, section_key: str, run_keys: dict):
         def rerun(k):
             return run_scenario(case, by_scene[k[0]], laws=[k[1]])[k]
 
-        runs = CachedRuns(run_keys, rerun)
+        # summaries and plots of single runs and scenes are kept per run (smcgen.pipeline.runstore.summarize):
+        # keyed by the runs' keys, the code reached from the summary's module except the laws' modules
+        # (their effect is in the runs' keys) and the other cases', and the code and versions of
+        # smcgen.core and smcgen.pipeline
+        runs = CachedRuns(run_keys, rerun, code=sections.report_code(), skip=(*job["law_modules"], *_other_cases(key)))
     out_dir = job["out"] / key
     tables, pngs = sec.compute(case, runs, out_dir, job["quick"])
     value = {"tables": tables, "plots": [(Path(p).relative_to(out_dir).as_posix(), Path(p).read_bytes()) for p in pngs]}
     diskcache.store("sections", section_key, value)
     t1 = time.monotonic()
-    return (tables, list(pngs), _record(sec.name, "computed", section_key, t1 - t0)), [], t0, t1
+    rec = _record(sec.name, "computed", section_key, t1 - t0)
+    if runs is not None:
+        rec["parts"] = dict(runs.counts)  # run summaries and scene plots computed / read from the cache
+    return (tables, list(pngs), rec), [], t0, t1
 
 
 def _verify_task(key: str, scene_index: int, law: str, section_key: str):
@@ -249,6 +256,16 @@ def report_workers(n_tasks: int) -> int:
     return max(1, min(n, n_tasks))
 
 
+def _other_cases(k: str) -> tuple[str, ...]:
+    """The modules of the other cases of the report and of their laws, except those case ``k`` or its laws
+    are defined in: what case ``k``'s code reaches only through the pipeline's registry of cases (they
+    change no figure of case ``k``, so they are left out of its sections' code digests)."""
+    job = _JOBS[k]
+    mine = set(job["law_modules"]) | {type(job["case"]).__module__}
+    return tuple(sorted({m for o, other in _JOBS.items() if o != k
+                         for m in [*other["law_modules"], type(other["case"]).__module__]} - mine))
+
+
 def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
     """Look up the case sections of ``CASE_SECTIONS`` with ``needs_runs`` of case ``k``: a reused one goes
     into ``r["sections"]`` (its plots written into the report folder), a missing one is returned as
@@ -256,7 +273,7 @@ def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
     job = _JOBS[k]
     case = job["case"]
     out_dir = job["out"] / k
-    base = (job["digest"], sections.closure_digest(type(case).__module__))
+    base = (job["digest"], sections.closure_digest(type(case).__module__, _other_cases(k)))
     todo = []
     for i, sec in enumerate(CASE_SECTIONS):
         if sec.needs_runs != needs_runs:

@@ -6,6 +6,9 @@ from typing import Iterable
 from smcgen.core.analysis import trajectory_table
 from smcgen.core.tables import Table
 
+from . import sections
+from .runstore import summarize
+
 __all__ = ["trajectory_check"]
 
 
@@ -19,16 +22,27 @@ def trajectory_check(case, runs: dict, scenes: Iterable[str] | None = None, key:
         if wanted is not None and sc.key not in wanted:
             continue
         for lk in sc.laws:
-            r = runs.get((sc.key, lk))
-            if r is None:
+            if (sc.key, lk) not in runs:
                 continue
             opts = sc.law_options.get(lk, {})
             k = (lk, repr(sorted(opts.items())))
             if k not in built:
                 built[k] = case.law(lk, **opts)
             law = built[k]
-            entries.append((sc.key, labels.get(lk, lk), law, r, law.resolve(sc.law_params.get(lk))))
+            values = law.resolve(sc.law_params.get(lk))
+            # the rows of one run, kept with it: keyed by the law's definition and analysis code
+            # (sections.law_digest) and parameter values beside the run's key
+            rows = summarize(runs, (sc.key, lk), _rows, sc.key, labels.get(lk, lk), law, values,
+                             key=(sc.key, labels.get(lk, lk), sections.law_digest(law), repr(sorted(values.items()))))
+            entries.append((sc.key, rows))
     if wanted is not None:
         entries.sort(key=lambda e: wanted.index(e[0]))
-    return trajectory_table(key or f"{case.key}_trajectory",
-                            f"{case.title}: reaching condition and assumed bounds along the simulated loops", entries)
+    tab = trajectory_table(key or f"{case.key}_trajectory",
+                           f"{case.title}: reaching condition and assumed bounds along the simulated loops", [])
+    tab.rows = [row for _, rows in entries for row in rows]
+    return tab
+
+
+def _rows(run, scene: str, label: str, law, values) -> list:
+    """The rows :func:`smcgen.core.analysis.trajectory_table` gives for one run."""
+    return trajectory_table("", "", [(scene, label, law, run, values)]).rows
