@@ -111,7 +111,7 @@ def _scene_task(key: str, index: int):
     for law in sc.laws:
         t = time.monotonic()
         law_obj = case.law(law, **sc.law_options.get(law, {}))
-        recipe = sections.recipe_digest(case, type(law_obj).__module__, job["law_modules"], "scene", sc.key, law,
+        recipe = sections.recipe_digest(case, type(law_obj).__module__, (*job["law_modules"], *_other_cases(key)), "scene", sc.key, law,
                                         repr(sorted((k, repr(v)) for k, v in sc.law_options.get(law, {}).items())),
                                         repr(sorted((k, repr(v)) for k, v in sc.law_params.get(law, {}).items())))
         hit, dig = _lookup(job, "recipes", recipe)
@@ -197,7 +197,7 @@ def _laws_task(key: str):
     for entry in case.law_entries():
         t = time.monotonic()
         law = case.law(entry.key)
-        recipe = sections.recipe_digest(case, type(law).__module__, job["law_modules"], "law", entry.key)
+        recipe = sections.recipe_digest(case, type(law).__module__, (*job["law_modules"], *_other_cases(key)), "law", entry.key)
         hit, dig = _lookup(job, "recipes", recipe)
         if not hit:
             dig = sections.law_digest(law)
