@@ -188,3 +188,25 @@ def test_a_laws_recipe_leaves_out_the_other_laws_modules(tmp_path, monkeypatch):
     (tmp_path / "_smcgen_user_t_common.py").write_text("GAIN = 1.25\n")
     assert sections.recipe_digest(case, "_smcgen_user_t_a", laws, "scene") != after["_smcgen_user_t_a"]
     assert sections.recipe_digest(case, "_smcgen_user_t_b", laws, "scene") == after["_smcgen_user_t_b"]
+
+
+def test_a_case_sections_code_leaves_out_the_other_cases_laws():
+    """The code digest of one case's sections reaches the other cases' laws only through the registry of
+    cases; they are left out, the case's own laws are not."""
+    import sys
+
+    from smcgen.pipeline import run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        mod = type(cases["pda"]).__module__
+        full = sections._closure(mod, id(sys.modules[mod]), (), names=True)
+        cut = sections._closure(mod, id(sys.modules[mod]), run._other_cases("pda"), names=True)
+        assert "smcgen.laws.gtestd.pid" in full and "smcgen.laws.gtestd.pid" not in cut
+        assert set(run._JOBS["pda"]["law_modules"]) <= set(cut)
+        assert "smcgen.laws.pda" not in " ".join(run._other_cases("pda"))
+    finally:
+        run._JOBS.clear()
