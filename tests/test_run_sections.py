@@ -127,6 +127,22 @@ def test_each_dependency_recomputes_what_depends_on_it(model, tmp_path, monkeypa
             f.cache_clear()
 
 
+def test_an_edited_law_recomputes_only_its_runs_summaries(model, tmp_path, monkeypatch):
+    """The case's tables, computed again after one law's gain edit, read the other law's per-run
+    summaries (the trajectory rows) from the cache and equal the tables of a cold run of the edited file."""
+    _run(model, tmp_path / "r0")
+    _edit(model, '"kappa": 150.0', '"kappa": 160.0')
+    edited, status = _run(model, tmp_path / "r1")
+    rec = next(r for r in edited["sections"] if r["section"] == "tables")
+    assert rec["status"] == "computed"
+    assert rec["parts"] == {"computed": 2, "reused": 2}  # dc_motor_smc_b's two runs computed, dc_motor_smc's reused
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cold-cache"))
+    cold, status = _run(model, tmp_path / "cold")
+    assert next(r for r in cold["sections"] if r["section"] == "tables")["parts"] == {"computed": 4, "reused": 0}
+    assert edited["tables"] == cold["tables"]
+    assert edited["tables"][1]["rows"], "the trajectory table has rows"
+
+
 def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
     cold, _ = _run(model, tmp_path / "cold")
     big = max((tmp_path / "cache" / "runs").glob("*.buf"), key=lambda p: p.stat().st_size)
@@ -172,3 +188,25 @@ def test_a_laws_recipe_leaves_out_the_other_laws_modules(tmp_path, monkeypatch):
     (tmp_path / "_smcgen_user_t_common.py").write_text("GAIN = 1.25\n")
     assert sections.recipe_digest(case, "_smcgen_user_t_a", laws, "scene") != after["_smcgen_user_t_a"]
     assert sections.recipe_digest(case, "_smcgen_user_t_b", laws, "scene") == after["_smcgen_user_t_b"]
+
+
+def test_a_case_sections_code_leaves_out_the_other_cases_laws():
+    """The code digest of one case's sections reaches the other cases' laws only through the registry of
+    cases; they are left out, the case's own laws are not."""
+    import sys
+
+    from smcgen.pipeline import run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        mod = type(cases["pda"]).__module__
+        full = sections._closure(mod, id(sys.modules[mod]), (), names=True)
+        cut = sections._closure(mod, id(sys.modules[mod]), run._other_cases("pda"), names=True)
+        assert "smcgen.laws.gtestd.pid" in full and "smcgen.laws.gtestd.pid" not in cut
+        assert set(run._JOBS["pda"]["law_modules"]) <= set(cut)
+        assert "smcgen.laws.pda" not in " ".join(run._other_cases("pda"))
+    finally:
+        run._JOBS.clear()
