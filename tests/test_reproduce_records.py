@@ -9,7 +9,12 @@ import pytest
 from smcgen import tune as T
 from smcgen.core.reproduce import CODE_PATHS, FACTOR, REL_FLOOR, Reproduction
 from smcgen.pipeline.firmware import example_reference_path, example_scene
-from smcgen.pipeline.registry import all_cases, get_case
+from smcgen.pipeline.registry import all_cases, get_case, is_bundled
+
+
+def bundled_cases() -> list:
+    """The keys of the bundled case studies (a model file another test loaded in this process is not one)."""
+    return sorted(k for k, c in all_cases().items() if is_bundled(c))
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -17,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def records() -> list[tuple[str, dict, Reproduction]]:
     """``(label, computed_on, record)`` of every committed result file, in a fixed order."""
     out = []
-    for key in sorted(all_cases()):
+    for key in bundled_cases():
         case = get_case(key)
         if case.tuning_setup() is not None:
             for spec in T.comparison_specs(key):
@@ -53,9 +58,9 @@ def test_every_result_file_has_a_record():
     recs = records()
     labels = [r[0] for r in recs]
     assert "gtestd/network_readings.json" in labels and "pda/plant_readings.json" in labels
-    assert sum(1 for lab in labels if "/tuned/" in lab) == sum(len(T.comparison_specs(k)) for k in all_cases()
+    assert sum(1 for lab in labels if "/tuned/" in lab) == sum(len(T.comparison_specs(k)) for k in bundled_cases()
                                                               if get_case(k).tuning_setup() is not None)
-    assert {k for k in all_cases() if example_scene(get_case(k)) is not None} <= {lab.split("/")[0] for lab in labels
+    assert {k for k in bundled_cases() if example_scene(get_case(k)) is not None} <= {lab.split("/")[0] for lab in labels
                                                                                    if lab.endswith("example_reference.json")}
     for label, host, rec in recs:
         assert rec.variants[: len(CODE_PATHS)] == list(CODE_PATHS), label

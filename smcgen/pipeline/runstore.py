@@ -83,10 +83,6 @@ class CachedRuns(Mapping):
         self._skip = tuple(sorted(skip))
         self.counts = {"computed": 0, "reused": 0}
 
-    def key_of(self, k) -> str:
-        """The result-cache key of run ``k`` (what its content depends on)."""
-        return self._keys[k]
-
     def digest(self, what: str, ks, fn, parts) -> str:
         """The cache key of ``fn`` (module, name and the code it reaches except :attr:`skip`) applied to
         runs ``ks`` with the argument identities ``parts``."""
