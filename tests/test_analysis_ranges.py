@@ -281,3 +281,35 @@ def test_cache_key_covers_the_declared_ranges_and_the_projection_box():
     assert law_key(law, GTESTD()) == law_key(law, GTESTD())
     cls, kw, slot, (lo, hi) = _law_of("tdesm")
     assert law_key(_projected(cls, slot, lo, hi, 1.0, **kw)) != law_key(_projected(cls, slot, 2 * lo, 2 * hi, 1.0, **kw))
+
+
+def _pid_conditions(plant):
+    from smcgen.laws.gtestd.pid import PID
+
+    law = PID(Ts=2e-5)
+    law.plant = plant
+    return {c.name: c for c in checked_conditions(law, law.resolve())}
+
+
+def test_pid_derivative_loop_is_bounded_over_the_declared_ranges():
+    """The PID baseline's derivative loop: |K_td| max |dT1dot/dalpha| < K_hi proved over T1's declared range, alpha in
+    [0, pi] and R in [R_min, R_max]; a plant whose slope grows with T1 inside that range fails, naming the point."""
+    from smcgen.models.gtestd import GTESTD
+
+    c = _pid_conditions(GTESTD())["derivative_loop"]
+    assert c.passed and "proved on the whole box by interval arithmetic" in c.detail and "R in [3.08, 6.5]" in c.detail, c.detail
+
+    class Steepening(GTESTD):
+        name = "gtestd_steepening"
+
+        def dynamics(self, x, u, d, th):  # the lamp's power grows 401-fold from 0 K to 4000 K
+            P = (th.U_I**2 / d.R) * (ca.sin(2.0 * u.alpha) / (2.0 * math.pi) + (math.pi - u.alpha) / math.pi)
+            P = P * (1.0 + x.T1 / 10.0)
+            return (P - th.A * th.eps * th.sigma * th.F * x.T1**4) / (th.c * th.m + th.A * th.beta + th.lam)
+
+    bad = _pid_conditions(Steepening())["derivative_loop"]
+    assert not bad.passed and "NOT proved on the box" in bad.detail, bad.detail
+    worst_T1 = float(bad.detail.split("largest sampled |dTdot1/dalpha| = ")[1].split("T1 = ")[1].split(",")[0])
+    assert worst_T1 > 2000.0 and bad.value > 300 * c.value  # near the top of the range, where the slope is largest
+    # at x0 (289 K) the slope is 30 times the lamp's, within the bound: the range is what fails it
+    assert c.value * (1.0 + 289.1 / 10.0) < bad.bound

@@ -409,10 +409,14 @@ def test_pda_tde_ratio_over_a_declared_load_range():
         disturbances = (Signal("m_load", "kg", "load mass", range=(0.0, 0.5)), PDA.disturbances[1])
 
     f = plant_facts(Loaded())
-    lo, hi, _ = f["M_range"]
+    lo, hi, _, (glo, ghi) = f["M_range"]
     assert lo == pytest.approx(nominal["M_value"]) and hi > 10 * lo
+    # the interval enclosure of the gain d x''/d u_a = 1/M holds every sampled value (M evaluated by another
+    # path, SymPy's simplified 1/gain: equal to rounding, 1e-12), and is tight
+    assert glo <= (1.0 / hi) * (1 + 1e-12) and (1.0 / lo) * (1 - 1e-12) <= ghi
+    assert ghi <= (1.0 / lo) * (1 + 1e-6) and glo >= (1.0 / hi) * (1 - 1e-2)
     mbar = 1.5 * lo  # Mbar/M = 1.5 unloaded, 0.14 at full load: the loaded end is the nearer boundary (0)
     c = tde_condition({"Mbar": mbar}, f)
-    assert c.passed and c.value == pytest.approx(mbar / hi)
+    assert c.passed and c.value == pytest.approx(mbar / hi) and "proved" in c.detail
     c = tde_condition({"Mbar": 2.5 * lo}, f)
     assert not c.passed and "m_load in [0, 0.5]" in c.detail

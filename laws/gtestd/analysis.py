@@ -187,6 +187,44 @@ def tde_ratio_range(chi: float, plant, R_min: float, R_max: float, facts: dict |
             "sign_change": bool(p_lo.sign_change or p_hi.sign_change)}
 
 
+def slope_range(plant, R_min: float, R_max: float, order: int = 1, bound: float | None = None, samples: int = 1000) -> dict:
+    """max |dT1dot/dalpha| over :func:`ratio_box` and 0 <= alpha <= pi, from the plant's graph.
+
+    ``samples`` random points and the box's corners give the largest sampled value and its point;
+    with ``bound``, ``|dT1dot/dalpha| < bound`` is proved on the whole box by interval arithmetic
+    with bisection (:func:`smcgen.core.interval.prove_sign`).  Returns ``max``, ``worst``
+    ``{name: value}``, ``proved`` (None without ``bound``), ``boxes``, ``box`` (the ranged entries)
+    and ``local`` (only alpha is ranged).
+    """
+    x, u = ca.SX.sym("x", plant.nx), ca.SX.sym("u", plant.nu)
+    dd, th = ca.SX.sym("d", plant.nd), ca.SX.sym("th", len(plant.params))
+    phi = plant.h(x, th)[0]
+    for _ in range(int(order or 1)):
+        phi = ca.mtimes(ca.jacobian(phi, x), plant.f(x, u, dd, th))
+    slope = ca.fabs(ca.jacobian(phi, u)[0])
+    v = ca.vertcat(x, u, dd, th)
+    rb = ratio_box(plant, R_min, R_max)
+    box = rb[:plant.nx] + [(s.name, 0.0, math.pi if j == 0 else 0.0, "firing-angle range") for j, s in enumerate(plant.inputs)] \
+        + rb[plant.nx:]
+    lo = np.array([b[1] for b in box])
+    hi = np.array([b[2] for b in box])
+    f = ca.Function("slope", [v], [slope])
+    rng = np.random.default_rng(6)
+    ranged = [i for i, b in enumerate(box) if b[2] > b[1]]
+    corners = np.array(np.meshgrid(*[[0.0, 1.0] if i in ranged else [0.0] for i in range(len(box))],
+                                   indexing="ij")).reshape(len(box), -1).T
+    pts = lo + (hi - lo) * np.vstack([rng.uniform(size=(samples, len(box))), corners])
+    vals = np.array(f.map(pts.shape[0])(pts.T), dtype=float).ravel()
+    j = int(np.nanargmax(vals))
+    out = {"max": float(vals[j]), "worst": {box[i][0]: float(pts[j, i]) for i in ranged}, "proved": None, "boxes": 0,
+           "box": [b for b in box if b[2] > b[1]], "local": [box[i][0] for i in ranged] == [s.name for s in plant.inputs[:1]]}
+    if bound is not None and math.isfinite(bound):
+        proof = prove_sign(ca.Function("margin", [v], [bound - slope]), lo, hi, max_boxes=20000)
+        out["proved"] = bool(proof.proved and proof.sign > 0)
+        out["boxes"] = proof.boxes
+    return out
+
+
 def tde_ratio_condition(chi: float, R: float, facts: dict | None = None, plant=None, R_max: float | None = None) -> CheckResult:
     """0 < chi_true / chi < 2 with chi_true the plant's mean input gain (docs/equations.md#sall-tde-condition).
 
@@ -848,18 +886,36 @@ class PIDAnalysis(_GTESTDAnalysis):
             ok = K_lo < 0.0 and loop < K_hi and d["decreasing"]
         else:
             K_hi, K_lo, pole, ok = math.nan, math.nan, math.nan, False
+        # over the plant's declared ranges and R in [R_min, R_max] (docs/equations.md#sall-analysis-round-two)
+        Ktd = abs(values["K_td"])
+        sr = slope_range(self.plant, a["R_min"], a["R_max"], facts["order"],
+                         bound=K_hi / Ktd if Ktd > 0 and math.isfinite(K_hi) else None)
+        how = f"at R = {a['R_min']:g} Ohm, {how}"
+        if sr["max"] > smax:
+            smax, how = sr["max"], "the largest sampled over the box below"
+            loop = Ktd * smax
+            ok = ok and loop < K_hi
+        ok = ok and sr["proved"] is not False
+        rngs = ", ".join(f"{n} in [{a_:g}, {b_:g}] ({src})" for n, a_, b_, src in sr["box"])
+        pt = ", ".join(f"{n} = {v:.6g}" for n, v in sr["worst"].items())
+        over = (f"; over {rngs}: " + ("|K_td| |dTdot1/dalpha| < K_hi proved on the whole box by interval arithmetic"
+                                      if sr["proved"] else "|K_td| |dTdot1/dalpha| < K_hi NOT proved on the box"
+                                      if sr["proved"] is False else "no bound to prove")
+                + f" ({sr['boxes']} sub-boxes); largest sampled |dTdot1/dalpha| = {sr['max']:.6g} at {pt}")
         text = ("|K_td| max|dTdot1/dalpha| < 1 (the measured-derivative loop must contract)" if form == "unfiltered" else
                 f"|K_td| max|dTdot1/dalpha| < {K_hi:.6g} (filtered-derivative loop pole inside the unit circle, {form})")
         return [
             relative_degree_check(self.law, facts),
             CheckResult(
                 "derivative_loop", text, "Eq. 3, 63", ok, value=loop, bound=K_hi,
-                detail=(f"dTdot1/dalpha = {sp.sstr(facts['slope'])} (plant), max over 0 <= alpha <= pi = {smax:.4g} K/(s rad) at "
-                        f"R = {a['R_min']:g} Ohm ({how}); H(z) = alpha/T1 of the law's derivative path = {sp.sstr(d['H'])}; "
-                        f"pole z_D(K) = {sp.sstr(d['pole'])} = {pole:.6g} at K = {loop:.6g}; stable for {K_lo:.6g} < K < {K_hi:.6g}"),
+                detail=(f"dTdot1/dalpha = {sp.sstr(facts['slope'])} (plant), max over 0 <= alpha <= pi = {smax:.4g} K/(s rad) "
+                        f"({how}); H(z) = alpha/T1 of the law's derivative path = {sp.sstr(d['H'])}; "
+                        f"pole z_D(K) = {sp.sstr(d['pole'])} = {pole:.6g} at K = {loop:.6g}; stable for {K_lo:.6g} < K < {K_hi:.6g}"
+                        + over),
                 latex=r"|K_{td}|\max_\alpha|\partial\dot T_1/\partial\alpha|<K_{hi}", origin="derived",
-                origin_detail="law graph (the derivative path linearised) + plant model (dT1dot/dalpha)",
-                assumed={"R_min": a["R_min"]}, checked_along=TRAJECTORY, evidence=[ev, d["outputs"], *d["roles"]]),
+                origin_detail=("law graph (the derivative path linearised) + plant model (dT1dot/dalpha), bounded over the "
+                               "plant's declared ranges (smcgen.core.interval)"),
+                assumed={"R_min": a["R_min"], "R_max": a["R_max"]}, checked_along=TRAJECTORY, evidence=[ev, d["outputs"], *d["roles"]]),
         ]
 
     def bounds(self, values, assumptions=None):

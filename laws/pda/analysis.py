@@ -42,6 +42,7 @@ from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Rea
                                   cancel_by_value, combine, expr_text, lumped_split, numeric, prove_form, reaching, remainder_assumption,
                                   sampled_property, SampledLaw, sampled_twisting_law)
 from smcgen.core.decoupling import analyse_decoupling
+from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
 from smcgen.core.translate import rewrite, to_sympy
@@ -114,9 +115,36 @@ def plant_facts(plant=None) -> dict:
                 {dd: v for dd, v in zip(ds, plant.d_nominal) if dd not in {b for b, _ in box}}), "numpy")
             mesh = np.meshgrid(*grids, indexing="ij")
             Mv = np.broadcast_to(np.asarray(fM(*mesh), dtype=float), mesh[0].shape)
-            M_range = (float(np.min(Mv)), float(np.max(Mv)), ", ".join(f"{dd} in [{r[0]:g}, {r[1]:g}]" for dd, r in box))
+            M_range = (float(np.min(Mv)), float(np.max(Mv)), ", ".join(f"{dd} in [{r[0]:g}, {r[1]:g}]" for dd, r in box),
+                       _gain_enclosure(plant, dua, x, u, d, th, box, ds))
     return {"order_u": res.relative_degrees[0], "order_ua": order_ua, "M": M, "M_value": float(M.subs(sub)),
             "M_load": M_load, "load": ds[0], "plant": plant.name, "M_range": M_range}
+
+
+def _gain_enclosure(plant, dua, x, u, d, th, box, ds) -> tuple[float, float]:
+    """An enclosure of ``d x''/d u_a`` over the declared disturbance ranges (the other disturbances nominal, the
+    parameters at their defaults) by interval arithmetic (:func:`smcgen.core.interval.evaluate`) on sub-boxes:
+    every value of the gain on the box lies in the returned interval."""
+    names = [str(dd) for dd, _ in box]
+    lo0 = np.array([float(v) for v in plant.d_nominal])
+    hi0 = lo0.copy()
+    for dd, r in box:
+        i = ds.index(dd)
+        lo0[i], hi0[i] = float(r[0]), float(r[1])
+    n_split = max(2, int(round(4096 ** (1.0 / max(len(names), 1)))))
+    axes = [np.linspace(lo0[i], hi0[i], n_split + 1) if hi0[i] > lo0[i] else np.array([lo0[i], lo0[i]]) for i in range(len(lo0))]
+    cells = np.meshgrid(*[np.arange(len(a) - 1) for a in axes], indexing="ij")
+    idx = np.column_stack([c.ravel() for c in cells])
+    lo = np.column_stack([axes[i][idx[:, i]] for i in range(len(lo0))])
+    hi = np.column_stack([axes[i][idx[:, i] + 1] for i in range(len(lo0))])
+    defaults = plant.params.defaults()
+    th_v = ca.DM([float(defaults[n]) for n in plant.params.names])
+    g = ca.substitute(ca.substitute(dua, th, th_v), u, ca.DM.zeros(plant.nu))
+    if ca.depends_on(g, x):  # the gain reads a state: nothing bounded here (the state has no range in this box)
+        return (-math.inf, math.inf)
+    f = ca.Function("gain", [d], [g])
+    glo, ghi = interval_evaluate(f, lo, hi)
+    return float(np.min(glo)), float(np.max(ghi))
 
 
 def relative_degree_check(facts: dict) -> CheckResult:
@@ -139,13 +167,19 @@ def tde_condition(values: dict, facts: dict) -> CheckResult:
     r = values["Mbar"] / M
     where = " at the nominal disturbances (no load): a local condition, the plant declares no disturbance range"
     mr = facts.get("M_range")
+    ok_box = True
     if mr is not None:  # the worst end of Mbar/M over the declared range
         ends = [values["Mbar"] / m for m in mr[:2] if m != 0]
         r = min(ends, key=lambda x: min(x, 2.0 - x)) if len(ends) == 2 else math.nan
-        where = f" over {mr[2]}: m/T_em in [{mr[0]:.6g}, {mr[1]:.6g}], the worst end used"
+        glo, ghi = mr[3]
+        rl, rh = sorted((values["Mbar"] * glo, values["Mbar"] * ghi))  # Mbar / M = Mbar d x''/d u_a
+        ok_box = bool(0.0 < rl and rh < 2.0)
+        where = (f" over {mr[2]}: m/T_em in [{mr[0]:.6g}, {mr[1]:.6g}] (201-point grid), the worst end used; "
+                 f"Mbar / (m/T_em) in [{rl:.6g}, {rh:.6g}] by interval arithmetic on the whole range: "
+                 + ("0 < ratio < 2 proved" if ok_box else "0 < ratio < 2 NOT proved"))
     return CheckResult(
         "tde_gain_ratio", "0 < Mbar / (m/T_em) < 2", "Eq. 3-5 (standard TDC condition, docs/equations.md#s001-tde)",
-        0.0 < r < 2.0, value=r, bound=2.0, lower=0.0,
+        0.0 < r < 2.0 and ok_box, value=r, bound=2.0, lower=0.0,
         detail=f"Mbar = {values['Mbar']:g} V s^2/mm, m/T_em = {sp.sstr(facts['M'])} = {M:.6g} V s^2/mm (derived from the plant){where}",
         latex=r"0 < \bar M T_{em}/m < 2", origin="derived",
         origin_detail=f"plant model {facts['plant']}: m/T_em = 1/(d x''/d u_a) at the nominal parameters",
