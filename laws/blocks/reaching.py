@@ -141,7 +141,9 @@ def reaching_law(b, kind: str, s, omega, *gains, powers: str = "pow"):
     if kind not in REACHING_LAWS:
         raise ParameterError(f"reaching_law: kind = {kind!r} violates kind in {tuple(REACHING_LAWS)} (Table 1)")
     check_powers("reaching_law", powers)
-    sdot, wdot = REACHING_LAWS[kind](s, omega, *gains, **({"powers": powers} if kind == "fsta" else {}))
+    # the reading of the power is passed only when it is not the default, so a right-hand side registered in
+    # REACHING_LAWS with the Table-1 signature alone keeps working
+    sdot, wdot = REACHING_LAWS[kind](s, omega, *gains, **({"powers": powers} if kind == "fsta" and powers != "pow" else {}))
     eq = REACHING_EQ[kind]
     b.tag("sdot", sdot, eq=eq, doc=f"{kind.upper()} reaching law ds/dt without the disturbance", role="switching")
     b.tag("omega_dot", wdot, eq=eq, doc=f"{kind.upper()} rate of the super-twisting state", role="adaptation")
