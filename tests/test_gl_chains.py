@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from smcgen.cases.pda.study import CASE as PDA
-from smcgen.codegen.compiled import run_c
+from smcgen.cbuild.compiled import run_c
 from smcgen.codegen.generate import law_sources
 from smcgen.core.params import ParameterError
 from smcgen.core.simulate import ClosedLoop, compare
