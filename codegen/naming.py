@@ -105,7 +105,47 @@ def plant_prefix(name: str, precision: str = "double") -> str:
 
 
 @dataclass(frozen=True)
-class LawNames:
+class _PrefixNames:
+    """What a law's and a plant's C share: macros, include guard and file names, from the prefix."""
+
+    prefix: str
+
+    def _file_base(self) -> str:
+        return self.prefix
+
+    @property
+    def macro(self) -> str:
+        """Upper-case prefix of the macros (``<MACRO>_TS``, ``<MACRO>_NX``)."""
+        return self.prefix.upper()
+
+    def macro_name(self, what: str) -> str:
+        """``<MACRO>_<what>``: a macro.
+
+        Parameters
+        ----------
+        what : str
+            The part after the prefix (``"TS"``, ``"NX"``).
+        """
+        return f"{self.macro}_{_checked(what, 'what')}"
+
+    @property
+    def include_guard(self) -> str:
+        """The header's include guard."""
+        return f"SMCGEN_{self.macro}_H"
+
+    @property
+    def header(self) -> str:
+        """The header file's name."""
+        return f"{self._file_base()}.h"
+
+    @property
+    def source(self) -> str:
+        """The source file's name."""
+        return f"{self._file_base()}.c"
+
+
+@dataclass(frozen=True)
+class LawNames(_PrefixNames):
     """Every identifier of one law's C API, from its prefix.
 
     Parameters
@@ -113,8 +153,6 @@ class LawNames:
     prefix : str
         The prefix (:func:`law_prefix`); a C identifier that is no keyword, else ``ValueError``.
     """
-
-    prefix: str
 
     def __post_init__(self) -> None:
         _checked(self.prefix, "prefix")
@@ -129,21 +167,6 @@ class LawNames:
         """
         return f"{self.prefix}_{_checked(what, 'what')}"
 
-    @property
-    def macro(self) -> str:
-        """Upper-case prefix of the macros (``<MACRO>_TS``)."""
-        return self.prefix.upper()
-
-    def macro_name(self, what: str) -> str:
-        """``<MACRO>_<what>``: a macro of the law.
-
-        Parameters
-        ----------
-        what : str
-            The part after the prefix (``"TS"``, ``"N_STATE"``).
-        """
-        return f"{self.macro}_{_checked(what, 'what')}"
-
     def status(self, code: str) -> str:
         """``<MACRO>_STATUS_<code>`` for a code of :data:`STATUSES`.
 
@@ -155,21 +178,6 @@ class LawNames:
         if code not in STATUSES:
             raise ValueError(f"code = {code!r} violates code in {STATUSES}")
         return f"{self.macro}_STATUS_{code}"
-
-    @property
-    def include_guard(self) -> str:
-        """The header's include guard."""
-        return f"SMCGEN_{self.macro}_H"
-
-    @property
-    def header(self) -> str:
-        """The header file's name."""
-        return f"{self.prefix}.h"
-
-    @property
-    def source(self) -> str:
-        """The source file's name."""
-        return f"{self.prefix}.c"
 
     step = property(lambda self: self.symbol("step"), doc="The step function.")
     prepare = property(lambda self: self.symbol("prepare"), doc="The function computing the prepared parameters.")
@@ -191,7 +199,7 @@ class LawNames:
 
 
 @dataclass(frozen=True)
-class PlantNames:
+class PlantNames(_PrefixNames):
     """Every identifier of one plant's C, from its prefix.
 
     Parameters
@@ -202,7 +210,6 @@ class PlantNames:
         The base name of its files (default ``prefix``), e.g. ``example_plant`` for a stand-alone example.
     """
 
-    prefix: str
     file_prefix: str = ""
 
     def __post_init__(self) -> None:
@@ -210,35 +217,8 @@ class PlantNames:
         if self.file_prefix:
             _checked(self.file_prefix, "file_prefix")
 
-    @property
-    def macro(self) -> str:
-        """Upper-case prefix of the macros (``<MACRO>_NX``)."""
-        return self.prefix.upper()
-
-    def macro_name(self, what: str) -> str:
-        """``<MACRO>_<what>``: a macro of the plant.
-
-        Parameters
-        ----------
-        what : str
-            The part after the prefix (``"NX"``).
-        """
-        return f"{self.macro}_{_checked(what, 'what')}"
-
-    @property
-    def include_guard(self) -> str:
-        """The header's include guard."""
-        return f"SMCGEN_{self.macro}_H"
-
-    @property
-    def header(self) -> str:
-        """The header file's name."""
-        return f"{self.file_prefix or self.prefix}.h"
-
-    @property
-    def source(self) -> str:
-        """The source file's name."""
-        return f"{self.file_prefix or self.prefix}.c"
+    def _file_base(self) -> str:
+        return self.file_prefix or self.prefix
 
     step = property(lambda self: f"{self.prefix}_step", doc="One sample of the discretised plant.")
     output = property(lambda self: f"{self.prefix}_output", doc="The measured outputs.")
