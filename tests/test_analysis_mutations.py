@@ -10,6 +10,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from _mutations import output_mutated
+
 import smcgen.laws.blocks.fontsm as fontsm_mod
 import smcgen.laws.blocks.gl as gl_mod
 import smcgen.laws.blocks.reaching as reaching_mod
@@ -360,19 +362,6 @@ def _failing_evidence(law):
     return [e for c in checked_conditions(law, law.resolve()) for e in c.evidence if not e.applies]
 
 
-def _output_changed(cls, out_name, fn, **kw):
-    class Mutated(cls):
-        def define(self, b):
-            out0 = b.output
-            b.output = lambda name, value: out0(name, fn(value) if name == out_name else value)
-            try:
-                super().define(b)
-            finally:
-                b.output = out0
-
-    return Mutated(**kw)
-
-
 @pytest.fixture(scope="module")
 def unmutated():
     return {k: _verdicts(cls(**kw)) for k, (cls, kw, _) in _PROPOSED.items()}
@@ -382,7 +371,7 @@ def unmutated():
 @pytest.mark.parametrize("how", list(_CAUGHT))
 def test_class1_output_changed_after_the_tag_is_caught(which, how):
     cls, kw, out = _PROPOSED[which]
-    bad = _failing_evidence(_output_changed(cls, out, _CAUGHT[how], **kw))
+    bad = _failing_evidence(output_mutated(cls, out, _CAUGHT[how], **kw))
     assert any(f"output {out}" in e.differs and "does not receive the analysed control" in e.differs for e in bad), bad
 
 
@@ -390,7 +379,7 @@ def test_class1_output_changed_after_the_tag_is_caught(which, how):
 @pytest.mark.parametrize("how", list(_HARMLESS))
 def test_class1_harmless_refactor_of_the_output_is_not_flagged(which, how, unmutated):
     cls, kw, out = _PROPOSED[which]
-    law = _output_changed(cls, out, _HARMLESS[how], **kw)
+    law = output_mutated(cls, out, _HARMLESS[how], **kw)
     assert not [e for e in _failing_evidence(law) if f"output {out}" in e.differs]
     assert _verdicts(law) == unmutated[which]
 

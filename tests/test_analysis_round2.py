@@ -7,6 +7,8 @@ evidence that replaced a fixed ``True`` is fed a plant gain that does not exist.
 import math
 
 import pytest
+
+from _mutations import output_mutated
 import sympy as sp
 
 from smcgen.core.analysis import threshold_relation
@@ -121,21 +123,6 @@ def test_nan_value_fails_and_a_broken_analysis_is_one_failed_condition():
 
 # --- item: what the plant receives is the analysed control --------------------------------------------
 
-def _output_mutated(cls, out_name: str, fn, **kw):
-    """A copy of ``cls`` whose output ``output`` is ``fn(value)`` (a change after the control tag)."""
-
-    class Mutated(cls):
-        def define(self, b):
-            out0 = b.output
-            b.output = lambda name, value: out0(name, fn(value) if name == out_name else value)
-            try:
-                super().define(b)
-            finally:
-                b.output = out0
-
-    return Mutated(**kw)
-
-
 def _applies(law):
     from smcgen.core.analysis import checked_conditions
     checks = checked_conditions(law, law.resolve())
@@ -152,7 +139,7 @@ def _tdesm(**kw):
                                         (lambda u: (u + 1.0) - 1.0, False), (lambda u: 0.5 * (u + u), False)])
 def test_tdesm_output_after_the_tag(fn, caught):
     from smcgen.laws.tde_sliding_mode import TDESlidingMode
-    ok, bad = _applies(_output_mutated(TDESlidingMode, "V", fn, **_tdesm()))
+    ok, bad = _applies(output_mutated(TDESlidingMode, "V", fn, **_tdesm()))
     assert ok is not caught
     if caught:
         assert any("output V" in e.differs for e in bad), bad
@@ -169,7 +156,7 @@ def test_proposed_law_output_sign_flipped_after_the_tag(which):
     else:
         from smcgen.laws.fomr.fst_smc import FSTSMCRetuned as cls
         kw, out = dict(Ts=1e-3), "delta_f"
-    law = _output_mutated(cls, out, lambda u: -u, **kw)
+    law = output_mutated(cls, out, lambda u: -u, **kw)
     ok, bad = _applies(law)
     assert not ok and any(f"output {out}" in e.differs for e in bad), bad
 
