@@ -1,6 +1,7 @@
-"""The ``exp_log`` reading of the powers (``laws/blocks/powers.py``, option ``powers`` of the PDA laws):
-within its stated error bound of ``pow`` over the operating ranges in double and float, one ``log`` per
-base in the step, seen through by the analysis, bit-identical C, and the paper's reading unchanged."""
+"""The ``exp_log`` and ``fixed`` readings of the powers (``laws/blocks/powers.py``, option ``powers`` of the PDA laws):
+within their stated error bounds (of ``pow``, resp. of the exact power) over the operating ranges in double and
+float, one ``log`` per base in the step (``fixed``: ``|s|^(3/2)`` from the shared ``sqrt|s|``), the fixed exponents
+refused at any other value, seen through by the analysis, bit-identical C, and the paper's reading unchanged."""
 import re
 
 import casadi as ca
@@ -15,7 +16,9 @@ from smcgen.core.analysis import checked_conditions
 from smcgen.core.params import ParameterError
 from smcgen.core.simulate import ClosedLoop, compare
 from smcgen.core.translate import to_sympy
-from smcgen.laws.blocks.powers import abs_powers, exp_log_bound, sig_powers
+import mpmath
+
+from smcgen.laws.blocks.powers import abs_powers, exp_log_bound, half_power_bound, sig_powers
 from smcgen.laws.pda.afsta_fontsm import AFSTAFONTSM
 from smcgen.laws.pda.asta_fontsm import ASTAFONTSM
 
@@ -56,6 +59,57 @@ def test_exp_log_is_within_its_bound_of_pow_in_float():
     assert np.max(rel) > 4 * U["float"] and np.max(rel) <= 190.5 * U["float"]
 
 
+def _exact_rel(got, x, k):
+    """|got - |x|^(k/2)| / |x|^(k/2) with the power computed in 60-digit arithmetic."""
+    with mpmath.workdps(60):
+        return np.array([float(abs(mpmath.mpf(float(g)) / mpmath.power(mpmath.mpf(float(a)), mpmath.mpf(k) / 2) - 1))
+                         for g, a in zip(got, x)])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 5])
+def test_fixed_half_power_is_within_its_bound_in_double(k):
+    x, _ = _samples(n=3000, seed=k)
+    X = ca.SX.sym("x")
+    f = ca.Function("f", [X], abs_powers(X, [k / 2], "fixed"))  # the graph the reference and the C evaluate
+    got = np.array(f(x)).ravel()
+    rel = _exact_rel(got, x, k)
+    bound = half_power_bound(k, U["double"])
+    assert np.all(rel <= bound), (float(np.max(rel)) / U["double"], bound / U["double"])
+    if k == 2:
+        assert np.max(rel) == 0.0  # |x| itself
+    else:  # the bound is attained to within one rounding: it counts every rounding that occurs
+        assert np.max(rel) > bound - U["double"], float(np.max(rel)) / U["double"]
+
+
+@pytest.mark.parametrize("k", [1, 3, 5])
+def test_fixed_half_power_is_within_its_bound_in_float(k):
+    x, _ = _samples(n=3000, seed=10 + k)
+    a = x.astype(np.float32)
+    got = np.sqrt(a)  # float32 all through, as the float C: |x|^(k // 2) * sqrt|x|
+    for _ in range(k // 2):
+        got = (got * a).astype(np.float32) if got is not None else a
+    rel = _exact_rel(got, a, k)
+    bound = half_power_bound(k, U["float"])
+    assert np.all(rel <= bound), (float(np.max(rel)) / U["float"], bound / U["float"])
+    assert np.max(rel) > bound - U["float"]
+
+
+def test_fixed_reads_literal_exponents():
+    X = ca.SX.sym("x")
+    e = abs_powers(X, [0.5, 1.5, 0.95, 0.95, 1.0], "fixed")
+    assert str(e[1]) == "@1=fabs(x), (@1*sqrt(@1))"
+    assert str(e[0]) == "sqrt(fabs(x))" and ca.is_equal(e[1].dep(1), e[0], 1)  # one sqrt|x|, shared
+    assert e[2] is e[3] and str(e[4]) == "fabs(x)"  # equal literal exponents: computed once
+    f = ca.Function("f", [X], sig_powers(X, [0.5, 0.95, 1.5, 2.5], "fixed"))
+    assert [float(v) for v in f(0.0)] == [0.0, 0.0, 0.0, 0.0]
+    assert [float(v) for v in f(-4.0)] == pytest.approx([-2.0, -(4.0 ** 0.95), -8.0, -32.0], rel=1e-15)
+    c = ca.SX.sym("c")  # an exponent that is not a number falls back to exp(c log|x|)
+    assert str(abs_powers(X, [c], "fixed")[0]) == "exp((c*log(fabs(x))))"
+    assert half_power_bound(3, 1.0) == 2.0 and half_power_bound(2, 1.0) == 0.0
+    with pytest.raises(ParameterError, match="k = 0 violates k integer >= 1"):
+        half_power_bound(0, 1.0)
+
+
 def test_sig_powers_at_zero_and_signs():
     X = ca.SX.sym("x")
     f = ca.Function("f", [X], sig_powers(X, [0.5, 0.95, 1.5], "exp_log"))
@@ -74,6 +128,33 @@ def test_one_log_per_base_in_the_step():
 
     assert calls(AFSTAFONTSM(1e-4, fractional="soe")) == {"powf": 3, "expf": 0, "logf": 0, "sqrtf": 1}
     assert calls(AFSTAFONTSM(1e-4, fractional="soe", powers="exp_log")) == {"powf": 0, "expf": 3, "logf": 2, "sqrtf": 1}
+    # fixed: sigma1 = sigma2 = 0.95 one exp(0.95 log|e|), |s|^(3/2) = |s| sqrt|s| from the sqrt k1_hat's term takes
+    assert calls(AFSTAFONTSM(1e-4, fractional="soe", powers="fixed")) == {"powf": 0, "expf": 1, "logf": 1, "sqrtf": 1}
+
+
+def test_fixed_exponents_are_fixed_at_generation():
+    """powers = fixed: sigma1, sigma2, p are numbers in the step; the parameter check refuses any other value
+    (one line naming parameter, value and condition), tuning leaves them out, the header says so."""
+    law = AFSTAFONTSM(1e-4, powers="fixed")
+    assert law.fixed_params == {"sigma1": 0.95, "sigma2": 0.95, "p": 1.5}
+    assert AFSTAFONTSM(1e-4).fixed_params == {} and ASTAFONTSM(1e-4, powers="fixed").fixed_params == {"sigma1": 0.95, "sigma2": 0.95}
+    assert law.resolve({"p": 1.5, "sigma1": 0.95})["p"] == 1.5
+    with pytest.raises(ParameterError) as exc:
+        law.resolve({"p": 1.6})
+    msg = str(exc.value)
+    assert msg == "AFSTA-FONTSM: parameter p = 1.6 violates p = 1.5 (fixed at generation: option powers = fixed) (Eq. 8, Sec. 4.1)"
+    assert AFSTAFONTSM(1e-4).resolve({"p": 1.6})["p"] == 1.6  # the class's parameters are untouched
+    assert [p.name for p in law.params if not p.tunable] == ["sigma1", "sigma2", "p"]
+    def read(lw):  # the parameters the step's outputs and next state depend on
+        b = lw.built()
+        step = ca.vertcat(*b.function.call([b.z, b.w_vec, b.p_vec]))
+        return {n for n in lw.params.names if ca.depends_on(step, b.p[n])}
+
+    assert {"sigma1", "sigma2", "p"} <= read(AFSTAFONTSM(1e-4))
+    assert read(law) and not read(law) & {"sigma1", "sigma2", "p"}, read(law)
+    h = law_sources(law, "double").files[f"{KEY}.h"]
+    assert "powers = fixed" in h
+    assert re.search(r"double p; /\* power of the fixed-time term \(fixed at generation, not read by the step\).*p = 1\.5 \(fixed at generation", h)
 
 
 def test_paper_reading_is_unchanged_and_the_option_shows_only_when_set():
@@ -89,7 +170,7 @@ def test_bad_powers_is_a_one_line_error(cls):
     with pytest.raises(ParameterError) as exc:
         cls(1e-4, powers="fast")
     msg = str(exc.value)
-    assert "option powers = 'fast' violates powers in ('pow', 'exp_log')" in msg and "\n" not in msg
+    assert "option powers = 'fast' violates powers in ('pow', 'exp_log', 'fixed')" in msg and "\n" not in msg
 
 
 def test_translation_reads_exp_log_as_the_power():
@@ -107,8 +188,8 @@ def test_analysis_sees_through_exp_log():
         law = PDA.law(KEY, fractional="soe", **o)
         return [(r.name, r.passed, r.applies) for r in checked_conditions(law, law.params.defaults())]
 
-    pw, el = results(powers="pow"), results(powers="exp_log")
-    assert el == pw
+    pw, el, fx = results(powers="pow"), results(powers="exp_log"), results(powers="fixed")
+    assert el == pw and fx == pw
     assert all(a is not False for _, _, a in el), el
 
 
@@ -117,7 +198,7 @@ def test_exp_log_c_is_bit_identical_and_close_to_pow():
     base = sc.closed_loop(PDA, KEY)
     n = 1200
     runs = {}
-    for pw in ("pow", "exp_log"):
+    for pw in ("pow", "exp_log", "fixed"):
         law = AFSTAFONTSM(base.law.Ts, fractional="soe", powers=pw)
         cl = ClosedLoop(law, base.plant, n, {k: v[:n] for k, v in base.exo_dict.items()}, dist=base.dist[:n], x0=base.x0,
                         law_params=base.values, n_sub=base.n_sub)
@@ -125,6 +206,8 @@ def test_exp_log_c_is_bit_identical_and_close_to_pow():
     for pw, (ref, cc) in runs.items():
         assert compare(ref, cc)["bit_identical"], pw
         assert np.array_equal(ref.z_final, cc.z_final), pw
-    u0, u1 = runs["pow"][0]["u"], runs["exp_log"][0]["u"]
-    assert not np.array_equal(u0, u1)  # the option reaches the graph
-    assert np.max(np.abs(u1 - u0)) <= 1e-9 * np.max(np.abs(u0))  # the same closed loop to rounding
+    u0 = runs["pow"][0]["u"]
+    for pw in ("exp_log", "fixed"):
+        u1 = runs[pw][0]["u"]
+        assert not np.array_equal(u0, u1), pw  # the option reaches the graph
+        assert np.max(np.abs(u1 - u0)) <= 1e-9 * np.max(np.abs(u0)), pw  # the same closed loop to rounding

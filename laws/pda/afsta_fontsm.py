@@ -64,6 +64,7 @@ class AFSTAFONTSM(PDALaw):
         Signal("omega", "mm/s^2", "super-twisting state omega"),
     )
     params = ParamSet(COMMON_PARAMS + PARAMS, [Relation("eps1 >= mu", ("eps1", "mu"), lambda e1, m: e1 >= m, "Eq. 9-12")])
+    exponents = ("sigma1", "sigma2", "p")
 
     option_docs = COMMON_OPTION_DOCS + (
         Option("k3_placement", "k3_hat inside the integral (Eqs. 8, 23) or outside (literal Eq. 15), docs/equations.md#s001-afsta-k3"),
@@ -96,12 +97,13 @@ class AFSTAFONTSM(PDALaw):
         active = ca.logic_or(k1 > p.k_m, ca.fabs(s) > p.mu)
         rate = ca.if_else(active, (p.eta1 / math.sqrt(2.0)) * sign(ca.fabs(s) - p.mu), 0.0)  # Eq. (9)
         aw.update("k1_hat", k1, k1 + b.Ts * rate)  # adaptive gain: frozen while u is limited
-        k3 = b.tag("k3_hat", 2.0 * p.eps * k1 + 2.0 * p.eps * p.k2 * p.eps1 ** (p.p - 0.5), eq="Eq. 10",
+        pp = self.exponent(p, "p")
+        k3 = b.tag("k3_hat", 2.0 * p.eps * k1 + 2.0 * p.eps * p.k2 * p.eps1 ** (pp - 0.5), eq="Eq. 10",
                    doc="adaptive gain k3_hat", role="adaptive_gain")  # Eq. (10)
         if self.options["k3_placement"] == "inside":
             st = twisting_state(b, "omega")
             step = implicit_reaching if self.options["discretisation"] == "implicit" else reaching_law
-            sdot, wdot = step(b, "fsta", s, st.omega, k1, p.k2, k3, p.p, powers=self.options["powers"])
+            sdot, wdot = step(b, "fsta", s, st.omega, k1, p.k2, k3, pp, powers=self.options["powers"])
             st.commit(wdot, aw, -1.0)  # R = -ds/dt contains -omega
             omega = st.omega
         else:
@@ -109,7 +111,7 @@ class AFSTAFONTSM(PDALaw):
             # omega = -(k3/2) int_sign: R contains +(k3/2) int_sign, k3 > 0
             aw.update("int_sign_s", int_sign, int_sign + b.Ts * sign(s), sign(s))
             omega = -(k3 / 2.0) * int_sign
-            sdot, _ = reaching_law(b, "fsta", s, omega, k1, p.k2, k3, p.p, powers=self.options["powers"])
+            sdot, _ = reaching_law(b, "fsta", s, omega, k1, p.k2, k3, pp, powers=self.options["powers"])
         b.tag("omega", omega, eq="Eq. 8, 15", doc="super-twisting state omega", role="intermediate")
         return -sdot, {"k1_hat": k1, "k3_hat": k3, "omega": omega}
 

@@ -45,7 +45,7 @@ from smcgen.core.decoupling import analyse_decoupling
 from smcgen.core.interval import evaluate as interval_evaluate
 from smcgen.core.law import CheckResult, Evidence
 from smcgen.core.params import Param, ParamSet, in_range, nonnegative, positive
-from smcgen.core.translate import rewrite, to_sympy
+from smcgen.core.translate import rewrite, sympy_const, to_sympy
 from smcgen.laws.blocks.gl import gl_evidence
 from smcgen.laws.blocks.tde import tde_terms
 from smcgen.laws.pda.implicit_analysis import solve_inclusion
@@ -209,6 +209,8 @@ FRACTIONAL = (("fontsm_f1_l1", "fontsm_f1_hist", "lambda1", 0.0, "fontsm_f1_l1p1
 def fontsm_model(g: StepGraph, law) -> tuple[ContinuousModel, dict]:
     """The continuous-time reading of a FONTSM law: manifold, GL operators, TDE; returns (model, symbols)."""
     o = law.options
+    for n, v in getattr(law, "fixed_params", {}).items():  # powers = "fixed": the step reads the number, and so does the analysis
+        g.symbols[n] = sympy_const(v)
     keep = ["H_hat", "s"] + [f[0] for f in FRACTIONAL]
     for t in ("k1_hat", "k3_hat", "rho_hat", "k2_hat"):
         if g.has_tag(t):
@@ -576,7 +578,9 @@ class AFSTAAnalysis(FONTSMAnalysis):
         delta = sp.Symbol("delta")
         eq11 = ((-lam * k2 * eps1 ** (p - sp.Rational(1, 2)) - (4 * L + 1) * eps) / (lam * (1 - delta))
                 + (-lam - 4 * eps**2 - 2 * L) ** 2 / (8 * eps * lam * (1 - delta)))
-        syms = dict(lam=lam, eps=eps, k1=k1, k2=k2, eps1=eps1, L=L, p=p, r=r, psi=psi, k3=k3, delta=delta)
+        # p fixed at generation (option powers) is a number in the derived forms; its name stays an (unused) argument
+        syms = dict(lam=lam, eps=eps, k1=k1, k2=k2, eps1=eps1, L=L, p=p if isinstance(p, sp.Symbol) else sp.Symbol("p", positive=True),
+                    r=r, psi=psi, k3=k3, delta=delta)
         if not ev_A.applies:
             d.update({"A": A, "ev_A": ev_A, "P": P, "detP": sp.simplify(P.det()), "Q": Q, "residual34": residual34,
                       "k3_law": k3_law, "ev_k3": ev_k3, "proof_ok": False, "eq11": eq11, "vertices": None, "vertices_pd": None,
@@ -802,7 +806,9 @@ class AFSTAAnalysis(FONTSMAnalysis):
         d = self.derived
         s = d["S"]["s"]
         syms = {x.name: x for x in d["sdot"].free_symbols}
-        k2, p = syms.get("k2", sp.Symbol("k2", positive=True)), syms.get("p", sp.Symbol("p", positive=True))
+        fixed = getattr(self.law, "fixed_params", {})
+        k2 = syms.get("k2", sp.Symbol("k2", positive=True))
+        p = sympy_const(fixed["p"]) if "p" in fixed else syms.get("p", sp.Symbol("p", positive=True))
         t = sp.Symbol("t_s", positive=True)
         rest = sp.expand((d["sdot"] + k2 * _sig(s, p)).subs(s, t))  # s > 0: d|s|/dt + k2 |s|^p
         rest = rest.subs(t, s)

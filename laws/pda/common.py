@@ -37,7 +37,7 @@ import math
 import casadi as ca
 
 from smcgen.core.law import Law, Option
-from smcgen.core.params import Param, ParamSet, ParameterError, in_range, positive
+from smcgen.core.params import Condition, Param, ParamSet, ParameterError, in_range, positive
 from smcgen.core.symbolic import Signal
 from smcgen.models.pda import PDA, X_RANGE
 
@@ -86,8 +86,10 @@ COMMON_OPTION_DOCS = (
                          "(GL with a sum-of-exponentials tail, window L or infinite memory)"),
     Option("chains", "interleaved partial sums of each Grunwald-Letnikov dot product (summation order, docs/performance.md)",
            applies=lambda o: o["fractional"] == "gl"),
-    Option("powers", "reading of the powers sig(e)^sigma_i (and FSTA's sig(s)^p): pow (the paper's) or exp_log "
-                     "(exp(c log|x|), one log per base; docs/equations.md#sall-powers)", applies=lambda o: o["powers"] != "pow"),
+    Option("powers", "reading of the powers sig(e)^sigma_i (and FSTA's sig(s)^p): pow (the paper's), exp_log "
+                     "(exp(c log|x|), one log per base) or fixed (the exponents fixed at generation to their defaults, "
+                     "c = k/2 as products of |x| and sqrt|x|, others exp_log; docs/equations.md#sall-powers)",
+           applies=lambda o: o["powers"] != "pow"),
     Option("nu", "TDE delay Dt [s] (Eqs. 4-6)"),
     Option("lpf_hz", "first-order low-pass filter of x''(t - Dt) [Hz]", none="off"),
     Option("u_limits", "command limits [V]; none: not limited (docs/equations.md#sall-actuator-limits)"),
@@ -103,6 +105,8 @@ class PDALaw(Law):
     extra_outputs: tuple = ()
     option_docs = COMMON_OPTION_DOCS
     assumptions = ParamSet([])
+    exponents: tuple = ("sigma1", "sigma2")  # the exponent parameters that option powers = "fixed" fixes
+    fixed_params: dict = {}  # {name: value} fixed at generation (powers = "fixed"); empty otherwise
 
     @classmethod
     def default_options(cls):
@@ -119,11 +123,40 @@ class PDALaw(Law):
         c = o["chains"]
         if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 64:
             raise ParameterError(f"{self.title}: option chains = {c!r} violates chains integer in [1, 64] (GL summation order)")
-        check_powers(self.title, o["powers"])
+        if check_powers(self.title, o["powers"]) == "fixed":
+            self._fix_exponents()
         self.d = delay_samples(o["nu"], self.Ts, self.title, "Eq. 4-6")
         if o["lpf_hz"] is not None and not (isinstance(o["lpf_hz"], (int, float)) and o["lpf_hz"] > 0 and math.isfinite(o["lpf_hz"])):
             raise ParameterError(f"{self.title}: option lpf_hz = {o['lpf_hz']!r} violates lpf_hz > 0 or None (Sec. 2, low-pass filter)")
         o["u_limits"] = check_limits(self.title, "u_limits", o["u_limits"])
+
+    def _fix_exponents(self) -> None:
+        """Fix the exponent parameters to their defaults (option powers = "fixed"): the step reads the numbers,
+        and the parameter check refuses any other value (their fields stay in the parameter struct, unread)."""
+        base = type(self).params
+        fixed = {n: float(base[n].default) for n in self.exponents}
+        reason = "fixed at generation: option powers = fixed"
+
+        def fix(p):
+            v = fixed[p.name]
+            return dataclasses.replace(
+                p, doc=f"{p.doc} (fixed at generation, not read by the step)",
+                conditions=tuple(p.conditions) + (Condition(f"= {v!r} ({reason})", lambda x, v=v: x == v),), tunable=False)
+
+        self.params = ParamSet([fix(p) if p.name in fixed else p for p in base], list(base.relations))
+        self.fixed_params = fixed
+
+    def exponent(self, p, name: str):
+        """The exponent parameter ``name`` in the step: its fixed value under ``powers = "fixed"``, its symbol otherwise.
+
+        Parameters
+        ----------
+        p : Vars
+            The builder's parameter symbols (``b.p``).
+        name : str
+            The parameter (one of :attr:`exponents`).
+        """
+        return self.fixed_params[name] if name in self.fixed_params else p[name]
 
     @property
     def outputs(self):
@@ -143,7 +176,8 @@ class PDALaw(Law):
         edot = b.tag("edot", w.xd_dot - backward_difference(b, "x", w.x), eq="Eq. 7",
                      doc="error rate dx_d/dt - (x(k) - x(k-1))/Ts", role="error")
         # fractional: "gl" (the paper's), "soe" or SOE(...) (blocks.fontsm)
-        fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, p.sigma1, p.sigma2, o["lambda1"], o["lambda2"], o["L"],
+        fo = fontsm_surface(b, "fontsm", e, edot, p.alpha1, p.alpha2, self.exponent(p, "sigma1"), self.exponent(p, "sigma2"),
+                            o["lambda1"], o["lambda2"], o["L"],
                             o["fractional"], o["chains"], o["powers"])
         s = fo.s
         est = tde_estimate(b, "tde", w.x, 1.0 / p.Mbar, self.d, order=2, scheme="central")
