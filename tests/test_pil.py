@@ -75,15 +75,13 @@ def test_pil_figures_are_plausible(reports, key):
 
 # The proposed laws at their paper's Ts on a 168 MHz Cortex-M4F at one instruction per cycle, with
 # the SOE fractional operator as the firmware option where the law has one (seed 001 also with its
-# powers read as exp(c log|x|), one log per base: option powers):
+# exponents fixed at generation, |s|^(3/2) = |s| sqrt|s| and one exp(0.95 log|e|): option powers = fixed):
 # seed 000 within half of the core, seeds 001 and 002 within a tenth (docs/firmware.md).
-FIRMWARE_PDA = {"powers": "exp_log"}
+FIRMWARE_PDA = {"powers": "fixed"}
 FITS = [
     ("gtestd_tde_anngfoftsmc_mfipidc", "gtestd:case2_soe_inf", None, 0.5),
     ("fomr_fst_smc", None, None, 0.1),
-    pytest.param("pda_afsta_fontsm", "pda:cos_T1_soe_win", FIRMWARE_PDA, 0.1, marks=pytest.mark.xfail(
-        strict=True, reason="does not fit yet: 1741 instructions per step at most with the SOE-GL window operator and "
-                            "powers = exp_log (10.4 % of the core, budget 1680 at 100 us); see docs/firmware.md")),
+    ("pda_afsta_fontsm", "pda:cos_T1_soe_win", FIRMWARE_PDA, 0.1),
 ]
 
 
@@ -96,15 +94,18 @@ def test_proposed_law_fits_the_core(reports, key, scene, options, share):
 
 
 @TOOLS
-def test_exp_log_powers_save_the_powf_calls_on_the_core():
-    """The firmware reading of seed 001's three powers (one logf per base, expf per power) against
-    newlib's powf on the same scene: at least 300 instructions per step fewer (measured: 2119 -> 1741
-    at most, 2000 steps), and the target still matches the host."""
+def test_exp_log_and_fixed_powers_save_the_powf_calls_on_the_core():
+    """The firmware readings of seed 001's three powers against newlib's powf on the same scene, the
+    target still matching the host: exp_log (one logf per base, expf per power) at least 300 instructions
+    per step fewer (measured: 2119 -> 1741 at most, 2000 steps), fixed (one logf and one expf of |e|,
+    |s| sqrt|s|) at least 150 fewer again (measured: 1741 -> 1501)."""
     pw = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200)
-    el = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200, options=FIRMWARE_PDA)
-    assert pw["passed"] and el["passed"], (pw["reasons"], el["reasons"])
-    assert el["insns"]["max"] <= pw["insns"]["max"] - 300, (pw["insns"], el["insns"])
-    assert el["insns"]["mean"] <= pw["insns"]["mean"] - 300, (pw["insns"], el["insns"])
+    el = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200, options={"powers": "exp_log"})
+    fx = pil_check("pda_afsta_fontsm", "pda:cos_T1_soe_win", samples=200, options={"powers": "fixed"})
+    assert pw["passed"] and el["passed"] and fx["passed"], (pw["reasons"], el["reasons"], fx["reasons"])
+    for what in ("max", "mean"):
+        assert el["insns"][what] <= pw["insns"][what] - 300, (pw["insns"], el["insns"])
+        assert fx["insns"][what] <= el["insns"][what] - 150, (el["insns"], fx["insns"])
 
 
 @pytest.fixture(scope="module")
