@@ -12,11 +12,11 @@
   and p: :mod:`smcgen.laws.pda.common`).  A literal exponent ``c = k/2`` (k = 1, 2, 3, ...) is the product
   ``|x|^(k // 2) * sqrt|x|`` (the ``sqrt`` only for odd k), computed from one ``sqrt|x|`` and repeated
   products of ``|x|`` (``c = 3/2``: ``|x| * sqrt|x|``, two correctly rounded operations, no library
-  call on a core with a hardware square root such as the Cortex-M4F's VSQRT); any other exponent falls
+  call but the ``sqrt``, cheap on a core with a hardware square root such as the Cortex-M4F); any other exponent falls
   back to ``exp(c log|x|)`` with one ``log|x|`` per base, and equal literal exponents of one base are
   computed once.
 
-A constant exponent 1/2 stays ``sqrt(|x|)`` in both readings (correctly rounded, no log).
+A constant exponent 1/2 is ``sqrt(|x|)`` in every reading (under ``"pow"`` CasADi prints it so; correctly rounded, no log).
 
 Accuracy of ``"exp_log"`` against ``pow`` (first order in the unit roundoff ``u``, 2^-53 in double,
 2^-24 in float, with ``log``, ``exp`` and ``pow`` each within one ulp, i.e. ``2u`` relative): the
