@@ -193,6 +193,16 @@ def test_analysis_sees_through_exp_log():
     assert all(a is not False for _, _, a in el), el
 
 
+def test_fixed_exponents_keep_the_verdicts_of_a_baseline():
+    """A law with sigma1, sigma2 fixed only (ASTA-FONTSM): every condition reads as with pow."""
+    def results(**o):
+        law = PDA.law("pda_asta_fontsm", **o)
+        return [(r.name, r.passed, r.applies) for r in checked_conditions(law, law.params.defaults())]
+
+    fx = results(powers="fixed")
+    assert fx == results(powers="pow") and all(a is not False for _, _, a in fx), fx
+
+
 def test_exp_log_c_is_bit_identical_and_close_to_pow():
     sc = next(s for s in PDA.scenarios() if KEY in s.laws and not s.law_options.get(KEY))
     base = sc.closed_loop(PDA, KEY)
