@@ -11,6 +11,7 @@ import sympy as sp
 
 from smcgen.cases.pda.study import CASE as PDA
 from smcgen.cbuild.compiled import run_c
+from smcgen.codegen.fmu import fmu_spec
 from smcgen.codegen.generate import law_sources
 from smcgen.core.analysis import checked_conditions
 from smcgen.core.params import ParameterError
@@ -142,7 +143,7 @@ def test_fixed_exponents_are_fixed_at_generation():
     with pytest.raises(ParameterError) as exc:
         law.resolve({"p": 1.6})
     msg = str(exc.value)
-    assert msg == "AFSTA-FONTSM: parameter p = 1.6 violates p = 1.5 (fixed at generation: option powers = fixed) (Eq. 8, Sec. 4.1)"
+    assert msg == "AFSTA-FONTSM: parameter p = 1.6 violates p in 1.5 <= x <= 1.5 (Eq. 8, Sec. 4.1; fixed at generation: option powers = fixed)"
     assert AFSTAFONTSM(1e-4).resolve({"p": 1.6})["p"] == 1.6  # the class's parameters are untouched
     assert [p.name for p in law.params if not p.tunable] == ["sigma1", "sigma2", "p"]
     def read(lw):  # the parameters the step's outputs and next state depend on
@@ -154,7 +155,11 @@ def test_fixed_exponents_are_fixed_at_generation():
     assert read(law) and not read(law) & {"sigma1", "sigma2", "p"}, read(law)
     h = law_sources(law, "double").files[f"{KEY}.h"]
     assert "powers = fixed" in h
-    assert re.search(r"double p; /\* power of the fixed-time term \(fixed at generation, not read by the step\).*p = 1\.5 \(fixed at generation", h)
+    assert re.search(r"double p; /\* power of the fixed-time term \(fixed at generation, not read by the step\).*"
+                     r"fixed at generation: option powers = fixed.*p in 1\.5 <= x <= 1\.5 \*/", h)
+    # an FMU of the fixed law refuses another value too: its C check and its range are the fixed value
+    fmu = {v.name: v for v in fmu_spec(law, law_sources(law, "double").files).variables}
+    assert fmu["p"].min == fmu["p"].max == "1.5" and "(1.5 <= v && v <= 1.5)" in fmu["p"].check, fmu["p"]
 
 
 def test_paper_reading_is_unchanged_and_the_option_shows_only_when_set():

@@ -37,7 +37,7 @@ import math
 import casadi as ca
 
 from smcgen.core.law import Law, Option
-from smcgen.core.params import Condition, Param, ParamSet, ParameterError, in_range, positive
+from smcgen.core.params import Param, ParamSet, ParameterError, in_range, positive
 from smcgen.core.symbolic import Signal
 from smcgen.models.pda import PDA, X_RANGE
 
@@ -135,13 +135,12 @@ class PDALaw(Law):
         and the parameter check refuses any other value (their fields stay in the parameter struct, unread)."""
         base = type(self).params
         fixed = {n: float(base[n].default) for n in self.exponents}
-        reason = "fixed at generation: option powers = fixed"
 
-        def fix(p):
+        def fix(p):  # the closed range [v, v]: the text every checker of a condition reads (an FMU's too)
             v = fixed[p.name]
             return dataclasses.replace(
-                p, doc=f"{p.doc} (fixed at generation, not read by the step)",
-                conditions=tuple(p.conditions) + (Condition(f"= {v!r} ({reason})", lambda x, v=v: x == v),), tunable=False)
+                p, doc=f"{p.doc} (fixed at generation, not read by the step)", eq=f"{p.eq}; fixed at generation: option powers = fixed",
+                conditions=tuple(p.conditions) + (in_range(v, v, lo_open=False, hi_open=False),), tunable=False)
 
         self.params = ParamSet([fix(p) if p.name in fixed else p for p in base], list(base.relations))
         self.fixed_params = fixed
