@@ -36,7 +36,7 @@ for the integer power, one ``sqrt`` and (for odd k >= 3) one product more, so ag
 
     |prod - |x|^c| / |x|^c  <=  (ceil(k/2) + (k mod 2) - 1) u          (HALF_POWER_BOUND)
 
-``c = 1/2``: ``u`` (``sqrt`` alone), ``c = 1``: 0 (``|x|`` itself), ``c = 3/2``: ``2u`` (1.1e-16 in double,
+``c = 1/2``: ``u`` (``sqrt`` alone), ``c = 1``: 0 (``|x|`` itself), ``c = 3/2``: ``2u`` (2.2e-16 in double,
 1.2e-7 in float), ``c = 2``: ``u``.  Against ``pow`` within one ulp (``2u``) add ``2u``.  At ``x = 0`` it
 gives 0 like ``pow``.  :func:`half_power_bound` gives the bound; ``tests/test_powers.py`` measures it.
 """
