@@ -79,3 +79,23 @@ def test_readme_install_time_is_the_measured_one():
     assert f"The install `pip install -e .` into a fresh virtual environment took {run['install_s']:.0f} s in that run" in text
     assert f"it took {run['cold_cache_s']:.0f} s with an empty cache and {run['warm_cache_s']:.1f} s when run again" in text
     assert "the install about 30 s" not in text
+
+
+def test_readme_fits_table_is_the_firmware_pages():
+    """The README's firmware-fit rows are rows of docs/firmware.md's table (where they are measured), and every
+    proposed law the PIL test checks has a fitting row there."""
+    from test_pil import FITS
+
+    def table(text):
+        lines = text.splitlines()
+        start = next(i for i, line in enumerate(lines) if line.startswith("| law | operator | scene |"))
+        return [line for line in lines[start:] if line.startswith("|")][: next(
+            (j for j, line in enumerate(lines[start:]) if not line.startswith("|")), None)]
+
+    readme = table((ROOT / "README.md").read_text())
+    page = table((ROOT / "docs" / "firmware.md").read_text())
+    assert readme[:2] == page[:2] and len(readme) >= 5
+    assert [row for row in readme if row not in page] == []
+    laws = {(p.values[0] if hasattr(p, "values") else p[0]) for p in FITS}
+    fitting = {row.split("|")[1].strip().split(" ")[0].rstrip(",") for row in readme if "**yes**" in row}
+    assert laws <= fitting, laws - fitting
