@@ -83,9 +83,9 @@ def fontsm_surface(b, name, e, edot, alpha1, alpha2, sigma1, sigma2, lambda1: fl
         Interleaved partial sums of each Grunwald-Letnikov dot product (:func:`.gl.split_dot`, combined
         pairwise): the summation order, part of the symbolic step, so reference and C agree bit for bit.
         More chains shorten the step's latency-bound dependency chain; the sums differ in the last bits.
-    powers : {"pow", "exp_log"}, optional
+    powers : {"pow", "exp_log", "fixed"}, optional
         Reading of ``sig(e)^sigma1``, ``sig(e)^sigma2`` (:mod:`.powers`): ``"exp_log"`` computes both from one
-        ``log|e|``.
+        ``log|e|``; ``"fixed"`` reads literal exponents k/2 as products of ``|e|`` and ``sqrt|e|``.
 
     Examples
     --------

@@ -94,8 +94,8 @@ def fsta(s, omega, k1, k2, k3, p, powers: str = "pow"):
         Gains (the omega channel's sign gain is k3/2).
     p : casadi.SX or float
         Power of the fixed-time term, p > 1.
-    powers : {"pow", "exp_log"}, optional
-        Reading of ``sig(s)^p`` (:mod:`.powers`); ``sig(s)^(1/2)`` is ``sqrt`` in both.
+    powers : {"pow", "exp_log", "fixed"}, optional
+        Reading of ``sig(s)^p`` (:mod:`.powers`); ``sig(s)^(1/2)`` is ``sqrt`` in every reading.
     """
     if powers == "pow":
         return -k1 * sig(s, 0.5) - k2 * sig(s, p) + omega, -(k3 / 2.0) * ca.sign(s)
@@ -120,7 +120,7 @@ def reaching_law(b, kind: str, s, omega, *gains, powers: str = "pow"):
         Sliding variable and super-twisting state.
     *gains : casadi.SX
         The law's gains in the order of its right-hand side (e.g. ``k1, k2, k3, p`` for FSTA).
-    powers : {"pow", "exp_log"}, optional
+    powers : {"pow", "exp_log", "fixed"}, optional
         Reading of FSTA's ``sig(s)^p`` (:mod:`.powers`); the other laws have no such power.
 
     Examples
@@ -260,7 +260,7 @@ def implicit_coefficients(kind, s, gains, powers: str = "pow"):
         ``s_k`` (for ``f``).
     gains : sequence
         The law's gains in the order of its right-hand side.
-    powers : {"pow", "exp_log"}, optional
+    powers : {"pow", "exp_log", "fixed"}, optional
         Reading of FSTA's ``sig(s)^p`` (:mod:`.powers`).
     """
     if kind == "sta":
@@ -297,7 +297,7 @@ def implicit_reaching(b, kind: str, s, omega, *gains, drift=0.0, powers: str = "
         The law's gains in the order of its right-hand side (as :func:`reaching_law`).
     drift : casadi.SX or float, optional
         The rest of the one-step model's ds/dt at k (0 when the law's equivalent control cancels it).
-    powers : {"pow", "exp_log"}, optional
+    powers : {"pow", "exp_log", "fixed"}, optional
         Reading of FSTA's explicit ``sig(s)^p`` (:mod:`.powers`).
 
     Returns
