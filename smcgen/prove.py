@@ -43,7 +43,7 @@ from .pipeline.generate import generated_laws, law_files, law_of
 from .pipeline.registry import find_law, is_bundled
 
 __all__ = ["DEFAULT_TIMEOUT", "EVA_OPTIONS", "KINDS", "LIBM", "CONTRACT_CLAUSES", "ToolMissing", "check_frama_c",
-           "eva_command", "kind_of", "analyse", "analyse_files", "table_path", "load_table", "not_analysed",
+           "LAW_EVA_OPTIONS", "PARTITIONED", "PARTITION_KINDS", "eva_options", "partition_annotations", "eva_command", "kind_of", "analyse", "analyse_files", "table_path", "load_table", "not_analysed",
            "explain", "prove", "cmd_prove", "add_command"]
 
 FRAMA_C = "frama-c"
@@ -57,6 +57,18 @@ DEFAULT_TIMEOUT = 900.0  # seconds per analysis
 # minute), and the init function analysed state by state (its loops over the state arrays, so every
 # element is known initialised); -eva-precision 1 keeps the whole suite of laws within a few minutes.
 EVA_OPTIONS = ("-eva", "-eva-precision", "1", "-eva-subdivide-non-linear", "0", "-eva-no-show-progress")
+
+# Laws whose analysed copy gets EVA's partitioning annotations (:func:`partition_annotations`): the
+# MFNN estimator of fomr_fst_smc keeps every learned quantity in its box by a clamp written as a
+# flag-selected sum, (proj ? clamp : 0) + (!proj ? update : 0), and gates its memberships by a
+# flag (fires * ...); a non-relational domain loses the link between the flag and the value it
+# tests, so without the annotations EVA finds no bound for the estimator's memories.
+PARTITIONED = frozenset({"fomr_fst_smc"})
+# Per-law EVA settings replacing -eva-precision 1.  fomr_fst_smc (about 4300 statements with its
+# partitions): at level 1 (10 states per statement) one float step took over 95 s of CPU time; at
+# level 0 with the driver's first steps still unrolled (-eva-auto-loop-unroll 16, as level 1 does)
+# each build takes 15-30 s of CPU time and the partitions carry the precision.
+LAW_EVA_OPTIONS = {"fomr_fst_smc": ("-eva-precision", "0", "-eva-auto-loop-unroll", "16")}
 
 # Frama-C's alarm names (the "property kind" column of -report-csv) by the kinds reported here
 KINDS = {
@@ -99,7 +111,118 @@ def check_frama_c() -> str:
     return path
 
 
-def eva_command(c_files: list[Path], init_function: str, init_states: int, report: Path) -> list[str]:
+_PROJ = re.compile(r"^\s*/\* proj_\S+?[:\s].*\*/$")
+_HI = re.compile(r"^\s*const int (\w+) = \((.+) < (\w+)\);$")
+_LO = re.compile(r"^\s*const int (\w+) = \((\w+) < (.+)\);$")
+_EITHER = re.compile(r"^\s*const int (\w+) = \((\w+) \|\| (\w+)\);$")
+_SUM = re.compile(r"^\s*const (?:float|double) \w+ = \w+ \+ \w+;$")
+_FLAG = re.compile(r"^(\s*)const int (\w+) = \(([^()<>=]+|\([^()<>=]+\)) (<|<=) ([^()<>=]+|\([^()<>=]+\))\);$")
+_SQUARE = re.compile(r"^(\s*)const (float|double) \w+ = (\w+) \* \3;$")
+GATE_WINDOW = 8  # lines: a flag's uses as a real factor this close to each other form one partitioned span
+
+
+PARTITION_KINDS = ("projection", "gate", "square")
+
+
+def partition_annotations(c_text: str, kinds: tuple[str, ...] = PARTITION_KINDS) -> tuple[str, dict[str, int]]:
+    """A law's generated C with EVA partitioning annotations (``split`` / ``merge``) added; the counts.
+
+    The annotations are ACSL comments: the compiled C is unchanged, and EVA's result stays a sound
+    over-approximation wherever they are placed (they only decide which abstract states EVA keeps
+    apart before joining them).  Three spans of the step are split, each by the test that decides
+    it, so the values in each part are reduced by that test:
+
+    * a projection clamp (the comment ``proj_<slot>`` of the generator, the comparisons
+      ``hi < q`` and ``q < lo`` before it, the select ``(proj ? clamp : 0) + (!proj ? q : 0)`` after it):
+      split on ``lo <= q`` and ``q <= hi`` from the comparisons to the sum, so the unprojected
+      update is seen inside ``[lo, hi]``;
+    * a comparison flag used as a real factor (``((double)f) * x``, a membership that does not
+      fire): split on the comparison from the flag to its last use of the same span (uses at most
+      :data:`GATE_WINDOW` lines apart);
+    * a square ``x * x``: split on ``0 <= x`` around it, so the square is seen non-negative.
+
+    Parameters
+    ----------
+    c_text : str
+        The law's ``.c`` as generated.
+    kinds : tuple of str, optional
+        Which of the spans above to split (default all of :data:`PARTITION_KINDS`).
+
+    Returns
+    -------
+    (str, dict)
+        The annotated text and ``{"projection": n, "gate": n, "square": n}`` (spans split).
+    """
+    bad = set(kinds) - set(PARTITION_KINDS)
+    if bad:
+        raise SmcgenError(f"partition kinds {sorted(bad)} violate kinds in {PARTITION_KINDS}")
+    lines = c_text.split("\n")
+    spans: list[tuple[int, int, str, tuple[str, ...]]] = []  # (first line, line after the last, indent, tests)
+    counts = {"projection": 0, "gate": 0, "square": 0}
+    for i, ln in enumerate(lines):
+        if _PROJ.match(ln) and i >= 2:
+            hi, lo, either = _HI.match(lines[i - 2]), _LO.match(lines[i - 1]), _EITHER.match(lines[i + 1])
+            if not (hi and lo and either and hi.group(3) == lo.group(2) and either.group(2, 3) == (hi.group(1), lo.group(1))):
+                raise SmcgenError(f"line {i + 1} of the generated C: projection {ln.strip()!r} is not preceded by its "
+                                  f"comparisons hi < q, q < lo and followed by proj = (a || b)")
+            end = next((j for j in range(i + 2, min(i + 8, len(lines))) if _SUM.match(lines[j])), None)
+            if end is None:
+                raise SmcgenError(f"line {i + 1} of the generated C: projection {ln.strip()!r} has no select sum after it")
+            q = hi.group(3)
+            ind = re.match(r"\s*", ln).group(0)
+            if "projection" in kinds:
+                spans.append((i - 2, end + 1, ind, (f"{lo.group(3)} <= {q}", f"{q} <= {hi.group(2)}")))
+                counts["projection"] += 1
+            continue
+        m = _FLAG.match(ln)
+        if m:
+            use = re.compile(r"\(\((?:float|double)\)" + m.group(2) + r"\)")
+            last, k = None, i + 1
+            while k < len(lines) and k - (last if last is not None else i) <= GATE_WINDOW:
+                if use.search(lines[k]):
+                    last = k
+                k += 1
+            if last is not None and "gate" in kinds:
+                spans.append((i, last + 1, m.group(1), (f"{m.group(3)} {m.group(4)} {m.group(5)}",)))
+                counts["gate"] += 1
+            continue
+        m = _SQUARE.match(ln)
+        if m and "square" in kinds:
+            zero = "0.0f" if m.group(2) == "float" else "0.0"
+            spans.append((i, i + 1, m.group(1), (f"{zero} <= {m.group(3)}",)))
+            counts["square"] += 1
+    # each annotation on a null statement of its own (ACSL cannot annotate a declaration initialised by a
+    # call); at one line, the merges of the span ending there come before the splits of the one starting
+    before: dict[int, list[str]] = {}
+    for first, after, ind, tests in spans:
+        before.setdefault(after, []).extend(f"{ind}/*@ merge {t}; */ ;" for t in tests)
+    for first, after, ind, tests in spans:
+        before.setdefault(first, []).extend(f"{ind}/*@ split {t}; */ ;" for t in tests)
+    out = []
+    for i, ln in enumerate(lines):
+        out.extend(before.get(i, ()))
+        out.append(ln)
+    return "\n".join(out), counts
+
+
+def eva_options(key: str) -> tuple[str, ...]:
+    """The EVA options of law ``key``: :data:`EVA_OPTIONS`, its precision level replaced by the
+    law's own settings where :data:`LAW_EVA_OPTIONS` has them.
+
+    Parameters
+    ----------
+    key : str
+        Law name.
+    """
+    own = LAW_EVA_OPTIONS.get(key)
+    if own is None:
+        return EVA_OPTIONS
+    i = EVA_OPTIONS.index("-eva-precision")
+    return (*EVA_OPTIONS[:i], *EVA_OPTIONS[i + 2:], *own)
+
+
+def eva_command(c_files: list[Path], init_function: str, init_states: int, report: Path,
+                options: tuple[str, ...] = EVA_OPTIONS) -> list[str]:
     """The ``frama-c`` command line analysing ``c_files`` from ``main`` and writing the property report.
 
     Parameters
@@ -112,8 +235,10 @@ def eva_command(c_files: list[Path], init_function: str, init_states: int, repor
         At least the iterations of its loops (every state array element initialised, strong updates).
     report : Path
         Where ``-report-csv`` writes the properties not proved valid.
+    options : tuple of str, optional
+        EVA's options (:func:`eva_options`).
     """
-    return [FRAMA_C, *EVA_OPTIONS, f"-eva-slevel-function={init_function}:{init_states}", *map(str, c_files),
+    return [FRAMA_C, *options, f"-eva-slevel-function={init_function}:{init_states}", *map(str, c_files),
             "-main", "main", "-then", "-report-csv", str(report), "-report-no-proven"]
 
 
@@ -148,17 +273,21 @@ def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOU
     -------
     dict
         ``law``, ``precision``, ``alarms`` (list of ``{kind, alarm, function, file, line, property}``),
-        ``counts`` (by kind), ``ok_reachable``, ``statements`` (reached, total), ``seconds`` (wall), ``cpu_s`` (Frama-C's CPU time), ``error``.
+        ``counts`` (by kind), ``ok_reachable``, ``statements`` (reached, total), ``seconds`` (wall), ``cpu_s`` (Frama-C's CPU time), ``error``, ``eva_options``.
     """
     law = law_of(key)
     files = prove_source(law, dict(law_files(key, precision)), precision)
+    if key in PARTITIONED:
+        name = f"{law_prefix(law, precision)}.c"
+        files[name], _ = partition_annotations(files[name])
     init_states = 2 * sum(s.size for s in law.slots) + len(law.outputs) + 16
-    out = analyse_files(files, f"{law_prefix(law, precision)}_init", init_states, timeout, Path(keep) / precision / key if keep else None)
+    out = analyse_files(files, f"{law_prefix(law, precision)}_init", init_states, timeout, Path(keep) / precision / key if keep else None,
+                        options=eva_options(key))
     return {"law": key, "precision": precision, **out}
 
 
 def analyse_files(files: dict[str, str], init_function: str, init_states: int, timeout: float = DEFAULT_TIMEOUT,
-                  keep: str | Path | None = None) -> dict:
+                  keep: str | Path | None = None, options: tuple[str, ...] = EVA_OPTIONS) -> dict:
     """Run EVA on ``files`` (a law's C and its analysis driver ``prove.c``, :func:`analyse`).
 
     Parameters
@@ -173,6 +302,8 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
         Seconds before the analysis is abandoned.
     keep : str or Path, optional
         Folder to write the files and the log to (default: a temporary folder).
+    options : tuple of str, optional
+        EVA's options (:func:`eva_options`).
 
     Returns
     -------
@@ -180,7 +311,7 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
         As :func:`analyse`, without ``law`` and ``precision``.
     """
     out = {"alarms": [], "counts": {}, "ok_reachable": False, "statements": None, "seconds": 0.0, "cpu_s": 0.0,
-           "error": None, "steps": PROVE_STEPS}
+           "error": None, "steps": PROVE_STEPS, "eva_options": list(options)}
     with tempfile.TemporaryDirectory(prefix="smcgen-prove-") as tmp:
         d = Path(keep) if keep is not None else Path(tmp)
         d.mkdir(parents=True, exist_ok=True)
@@ -188,7 +319,7 @@ def analyse_files(files: dict[str, str], init_function: str, init_states: int, t
             (d / name).write_text(text)
         d = d.resolve()
         report = d / "report.csv"
-        cmd = eva_command(sorted(d / n for n in files if n.endswith(".c")), init_function, init_states, report)
+        cmd = eva_command(sorted(d / n for n in files if n.endswith(".c")), init_function, init_states, report, options)
         t0 = time.perf_counter()
         code, cpu = _run(cmd, d, d / "frama-c.log", timeout)
         out["seconds"] = time.perf_counter() - t0

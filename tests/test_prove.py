@@ -63,6 +63,87 @@ def test_injected_defects_raise_their_alarm():
     assert r["alarms"], "sqrt of a possibly negative argument raised no alarm"
 
 
+# The three spans partition_annotations splits, in the generator's form, in a loop of any length:
+# w is kept in [-1, 1] by a flag-selected clamp, t9 is a square, t10 gates t9 as a real factor.
+PARTITIONED_LOOP = """#include <math.h>
+#include "__fc_builtin.h"
+static double w;
+void t_init(void) { w = 0.0; }
+int main(void)
+{
+    t_init();
+    while (Frama_C_nondet(0, 1)) {
+        const double g = Frama_C_double_interval(-1.0, 1.0);
+        const double t0 = w + g;
+        const double t1 = (t0 > 1.0 ? 1.0 : (t0 < -1.0 ? -1.0 : t0));
+        const int t2 = (1.0 < t0);
+        const int t3 = (t0 < (-1.0));
+        /* proj_w: w projected into [-1, 1] */
+        const int proj_w = (t2 || t3);
+        const double t4 = (proj_w ? t1 : 0.0);
+        const int t5 = (!proj_w);
+        const double t6 = (t5 ? t0 : 0.0);
+        const double t7 = t4 + t6;
+        const double t8 = 1.0e150 * t7;
+        const double t9 = t8 * t8;
+        const double t10s = -1.0 * t9;
+        const double t11 = exp(t10s);
+        const int t12 = (t9 < 2.0e1);
+        const double t13 = ((double)t12) * t9;
+        const double t14 = exp(t13);
+        w = t7 + 0.0 * (t11 + t14);
+        Frama_C_show_each_loop_ok(0);
+    }
+    return 0;
+}
+"""
+
+
+@FRAMA
+def test_partitions_bound_a_flag_selected_clamp_a_square_and_a_gate():
+    # w unbounded overflows t8 * t8, t9 negative or ungated overflows exp, so every kind of span must be split for 0 alarms; each one
+    # left out raises an alarm (the check can fail)
+    text, counts = prove.partition_annotations(PARTITIONED_LOOP)
+    assert counts == {"projection": 1, "gate": 1, "square": 1}, counts
+    opts = ("-eva", "-eva-precision", "0", "-eva-no-show-progress")
+    r = prove.analyse_files({"t.c": text}, "t_init", 4, timeout=120, options=opts)
+    assert r["error"] is None and r["ok_reachable"] and r["alarms"] == [], r["alarms"]
+    for left_out in prove.PARTITION_KINDS:
+        kinds = tuple(k for k in prove.PARTITION_KINDS if k != left_out)
+        r = prove.analyse_files({"t.c": prove.partition_annotations(PARTITIONED_LOOP, kinds)[0]}, "t_init", 4,
+                                timeout=120, options=opts)
+        assert r["error"] is None and r["alarms"], f"no alarm without the {left_out} partitions"
+
+
+@pytest.mark.parametrize("precision", prove.PRECISIONS)
+def test_partitions_of_the_mfnn_law_are_comments_around_every_projection(precision):
+    key = "fomr_fst_smc"
+    assert key in prove.PARTITIONED
+    law = law_of(key)
+    name = law_prefix(law, precision) + ".c"
+    c = dict(law_files(key, precision))[name]
+    text, counts = prove.partition_annotations(c)
+    # one partitioned span per projected element (the box of every learned quantity of the MFNN)
+    assert counts["projection"] == sum(t.expr.numel() for t in law.tags if t.role == "projection") > 0
+    assert counts["gate"] > 0 and counts["square"] > 0
+    added = [ln for ln in text.split("\n") if ln not in c.split("\n")]
+    assert all(ln.strip().startswith(("/*@ split ", "/*@ merge ")) and ln.strip().endswith("*/ ;") for ln in added)
+    assert "\n".join(ln for ln in text.split("\n") if ln.strip() not in {a.strip() for a in added}) == c
+    splits = [ln.strip()[len("/*@ split "):] for ln in added if "split" in ln]
+    merges = [ln.strip()[len("/*@ merge "):] for ln in added if "merge" in ln]
+    assert sorted(splits) == sorted(merges) and len(splits) == 2 * counts["projection"] + counts["gate"] + counts["square"]
+    # the level-0 settings keep the driver's first steps unrolled
+    assert prove.eva_options(key)[-4:] == ("-eva-precision", "0", "-eva-auto-loop-unroll", "16")
+    assert prove.eva_options("gtestd_pid") == prove.EVA_OPTIONS
+
+
+def test_partition_annotations_refuse_a_projection_of_another_form():
+    with pytest.raises(prove.SmcgenError, match="projection"):
+        prove.partition_annotations("    x = 0;\n    const int a = (x < y);\n    const int b = (y < x);\n    /* proj_w: w projected */\n    const int p = a;\n")
+    with pytest.raises(prove.SmcgenError, match="partition kinds"):
+        prove.partition_annotations("", ("box",))
+
+
 def _result(alarms):
     return [{"law": "a", "precision": "double", "error": None,
              "alarms": [{"kind": k, "property": p, "file": "a.c", "line": 1} for k, p in alarms]}]
