@@ -6,7 +6,9 @@ parameters) is analysed together with a generated analysis driver
 ``<law>_params_default`` and ``<law>_init``, then ``<law>_step`` with every input anywhere in its
 accepted range, two steps one by one and then a loop of any number of steps that EVA widens until
 the state is stable.  EVA (abstract interpretation: sound over-approximation, not a test run)
-reports every operation it cannot prove free of a runtime error as an *alarm*.  They are counted
+reports every operation it cannot prove free of a runtime error as an *alarm*.  A law of
+:data:`PARTITIONED` is analysed with EVA partitioning annotations added to its copy of the C
+(:func:`partition_annotations`, comments only) and its own settings (:data:`LAW_EVA_OPTIONS`).  The alarms are counted
 by kind (:data:`KINDS`): division by zero, non-finite float result (overflow to infinity, NaN),
 float-to-int or integer overflow, invalid argument of a libm function (Frama-C's own
 specifications and builtins of pow, sqrt, log, ...), out-of-bounds index or access,
