@@ -6,9 +6,10 @@ parameters) is analysed together with a generated analysis driver
 ``<law>_params_default`` and ``<law>_init``, then ``<law>_step`` with every input anywhere in its
 accepted range, two steps one by one and then a loop of any number of steps that EVA widens until
 the state is stable.  EVA (abstract interpretation: sound over-approximation, not a test run)
-reports every operation it cannot prove free of a runtime error as an *alarm*.  A law of
-:data:`PARTITIONED` is analysed with EVA partitioning annotations added to its copy of the C
-(:func:`partition_annotations`, comments only) and its own settings (:data:`LAW_EVA_OPTIONS`).  The alarms are counted
+reports every operation it cannot prove free of a runtime error as an *alarm*.  A law the
+case study's table gives ``settings`` (:func:`law_settings`) is analysed with its own EVA options
+and, with ``partition``, with EVA partitioning annotations added to its copy of the C
+(:func:`partition_annotations`, comments only).  The alarms are counted
 by kind (:data:`KINDS`): division by zero, non-finite float result (overflow to infinity, NaN),
 float-to-int or integer overflow, invalid argument of a libm function (Frama-C's own
 specifications and builtins of pow, sqrt, log, ...), out-of-bounds index or access,
@@ -45,7 +46,7 @@ from .pipeline.generate import generated_laws, law_files, law_of
 from .pipeline.registry import find_law, is_bundled
 
 __all__ = ["DEFAULT_TIMEOUT", "EVA_OPTIONS", "KINDS", "LIBM", "CONTRACT_CLAUSES", "ToolMissing", "check_frama_c",
-           "LAW_EVA_OPTIONS", "PARTITIONED", "PARTITION_KINDS", "eva_options", "partition_annotations", "eva_command", "kind_of", "analyse", "analyse_files", "table_path", "load_table", "not_analysed",
+           "PARTITION_KINDS", "law_settings", "eva_options", "partition_annotations", "eva_command", "kind_of", "analyse", "analyse_files", "table_path", "load_table", "not_analysed",
            "explain", "prove", "cmd_prove", "add_command"]
 
 FRAMA_C = "frama-c"
@@ -60,17 +61,6 @@ DEFAULT_TIMEOUT = 900.0  # seconds per analysis
 # element is known initialised); -eva-precision 1 keeps the whole suite of laws within a few minutes.
 EVA_OPTIONS = ("-eva", "-eva-precision", "1", "-eva-subdivide-non-linear", "0", "-eva-no-show-progress")
 
-# Laws whose analysed copy gets EVA's partitioning annotations (:func:`partition_annotations`): the
-# MFNN estimator of fomr_fst_smc keeps every learned quantity in its box by a clamp written as a
-# flag-selected sum, (proj ? clamp : 0) + (!proj ? update : 0), and gates its memberships by a
-# flag (fires * ...); a non-relational domain loses the link between the flag and the value it
-# tests, so without the annotations EVA finds no bound for the estimator's memories.
-PARTITIONED = frozenset({"fomr_fst_smc"})
-# Per-law EVA settings replacing -eva-precision 1.  fomr_fst_smc (about 4300 statements with its
-# partitions): at level 1 (10 states per statement) one float step took over 95 s of CPU time; at
-# level 0 with the driver's first steps still unrolled (-eva-auto-loop-unroll 16, as level 1 does)
-# each build takes 15-30 s of CPU time and the partitions carry the precision.
-LAW_EVA_OPTIONS = {"fomr_fst_smc": ("-eva-precision", "0", "-eva-auto-loop-unroll", "16")}
 
 # Frama-C's alarm names (the "property kind" column of -report-csv) by the kinds reported here
 KINDS = {
@@ -123,7 +113,7 @@ _SQUARE = re.compile(r"^(\s*)const (float|double) \w+ = (\w+) \* \3;$")
 GATE_WINDOW = 8  # lines: a flag's uses as a real factor this close to each other form one partitioned span
 
 
-PARTITION_KINDS = ("projection", "gate", "square")
+PARTITION_KINDS = ("projection", "gate", "square")  # the spans partition_annotations splits: a flag-selected clamp, a flag-gated factor, a square
 
 
 def partition_annotations(c_text: str, kinds: tuple[str, ...] = PARTITION_KINDS) -> tuple[str, dict[str, int]]:
@@ -209,18 +199,23 @@ def partition_annotations(c_text: str, kinds: tuple[str, ...] = PARTITION_KINDS)
 
 def eva_options(key: str) -> tuple[str, ...]:
     """The EVA options of law ``key``: :data:`EVA_OPTIONS`, its precision level replaced by the
-    law's own settings where :data:`LAW_EVA_OPTIONS` has them.
+    law's own ``eva_options`` where its case study's table gives them (:func:`law_settings`).
 
     Parameters
     ----------
     key : str
         Law name.
     """
-    own = LAW_EVA_OPTIONS.get(key)
-    if own is None:
+    own = _settings_of(key).get("eva_options")
+    if not own:
         return EVA_OPTIONS
     i = EVA_OPTIONS.index("-eva-precision")
     return (*EVA_OPTIONS[:i], *EVA_OPTIONS[i + 2:], *own)
+
+
+def _settings_of(key: str) -> dict:
+    case, _ = find_law(key)
+    return law_settings(case).get(key, {})
 
 
 def eva_command(c_files: list[Path], init_function: str, init_states: int, report: Path,
@@ -279,7 +274,7 @@ def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOU
     """
     law = law_of(key)
     files = prove_source(law, dict(law_files(key, precision)), precision)
-    if key in PARTITIONED:
+    if _settings_of(key).get("partition"):
         name = f"{law_prefix(law, precision)}.c"
         files[name], _ = partition_annotations(files[name])
     init_states = 2 * sum(s.size for s in law.slots) + len(law.outputs) + 16
@@ -398,6 +393,38 @@ def load_table(case) -> list[dict]:
         return entries
     except (ValueError, KeyError, TypeError) as exc:
         raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
+
+
+def law_settings(case) -> dict[str, dict]:
+    """``{law: {"partition": bool, "eva_options": tuple, "reason": str}}``: the laws a case study's table
+    analyses with their own settings (``settings`` of ``prove_alarms.json``).
+
+    ``partition`` adds EVA's partitioning annotations to the law's analysed copy of the C
+    (:func:`partition_annotations`); ``eva_options`` replace the precision level of
+    :data:`EVA_OPTIONS` (:func:`eva_options`); ``reason`` says why the law needs them.
+
+    Parameters
+    ----------
+    case : CaseStudy
+        The case study.
+    """
+    path = table_path(case)
+    if path is None or not path.is_file():
+        return {}
+    try:
+        items = json.loads(path.read_text()).get("settings", [])
+        out = {}
+        for e in items:
+            if not str(e.get("reason", "")).strip():
+                raise SmcgenError(f"{path}: settings entry {e!r} lacks reason")
+            opts = tuple(str(o) for o in e.get("eva_options", ()))
+            if "-eva" in opts or any(not o.startswith("-") and (j == 0 or not opts[j - 1].startswith("-"))
+                                     for j, o in enumerate(opts)):
+                raise SmcgenError(f"{path}: settings of {e['law']}: eva_options {list(opts)} must be EVA options with their values")
+            out[str(e["law"])] = {"partition": bool(e.get("partition", False)), "eva_options": opts, "reason": str(e["reason"])}
+        return out
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise SmcgenError(f"{path}: not a table of settings ({type(exc).__name__}: {exc})") from None
 
 
 def not_analysed(case) -> dict[str, str]:

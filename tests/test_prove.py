@@ -15,7 +15,7 @@ from smcgen.cli import main
 from smcgen.cbuild.firmware import prove_source
 from smcgen.codegen.spec import law_prefix
 from smcgen.pipeline.generate import generated_laws, law_files, law_of
-from smcgen.pipeline.registry import all_cases
+from smcgen.pipeline.registry import all_cases, find_law
 
 FRAMA = pytest.mark.skipif(shutil.which(prove.FRAMA_C) is None,
                            reason=f"{prove.FRAMA_C} not installed (CI installs {prove.DEBIAN_PACKAGE}: .ci/run)")
@@ -118,7 +118,8 @@ def test_partitions_bound_a_flag_selected_clamp_a_square_and_a_gate():
 @pytest.mark.parametrize("precision", prove.PRECISIONS)
 def test_partitions_of_the_mfnn_law_are_comments_around_every_projection(precision):
     key = "fomr_fst_smc"
-    assert key in prove.PARTITIONED
+    case, _ = find_law(key)
+    assert prove.law_settings(case)[key]["partition"] is True
     law = law_of(key)
     name = law_prefix(law, precision) + ".c"
     c = dict(law_files(key, precision))[name]
@@ -189,3 +190,17 @@ def test_bad_arguments_exit_2(capsys):
     assert main(["prove", "no_such_law"]) == 2
     assert main(["prove", KEY, "--jobs", "0"]) == 2
     assert "jobs" in capsys.readouterr().err
+
+
+def test_law_settings_refuse_an_entry_without_reason_or_with_a_bare_value(tmp_path, monkeypatch):
+    case = next(iter(all_cases().values()))
+    table = tmp_path / "prove_alarms.json"
+    monkeypatch.setattr(prove, "table_path", lambda c: table)
+    table.write_text(json.dumps({"alarms": [], "settings": [{"law": "x", "partition": True}]}))
+    with pytest.raises(prove.SmcgenError, match="lacks reason"):
+        prove.law_settings(case)
+    table.write_text(json.dumps({"alarms": [], "settings": [{"law": "x", "eva_options": ["0"], "reason": "r"}]}))
+    with pytest.raises(prove.SmcgenError, match="must be EVA options"):
+        prove.law_settings(case)
+    table.write_text(json.dumps({"alarms": [], "settings": [{"law": "x", "eva_options": ["-eva-precision", "0"], "reason": "r"}]}))
+    assert prove.law_settings(case) == {"x": {"partition": False, "eva_options": ("-eva-precision", "0"), "reason": "r"}}
