@@ -210,3 +210,30 @@ def test_a_case_sections_code_leaves_out_the_other_cases_laws():
         assert "smcgen.laws.pda" not in " ".join(run._other_cases("pda"))
     finally:
         run._JOBS.clear()
+
+
+def _chattering(out):
+    records = json.loads((out / "summary.json").read_text())["chattering_sections"]
+    files = {p.name: p.read_text() for p in sorted((out / "chattering").iterdir())}
+    return {r["section"]: r["status"] for r in records}, files
+
+
+def test_an_edited_law_recomputes_only_its_switching_rows(model, tmp_path, monkeypatch):
+    """The explicit-vs-implicit switching table is kept per law: a gain edit of one law computes that law's
+    rows again, reuses the other's, and the assembled table equals a cold run's of the edited file."""
+    _run(model, tmp_path / "r0")
+    status, files = _chattering(tmp_path / "r0")
+    assert status == {"chattering dc_motor/dc_motor_smc": "computed", "chattering dc_motor/dc_motor_smc_b": "computed"}
+    _run(model, tmp_path / "r1")
+    status, again = _chattering(tmp_path / "r1")
+    assert set(status.values()) == {"reused"} and again == files
+    _edit(model, '"kappa": 150.0', '"kappa": 160.0')
+    _run(model, tmp_path / "r2")
+    status, edited = _chattering(tmp_path / "r2")
+    assert status == {"chattering dc_motor/dc_motor_smc": "reused", "chattering dc_motor/dc_motor_smc_b": "computed"}
+    assert edited != files  # the edited law's rows changed
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cold-cache"))
+    _run(model, tmp_path / "cold")
+    status, cold = _chattering(tmp_path / "cold")
+    assert set(status.values()) == {"computed"}
+    assert edited == cold and any("dc_motor_smc_b" in text for text in cold.values())

@@ -30,7 +30,7 @@ from smcgen.core.tables import Table, write_tables
 from .verify import float_envelope
 
 __all__ = ["FACTORS", "WINDOW", "HF_FRACTION", "GOAL", "MAX_SAMPLES", "FLOAT_SAMPLES", "chattering_metrics",
-           "chattering_pairs", "chattering_rows", "chattering_table", "float_rows", "float_table",
+           "law_pairs", "chattering_pairs", "chattering_rows", "chattering_table", "float_rows", "float_table",
            "chattering_tables", "chattering_markdown", "chattering_report"]
 
 FACTORS = (1, 5, 10)  # multiples of the scene's sample period
@@ -93,32 +93,41 @@ def _signals(law, plant, run):
     return rows
 
 
+def law_pairs(case, key: str):
+    """``(case, scene, key)`` of law ``key`` of ``case`` on each verified scene that runs it unchanged, when the
+    law is shipped (in ``generated/``), explicit and has the option ``discretisation`` (none otherwise)."""
+    entry = next((e for e in case.law_entries() if e.key == key), None)
+    if entry is None or not entry.generate:  # the shipped laws (variants kept for comparison are not repeated)
+        return []
+    law = case.law(key)
+    if law.options.get("discretisation") != "explicit":
+        return []
+    try:
+        _variant(case, key, {"discretisation": "implicit"})
+    except SmcgenError:  # a model file's law given as an instance, without variant(): not rebuilt
+        return []
+    # a scene that changes the law's options or parameters is a variant: not repeated
+    return [(case, sc, key) for sc in case.scenarios()
+            if sc.verify and key in sc.laws and not sc.law_options.get(key) and not sc.law_params.get(key)]
+
+
 def chattering_pairs(cases):
-    """``(case, scene, law key)`` of every explicit law with the option ``discretisation`` on each verified scene."""
+    """``(case, scene, law key)`` of every explicit law with the option ``discretisation`` on each verified scene
+    (:func:`law_pairs` of every law, in the order of the cases and their laws)."""
     for case in cases.values():
         for entry in case.law_entries():
-            if not entry.generate:  # the shipped laws (variants kept for comparison are not repeated)
-                continue
-            law = case.law(entry.key)
-            if law.options.get("discretisation") != "explicit":
-                continue
-            try:
-                _variant(case, entry.key, {"discretisation": "implicit"})
-            except SmcgenError:  # a model file's law given as an instance, without variant(): not rebuilt
-                continue
-            for sc in case.scenarios():  # a scene that changes the law's options or parameters is a variant: not repeated
-                if sc.verify and entry.key in sc.laws and not sc.law_options.get(entry.key) and not sc.law_params.get(entry.key):
-                    yield case, sc, entry.key
+            yield from law_pairs(case, entry.key)
 
 
-def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES) -> list[dict]:
+def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES, pairs=None) -> list[dict]:
     """One dict per (scene, law, sample-period factor): the metrics of the explicit and the implicit form.
 
-    Each loop runs at most ``max_samples`` samples (the first part of the scene); the compiled loops are
+    ``pairs`` (``(case, scene, law key)``, default :func:`chattering_pairs` of ``cases``) limits the rows to
+    those pairs, in their order.  Each loop runs at most ``max_samples`` samples (the first part of the scene); the compiled loops are
     built one by one, then run on all cores (threads: the C loop releases the GIL).
     """
     jobs = []
-    for case, sc, key in chattering_pairs(cases):
+    for case, sc, key in (chattering_pairs(cases) if pairs is None else pairs):
         base = sc.law_options.get(key, {})
         law0 = _variant(case, key, dict(base))
         Ts0 = law0.Ts
@@ -142,6 +151,8 @@ def chattering_rows(cases, factors=FACTORS, max_samples: int = MAX_SAMPLES) -> l
         return [(un, chattering_metrics(u, s, e, law.Ts) | {"status": int(r.status), "Ts": law.Ts, "samples": cl.N})
                 for un, u, s, e in _signals(law, cl.plant, r)]
 
+    if not jobs:
+        return []
     with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
         metrics = list(pool.map(one, jobs))
     rows = {}
@@ -180,11 +191,11 @@ def chattering_table(rows) -> Table:
     return tab
 
 
-def float_rows(cases, samples: int = FLOAT_SAMPLES) -> list[dict]:
+def float_rows(cases, samples: int = FLOAT_SAMPLES, pairs=None) -> list[dict]:
     """The float32 build's closed-loop envelope (:func:`~.verify.float_envelope`) of the explicit and the implicit
-    form of every law of :func:`chattering_pairs`, on its first scene's first ``samples`` samples."""
+    form of every law of :func:`chattering_pairs` (or of ``pairs``), on its first scene's first ``samples`` samples."""
     rows, seen = [], set()
-    for case, sc, key in chattering_pairs(cases):
+    for case, sc, key in (chattering_pairs(cases) if pairs is None else pairs):
         if key in seen:
             continue
         seen.add(key)

@@ -8,7 +8,6 @@ import cProfile
 import ctypes
 import multiprocessing as mp
 import os
-import sys
 import tempfile
 import time
 from concurrent.futures import FIRST_COMPLETED, wait
@@ -22,7 +21,7 @@ from smcgen.core.params import SmcgenError
 from smcgen.core.tables import Table, dump_json, write_tables
 
 from . import sections
-from .chattering import chattering_markdown, chattering_tables
+from .chattering import chattering_markdown, chattering_rows, chattering_table, float_rows, float_table, law_pairs
 from .executors import open_executor
 from .html_report import case_section, law_section, write_html_report
 from .runstore import CachedRuns, frozen
@@ -421,29 +420,60 @@ def _run_tasks(cases: dict, workers: int, progress):
                 next_out += 1
 
 
-def _chattering(cases: dict, out: Path, say, quick: bool) -> list:
-    """The explicit-vs-implicit switching table (:func:`smcgen.pipeline.chattering.chattering_tables`) as a
-    content-keyed section: its key holds every loaded smcgen source file and the cases' own files (the table
-    runs every law with the discretisation option), the factors and the library versions; a hit
-    rewrites the stored table files; returns the tables (:func:`smcgen.pipeline.chattering.chattering_tables`)."""
+def _chattering(cases: dict, done: dict, out: Path, say, quick: bool) -> tuple[list, list]:
+    """The explicit-vs-implicit switching tables (:mod:`smcgen.pipeline.chattering`) assembled from one
+    content-keyed section per shipped law: its rows (each factor, scene and control) and its float32 row.
+    A law's key holds its definition (:func:`~smcgen.pipeline.sections.law_digest`: graphs, parameters,
+    assumptions, plant, the source of its class's modules), the code its class's module reaches
+    (:func:`~smcgen.pipeline.sections.closure_digest`: what builds its implicit and resampled variants), the
+    keys of its runs on the case's scenes (every sample of their signals), the code of
+    :mod:`smcgen.pipeline.chattering` and what it reaches, the code that simulates, the versions and the
+    factors: an edited law recomputes its own rows only, even beside other laws in one model file.  A scene's
+    code is seen through its signals at the scene's own sample period.  ``done`` is ``{case key: results}``
+    of :func:`_run_tasks`; returns the tables and the section records."""
     factors = (1,) if quick else (1, 5, 10)
-    ours = sorted({m.__file__ for n, m in list(sys.modules.items())
-                   if (n == "smcgen" or n.startswith("smcgen.")) and getattr(m, "__file__", None)})
-    key = diskcache.key_digest("chattering", factors, sections.files_digest(ours),
-                               *[sections.case_digest(c) for c in cases.values()], sections.versions())
-    hit, value = diskcache.lookup("report-chattering", key)
-    if hit:
-        tabs, files = value
-        for rel, blob in files.items():
-            (out / rel).parent.mkdir(parents=True, exist_ok=True)
-            diskcache.write_atomic(out / rel, blob)
-        say("== chattering: reused")
-        return tabs
-    tabs = chattering_tables(cases, out, say=say, factors=factors)
-    folder = out / "chattering"
-    files = {str(p.relative_to(out)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()} if folder.is_dir() else {}
-    diskcache.store("report-chattering", key, (tabs, files))
-    return tabs
+    code = diskcache.key_digest(sections.closure_digest(__package__ + ".chattering"), sections.simulation_code())
+    parts, todo, records = [], [], []
+    for k, case in cases.items():
+        job, r = _JOBS[k], done[k]
+        for entry in case.law_entries():
+            if not entry.generate:
+                continue
+            t = time.monotonic()
+            loops = sorted(d[1] for (sk, law), d in r["runs"].items() if law == entry.key)
+            key = diskcache.key_digest("chattering law", code, r["laws"]["digests"][entry.key],
+                                       sections.closure_digest(type(case.law(entry.key)).__module__), loops, factors)
+            hit, value = _lookup(job, "sections", key)
+            parts.append([k, entry.key, key, value if hit else None])
+            if hit:
+                records.append(_record(f"chattering {k}/{entry.key}", "reused", key, time.monotonic() - t))
+            else:
+                todo.append((parts[-1], t))
+    if todo:
+        t0 = time.monotonic()
+        pairs = {id(part): law_pairs(cases[part[0]], part[1]) for part, _ in todo}
+        every = [p for part, _ in todo for p in pairs[id(part)]]
+        rows = chattering_rows(cases, factors, pairs=every)
+        floats = float_rows(cases, pairs=every)
+        for part, t in todo:
+            part[3] = {"rows": [x for x in rows if (x["case"], x["law"]) == (part[0], part[1])],
+                       "float": [x for x in floats if (x["case"], x["law"]) == (part[0], part[1])]}
+            diskcache.store("sections", part[2], part[3])
+        share = (time.monotonic() - t0) / len(todo)  # the rows of the missing laws are run together (threads)
+        for part, t in todo:
+            records.append(_record(f"chattering {part[0]}/{part[1]}", "computed", part[2], share))
+    order = {f"chattering {k}/{e}": i for i, (k, e, _, _) in enumerate(parts)}
+    records.sort(key=lambda rec: order[rec["section"]])
+    rows = [x for part in parts for x in part[3]["rows"]]
+    if not rows:
+        return [], records
+    tabs = [chattering_table(rows), float_table([x for part in parts for x in part[3]["float"]])]
+    write_tables(tabs, out / "chattering")
+    n = sum(rec["status"] == "computed" for rec in records)
+    say(f"== chattering: {n} laws computed, {len(records) - n} reused")
+    for tab in tabs:
+        say(tab.text() + "\n")
+    return tabs, records
 
 
 def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: float = 0.5,
@@ -475,8 +505,10 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
                       "recompute": bool(recompute), "digest": sections.case_digest(c),
                       "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})} for k, c in cases.items()})
     n_tasks = sum(len(c.scenarios()) + 3 for c in cases.values())
+    done = {}
     try:
         for key, res in _run_tasks(cases, report_workers(n_tasks), progress):
+            done[key] = res
             case = cases[key]
             say(f"== {key}: {case.title}")
             for line in res["lines"]:
@@ -518,10 +550,18 @@ def run_report(cases: dict, out: Path, quick: bool = False, verify_horizon: floa
             c = {"case": case, "tables": tables, "plots": pngs, "verification": ver, "wall_s": wall}
             c["html"] = case_section(c, generated_dir, laws_html=res["laws"]["html"])
             html_cases.append(c)
+        # explicit vs implicit switching: one section per law, reused while nothing that law's rows read changed
+        chatter, chatter_records = _chattering(cases, done, out, say, quick)
     finally:
         _JOBS.clear()
-    chatter = _chattering(cases, out, say, quick)  # explicit vs implicit switching, reused while nothing it reads changed
     md += chattering_markdown(chatter)
+    if chatter_records:
+        n = sum(rec["status"] == "computed" for rec in chatter_records)
+        md += [f"Switching sections: {n} computed, {len(chatter_records) - n} reused.", "",
+               "| section | status | key | s |", "|---|---|---|---|"]
+        md += [f"| {rec['section']} | {rec['status']} | `{rec['key']}` | {rec['s']:.2f} |" for rec in chatter_records]
+        md.append("")
+    summary["chattering_sections"] = chatter_records
     summary["wall_s"] = time.perf_counter() - t_start
     diskcache.write_atomic(out / "report.md", ("\n".join(md) + "\n").encode())
     dump_json(summary, out / "summary.json")
