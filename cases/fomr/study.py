@@ -60,6 +60,7 @@ from smcgen.cbuild.compiler import compile_shared
 from smcgen.cbuild.compiled import run_c
 from smcgen.codegen.generate import environment, law_prefix, law_sources
 from smcgen.pipeline.plots import time_panels, tuning_convergence
+from smcgen.pipeline.runstore import scene_files, summarize
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.decoupling import analyse_decoupling, prove_nonsingular
 import sympy as sp
@@ -229,6 +230,16 @@ def _rms(u):
     return float(np.sqrt(np.mean(np.asarray(u, dtype=float) ** 2)))
 
 
+def _run_summary(r) -> dict | None:
+    """What the tables read of one run (a per-run summary: :func:`smcgen.pipeline.runstore.summarize`): the
+    criteria of e_gamma and e_beta, the RMS and peak of delta_f and M_z; None when the run diverged."""
+    if r.diverged():
+        return None
+    return {"e_gamma": criteria(r["e_gamma"]), "e_beta": criteria(r["e_beta"]), "rms_delta_f": _rms(r["delta_f"]),
+            "rms_M_z": _rms(r["M_z"]), "peak_delta_f": float(np.max(np.abs(r["delta_f"]))),
+            "peak_M_z": float(np.max(np.abs(r["M_z"])))}
+
+
 def pulse(t, t0, t1, amp, ramp=0.05):
     """Smoothed rectangular pulse (cosine edges of length ``ramp``) and its derivative."""
     a, da = smooth_step(t, t0, t0 + ramp)
@@ -296,6 +307,25 @@ def retune_table():
 HERMITE_TAU_W = (3e5, 5e3, 4e3)  # the printed tau_w and the two rates around the measured limit (not from paper)
 
 
+HERMITE_KEY = "fomr_fst_smc_paper_hermite"
+
+
+def _hermite_cells(r) -> tuple:
+    """The yaw criteria (or "diverged"), max |G1_hat| and max |G2_hat| of run ``r``."""
+    c = criteria(r["e_gamma"]) if not r.diverged() else ("diverged",) * 3
+    return c, float(np.max(np.abs(r["G1_hat"]))), float(np.max(np.abs(r["G2_hat"])))
+
+
+def _hermite_scan(r, sc: str, tau_w: float) -> tuple:
+    """:func:`_hermite_cells` of the Hermite-basis law on scene ``sc`` with ``tau_w``: ``r`` (its run at the
+    printed values, whose key holds the law's graph and values, the plant and the scene) when ``tau_w`` leaves
+    the values unchanged, else the generated C loop with ``tau_w``."""
+    law = CASE.law(HERMITE_KEY)
+    loop = CASE.scenario(sc).make(law)
+    values = law.resolve({"tau_w": tau_w})
+    return _hermite_cells(r if values == loop.values else run_c(loop.replace(law_params=values)))
+
+
 def hermite_learning_rate_table(runs=None) -> Table:
     """The normalised basis (orthonormal Hermite functions) with the paper's MFNN values, at the printed
     tau_w = 3e5 and at smaller rates: the sampled-learning-loop check and what the closed loop does
@@ -305,18 +335,18 @@ def hermite_learning_rate_table(runs=None) -> Table:
                 "FST-SMC + MFNN with the rule basis normalised (Hermite functions), the paper's MFNN values, tau_w scanned",
                 ["tau_w", "check Ts (tau_w ||r||^2)^0.5 (bound 1)", "case", "yaw Max / Average / ISD (x1e-4)",
                  "max |G1_hat| [rad/s]", "max |G2_hat| [rad/s^2]"])
-    key = "fomr_fst_smc_paper_hermite"
+    key = HERMITE_KEY
     law = CASE.law(key)
     loops = {sc: CASE.scenario(sc).make(law) for sc in ("case1", "case2")}  # one law object: one compiled library
     for tau_w in HERMITE_TAU_W:
         values = law.resolve({"tau_w": tau_w})
         check = {c.name: c for c in law.conditions(values)}["sampled_learning_loop"]
         for sc, loop in loops.items():
-            r = (runs or {}).get((sc, key)) if values == loop.values else None
-            r = run_c(loop.replace(law_params=values)) if r is None else r
-            c = criteria(r["e_gamma"]) if not r.diverged() else ("diverged",) * 3
-            tab.rows.append([tau_w, check.value, sc, " / ".join(f"{v:.4g}" if isinstance(v, float) else v for v in c),
-                             float(np.max(np.abs(r["G1_hat"]))), float(np.max(np.abs(r["G2_hat"])))])
+            if runs is not None and (sc, key) in runs:  # kept per run of the printed values (the scan's key)
+                c, g1, g2 = summarize(runs, (sc, key), _hermite_scan, sc, tau_w)
+            else:
+                c, g1, g2 = _hermite_cells(run_c(loop.replace(law_params=values)))
+            tab.rows.append([tau_w, check.value, sc, " / ".join(f"{v:.4g}" if isinstance(v, float) else v for v in c), g1, g2])
     rt = CASE.law("fomr_fst_smc")
     chk = {c.name: c for c in rt.conditions(rt.resolve())}["sampled_learning_loop"]
     tab.notes.append("Paper MFNN values (w(0) = 0.1176, varpi5(0) = 0.1, tau_1..5 = 1e4) with the basis of option "
@@ -366,15 +396,14 @@ def _tables(case, runs):
                     ["state", "method", "Max", "Average", "ISD", "paper Max", "paper Average", "paper ISD", "RMS delta_f [rad]", "RMS M_z [N m]"])
         for state, col, pi in (("yaw rate", "e_gamma", 0), ("sideslip angle", "e_beta", 1)):
             for key in case.LAWS:
-                r = runs.get((sc, key))
-                if r is None:
+                if (sc, key) not in runs:
                     continue
+                m = summarize(runs, (sc, key), _run_summary)
                 pp = paper.get(key, (None, None))[pi] if key in paper else (None, None, None)
-                if r.diverged():
+                if m is None:
                     tab.rows.append([state, labels[key], "diverged", "-", "-", *pp, "-", "-"])
                     continue
-                c = criteria(r[col])
-                tab.rows.append([state, labels[key], *c, *pp, _rms(r["delta_f"]), _rms(r["M_z"])])
+                tab.rows.append([state, labels[key], *m[col], *pp, m["rms_delta_f"], m["rms_M_z"]])
         tab.notes.append("Paper columns are the paper's hardware experiment; the measured columns are this simulation "
                          "(truth: four-wheel model with nonlinear tyres, disturbances of the scene). ISD = std of |e| "
                          "(undefined in the paper). Baseline rows 'default gains' use K1 = 5, K2 = 0.3; 're-tuned' use "
@@ -402,12 +431,12 @@ def tuned_table(case, runs) -> Table:
     def cells(key, sfx):
         out, pk = [], []
         for sc in ("case1", "case2"):
-            r = runs.get((sc + sfx, key))
-            if r is None or r.diverged():
-                out.append("diverged" if r is not None else "-")
+            m = summarize(runs, (sc + sfx, key), _run_summary)
+            if m is None:
+                out.append("diverged" if (sc + sfx, key) in runs else "-")
                 continue
-            out.append(f"{criteria(r['e_gamma'])[1]:.4g} / {criteria(r['e_beta'])[1]:.4g}")
-            pk.append((float(np.max(np.abs(r["delta_f"]))), float(np.max(np.abs(r["M_z"])))))
+            out.append(f"{m['e_gamma'][1]:.4g} / {m['e_beta'][1]:.4g}")
+            pk.append((m["peak_delta_f"], m["peak_M_z"]))
         peak = f"{max(p[0] for p in pk):.4g} rad, {max(p[1] for p in pk):.4g} N m" if len(pk) == 2 else "-"
         return out + [peak]
 
@@ -429,34 +458,45 @@ def tuned_table(case, runs) -> Table:
     return tab
 
 
+PLOTTED = ["fomr_tsmc_retuned", "fomr_dtsmc_retuned", "fomr_fst_smc", "fomr_fst_smc_nomfnn"]  # the laws of the scene plots
+
+
+def _plot_scene(runs, out_dir: Path, sc: str, labels: dict) -> list[Path]:
+    """The response, control and adaptive plots of scene ``sc`` (its runs of :data:`PLOTTED`)."""
+    paths = []
+    items = [(k, runs[(sc, k)]) for k in PLOTTED if (sc, k) in runs]
+    if not items:
+        return paths
+    r0 = items[0][1]
+    t = r0.t
+    paths.append(time_panels(out_dir / f"fomr_{sc}_responses.png", f"FOMR {sc}: yaw rate and sideslip (Figs. 8-9 / 12-13)", [
+        {"ylabel": "gamma [rad/s]", "lines": [(t, r0["gamma_r"], "reference", {"color": "k", "linestyle": "--"})]
+         + [(r.t, r["gamma"], labels[k]) for k, r in items]},
+        {"ylabel": "e_gamma [rad/s]", "lines": [(r.t, r["e_gamma"], labels[k]) for k, r in items]},
+        {"ylabel": "beta [rad]", "lines": [(t, r0["beta_r"], "reference", {"color": "k", "linestyle": "--"})]
+         + [(r.t, r["beta"], labels[k]) for k, r in items]},
+        {"ylabel": "e_beta [rad]", "lines": [(r.t, r["e_beta"], labels[k]) for k, r in items]},
+    ]))
+    paths.append(time_panels(out_dir / f"fomr_{sc}_controls.png", f"FOMR {sc}: steer angle and yaw moment (Figs. 10 / 14)", [
+        {"ylabel": "delta_f [rad]", "lines": [(r.t, r["delta_f"], labels[k]) for k, r in items]},
+        {"ylabel": "M_z [N m]", "lines": [(r.t, r["M_z"], labels[k]) for k, r in items]},
+    ]))
+    r = runs[(sc, "fomr_fst_smc")] if (sc, "fomr_fst_smc") in runs else None
+    if r is not None:
+        paths.append(time_panels(out_dir / f"fomr_{sc}_adaptive.png", f"FOMR {sc}: sigma1 and estimated disturbances (Figs. 11 / 15)", [
+            {"ylabel": "sigma1", "lines": [(r.t, r["sigma1_1"], "sigma1, channel 1"), (r.t, r["sigma1_2"], "sigma1, channel 2")]},
+            {"ylabel": "G_hat", "lines": [(r.t, r["G1_hat"], "G1_hat [rad/s]"), (r.t, r["G2_hat"], "G2_hat [rad/s^2]")]},
+        ]))
+    return paths
+
+
 def _plots(case, runs, out_dir: Path):
     labels = {e.key: e.label for e in case.law_entries()}
-    main = ["fomr_tsmc_retuned", "fomr_dtsmc_retuned", "fomr_fst_smc", "fomr_fst_smc_nomfnn"]
     paths = []
     for sc in ("case1", "case2"):
-        items = [(k, runs[(sc, k)]) for k in main if (sc, k) in runs]
-        if not items:
-            continue
-        r0 = items[0][1]
-        t = r0.t
-        paths.append(time_panels(out_dir / f"fomr_{sc}_responses.png", f"FOMR {sc}: yaw rate and sideslip (Figs. 8-9 / 12-13)", [
-            {"ylabel": "gamma [rad/s]", "lines": [(t, r0["gamma_r"], "reference", {"color": "k", "linestyle": "--"})]
-             + [(r.t, r["gamma"], labels[k]) for k, r in items]},
-            {"ylabel": "e_gamma [rad/s]", "lines": [(r.t, r["e_gamma"], labels[k]) for k, r in items]},
-            {"ylabel": "beta [rad]", "lines": [(t, r0["beta_r"], "reference", {"color": "k", "linestyle": "--"})]
-             + [(r.t, r["beta"], labels[k]) for k, r in items]},
-            {"ylabel": "e_beta [rad]", "lines": [(r.t, r["e_beta"], labels[k]) for k, r in items]},
-        ]))
-        paths.append(time_panels(out_dir / f"fomr_{sc}_controls.png", f"FOMR {sc}: steer angle and yaw moment (Figs. 10 / 14)", [
-            {"ylabel": "delta_f [rad]", "lines": [(r.t, r["delta_f"], labels[k]) for k, r in items]},
-            {"ylabel": "M_z [N m]", "lines": [(r.t, r["M_z"], labels[k]) for k, r in items]},
-        ]))
-        r = runs.get((sc, "fomr_fst_smc"))
-        if r is not None:
-            paths.append(time_panels(out_dir / f"fomr_{sc}_adaptive.png", f"FOMR {sc}: sigma1 and estimated disturbances (Figs. 11 / 15)", [
-                {"ylabel": "sigma1", "lines": [(r.t, r["sigma1_1"], "sigma1, channel 1"), (r.t, r["sigma1_2"], "sigma1, channel 2")]},
-                {"ylabel": "G_hat", "lines": [(r.t, r["G1_hat"], "G1_hat [rad/s]"), (r.t, r["G2_hat"], "G2_hat [rad/s^2]")]},
-            ]))
+        # one scene's runs alive at a time; kept per scene, keyed by its runs
+        paths += scene_files(runs, [(sc, k) for k in PLOTTED], _plot_scene, out_dir, sc, labels,
+                             key=(sc, list(PLOTTED), sorted(labels.items())))
     docs = {case.law(k).title: d for k in TUNING.laws if (d := case.tuned_document(k)) is not None}
     if docs:
         paths.append(tuning_convergence(out_dir / "fomr_tuning_convergence.png",

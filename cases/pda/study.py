@@ -80,6 +80,7 @@ from smcgen.core import metrics
 from smcgen.core.reproduce import Reproduction, host_record, nudge, record_in_file, write_json
 from smcgen.core.tables import Table, fmt
 from smcgen.pipeline.plots import time_panels, tuning_convergence
+from smcgen.pipeline.runstore import scene_files, summarize
 from smcgen.pipeline.trajectory import trajectory_check
 from smcgen.core.simulate import ClosedLoop
 from smcgen.core.case import CaseStudy, LawEntry, Scenario, TuningSetup, law_factory
@@ -632,6 +633,23 @@ def tracking_metrics(r) -> dict:
 CASE_MBAR = 0.004
 
 
+def _diverged(r) -> bool:
+    """Whether run ``r`` diverged (a per-run summary: :func:`smcgen.pipeline.runstore.summarize`)."""
+    return bool(r.diverged())
+
+
+def _tde_row(r, Mbar: float) -> list | None:
+    """The TDE-error table's cells of run ``r`` (after the scene): rms and max of xi and dxi/dt, median |s|, the
+    fraction of samples with |s| <= mu, k1_hat at the end; None when the run diverged."""
+    if r.diverged():
+        return None
+    xi = tde_error(r, Mbar)
+    dxi = np.diff(xi) / (r.t[1] - r.t[0])
+    return [float(np.sqrt(np.mean(xi**2))), float(np.max(np.abs(xi))), float(np.sqrt(np.mean(dxi**2))),
+            float(np.max(np.abs(dxi))), float(np.median(np.abs(r["s"]))), float(np.mean(np.abs(r["s"]) <= 0.00025)),
+            float(r["k1_hat"][-1])]
+
+
 def reduction(base, v):
     """How much smaller ``v`` is than ``base``, in percent (NaN when ``base`` is 0 or either is not finite)."""
     return 100.0 * (base - v) / base if base and math.isfinite(base) and math.isfinite(v) else float("nan")
@@ -744,13 +762,13 @@ class PDACase(CaseStudy):
                     ["law", "T s0=10 [s]", "paper", "diff [%]", "T s0=200 [s]", "paper", "diff [%]",
                      "first zero crossing s0=200 [s]", "increase [%]", "paper increase [%]"])
         for k in REACHING:
-            a, b = runs.get(("reach_s0_10", k)), runs.get(("reach_s0_200", k))
-            if a is None or b is None:
+            a, b = ("reach_s0_10", k), ("reach_s0_200", k)
+            if a not in runs or b not in runs:
                 continue
-            t10, t200 = convergence_time(a), convergence_time(b)
+            t10, t200 = summarize(runs, a, convergence_time), summarize(runs, b, convergence_time)
             p10, p200, pinc = PAPER_REACH[k]
             tab.rows.append([labels[k], t10, p10, 100 * (t10 - p10) / p10, t200, p200, 100 * (t200 - p200) / p200,
-                             first_zero_crossing(b), 100 * (t200 - t10) / t10, pinc])
+                             summarize(runs, b, first_zero_crossing), 100 * (t200 - t10) / t10, pinc])
         tab.notes.append(
             "Criterion: convergence time = first time after which |s| <= 1e-3 for the rest of the run. Disturbance xi = 3 sin t "
             "added to ds/dt (the same as phi = 3 cos t in domega/dt with omega(0) = 0). Forward Euler at 0.1 ms (RK4 of "
@@ -769,12 +787,11 @@ class PDACase(CaseStudy):
                    ["law", "Tr [s]", "RMSE in 1 % band [um]", "Tr 10-90 % [s]", "Tr red. vs MSTA [%]", "RMSE red. vs MSTA [%]",
                     "paper Tr [s]", "paper RMSE [um]", "paper Tr red. [%]", "paper RMSE red. [%]"])
         key = "step" + sfx
-        base = step_metrics(runs[(key, "pda_msta_fontsm")]) if (key, "pda_msta_fontsm") in runs else None
+        base = summarize(runs, (key, "pda_msta_fontsm"), step_metrics)
         for k in CONTROLLERS:
-            r = runs.get((key, k))
-            if r is None:
+            if (key, k) not in runs:
                 continue
-            m = step_metrics(r)
+            m = summarize(runs, (key, k), step_metrics)
             pr = PAPER_TABLE2_RED.get(k, (None, None))
             t2.rows.append([labels[k], m["Tr"], m["RMSE"], m["Tr_10_90"],
                             reduction(base["Tr"], m["Tr"]) if base and k != "pda_msta_fontsm" else None,
@@ -796,12 +813,11 @@ class PDACase(CaseStudy):
             tab = Table(f"pda_{key}", f"{title}, {plant_label}: RMSE, AAE, MAX over 0-4 s (measured here vs paper)",
                         ["law", "RMSE [um]", "AAE [um]", "MAX [um]", "RMSE red. [%]", "AAE red. [%]", "MAX red. [%]",
                          "paper RMSE red. [%]", "paper AAE red. [%]", "paper MAX red. [%]"])
-            base = tracking_metrics(runs[(key, "pda_msta_fontsm")]) if (key, "pda_msta_fontsm") in runs else None
+            base = summarize(runs, (key, "pda_msta_fontsm"), tracking_metrics)
             for k in CONTROLLERS:
-                r = runs.get((key, k))
-                if r is None:
+                if (key, k) not in runs:
                     continue
-                m = tracking_metrics(r)
+                m = summarize(runs, (key, k), tracking_metrics)
                 red = [reduction(base[q], m[q]) if base and k != "pda_msta_fontsm" else None for q in ("RMSE", "AAE", "MAX")]
                 tab.rows.append([labels[k], m["RMSE"], m["AAE"], m["MAX"], *red, *paper.get(k, (None, None, None))])
             tab.notes.append("Reductions are 100 (MSTA - law) / MSTA. Paper values are hardware measurements (Figs. 9-11); "
@@ -813,14 +829,13 @@ class PDACase(CaseStudy):
                                  "filter's benefit does not show here.")
             tabs.append(tab)
         if ("cos_T1" + sfx, "pda_afsta_fontsm") in runs:
-            ref = tracking_metrics(runs[("cos_T1" + sfx, "pda_afsta_fontsm")])
+            ref = summarize(runs, ("cos_T1" + sfx, "pda_afsta_fontsm"), tracking_metrics)
             tl = Table(f"pda_load_increase{sfx}", f"Scene four, {plant_label}: AFSTA-FONTSM under load vs its own scene three (increase, %)",
                        ["scene", "RMSE incr. [%]", "AAE incr. [%]", "MAX incr. [%]", "paper RMSE [%]", "paper AAE [%]", "paper MAX [%]"])
             for sc in ("load_const", "load_sponge"):
-                r = runs.get((sc + sfx, "pda_afsta_fontsm"))
-                if r is None:
+                if (sc + sfx, "pda_afsta_fontsm") not in runs:
                     continue
-                m = tracking_metrics(r)
+                m = summarize(runs, (sc + sfx, "pda_afsta_fontsm"), tracking_metrics)
                 tl.rows.append([sc, *[100 * (m[q] - ref[q]) / ref[q] for q in ("RMSE", "AAE", "MAX")], *PAPER_LOAD[sc]])
             tl.notes.append("The load is added to the moving mass only (horizontal axis assumed). " + ratio_note)
             tabs.append(tl)
@@ -833,19 +848,17 @@ class PDACase(CaseStudy):
         tab = Table("pda_soe", "AFSTA-FONTSM, default plant: fractional operators by GL (paper, L = 200) vs the SOE-GL operator",
                     ["scene", "operator", "memory", "RMSE [um]", "RMSE - RMSE(GL) [um]", "relative [%]", "MAX [um]"])
         for sc, title, _ in SOE_SCENES:
-            base = runs.get((sc, key))
-            if base is None:
+            if (sc, key) not in runs:
                 continue
-            mb = tracking_metrics(base)
+            mb = summarize(runs, (sc, key), tracking_metrics)
             tab.rows.append([title, "GL (paper)", "window L = 200", mb["RMSE"], 0.0, 0.0, mb["MAX"]])
             for sfx, spec in SOE_VARIANTS:
-                r = runs.get((sc + sfx, key))
-                if r is None:
+                if (sc + sfx, key) not in runs:
                     continue
-                if r.diverged():
+                if summarize(runs, (sc + sfx, key), _diverged):
                     tab.rows.append([title, f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})", spec.memory, "diverged", "-", "-", "-"])
                     continue
-                m = tracking_metrics(r)
+                m = summarize(runs, (sc + sfx, key), tracking_metrics)
                 tab.rows.append([title, f"SOE (J0 = {spec.J0}, tol = {spec.tol:g})",
                                  "window L = 200" if spec.memory == "window" else "infinite", m["RMSE"], m["RMSE"] - mb["RMSE"],
                                  100.0 * (m["RMSE"] - mb["RMSE"]) / mb["RMSE"], m["MAX"]])
@@ -872,13 +885,9 @@ class PDACase(CaseStudy):
                    ["scene", "rms xi [mm/s^2]", "max |xi| [mm/s^2]", "rms dxi/dt [mm/s^3]", "max |dxi/dt| [mm/s^3]",
                     "median |s| [mm/s]", "fraction |s| <= mu", "k1_hat at end"])
         for sc in [k for k, *_ in PAPER_SCENES] + [k + "_fn100" for k, *_ in PAPER_SCENES]:
-            r = runs.get((sc, "pda_afsta_fontsm"))
-            if r is not None and not r.diverged():
-                xi = tde_error(r, CASE_MBAR)
-                dxi = np.diff(xi) / (r.t[1] - r.t[0])
-                te.rows.append([sc, float(np.sqrt(np.mean(xi**2))), float(np.max(np.abs(xi))), float(np.sqrt(np.mean(dxi**2))),
-                                float(np.max(np.abs(dxi))), float(np.median(np.abs(r["s"]))), float(np.mean(np.abs(r["s"]) <= 0.00025)),
-                                float(r["k1_hat"][-1])])
+            row = summarize(runs, (sc, "pda_afsta_fontsm"), _tde_row, CASE_MBAR)
+            if row is not None:
+                te.rows.append([sc, *row])
         te.notes.append("xi_k = (H_k - H_hat_k)/Mbar with H_k = u_k - Mbar (v_(k+1) - v_k)/Ts (mean plant acceleration over the sample), "
                         "from 10 ms on. The proof needs |dxi/dt| <= L; `smcgen inspect pda_afsta_fontsm` assumes L = 0.5 mm/s^3 and "
                         "finds mu_min(Q) >= 2 eps only for L <= 0.57 mm/s^3 with k_m = 190: the sampled TDE error alternates from "
@@ -894,9 +903,8 @@ class PDACase(CaseStudy):
                        ["law", "RMSE [um]", "AAE [um]", "MAX [um]"])
             for k in CONTROLLERS[1:]:
                 for sc, key in (("cos_T1", k), ("cos_T1_variants", k + "_literal")):
-                    r = runs.get((sc, key))
-                    if r is not None:
-                        m = tracking_metrics(r)
+                    m = summarize(runs, (sc, key), tracking_metrics)
+                    if m is not None:
                         tv.rows.append([labels[key], m["RMSE"], m["AAE"], m["MAX"]])
             tabs.append(tv)
         tabs += reading_tables(load_sweep())  # committed result file: the sweep takes minutes
@@ -910,16 +918,19 @@ class PDACase(CaseStudy):
                      "tuned RMSE red. vs tuned MSTA T=2 / T=1 [%]", "tuned parameters", "evaluations (rejected, diverged)",
                      "evaluations/s", "paper step RMSE", "paper RMSE red. T=2 / T=1 [%]"])
 
+        def ok(k):  # a run that exists and did not diverge
+            return k in runs and not summarize(runs, k, _diverged)
+
         def cells(key, sfx):
-            st = runs.get(("step" + sfx, key))
-            m = step_metrics(st) if st is not None and not st.diverged() else {"Tr": "-", "RMSE": "-"}
+            st = ("step" + sfx, key)
+            m = summarize(runs, st, step_metrics) if ok(st) else {"Tr": "-", "RMSE": "-"}
             out = [m["Tr"], m["RMSE"]]
             for sc in ("cos_T2", "cos_T1"):
-                r = runs.get((sc + sfx, key))
-                out.append("diverged" if r is None or r.diverged() else tracking_metrics(r)["RMSE"])
+                r = (sc + sfx, key)
+                out.append(summarize(runs, r, tracking_metrics)["RMSE"] if ok(r) else "diverged")
             return out
 
-        base = {sc: runs.get((sc + "_tuned", "pda_msta_fontsm")) for sc in ("cos_T2", "cos_T1")}
+        base = {sc: (sc + "_tuned", "pda_msta_fontsm") for sc in ("cos_T2", "cos_T1")}
         for key in TUNING.laws:
             doc = self.tuned_document(key)
             if doc is None or ("cos_T1_tuned", key) not in runs:
@@ -929,7 +940,7 @@ class PDACase(CaseStudy):
             red = []
             for sc, v in (("cos_T2", tuned[2]), ("cos_T1", tuned[3])):
                 b = base[sc]
-                red.append(f"{reduction(tracking_metrics(b)['RMSE'], v):.1f}" if b is not None and not b.diverged()
+                red.append(f"{reduction(summarize(runs, b, tracking_metrics)['RMSE'], v):.1f}" if ok(b)
                            and isinstance(v, float) and key != "pda_msta_fontsm" else "-")
             pr2 = PAPER_T2_RED.get(key, (None,))[0]
             pr1 = PAPER_T1_RED.get(key, (None,))[0]
@@ -945,6 +956,38 @@ class PDACase(CaseStudy):
                          "two and three (hardware, paper gains); measured columns are this simulation (plant not from paper).")
         return tab
 
+    def _plot_scene(self, runs, out_dir: Path, sc, labels) -> list[Path]:
+        """The plots of scene ``sc`` (its runs that did not diverge): s and |s| of a reaching scene; x, e, u
+        and the adaptive gains of the others."""
+        paths = []
+        items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
+        items = [(k, r) for k, r in items if not r.diverged()]
+        if not items:
+            return paths
+        if sc.key.startswith("reach"):
+            paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", [
+                {"ylabel": "s", "lines": [(r.t, r["s"], labels[k]) for k, r in items]},
+                {"ylabel": "|s|", "yscale": "log", "lines": [(r.t, np.abs(r["s"]) + 1e-12, labels[k]) for k, r in items]},
+            ]))
+            return paths
+        r0 = items[0][1]
+        rows = [
+            {"ylabel": "x [um]", "lines": [(r0.t, 1000 * r0["xd"], "x_d", {"color": "k", "linestyle": "--"})]
+             + [(r.t, 1000 * r["x"], labels[k]) for k, r in items]},
+            {"ylabel": "e [um]", "lines": [(r.t, 1000 * r["e"], labels[k]) for k, r in items],
+             **({"yscale": "symlog", "yscale_kw": {"linthresh": 1.0}} if sc.key.startswith("step") else {})},
+            {"ylabel": "u [V]", "lines": [(r.t, r["u"], labels[k]) for k, r in items]},
+        ]
+        paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", rows))
+        gains = []
+        for k, r in items:
+            for g in ("k1_hat", "k3_hat", "k2_hat", "rho_hat"):
+                if g in r.output_names:
+                    gains.append({"ylabel": f"{g} ({labels[k].split(' ')[0]})", "lines": [(r.t, r[g], labels[k])]})
+        if gains:
+            paths.append(panels(out_dir / f"pda_{sc.key}_gains.png", f"PDA {sc.title}: adaptive gains (cf. Fig. 8c/d)", gains))
+        return paths
+
     def plots(self, runs, out_dir: Path):
         labels = self._labels()
         out_dir = Path(out_dir)
@@ -952,32 +995,9 @@ class PDACase(CaseStudy):
         for sc in self.scenarios():
             if sc.key.endswith("_tuned") or "_soe" in sc.key:  # tuned copies and SOE variants: tables (and convergence plot)
                 continue
-            items = [(k, runs[(sc.key, k)]) for k in sc.laws if (sc.key, k) in runs]
-            items = [(k, r) for k, r in items if not r.diverged()]
-            if not items:
-                continue
-            if sc.key.startswith("reach"):
-                paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", [
-                    {"ylabel": "s", "lines": [(r.t, r["s"], labels[k]) for k, r in items]},
-                    {"ylabel": "|s|", "yscale": "log", "lines": [(r.t, np.abs(r["s"]) + 1e-12, labels[k]) for k, r in items]},
-                ]))
-                continue
-            r0 = items[0][1]
-            rows = [
-                {"ylabel": "x [um]", "lines": [(r0.t, 1000 * r0["xd"], "x_d", {"color": "k", "linestyle": "--"})]
-                 + [(r.t, 1000 * r["x"], labels[k]) for k, r in items]},
-                {"ylabel": "e [um]", "lines": [(r.t, 1000 * r["e"], labels[k]) for k, r in items],
-                 **({"yscale": "symlog", "yscale_kw": {"linthresh": 1.0}} if sc.key.startswith("step") else {})},
-                {"ylabel": "u [V]", "lines": [(r.t, r["u"], labels[k]) for k, r in items]},
-            ]
-            paths.append(panels(out_dir / f"pda_{sc.key}.png", f"PDA {sc.title}", rows))
-            gains = []
-            for k, r in items:
-                for g in ("k1_hat", "k3_hat", "k2_hat", "rho_hat"):
-                    if g in r.output_names:
-                        gains.append({"ylabel": f"{g} ({labels[k].split(' ')[0]})", "lines": [(r.t, r[g], labels[k])]})
-            if gains:
-                paths.append(panels(out_dir / f"pda_{sc.key}_gains.png", f"PDA {sc.title}: adaptive gains (cf. Fig. 8c/d)", gains))
+            # one scene's runs alive at a time; kept per scene, keyed by its runs
+            paths += scene_files(runs, [(sc.key, k) for k in sc.laws], self._plot_scene, out_dir, sc, labels,
+                                 key=(sc.key, sc.title, list(sc.laws), sorted(labels.items())))
         docs = {self.law(k).title: d for k in TUNING.laws if (d := self.tuned_document(k)) is not None}
         if docs:
             paths.append(tuning_convergence(out_dir / "pda_tuning_convergence.png",
