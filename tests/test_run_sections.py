@@ -237,3 +237,27 @@ def test_an_edited_law_recomputes_only_its_switching_rows(model, tmp_path, monke
     status, cold = _chattering(tmp_path / "cold")
     assert set(status.values()) == {"computed"}
     assert edited == cold and any("dc_motor_smc_b" in text for text in cold.values())
+
+
+def test_the_switching_code_digest_leaves_out_every_case_and_law():
+    """The switching rows' code digest reaches the cases and their laws only through the registry of cases;
+    they are left out (a law's own code is in its row's key), so an edited law changes no other law's rows."""
+    import sys
+
+    from smcgen.pipeline import chattering, run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        mod = chattering.__name__
+        full = sections._closure(mod, id(sys.modules[mod]), (), names=True)
+        cut = sections._closure(mod, id(sys.modules[mod]), run._cases_code(), names=True)
+        assert "smcgen.laws.gtestd.pid" in full  # through smcgen.pipeline.registry
+        laws = {m for job in run._JOBS.values() for m in job["law_modules"]}
+        assert laws & set(full) and not laws & set(cut)
+        assert not [m for m in cut if m.startswith("smcgen.cases.") and m.endswith(".study")]
+        assert "smcgen.pipeline.verify" in cut and "smcgen.core.simulate" in cut
+    finally:
+        run._JOBS.clear()

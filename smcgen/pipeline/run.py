@@ -420,6 +420,12 @@ def _run_tasks(cases: dict, workers: int, progress):
                 next_out += 1
 
 
+def _cases_code() -> tuple[str, ...]:
+    """The modules of every case of the report and of their laws: what the switching code reaches through the
+    pipeline's registry of cases, left out of its code digest (each law's own code is in its row's key)."""
+    return tuple(sorted({m for job in _JOBS.values() for m in (*job["law_modules"], type(job["case"]).__module__)}))
+
+
 def _chattering(cases: dict, done: dict, out: Path, say, quick: bool) -> tuple[list, list]:
     """The explicit-vs-implicit switching tables (:mod:`smcgen.pipeline.chattering`) assembled from one
     content-keyed section per shipped law: its rows (each factor, scene and control) and its float32 row.
@@ -432,7 +438,7 @@ def _chattering(cases: dict, done: dict, out: Path, say, quick: bool) -> tuple[l
     code is seen through its signals at the scene's own sample period.  ``done`` is ``{case key: results}``
     of :func:`_run_tasks`; returns the tables and the section records."""
     factors = (1,) if quick else (1, 5, 10)
-    code = diskcache.key_digest(sections.closure_digest(__package__ + ".chattering"), sections.simulation_code())
+    code = diskcache.key_digest(sections.closure_digest(__package__ + ".chattering", _cases_code()), sections.simulation_code())
     parts, todo, records = [], [], []
     for k, case in cases.items():
         job, r = _JOBS[k], done[k]
