@@ -67,3 +67,19 @@ def test_short_signals_are_drawn_sample_by_sample(tmp_path, monkeypatch, n):
     ax = figs[0].axes[0]
     assert ax.child_axes == [] and len(ax.get_lines()[0].get_ydata()) == n
     plt.close(figs[0])
+
+
+def test_tuning_convergence_is_reused_while_its_curves_are_unchanged(tmp_path, monkeypatch):
+    from smcgen.pipeline import plots
+
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cache"))
+    docs = {"law a": {"tuning": {"history": [{"evaluation": 1, "best": 2.0}, {"evaluation": 2, "best": 1.0}]}}}
+    cold = plots.tuning_convergence(tmp_path / "cold" / "conv.png", "title", docs).read_bytes()
+    drawn = []
+    real = plots.convergence_plot
+    monkeypatch.setattr(plots, "convergence_plot", lambda *a, **k: drawn.append(a) or real(*a, **k))
+    assert plots.tuning_convergence(tmp_path / "warm" / "conv.png", "title", docs).read_bytes() == cold
+    assert drawn == []  # read from the cache
+    docs["law a"]["tuning"]["history"][1]["best"] = 0.5
+    assert plots.tuning_convergence(tmp_path / "edited" / "conv.png", "title", docs).read_bytes() != cold
+    assert len(drawn) == 1  # a changed curve is drawn again

@@ -58,7 +58,7 @@ def _edit(path, old, new):
 
 
 ALL = sorted(["run step/dc_motor_smc", "run sine/dc_motor_smc", "run step/dc_motor_smc_b", "run sine/dc_motor_smc_b",
-              "law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc", "verify dc_motor_smc_b", "tables", "extra"])
+              "law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc", "verify dc_motor_smc_b", "tables", "plots", "extra"])
 
 
 def test_reused_sections_match_the_cold_run(model, tmp_path):
@@ -80,7 +80,7 @@ def test_reused_sections_match_the_cold_run(model, tmp_path):
 
 def test_each_dependency_recomputes_what_depends_on_it(model, tmp_path, monkeypatch):
     _run(model, tmp_path / "r0")
-    case_level = ["extra", "tables"]
+    case_level = ["extra", "plots", "tables"]
 
     # a gain default of one law: that law's runs, its section and verification, and the case's tables
     _edit(model, '"kappa": 150.0', '"kappa": 160.0')
@@ -153,7 +153,7 @@ def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
     # computed again from the runs; the damaged one fails its SHA-256 check and is simulated again
     model.write_text(model.read_text() + "# a comment\n")
     warm, status = _run(model, tmp_path / "warm")
-    assert _computed(status) == ["extra", "tables"]
+    assert _computed(status) == ["extra", "plots", "tables"]
     assert warm["tables"] == cold["tables"]
     assert big.read_bytes() != bytes(data)  # stored again, undamaged
 

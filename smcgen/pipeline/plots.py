@@ -1,10 +1,14 @@
 """Plotting (matplotlib, Agg backend) kept apart from computation."""
 from __future__ import annotations
 
+import hashlib
 import warnings
+from importlib.metadata import version as _version
 from pathlib import Path
 
 import numpy as np
+
+from smcgen.core import diskcache
 
 __all__ = ["decimate", "envelope", "MEAN_BINS", "CHATTER_BAND", "chatters", "zoom_window", "time_panels",
            "FINITE_COST", "best_so_far", "tuning_convergence", "convergence_plot"]
@@ -181,8 +185,23 @@ def best_so_far(history: list[dict]) -> tuple[list[int], list[float]]:
 
 
 def tuning_convergence(path: Path, title: str, docs: dict) -> Path:
-    """One convergence plot of several tuning results ``{label: tuned.json document}``."""
-    return convergence_plot(path, title, [(label, *best_so_far(doc["tuning"]["history"])) for label, doc in docs.items()])
+    """One convergence plot of several tuning results ``{label: tuned.json document}``.
+
+    The PNG is kept in the result cache (kind ``"plots"``) under its curves, title, file name, the source of
+    this module and Matplotlib's version: a report whose tuned gains did not change writes the stored bytes.
+    """
+    path = Path(path)
+    curves = [(label, *best_so_far(doc["tuning"]["history"])) for label, doc in docs.items()]
+    key = diskcache.key_digest("tuning convergence", path.name, title, repr(curves),
+                               hashlib.sha256(Path(__file__).read_bytes()).hexdigest(), _version("matplotlib"))
+    hit, blob = diskcache.lookup("plots", key)
+    if hit:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        diskcache.write_atomic(path, blob)
+        return path
+    convergence_plot(path, title, curves)
+    diskcache.store("plots", key, path.read_bytes())
+    return path
 
 
 def convergence_plot(path: Path, title: str, curves: list[tuple], ylabel: str = "best cost so far", dpi: int = 90) -> Path:

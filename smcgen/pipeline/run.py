@@ -74,17 +74,23 @@ class CaseSection:
     needs_runs: bool = True
 
 
-def _tables_and_plots(case, runs, out_dir: Path, quick: bool):
-    return case.tables(runs), case.plots(runs, out_dir)
+def _tables(case, runs, out_dir: Path, quick: bool):
+    return case.tables(runs), []
+
+
+def _plots(case, runs, out_dir: Path, quick: bool):
+    return [], case.plots(runs, out_dir)
 
 
 def _extra_studies(case, runs, out_dir: Path, quick: bool):
     return case.extra(out_dir, quick=quick)
 
 
-# The case sections of every report, in the order their tables appear (append one to add a section).
+# The case sections of every report, in the order their tables appear (append one to add a section).  The
+# tables and the plots are two sections: computed at once on two workers after one law's runs changed.
 CASE_SECTIONS: list[CaseSection] = [
-    CaseSection("tables", _tables_and_plots),
+    CaseSection("tables", _tables),
+    CaseSection("plots", _plots),
     CaseSection("extra", _extra_studies, needs_runs=False),
 ]
 

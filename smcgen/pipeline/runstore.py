@@ -82,12 +82,16 @@ class CachedRuns(Mapping):
         self._code = code
         self._skip = tuple(sorted(skip))
         self.counts = {"computed": 0, "reused": 0}
+        self._closures = {}
 
     def digest(self, what: str, ks, fn, parts) -> str:
         """The cache key of ``fn`` (module, name and the code it reaches except :attr:`skip`) applied to
         runs ``ks`` with the argument identities ``parts``."""
+        code = self._closures.get(fn.__module__)
+        if code is None:  # once per module and report section: the files do not change while it is computed
+            code = self._closures[fn.__module__] = sections.closure_digest(fn.__module__, self._skip)
         return diskcache.key_digest(what, [self._keys[k] for k in ks], self._code, fn.__module__, fn.__qualname__,
-                                    sections.closure_digest(fn.__module__, self._skip), list(parts))
+                                    code, list(parts))
 
     def cached(self, kind: str, key: str, compute):
         """``compute()`` stored in the result cache under ``key`` (``kind``), or read from it; counted."""
