@@ -520,6 +520,7 @@ def run_wall(out_dir: str, fresh_clone: bool = True) -> dict:
                 summ = json.loads((Path(out) / "summary.json").read_text())
                 r["cases_s"] = {k: v.get("wall_s") for k, v in summ.get("cases", {}).items()}
                 recs = [rec for v in summ.get("cases", {}).values() for rec in v.get("sections", [])]
+                recs += summ.get("chattering_sections", [])  # the switching table's sections, one per law
                 r["sections_computed"] = sum(rec["status"] == "computed" for rec in recs)
                 r["sections_reused"] = sum(rec["status"] == "reused" for rec in recs)
             except (OSError, ValueError):
