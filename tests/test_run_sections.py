@@ -261,3 +261,40 @@ def test_the_switching_code_digest_leaves_out_every_case_and_law():
         assert "smcgen.pipeline.verify" in cut and "smcgen.core.simulate" in cut
     finally:
         run._JOBS.clear()
+
+
+def test_the_pda_extra_studies_are_keyed_by_the_reaching_laws_only(monkeypatch):
+    """Seed 001's extra studies read its reaching laws only (``extra_laws``): another law's digest or an edit
+    of another law's file leaves their key unchanged; a reaching law's digest or file changes it."""
+    import sys
+
+    from smcgen.pipeline import run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "quick": False, "digest": "case",
+                          "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        pda = cases["pda"]
+        digests = {e.key: "d-" + e.key for e in pda.law_entries()}
+        key = run._laws_section_key("pda", "extra", ("case", "code"), digests)
+        assert run._laws_section_key("pda", "extra", ("case", "code"), {**digests, "pda_msta_fontsm": "edited"}) == key
+        assert run._laws_section_key("pda", "extra", ("case", "code"), {**digests, "pda_sta_reaching": "edited"}) != key
+        real = sections.files_digest
+
+        def edited(name):  # the digest of a file list as if module ``name``'s file were edited
+            path = str(sys.modules[name].__file__)
+            return lambda paths: real(paths) + ("edited" if any(str(p) == path for p in paths) else "")
+
+        sections._closure.cache_clear()
+        monkeypatch.setattr(sections, "files_digest", edited("smcgen.laws.pda.msta_fontsm"))
+        assert run._laws_section_key("pda", "extra", ("case", "code"), digests) == key
+        monkeypatch.setattr(sections, "files_digest", edited("smcgen.laws.pda.sta_reaching"))
+        assert run._laws_section_key("pda", "extra", ("case", "code"), digests) != key
+        # a case that names no extra_laws keys the section by all its laws
+        fomr = {e.key: "d-" + e.key for e in cases["fomr"].law_entries()}
+        base = run._laws_section_key("fomr", "extra", ("case", "code"), fomr)
+        assert run._laws_section_key("fomr", "extra", ("case", "code"), {**fomr, "fomr_tsmc": "edited"}) != base
+    finally:
+        run._JOBS.clear()

@@ -753,6 +753,8 @@ class PDACase(CaseStudy):
         ]
 
     # --- results --------------------------------------------------------------------------------
+    extra_laws = tuple(REACHING)  # the laws the extra studies (the reaching-law study) read: smcgen run keys them by these
+
     def _labels(self):
         return {e.key: e.label for e in self.law_entries()}
 

@@ -271,6 +271,22 @@ def _other_cases(k: str) -> tuple[str, ...]:
                          for m in [*other["law_modules"], type(other["case"]).__module__]} - mine))
 
 
+def _laws_section_key(k: str, name: str, base: tuple, digests: dict) -> str:
+    """The key of case ``k``'s section ``name`` computed from its laws (not its runs): the digests of every
+    law of the case, or, when the case names the laws its extra studies read (``extra_laws``), of those
+    only, with the code its module reaches except the modules of its other laws (an edit of another law
+    leaves the section's key unchanged)."""
+    job = _JOBS[k]
+    case = job["case"]
+    laws = getattr(case, "extra_laws", None)
+    if laws is None:
+        return diskcache.key_digest("case section", name, *base, sorted(digests.items()), job["quick"])
+    own = {f for law in laws for f in sections.closure_files(type(case.law(law)).__module__)}
+    skip = (*_other_cases(k), *(m for m in job["law_modules"] if m not in own))
+    return diskcache.key_digest("case section", name, job["digest"], sections.closure_digest(type(case).__module__, skip),
+                                [(law, digests[law]) for law in laws], job["quick"])
+
+
 def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
     """Look up the case sections of ``CASE_SECTIONS`` with ``needs_runs`` of case ``k``: a reused one goes
     into ``r["sections"]`` (its plots written into the report folder), a missing one is returned as
@@ -289,7 +305,7 @@ def _plan_case_sections(k: str, needs_runs: bool, r: dict) -> list:
             key = diskcache.key_digest("case section", sec.name, *base, list(run_keys.items()))
         else:
             run_keys = {}
-            key = diskcache.key_digest("case section", sec.name, *base, sorted(r["laws"]["digests"].items()), job["quick"])
+            key = _laws_section_key(k, sec.name, base, r["laws"]["digests"])
         hit, value = _lookup(job, "sections", key)
         if hit:
             pngs = []
