@@ -5,6 +5,7 @@ then after one law's runs changed (an edited gain: new run keys for that law onl
 again reads only that law's runs, the others are reused -- and the tables then equal those of a cold run of the
 edited runs.
 """
+import sys
 import uuid
 
 import pytest
@@ -45,8 +46,10 @@ def _edited(cl):
      {"pda_msta_fontsm", "pda_afsta_fontsm", "pda_sta_reaching", "pda_msta1_reaching"}, "pda_msta_fontsm", 2000),
     ("fomr", ["case1", "case2"], {"fomr_tsmc_retuned", "fomr_fst_smc", "fomr_fst_smc_paper_hermite"}, "fomr_fst_smc", 1500),
 ])
-def test_an_edited_law_recomputes_only_its_summaries(case_key, scenes, laws, edited, samples):
+def test_an_edited_law_recomputes_only_its_summaries(case_key, scenes, laws, edited, samples, monkeypatch):
     case = all_cases()[case_key]
+    if case_key == "fomr":  # the Hermite scan at the printed tau_w only: its row is the run's (no full-length loops)
+        monkeypatch.setattr(sys.modules[type(case).__module__], "HERMITE_TAU_W", (3e5,))
     by_key = {sc.key: sc for sc in case.scenarios()}
     runs, after = {}, {}
     for sk in scenes:
@@ -65,7 +68,7 @@ def test_an_edited_law_recomputes_only_its_summaries(case_key, scenes, laws, edi
     cold = cached("a", runs)
     tables = [t.as_dict() for t in case.tables(cold)]
     assert cold.counts["computed"] > len(runs)  # (a summary read twice in one table is reused the second time)
-    if case_key == "pda":  # (fomr's tables run 4 full-length loops of the Hermite scan without the cache)
+    if case_key == "pda":  # (fomr's trajectory rows cost seconds each: its tables once more would double the test)
         assert tables == [t.as_dict() for t in case.tables(runs)]  # the summaries are what the runs give directly
 
     mine = {k for k in runs if k[1] == edited}
