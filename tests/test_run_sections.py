@@ -58,7 +58,7 @@ def _edit(path, old, new):
 
 
 ALL = sorted(["run step/dc_motor_smc", "run sine/dc_motor_smc", "run step/dc_motor_smc_b", "run sine/dc_motor_smc_b",
-              "law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc", "verify dc_motor_smc_b", "tables", "extra"])
+              "law dc_motor_smc", "law dc_motor_smc_b", "verify dc_motor_smc", "verify dc_motor_smc_b", "tables", "plots", "extra"])
 
 
 def test_reused_sections_match_the_cold_run(model, tmp_path):
@@ -80,7 +80,7 @@ def test_reused_sections_match_the_cold_run(model, tmp_path):
 
 def test_each_dependency_recomputes_what_depends_on_it(model, tmp_path, monkeypatch):
     _run(model, tmp_path / "r0")
-    case_level = ["extra", "tables"]
+    case_level = ["extra", "plots", "tables"]
 
     # a gain default of one law: that law's runs, its section and verification, and the case's tables
     _edit(model, '"kappa": 150.0', '"kappa": 160.0')
@@ -153,7 +153,7 @@ def test_a_damaged_run_entry_is_computed_again(model, tmp_path):
     # computed again from the runs; the damaged one fails its SHA-256 check and is simulated again
     model.write_text(model.read_text() + "# a comment\n")
     warm, status = _run(model, tmp_path / "warm")
-    assert _computed(status) == ["extra", "tables"]
+    assert _computed(status) == ["extra", "plots", "tables"]
     assert warm["tables"] == cold["tables"]
     assert big.read_bytes() != bytes(data)  # stored again, undamaged
 
@@ -208,5 +208,93 @@ def test_a_case_sections_code_leaves_out_the_other_cases_laws():
         assert "smcgen.laws.gtestd.pid" in full and "smcgen.laws.gtestd.pid" not in cut
         assert set(run._JOBS["pda"]["law_modules"]) <= set(cut)
         assert "smcgen.laws.pda" not in " ".join(run._other_cases("pda"))
+    finally:
+        run._JOBS.clear()
+
+
+def _chattering(out):
+    records = json.loads((out / "summary.json").read_text())["chattering_sections"]
+    files = {p.name: p.read_text() for p in sorted((out / "chattering").iterdir())}
+    return {r["section"]: r["status"] for r in records}, files
+
+
+def test_an_edited_law_recomputes_only_its_switching_rows(model, tmp_path, monkeypatch):
+    """The explicit-vs-implicit switching table is kept per law: a gain edit of one law computes that law's
+    rows again, reuses the other's, and the assembled table equals a cold run's of the edited file."""
+    _run(model, tmp_path / "r0")
+    status, files = _chattering(tmp_path / "r0")
+    assert status == {"chattering dc_motor/dc_motor_smc": "computed", "chattering dc_motor/dc_motor_smc_b": "computed"}
+    _run(model, tmp_path / "r1")
+    status, again = _chattering(tmp_path / "r1")
+    assert set(status.values()) == {"reused"} and again == files
+    _edit(model, '"kappa": 150.0', '"kappa": 160.0')
+    _run(model, tmp_path / "r2")
+    status, edited = _chattering(tmp_path / "r2")
+    assert status == {"chattering dc_motor/dc_motor_smc": "reused", "chattering dc_motor/dc_motor_smc_b": "computed"}
+    assert edited != files  # the edited law's rows changed
+    monkeypatch.setenv("SMCGEN_CACHE", str(tmp_path / "cold-cache"))
+    _run(model, tmp_path / "cold")
+    status, cold = _chattering(tmp_path / "cold")
+    assert set(status.values()) == {"computed"}
+    assert edited == cold and any("dc_motor_smc_b" in text for text in cold.values())
+
+
+def test_the_switching_code_digest_leaves_out_every_case_and_law():
+    """The switching rows' code digest reaches the cases and their laws only through the registry of cases;
+    they are left out (a law's own code is in its row's key), so an edited law changes no other law's rows."""
+    import sys
+
+    from smcgen.pipeline import chattering, run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        mod = chattering.__name__
+        full = sections._closure(mod, id(sys.modules[mod]), (), names=True)
+        cut = sections._closure(mod, id(sys.modules[mod]), run._cases_code(), names=True)
+        assert "smcgen.laws.gtestd.pid" in full  # through smcgen.pipeline.registry
+        laws = {m for job in run._JOBS.values() for m in job["law_modules"]}
+        assert laws & set(full) and not laws & set(cut)
+        assert not [m for m in cut if m.startswith("smcgen.cases.") and m.endswith(".study")]
+        assert "smcgen.pipeline.verify" in cut and "smcgen.core.simulate" in cut
+    finally:
+        run._JOBS.clear()
+
+
+def test_the_pda_extra_studies_are_keyed_by_the_reaching_laws_only(monkeypatch):
+    """Seed 001's extra studies read its reaching laws only (``extra_laws``): another law's digest or an edit
+    of another law's file leaves their key unchanged; a reaching law's digest or file changes it."""
+    import sys
+
+    from smcgen.pipeline import run
+    from smcgen.pipeline.registry import all_cases
+
+    cases = all_cases()
+    run._JOBS.update({k: {"case": c, "quick": False, "digest": "case",
+                          "law_modules": sorted({type(c.law(e.key)).__module__ for e in c.law_entries()})}
+                      for k, c in cases.items()})
+    try:
+        pda = cases["pda"]
+        digests = {e.key: "d-" + e.key for e in pda.law_entries()}
+        key = run._laws_section_key("pda", "extra", ("case", "code"), digests)
+        assert run._laws_section_key("pda", "extra", ("case", "code"), {**digests, "pda_msta_fontsm": "edited"}) == key
+        assert run._laws_section_key("pda", "extra", ("case", "code"), {**digests, "pda_sta_reaching": "edited"}) != key
+        real = sections.files_digest
+
+        def edited(name):  # the digest of a file list as if module ``name``'s file were edited
+            path = str(sys.modules[name].__file__)
+            return lambda paths: real(paths) + ("edited" if any(str(p) == path for p in paths) else "")
+
+        sections._closure.cache_clear()
+        monkeypatch.setattr(sections, "files_digest", edited("smcgen.laws.pda.msta_fontsm"))
+        assert run._laws_section_key("pda", "extra", ("case", "code"), digests) == key
+        monkeypatch.setattr(sections, "files_digest", edited("smcgen.laws.pda.sta_reaching"))
+        assert run._laws_section_key("pda", "extra", ("case", "code"), digests) != key
+        # a case that names no extra_laws keys the section by all its laws
+        fomr = {e.key: "d-" + e.key for e in cases["fomr"].law_entries()}
+        base = run._laws_section_key("fomr", "extra", ("case", "code"), fomr)
+        assert run._laws_section_key("fomr", "extra", ("case", "code"), {**fomr, "fomr_tsmc": "edited"}) != base
     finally:
         run._JOBS.clear()
