@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from smcgen.core.analysis import (Bounded, StepGraph, gl_weights_exact, linear_form, prove_form, reaching,
-                                  reaching_fraction, routh_hurwitz, trajectory_table)
+from smcgen.core.analysis import (Bounded, StepGraph, gl_weights_exact, is_zero, linear_form, nonzero_witness,
+                                  prove_form, reaching, reaching_fraction, routh_hurwitz, trajectory_table)
 from smcgen.core.law import Law
 from smcgen.core.params import Param, ParamSet, positive
 from smcgen.core.symbolic import Signal
@@ -91,6 +91,24 @@ def test_prove_form_symbolic_sampled_and_failing():
     # a form SymPy cannot simplify is sampled: equal at 1000 random points
     tricky = prove_form(g, "e form", "e", (sp.sin(e) ** 2 + sp.cos(e) ** 2) * e, sample=True)
     assert tricky.applies
+
+
+def test_nonzero_witness_proves_only_what_is_not_zero():
+    x, y = sp.symbols("x y", positive=True)
+    r = sp.Symbol("r", real=True)
+    # not identically 0: a point shows it (a clip against its argument, a power against its neighbour)
+    assert nonzero_witness(sp.Min(3, sp.Max(-3, x)) - x / 2)
+    assert nonzero_witness(x ** sp.Rational(7, 10) * y - x * y)
+    assert nonzero_witness(sp.sin(r) - r)
+    # identically 0, written so that SymPy does not see it at once: never a witness, whatever the seed
+    zeros = [(x + 1) ** 2 - x ** 2 - 2 * x - 1, sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1,
+             10 ** 40 * (sp.sin(x * y) ** 2 + sp.cos(x * y) ** 2) - 10 ** 40, sp.Abs(-x * y) - x * y]
+    for seed in range(5):
+        assert not any(nonzero_witness(z, seed=seed) for z in zeros), seed
+    # a symbol no value in (1/2, 3/2) can stand for (an integer, a negative number): no point is tried
+    assert not nonzero_witness(sp.Symbol("n", integer=True) - 1) and not nonzero_witness(sp.Symbol("m", negative=True))
+    # is_zero: the witness answers "undecided" at once; an identity is still shown by SymPy
+    assert is_zero(x ** sp.Rational(7, 10) * y - x * y) is None and is_zero((x + 1) ** 2 - x ** 2 - 2 * x - 1) is True
 
 
 def test_linear_form_catches_one_changed_coefficient():

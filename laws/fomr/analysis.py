@@ -35,7 +35,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, lumped_split,
-                                  numeric, prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
+                                  nonzero_witness, numeric, prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
                                   threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling, declared_box, prove_nonsingular
 from smcgen.core.law import CheckResult, Evidence
@@ -278,13 +278,18 @@ class FSTSMCAnalysis(Analysis):
         om2 = g.sympy("Omega2", keep=["s"])
         ok_om1, ok_om2 = True, True
         a = sp.Symbol("a_s", positive=True)
+        # a form already disproved (on one channel or side, or at one point by nonzero_witness) skips the expansions,
+        # which are long where it does not hold (the implicit core's Omega1, Omega2 carry the backward-Euler step)
         for i in range(2):
             for side in (1, -1):
                 o1 = om1[i].subs(s_sym[i], side * a)
                 want = z1 * side * sp.sqrt(a) + z2 * side * a**al
-                ok_om1 &= sp.expand(o1 - want) == 0
+                ok_om1 = ok_om1 and not nonzero_witness(o1 - want) and sp.expand(o1 - want) == 0
+                if not ok_om2:
+                    continue
                 d1 = side * sp.diff(o1, a)  # dOmega1/ds on this side
-                ok_om2 &= sp.expand(sp.powsimp(sp.expand(om2[i].subs(s_sym[i], side * a) - d1 * o1), force=True)) == 0
+                diff2 = om2[i].subs(s_sym[i], side * a) - d1 * o1
+                ok_om2 = not nonzero_witness(diff2) and sp.expand(sp.powsimp(sp.expand(diff2), force=True)) == 0
         ev.append(Evidence("Omega1(s) = zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha (Eq. 21)", bool(ok_om1), "symbolic",
                            differs="" if ok_om1 else sp.sstr(om1[0])))
         ev.append(Evidence("Omega2 = Omega1'(s) Omega1(s) (Eq. 22, both signs of s)", bool(ok_om2), "symbolic",

@@ -555,7 +555,7 @@ class AFSTAAnalysis(FONTSMAnalysis):
         sides_ok = sp.expand(A_sides[0] - A_sides[1]) == sp.zeros(2, 2)
         stray = A.free_symbols - {r, psi, k1h, k3h} - {g.sym(n) for n in self.law.params.names}
         ev_A = Evidence("dz/dt = A z / (2|z1|) with A free of z (Eq. 30, both signs of s)", sides_ok and not stray, "symbolic",
-                        differs="" if sides_ok and not stray else (f"A depends on {', '.join(map(str, stray))}" if stray
+                        differs="" if sides_ok and not stray else (f"A depends on {', '.join(sorted(map(str, stray)))}" if stray
                                                                   else "A differs between s > 0 and s < 0"),
                         detail=f"A = {sp.sstr(A)}")
         lam = sp.Symbol("lambda", positive=True)

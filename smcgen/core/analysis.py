@@ -56,7 +56,7 @@ from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
 __all__ = ["SAMPLES", "RTOL", "STEADY_K", "SIMPLIFY_OPS", "REGION_ROLES", "AnalysisError", "StepGraph", "expr_text",
-           "is_zero", "difference_text", "cancel_by_value", "lumped_split", "remainder_assumption", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
+           "is_zero", "nonzero_witness", "difference_text", "cancel_by_value", "lumped_split", "remainder_assumption", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
            "sampled_property", "combine", "control_box", "output_evidence", "role_evidence", "ContinuousModel",
            "Bounded", "worst_case", "ReachingResult", "reaching", "threshold_relation", "routh_hurwitz", "Reaching",
            "Bound", "law_key", "Analysis", "numeric", "checked_conditions", "SAMPLED_GRID", "SampledLaw",
@@ -283,7 +283,10 @@ def expr_text(e) -> str:
 
 
 def is_zero(d) -> bool | None:
-    """True when SymPy shows ``d == 0``; None when it cannot decide."""
+    """True when SymPy shows ``d == 0``; None when it cannot decide (at once when :func:`nonzero_witness` finds a
+    point where ``d`` is not 0: no expansion could then show ``d == 0``)."""
+    if nonzero_witness(d):
+        return None
     d = sp.piecewise_fold(sp.expand(d))
     if d == 0:
         return True
@@ -294,6 +297,56 @@ def is_zero(d) -> bool | None:
         except (TypeError, ValueError, NotImplementedError, RecursionError):
             return None
     return None
+
+
+_WITNESS = sp.Dummy("witness", positive=True).assumptions0  # what a point with every coordinate in (1/2, 3/2) satisfies
+
+
+def nonzero_witness(expr, seed: int = 0, digits: int = 30) -> bool:
+    """Whether ``expr`` is shown not identically 0 by its value at one point.
+
+    Every symbol takes an exact rational ``(2 n + 1) / 2000`` in (1/2, 3/2) (positive, not an
+    integer); a symbol whose assumptions such a value could break (an integer, an irrational, a
+    negative one) makes the answer False.  The value at that point, evaluated to ``digits`` and to
+    ``2 digits`` significant digits, must be a finite real, nonzero and the same to ``digits - 5``
+    digits at both precisions (a sum that cancels to 0 gives rounding residue that changes with the
+    precision).  True is a proof (a point where the expression is not 0); False says nothing.  A
+    cheap test before an expensive symbolic expansion that would only fail.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression (e.g. the difference of two forms).
+    seed : int
+        Seed of the point.
+    digits : int
+        Significant digits of the first evaluation.
+
+    Returns
+    -------
+    bool
+        True when the point shows ``expr != 0``.
+    """
+    try:
+        expr = sp.sympify(expr)
+        syms = sorted(expr.free_symbols, key=sp.default_sort_key)
+        for x in syms:
+            for k, v in x.assumptions0.items():
+                ref = _WITNESS.get(k)
+                if (ref is not None and ref != v) or (ref is None and (v or k in ("rational", "algebraic"))):
+                    return False
+        rng = np.random.default_rng(seed)
+        point = {x: sp.Rational(2 * int(rng.integers(500, 1500)) + 1, 2000) for x in syms}
+        val = expr.subs(point)
+        if val.is_Rational:
+            return val != 0
+        lo, hi = sp.N(val, digits), sp.N(val, 2 * digits)
+        if not (lo.is_Float and hi.is_Float) or lo == 0 or hi == 0:
+            return False
+        a, b = float(lo), float(hi)
+        return math.isfinite(a) and math.isfinite(b) and abs(lo - hi) <= abs(hi) * sp.Float(10) ** (5 - digits)
+    except (TypeError, ValueError, ZeroDivisionError, ArithmeticError, RecursionError, AttributeError):
+        return False
 
 
 def difference_text(actual, expected) -> str:
@@ -330,7 +383,8 @@ def prove_form(graph: StepGraph, what: str, actual, expected, keep: Iterable[str
         return Evidence(what, False, "symbolic", differs=f"{len(act)} elements where the form has {len(exp)}")
     if subs:
         act, exp = [a.subs(subs) for a in act], [e.subs(subs) for e in exp]
-    undecided = [i for i, (a, e) in enumerate(zip(act, exp)) if not is_zero(a - e)]
+    # the first element SymPy cannot show equal decides: the sampled comparison below covers every element
+    undecided = next(([i] for i, (a, e) in enumerate(zip(act, exp)) if not is_zero(a - e)), [])
     if not undecided:
         return Evidence(what, True, "symbolic")
     i0 = undecided[0]
