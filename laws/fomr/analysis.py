@@ -28,6 +28,7 @@ The decoupling condition comes from :func:`smcgen.core.decoupling.analyse_decoup
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -719,9 +720,18 @@ def _sg(x: float, a: float) -> float:
 
 
 def _fst_functions(ch: dict, values: dict):
-    sub = {x: values[x.name] for x in (ch["sw"].free_symbols | ch["I"].free_symbols | ch["sigma2"].free_symbols) if x.name in values}
-    return (sp.lambdify(ch["args"], ch["sw"].subs(sub), "math"), sp.lambdify(ch["args"], ch["I"].subs(sub), "math"),
-            sp.lambdify([ch["args"][2]], ch["sigma2"].subs(sub), "math"))
+    """sw, I_k (of s_k, I_(k-1), sigma1) and sigma2 (of sigma1) at the parameter values, as float functions."""
+    free = ch["sw"].free_symbols | ch["I"].free_symbols | ch["sigma2"].free_symbols
+    at = tuple(sorted(((x, values[x.name]) for x in free if x.name in values), key=lambda xv: xv[0].name))
+    return _fst_lambdified(ch["sw"], ch["I"], ch["sigma2"], tuple(ch["args"]), at)
+
+
+@functools.lru_cache(maxsize=8)
+def _fst_lambdified(sw, I_k, sigma2, args, at):
+    # the one-step check and the iterated run of a channel read the same functions: substituted and compiled once
+    sub = dict(at)
+    return (sp.lambdify(args, sw.subs(sub), "math"), sp.lambdify(args, I_k.subs(sub), "math"),
+            sp.lambdify([args[2]], sigma2.subs(sub), "math"))
 
 
 def implicit_fst_one_step(an, values: dict, i: int, points: int = IMPLICIT_POINTS, seed: int = 4) -> tuple[list, dict]:

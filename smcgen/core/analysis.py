@@ -305,13 +305,13 @@ _WITNESS = sp.Dummy("witness", positive=True).assumptions0  # what a point with 
 def nonzero_witness(expr, seed: int = 0, digits: int = 30) -> bool:
     """Whether ``expr`` is shown not identically 0 by its value at one point.
 
-    Every symbol takes an exact rational ``(2 n + 1) / 2000`` in (1/2, 3/2) (positive, not an
-    integer); a symbol whose assumptions such a value could break (an integer, an irrational, a
-    negative one) makes the answer False.  The value at that point, evaluated to ``digits`` and to
-    ``2 digits`` significant digits, must be a finite real, nonzero and the same to ``digits - 5``
-    digits at both precisions (a sum that cancels to 0 gives rounding residue that changes with the
-    precision).  True is a proof (a point where the expression is not 0); False says nothing.  A
-    cheap test before an expensive symbolic expansion that would only fail.
+    Every symbol takes the rational ``(2 n + 1) / 2000`` in (1/2, 3/2) (positive, not an integer);
+    a symbol whose assumptions such a value could break (an integer, an irrational, a negative one)
+    makes the answer False.  The expression is evaluated there in floating point with ``digits`` and
+    with ``2 digits`` significant digits: both values must be finite reals, nonzero and equal to
+    ``digits - 10`` digits (a sum that cancels to 0 leaves rounding residue that changes with the
+    precision; an exact 0 is no witness).  True is a proof (a point where the expression is not 0);
+    False says nothing.  A cheap test before an expensive symbolic expansion that would only fail.
 
     Parameters
     ----------
@@ -336,15 +336,14 @@ def nonzero_witness(expr, seed: int = 0, digits: int = 30) -> bool:
                 if (ref is not None and ref != v) or (ref is None and (v or k in ("rational", "algebraic"))):
                     return False
         rng = np.random.default_rng(seed)
-        point = {x: sp.Rational(2 * int(rng.integers(500, 1500)) + 1, 2000) for x in syms}
-        val = expr.subs(point)
-        if val.is_Rational:
-            return val != 0
-        lo, hi = sp.N(val, digits), sp.N(val, 2 * digits)
-        if not (lo.is_Float and hi.is_Float) or lo == 0 or hi == 0:
-            return False
-        a, b = float(lo), float(hi)
-        return math.isfinite(a) and math.isfinite(b) and abs(lo - hi) <= abs(hi) * sp.Float(10) ** (5 - digits)
+        point = [sp.Rational(2 * int(rng.integers(500, 1500)) + 1, 2000) for _ in syms]
+        vals = []
+        for dps in (digits, 2 * digits):
+            v = expr.xreplace({x: sp.Float(q, dps) for x, q in zip(syms, point)})
+            if not (v.is_Float or v.is_Rational) or v == 0 or not math.isfinite(float(v)):
+                return False
+            vals.append(sp.Float(v, 2 * digits))
+        return bool(abs(vals[0] - vals[1]) <= abs(vals[1]) * sp.Float(10, 2 * digits) ** (10 - digits))
     except (TypeError, ValueError, ZeroDivisionError, ArithmeticError, RecursionError, AttributeError):
         return False
 
