@@ -16,7 +16,8 @@ Pieces:
 * :func:`prove_form` -- that a quantity of the implemented law has an assumed form: symbolic
   (translate, simplify the difference) or, where SymPy cannot decide, equality at >= 1000 random
   points of (state, inputs, parameters) to 1e-12 relative; the result is an
-  :class:`~smcgen.core.law.Evidence` that says which term differs when it does not hold.
+  :class:`~smcgen.core.law.Evidence` that says which term differs when it does not hold.  A
+  difference that :func:`nonzero_witness` shows nonzero at one exact point is not expanded.
 * :func:`linear_form` -- a quantity linear in a memory window with given constant coefficients
   (e.g. a Grunwald-Letnikov operator against independently computed weights, :func:`gl_weights_exact`).
 * :class:`ContinuousModel` -- the continuous-time reading of the sampled step: running integrals
