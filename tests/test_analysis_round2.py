@@ -238,6 +238,27 @@ def test_sampled_sign_law_band_is_Ts_times_gain_plus_bound():
     assert sl.holds and sl.check().required is False and sl.check().passed
 
 
+def test_sampled_sign_law_is_reused_by_content_only():
+    """The one-step map is computed once per content (map, bounds, the values it reads, Ts, range); a value it
+    reads changed computes it again, and a reused result is the computed one."""
+    import sympy as sp
+    import smcgen.core.analysis as an
+    s, g = sp.symbols("s g", real=True)
+    k, gmax = sp.symbols("k gmax", positive=True)
+    sdot, bounded = -k * sp.sign(s) + g, [an.Bounded(g, gmax)]
+    args = dict(Ts=1e-3, s_max=10.0, discretisation="explicit")
+    an._SAMPLED_MEMO.clear()
+    a = an.sampled_sign_law("s", sdot, s, bounded, {"k": 200.0, "gmax": 50.0}, **args)
+    b = an.sampled_sign_law("s", sdot, s, bounded, {"k": 200.0, "gmax": 50.0, "unread": 1.0}, **args)
+    assert b == a and b is not a and len(an._SAMPLED_MEMO) == 1
+    assert a == an._sign_law_map("s", sdot, s, bounded, {"k": 200.0, "gmax": 50.0}, band_limit=10.0, **args)
+    c = an.sampled_sign_law("s", sdot, s, bounded, {"k": 100.0, "gmax": 50.0}, **args)
+    assert len(an._SAMPLED_MEMO) == 2 and c.band == pytest.approx(1e-3 * 150.0, rel=1e-6)
+    assert a.band == pytest.approx(1e-3 * 250.0, rel=1e-6)
+    d = an.sampled_sign_law("s", sdot, s, bounded, {"k": 200.0, "gmax": 50.0}, **{**args, "Ts": 2e-3})
+    assert len(an._SAMPLED_MEMO) == 3 and d.band == pytest.approx(2e-3 * 250.0, rel=1e-6)
+
+
 def test_sampled_twisting_band_is_of_order_Ts_squared():
     import sympy as sp
     from smcgen.core.analysis import sampled_twisting_law

@@ -1389,6 +1389,40 @@ def sampled_sign_law(signal: str, sdot, s: sp.Symbol, bounded: Sequence[Bounded]
     range).  A ``SampledLaw`` saying why when ds/dt has a quantity without a value.
     """
     band_limit = s_max if band_limit is None else float(band_limit)
+    key = _sampled_key(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit)
+    if key is not None and key in _SAMPLED_MEMO:
+        return dataclasses.replace(_SAMPLED_MEMO[key])
+    out = _sign_law_map(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit)
+    if key is not None:
+        if len(_SAMPLED_MEMO) >= 256:
+            _SAMPLED_MEMO.clear()
+        _SAMPLED_MEMO[key] = dataclasses.replace(out)
+    return out
+
+
+# sampled_sign_law by content: the map, its bounds and the values it reads (a law's conditions and its report, or a
+# derivation read back from the disk cache, ask for the same map again; the band's fixed point can take seconds)
+_SAMPLED_MEMO: dict = {}
+
+
+def _sampled_key(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit):
+    """The content :func:`sampled_sign_law` depends on, or None (a value it reads that is not a number)."""
+    sdot = sp.sympify(sdot)
+    bounds = tuple((b.symbol, b.bound, b.lo, b.hi) for b in bounded)
+    free = set(sdot.free_symbols)
+    for b in bounds:
+        for e in b:
+            if e is not None:
+                free |= sp.sympify(e).free_symbols
+    names = sorted({x.name for x in free} & set(values))
+    if not all(isinstance(values[n], (int, float)) for n in names):
+        return None
+    return (signal, sdot, s, bounds, tuple((n, type(values[n]).__name__, repr(float(values[n]))) for n in names), repr(float(Ts)),
+            repr(float(s_max)), discretisation, repr(float(band_limit)))
+
+
+def _sign_law_map(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit) -> SampledLaw:
+    """:func:`sampled_sign_law` computed."""
     env, why = _envelopes(sdot, s, bounded, values)
     if env is None:
         return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts", f"not evaluated: {why}")
