@@ -28,6 +28,7 @@ The decoupling condition comes from :func:`smcgen.core.decoupling.analyse_decoup
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -35,7 +36,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.core.analysis import (Analysis, Bound, Bounded, ContinuousModel, Reaching, StepGraph, combine, lumped_split,
-                                  numeric, prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
+                                  nonzero_witness, numeric, prove_form, reaching, sampled_property, sampled_sign_law, sampled_twisting_law,
                                   threshold_relation)
 from smcgen.core.decoupling import analyse_decoupling, declared_box, prove_nonsingular
 from smcgen.core.law import CheckResult, Evidence
@@ -278,13 +279,18 @@ class FSTSMCAnalysis(Analysis):
         om2 = g.sympy("Omega2", keep=["s"])
         ok_om1, ok_om2 = True, True
         a = sp.Symbol("a_s", positive=True)
+        # a form already disproved (on one channel or side, or at one point by nonzero_witness) skips the expansions,
+        # which are long where it does not hold (the implicit core's Omega1, Omega2 carry the backward-Euler step)
         for i in range(2):
             for side in (1, -1):
                 o1 = om1[i].subs(s_sym[i], side * a)
                 want = z1 * side * sp.sqrt(a) + z2 * side * a**al
-                ok_om1 &= sp.expand(o1 - want) == 0
+                ok_om1 = ok_om1 and not nonzero_witness(o1 - want) and sp.expand(o1 - want) == 0
+                if not ok_om2:
+                    continue
                 d1 = side * sp.diff(o1, a)  # dOmega1/ds on this side
-                ok_om2 &= sp.expand(sp.powsimp(sp.expand(om2[i].subs(s_sym[i], side * a) - d1 * o1), force=True)) == 0
+                diff2 = om2[i].subs(s_sym[i], side * a) - d1 * o1
+                ok_om2 = not nonzero_witness(diff2) and sp.expand(sp.powsimp(sp.expand(diff2), force=True)) == 0
         ev.append(Evidence("Omega1(s) = zeta1 sig(s)^0.5 + zeta2 sig(s)^alpha (Eq. 21)", bool(ok_om1), "symbolic",
                            differs="" if ok_om1 else sp.sstr(om1[0])))
         ev.append(Evidence("Omega2 = Omega1'(s) Omega1(s) (Eq. 22, both signs of s)", bool(ok_om2), "symbolic",
@@ -714,9 +720,18 @@ def _sg(x: float, a: float) -> float:
 
 
 def _fst_functions(ch: dict, values: dict):
-    sub = {x: values[x.name] for x in (ch["sw"].free_symbols | ch["I"].free_symbols | ch["sigma2"].free_symbols) if x.name in values}
-    return (sp.lambdify(ch["args"], ch["sw"].subs(sub), "math"), sp.lambdify(ch["args"], ch["I"].subs(sub), "math"),
-            sp.lambdify([ch["args"][2]], ch["sigma2"].subs(sub), "math"))
+    """sw, I_k (of s_k, I_(k-1), sigma1) and sigma2 (of sigma1) at the parameter values, as float functions."""
+    free = ch["sw"].free_symbols | ch["I"].free_symbols | ch["sigma2"].free_symbols
+    at = tuple(sorted(((x, values[x.name]) for x in free if x.name in values), key=lambda xv: xv[0].name))
+    return _fst_lambdified(ch["sw"], ch["I"], ch["sigma2"], tuple(ch["args"]), at)
+
+
+@functools.lru_cache(maxsize=8)
+def _fst_lambdified(sw, I_k, sigma2, args, at):
+    # the one-step check and the iterated run of a channel read the same functions: substituted and compiled once
+    sub = dict(at)
+    return (sp.lambdify(args, sw.subs(sub), "math"), sp.lambdify(args, I_k.subs(sub), "math"),
+            sp.lambdify([args[2]], sigma2.subs(sub), "math"))
 
 
 def implicit_fst_one_step(an, values: dict, i: int, points: int = IMPLICIT_POINTS, seed: int = 4) -> tuple[list, dict]:

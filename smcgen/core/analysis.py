@@ -16,7 +16,8 @@ Pieces:
 * :func:`prove_form` -- that a quantity of the implemented law has an assumed form: symbolic
   (translate, simplify the difference) or, where SymPy cannot decide, equality at >= 1000 random
   points of (state, inputs, parameters) to 1e-12 relative; the result is an
-  :class:`~smcgen.core.law.Evidence` that says which term differs when it does not hold.
+  :class:`~smcgen.core.law.Evidence` that says which term differs when it does not hold.  A
+  difference that :func:`nonzero_witness` shows nonzero at one exact point is not expanded.
 * :func:`linear_form` -- a quantity linear in a memory window with given constant coefficients
   (e.g. a Grunwald-Letnikov operator against independently computed weights, :func:`gl_weights_exact`).
 * :class:`ContinuousModel` -- the continuous-time reading of the sampled step: running integrals
@@ -56,7 +57,7 @@ from smcgen.core.tables import Table
 from smcgen.core.translate import node_map, rewrite, scalars, sympy_const, to_sympy
 
 __all__ = ["SAMPLES", "RTOL", "STEADY_K", "SIMPLIFY_OPS", "REGION_ROLES", "AnalysisError", "StepGraph", "expr_text",
-           "is_zero", "difference_text", "cancel_by_value", "lumped_split", "remainder_assumption", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
+           "is_zero", "nonzero_witness", "difference_text", "cancel_by_value", "lumped_split", "remainder_assumption", "prove_form", "linear_form", "gl_weights_exact", "window_shift", "implicit_layer",
            "sampled_property", "combine", "control_box", "output_evidence", "role_evidence", "ContinuousModel",
            "Bounded", "worst_case", "ReachingResult", "reaching", "threshold_relation", "routh_hurwitz", "Reaching",
            "Bound", "law_key", "Analysis", "numeric", "checked_conditions", "SAMPLED_GRID", "SampledLaw",
@@ -283,7 +284,10 @@ def expr_text(e) -> str:
 
 
 def is_zero(d) -> bool | None:
-    """True when SymPy shows ``d == 0``; None when it cannot decide."""
+    """True when SymPy shows ``d == 0``; None when it cannot decide (at once when :func:`nonzero_witness` finds a
+    point where ``d`` is not 0: no expansion could then show ``d == 0``)."""
+    if nonzero_witness(d):
+        return None
     d = sp.piecewise_fold(sp.expand(d))
     if d == 0:
         return True
@@ -294,6 +298,55 @@ def is_zero(d) -> bool | None:
         except (TypeError, ValueError, NotImplementedError, RecursionError):
             return None
     return None
+
+
+_WITNESS = sp.Dummy("witness", positive=True).assumptions0  # what a point with every coordinate in (1/2, 3/2) satisfies
+
+
+def nonzero_witness(expr, seed: int = 0, digits: int = 30) -> bool:
+    """Whether ``expr`` is shown not identically 0 by its value at one point.
+
+    Every symbol takes the rational ``(2 n + 1) / 2000`` in (1/2, 3/2) (positive, not an integer);
+    a symbol whose assumptions such a value could break (an integer, an irrational, a negative one)
+    makes the answer False.  The expression is evaluated there in floating point with ``digits`` and
+    with ``2 digits`` significant digits: both values must be finite reals, nonzero and equal to
+    ``digits - 10`` digits (a sum that cancels to 0 leaves rounding residue that changes with the
+    precision; an exact 0 is no witness).  True is a proof (a point where the expression is not 0);
+    False says nothing.  A cheap test before an expensive symbolic expansion that would only fail.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression (e.g. the difference of two forms).
+    seed : int
+        Seed of the point.
+    digits : int
+        Significant digits of the first evaluation.
+
+    Returns
+    -------
+    bool
+        True when the point shows ``expr != 0``.
+    """
+    try:
+        expr = sp.sympify(expr)
+        syms = sorted(expr.free_symbols, key=sp.default_sort_key)
+        for x in syms:
+            for k, v in x.assumptions0.items():
+                ref = _WITNESS.get(k)
+                if (ref is not None and ref != v) or (ref is None and (v or k in ("rational", "algebraic"))):
+                    return False
+        rng = np.random.default_rng(seed)
+        point = [sp.Rational(2 * int(rng.integers(500, 1500)) + 1, 2000) for _ in syms]
+        vals = []
+        for dps in (digits, 2 * digits):
+            v = expr.xreplace({x: sp.Float(q, dps) for x, q in zip(syms, point)})
+            if not (v.is_Float or v.is_Rational) or v == 0 or not math.isfinite(float(v)):
+                return False
+            vals.append(sp.Float(v, 2 * digits))
+        return bool(abs(vals[0] - vals[1]) <= abs(vals[1]) * sp.Float(10, 2 * digits) ** (10 - digits))
+    except (TypeError, ValueError, ZeroDivisionError, ArithmeticError, RecursionError, AttributeError):
+        return False
 
 
 def difference_text(actual, expected) -> str:
@@ -330,7 +383,8 @@ def prove_form(graph: StepGraph, what: str, actual, expected, keep: Iterable[str
         return Evidence(what, False, "symbolic", differs=f"{len(act)} elements where the form has {len(exp)}")
     if subs:
         act, exp = [a.subs(subs) for a in act], [e.subs(subs) for e in exp]
-    undecided = [i for i, (a, e) in enumerate(zip(act, exp)) if not is_zero(a - e)]
+    # the first element SymPy cannot show equal decides: the sampled comparison below covers every element
+    undecided = next(([i] for i, (a, e) in enumerate(zip(act, exp)) if not is_zero(a - e)), [])
     if not undecided:
         return Evidence(what, True, "symbolic")
     i0 = undecided[0]
@@ -1335,6 +1389,40 @@ def sampled_sign_law(signal: str, sdot, s: sp.Symbol, bounded: Sequence[Bounded]
     range).  A ``SampledLaw`` saying why when ds/dt has a quantity without a value.
     """
     band_limit = s_max if band_limit is None else float(band_limit)
+    key = _sampled_key(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit)
+    if key is not None and key in _SAMPLED_MEMO:
+        return dataclasses.replace(_SAMPLED_MEMO[key])
+    out = _sign_law_map(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit)
+    if key is not None:
+        if len(_SAMPLED_MEMO) >= 256:
+            _SAMPLED_MEMO.clear()
+        _SAMPLED_MEMO[key] = dataclasses.replace(out)
+    return out
+
+
+# sampled_sign_law by content: the map, its bounds and the values it reads (a law's conditions and its report, or a
+# derivation read back from the disk cache, ask for the same map again; the band's fixed point can take seconds)
+_SAMPLED_MEMO: dict = {}
+
+
+def _sampled_key(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit):
+    """The content :func:`sampled_sign_law` depends on, or None (a value it reads that is not a number)."""
+    sdot = sp.sympify(sdot)
+    bounds = tuple((b.symbol, b.bound, b.lo, b.hi) for b in bounded)
+    free = set(sdot.free_symbols)
+    for b in bounds:
+        for e in b:
+            if e is not None:
+                free |= sp.sympify(e).free_symbols
+    names = sorted({x.name for x in free} & set(values))
+    if not all(isinstance(values[n], (int, float)) for n in names):
+        return None
+    return (signal, sdot, s, bounds, tuple((n, type(values[n]).__name__, repr(float(values[n]))) for n in names), repr(float(Ts)),
+            repr(float(s_max)), discretisation, repr(float(band_limit)))
+
+
+def _sign_law_map(signal, sdot, s, bounded, values, Ts, s_max, discretisation, band_limit) -> SampledLaw:
+    """:func:`sampled_sign_law` computed."""
     env, why = _envelopes(sdot, s, bounded, values)
     if env is None:
         return SampledLaw(signal, discretisation, math.nan, Ts, math.nan, False, "Ts", f"not evaluated: {why}")
