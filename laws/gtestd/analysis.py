@@ -287,7 +287,7 @@ def closed_loop(cm: ContinuousModel, S: dict, s_expr) -> tuple[sp.Expr, list]:
     alpha = cm.sympy("alpha")
     sdot, missing = cm.derivative(s_expr)
     sdot = sdot.subs(S["T1dot"], S["Gt"] + S["Gh"] + S["chi"] * alpha)
-    return sp.collect(sp.expand(sdot), [sp.sign(s) for s in sdot.free_symbols]), missing
+    return sp.collect(sp.expand(sdot), [sp.sign(s) for s in sorted(sdot.free_symbols, key=sp.default_sort_key)]), missing
 
 
 def surface_evidence(graph: StepGraph, law, cm: ContinuousModel) -> list[Evidence]:
@@ -454,7 +454,7 @@ class ProposedAnalysis(_GTESTDAnalysis):
         sdot, missing = closed_loop(cm, S, s_expr)
         by_value = cancel_by_value(cm, sdot, ["G_hat"])  # G_hat used in an equal, rebuilt form cancels by value
         if by_value is not sdot:
-            sdot = sp.collect(by_value, [sp.sign(x) for x in by_value.free_symbols])
+            sdot = sp.collect(by_value, [sp.sign(x) for x in sorted(by_value.free_symbols, key=sp.default_sort_key)])
         g0 = g.tag_symbol("g0_hat")
         imp = _implicit_sign(g, law, s, g0) if implicit else None
         sdot_full = sdot
