@@ -44,6 +44,7 @@ from smcgen.cbuild.compiler import EXACT_FLAGS, OPT_FLAGS, compile_shared, find_
 from smcgen.cbuild.compiled import CompiledLoop, compiled, run_c
 from smcgen.codegen.generate import closed_loop_source, environment, law_prefix, law_sources, plant_sources, ring_slots
 from smcgen.core.benchmark import CaseBenchmark, LawEdit
+from smcgen.core.diskcache import write_atomic
 from smcgen.core.reproduce import host_record
 from smcgen.core.law import Law
 from smcgen.core.params import SmcgenError
@@ -60,7 +61,7 @@ from smcgen.pipeline.registry import all_cases, command_cases, find_law, get_cas
 from smcgen.pipeline.scenes import with_law_params
 from smcgen.sweep import benchmark_rate
 
-__all__ = ["DEFAULT_SECTIONS", "README_BEGIN", "README_END", "RUN_LABELS", "StepLib", "add_command", "apply_law_edit",
+__all__ = ["DEFAULT_SECTIONS", "README_BEGIN", "README_END", "RUN_LABELS", "SECTION_KEYS", "merge_results", "StepLib", "add_command", "apply_law_edit",
            "bench_law", "broadband_inputs", "case_benchmark", "casadi_lib", "closed_loop_rates", "cmd_bench", "declared_law",
            "law_edit", "machine", "markdown", "parse_options", "measure_libs", "measured_run", "perf_targets", "probe_inputs",
            "profile_run", "profile_text", "python_step_ns", "readme_section", "recorded_inputs", "repo_root",
@@ -823,7 +824,7 @@ def splice_readme(readme: Path, section: str) -> None:
         raise SmcgenError(f"--readme {readme}: no '{README_BEGIN}' ... '{README_END}' markers to replace")
     head, rest = text.split(README_BEGIN, 1)
     _, tail = rest.split(README_END, 1)
-    readme.write_text(head + README_BEGIN + "\n\n" + section.strip() + "\n\n" + README_END + tail)
+    write_atomic(readme, head + README_BEGIN + "\n\n" + section.strip() + "\n\n" + README_END + tail)
 
 
 def markdown(res: dict) -> str:
@@ -1058,6 +1059,41 @@ def parse_options(items) -> dict:
     return out
 
 
+# The keys of results.json each section writes (the laws section also the machine and the load it ran under).
+SECTION_KEYS = {"laws": ("laws", "machine", "quick", "load_before", "load_after"), "scaling": ("scaling_gl", "scaling_oustaloup"),
+                "soe": ("soe", "soe_laws"), "closed_loop": ("closed_loop",), "run": ("run_wall",), "sweep": ("sweep",),
+                "profile": ("profile",)}
+
+
+def merge_results(old: dict, new: dict) -> dict:
+    """``old`` results with the sections measured in ``new`` replacing theirs (``smcgen bench --update``).
+
+    A section's keys (:data:`SECTION_KEYS`) come whole from one run: the run-wall and profile sections carry
+    their own machine and load figures, the others the machine of the laws section, which is replaced only
+    when the laws section is measured again.
+
+    Parameters
+    ----------
+    old, new : dict
+        The committed results and those of this run.
+    """
+    of_laws = set(SECTION_KEYS["laws"])
+    measured = [k for keys in SECTION_KEYS.values() for k in keys if k in new and ("laws" in new or k not in of_laws)]
+    return {**old, **{k: new[k] for k in measured}}
+
+
+def _load_results(path: Path) -> dict:
+    if not path.is_file():
+        raise SmcgenError(f"--update: {path} does not exist (run without --update first)")
+    try:
+        res = json.loads(path.read_text())
+    except ValueError as exc:
+        raise SmcgenError(f"--update: {path} is not JSON ({exc})") from None
+    if not isinstance(res, dict) or "machine" not in res:
+        raise SmcgenError(f"--update: {path} is not a results.json of smcgen bench (no machine)")
+    return res
+
+
 def cmd_bench(args) -> int:
     cases = command_cases(args.case)  # with --model: the model files' cases
     if args.law:
@@ -1098,12 +1134,16 @@ def cmd_bench(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         res = run_bench(cases, args.law, sections, args.quick, not args.no_python, say, run_out=str(Path(tmp) / "report"),
                         law_params=law_params, generic=not args.law and not args.model_files, law_options=law_options)
+    if args.update and not args.out:
+        raise SmcgenError("--update merges into the results.json of --out; name the folder with --out")
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
-        (out / "results.md").write_text(markdown(res) + "\n")
-        (out / "README_section.md").write_text(readme_section(res) + "\n")
+        if args.update:
+            res = merge_results(_load_results(out / "results.json"), res)
+        write_atomic(out / "results.json", json.dumps(res, indent=1, default=float) + "\n")
+        write_atomic(out / "results.md", markdown(res) + "\n")
+        write_atomic(out / "README_section.md", readme_section(res) + "\n")
         for label, prof in (res.get("profile") or {}).items():
             m = res["machine"]
             (out / f"profile_{label}.txt").write_text(profile_text(prof, f"{m['cpu']} ({m['cores']} cores), Python {m['python']}",
@@ -1129,6 +1169,8 @@ def add_command(add) -> None:
     sp.add_argument("--no-python", action="store_true", help="skip the Python reference timings")
     sp.add_argument("--out", help="write results.json, results.md, README_section.md (and profile_cold.txt, profile_warm.txt) into this folder")
     sp.add_argument("--readme", help="replace the generated part of this README (between its smcgen bench markers) by README_section.md")
+    sp.add_argument("--update", action="store_true", help="with --out: keep the sections of its results.json not measured "
+                                                          "now (e.g. --sections run --update re-times smcgen run only)")
     add_param_arguments(sp, "time the law with this parameter value (repeatable; wins over --params; one --law)")
     sp.add_argument("--option", action="append", metavar="NAME=VALUE",
                     help="build the --law laws with this structural option (repeatable; laws section), e.g. chains=8")

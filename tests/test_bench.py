@@ -91,3 +91,34 @@ def test_cli_bench_option_builds_the_law_with_it(monkeypatch, capsys):
         assert main(["bench", "--sections", "laws", *argv]) == code, argv
         err = capsys.readouterr().err.strip()
         assert msg in err and "\n" not in err, err
+
+
+def test_update_keeps_the_sections_not_measured_now(tmp_path, capsys):
+    """``--out DIR --update`` replaces only the measured sections of DIR/results.json; the laws section's machine
+    stays with the laws rows; without a results.json, or without --out, it is a one-line error."""
+    import shutil
+
+    from smcgen.bench import merge_results
+
+    old = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+    new = {"machine": {"cpu": "other"}, "quick": True, "load_before": [9, 9, 9], "run_wall": {"cold_cache_s": 1.0},
+           "load_after": [9, 9, 9]}
+    merged = merge_results(old, new)
+    assert merged["run_wall"] == {"cold_cache_s": 1.0} and merged["machine"] == old["machine"]
+    assert merged["laws"] == old["laws"] and merged["load_before"] == old["load_before"]
+    assert {k: v for k, v in merged.items() if k != "run_wall"} == {k: v for k, v in old.items() if k != "run_wall"}
+    fresh = merge_results(old, {**new, "laws": []})
+    assert fresh["machine"] == {"cpu": "other"} and fresh["laws"] == [] and fresh["sweep"] == old["sweep"]
+    # through the CLI: the laws rows of one law measured now, every other section kept
+    shutil.copy(ROOT / "benchmarks" / "results.json", tmp_path / "results.json")
+    argv = ["bench", "--sections", "laws", "--law", "pda_sta_reaching", "--quick", "--no-python", "--quiet"]
+    assert main([*argv, "--out", str(tmp_path), "--update"]) == 0
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert [r["law"] for r in res["laws"]] == ["pda_sta_reaching"] and res["run_wall"] == old["run_wall"]
+    assert (tmp_path / "results.md").read_text() == markdown(res) + "\n"
+    capsys.readouterr()
+    assert main([*argv, "--update"]) == 2
+    assert "--update merges into the results.json of --out" in capsys.readouterr().err
+    assert main([*argv, "--out", str(tmp_path / "empty"), "--update"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "does not exist" in err and "\n" not in err
