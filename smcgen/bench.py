@@ -1068,9 +1068,10 @@ SECTION_KEYS = {"laws": ("laws", "machine", "quick", "load_before", "load_after"
 def merge_results(old: dict, new: dict) -> dict:
     """``old`` results with the sections measured in ``new`` replacing theirs (``smcgen bench --update``).
 
-    A section's keys (:data:`SECTION_KEYS`) come whole from one run: the run-wall and profile sections carry
-    their own machine and load figures, the others the machine of the laws section, which is replaced only
-    when the laws section is measured again.
+    A section's keys (:data:`SECTION_KEYS`) come whole from one run: the run-wall section carries its own
+    machine and load figures, the others name the machine of the laws section, which is replaced only when
+    the laws section is measured again; measuring it on another machine while keeping such a section is a
+    one-line error (the kept figures would be attributed to the new machine).
 
     Parameters
     ----------
@@ -1079,6 +1080,12 @@ def merge_results(old: dict, new: dict) -> dict:
     """
     of_laws = set(SECTION_KEYS["laws"])
     measured = [k for keys in SECTION_KEYS.values() for k in keys if k in new and ("laws" in new or k not in of_laws)]
+    if "laws" in new and new.get("machine") != old.get("machine"):
+        # the kept sections that name no machine of their own were measured on the old laws section's machine
+        kept = sorted(k for k in old if k not in of_laws and k not in measured and k != "run_wall")
+        if kept:
+            raise SmcgenError(f"--update: the laws section is measured on another machine than {old.get('machine', {}).get('cpu')!r} "
+                              f"of the kept sections {kept}; measure them too (--sections) or write to a new --out folder")
     return {**old, **{k: new[k] for k in measured}}
 
 
@@ -1144,7 +1151,7 @@ def cmd_bench(args) -> int:
         write_atomic(out / "results.json", json.dumps(res, indent=1, default=float) + "\n")
         write_atomic(out / "results.md", markdown(res) + "\n")
         write_atomic(out / "README_section.md", readme_section(res) + "\n")
-        for label, prof in (res.get("profile") or {}).items():
+        for label, prof in (res.get("profile") or {}).items() if "profile" in sections else ():
             m = res["machine"]
             (out / f"profile_{label}.txt").write_text(profile_text(prof, f"{m['cpu']} ({m['cores']} cores), Python {m['python']}",
                                                                    prof["run"].get("load_before", res["load_before"])))

@@ -96,8 +96,6 @@ def test_cli_bench_option_builds_the_law_with_it(monkeypatch, capsys):
 def test_update_keeps_the_sections_not_measured_now(tmp_path, capsys):
     """``--out DIR --update`` replaces only the measured sections of DIR/results.json; the laws section's machine
     stays with the laws rows; without a results.json, or without --out, it is a one-line error."""
-    import shutil
-
     from smcgen.bench import merge_results
 
     old = json.loads((ROOT / "benchmarks" / "results.json").read_text())
@@ -107,14 +105,25 @@ def test_update_keeps_the_sections_not_measured_now(tmp_path, capsys):
     assert merged["run_wall"] == {"cold_cache_s": 1.0} and merged["machine"] == old["machine"]
     assert merged["laws"] == old["laws"] and merged["load_before"] == old["load_before"]
     assert {k: v for k, v in merged.items() if k != "run_wall"} == {k: v for k, v in old.items() if k != "run_wall"}
-    fresh = merge_results(old, {**new, "laws": []})
-    assert fresh["machine"] == {"cpu": "other"} and fresh["laws"] == [] and fresh["sweep"] == old["sweep"]
+    import pytest
+
+    from smcgen.core.params import SmcgenError
+
+    with pytest.raises(SmcgenError, match="another machine"):  # the kept sweep rows would be named the new machine's
+        merge_results(old, {**new, "laws": []})
+    keep = {k: old[k] for k in ("machine", "laws", "run_wall", "sweep")}
+    same = merge_results(keep, {**new, "machine": old["machine"], "laws": []})
+    assert same["laws"] == [] and same["sweep"] == old["sweep"] and same["run_wall"] == {"cold_cache_s": 1.0}
     # through the CLI: the laws rows of one law measured now, every other section kept
-    shutil.copy(ROOT / "benchmarks" / "results.json", tmp_path / "results.json")
+    from smcgen.bench import machine
+
+    here = {**{k: old[k] for k in ("laws", "run_wall", "sweep", "quick", "load_before", "load_after")}, "machine": machine()}
+    (tmp_path / "results.json").write_text(json.dumps(here))
     argv = ["bench", "--sections", "laws", "--law", "pda_sta_reaching", "--quick", "--no-python", "--quiet"]
     assert main([*argv, "--out", str(tmp_path), "--update"]) == 0
     res = json.loads((tmp_path / "results.json").read_text())
     assert [r["law"] for r in res["laws"]] == ["pda_sta_reaching"] and res["run_wall"] == old["run_wall"]
+    assert res["sweep"] == old["sweep"]
     assert (tmp_path / "results.md").read_text() == markdown(res) + "\n"
     capsys.readouterr()
     assert main([*argv, "--update"]) == 2
