@@ -579,7 +579,9 @@ class TSMCAnalysis(Analysis):
             red = reaching(reach_part + ell, s[i], [Bounded(ell, dmax)], g.sym("phi_b"), allowed=params + [dmax],
                            what=f"s{i + 1} ds{i + 1}/dt <= -eta |s{i + 1}| for |s{i + 1}| > phi_b")
             coupling = sp.expand(lumped - Xi[i] * G[i])
-            out.append({"reach": reach_part, "lumped": lumped, "coupling": coupling, "red": red, "dmax": dmax})
+            thr = sp.solve(sp.Eq(red.eta, 0), dmax) if red.eta is not None else []  # the d_max threshold, once per graph
+            out.append({"reach": reach_part, "lumped": lumped, "coupling": coupling, "red": red, "dmax": dmax,
+                        "thr": thr[0] if thr else None})
         d["channels"] = out
         return d
 
@@ -604,9 +606,9 @@ class TSMCAnalysis(Analysis):
                 res.append(CheckResult(f"reaching_channel{i + 1}", "does not apply", "Lyapunov", False, detail=red.evidence.differs,
                                        origin="derived", evidence=ev))
                 continue
-            thr = sp.solve(sp.Eq(red.eta, 0), c["dmax"])
+            thr = c["thr"]
             vals = {**values, **a}
-            bound = numeric(thr[0], vals) if thr else None
+            bound = numeric(thr, vals) if thr is not None else None
             dm = a[f"d_max_{i + 1}"]
             rest = c["coupling"]
             rests = (f"; the law leaves {sp.sstr(rest)} uncancelled (a state-dependent term of the design model): the condition "
@@ -614,7 +616,7 @@ class TSMCAnalysis(Analysis):
                      "range, which the user must supply (no bound is derived here)") if rest != 0 else \
                 f"; the law cancels every term of the design model: l_{i + 1} = Xi_{i + 1} G_{i + 1}, the disturbance alone"
             res.append(CheckResult(
-                f"reaching_channel{i + 1}", f"d_max_{i + 1} < {_pretty(thr[0]) if thr else '?'}  (s ds/dt <= -eta |s| for |s| > phi_b)",
+                f"reaching_channel{i + 1}", f"d_max_{i + 1} < {_pretty(thr) if thr is not None else '?'}  (s ds/dt <= -eta |s| for |s| > phi_b)",
                 "Lyapunov, V = s^2/2", bound is not None and dm < bound, value=dm, bound=bound,
                 detail=f"derived: ds{i + 1}/dt = {sp.sstr(c['reach'])} + l_{i + 1}, l_{i + 1} = {sp.sstr(c['lumped'])}, |l| <= d_max{rests}",
                 origin="derived" if rest == 0 else "assumption",

@@ -630,8 +630,9 @@ class _ReachingTDEAnalysis(_GTESTDAnalysis):
         params = [g.sym(n) for n in self.law.params.names]
         red = reaching(sdot, s, [Bounded(S["Gt"], Gmax)], 0, allowed=params + [Gmax])
         paper = self.paper_sdot(g, S)
+        thr = sp.solve(sp.Eq(red.eta, 0), Gmax) if red.eta is not None else []  # the G_tilde_max threshold, once per graph
         return {"facts": plant_facts(self.plant), "sdot": sdot, "missing": missing, "evidence": cm.evidence + evs, "red": red, "Gmax": Gmax,
-                "paper_ok": _side_check(sdot, paper, s), "paper": paper}
+                "thr": sp.simplify(thr[0]) if thr else None, "paper_ok": _side_check(sdot, paper, s), "paper": paper}
 
     def reaching_check(self, values, a) -> CheckResult:
         d = self.derived
@@ -641,9 +642,7 @@ class _ReachingTDEAnalysis(_GTESTDAnalysis):
             return CheckResult("reaching", "s ds/dt <= -eta |s| (does not apply)", "Lyapunov", False, detail=red.evidence.differs,
                                origin="derived", evidence=loop_ev + [red.evidence])
         sub = {sym: values[sym.name] for sym in red.eta.free_symbols if sym.name in values}
-        Gm = d["Gmax"]
-        thr = sp.solve(sp.Eq(red.eta, 0), Gm)
-        thr = sp.simplify(thr[0]) if thr else None
+        thr = d["thr"]
         bound = float(thr.subs(sub)) if thr is not None else None
         gmax = a["G_tilde_max"]
         return CheckResult(
@@ -655,11 +654,7 @@ class _ReachingTDEAnalysis(_GTESTDAnalysis):
 
     def threshold(self):
         """The derived threshold on G_tilde_max (SymPy), or None when the reaching argument does not apply."""
-        d = self.derived
-        if d["red"].eta is None:
-            return None
-        thr = sp.solve(sp.Eq(d["red"].eta, 0), d["Gmax"])
-        return sp.simplify(thr[0]) if thr else None
+        return self.derived["thr"]
 
     def printed_relation(self, values, printed) -> str:
         """The printed bound on G_tilde_max against the derived threshold (:func:`threshold_relation`)."""
