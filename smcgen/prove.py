@@ -36,6 +36,7 @@ import subprocess
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 from .cbuild.firmware import PROVE_STEPS, prove_source
@@ -206,7 +207,11 @@ def eva_options(key: str) -> tuple[str, ...]:
     key : str
         Law name.
     """
-    own = _settings_of(key).get("eva_options")
+    return _with_own_options(_settings_of(key))
+
+
+def _with_own_options(settings: dict) -> tuple[str, ...]:
+    own = settings.get("eva_options")
     if not own:
         return EVA_OPTIONS
     i = EVA_OPTIONS.index("-eva-precision")
@@ -274,12 +279,13 @@ def analyse(key: str, precision: str = "double", timeout: float = DEFAULT_TIMEOU
     """
     law = law_of(key)
     files = prove_source(law, dict(law_files(key, precision)), precision)
-    if _settings_of(key).get("partition"):
+    settings = _settings_of(key)
+    if settings.get("partition"):
         name = f"{law_prefix(law, precision)}.c"
         files[name], _ = partition_annotations(files[name])
     init_states = 2 * sum(s.size for s in law.slots) + len(law.outputs) + 16
     out = analyse_files(files, f"{law_prefix(law, precision)}_init", init_states, timeout, Path(keep) / precision / key if keep else None,
-                        options=eva_options(key))
+                        options=_with_own_options(settings))
     return {"law": key, "precision": precision, **out}
 
 
@@ -380,19 +386,29 @@ def load_table(case) -> list[dict]:
     case : CaseStudy
         The case study.
     """
-    path = table_path(case)
-    if path is None or not path.is_file():
-        return []
-    try:
-        doc = json.loads(path.read_text())
+    with _table_doc(case, "explained alarms") as (path, doc):
+        if doc is None:
+            return []
         entries = list(doc["alarms"])
         for e in entries:
             missing = [k for k in ("law", "precision", "kind", "property", "reason") if not str(e.get(k, "")).strip()]
             if missing:
                 raise SmcgenError(f"{path}: entry {e!r} lacks {', '.join(missing)}")
         return entries
-    except (ValueError, KeyError, TypeError) as exc:
-        raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
+
+
+@contextmanager
+def _table_doc(case, what: str):
+    """``(path, parsed table)`` of a case study (``None`` without a table); a malformed table, found
+    while reading it or its entries in the block, is a one-line error naming ``what`` it should hold."""
+    path = table_path(case)
+    if path is None or not path.is_file():
+        yield path, None
+        return
+    try:
+        yield path, json.loads(path.read_text())
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise SmcgenError(f"{path}: not a table of {what} ({type(exc).__name__}: {exc})") from None
 
 
 def law_settings(case) -> dict[str, dict]:
@@ -408,13 +424,9 @@ def law_settings(case) -> dict[str, dict]:
     case : CaseStudy
         The case study.
     """
-    path = table_path(case)
-    if path is None or not path.is_file():
-        return {}
-    try:
-        items = json.loads(path.read_text()).get("settings", [])
+    with _table_doc(case, "settings") as (path, doc):
         out = {}
-        for e in items:
+        for e in (doc or {}).get("settings", []):
             if not str(e.get("reason", "")).strip():
                 raise SmcgenError(f"{path}: settings entry {e!r} lacks reason")
             opts = tuple(str(o) for o in e.get("eva_options", ()))
@@ -423,8 +435,6 @@ def law_settings(case) -> dict[str, dict]:
                 raise SmcgenError(f"{path}: settings of {e['law']}: eva_options {list(opts)} must be EVA options with their values")
             out[str(e["law"])] = {"partition": bool(e.get("partition", False)), "eva_options": opts, "reason": str(e["reason"])}
         return out
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise SmcgenError(f"{path}: not a table of settings ({type(exc).__name__}: {exc})") from None
 
 
 def not_analysed(case) -> dict[str, str]:
@@ -438,14 +448,8 @@ def not_analysed(case) -> dict[str, str]:
     case : CaseStudy
         The case study.
     """
-    path = table_path(case)
-    if path is None or not path.is_file():
-        return {}
-    try:
-        items = json.loads(path.read_text()).get("not_analysed", [])
-        return {str(e["law"]): str(e["reason"]) for e in items}
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise SmcgenError(f"{path}: not a table of explained alarms ({type(exc).__name__}: {exc})") from None
+    with _table_doc(case, "explained alarms") as (_, doc):
+        return {str(e["law"]): str(e["reason"]) for e in (doc or {}).get("not_analysed", [])}
 
 
 def _key(law: str, precision: str, kind: str, prop: str) -> tuple:
