@@ -1,6 +1,7 @@
 """The README is the newcomer's page (at most about 250 lines, every link resolves, its own-plant
 commands run verbatim); the rest of the documentation is the Sphinx site under docs/, whose pages
 the tests of the moved blocks read (tests/_readme.py)."""
+import itertools
 import re
 import shutil
 from pathlib import Path
@@ -89,8 +90,7 @@ def test_readme_fits_table_is_the_firmware_pages():
     def table(text):
         lines = text.splitlines()
         start = next(i for i, line in enumerate(lines) if line.startswith("| law | operator | scene |"))
-        return [line for line in lines[start:] if line.startswith("|")][: next(
-            (j for j, line in enumerate(lines[start:]) if not line.startswith("|")), None)]
+        return list(itertools.takewhile(lambda line: line.startswith("|"), lines[start:]))
 
     readme = table((ROOT / "README.md").read_text())
     page = table((ROOT / "docs" / "firmware.md").read_text())
